@@ -1,0 +1,34 @@
+# fvfviz: everything a fresh machine with only python3 needs, in two commands (make demo, make test).
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.fvfviz-installed
+FIGURE_DIR ?= figures
+
+.PHONY: setup demo test lint docs bench clean
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	@touch $(STAMP)
+
+setup: $(STAMP)
+
+## Run the main job on the embedded default mesh and write a figure to $(FIGURE_DIR)/.
+demo: $(STAMP)
+	$(BIN)/fvfviz demo --output-dir $(FIGURE_DIR)
+
+## The whole test suite (unit tests, gallery scripts, plugin and explorer tests).
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check fvfviz tests gallery benchmarks filters
+	$(BIN)/mypy
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/run.py
+
+clean:
+	rm -rf $(VENV) build dist *.egg-info $(FIGURE_DIR)

@@ -1,0 +1,23 @@
+"""fvfviz: tangent vector fields on triangle meshes as operators, as PyVista filters.
+
+``import fvfviz`` loads only :mod:`fvfviz.core` (numpy/scipy). The PyVista layer
+(``mesh.fvf.<filter>``, :func:`plot_field`, ...) is loaded on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from . import core
+
+__version__ = "0.1.0"
+__all__ = ["__version__", "core"]
+
+_LAZY: dict[str, str] = {}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module 'fvfviz' has no attribute {name!r}")

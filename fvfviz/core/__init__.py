@@ -1,0 +1,86 @@
+"""The numerical core of fvfviz: numpy and scipy only (no pyvista, no vtk).
+
+Meshes (:mod:`.mesh`), discrete exterior calculus (:mod:`.dec`), eigenbases (:mod:`.eigen`),
+functional vector field operators (:mod:`.fvf`) and synthetic shapes (:mod:`.shapes`).
+"""
+
+from . import dec, eigen, fvf, mesh, shapes
+from .dec import (
+    cotan_laplacian,
+    d0,
+    d1,
+    divergence,
+    face_areas,
+    face_normals,
+    flat,
+    gradient,
+    hodge0,
+    hodge1,
+    hodge2,
+    hodge_laplacian_1form,
+    mass_matrix,
+    vertex_areas,
+    whitney_mass,
+    whitney_sharp,
+)
+from .eigen import (
+    EigenSolverError,
+    LBBasis,
+    VectorFieldBasis,
+    harmonic_forms,
+    laplacian_eigenbasis,
+    vector_field_basis,
+)
+from .fvf import (
+    NonTangentFieldWarning,
+    face_derivative_operator,
+    face_to_vertex_operator,
+    field_from_operator,
+    fvf_operator,
+    fvf_operator_mesh,
+    operator_basis,
+    spectral_fvf,
+    spectral_operator,
+)
+from .mesh import TriMesh, validate_mesh
+
+__all__ = [
+    "EigenSolverError",
+    "LBBasis",
+    "NonTangentFieldWarning",
+    "TriMesh",
+    "VectorFieldBasis",
+    "cotan_laplacian",
+    "d0",
+    "d1",
+    "dec",
+    "divergence",
+    "eigen",
+    "face_areas",
+    "face_derivative_operator",
+    "face_normals",
+    "face_to_vertex_operator",
+    "field_from_operator",
+    "flat",
+    "fvf",
+    "fvf_operator",
+    "fvf_operator_mesh",
+    "gradient",
+    "harmonic_forms",
+    "hodge0",
+    "hodge1",
+    "hodge2",
+    "hodge_laplacian_1form",
+    "laplacian_eigenbasis",
+    "mass_matrix",
+    "mesh",
+    "operator_basis",
+    "shapes",
+    "spectral_fvf",
+    "spectral_operator",
+    "validate_mesh",
+    "vector_field_basis",
+    "vertex_areas",
+    "whitney_mass",
+    "whitney_sharp",
+]

@@ -1,0 +1,438 @@
+"""Eigenbases: Laplace–Beltrami eigenfunctions and bases of tangent vector fields.
+
+Two vector-field bases are available (DESIGN.md §2):
+
+``"hodge"``
+    The paper's basis: the smallest eigen-1-forms of the Hodge Laplacian
+    (:func:`~fvfviz.core.dec.hodge_laplacian_1form`, Whitney mass), turned into per-face vectors
+    by the Whitney sharp. Needs an eigenproblem of the size of the edge count.
+``"gradient"``
+    ``{∇φ_i/√λ_i, N×∇φ_i/√λ_i}`` from the Laplace–Beltrami eigenfunctions plus the harmonic fields
+    (tree–cotree cohomology generators made co-closed). On a closed surface these are, in the
+    smooth limit, exactly the Hodge eigenfields, with the same eigenvalues; the eigenproblem is of
+    vertex size, so it is several times faster. On a closed mesh the basis is orthonormal in the
+    face-area inner product ``Σ_r A_r ⟨u_r, v_r⟩`` exactly (up to round-off).
+
+Both bases are ordered by eigenvalue, the harmonic fields (eigenvalue 0) first.
+
+Results are frozen dataclasses holding read-only arrays plus the mesh's :attr:`TriMesh.key` and the
+parameters, so they can be cached and compared; ``save``/``load`` round-trip them through ``.npz``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+from scipy.sparse.csgraph import minimum_spanning_tree
+
+from . import dec
+from .mesh import TriMesh
+
+__all__ = [
+    "EigenSolverError",
+    "LBBasis",
+    "VectorFieldBasis",
+    "harmonic_forms",
+    "laplacian_eigenbasis",
+    "smallest_eigenpairs",
+    "vector_field_basis",
+]
+
+log = logging.getLogger(__name__)
+FloatArray = NDArray[np.float64]
+
+#: Below this many unknowns the dense generalized eigensolver is used.
+DENSE_LIMIT = 600
+#: Relative residual above which an eigenpair is rejected.
+RESIDUAL_TOL = 1e-6
+
+
+class EigenSolverError(RuntimeError):
+    """The sparse eigensolver did not converge or returned inaccurate eigenpairs."""
+
+
+def _ro(a: NDArray) -> NDArray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+def _canonical_signs(vecs: FloatArray) -> FloatArray:
+    """Flip each column so that its entry of largest magnitude is positive (first on ties)."""
+    idx = np.argmax(np.abs(vecs), axis=0)
+    s = np.sign(vecs[idx, np.arange(vecs.shape[1])])
+    s[s == 0] = 1.0
+    return vecs * s
+
+
+def _start_vector(n: int) -> FloatArray:
+    """Fixed starting vector for Krylov solvers (deterministic, not a constant)."""
+    return np.random.default_rng(20130701).standard_normal(n)
+
+
+def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
+                        what: str = "eigenpairs") -> tuple[FloatArray, FloatArray]:
+    """The ``k`` smallest eigenpairs of the symmetric pencil ``A x = λ M x``.
+
+    Parameters
+    ----------
+    A, M : sparse, shape (n, n)
+        Symmetric; ``A`` positive semi-definite, ``M`` positive definite.
+    k : int
+        Number of eigenpairs, ``1 <= k <= n``.
+    sigma : float
+        Negative shift for shift-invert (``A - σM`` must be positive definite).
+    what : str
+        Name used in error messages.
+
+    Returns
+    -------
+    evals : ndarray, shape (k,), ascending
+    evecs : ndarray, shape (n, k), ``M``-orthonormal, canonical signs.
+
+    Raises
+    ------
+    EigenSolverError
+        On non-convergence or when a residual ``‖Ax - λMx‖ / ‖(A - σM)x‖`` exceeds
+        :data:`RESIDUAL_TOL`. There is no silent fallback to another method.
+    """
+    n = A.shape[0]
+    if not 1 <= k <= n:
+        raise ValueError(f"cannot compute {k} {what} of a problem of size {n}; ask for 1..{n}.")
+    if n <= DENSE_LIMIT or k >= n - 1:
+        evals, evecs = sla.eigh(A.toarray(), M.toarray())
+        evals, evecs = evals[:k], evecs[:, :k]
+    else:
+        try:
+            evals, evecs = spla.eigsh(A.tocsc(), k=k, M=M.tocsc(), sigma=sigma, which="LM",
+                                      v0=_start_vector(n), tol=0.0, maxiter=max(1000, 20 * k))
+        except spla.ArpackNoConvergence as exc:
+            raise EigenSolverError(
+                f"the eigensolver did not converge for {k} {what} (size {n}); "
+                f"{len(exc.eigenvalues)} converged. Try fewer {what} or repair the mesh.") from exc
+        order = np.argsort(evals)
+        evals, evecs = evals[order], evecs[:, order]
+    # M-orthonormalize (eigsh returns M-orthonormal vectors up to round-off; dense eigh exactly)
+    evecs = _canonical_signs(evecs)
+    res = A @ evecs - (M @ evecs) * evals
+    ref = np.linalg.norm(A @ evecs - sigma * (M @ evecs), axis=0)
+    rel = np.linalg.norm(res, axis=0) / ref
+    if not np.all(np.isfinite(rel)) or rel.max() > RESIDUAL_TOL:
+        raise EigenSolverError(
+            f"inaccurate {what}: max relative residual {np.nanmax(rel):.2e} > {RESIDUAL_TOL:.0e} "
+            f"(size {n}, k {k}); the mesh may be badly conditioned: try fvfviz.repair.")
+    return evals, evecs
+
+
+def _eig_scale(mesh: TriMesh) -> float:
+    """Eigenvalue scale of the mesh: 1 / (total area / 4π), the λ_1/2 of a sphere of that area."""
+    return 4.0 * math.pi / float(dec.face_areas(mesh).sum())
+
+
+@dataclass(frozen=True, eq=False)
+class LBBasis:
+    """Laplace–Beltrami eigenpairs ``L φ = λ W φ`` (cotan stiffness, barycentric mass).
+
+    Attributes
+    ----------
+    evals : ndarray, shape (k,)
+        Ascending eigenvalues (of the pointwise operator ``-Δ``; ≥ 0).
+    evecs : ndarray, shape (n, k)
+        Eigenfunctions as vertex values, ``W``-orthonormal: ``evecsᵀ W evecs = I``.
+    mass : ndarray, shape (n,)
+        Barycentric vertex areas ``w`` (integrated).
+    mesh_key : str
+        :attr:`TriMesh.key` of the mesh they were computed on.
+    """
+
+    evals: FloatArray
+    evecs: FloatArray
+    mass: FloatArray
+    mesh_key: str
+
+    @property
+    def size(self) -> int:
+        return int(self.evals.shape[0])
+
+    def project(self, f: NDArray) -> FloatArray:
+        """Spectral coefficients ``Bᵀ W f`` of vertex values ``f`` (shape (n,) or (n, j))."""
+        f = np.asarray(f, dtype=np.float64)
+        w = self.mass if f.ndim == 1 else self.mass[:, None]
+        return self.evecs.T @ (w * f)
+
+    def reconstruct(self, c: NDArray) -> FloatArray:
+        """Vertex values ``B c`` of spectral coefficients ``c`` (shape (k,) or (k, j))."""
+        return self.evecs @ np.asarray(c, dtype=np.float64)
+
+    def truncate(self, k: int) -> LBBasis:
+        """The first ``k`` eigenpairs."""
+        if not 1 <= k <= self.size:
+            raise ValueError(f"cannot truncate a basis of {self.size} functions to {k}.")
+        return LBBasis(_ro(self.evals[:k]), _ro(self.evecs[:, :k]), self.mass, self.mesh_key)
+
+    def save(self, path: str | Path) -> None:
+        """Write to a ``.npz`` file (arrays ``evals``, ``evecs``, ``mass``, ``mesh_key``)."""
+        np.savez(path, evals=self.evals, evecs=self.evecs, mass=self.mass,
+                 mesh_key=np.asarray(self.mesh_key))
+
+    @classmethod
+    def load(cls, path: str | Path) -> LBBasis:
+        with np.load(path) as z:
+            return cls(_ro(z["evals"]), _ro(z["evecs"]), _ro(z["mass"]), str(z["mesh_key"]))
+
+
+def laplacian_eigenbasis(mesh: TriMesh, n_functions: int) -> LBBasis:
+    """The first ``n_functions`` Laplace–Beltrami eigenpairs (Neumann on boundaries).
+
+    Deterministic: a fixed starting vector and canonical signs (the entry of largest magnitude of
+    each eigenvector is positive). Inside a degenerate eigenspace (e.g. the 2ℓ+1 spherical
+    harmonics) the particular basis is whatever the solver returns; truncate at complete
+    eigenspaces when that matters.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    n_functions : int
+        ``N_f``, between 1 and the number of vertices.
+
+    Returns
+    -------
+    LBBasis
+
+    Raises
+    ------
+    EigenSolverError
+        If the solver does not converge or an eigenpair fails the residual check.
+    """
+    if not isinstance(n_functions, (int, np.integer)) or isinstance(n_functions, bool):
+        raise TypeError(f"n_functions must be an int, got {type(n_functions).__name__}.")
+    L = dec.cotan_laplacian(mesh)
+    W = dec.mass_matrix(mesh)
+    evals, evecs = smallest_eigenpairs(L, W, int(n_functions), sigma=-0.01 * _eig_scale(mesh),
+                                       what="Laplace-Beltrami eigenpairs")
+    evals = np.where(np.abs(evals) < 1e-10 * max(1.0, abs(evals[-1])), 0.0, evals)
+    return LBBasis(_ro(evals), _ro(evecs), _ro(np.asarray(W.diagonal())), mesh.key)
+
+
+def _solve_grounded(mesh: TriMesh, A: sp.spmatrix, rhs: FloatArray) -> FloatArray:
+    """Solve ``A x = rhs`` for a Laplacian-like ``A`` whose kernel is the constants per component.
+
+    One vertex per component is held at 0; ``rhs`` must sum to zero on each component.
+    """
+    comp = mesh.vertex_components
+    _, ground = np.unique(comp, return_index=True)
+    keep = np.ones(mesh.n_vertices, dtype=bool)
+    keep[ground] = False
+    Ak = A.tocsr()[keep][:, keep].tocsc()
+    x = np.zeros((mesh.n_vertices, *rhs.shape[1:]))
+    if keep.any():
+        x[keep] = spla.splu(Ak).solve(np.ascontiguousarray(rhs[keep]))
+    return x
+
+
+def _spanning_edges(n_nodes: int, a: NDArray, b: NDArray) -> NDArray[np.bool_]:
+    """Mask of the edges ``(a[k], b[k])`` that form a deterministic spanning forest."""
+    k = a.size
+    if k == 0:
+        return np.zeros(0, dtype=bool)
+    wts = 1.0 + np.arange(k) / k  # distinct weights: deterministic forest
+    g = sp.coo_matrix((wts, (a, b)), shape=(n_nodes, n_nodes)).tocsr()
+    t = minimum_spanning_tree(g).tocoo()
+    ids = np.rint((t.data - 1.0) * k).astype(np.int64)
+    mask = np.zeros(k, dtype=bool)
+    mask[ids] = True
+    return mask
+
+
+def harmonic_forms(mesh: TriMesh) -> FloatArray:
+    """A basis of the harmonic 1-forms: ``d1 h = 0`` and ``d0ᵀ M1 h = 0`` (Whitney mass).
+
+    Built from tree–cotree cohomology generators (Erickson–Whittlesey), made co-closed by one
+    Poisson solve, then ``M1``-orthonormalized. On a closed component of genus g there are 2g of
+    them; a component with b > 0 boundary loops has 2g + b - 1 (fields tangent to the boundary).
+
+    Returns
+    -------
+    ndarray, shape (e, betti1)
+        Edge values (integrated along edges), ``hᵀ M1 h = I``.
+    """
+    nb = mesh.betti1
+    ne = mesh.n_edges
+    if nb == 0:
+        return np.zeros((ne, 0))
+    e = mesh.edges
+    tree = _spanning_edges(mesh.n_vertices, e[:, 0], e[:, 1])
+    # dual graph over non-tree edges; boundary edges link their face to a virtual node m
+    m = mesh.n_faces
+    ef = mesh.edge_faces
+    other = ~tree
+    fa = np.where(ef[:, 0] >= 0, ef[:, 0], ef[:, 1])
+    fb = np.where((ef >= 0).all(axis=1), ef[:, 1], m)
+    cand = np.flatnonzero(other)
+    cot_mask = _spanning_edges(m + 1, fa[cand], fb[cand])
+    cotree = cand[cot_mask]
+    gens = cand[~cot_mask]
+    if gens.size != nb:
+        raise RuntimeError(f"tree-cotree found {gens.size} generators, expected betti1 = {nb}.")
+    D1 = d1c = dec.d1(mesh).tocsc()
+    # drop one face equation per closed component (its equations are dependent)
+    closed = np.flatnonzero(mesh.boundary_counts == 0)
+    _, first_face = np.unique(mesh.face_components, return_index=True)
+    rows = np.ones(m, dtype=bool)
+    rows[first_face[closed]] = False
+    A = d1c[:, cotree].tocsr()[rows].tocsc()
+    rhs = -D1[:, gens].toarray()[rows]
+    x = spla.splu(A).solve(rhs) if cotree.size else np.zeros((0, nb))
+    c = np.zeros((ne, nb))
+    c[gens, np.arange(nb)] = 1.0
+    c[cotree] = x
+    M1 = dec.whitney_mass(mesh)
+    D0 = dec.d0(mesh)
+    alpha = _solve_grounded(mesh, dec.cotan_laplacian(mesh), D0.T @ (M1 @ c))
+    h = c - D0 @ alpha
+    # M1-orthonormalize (Cholesky of the Gram matrix keeps the generator order)
+    G = h.T @ (M1 @ h)
+    R = np.linalg.cholesky(0.5 * (G + G.T)).T
+    return _canonical_signs(sla.solve_triangular(R, h.T, trans="T").T)
+
+
+@dataclass(frozen=True, eq=False)
+class VectorFieldBasis:
+    """An ordered basis of per-face tangent vector fields ``ψ_1 … ψ_{N_D}``.
+
+    Attributes
+    ----------
+    fields : ndarray, shape (N_D, m, 3)
+        Pointwise per-face vectors in world coordinates, tangent to their faces.
+    evals : ndarray, shape (N_D,)
+        Hodge eigenvalue of each field (0 for harmonic fields), ascending.
+    kind : {"hodge", "gradient"}
+    n_harmonic : int
+        How many leading fields are harmonic.
+    mesh_key : str
+    """
+
+    fields: FloatArray
+    evals: FloatArray
+    kind: str
+    n_harmonic: int
+    mesh_key: str
+
+    @property
+    def size(self) -> int:
+        return int(self.fields.shape[0])
+
+    def combine(self, coeffs: NDArray) -> FloatArray:
+        """The field ``Σ_i a_i ψ_i`` for coefficients ``a`` of shape (N_D,): shape (m, 3)."""
+        a = np.asarray(coeffs, dtype=np.float64)
+        if a.shape != (self.size,):
+            raise ValueError(f"expected {self.size} coefficients, got shape {a.shape}.")
+        return np.tensordot(a, self.fields, axes=1)
+
+    def gram(self, face_areas: NDArray) -> FloatArray:
+        """Gram matrix ``Σ_r A_r ⟨ψ_i, ψ_j⟩``, shape (N_D, N_D)."""
+        f = self.fields.reshape(self.size, -1)
+        w = np.repeat(np.asarray(face_areas, dtype=np.float64), 3)
+        return (f * w) @ f.T
+
+    def truncate(self, k: int) -> VectorFieldBasis:
+        if not 1 <= k <= self.size:
+            raise ValueError(f"cannot truncate a basis of {self.size} fields to {k}.")
+        return VectorFieldBasis(_ro(self.fields[:k]), _ro(self.evals[:k]), self.kind,
+                                min(self.n_harmonic, k), self.mesh_key)
+
+    def save(self, path: str | Path) -> None:
+        np.savez(path, fields=self.fields, evals=self.evals, kind=np.asarray(self.kind),
+                 n_harmonic=np.asarray(self.n_harmonic), mesh_key=np.asarray(self.mesh_key))
+
+    @classmethod
+    def load(cls, path: str | Path) -> VectorFieldBasis:
+        with np.load(path) as z:
+            return cls(_ro(z["fields"]), _ro(z["evals"]), str(z["kind"]), int(z["n_harmonic"]),
+                       str(z["mesh_key"]))
+
+
+def _fields_from_forms(mesh: TriMesh, forms: FloatArray) -> FloatArray:
+    return np.moveaxis(dec.whitney_sharp(mesh, forms), -1, 0)
+
+
+def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
+                       lb: LBBasis | None = None) -> VectorFieldBasis:
+    """The first ``n_fields`` basis fields ``ψ_i`` (``N_D``), ordered by Hodge eigenvalue.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    n_fields : int
+        ``N_D``. For ``kind="gradient"`` an odd ``N_D - betti1`` keeps only the gradient of the
+        last eigenfunction (its rotated twin, with the same eigenvalue, is cut).
+    kind : {"gradient", "hodge"}
+        See the module docstring.
+    lb : LBBasis, optional
+        For ``kind="gradient"``: reuse these eigenfunctions if there are enough of them.
+
+    Returns
+    -------
+    VectorFieldBasis
+    """
+    if not isinstance(n_fields, (int, np.integer)) or isinstance(n_fields, bool):
+        raise TypeError(f"n_fields must be an int, got {type(n_fields).__name__}.")
+    n_fields = int(n_fields)
+    if n_fields < 1:
+        raise ValueError(f"n_fields must be at least 1, got {n_fields}.")
+    nb = mesh.betti1
+    if kind == "hodge":
+        if n_fields > mesh.n_edges:
+            raise ValueError(f"n_fields={n_fields} exceeds the number of edges ({mesh.n_edges}).")
+        K, M1 = dec.hodge_laplacian_1form(mesh)
+        evals, forms = smallest_eigenpairs(K, M1, n_fields, sigma=-0.01 * _eig_scale(mesh),
+                                           what="Hodge 1-form eigenpairs")
+        tol = 1e-8 * max(1.0, abs(evals[-1]))
+        n_harm = int(np.sum(np.abs(evals) < tol))
+        evals = np.where(np.abs(evals) < tol, 0.0, evals)
+        fields = _fields_from_forms(mesh, forms)
+        return VectorFieldBasis(_ro(fields), _ro(evals), "hodge", n_harm, mesh.key)
+    if kind != "gradient":
+        raise ValueError(f"kind must be 'gradient' or 'hodge', got {kind!r}.")
+    n_h = min(nb, n_fields)
+    n_rest = n_fields - n_h
+    n_pairs = (n_rest + 1) // 2
+    c = mesh.n_components
+    need = c + n_pairs
+    if need > mesh.n_vertices:
+        raise ValueError(
+            f"n_fields={n_fields} needs {need} eigenfunctions but the mesh has only "
+            f"{mesh.n_vertices} vertices; ask for at most {nb + 2 * (mesh.n_vertices - c)}.")
+    if lb is None or lb.size < need or lb.mesh_key != mesh.key:
+        lb = laplacian_eigenbasis(mesh, need)
+    parts: list[FloatArray] = []
+    ev: list[FloatArray] = []
+    if n_h:
+        H = _fields_from_forms(mesh, harmonic_forms(mesh)[:, :n_h])
+        # orthonormalize the harmonic fields in the face-area inner product
+        a = dec.face_areas(mesh)
+        flat_h = H.reshape(n_h, -1)
+        G = (flat_h * np.repeat(a, 3)) @ flat_h.T
+        R = np.linalg.cholesky(0.5 * (G + G.T)).T
+        parts.append(sla.solve_triangular(R, flat_h, trans="T").reshape(n_h, -1, 3))
+        ev.append(np.zeros(n_h))
+    if n_pairs:
+        phi = lb.evecs[:, c:c + n_pairs]
+        lam = lb.evals[c:c + n_pairs]
+        if (lam <= 0).any():
+            raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
+        g = np.moveaxis(dec.gradient(mesh, phi), -1, 0) / np.sqrt(lam)[:, None, None]
+        jg = np.cross(dec.face_normals(mesh)[None], g)
+        pairs = np.stack([g, jg], axis=1).reshape(2 * n_pairs, mesh.n_faces, 3)[:n_rest]
+        parts.append(pairs)
+        ev.append(np.repeat(lam, 2)[:n_rest])
+    fields = np.concatenate(parts, axis=0)
+    return VectorFieldBasis(_ro(fields), _ro(np.concatenate(ev)), "gradient", n_h, mesh.key)

@@ -1,0 +1,231 @@
+"""Functional vector fields: the operator ``D_V : f ↦ ⟨∇f, V⟩`` (paper Section 4).
+
+Hat basis (Eq. 10, 11)
+    ``D_V = W⁻¹ S = P D^F_V`` with ``(D^F_V)_{ri} = ⟨∇γ_i, V_r⟩`` (``|F| × |X|``, pointwise per face)
+    and ``P_{ir} = A_r / (3 w_i)`` (``|X| × |F|``, averages faces to vertices; rows sum to one with
+    barycentric ``w``). ``D_V`` maps vertex values to vertex values (pointwise).
+Laplace–Beltrami basis (Eq. 12)
+    ``D^LB_V = B⁺ D_V B = Bᵀ W D_V B`` (``N_f × N_f``) for ``W``-orthonormal eigenfunctions ``B``:
+    ``(D^LB_V)_{kl} = Σ_r A_r φ̄_k(r) ⟨∇φ_l, V⟩_r`` where ``φ̄_k(r)`` is the mean of ``φ_k`` over
+    the corners of face ``r``. It acts on spectral coefficients.
+
+Non-tangent fields: ``D_V`` sees only the tangential part of ``V``. Every function here projects
+the field onto the face planes and warns (:class:`NonTangentFieldWarning`) when the normal part
+exceeds :data:`TANGENT_RTOL` of the largest vector.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterator
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from . import dec
+from .eigen import LBBasis, VectorFieldBasis
+from .mesh import TriMesh, validate_mesh
+
+__all__ = [
+    "NonTangentFieldWarning",
+    "as_face_field",
+    "face_derivative_operator",
+    "face_to_vertex_operator",
+    "field_from_operator",
+    "fvf_operator",
+    "fvf_operator_mesh",
+    "operator_basis",
+    "spectral_fvf",
+    "spectral_operator",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Relative normal component above which a field is reported as not tangent.
+TANGENT_RTOL = 1e-6
+#: Faces per chunk when assembling spectral operators (bounds memory at |chunk|·N_f·3 floats).
+CHUNK_FACES = 16384
+
+
+class NonTangentFieldWarning(UserWarning):
+    """A per-face field had a normal component; it was projected onto the faces."""
+
+
+def as_face_field(mesh: TriMesh, field: ArrayLike, *, name: str = "field") -> FloatArray:
+    """Validate a per-face field and return its tangential part, shape ``(m, 3)``.
+
+    Raises
+    ------
+    ValueError
+        Wrong shape (e.g. a per-vertex field) or non-finite values.
+    """
+    V = np.asarray(field)
+    if V.dtype == object or not np.issubdtype(V.dtype, np.number):
+        raise TypeError(f"{name} must be a numeric array, got dtype {V.dtype}.")
+    if V.shape != (mesh.n_faces, 3):
+        hint = ""
+        if V.shape == (mesh.n_vertices, 3):
+            hint = (" It looks like a per-vertex field: average it to faces first "
+                    "(PyVista: mesh.point_data_to_cell_data()).")
+        raise ValueError(f"{name} must have shape (n_faces, 3) = ({mesh.n_faces}, 3), got "
+                         f"{V.shape}.{hint}")
+    V = V.astype(np.float64)
+    if not np.isfinite(V).all():
+        bad = int((~np.isfinite(V)).any(axis=1).sum())
+        raise ValueError(f"{name} has NaN or inf values on {bad} faces.")
+    Vt, rel = dec.tangent_part(mesh, V)
+    if rel > TANGENT_RTOL:
+        warnings.warn(f"{name} is not tangent to the faces (normal part up to {rel:.2e} of its "
+                      "largest vector); using its projection onto the face planes.",
+                      NonTangentFieldWarning, stacklevel=3)
+    return Vt
+
+
+def face_derivative_operator(mesh: TriMesh, field: ArrayLike) -> sp.csr_matrix:
+    """``D^F_V`` of Eq. 11, shape ``(m, n)``: per-face directional derivative, pointwise.
+
+    ``(D^F_V f)_r = ⟨∇f, V_r⟩`` on face ``r``. By Lemma 4.1 it determines ``V`` uniquely.
+    """
+    V = as_face_field(mesh, field)
+    g = dec.hat_gradients(mesh)
+    vals = np.einsum("rjc,rc->rj", g, V)
+    vals[:, 0] = -(vals[:, 1] + vals[:, 2])  # rows sum to zero (the constants are in the kernel)
+    m = mesh.n_faces
+    return sp.csr_matrix((vals.ravel(), (np.repeat(np.arange(m), 3), mesh.faces.ravel())),
+                         shape=(m, mesh.n_vertices))
+
+
+def face_to_vertex_operator(mesh: TriMesh) -> sp.csr_matrix:
+    """``P`` of Eq. 11, shape ``(n, m)``: ``P_{ir} = A_r / (3 w_i)``; rows sum to one."""
+    a = dec.face_areas(mesh)
+    w = dec.vertex_areas(mesh)
+    f = mesh.faces
+    vals = (a[:, None] / 3.0) / w[f]
+    return sp.csr_matrix((vals.ravel(), (f.ravel(), np.repeat(np.arange(mesh.n_faces), 3))),
+                         shape=(mesh.n_vertices, mesh.n_faces))
+
+
+def fvf_operator_mesh(mesh: TriMesh, field: ArrayLike) -> sp.csr_matrix:
+    """``D_V = W⁻¹ S = P D^F_V`` (Eq. 10) on a validated mesh; see :func:`fvf_operator`."""
+    return (face_to_vertex_operator(mesh) @ face_derivative_operator(mesh, field)).tocsr()
+
+
+def fvf_operator(vertices: ArrayLike, faces: ArrayLike, field: ArrayLike) -> sp.csr_matrix:
+    """The functional vector field ``D_V = W⁻¹ S`` of paper Eq. 10 on hat functions.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (n, 3)
+    faces : array_like, shape (m, 3)
+    field : array_like, shape (m, 3)
+        Per-face tangent vectors (world coordinates, pointwise).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (n, n)
+        Maps vertex values ``f`` to vertex values of ``⟨∇f, V⟩`` (averaged to vertices with
+        barycentric weights). Non-zero only on the diagonal and on edges; rows sum to zero.
+
+    Examples
+    --------
+    Rotation about z on a sphere: ``D_V x = -y``.
+
+    >>> import numpy as np
+    >>> from fvfviz.core import fvf_operator, shapes
+    >>> v, f = shapes.icosphere(3)
+    >>> c = v[f].mean(axis=1)
+    >>> V = np.cross([0.0, 0.0, 1.0], c)
+    >>> D = fvf_operator(v, f, V)
+    >>> err = np.abs(D @ v[:, 0] + v[:, 1]).max()
+    >>> bool(err < 0.05)
+    True
+    """
+    return fvf_operator_mesh(validate_mesh(vertices, faces), field)
+
+
+def spectral_operator(lb: LBBasis, D: sp.spmatrix | NDArray) -> FloatArray:
+    """Any ``|X| × |X|`` operator in the eigenbasis: ``B⁺ D B = Bᵀ W D B``, shape (N_f, N_f)."""
+    B = lb.evecs
+    return B.T @ (lb.mass[:, None] * (D @ B))
+
+
+def _face_chunks(m: int, size: int = CHUNK_FACES) -> Iterator[slice]:
+    for s in range(0, m, size):
+        yield slice(s, min(m, s + size))
+
+
+def spectral_fvf(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> FloatArray:
+    """``D^LB_V`` of Eq. 12 for one field, shape ``(N_f, N_f)``, without forming ``D_V``.
+
+    Equal to ``spectral_operator(lb, fvf_operator_mesh(mesh, field))`` to round-off.
+    """
+    V = as_face_field(mesh, field)
+    return operator_basis(mesh, lb, V[None])[0]
+
+
+def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray
+                   ) -> FloatArray:
+    """The basis operators ``D^LB_{ψ_i}`` for many fields at once, shape ``(N_D, N_f, N_f)``.
+
+    ``T[i, k, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_l, ψ_i⟩_r``. Assembled over chunks of
+    :data:`CHUNK_FACES` faces, so no array of size ``|F| · N_f · 3`` is held at once.
+
+    Parameters
+    ----------
+    fields : VectorFieldBasis or ndarray, shape (N_D, m, 3)
+        Tangent per-face fields (not re-projected).
+    """
+    if lb.mesh_key != mesh.key:
+        raise ValueError("the Laplace-Beltrami basis was computed on a different mesh.")
+    psi = fields.fields if isinstance(fields, VectorFieldBasis) else np.asarray(fields, float)
+    if psi.ndim != 3 or psi.shape[1:] != (mesh.n_faces, 3):
+        raise ValueError(f"fields must have shape (N_D, {mesh.n_faces}, 3), got {psi.shape}.")
+    nd, nf = psi.shape[0], lb.size
+    B = lb.evecs
+    a = dec.face_areas(mesh)
+    out = np.zeros((nd, nf, nf))
+    for sl in _face_chunks(mesh.n_faces):
+        sub = mesh.faces[sl]
+        g = dec.hat_gradients(mesh, sl)  # (c, 3 local, 3)
+        grad_phi = np.einsum("rjx,rjl->rxl", g, B[sub])  # (c, 3, N_f)
+        abar = (a[sl, None] / 3.0) * B[sub].sum(axis=1)  # (c, N_f): A_r * mean(phi_k)
+        for i in range(nd):
+            q = np.einsum("rx,rxl->rl", psi[i, sl], grad_phi)  # (c, N_f)
+            out[i] += abar.T @ q
+    return out
+
+
+def field_from_operator(D: NDArray, basis_ops: NDArray, basis: VectorFieldBasis | None = None
+                        ) -> tuple[FloatArray, FloatArray | None, float]:
+    """Recover a vector field from an operator by projection on the basis operators (§3.2).
+
+    Solves ``min_a ‖Σ_i a_i D_i - D‖_F`` by least squares.
+
+    Parameters
+    ----------
+    D : ndarray, shape (N_f, N_f)
+        An operator in the LB basis (e.g. a commutator).
+    basis_ops : ndarray, shape (N_D, N_f, N_f)
+        From :func:`operator_basis`.
+    basis : VectorFieldBasis, optional
+        If given, the field ``Σ a_i ψ_i`` is returned too.
+
+    Returns
+    -------
+    coeffs : ndarray, shape (N_D,)
+    field : ndarray, shape (m, 3), or None
+    relative_residual : float
+        ``‖Σ a_i D_i - D‖_F / ‖D‖_F`` (0 for an operator in the span).
+    """
+    nd = basis_ops.shape[0]
+    A = basis_ops.reshape(nd, -1).T
+    b = np.asarray(D, dtype=np.float64).ravel()
+    if b.shape[0] != A.shape[0]:
+        raise ValueError(f"operator has shape {np.shape(D)}, basis operators "
+                         f"{basis_ops.shape[1:]}.")
+    coeffs, *_ = np.linalg.lstsq(A, b, rcond=None)
+    nb = float(np.linalg.norm(b))
+    rel = float(np.linalg.norm(A @ coeffs - b) / nb) if nb > 0 else 0.0
+    field = basis.combine(coeffs) if basis is not None else None
+    return coeffs, field, rel

@@ -1,0 +1,397 @@
+"""Validated triangle meshes and their combinatorial topology.
+
+A :class:`TriMesh` is the only mesh type the numerical core accepts. It is built by
+:func:`validate_mesh`, which turns a ``(vertices, faces)`` pair into read-only arrays and raises a
+:class:`ValueError` that names the problem, the number of offending elements and the fix for every
+kind of input the discretization cannot handle.
+
+Conventions
+-----------
+- ``vertices``: ``(n, 3)`` float64, world coordinates.
+- ``faces``: ``(m, 3)`` int64, counter-clockwise seen from the outward normal.
+- ``edges``: ``(e, 2)`` int64 with ``edges[k, 0] < edges[k, 1]``; the edge's orientation, used by
+  the 1-forms of :mod:`fvfviz.core.dec`, goes from the lower to the higher vertex index.
+- Local edge ``k`` of face ``(i0, i1, i2)`` is the edge *opposite* local vertex ``k``, oriented
+  counter-clockwise: ``(i1, i2)``, ``(i2, i0)``, ``(i0, i1)``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+from scipy.sparse.csgraph import connected_components
+
+__all__ = ["TriMesh", "validate_mesh"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Faces whose area is below this fraction of the squared bounding-box diagonal are degenerate.
+DEGENERATE_AREA_RTOL = 1e-14
+
+
+def _readonly(a: NDArray) -> NDArray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" + ("" if n == 1 else "s")
+
+
+def _first(idx: NDArray, k: int = 5) -> str:
+    idx = np.asarray(idx).ravel()
+    s = ", ".join(str(int(i)) for i in idx[:k])
+    return s + (", ..." if idx.size > k else "")
+
+
+@dataclass(frozen=True, eq=False)
+class TriMesh:
+    """An immutable, validated, manifold triangle mesh.
+
+    Build it with :func:`validate_mesh`; the constructor does no checking.
+
+    Attributes
+    ----------
+    vertices : ndarray, shape (n, 3), float64, read-only
+        Vertex positions.
+    faces : ndarray, shape (m, 3), int64, read-only
+        Triangles, counter-clockwise.
+    """
+
+    vertices: FloatArray
+    faces: IntArray
+    _edge_data: tuple[IntArray, IntArray, IntArray] = field(repr=False)
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.vertices.shape[0])
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.faces.shape[0])
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.edges.shape[0])
+
+    @property
+    def edges(self) -> IntArray:
+        """``(e, 2)`` unique edges, ``edges[:, 0] < edges[:, 1]``."""
+        return self._edge_data[0]
+
+    @property
+    def face_edges(self) -> IntArray:
+        """``(m, 3)`` index of local edge ``k`` (opposite local vertex ``k``) of each face."""
+        return self._edge_data[1]
+
+    @property
+    def face_edge_signs(self) -> IntArray:
+        """``(m, 3)`` +1 where the face traverses its local edge from low to high index, else -1."""
+        return self._edge_data[2]
+
+    @cached_property
+    def key(self) -> str:
+        """SHA-1 of the geometry and connectivity: a cache key that changes with the mesh."""
+        h = hashlib.sha1()
+        h.update(self.vertices.tobytes())
+        h.update(self.faces.tobytes())
+        return h.hexdigest()
+
+    @cached_property
+    def edge_faces(self) -> IntArray:
+        """``(e, 2)`` the faces on either side of each edge; ``-1`` marks a boundary side.
+
+        Column 0 holds the face that traverses the edge from low to high index (the face on the
+        edge's left), column 1 the other one.
+        """
+        out = np.full((self.n_edges, 2), -1, dtype=np.int64)
+        fe = self.face_edges.ravel()
+        col = (self.face_edge_signs.ravel() < 0).astype(np.int64)
+        out[fe, col] = np.repeat(np.arange(self.n_faces), 3)
+        return _readonly(out)
+
+    @cached_property
+    def boundary_edges(self) -> IntArray:
+        """Indices of edges with a single adjacent face."""
+        return _readonly(np.flatnonzero((self.edge_faces < 0).any(axis=1)).astype(np.int64))
+
+    @cached_property
+    def boundary_loops(self) -> tuple[IntArray, ...]:
+        """Boundary loops as arrays of vertex indices, each in the order it is traversed."""
+        be = self.boundary_edges
+        if be.size == 0:
+            return ()
+        ef = self.edge_faces[be]
+        # orient each boundary edge as its only face traverses it
+        e = self.edges[be]
+        oriented = np.where((ef[:, 0] >= 0)[:, None], e, e[:, ::-1])
+        nxt = dict(zip(oriented[:, 0].tolist(), oriented[:, 1].tolist(), strict=True))
+        loops: list[IntArray] = []
+        seen: set[int] = set()
+        for start in sorted(nxt):
+            if start in seen:
+                continue
+            loop = [start]
+            seen.add(start)
+            v = nxt[start]
+            while v != start:
+                loop.append(v)
+                seen.add(v)
+                v = nxt[v]
+            loops.append(_readonly(np.asarray(loop, dtype=np.int64)))
+        return tuple(loops)
+
+    @cached_property
+    def face_components(self) -> IntArray:
+        """``(m,)`` connected-component label of every face (components share an edge)."""
+        ef = self.edge_faces
+        interior = (ef >= 0).all(axis=1)
+        a, b = ef[interior, 0], ef[interior, 1]
+        m = self.n_faces
+        adj = sp.coo_matrix((np.ones(a.size), (a, b)), shape=(m, m))
+        _, labels = connected_components(adj, directed=False)
+        return _readonly(labels.astype(np.int64))
+
+    @cached_property
+    def vertex_components(self) -> IntArray:
+        """``(n,)`` connected-component label of every vertex (same labels as the faces)."""
+        out = np.empty(self.n_vertices, dtype=np.int64)
+        out[self.faces.ravel()] = np.repeat(self.face_components, 3)
+        return _readonly(out)
+
+    @property
+    def n_components(self) -> int:
+        return int(self.face_components.max()) + 1
+
+    @cached_property
+    def euler_characteristics(self) -> IntArray:
+        """``(n_components,)`` V - E + F of each connected component."""
+        c = self.n_components
+        nv = np.bincount(self.vertex_components, minlength=c)
+        nf = np.bincount(self.face_components, minlength=c)
+        edge_comp = self.face_components[self.edge_faces.max(axis=1)]
+        ne = np.bincount(edge_comp, minlength=c)
+        return _readonly((nv - ne + nf).astype(np.int64))
+
+    @property
+    def euler_characteristic(self) -> int:
+        return int(self.euler_characteristics.sum())
+
+    @cached_property
+    def boundary_counts(self) -> IntArray:
+        """``(n_components,)`` number of boundary loops of each component."""
+        labels = [int(self.vertex_components[loop[0]]) for loop in self.boundary_loops]
+        return _readonly(np.bincount(np.asarray(labels, dtype=np.int64),
+                                     minlength=self.n_components).astype(np.int64))
+
+    @cached_property
+    def genera(self) -> IntArray:
+        """``(n_components,)`` genus of each component: (2 - chi - b) / 2."""
+        return _readonly(((2 - self.euler_characteristics - self.boundary_counts) // 2)
+                         .astype(np.int64))
+
+    @property
+    def genus(self) -> int:
+        """Total genus (sum over components)."""
+        return int(self.genera.sum())
+
+    @cached_property
+    def betti1(self) -> int:
+        """First Betti number, the dimension of the harmonic 1-forms: sum of 2g + max(b - 1, 0)."""
+        b = self.boundary_counts
+        return int((2 * self.genera + np.maximum(b - 1, 0)).sum())
+
+    @property
+    def is_closed(self) -> bool:
+        return self.boundary_edges.size == 0
+
+    @cached_property
+    def bbox_diagonal(self) -> float:
+        return float(np.linalg.norm(self.vertices.max(axis=0) - self.vertices.min(axis=0)))
+
+
+def _as_vertices(vertices: ArrayLike) -> FloatArray:
+    v = np.asarray(vertices)
+    if v.dtype == object or not (np.issubdtype(v.dtype, np.number) and
+                                  not np.issubdtype(v.dtype, np.complexfloating)):
+        raise TypeError(f"vertices must be a real numeric array, got dtype {v.dtype}.")
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise ValueError(
+            f"vertices must have shape (n, 3), got {v.shape}; pass 3-D points, one per row "
+            "(pad 2-D points with a zero z column).")
+    v = v.astype(np.float64)
+    bad = ~np.isfinite(v).all(axis=1)
+    if bad.any():
+        raise ValueError(
+            f"{_plural(int(bad.sum()), 'vertex')} with NaN or inf coordinates "
+            f"(first: {_first(np.flatnonzero(bad))}); remove or fix them before building operators.")
+    return v
+
+
+def _as_faces(faces: ArrayLike, n_vertices: int) -> IntArray:
+    f = np.asarray(faces)
+    if f.ndim == 2 and f.shape[0] > 0 and f.shape[1] != 3:
+        raise ValueError(
+            f"faces must be triangles with shape (m, 3), got {f.shape}; triangulate the mesh "
+            "first (PyVista: mesh.triangulate()).")
+    if f.ndim != 2:
+        raise ValueError(f"faces must have shape (m, 3), got {f.shape}.")
+    if f.shape[0] == 0:
+        raise ValueError("the mesh has no faces; vector fields need at least one triangle "
+                         "(point clouds and line sets are not surfaces).")
+    if not np.issubdtype(f.dtype, np.integer):
+        if np.issubdtype(f.dtype, np.floating) and np.all(np.isfinite(f)) and np.all(f == np.round(f)):
+            f = f.astype(np.int64)
+        else:
+            raise TypeError(f"faces must be an integer array of vertex indices, got dtype {f.dtype}.")
+    f = f.astype(np.int64)
+    out = (f < 0) | (f >= n_vertices)
+    if out.any():
+        rows = np.flatnonzero(out.any(axis=1))
+        raise ValueError(
+            f"{_plural(rows.size, 'face')} with vertex indices outside [0, {n_vertices - 1}] "
+            f"(first: {_first(rows)}); indices are 0-based row numbers of vertices.")
+    rep = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+    if rep.any():
+        rows = np.flatnonzero(rep)
+        raise ValueError(
+            f"{_plural(rows.size, 'face')} with a repeated vertex index (first: {_first(rows)}); "
+            "remove these collapsed faces (fvfviz.repair or PyVista's clean()).")
+    return f
+
+
+def _edge_structure(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
+    m = f.shape[0]
+    # local edge k is opposite local vertex k, oriented counter-clockwise
+    a = f[:, [1, 2, 0]].ravel()
+    b = f[:, [2, 0, 1]].ravel()
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    keys = np.stack([lo, hi], axis=1)
+    edges, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    if (counts > 2).any():
+        bad = np.flatnonzero(counts > 2)
+        raise ValueError(
+            f"{_plural(bad.size, 'non-manifold edge')} shared by more than two faces "
+            f"(first: {', '.join(f'({edges[i, 0]}, {edges[i, 1]})' for i in bad[:3])}); "
+            "split them (fvfviz.repair(..., split_nonmanifold=True) or MeshLab's "
+            "'repair non manifold edges').")
+    signs = np.where(a < b, 1, -1).astype(np.int64)
+    # each interior edge must be traversed once in each direction
+    fwd = np.bincount(inverse, weights=(signs > 0), minlength=edges.shape[0])
+    shared = counts == 2
+    bad = shared & (fwd != 1)
+    if bad.any():
+        faces_bad = np.unique(np.flatnonzero(np.isin(inverse, np.flatnonzero(bad))) // 3)
+        raise ValueError(
+            f"inconsistent face orientation across {_plural(int(bad.sum()), 'edge')} "
+            f"({faces_bad.size} faces involved, first: {_first(faces_bad)}); orient the faces "
+            "consistently (PyVista: mesh.compute_normals(auto_orient_normals=True)); a "
+            "non-orientable surface (Moebius strip) has no global tangent frame and is not supported.")
+    return (edges.astype(np.int64), inverse.reshape(m, 3).astype(np.int64), signs.reshape(m, 3))
+
+
+def validate_mesh(vertices: ArrayLike, faces: ArrayLike) -> TriMesh:
+    """Validate a triangle mesh and return it as an immutable :class:`TriMesh`.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (n, 3)
+        Vertex positions (any real dtype; converted to float64).
+    faces : array_like, shape (m, 3)
+        Vertex indices of the triangles (integer, 0-based, counter-clockwise).
+
+    Returns
+    -------
+    TriMesh
+        Read-only copies of the arrays plus the edge structure.
+
+    Raises
+    ------
+    TypeError
+        Non-numeric vertices or non-integer faces.
+    ValueError
+        Wrong shapes, NaN/inf coordinates, indices out of range, repeated indices in a face,
+        duplicated faces, zero-area faces, unreferenced vertices, non-manifold edges or vertices,
+        inconsistently oriented faces. Each message names the count, the first offenders and a fix.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from fvfviz.core import validate_mesh
+    >>> m = validate_mesh(np.eye(3), [[0, 1, 2]])
+    >>> m.n_edges, m.euler_characteristic, len(m.boundary_loops)
+    (3, 1, 1)
+    """
+    if isinstance(vertices, TriMesh):
+        raise TypeError("pass (mesh.vertices, mesh.faces), not a TriMesh, to validate_mesh.")
+    v = _as_vertices(vertices)
+    f = _as_faces(faces, v.shape[0])
+    srt = np.sort(f, axis=1)
+    _, first, counts = np.unique(srt, axis=0, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        n_dup = int((counts - 1).sum())
+        raise ValueError(
+            f"{_plural(n_dup, 'duplicated face')} (same three vertices as an earlier face, first "
+            f"original: {_first(np.sort(first[counts > 1]))}); remove duplicates "
+            "(fvfviz.repair or PyVista's clean()).")
+    used = np.zeros(v.shape[0], dtype=bool)
+    used[f.ravel()] = True
+    if not used.all():
+        unused = np.flatnonzero(~used)
+        raise ValueError(
+            f"{_plural(unused.size, 'unreferenced vertex')} (first: {_first(unused)}); functions "
+            "on them are undefined. Remove them (PyVista: mesh.clean(), or fvfviz.repair).")
+    x0, x1, x2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    area2 = np.linalg.norm(np.cross(x1 - x0, x2 - x0), axis=1)
+    diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    thin = area2 <= DEGENERATE_AREA_RTOL * max(diag, np.finfo(float).tiny) ** 2
+    if thin.any():
+        rows = np.flatnonzero(thin)
+        raise ValueError(
+            f"{_plural(rows.size, 'zero-area face')} (first: {_first(rows)}); their gradients "
+            "are undefined. Remove degenerate faces (fvfviz.repair).")
+    edges, face_edges, signs = _edge_structure(f)
+    _check_manifold_vertices(f, v.shape[0])
+    return TriMesh(vertices=_readonly(v), faces=_readonly(f),
+                   _edge_data=(_readonly(edges), _readonly(face_edges), _readonly(signs)))
+
+
+def _check_manifold_vertices(f: IntArray, n: int) -> None:
+    """Raise if a vertex's faces form more than one fan (a 'bow-tie' vertex)."""
+    m = f.shape[0]
+    # corners (face, local k); two corners at the same vertex are linked when their faces share
+    # the edge through that vertex. The fans of a vertex are the components of this graph.
+    corner_v = f.ravel()
+    # edges from each corner: (v, next) and (v, prev)
+    nxt = f[:, [1, 2, 0]].ravel()
+    prv = f[:, [2, 0, 1]].ravel()
+    corner = np.arange(3 * m)
+    # key an oriented half-edge (v -> w) to its corner at v; its twin is (w -> v) at w, whose
+    # corner at v is the corner of the same face whose "next" is v ... simpler: link corners at v
+    # through the undirected edge {v, w}.
+    key_a = corner_v * n + nxt  # corner at v, edge to nxt
+    key_b = corner_v * n + prv  # corner at v, edge to prv
+    keys = np.concatenate([key_a, key_b])
+    owners = np.concatenate([corner, corner])
+    order = np.argsort(keys, kind="stable")
+    ks, os_ = keys[order], owners[order]
+    same = ks[1:] == ks[:-1]
+    a, b = os_[:-1][same], os_[1:][same]
+    g = sp.coo_matrix((np.ones(a.size), (a, b)), shape=(3 * m, 3 * m))
+    _n_fans, lab = connected_components(g, directed=False)
+    fans_per_vertex = np.bincount(np.unique(np.stack([corner_v, lab], 1), axis=0)[:, 0],
+                                  minlength=n)
+    bad = np.flatnonzero(fans_per_vertex > 1)
+    if bad.size:
+        raise ValueError(
+            f"{_plural(bad.size, 'non-manifold vertex')} where separate fans of faces meet at "
+            f"one point (first: {_first(bad)}); split them (fvfviz.repair(..., "
+            "split_nonmanifold=True) or MeshLab's 'split non manifold vertices').")

@@ -1,0 +1,65 @@
+"""Shared fixtures: small synthetic meshes with known answers, and the shared real meshes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fvfviz.core import TriMesh, shapes, validate_mesh
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+SHARED_MESHES = SHARED / "meshes"
+
+
+@pytest.fixture(scope="session")
+def sphere3() -> TriMesh:
+    return validate_mesh(*shapes.icosphere(3))
+
+
+@pytest.fixture(scope="session")
+def sphere4() -> TriMesh:
+    return validate_mesh(*shapes.icosphere(4))
+
+
+@pytest.fixture(scope="session")
+def torus_mesh() -> TriMesh:
+    return validate_mesh(*shapes.torus(48, 24))
+
+
+@pytest.fixture(scope="session")
+def bumpy_mesh() -> TriMesh:
+    """A sphere with a smooth random bump: no symmetry, non-uniform triangles."""
+    v, f = shapes.icosphere(3)
+    rng = np.random.default_rng(1)
+    c = rng.standard_normal((4, 3))
+    bump = sum(0.1 * np.exp(-2.0 * np.sum((v - ci / np.linalg.norm(ci)) ** 2, 1)) for ci in c)
+    return validate_mesh(v * (1 + bump)[:, None], f)
+
+
+@pytest.fixture(scope="session")
+def disk_mesh() -> TriMesh:
+    """A flat square with boundary, slightly jittered (obtuse triangles included)."""
+    v, f = shapes.grid(16, 16)
+    rng = np.random.default_rng(2)
+    inner = (v[:, 0] > 0) & (v[:, 0] < 1) & (v[:, 1] > 0) & (v[:, 1] < 1)
+    v = v.copy()
+    v[inner, :2] += rng.uniform(-0.02, 0.02, (int(inner.sum()), 2))
+    return validate_mesh(v, f)
+
+
+def rotation_field(mesh: TriMesh, axis: np.ndarray) -> np.ndarray:
+    """The Killing field axis × p at face barycenters, projected on the faces."""
+    from fvfviz.core import dec
+
+    c = mesh.vertices[mesh.faces].mean(axis=1)
+    V = np.cross(np.asarray(axis, float), c)
+    return dec.tangent_part(mesh, V)[0]
+
+
+def random_tangent_field(mesh: TriMesh, seed: int = 0) -> np.ndarray:
+    from fvfviz.core import dec
+
+    V = np.random.default_rng(seed).standard_normal((mesh.n_faces, 3))
+    return dec.tangent_part(mesh, V)[0]

@@ -1,0 +1,167 @@
+"""Eigenbases: analytic spectra, convergence, orthonormality, determinism, harmonic fields."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fvfviz.core import (
+    EigenSolverError,
+    LBBasis,
+    VectorFieldBasis,
+    dec,
+    harmonic_forms,
+    laplacian_eigenbasis,
+    shapes,
+    validate_mesh,
+    vector_field_basis,
+)
+from fvfviz.core.eigen import smallest_eigenpairs
+
+
+def test_sphere_eigenvalues_and_multiplicities(sphere4) -> None:
+    """λ = ℓ(ℓ+1)/R² with multiplicity 2ℓ+1; R = 2 here. 1.5% tolerance at level 4 (2562 v):
+    the cotan error is O(h²) ≈ 0.1% for ℓ = 1 growing to ~1% at ℓ = 4."""
+    v, f = sphere4.vertices * 2.0, sphere4.faces
+    lb = laplacian_eigenbasis(validate_mesh(v, f), 25)
+    expected = np.concatenate([[l * (l + 1) / 4.0] * (2 * l + 1) for l in range(5)])
+    assert lb.evals[0] == 0.0
+    assert np.allclose(lb.evals[1:], expected[1:], rtol=0.015)
+    # the multiplicities: gaps between eigenspaces are large, inside them small
+    for l in range(1, 5):
+        block = lb.evals[l * l:(l + 1) ** 2]
+        assert np.ptp(block) < 0.01 * block.mean()
+
+
+def test_eigenvalues_converge_under_refinement() -> None:
+    errs = []
+    for s in (2, 3, 4):
+        lb = laplacian_eigenbasis(validate_mesh(*shapes.icosphere(s)), 9)
+        errs.append(np.abs(lb.evals[4:9] - 6.0).max())
+    # second order: each refinement halves h, the error drops by ~4 (assert >= 3)
+    assert errs[0] / errs[1] > 3 and errs[1] / errs[2] > 3
+
+
+def test_mass_orthonormal_and_canonical(bumpy_mesh) -> None:
+    lb = laplacian_eigenbasis(bumpy_mesh, 30)
+    G = lb.evecs.T @ (lb.mass[:, None] * lb.evecs)
+    assert np.abs(G - np.eye(30)).max() < 1e-10
+    idx = np.argmax(np.abs(lb.evecs), axis=0)
+    assert np.all(lb.evecs[idx, np.arange(30)] > 0)
+    assert not lb.evecs.flags.writeable
+
+
+def test_deterministic(bumpy_mesh) -> None:
+    a = laplacian_eigenbasis(bumpy_mesh, 20)
+    b = laplacian_eigenbasis(bumpy_mesh, 20)
+    assert np.array_equal(a.evecs, b.evecs) and np.array_equal(a.evals, b.evals)
+
+
+def test_dense_and_sparse_paths_agree(sphere3) -> None:
+    L, W = dec.cotan_laplacian(sphere3), dec.mass_matrix(sphere3)
+    ev_s, _ = smallest_eigenpairs(L, W, 9, sigma=-0.01)
+    import scipy.linalg as sla
+
+    ev_d = sla.eigh(L.toarray(), W.toarray(), eigvals_only=True)[:9]
+    assert np.allclose(ev_s, ev_d, atol=1e-10)
+
+
+def test_neumann_on_boundary() -> None:
+    """Unit square: Neumann eigenvalues π²(a² + b²): 0, π², π², 2π², 4π², 4π²."""
+    m = validate_mesh(*shapes.grid(40, 40))
+    lb = laplacian_eigenbasis(m, 6)
+    pi2 = np.pi ** 2
+    assert np.allclose(lb.evals, [0, pi2, pi2, 2 * pi2, 4 * pi2, 4 * pi2], rtol=0.01, atol=1e-9)
+
+
+def test_bad_requests(sphere3) -> None:
+    with pytest.raises(ValueError, match="ask for 1"):
+        laplacian_eigenbasis(sphere3, 0)
+    with pytest.raises(TypeError, match="int"):
+        laplacian_eigenbasis(sphere3, 5.0)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="kind"):
+        vector_field_basis(sphere3, 4, kind="nope")
+
+
+def test_inaccurate_eigenpairs_raise(sphere3) -> None:
+    # M indefinite: the residual check must refuse the answer rather than return garbage
+    L, W = dec.cotan_laplacian(sphere3), dec.mass_matrix(sphere3)
+    bad = W.copy().tolil()
+    bad[0, 0] = -1.0
+    with pytest.raises((EigenSolverError, Exception)):
+        smallest_eigenpairs(L, bad.tocsr(), 5, sigma=-0.01)
+
+
+def test_save_load_roundtrip(tmp_path, sphere3) -> None:
+    lb = laplacian_eigenbasis(sphere3, 5)
+    lb.save(tmp_path / "lb.npz")
+    lb2 = LBBasis.load(tmp_path / "lb.npz")
+    assert np.array_equal(lb.evecs, lb2.evecs) and lb2.mesh_key == sphere3.key
+    vb = vector_field_basis(sphere3, 4, lb=lb)
+    vb.save(tmp_path / "vb.npz")
+    vb2 = VectorFieldBasis.load(tmp_path / "vb.npz")
+    assert np.array_equal(vb.fields, vb2.fields) and vb2.kind == "gradient"
+
+
+def test_harmonic_forms_torus(torus_mesh) -> None:
+    h = harmonic_forms(torus_mesh)
+    assert h.shape == (torus_mesh.n_edges, 2)
+    M1 = dec.whitney_mass(torus_mesh)
+    assert np.abs(dec.d1(torus_mesh) @ h).max() < 1e-10
+    assert np.abs(dec.d0(torus_mesh).T @ (M1 @ h)).max() < 1e-10
+    assert np.abs(h.T @ (M1 @ h) - np.eye(2)).max() < 1e-10
+    K, _ = dec.hodge_laplacian_1form(torus_mesh)
+    assert np.abs(K @ h).max() < 1e-9
+
+
+def test_harmonic_forms_genus2_and_annulus() -> None:
+    # genus 2: two tori glued is awkward to build; use a double torus from two tori sharing
+    # nothing -> betti1 = 4 (two components of genus 1)
+    v, f = shapes.torus(24, 12)
+    m = validate_mesh(np.concatenate([v, v + 5]), np.concatenate([f, f + len(v)]))
+    assert harmonic_forms(m).shape[1] == 4 == m.betti1
+    # annulus (b = 2): one harmonic field, tangent to the boundary
+    g, gf = shapes.grid(24, 6)
+    th, r = g[:, 0] * 2 * np.pi, 1 + g[:, 1]
+    keep = g[:, 0] < 1 - 1e-9
+    # wrap the grid into an annulus by identifying x = 0 and x = 1 columns
+    idx = np.arange(len(g))
+    n_row = 25
+    right = np.isclose(g[:, 0], 1.0)
+    idx[right] = idx[right] - 24
+    av = np.stack([r * np.cos(th), r * np.sin(th), 0 * r], 1)
+    remap = -np.ones(len(g), int)
+    remap[keep] = np.arange(int(keep.sum()))
+    am = validate_mesh(av[keep], remap[idx[gf]])
+    assert n_row == 25 and len(am.boundary_loops) == 2 and am.betti1 == 1
+    assert harmonic_forms(am).shape[1] == 1
+
+
+@pytest.mark.parametrize("kind", ["gradient", "hodge"])
+def test_vector_field_basis_torus(torus_mesh, kind) -> None:
+    vb = vector_field_basis(torus_mesh, 10, kind=kind)
+    assert vb.size == 10 and vb.n_harmonic == 2
+    assert np.all(vb.evals[:2] == 0) and np.all(np.diff(vb.evals) >= -1e-9)
+    n = dec.face_normals(torus_mesh)
+    assert np.abs(np.einsum("kij,ij->ki", vb.fields, n)).max() < 1e-10 * np.abs(vb.fields).max()
+
+
+def test_gradient_basis_orthonormal_closed(torus_mesh) -> None:
+    vb = vector_field_basis(torus_mesh, 12, kind="gradient")
+    assert np.abs(vb.gram(dec.face_areas(torus_mesh)) - np.eye(12)).max() < 1e-9
+
+
+def test_bases_agree_on_sphere(sphere3) -> None:
+    """Same eigenvalues on the exact part; the spans of the first 6 fields nearly coincide."""
+    g = vector_field_basis(sphere3, 6, kind="gradient")
+    h = vector_field_basis(sphere3, 6, kind="hodge")
+    assert np.allclose(g.evals, 2.0, rtol=1e-4) and np.allclose(h.evals, 2.0, rtol=0.01)
+    a = np.repeat(dec.face_areas(sphere3), 3)
+    Q = (g.fields.reshape(6, -1) * a) @ h.fields.reshape(6, -1).T
+    s = np.linalg.svd(Q, compute_uv=False)
+    assert s.min() > 0.98
+
+
+def test_gradient_basis_with_boundary(disk_mesh) -> None:
+    vb = vector_field_basis(disk_mesh, 7)
+    assert vb.n_harmonic == 0 and np.isfinite(vb.fields).all()

@@ -1,0 +1,205 @@
+"""The FVF operator: Lemmas 4.1-4.3, analytic answers, convergence, the pyFM cross-check."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from fvfviz.core import (
+    NonTangentFieldWarning,
+    dec,
+    face_derivative_operator,
+    field_from_operator,
+    fvf_operator,
+    fvf_operator_mesh,
+    laplacian_eigenbasis,
+    operator_basis,
+    shapes,
+    spectral_fvf,
+    spectral_operator,
+    validate_mesh,
+    vector_field_basis,
+)
+
+from .conftest import random_tangent_field, rotation_field
+
+
+def test_rows_sum_to_zero(bumpy_mesh) -> None:
+    D = fvf_operator_mesh(bumpy_mesh, random_tangent_field(bumpy_mesh))
+    assert np.abs(D @ np.ones(bumpy_mesh.n_vertices)).max() < 1e-13 * abs(D).max()
+
+
+def test_matches_hat_basis_formula(bumpy_mesh) -> None:
+    """D_V = W⁻¹ S with S_ij = (1/6)⟨N×E_j, V⟩ assembled edge by edge (DESIGN.md §2)."""
+    m = bumpy_mesh
+    V = random_tangent_field(m, 1)
+    N = dec.face_normals(m)
+    v, f = m.vertices, m.faces
+    S = np.zeros((m.n_vertices, m.n_vertices))
+    for r in range(m.n_faces):
+        for j in range(3):
+            E = v[f[r, (j + 2) % 3]] - v[f[r, (j + 1) % 3]]
+            s = np.dot(np.cross(N[r], E), V[r]) / 6.0
+            for i in range(3):
+                if i != j:
+                    S[f[r, i], f[r, j]] += s
+    S -= np.diag(S.sum(axis=1))
+    D = fvf_operator_mesh(m, V).toarray()
+    assert np.abs(D - S / dec.vertex_areas(m)[:, None]).max() < 1e-12 * np.abs(D).max()
+
+
+def test_sphere_rotation_derivative_of_x_is_minus_y() -> None:
+    """V = e_z × p: D_V x = -y and D_V z = 0. The discretization error (P averages faces to
+    vertices) is 0.35% in relative weighted L2 at level 4 and falls by ≥ 2.5× per refinement
+    (measured h^1.6)."""
+    errs = []
+    for s in (3, 4, 5):
+        m = validate_mesh(*shapes.icosphere(s))
+        D = fvf_operator(m.vertices, m.faces, rotation_field(m, [0, 0, 1]))
+        w = dec.vertex_areas(m)
+        x, y, z = m.vertices.T
+        e = D @ x + y
+        errs.append(np.sqrt(np.sum(w * e ** 2) / np.sum(w * y ** 2)))
+        assert np.sqrt(np.sum(w * (D @ z) ** 2) / np.sum(w * z ** 2)) < 2 * errs[-1]
+    assert errs[1] < 5e-3
+    assert errs[0] / errs[1] > 2.5 and errs[1] / errs[2] > 2.5
+
+
+def test_lemma_4_1_face_operator_determines_field(bumpy_mesh) -> None:
+    """D^F_V determines V: recover V face by face from its two independent entries."""
+    m = bumpy_mesh
+    V = random_tangent_field(m, 2)
+    DF = face_derivative_operator(m, V)
+    g = dec.hat_gradients(m)
+    vals = np.asarray(DF[np.repeat(np.arange(m.n_faces), 3), m.faces.ravel()]).reshape(-1, 3)
+    # V lies in span(∇γ_1, ∇γ_2); solve the 2x2 Gram system per face
+    B = g[:, 1:, :]
+    G = np.einsum("rix,rjx->rij", B, B)
+    coef = np.linalg.solve(G, vals[:, 1:, None])[..., 0]
+    V_rec = np.einsum("ri,rix->rx", coef, B)
+    assert np.abs(V_rec - V).max() < 1e-10 * np.abs(V).max()
+    V2 = V.copy()
+    V2[7] *= 1.5
+    assert abs(face_derivative_operator(m, V2) - DF).max() > 1e-3
+
+
+def test_lemma_4_2_metric_invariance(bumpy_mesh) -> None:
+    """Same connectivity, new embedding, V2 = A_r V1 with A_r the per-triangle affine map."""
+    m1 = bumpy_mesh
+    rng = np.random.default_rng(7)
+    v2 = m1.vertices * [1.0, 2.0, 0.5] + 0.05 * rng.standard_normal(m1.vertices.shape)
+    m2 = validate_mesh(v2, m1.faces)
+    V1 = random_tangent_field(m1, 3)
+    e1 = m1.vertices[m1.faces[:, 1:]] - m1.vertices[m1.faces[:, :1]]  # (m, 2, 3)
+    e2 = m2.vertices[m2.faces[:, 1:]] - m2.vertices[m2.faces[:, :1]]
+    G = np.einsum("rix,rjx->rij", e1, e1)
+    coef = np.linalg.solve(G, np.einsum("rix,rx->ri", e1, V1)[..., None])[..., 0]
+    V2 = np.einsum("ri,rix->rx", coef, e2)
+    D1, D2 = face_derivative_operator(m1, V1), face_derivative_operator(m2, V2)
+    assert abs(D1 - D2).max() < 1e-10 * abs(D1).max()
+    # ...while D_V = P D^F is not invariant (P depends on the areas)
+    assert abs(fvf_operator_mesh(m1, V1) - fvf_operator_mesh(m2, V2)).max() > 1e-3
+
+
+@pytest.mark.parametrize("name", ["bumpy_mesh", "disk_mesh", "torus_mesh"])
+def test_lemma_4_3_integration_by_parts(name, request) -> None:
+    """Σ w (D_V f) = -Σ w f div(V) to round-off (our div has the standard sign)."""
+    m = request.getfixturevalue(name)
+    V = random_tangent_field(m, 4)
+    f = np.random.default_rng(5).standard_normal(m.n_vertices)
+    w = dec.vertex_areas(m)
+    lhs = np.sum(w * (fvf_operator_mesh(m, V) @ f))
+    rhs = -np.sum(w * f * dec.divergence(m, V))
+    scale = np.sum(np.abs(w * (fvf_operator_mesh(m, V) @ f)))
+    assert abs(lhs - rhs) < 1e-12 * scale
+
+
+def test_product_rule_error_converges() -> None:
+    """Paper inset: e_h = D(fg) - (g Df + f Dg) falls under refinement; fit the log-log slope."""
+    hs, errs = [], []
+    for s in range(1, 6):
+        m = validate_mesh(*shapes.icosphere(s))
+        x = m.vertices
+        f, g = x[:, 0] + x[:, 2] ** 2, np.sin(2 * x[:, 1]) + x[:, 0] * x[:, 2]
+        c = m.vertices[m.faces].mean(axis=1)
+        V = dec.tangent_part(m, np.cross([0.3, 1.0, 0.2], c) + np.array([1.0, 0.0, 0.5]))[0]
+        D = fvf_operator_mesh(m, V)
+        e = D @ (f * g) - (g * (D @ f) + f * (D @ g))
+        w = dec.vertex_areas(m)
+        errs.append(np.sqrt(np.sum(w * e ** 2)))
+        hs.append(np.linalg.norm(x[m.edges[:, 0]] - x[m.edges[:, 1]], axis=1).mean())
+    slope = np.polyfit(np.log(hs), np.log(errs), 1)[0]
+    assert slope > 1.5, f"product-rule error slope {slope:.2f}"
+    assert np.all(np.diff(errs) < 0)
+
+
+def test_non_tangent_field_warns_and_projects(sphere3) -> None:
+    V = rotation_field(sphere3, [0, 0, 1])
+    Vn = V + 0.3 * dec.face_normals(sphere3)
+    with pytest.warns(NonTangentFieldWarning, match="not tangent"):
+        D = fvf_operator(sphere3.vertices, sphere3.faces, Vn)
+    assert abs(D - fvf_operator_mesh(sphere3, V)).max() < 1e-12
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fvf_operator_mesh(sphere3, V)
+
+
+def test_field_shape_errors(sphere3) -> None:
+    with pytest.raises(ValueError, match="per-vertex field"):
+        fvf_operator_mesh(sphere3, np.zeros((sphere3.n_vertices, 3)))
+    with pytest.raises(ValueError, match="NaN"):
+        fvf_operator_mesh(sphere3, np.full((sphere3.n_faces, 3), np.nan))
+
+
+def test_spectral_operator_paths_agree(bumpy_mesh) -> None:
+    m = bumpy_mesh
+    lb = laplacian_eigenbasis(m, 20)
+    V = random_tangent_field(m, 6)
+    a = spectral_operator(lb, fvf_operator_mesh(m, V))
+    b = spectral_fvf(m, lb, V)
+    assert np.abs(a - b).max() < 1e-11 * np.abs(a).max()
+
+
+def test_spectral_rotation_is_antisymmetric_on_sphere(sphere4) -> None:
+    """A Killing field's operator is skew-adjoint: D^LB nearly anti-symmetric, and block diagonal
+    on complete eigenspaces (it commutes with Δ)."""
+    lb = laplacian_eigenbasis(sphere4, 16)
+    D = spectral_fvf(sphere4, lb, rotation_field(sphere4, [0.2, -0.5, 1.0]))
+    assert np.abs(D + D.T).max() < 0.01 * np.abs(D).max()
+    off = D.copy()
+    for a, b in [(0, 1), (1, 4), (4, 9), (9, 16)]:
+        off[a:b, a:b] = 0
+    assert np.abs(off).max() < 0.01 * np.abs(D).max()
+
+
+def test_field_from_operator_recovers_combination(torus_mesh) -> None:
+    m = torus_mesh
+    lb = laplacian_eigenbasis(m, 40)
+    vb = vector_field_basis(m, 12, lb=lb)
+    T = operator_basis(m, lb, vb)
+    a = np.random.default_rng(8).standard_normal(12)
+    coeffs, field, rel = field_from_operator(np.tensordot(a, T, 1), T, vb)
+    assert np.allclose(coeffs, a, atol=1e-9) and rel < 1e-10
+    assert field is not None and np.allclose(field, vb.combine(a))
+
+
+def test_operator_basis_chunking_is_exact(bumpy_mesh, monkeypatch) -> None:
+    from fvfviz.core import fvf
+
+    lb = laplacian_eigenbasis(bumpy_mesh, 10)
+    vb = vector_field_basis(bumpy_mesh, 6, lb=lb)
+    full = operator_basis(bumpy_mesh, lb, vb)
+    monkeypatch.setattr(fvf, "CHUNK_FACES", 100)
+    assert np.allclose(operator_basis(bumpy_mesh, lb, vb), full, atol=1e-13, rtol=0)
+
+
+def test_matches_pyfm_orientation_op(bumpy_mesh) -> None:
+    geometry = pytest.importorskip("pyFM.mesh.geometry")
+    m = bumpy_mesh
+    V = random_tangent_field(m, 9)
+    ref = geometry.get_orientation_op(V, m.vertices, m.faces, dec.face_normals(m),
+                                      dec.vertex_areas(m), rotated=True)
+    D = fvf_operator_mesh(m, V)
+    assert abs(D - ref).max() < 1e-12 * abs(D).max()
