@@ -57,6 +57,25 @@ def test_deterministic(bumpy_mesh) -> None:
     assert np.array_equal(a.evecs, b.evecs) and np.array_equal(a.evals, b.evals)
 
 
+def test_no_missed_multiple_eigenvalues() -> None:
+    """Regression: plain eigsh with k = 49 on a level-4 icosphere missed one of the five-fold
+    ℓ = 6 eigenvalues. Compare every eigenvalue with the dense solver (to 1e-9)."""
+    import scipy.linalg as sla
+
+    m = validate_mesh(*shapes.icosphere(4))
+    ref = sla.eigh(dec.cotan_laplacian(m).toarray(), dec.mass_matrix(m).toarray(),
+                   eigvals_only=True)
+    for k in (49, 64):
+        assert np.abs(laplacian_eigenbasis(m, k).evals - ref[:k]).max() < 1e-9
+
+
+def test_split_eigenspace_warns(sphere3) -> None:
+    from fvfviz.core import SplitEigenspaceWarning
+
+    with pytest.warns(SplitEigenspaceWarning, match="cut inside"):
+        laplacian_eigenbasis(sphere3, 3)  # ℓ = 1 has three functions: indices 1..3
+
+
 def test_dense_and_sparse_paths_agree(sphere3) -> None:
     L, W = dec.cotan_laplacian(sphere3), dec.mass_matrix(sphere3)
     ev_s, _ = smallest_eigenpairs(L, W, 9, sigma=-0.01)

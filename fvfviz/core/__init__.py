@@ -26,6 +26,7 @@ from .dec import (
 from .eigen import (
     EigenSolverError,
     LBBasis,
+    SplitEigenspaceWarning,
     VectorFieldBasis,
     harmonic_forms,
     laplacian_eigenbasis,
@@ -48,6 +49,7 @@ __all__ = [
     "EigenSolverError",
     "LBBasis",
     "NonTangentFieldWarning",
+    "SplitEigenspaceWarning",
     "TriMesh",
     "VectorFieldBasis",
     "cotan_laplacian",

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,6 +40,7 @@ from .mesh import TriMesh
 __all__ = [
     "EigenSolverError",
     "LBBasis",
+    "SplitEigenspaceWarning",
     "VectorFieldBasis",
     "harmonic_forms",
     "laplacian_eigenbasis",
@@ -57,6 +59,14 @@ RESIDUAL_TOL = 1e-6
 
 class EigenSolverError(RuntimeError):
     """The sparse eigensolver did not converge or returned inaccurate eigenpairs."""
+
+
+class SplitEigenspaceWarning(UserWarning):
+    """A basis was truncated inside a (nearly) degenerate eigenspace."""
+
+
+#: Relative gap below which λ_k and λ_{k+1} count as one eigenspace.
+DEGENERATE_RTOL = 1e-4
 
 
 def _ro(a: NDArray) -> NDArray:
@@ -107,19 +117,33 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     n = A.shape[0]
     if not 1 <= k <= n:
         raise ValueError(f"cannot compute {k} {what} of a problem of size {n}; ask for 1..{n}.")
-    if n <= DENSE_LIMIT or k >= n - 1:
+    # Single-vector Lanczos can miss copies of a multiple eigenvalue near the end of the wanted
+    # range (seen on icospheres: one of five at ℓ = 6); a buffer of extra pairs prevents that and
+    # tells us λ_{k+1}, so a cut inside an eigenspace can be reported.
+    kk = min(n, k + max(16, k // 5))
+    if n <= DENSE_LIMIT or kk >= n - 1:
         evals, evecs = sla.eigh(A.toarray(), M.toarray())
-        evals, evecs = evals[:k], evecs[:, :k]
+        evals, evecs = evals[:kk], evecs[:, :kk]
     else:
         try:
-            evals, evecs = spla.eigsh(A.tocsc(), k=k, M=M.tocsc(), sigma=sigma, which="LM",
-                                      v0=_start_vector(n), tol=0.0, maxiter=max(1000, 20 * k))
+            evals, evecs = spla.eigsh(A.tocsc(), k=kk, M=M.tocsc(), sigma=sigma, which="LM",
+                                      v0=_start_vector(n), tol=0.0, maxiter=max(1000, 20 * kk))
         except spla.ArpackNoConvergence as exc:
             raise EigenSolverError(
                 f"the eigensolver did not converge for {k} {what} (size {n}); "
                 f"{len(exc.eigenvalues)} converged. Try fewer {what} or repair the mesh.") from exc
         order = np.argsort(evals)
         evals, evecs = evals[order], evecs[:, order]
+    if kk > k:
+        lo, hi = evals[k - 1], evals[k]
+        if hi - lo <= DEGENERATE_RTOL * max(abs(hi), abs(lo), 1e-300):
+            warnings.warn(
+                f"{what}: the basis of {k} is cut inside a (nearly) degenerate eigenspace "
+                f"(λ_{k} = {lo:.6g}, λ_{k + 1} = {hi:.6g}): which vectors of that eigenspace are "
+                "kept is the solver's choice, and products of truncated operators lose accuracy. "
+                "Choose a size that ends at a gap.", SplitEigenspaceWarning,
+                stacklevel=3)
+    evals, evecs = evals[:k], evecs[:, :k]
     # M-orthonormalize (eigsh returns M-orthonormal vectors up to round-off; dense eigh exactly)
     evecs = _canonical_signs(evecs)
     res = A @ evecs - (M @ evecs) * evals
@@ -364,6 +388,62 @@ def _fields_from_forms(mesh: TriMesh, forms: FloatArray) -> FloatArray:
     return np.moveaxis(dec.whitney_sharp(mesh, forms), -1, 0)
 
 
+def _nonzero_eigenpairs(mesh: TriMesh, A: sp.spmatrix, M: sp.spmatrix, k: int, n_zero: int,
+                        what: str) -> tuple[FloatArray, FloatArray]:
+    """The k smallest eigenpairs after the n_zero zero ones."""
+    k_all = min(A.shape[0], k + n_zero)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SplitEigenspaceWarning)
+        evals, evecs = smallest_eigenpairs(A, M, k_all, sigma=-0.01 * _eig_scale(mesh), what=what)
+    return evals[n_zero:], evecs[:, n_zero:]
+
+
+def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Unit gradient fields ∇φ/√λ (Neumann φ) and rotated fields N×∇ψ/√μ (Dirichlet ψ on
+    components with boundary, ψ = φ on closed ones), enough of each to pick the n smallest."""
+    c = mesh.n_components
+    normals = dec.face_normals(mesh)
+
+    def unit_grads(phi: FloatArray, lam: FloatArray) -> FloatArray:
+        if (lam <= 0).any():
+            raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
+        return np.moveaxis(dec.gradient(mesh, phi), -1, 0) / np.sqrt(lam)[:, None, None]
+
+    if mesh.is_closed:
+        k = (n + 1) // 2
+        if lb is None or lb.size < c + k or lb.mesh_key != mesh.key:
+            lb = laplacian_eigenbasis(mesh, c + k)
+        lam = lb.evals[c:c + k]
+        g = unit_grads(lb.evecs[:, c:c + k], lam)
+        return g, lam, np.cross(normals[None], g), lam
+    L, W = dec.cotan_laplacian(mesh), dec.mass_matrix(mesh)
+    interior = np.ones(mesh.n_vertices, dtype=bool)
+    interior[mesh.edges[mesh.boundary_edges].ravel()] = False
+    n_closed = int((mesh.boundary_counts == 0).sum())
+    LI = L.tocsr()[interior][:, interior]
+    WI = W.tocsr()[interior][:, interior]
+    n_neu = mesh.n_vertices - c
+    n_dir = int(interior.sum()) - n_closed
+    k = min(n, max(n_neu, n_dir), (n + 1) // 2 + 16)
+    while True:
+        kn, kd = min(k, n_neu), min(k, n_dir)
+        ln, phi = _nonzero_eigenpairs(mesh, L, W, kn, c, "Neumann eigenpairs")
+        ld, psi_i = (_nonzero_eigenpairs(mesh, LI, WI, kd, n_closed, "Dirichlet eigenpairs")
+                     if kd else (np.zeros(0), np.zeros((int(interior.sum()), 0))))
+        merged = np.sort(np.concatenate([ln, ld]))[:n]
+        # enough when neither list was used up (or it holds all there is)
+        if ((kn == n_neu or np.sum(ln <= merged[-1]) < kn)
+                and (kd == n_dir or np.sum(ld <= merged[-1]) < kd)):
+            break
+        k *= 2
+    psi = np.zeros((mesh.n_vertices, psi_i.shape[1]))
+    psi[interior] = psi_i
+    g = unit_grads(phi, ln)
+    jg = np.cross(normals[None], unit_grads(psi, ld)) if kd else np.zeros((0, mesh.n_faces, 3))
+    return g, ln, jg, ld
+
+
 def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
                        lb: LBBasis | None = None) -> VectorFieldBasis:
     """The first ``n_fields`` basis fields ``ψ_i`` (``N_D``), ordered by Hodge eigenvalue.
@@ -372,8 +452,9 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
     ----------
     mesh : TriMesh
     n_fields : int
-        ``N_D``. For ``kind="gradient"`` an odd ``N_D - betti1`` keeps only the gradient of the
-        last eigenfunction (its rotated twin, with the same eigenvalue, is cut).
+        ``N_D``. Fields are taken in order of eigenvalue; on a closed mesh an odd
+        ``N_D - betti1`` keeps only the gradient of the last eigenfunction (its rotated twin, with
+        the same eigenvalue, is cut).
     kind : {"gradient", "hodge"}
         See the module docstring.
     lb : LBBasis, optional
@@ -404,15 +485,12 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         raise ValueError(f"kind must be 'gradient' or 'hodge', got {kind!r}.")
     n_h = min(nb, n_fields)
     n_rest = n_fields - n_h
-    n_pairs = (n_rest + 1) // 2
     c = mesh.n_components
-    need = c + n_pairs
-    if need > mesh.n_vertices:
-        raise ValueError(
-            f"n_fields={n_fields} needs {need} eigenfunctions but the mesh has only "
-            f"{mesh.n_vertices} vertices; ask for at most {nb + 2 * (mesh.n_vertices - c)}.")
-    if lb is None or lb.size < need or lb.mesh_key != mesh.key:
-        lb = laplacian_eigenbasis(mesh, need)
+    n_max = nb + (mesh.n_vertices - c) + (mesh.n_vertices - mesh.boundary_vertex_count - c
+                                          + int((mesh.boundary_counts > 0).sum()))
+    if n_fields > n_max:
+        raise ValueError(f"n_fields={n_fields} exceeds the {n_max} gradient-basis fields this "
+                         "mesh has; ask for fewer.")
     parts: list[FloatArray] = []
     ev: list[FloatArray] = []
     if n_h:
@@ -424,15 +502,12 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         R = np.linalg.cholesky(0.5 * (G + G.T)).T
         parts.append(sla.solve_triangular(R, flat_h, trans="T").reshape(n_h, -1, 3))
         ev.append(np.zeros(n_h))
-    if n_pairs:
-        phi = lb.evecs[:, c:c + n_pairs]
-        lam = lb.evals[c:c + n_pairs]
-        if (lam <= 0).any():
-            raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
-        g = np.moveaxis(dec.gradient(mesh, phi), -1, 0) / np.sqrt(lam)[:, None, None]
-        jg = np.cross(dec.face_normals(mesh)[None], g)
-        pairs = np.stack([g, jg], axis=1).reshape(2 * n_pairs, mesh.n_faces, 3)[:n_rest]
-        parts.append(pairs)
-        ev.append(np.repeat(lam, 2)[:n_rest])
+    if n_rest:
+        g, gl, jg, jl = _gradient_pairs(mesh, n_rest, lb)
+        # merge by eigenvalue, gradients first on ties; exactly n_rest fields
+        lam = np.concatenate([gl, jl])
+        order = np.argsort(lam, kind="stable")[:n_rest]
+        parts.append(np.concatenate([g, jg])[order])
+        ev.append(lam[order])
     fields = np.concatenate(parts, axis=0)
     return VectorFieldBasis(_ro(fields), _ro(np.concatenate(ev)), "gradient", n_h, mesh.key)

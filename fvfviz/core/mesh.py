@@ -208,6 +208,11 @@ class TriMesh:
         b = self.boundary_counts
         return int((2 * self.genera + np.maximum(b - 1, 0)).sum())
 
+    @cached_property
+    def boundary_vertex_count(self) -> int:
+        """Number of vertices on a boundary loop."""
+        return int(np.unique(self.edges[self.boundary_edges]).size)
+
     @property
     def is_closed(self) -> bool:
         return self.boundary_edges.size == 0

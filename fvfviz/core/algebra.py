@@ -1,0 +1,766 @@
+"""Operator algebra on functional vector fields (paper Sections 2 and 5).
+
+Everything here works in a :class:`FVFSpace`: the first ``N_f`` Laplace–Beltrami eigenfunctions
+(functions), ``N_D`` basis fields ``ψ_i`` and their spectral operators ``D_i = D^LB_{ψ_i}``
+(``N_f × N_f``). A vector field is a coefficient vector ``a`` (shape ``(N_D,)``), its field is
+``Σ a_i ψ_i`` (per face, pointwise) and its operator ``Σ a_i D_i``.
+
+Sign conventions: ``D_V f = ⟨∇f, V⟩`` and ``[V, W] ↔ D_V D_W - D_W D_V`` (paper Eq. 5), so that
+``[V, W] f = V(W f) - W(V f)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from . import dec
+from .eigen import (
+    LBBasis,
+    VectorFieldBasis,
+    _canonical_signs,
+    _eig_scale,
+    _ro,
+    laplacian_eigenbasis,
+    smallest_eigenpairs,
+    vector_field_basis,
+)
+from .fvf import as_face_field, fvf_operator_mesh, operator_basis, spectral_fvf
+from .mesh import TriMesh
+
+__all__ = [
+    "FVFSpace",
+    "SelfMap",
+    "akvf",
+    "covariant_derivative",
+    "design",
+    "differential_transport",
+    "flow",
+    "flow_hat",
+    "fmap_from_p2p",
+    "joint_design",
+    "killing_baseline",
+    "lie_bracket",
+    "self_map",
+    "symmetrize",
+    "transport",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class FVFSpace:
+    """Bases and basis operators of one mesh: the setting of every design problem.
+
+    Attributes
+    ----------
+    mesh : TriMesh
+    lb : LBBasis
+        ``N_f`` eigenfunctions.
+    basis : VectorFieldBasis
+        ``N_D`` fields ``ψ_i``.
+    ops : ndarray, shape (N_D, N_f, N_f)
+        ``D^LB_{ψ_i}`` (Eq. 12), read-only.
+    gram : ndarray, shape (N_D, N_D)
+        ``Σ_r A_r ⟨ψ_i, ψ_j⟩`` (the identity for the gradient basis on closed meshes).
+    """
+
+    mesh: TriMesh
+    lb: LBBasis
+    basis: VectorFieldBasis
+    ops: FloatArray
+    gram: FloatArray
+    _cache: dict[str, NDArray] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def build(cls, mesh: TriMesh, *, n_functions: int = 100, n_fields: int = 100,
+              kind: str = "gradient") -> FVFSpace:
+        """Compute the bases and the operator tensor.
+
+        Parameters
+        ----------
+        n_functions : int
+            ``N_f``, number of LB eigenfunctions.
+        n_fields : int
+            ``N_D``, number of basis fields.
+        kind : {"gradient", "hodge"}
+            See :func:`~fvfviz.core.eigen.vector_field_basis`.
+        """
+        n_functions = int(min(n_functions, mesh.n_vertices))
+        lb = laplacian_eigenbasis(mesh, n_functions)
+        vb = vector_field_basis(mesh, n_fields, kind=kind, lb=lb)
+        return cls.from_bases(mesh, lb, vb)
+
+    @classmethod
+    def from_bases(cls, mesh: TriMesh, lb: LBBasis, basis: VectorFieldBasis) -> FVFSpace:
+        if lb.mesh_key != mesh.key or basis.mesh_key != mesh.key:
+            raise ValueError("the bases were computed on a different mesh.")
+        ops = operator_basis(mesh, lb, basis)
+        gram = basis.gram(dec.face_areas(mesh))
+        return cls(mesh, lb, basis, _ro(ops), _ro(gram))
+
+    @property
+    def n_functions(self) -> int:
+        return self.lb.size
+
+    @property
+    def n_fields(self) -> int:
+        return self.basis.size
+
+    def operator(self, coeffs: ArrayLike) -> FloatArray:
+        """``Σ a_i D_i``, shape (N_f, N_f)."""
+        return np.tensordot(self._coeffs(coeffs), self.ops, axes=1)
+
+    def field(self, coeffs: ArrayLike) -> FloatArray:
+        """``Σ a_i ψ_i``, shape (m, 3), pointwise."""
+        return self.basis.combine(self._coeffs(coeffs))
+
+    def coefficients(self, field: ArrayLike) -> FloatArray:
+        """L2 projection of a per-face field on the basis: ``G⁻¹ Σ_r A_r ⟨ψ_i, V⟩``."""
+        V = as_face_field(self.mesh, field)
+        a = dec.face_areas(self.mesh)
+        rhs = np.einsum("kri,ri->k", self.basis.fields, a[:, None] * V)
+        return sla.solve(self.gram, rhs, assume_a="pos")
+
+    def project_operator(self, D: ArrayLike, *, block: int | None = None
+                         ) -> tuple[FloatArray, float]:
+        """Coefficients of the basis combination closest to ``D`` (Frobenius), and the
+        relative residual ``‖Σ a_i D_i - D‖ / ‖D‖``. Several operators: shape (k, N_f, N_f).
+
+        ``block`` compares only the leading ``block × block`` sub-matrices (low frequencies);
+        products of truncated operators are accurate only there (see :func:`lie_bracket`).
+        """
+        Dm = np.asarray(D, dtype=np.float64)
+        k = self.n_functions if block is None else int(block)
+        if not 1 <= k <= self.n_functions:
+            raise ValueError(f"block must be in 1..{self.n_functions}, got {block}.")
+        A = self._design_matrix(k)
+        b = Dm[..., :k, :k].reshape(-1, k * k).T
+        coeffs, *_ = np.linalg.lstsq(A, b, rcond=None)
+        nb = np.linalg.norm(b, axis=0)
+        res = np.linalg.norm(A @ coeffs - b, axis=0) / np.where(nb > 0, nb, 1.0)
+        if Dm.ndim == 2:
+            return coeffs[:, 0], float(res[0])
+        return coeffs.T, float(res.max())
+
+    def _design_matrix(self, k: int) -> FloatArray:
+        key = f"A{k}"
+        if key not in self._cache:
+            self._cache[key] = _ro(self.ops[:, :k, :k].reshape(self.n_fields, -1).T.copy())
+        return self._cache[key]
+
+    def product_block(self) -> int:
+        """Default size ``k`` of the leading block in which products of operators are compared.
+
+        The ``k`` in ``[N_f/4, N_f/3]`` with the largest relative eigenvalue gap
+        ``(λ_k - λ_{k-1}) / λ_k``, so the block never splits an eigenspace (on a sphere with
+        ``N_f = 100`` it is 25: the complete ℓ ≤ 4 harmonics).
+        """
+        nf = self.n_functions
+        lo, hi = max(1, nf // 4), max(1, nf // 3)
+        if hi <= lo or nf < 2:
+            return hi
+        lam = self.lb.evals
+        ks = np.arange(lo, hi + 1)
+        gaps = (lam[ks] - lam[ks - 1]) / np.maximum(np.abs(lam[ks]), np.finfo(float).tiny)
+        return int(ks[int(np.argmax(gaps))])
+
+    def _coeffs(self, coeffs: ArrayLike) -> FloatArray:
+        a = np.asarray(coeffs, dtype=np.float64)
+        if a.shape != (self.n_fields,):
+            raise ValueError(f"expected {self.n_fields} coefficients, got shape {a.shape}.")
+        return a
+
+    def functional_map_from(self, other: FVFSpace, p2p: ArrayLike) -> FloatArray:
+        """Functional map on coefficients from ``other`` to ``self``; see :func:`fmap_from_p2p`."""
+        return fmap_from_p2p(other.lb, self.lb, p2p)
+
+
+# --------------------------------------------------------------------------------------------
+# Killing fields, brackets, flows
+
+
+def _commutator_stack(space: FVFSpace, M: FloatArray | None, sign: float) -> FloatArray:
+    """``(N_f², N_D)`` matrix whose column i is vec(D_i M - sign·M D_i); M = Λ/λ_max if None."""
+    T = space.ops
+    if M is None:
+        lam = space.lb.evals / max(float(space.lb.evals[-1]), np.finfo(float).tiny)
+        C = T * (lam[None, None, :] - sign * lam[None, :, None])
+    else:
+        C = T @ M - sign * np.einsum("kl,ilj->ikj", M, T)
+    return C.reshape(space.n_fields, -1).T
+
+
+def _smallest_generalized(Q: FloatArray, G: FloatArray, n: int) -> tuple[FloatArray, FloatArray]:
+    """The n smallest eigenpairs of ``Q a = μ G a`` (G positive definite), canonical signs."""
+    mu, vecs = sla.eigh(0.5 * (Q + Q.T), 0.5 * (G + G.T))
+    vecs = _canonical_signs(vecs[:, :n])
+    return np.maximum(mu[:n], 0.0), vecs
+
+
+def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
+    """Approximate Killing vector fields: ``min ‖D_V Λ - Λ D_V‖_F`` over unit-L2 fields.
+
+    ``Λ`` is the diagonal of LB eigenvalues normalized by the largest one, so residuals are
+    dimensionless. Solved as the generalized eigenproblem ``(CᵀC) a = μ G a``.
+
+    Returns
+    -------
+    coeffs : ndarray, shape (n_fields, N_D)
+        Ordered by residual, each with ``aᵀ G a = 1`` (unit L2 field) and canonical sign.
+    residuals : ndarray, shape (n_fields,)
+        ``‖[D_V, Λ]‖_F / ‖D_V Λ‖_F`` for each field.
+    """
+    if not 1 <= n_fields <= space.n_fields:
+        raise ValueError(f"n_fields must be in 1..{space.n_fields} (the basis size), got {n_fields}.")
+    C = _commutator_stack(space, None, 1.0)
+    _, vecs = _smallest_generalized(C.T @ C, space.gram, n_fields)
+    lam = space.lb.evals / max(float(space.lb.evals[-1]), np.finfo(float).tiny)
+    res = np.empty(n_fields)
+    for j in range(n_fields):
+        D = space.operator(vecs[:, j])
+        res[j] = np.linalg.norm(C @ vecs[:, j]) / max(np.linalg.norm(D * lam[None, :]), 1e-300)
+    return vecs.T, res
+
+
+def lie_bracket(space: FVFSpace, a: ArrayLike, b: ArrayLike, *, block: int | None = None
+                ) -> tuple[FloatArray, float]:
+    """``[V_a, V_b]`` from ``D_a D_b - D_b D_a`` projected on the basis operators (Eq. 5).
+
+    The product of two truncated operators is wrong in its high-frequency rows and columns
+    (``D`` maps the top eigenfunctions partly outside the basis), so the commutator is formed in
+    the full ``N_f`` basis and matched on its leading ``block × block`` sub-matrix only.
+
+    Parameters
+    ----------
+    block : int, optional
+        Default :meth:`FVFSpace.product_block` (``N_f // 3``). ``N_f`` uses the whole matrix
+        (the plain projection of Section 3.2; much less accurate: see the tests).
+
+    Returns
+    -------
+    coeffs : ndarray, shape (N_D,)
+    relative_residual : float
+        How far the commutator block is from the span of the basis operators' blocks.
+    """
+    Da, Db = space.operator(a), space.operator(b)
+    return space.project_operator(Da @ Db - Db @ Da,
+                                  block=space.product_block() if block is None else block)
+
+
+def flow(lb: LBBasis, D: FloatArray, f: ArrayLike, t: float | Sequence[float]) -> FloatArray:
+    """``f ∘ Φ^t = exp(t D_V) f`` (Lemma 2.5) in the LB basis.
+
+    Parameters
+    ----------
+    lb : LBBasis
+    D : ndarray, shape (N_f, N_f)
+        Spectral operator of the field (e.g. :func:`~fvfviz.core.fvf.spectral_fvf`).
+    f : array_like, shape (n,)
+        Vertex values; only its projection on the ``N_f`` eigenfunctions is flowed.
+    t : float or sequence of float
+
+    Returns
+    -------
+    ndarray, shape (n,) for a scalar ``t``, else (len(t), n)
+    """
+    c = lb.project(np.asarray(f, dtype=np.float64))
+    ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    if not np.isfinite(ts).all():
+        raise ValueError("flow times must be finite.")
+    out = np.stack([lb.reconstruct(sla.expm(tk * D) @ c) for tk in ts])
+    return out[0] if np.ndim(t) == 0 else out
+
+
+def flow_hat(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | Sequence[float]
+             ) -> FloatArray:
+    """``exp(t D_V) f`` with the sparse hat-basis operator (``expm_multiply``), no truncation."""
+    D = fvf_operator_mesh(mesh, field).tocsc()
+    fa = np.asarray(f, dtype=np.float64)
+    ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    out = np.stack([spla.expm_multiply(tk * D, fa) for tk in ts])
+    return out[0] if np.ndim(t) == 0 else out
+
+
+# --------------------------------------------------------------------------------------------
+# Covariant derivative (Koszul formula, Eq. 7)
+
+
+def covariant_derivative(space: FVFSpace, a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """``∇_X Y`` for ``X = Σ a_i ψ_i``, ``Y = Σ b_i ψ_i`` through the Koszul formula (Eq. 7).
+
+    For every basis field ``Z = ψ_k``::
+
+        2∫⟨∇_X Y, Z⟩ = ∫X⟨Y,Z⟩ + ∫Y⟨Z,X⟩ - ∫Z⟨X,Y⟩ + ∫⟨[X,Y],Z⟩ - ∫⟨[Y,Z],X⟩ + ∫⟨[Z,X],Y⟩
+
+    Directional derivatives of the pointwise products ``⟨·,·⟩`` (per face, averaged to vertices
+    by ``P``) use ``∫ X(g) = Σ_r A_r ⟨∇g, X⟩_r`` (no integration by parts, so meshes with
+    boundary are fine); brackets use :func:`lie_bracket`'s block projection. Brackets
+    ``[Y, ψ_k]`` with high-frequency ``ψ_k`` leave the basis, so the formula is tested only
+    against the fields whose eigenvalue is at most ``λ`` at the end of the product block
+    (:meth:`FVFSpace.product_block`): the result lives in their span.
+
+    Returns
+    -------
+    ndarray, shape (N_D,)
+        Coefficients of ``∇_X Y`` (zero beyond the low-frequency fields).
+    """
+    mesh = space.mesh
+    A = dec.face_areas(mesh)
+    psi = space.basis.fields  # (N_D, m, 3)
+    X, Y = space.field(a), space.field(b)
+    G = dec.gradient_matrix(mesh)
+    from .fvf import face_to_vertex_operator
+
+    P = face_to_vertex_operator(mesh)
+
+    def grad_of_face_scalar(g: FloatArray) -> FloatArray:
+        """Gradient (m, 3, k) of the vertex averages of per-face scalars g (m, k)."""
+        return (G @ (P @ g)).reshape(mesh.n_faces, 3, -1)
+
+    def integral_of_derivative(V: FloatArray, g: FloatArray) -> FloatArray:
+        """∫ V(g_k) for per-face scalars g (m, k): shape (k,)."""
+        return np.einsum("r,rc,rck->k", A, V, grad_of_face_scalar(g))
+
+    yz = np.einsum("rc,krc->rk", Y, psi)
+    zx = np.einsum("rc,krc->rk", X, psi)
+    xy = np.einsum("rc,rc->r", X, Y)[:, None]
+    t1 = integral_of_derivative(X, yz)
+    t2 = integral_of_derivative(Y, zx)
+    gxy = grad_of_face_scalar(xy)[:, :, 0]
+    t3 = -np.einsum("r,krc,rc->k", A, psi, gxy)
+    Dx, Dy = space.operator(a), space.operator(b)
+    k = space.product_block()
+    c_xy, _ = space.project_operator(Dx @ Dy - Dy @ Dx, block=k)
+    T = space.ops
+    c_yz, _ = space.project_operator(Dy[None] @ T - T @ Dy[None], block=k)  # [Y, ψ_k]
+    c_zx, _ = space.project_operator(T @ Dx[None] - Dx[None] @ T, block=k)  # [ψ_k, X]
+    Ga, Gb = space.gram @ space._coeffs(a), space.gram @ space._coeffs(b)
+    t4 = space.gram @ c_xy
+    t5 = -(c_yz @ Ga)
+    t6 = c_zx @ Gb
+    rhs = 0.5 * (t1 + t2 + t3 + t4 + t5 + t6)
+    n_low = max(1, int(np.sum(space.basis.evals <= space.lb.evals[k - 1] * (1 + 1e-9))))
+    out = np.zeros(space.n_fields)
+    out[:n_low] = sla.solve(space.gram[:n_low, :n_low], rhs[:n_low], assume_a="pos")
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Maps between shapes
+
+
+def _as_p2p(p2p: ArrayLike, n_source: int, n_target: int, name: str = "correspondence"
+            ) -> NDArray[np.int64]:
+    m = np.asarray(p2p)
+    if m.ndim != 1 or m.shape[0] != n_source:
+        raise ValueError(f"{name} must have one target vertex index per source vertex: shape "
+                         f"({n_source},), got {m.shape}.")
+    if not np.issubdtype(m.dtype, np.integer):
+        raise TypeError(f"{name} must hold integer vertex indices, got dtype {m.dtype}.")
+    if m.size and (m.min() < 0 or m.max() >= n_target):
+        raise ValueError(f"{name} has indices outside [0, {n_target - 1}] (the target's vertices).")
+    return m.astype(np.int64)
+
+
+def fmap_from_p2p(lb_source: LBBasis, lb_target: LBBasis, p2p: ArrayLike) -> FloatArray:
+    """Functional map of a vertex map ``T: M → N`` on spectral coefficients.
+
+    Pull-back ``T_F g = g ∘ T`` takes functions on ``N`` (target) to functions on ``M`` (source).
+
+    Parameters
+    ----------
+    lb_source, lb_target : LBBasis
+        Eigenbases of ``M`` and ``N``.
+    p2p : array_like of int, shape (n_M,)
+        ``p2p[i]`` is the vertex of ``N`` that vertex ``i`` of ``M`` maps to.
+
+    Returns
+    -------
+    ndarray, shape (N_f(M), N_f(N))
+        ``C = Φ_Mᵀ W_M Φ_N[p2p]``: coefficients on ``N`` → coefficients on ``M``.
+    """
+    m = _as_p2p(p2p, lb_source.evecs.shape[0], lb_target.evecs.shape[0])
+    return lb_source.evecs.T @ (lb_source.mass[:, None] * lb_target.evecs[m])
+
+
+def transport(source: FVFSpace, target: FVFSpace, a: ArrayLike, p2p: ArrayLike
+              ) -> tuple[FloatArray, float]:
+    """Push a field from ``source`` (M) to ``target`` (N) by Lemma 2.4: ``D_2 = T_F⁻¹ D_1 T_F``.
+
+    Solved as ``min_b ‖T_F D_2(b) - D_1 T_F‖_F`` over the target's basis operators, which needs
+    no inverse of the (truncated, possibly ill-conditioned) functional map.
+
+    Parameters
+    ----------
+    a : array_like, shape (N_D(M),)
+        Coefficients of the field on ``source``.
+    p2p : array_like of int, shape (n_M,)
+        Vertex map ``T: M → N`` (for each source vertex, its target vertex).
+
+    Returns
+    -------
+    coeffs : ndarray, shape (N_D(N),)
+    relative_residual : float
+    """
+    C = fmap_from_p2p(source.lb, target.lb, p2p)
+    # D_1 C = C D_2: solve for D_2 = Σ b_i D_i(N) by least squares, with no inverse of C
+    # (a truncated C has small singular values that an inverse would amplify).
+    A = np.einsum("kl,dlm->dkm", C, target.ops).reshape(target.n_fields, -1).T
+    rhs = (source.operator(a) @ C).ravel()
+    coeffs, *_ = np.linalg.lstsq(A, rhs, rcond=None)
+    nb = float(np.linalg.norm(rhs))
+    return coeffs, float(np.linalg.norm(A @ coeffs - rhs) / nb) if nb > 0 else 0.0
+
+
+def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p2p: ArrayLike
+                           ) -> FloatArray:
+    """Transport by the differential of the piecewise-affine map (the paper's Fig. 5 baseline).
+
+    Each source face is mapped affinely onto the triangle spanned by the images of its
+    vertices; the pushed vector is assigned to the target face whose barycenter is nearest to
+    the image triangle's barycenter (averaging when several land on one face) and projected on
+    it. Target faces that receive nothing take the value of the nearest face that did.
+
+    Returns
+    -------
+    ndarray, shape (m_N, 3)
+    """
+    V = as_face_field(source, field)
+    m = _as_p2p(p2p, source.n_vertices, target.n_vertices)
+    fs = source.faces
+    e1 = source.vertices[fs[:, 1:]] - source.vertices[fs[:, :1]]  # (m, 2, 3)
+    G = np.einsum("rix,rjx->rij", e1, e1)
+    coef = np.linalg.solve(G, np.einsum("rix,rx->ri", e1, V)[..., None])[..., 0]
+    img = target.vertices[m[fs]]  # (m, 3, 3)
+    e2 = img[:, 1:] - img[:, :1]
+    pushed = np.einsum("ri,rix->rx", coef, e2)
+    tb = target.vertices[target.faces].mean(axis=1)
+    _, near = cKDTree(tb).query(img.mean(axis=1))
+    acc = np.zeros((target.n_faces, 3))
+    np.add.at(acc, near, pushed)
+    cnt = np.bincount(near, minlength=target.n_faces)
+    hit = cnt > 0
+    acc[hit] /= cnt[hit, None]
+    if (~hit).any():
+        _, nn = cKDTree(tb[hit]).query(tb[~hit])
+        acc[~hit] = acc[hit][nn]
+    return dec.tangent_part(target, acc)[0]
+
+
+@dataclass(frozen=True)
+class SelfMap:
+    """A symmetry of a mesh as a vertex map, its functional map and its quality.
+
+    Attributes
+    ----------
+    p2p : ndarray, shape (n,)
+        ``p2p[i]``: the vertex nearest to the image of vertex ``i``.
+    fmap : ndarray, shape (N_f, N_f)
+        Functional map (pull-back) on spectral coefficients.
+    mean_distance : float
+        Mean distance from each image point to its matched vertex, in mean edge lengths
+        (0 for an exact symmetry of the mesh, ≲ 0.5 for a good one).
+    orthogonality_error : float
+        ``‖CᵀC - I‖_F / √N_f`` (0 for an isometry represented exactly in the basis).
+    """
+
+    p2p: NDArray[np.int64]
+    fmap: FloatArray
+    mean_distance: float
+    orthogonality_error: float
+
+
+def self_map(mesh: TriMesh, lb: LBBasis, *, reflection_normal: ArrayLike | None = None,
+             rotation_axis: ArrayLike | None = None, angle: float = math.pi,
+             center: ArrayLike | None = None) -> SelfMap:
+    """Functional map of a user-given reflection (plane) or rotation (axis, angle).
+
+    Exactly one of ``reflection_normal`` (the plane's normal) or ``rotation_axis`` must be given;
+    both pass through ``center`` (default: the area-weighted centroid). Vertices are matched to
+    their mapped positions by nearest neighbour.
+    """
+    if (reflection_normal is None) == (rotation_axis is None):
+        raise ValueError("give exactly one of reflection_normal or rotation_axis.")
+    x = mesh.vertices
+    w = dec.vertex_areas(mesh)
+    c = np.asarray(center, float) if center is not None else (w[:, None] * x).sum(0) / w.sum()
+    if reflection_normal is not None:
+        n = np.asarray(reflection_normal, float)
+        n = n / np.linalg.norm(n)
+        y = x - 2.0 * ((x - c) @ n)[:, None] * n
+    else:
+        k = np.asarray(rotation_axis, float)
+        k = k / np.linalg.norm(k)
+        R = sla.expm(angle * np.cross(np.eye(3), k))
+        y = (x - c) @ R.T + c
+    dist, p2p = cKDTree(x).query(y)
+    e = mesh.edges
+    h = float(np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1).mean())
+    C = fmap_from_p2p(lb, lb, p2p)
+    ortho = float(np.linalg.norm(C.T @ C - np.eye(lb.size)) / math.sqrt(lb.size))
+    return SelfMap(_ro(p2p.astype(np.int64)), _ro(C), float(dist.mean() / h), ortho)
+
+
+# --------------------------------------------------------------------------------------------
+# Design: one stacked least-squares problem
+
+
+@dataclass(frozen=True)
+class _Problem:
+    rows: FloatArray  # (k, N_D)
+    rhs: FloatArray  # (k,)
+
+
+def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
+                     zeros: Sequence[int] = (), killing: float = 0.0,
+                     symmetries: Sequence[tuple[FloatArray, float]] = (),
+                     antisymmetries: Sequence[tuple[FloatArray, float]] = (),
+                     direction_weight: float = 1.0, zero_weight: float = 1.0
+                     ) -> tuple[list[FloatArray], list[FloatArray], bool]:
+    mesh = space.mesh
+    psi = space.basis.fields
+    rows: list[FloatArray] = []
+    rhs: list[FloatArray] = []
+    inhom = False
+    area = float(dec.face_areas(mesh).sum())
+    # field values are per unit L2 norm ~ 1/sqrt(area); scale rows to be O(1)
+    s = math.sqrt(area)
+    for face, vec in directions:
+        face = int(face)
+        if not 0 <= face < mesh.n_faces:
+            raise ValueError(f"direction constraint at face {face}: faces are 0..{mesh.n_faces - 1}.")
+        v = np.asarray(vec, dtype=np.float64)
+        if v.shape != (3,) or not np.isfinite(v).all():
+            raise ValueError(f"direction at face {face} must be a finite 3-vector, got {v!r}.")
+        v = dec.tangent_part(_single_face(mesh, face), v[None])[0][0]
+        rows.append(direction_weight * s * psi[:, face, :].T)
+        rhs.append(direction_weight * v)
+        inhom = inhom or bool(np.any(v != 0))
+    if zeros:
+        vf = _vertex_faces(mesh)
+        for vtx in zeros:
+            vtx = int(vtx)
+            if not 0 <= vtx < mesh.n_vertices:
+                raise ValueError(f"zero constraint at vertex {vtx}: vertices are 0..{mesh.n_vertices - 1}.")
+            for face in vf[vtx]:
+                rows.append(zero_weight * s * psi[:, face, :].T)
+                rhs.append(np.zeros(3))
+    if killing:
+        rows.append(killing * _commutator_stack(space, None, 1.0))
+        rhs.append(np.zeros(space.n_functions ** 2))
+    for S, wgt in symmetries:
+        rows.append(wgt * _commutator_stack(space, _check_fmap(space, S), 1.0))
+        rhs.append(np.zeros(space.n_functions ** 2))
+    for S, wgt in antisymmetries:
+        rows.append(wgt * _commutator_stack(space, _check_fmap(space, S), -1.0))
+        rhs.append(np.zeros(space.n_functions ** 2))
+    return rows, rhs, inhom
+
+
+def _check_fmap(space: FVFSpace, S: ArrayLike) -> FloatArray:
+    Sm = np.asarray(S, dtype=np.float64)
+    k = space.n_functions
+    if Sm.shape != (k, k):
+        raise ValueError(f"a self-map's functional map must be ({k}, {k}) (N_f × N_f), got {Sm.shape}.")
+    return Sm
+
+
+def _single_face(mesh: TriMesh, face: int) -> TriMesh:
+    from .mesh import validate_mesh
+
+    f = mesh.faces[face]
+    return validate_mesh(mesh.vertices[f], [[0, 1, 2]])
+
+
+def _vertex_faces(mesh: TriMesh) -> list[NDArray[np.int64]]:
+    order = np.argsort(mesh.faces.ravel(), kind="stable")
+    counts = np.bincount(mesh.faces.ravel(), minlength=mesh.n_vertices)
+    return np.split(order // 3, np.cumsum(counts)[:-1])
+
+
+def _solve_stacked(rows: list[FloatArray], rhs: list[FloatArray], gram: FloatArray, inhom: bool,
+                   ) -> tuple[FloatArray, float]:
+    if not rows:
+        raise ValueError("no constraints given: pass directions, zeros, killing or symmetries.")
+    A = np.concatenate(rows, axis=0)
+    b = np.concatenate(rhs)
+    if inhom:
+        x, *_ = np.linalg.lstsq(A, b, rcond=None)
+    else:
+        # homogeneous: the unit-L2 field with the smallest residual
+        _, vecs = _smallest_generalized(A.T @ A, gram, 1)
+        x = vecs[:, 0]
+    nb = float(np.linalg.norm(b)) or float(np.linalg.norm(A @ x)) or 1.0
+    return x, float(np.linalg.norm(A @ x - b) / nb)
+
+
+def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
+           zeros: Sequence[int] = (), killing: float = 0.0,
+           symmetries: Sequence[tuple[ArrayLike, float]] = (),
+           antisymmetries: Sequence[tuple[ArrayLike, float]] = (),
+           direction_weight: float = 1.0, zero_weight: float = 1.0) -> tuple[FloatArray, float]:
+    """Design a field by one stacked least-squares solve ``W a = c`` (paper Section 5.1).
+
+    Parameters
+    ----------
+    directions : sequence of (face, vector)
+        ``V(face) = vector`` (world coordinates; projected on the face).
+    zeros : sequence of int
+        Vertices where the field vanishes (singularities): ``V = 0`` on every face around them.
+    killing : float
+        Weight of ``‖D_V Λ - Λ D_V‖`` (Λ normalized by its largest eigenvalue).
+    symmetries, antisymmetries : sequence of (fmap, weight)
+        ``‖D_V S ∓ S D_V‖`` for functional maps ``S`` of self-maps (``N_f × N_f``).
+    direction_weight, zero_weight : float
+
+    Returns
+    -------
+    coeffs : ndarray, shape (N_D,)
+        If every constraint is homogeneous the unit-L2 field with the smallest residual.
+    relative_residual : float
+    """
+    rows, rhs, inhom = _constraint_rows(
+        space, directions=directions, zeros=zeros, killing=killing,
+        symmetries=[(np.asarray(S, float), w) for S, w in symmetries],
+        antisymmetries=[(np.asarray(S, float), w) for S, w in antisymmetries],
+        direction_weight=direction_weight, zero_weight=zero_weight)
+    return _solve_stacked(rows, rhs, space.gram, inhom)
+
+
+def joint_design(spaces: Sequence[FVFSpace], constraints: Sequence[dict],
+                 couplings: Sequence[tuple[int, int, ArrayLike, float]]
+                 ) -> tuple[list[FloatArray], float]:
+    """Design fields on several shapes at once (paper Section 5.3, Fig. 12).
+
+    Parameters
+    ----------
+    spaces : sequence of FVFSpace
+    constraints : sequence of dict
+        Keyword arguments of :func:`design` for each space (may be empty dicts).
+    couplings : sequence of (i, j, fmap_ij, weight)
+        ``‖D_j C - C D_i‖`` with ``C = fmap_ij`` mapping coefficients on shape i to shape j
+        (``N_f(j) × N_f(i)``, e.g. ``fmap_from_p2p(lb_j, lb_i, p2p_ji)``).
+
+    Returns
+    -------
+    coeffs : list of ndarray
+        One coefficient vector per space.
+    relative_residual : float
+    """
+    if len(constraints) != len(spaces):
+        raise ValueError("give one constraints dict per space.")
+    sizes = [s.n_fields for s in spaces]
+    offs = np.concatenate([[0], np.cumsum(sizes)])
+    total = int(offs[-1])
+    rows: list[FloatArray] = []
+    rhs: list[FloatArray] = []
+    inhom = False
+    for k, (sp_k, cons) in enumerate(zip(spaces, constraints, strict=True)):
+        r, b, ih = _constraint_rows(sp_k, **cons)
+        inhom = inhom or ih
+        for rr, bb in zip(r, b, strict=True):
+            full = np.zeros((rr.shape[0], total))
+            full[:, offs[k]:offs[k + 1]] = rr
+            rows.append(full)
+            rhs.append(bb)
+    for i, j, C, wgt in couplings:
+        Cm = np.asarray(C, dtype=np.float64)
+        si, sj = spaces[i], spaces[j]
+        if Cm.shape != (sj.n_functions, si.n_functions):
+            raise ValueError(f"coupling ({i}, {j}) needs a ({sj.n_functions}, {si.n_functions}) "
+                             f"functional map, got {Cm.shape}.")
+        Aj = np.einsum("dkl,lm->dkm", sj.ops, Cm).reshape(sj.n_fields, -1).T
+        Ai = np.einsum("kl,dlm->dkm", Cm, si.ops).reshape(si.n_fields, -1).T
+        full = np.zeros((Aj.shape[0], total))
+        full[:, offs[j]:offs[j + 1]] = wgt * Aj
+        full[:, offs[i]:offs[i + 1]] = -wgt * Ai
+        rows.append(full)
+        rhs.append(np.zeros(Aj.shape[0]))
+    gram = sla.block_diag(*[s.gram for s in spaces])
+    x, res = _solve_stacked(rows, rhs, gram, inhom)
+    return [x[offs[k]:offs[k + 1]] for k in range(len(spaces))], res
+
+
+# --------------------------------------------------------------------------------------------
+# Symmetrization and the Killing-energy baseline
+
+
+def symmetrize(lb: LBBasis, D: FloatArray, f: ArrayLike, *, tol: float = 0.02
+               ) -> tuple[FloatArray, int]:
+    """Project ``f`` on the numerical kernel of ``D_V`` (paper Section 5.2, Fig. 10).
+
+    The kernel is spanned by the right singular vectors of ``D`` whose singular values are below
+    ``tol`` times the largest one (always including the constants).
+
+    Returns
+    -------
+    f_sym : ndarray, shape (n,)
+        Vertex values.
+    kernel_dim : int
+    """
+    _, s, vt = np.linalg.svd(D)
+    ker = vt[s < tol * s[0]]
+    c = lb.project(np.asarray(f, dtype=np.float64))
+    return lb.reconstruct(ker.T @ (ker @ c)), int(ker.shape[0])
+
+
+def killing_baseline(mesh: TriMesh, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
+    """AKVFs of Ben-Chen et al. 2010: smallest eigen-1-forms of the Killing energy.
+
+    ``E = d1ᵀ ⋆2 d1 + 2 M1 d0 ⋆0⁻¹ d0ᵀ M1 - 2 K̄``, with ``K̄ = (diag(κ) M1 + M1 diag(κ))/2``
+    and ``κ`` the per-edge average of the vertex Gaussian curvature (angle defect / vertex area),
+    against the Whitney mass ``M1`` (positive definite on any mesh, unlike the cotan ``⋆1``).
+
+    Returns
+    -------
+    fields : ndarray, shape (n_fields, m, 3)
+        Per-face fields (Whitney sharp), unit L2 (face-area inner product).
+    energies : ndarray, shape (n_fields,)
+    """
+    M1 = dec.whitney_mass(mesh)
+    D0, D1 = dec.d0(mesh), dec.d1(mesh)
+    B = M1 @ D0
+    kappa_v = _gaussian_curvature(mesh)
+    e = mesh.edges
+    kappa = sp.diags(0.5 * (kappa_v[e[:, 0]] + kappa_v[e[:, 1]]))
+    E = D1.T @ dec.hodge2(mesh) @ D1 + 2 * (B @ sp.diags(1 / dec.vertex_areas(mesh)) @ B.T) \
+        - (kappa @ M1 + M1 @ kappa)
+    E = (0.5 * (E + E.T)).tocsr()
+    evals, forms = smallest_eigenpairs(E, M1, n_fields, sigma=-0.01 * _eig_scale(mesh),
+                                       what="Killing-energy eigenpairs")
+    fields = np.moveaxis(dec.whitney_sharp(mesh, forms), -1, 0)
+    a = dec.face_areas(mesh)
+    norms = np.sqrt(np.einsum("r,krc,krc->k", a, fields, fields))
+    return fields / norms[:, None, None], evals
+
+
+def _gaussian_curvature(mesh: TriMesh) -> FloatArray:
+    """Angle defect / barycentric area at each vertex (boundary vertices: π - Σ angles)."""
+    v, f = mesh.vertices, mesh.faces
+    ang = np.empty(f.shape)
+    for k in range(3):
+        u = v[f[:, (k + 1) % 3]] - v[f[:, k]]
+        w = v[f[:, (k + 2) % 3]] - v[f[:, k]]
+        cosv = np.einsum("ij,ij->i", u, w) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
+        ang[:, k] = np.arccos(np.clip(cosv, -1, 1))
+    total = np.bincount(f.ravel(), weights=ang.ravel(), minlength=mesh.n_vertices)
+    full = np.full(mesh.n_vertices, 2 * math.pi)
+    if mesh.boundary_edges.size:
+        bv = np.unique(mesh.edges[mesh.boundary_edges])
+        full[bv] = math.pi
+    return (full - total) / dec.vertex_areas(mesh)
+
+
+def spectral_field_operator(space: FVFSpace, field: ArrayLike) -> FloatArray:
+    """``D^LB_V`` of any per-face field on this space's LB basis (no projection on ψ)."""
+    return spectral_fvf(space.mesh, space.lb, field)

@@ -1,0 +1,340 @@
+"""Operator algebra against closed forms: sphere, surfaces of revolution, torus (paper Figs. 3-4)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fvfviz.core import algebra as al
+from fvfviz.core import dec, shapes, spectral_fvf, validate_mesh
+from fvfviz.core.mesh import TriMesh
+
+from .conftest import rotation_field
+
+
+def l2(m: TriMesh, V: np.ndarray) -> float:
+    return float(np.sqrt(np.sum(dec.face_areas(m)[:, None] * V ** 2)))
+
+
+def cos(m: TriMesh, V: np.ndarray, W: np.ndarray) -> float:
+    return float(np.sum(dec.face_areas(m)[:, None] * V * W) / (l2(m, V) * l2(m, W)))
+
+
+def fit_residual(m: TriMesh, fields: np.ndarray, V: np.ndarray) -> float:
+    """Relative area-weighted residual of the least-squares fit of V in span(fields)."""
+    w = np.sqrt(np.repeat(dec.face_areas(m), 3))
+    F = fields.reshape(len(fields), -1).T * w[:, None]
+    b = V.ravel() * w
+    x, *_ = np.linalg.lstsq(F, b, rcond=None)
+    return float(np.linalg.norm(F @ x - b) / np.linalg.norm(b))
+
+
+@pytest.fixture(scope="module", params=[0, 1])
+def rotated_sphere(request):
+    """A level-4 icosphere in two arbitrary orientations, with its rotation matrix."""
+    R = shapes.random_rotation(10 + request.param)
+    v, f = shapes.icosphere(4)
+    m = validate_mesh(v @ R.T, f)
+    return m, al.FVFSpace.build(m, n_functions=100, n_fields=100)
+
+
+def test_sphere_akvf_spans_rotations(rotated_sphere) -> None:
+    m, S = rotated_sphere
+    coeffs, res = al.akvf(S, 4)
+    fields = np.stack([S.field(c) for c in coeffs[:3]])
+    for axis in np.eye(3):
+        assert fit_residual(m, fields, rotation_field(m, axis)) < 0.05
+    # the three Killing fields are separated from the rest
+    assert res[:3].max() < 0.01 and res[3] > 10 * res[:3].max()
+    assert np.allclose(np.diag(coeffs @ S.gram @ coeffs.T), 1.0)
+
+
+def test_sphere_bracket_of_rotations(rotated_sphere) -> None:
+    """[X_x, X_y] = -X_z for X_i = e_i × p (within 10% in L2, right sign)."""
+    m, S = rotated_sphere
+    X = [rotation_field(m, e) for e in np.eye(3)]
+    a = [S.coefficients(V) for V in X]
+    c, _ = al.lie_bracket(S, a[0], a[1])
+    B = S.field(c)
+    assert l2(m, B + X[2]) < 0.10 * l2(m, X[2])
+    assert cos(m, B, X[2]) < -0.99
+
+
+def test_sphere_flow_rotates_function(rotated_sphere) -> None:
+    m, S = rotated_sphere
+    x, y = m.vertices[:, 0], m.vertices[:, 1]
+    D = spectral_fvf(m, S.lb, rotation_field(m, [0, 0, 1]))
+    w = dec.vertex_areas(m)
+    ft = al.flow(S.lb, D, x, np.pi / 2)
+    assert np.sqrt(np.sum(w * (ft + y) ** 2) / np.sum(w * y ** 2)) < 0.05
+    # a list of times: one row per time; t = 0 is the projection of f itself
+    seq = al.flow(S.lb, D, x, [0.0, np.pi])
+    assert seq.shape == (2, m.n_vertices)
+    assert np.sqrt(np.sum(w * (seq[1] + x) ** 2) / np.sum(w * x ** 2)) < 0.05
+
+
+def test_hat_flow_agrees_for_smooth_function(sphere4) -> None:
+    m = sphere4
+    V = rotation_field(m, [0, 0, 1])
+    x, y = m.vertices[:, 0], m.vertices[:, 1]
+    w = dec.vertex_areas(m)
+    ft = al.flow_hat(m, V, x, np.pi / 2)
+    assert np.sqrt(np.sum(w * (ft + y) ** 2) / np.sum(w * y ** 2)) < 0.05
+
+
+def test_sphere_covariant_derivative(rotated_sphere) -> None:
+    """∇_{X_x} X_y = y (e_x - x p) on the unit sphere (tangential part of the ambient
+    derivative e_y × X_x); 10% in L2."""
+    m, S = rotated_sphere
+    X = [rotation_field(m, e) for e in np.eye(3)]
+    a = [S.coefficients(V) for V in X]
+    N = S.field(al.covariant_derivative(S, a[0], a[1]))
+    p = m.vertices[m.faces].mean(axis=1)
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    ref = dec.tangent_part(m, p[:, 1:2] * (np.array([1.0, 0, 0]) - p[:, :1] * p))[0]
+    assert l2(m, N - ref) < 0.10 * l2(m, ref)
+    # metric compatibility: ∇_X X = 0 is false on the sphere but ∇_X X ⟂ X for Killing X
+    n2 = S.field(al.covariant_derivative(S, a[2], a[2]))
+    assert abs(cos(m, n2, X[2])) < 0.05
+
+
+def test_plane_covariant_derivative() -> None:
+    """Unit square: ∇_X Y = (X·∇)Y. With X = ∇cos(πx) (a Neumann gradient) and
+    Y = J∇(sin πx sin πy) (a rotated Dirichlet gradient):
+    ∇_X Y = π³ sin πx (cos πx cos πy, sin πx sin πy)."""
+    m = validate_mesh(*shapes.grid(40, 40))
+    S = al.FVFSpace.build(m, n_functions=120, n_fields=120)
+    x, y = m.vertices[m.faces].mean(axis=1)[:, :2].T
+    z = 0 * x
+    pi = np.pi
+    X = np.stack([-pi * np.sin(pi * x), z, z], 1)
+    Y = pi * np.stack([-np.sin(pi * x) * np.cos(pi * y), np.cos(pi * x) * np.sin(pi * y), z], 1)
+    ref = pi ** 3 * np.sin(pi * x)[:, None] * np.stack(
+        [np.cos(pi * x) * np.cos(pi * y), np.sin(pi * x) * np.sin(pi * y), z], 1)
+    N = S.field(al.covariant_derivative(S, S.coefficients(X), S.coefficients(Y)))
+    assert l2(m, N - ref) < 0.10 * l2(m, ref)
+
+
+def test_gradient_basis_complete_with_boundary() -> None:
+    """Neumann gradients ⊕ rotated Dirichlet gradients represent a boundary-tangent rotational
+    field J∇(sin πx sin πy). The remaining error is the O(h) error of P1 gradients: it halves
+    with h (5.8%, 2.9% at 20, 40 cells a side)."""
+    errs = []
+    for n in (20, 40):
+        m = validate_mesh(*shapes.grid(n, n))
+        S = al.FVFSpace.build(m, n_functions=60, n_fields=60)
+        x, y = m.vertices[m.faces].mean(axis=1)[:, :2].T
+        V = np.stack([-np.pi * np.sin(np.pi * x) * np.cos(np.pi * y),
+                      np.pi * np.cos(np.pi * x) * np.sin(np.pi * y), 0 * x], 1)
+        errs.append(l2(m, S.field(S.coefficients(V)) - V) / l2(m, V))
+    assert errs[1] < 0.035 and errs[0] / errs[1] > 1.8
+
+
+@pytest.mark.filterwarnings("ignore::fvfviz.core.SplitEigenspaceWarning")
+@pytest.mark.parametrize("shape", ["ellipsoid", "vase", "torus"])
+def test_revolution_first_akvf_is_axis_rotation(shape) -> None:
+    R = shapes.random_rotation(5)
+    v, f = {"ellipsoid": shapes.ellipsoid, "vase": shapes.vase,
+            "torus": lambda: shapes.torus(64, 32)}[shape]()
+    m = validate_mesh(v @ R.T, f)
+    S = al.FVFSpace.build(m)
+    coeffs, res = al.akvf(S, 2)
+    assert abs(cos(m, S.field(coeffs[0]), rotation_field(m, R[:, 2]))) > 0.97
+    assert res[1] > 5 * res[0]
+
+
+def test_bumpy_shape_has_no_killing_field() -> None:
+    """A sphere with six bumps (30%) has no symmetry: its best AKVF residual is several times
+    that of a spheroid (measured 0.043 vs 0.0086)."""
+    v, f = shapes.icosphere(3)
+    centers = np.random.default_rng(1).standard_normal((6, 3))
+    bump = sum(0.3 * np.exp(-4.0 * np.sum((v - c / np.linalg.norm(c)) ** 2, 1)) for c in centers)
+    S_b = al.FVFSpace.build(validate_mesh(v * (1 + bump)[:, None], f), n_functions=60,
+                            n_fields=60)
+    S_e = al.FVFSpace.build(validate_mesh(*shapes.ellipsoid(nu=48, nz=25)), n_functions=60,
+                            n_fields=60)
+    assert al.akvf(S_b, 1)[1][0] > 3 * al.akvf(S_e, 1)[1][0]
+
+
+def torus_fields(m: TriMesh, R: float = 1.0, r: float = 0.4):
+    c = m.vertices[m.faces].mean(axis=1)
+    u = np.arctan2(c[:, 1], c[:, 0])
+    rho = np.hypot(c[:, 0], c[:, 1])
+    w = np.arctan2(c[:, 2], rho - R)
+    V1 = np.stack([-c[:, 1], c[:, 0], 0 * u], 1)  # toroidal rotation
+    V2 = r * np.stack([-np.sin(w) * np.cos(u), -np.sin(w) * np.sin(u), np.cos(w)], 1)  # poloidal
+    return dec.tangent_part(m, V1)[0], dec.tangent_part(m, V2)[0], u
+
+
+def test_torus_commuting_fields_paper_fig3() -> None:
+    """|[V1, V2]| / |[V1, s V2]| is 1.1% at 96×48 and 0.63% at 128×64 (it is the O(h) error of
+    representing the smooth fields), so the 1% target is checked at 128×64."""
+    m = validate_mesh(*shapes.torus(128, 64))
+    S = al.FVFSpace.build(m, n_functions=150, n_fields=150)
+    V1, V2, u = torus_fields(m)
+    s = 1.0 + 0.5 * np.cos(u)
+    a1, a2, a3 = S.coefficients(V1), S.coefficients(V2), S.coefficients(s[:, None] * V2)
+    b12 = S.field(al.lie_bracket(S, a1, a2)[0])
+    b13 = S.field(al.lie_bracket(S, a1, a3)[0])
+    assert l2(m, b12) <= 0.01 * l2(m, b13)
+    # [V1, s V2] = V1(s) V2 = -0.5 sin(u) V2: parallel to V2
+    ref = (-0.5 * np.sin(u))[:, None] * V2
+    assert cos(m, b13, ref) > 0.95
+
+
+@pytest.mark.filterwarnings("ignore::fvfviz.core.SplitEigenspaceWarning")
+def test_truncation_trap_sphere() -> None:
+    """Products of truncated operators are wrong in their high-frequency block.
+
+    The plain projection of the whole commutator (``block=N_f``) is accurate when N_f ends at a
+    complete eigenspace (N_f = 16: ℓ ≤ 3, 0.8% error) and fails when it cuts one (N_f = 13 cuts
+    ℓ = 3: 74%); it also worsens as N_f grows (1.2% at 25, 2.3% at 49). The default, which
+    compares only a leading block that ends at a spectral gap, stays below 1% for every N_f.
+    """
+    m = validate_mesh(*shapes.icosphere(4))
+    X = [rotation_field(m, e) for e in np.eye(3)]
+    full, default = {}, {}
+    for nf in (13, 16, 25, 49):
+        S = al.FVFSpace.build(m, n_functions=nf, n_fields=30)
+        a0, a1 = S.coefficients(X[0]), S.coefficients(X[1])
+        for store, blk in ((full, nf), (default, None)):
+            c, _ = al.lie_bracket(S, a0, a1, block=blk)
+            store[nf] = l2(m, S.field(c) + X[2]) / l2(m, X[2])
+    assert full[13] > 10 * full[16] and full[13] > 0.3
+    assert full[49] > full[16]
+    assert max(default.values()) < 0.01
+
+
+def test_transport_between_different_connectivity() -> None:
+    """M = icosphere, N = a rotated UV-sphere: T(p) = Q p; a rotation about k maps to one about Qk."""
+    Q = shapes.random_rotation(7)
+    m1 = validate_mesh(*shapes.icosphere(4))
+    v2, f2 = shapes.ellipsoid(1.0, 1.0, nu=64, nz=40)
+    m2 = validate_mesh(v2 @ Q.T, f2)
+    S1 = al.FVFSpace.build(m1, n_functions=60, n_fields=60)
+    S2 = al.FVFSpace.build(m2, n_functions=60, n_fields=60)
+    from scipy.spatial import cKDTree
+
+    _, p2p = cKDTree(m2.vertices).query(m1.vertices @ Q.T)
+    k = np.array([0.3, -0.4, 0.87])
+    a1 = S1.coefficients(rotation_field(m1, k))
+    a2, _ = al.transport(S1, S2, a1, p2p)
+    expected = rotation_field(m2, Q @ k)
+    assert cos(m2, S2.field(a2), expected) > 0.95
+    V3 = al.differential_transport(m1, m2, rotation_field(m1, k), p2p)
+    assert cos(m2, V3, expected) > 0.9
+
+
+def test_design_zeros_and_killing_gives_rotation(sphere4) -> None:
+    m = sphere4
+    S = al.FVFSpace.build(m, n_functions=49, n_fields=60)
+    top = int(np.argmax(m.vertices[:, 2]))
+    bottom = int(np.argmin(m.vertices[:, 2]))
+    a, _ = al.design(S, zeros=[top, bottom], killing=1.0)
+    assert abs(cos(m, S.field(a), rotation_field(m, [0, 0, 1]))) > 0.97
+
+
+def test_design_direction_constraint(sphere4) -> None:
+    """One direction v at a point p plus the Killing term: the least-norm Killing field with
+    V(p) = v is the rotation about p × v (any rotation about k has V(p) = k × p)."""
+    m = sphere4
+    S = al.FVFSpace.build(m, n_functions=49, n_fields=60)
+    face = 100
+    p = m.vertices[m.faces[face]].mean(axis=0)
+    target = rotation_field(m, [0, 0, 1])[face] * 2.0
+    a, _ = al.design(S, directions=[(face, target)], killing=1.0)
+    V = S.field(a)
+    assert np.dot(V[face], target) / (np.linalg.norm(V[face]) * np.linalg.norm(target)) > 0.99
+    assert abs(cos(m, V, rotation_field(m, np.cross(p, target)))) > 0.97
+
+
+def test_design_symmetric_and_antisymmetric(sphere4) -> None:
+    """Reflection x → -x: X_x is symmetric, X_y and X_z anti-symmetric."""
+    m = sphere4
+    S = al.FVFSpace.build(m, n_functions=49, n_fields=60)
+    sm = al.self_map(m, S.lb, reflection_normal=[1, 0, 0], center=[0, 0, 0])
+    assert sm.mean_distance < 0.05 and sm.orthogonality_error < 0.05
+    a, _ = al.design(S, killing=1.0, symmetries=[(sm.fmap, 1.0)])
+    assert fit_residual(m, rotation_field(m, [1, 0, 0])[None], S.field(a)) < 0.1
+    a, _ = al.design(S, killing=1.0, antisymmetries=[(sm.fmap, 1.0)])
+    F = np.stack([rotation_field(m, [0, 1, 0]), rotation_field(m, [0, 0, 1])])
+    assert fit_residual(m, F, S.field(a)) < 0.1
+
+
+def test_joint_design_agrees_across_shapes_paper_fig12() -> None:
+    """Conflicting direction constraints on two meshes of one sphere: designed separately the
+    fields disagree (~57°); coupled by the functional map they agree within a few degrees."""
+    m1 = validate_mesh(*shapes.icosphere(4))
+    m2 = validate_mesh(*shapes.ellipsoid(1.0, 1.0, nu=64, nz=40))
+    S1 = al.FVFSpace.build(m1, n_functions=49, n_fields=60)
+    S2 = al.FVFSpace.build(m2, n_functions=49, n_fields=60)
+    from scipy.spatial import cKDTree
+
+    _, p2p_21 = cKDTree(m1.vertices).query(m2.vertices)
+    _, p2p_12 = cKDTree(m2.vertices).query(m1.vertices)
+    C12 = al.fmap_from_p2p(S2.lb, S1.lb, p2p_21)  # coefficients on 1 -> on 2
+    rng = np.random.default_rng(0)
+    R1, R2 = rotation_field(m1, [1, 1, 0]), rotation_field(m2, [0, 1, 1])
+    c1 = {"directions": [(i, R1[i]) for i in rng.choice(m1.n_faces, 4, replace=False)],
+          "killing": 1.0}
+    c2 = {"directions": [(i, R2[i]) for i in rng.choice(m2.n_faces, 4, replace=False)],
+          "killing": 1.0}
+
+    def mean_angle(a1, a2) -> float:
+        V = S2.field(al.transport(S1, S2, a1, p2p_12)[0])
+        W = S2.field(a2)
+        c = np.einsum("ij,ij->i", V, W) / np.linalg.norm(V, axis=1) / np.linalg.norm(W, axis=1)
+        return float(np.degrees(np.arccos(np.clip(c, -1, 1))).mean())
+
+    separate = mean_angle(al.design(S1, **c1)[0], al.design(S2, **c2)[0])
+    (b1, b2), _ = al.joint_design([S1, S2], [c1, c2], [(0, 1, C12, 1.0)])
+    joint = mean_angle(b1, b2)
+    assert separate > 30 and joint < 10 and joint < separate / 5
+
+
+def test_symmetrize_is_flow_invariant() -> None:
+    R = shapes.random_rotation(2)
+    v, f = shapes.ellipsoid(nu=64, nz=33)
+    m = validate_mesh(v @ R.T, f)
+    S = al.FVFSpace.build(m)
+    a = al.akvf(S, 1)[0][0]
+    D = S.operator(a)
+    f0 = (m.vertices @ R[:, 0] > 0.3).astype(float)  # an off-axis indicator
+    fs, k = al.symmetrize(S.lb, D, f0)
+    assert 2 <= k < S.n_functions // 2
+    w = dec.vertex_areas(m)
+    for t in (0.5, 2.0):
+        moved = al.flow(S.lb, D, fs, t)
+        assert np.sqrt(np.sum(w * (moved - fs) ** 2) / np.sum(w * fs ** 2)) < 0.02
+    # the original indicator is not invariant
+    moved = al.flow(S.lb, D, f0, 2.0)
+    proj = S.lb.reconstruct(S.lb.project(f0))
+    assert np.sqrt(np.sum(w * (moved - proj) ** 2) / np.sum(w * proj ** 2)) > 0.3
+
+
+def test_killing_baseline_sphere_and_ellipsoid() -> None:
+    m = validate_mesh(*shapes.icosphere(3))
+    F, E = al.killing_baseline(m, 4)
+    for axis in np.eye(3):
+        assert fit_residual(m, F[:3], rotation_field(m, axis)) < 0.05
+    assert E[3] > 10 * abs(E[:3]).max()
+    v, f = shapes.ellipsoid(nu=48, nz=25)
+    me = validate_mesh(v, f)
+    Fe, _ = al.killing_baseline(me, 1)
+    assert abs(cos(me, Fe[0], rotation_field(me, [0, 0, 1]))) > 0.97
+
+
+def test_bad_arguments(sphere3) -> None:
+    S = al.FVFSpace.build(sphere3, n_functions=16, n_fields=10)
+    with pytest.raises(ValueError, match="coefficients"):
+        S.operator(np.zeros(3))
+    with pytest.raises(ValueError, match="1..10"):
+        al.akvf(S, 11)
+    with pytest.raises(ValueError, match="no constraints"):
+        al.design(S)
+    with pytest.raises(ValueError, match="one target vertex index per source vertex"):
+        al.fmap_from_p2p(S.lb, S.lb, np.zeros(3, int))
+    with pytest.raises(ValueError, match="exactly one"):
+        al.self_map(sphere3, S.lb)
+    with pytest.raises(ValueError, match=r"\(16, 16\)"):
+        al.design(S, symmetries=[(np.eye(3), 1.0)])
