@@ -328,7 +328,7 @@ def test_bad_arguments(sphere3) -> None:
     S = al.FVFSpace.build(sphere3, n_functions=16, n_fields=10)
     with pytest.raises(ValueError, match="coefficients"):
         S.operator(np.zeros(3))
-    with pytest.raises(ValueError, match="1..10"):
+    with pytest.raises(ValueError, match=r"1\.\.10"):
         al.akvf(S, 11)
     with pytest.raises(ValueError, match="no constraints"):
         al.design(S)

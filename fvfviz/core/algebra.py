@@ -145,7 +145,7 @@ class FVFSpace:
             raise ValueError(f"block must be in 1..{self.n_functions}, got {block}.")
         A = self._design_matrix(k)
         b = Dm[..., :k, :k].reshape(-1, k * k).T
-        coeffs, *_ = np.linalg.lstsq(A, b, rcond=None)
+        coeffs = np.asarray(np.linalg.lstsq(A, b, rcond=None)[0], dtype=np.float64)
         nb = np.linalg.norm(b, axis=0)
         res = np.linalg.norm(A @ coeffs - b, axis=0) / np.where(nb > 0, nb, 1.0)
         if Dm.ndim == 2:
@@ -228,7 +228,7 @@ def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
     res = np.empty(n_fields)
     for j in range(n_fields):
         D = space.operator(vecs[:, j])
-        res[j] = np.linalg.norm(C @ vecs[:, j]) / max(np.linalg.norm(D * lam[None, :]), 1e-300)
+        res[j] = np.linalg.norm(C @ vecs[:, j]) / max(float(np.linalg.norm(D * lam[None, :])), 1e-300)
     return vecs.T, res
 
 
@@ -601,7 +601,7 @@ def _solve_stacked(rows: list[FloatArray], rhs: list[FloatArray], gram: FloatArr
         _, vecs = _smallest_generalized(A.T @ A, gram, 1)
         x = vecs[:, 0]
     nb = float(np.linalg.norm(b)) or float(np.linalg.norm(A @ x)) or 1.0
-    return x, float(np.linalg.norm(A @ x - b) / nb)
+    return np.asarray(x, dtype=np.float64), float(np.linalg.norm(A @ x - b) / nb)
 
 
 def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
