@@ -12,9 +12,17 @@ from typing import Any
 from . import core
 
 __version__ = "0.1.0"
-__all__ = ["__version__", "core"]
+_LAZY: dict[str, str] = {
+    name: ".filters"
+    for name in ("akvf", "covariant_derivative", "design", "flow", "joint_design", "lie_bracket",
+                 "self_map", "symmetrize", "transport")
+}
 
-_LAZY: dict[str, str] = {}
+__all__ = ["__version__", "core", *sorted(_LAZY)]
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
 
 
 def __getattr__(name: str) -> Any:

@@ -137,13 +137,16 @@ def test_product_rule_error_converges() -> None:
 
 def test_non_tangent_field_warns_and_projects(sphere3) -> None:
     V = rotation_field(sphere3, [0, 0, 1])
-    Vn = V + 0.3 * dec.face_normals(sphere3)
+    Vn = V + 0.3 * np.abs(V).max() * dec.face_normals(sphere3)
     with pytest.warns(NonTangentFieldWarning, match="not tangent"):
         D = fvf_operator(sphere3.vertices, sphere3.faces, Vn)
     assert abs(D - fvf_operator_mesh(sphere3, V)).max() < 1e-12
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         fvf_operator_mesh(sphere3, V)
+        # a smooth field sampled at centroids is O(h) off the faces: projected without a warning
+        c = sphere3.vertices[sphere3.faces].mean(axis=1)
+        fvf_operator_mesh(sphere3, np.cross([0.0, 0.0, 1.0], c))
 
 
 def test_field_shape_errors(sphere3) -> None:

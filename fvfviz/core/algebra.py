@@ -257,7 +257,7 @@ def lie_bracket(space: FVFSpace, a: ArrayLike, b: ArrayLike, *, block: int | Non
                                   block=space.product_block() if block is None else block)
 
 
-def flow(lb: LBBasis, D: FloatArray, f: ArrayLike, t: float | Sequence[float]) -> FloatArray:
+def flow(lb: LBBasis, D: FloatArray, f: ArrayLike, t: float | ArrayLike) -> FloatArray:
     """``f ∘ Φ^t = exp(t D_V) f`` (Lemma 2.5) in the LB basis.
 
     Parameters
@@ -281,8 +281,7 @@ def flow(lb: LBBasis, D: FloatArray, f: ArrayLike, t: float | Sequence[float]) -
     return out[0] if np.ndim(t) == 0 else out
 
 
-def flow_hat(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | Sequence[float]
-             ) -> FloatArray:
+def flow_hat(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | ArrayLike) -> FloatArray:
     """``exp(t D_V) f`` with the sparse hat-basis operator (``expm_multiply``), no truncation."""
     D = fvf_operator_mesh(mesh, field).tocsc()
     fa = np.asarray(f, dtype=np.float64)

@@ -44,6 +44,7 @@ __all__ = [
     "VectorFieldBasis",
     "harmonic_forms",
     "laplacian_eigenbasis",
+    "max_basis_fields",
     "smallest_eigenpairs",
     "vector_field_basis",
 ]
@@ -89,7 +90,8 @@ def _start_vector(n: int) -> FloatArray:
 
 
 def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
-                        what: str = "eigenpairs") -> tuple[FloatArray, FloatArray]:
+                        what: str = "eigenpairs", end_at_gap: bool = False
+                        ) -> tuple[FloatArray, FloatArray]:
     """The ``k`` smallest eigenpairs of the symmetric pencil ``A x = λ M x``.
 
     Parameters
@@ -102,10 +104,13 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
         Negative shift for shift-invert (``A - σM`` must be positive definite).
     what : str
         Name used in error messages.
+    end_at_gap : bool
+        Return fewer than ``k`` pairs (down to ``k/2``) rather than cut a degenerate eigenspace.
+        Otherwise such a cut raises a :class:`SplitEigenspaceWarning`.
 
     Returns
     -------
-    evals : ndarray, shape (k,), ascending
+    evals : ndarray, shape (k,) (or fewer with ``end_at_gap``), ascending
     evecs : ndarray, shape (n, k), ``M``-orthonormal, canonical signs.
 
     Raises
@@ -134,14 +139,22 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
                 f"{len(exc.eigenvalues)} converged. Try fewer {what} or repair the mesh.") from exc
         order = np.argsort(evals)
         evals, evecs = evals[order], evecs[:, order]
-    if kk > k:
-        lo, hi = evals[k - 1], evals[k]
-        if hi - lo <= DEGENERATE_RTOL * max(abs(hi), abs(lo), 1e-300):
+    def split(j: int) -> bool:
+        lo, hi = evals[j - 1], evals[j]
+        return bool(hi - lo <= DEGENERATE_RTOL * max(abs(hi), abs(lo), 1e-300))
+
+    if kk > k and split(k):
+        j = k
+        while end_at_gap and j > max(1, k // 2) and split(j):
+            j -= 1
+        if end_at_gap and not split(j):
+            k = j
+        else:
             warnings.warn(
                 f"{what}: the basis of {k} is cut inside a (nearly) degenerate eigenspace "
-                f"(λ_{k} = {lo:.6g}, λ_{k + 1} = {hi:.6g}): which vectors of that eigenspace are "
-                "kept is the solver's choice, and products of truncated operators lose accuracy. "
-                "Choose a size that ends at a gap.", SplitEigenspaceWarning,
+                f"(λ_{k} = {evals[k - 1]:.6g}, λ_{k + 1} = {evals[k]:.6g}): which vectors of that "
+                "eigenspace are kept is the solver's choice, and products of truncated operators "
+                "lose accuracy. Choose a size that ends at a gap.", SplitEigenspaceWarning,
                 stacklevel=3)
     evals, evecs = evals[:k], evecs[:, :k]
     # M-orthonormalize (eigsh returns M-orthonormal vectors up to round-off; dense eigh exactly)
@@ -213,7 +226,8 @@ class LBBasis:
             return cls(_ro(z["evals"]), _ro(z["evecs"]), _ro(z["mass"]), str(z["mesh_key"]))
 
 
-def laplacian_eigenbasis(mesh: TriMesh, n_functions: int) -> LBBasis:
+def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = False
+                         ) -> LBBasis:
     """The first ``n_functions`` Laplace–Beltrami eigenpairs (Neumann on boundaries).
 
     Deterministic: a fixed starting vector and canonical signs (the entry of largest magnitude of
@@ -226,6 +240,9 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int) -> LBBasis:
     mesh : TriMesh
     n_functions : int
         ``N_f``, between 1 and the number of vertices.
+    end_at_gap : bool
+        Return fewer functions (down to half) rather than cut an eigenspace; see
+        :func:`smallest_eigenpairs`.
 
     Returns
     -------
@@ -241,7 +258,7 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int) -> LBBasis:
     L = dec.cotan_laplacian(mesh)
     W = dec.mass_matrix(mesh)
     evals, evecs = smallest_eigenpairs(L, W, int(n_functions), sigma=-0.01 * _eig_scale(mesh),
-                                       what="Laplace-Beltrami eigenpairs")
+                                       what="Laplace-Beltrami eigenpairs", end_at_gap=end_at_gap)
     evals = np.where(np.abs(evals) < 1e-10 * max(1.0, abs(evals[-1])), 0.0, evals)
     return LBBasis(_ro(evals), _ro(evecs), _ro(np.asarray(W.diagonal())), mesh.key)
 
@@ -388,6 +405,23 @@ def _fields_from_forms(mesh: TriMesh, forms: FloatArray) -> FloatArray:
     return np.moveaxis(dec.whitney_sharp(mesh, forms), -1, 0)
 
 
+def max_basis_fields(mesh: TriMesh, kind: str = "gradient") -> int:
+    """How many basis fields ``kind`` can have on this mesh.
+
+    ``"hodge"``: the number of edges. ``"gradient"``: ``betti1`` harmonic fields, one gradient per
+    non-constant Neumann eigenfunction and one rotated gradient per Dirichlet eigenfunction
+    (interior vertices; the Neumann ones on closed components).
+    """
+    if kind == "hodge":
+        return mesh.n_edges
+    if kind != "gradient":
+        raise ValueError(f"kind must be 'gradient' or 'hodge', got {kind!r}.")
+    c = mesh.n_components
+    n_closed = int((mesh.boundary_counts == 0).sum())
+    n_dir = mesh.n_vertices - mesh.boundary_vertex_count - n_closed
+    return mesh.betti1 + (mesh.n_vertices - c) + n_dir
+
+
 def _nonzero_eigenpairs(mesh: TriMesh, A: sp.spmatrix, M: sp.spmatrix, k: int, n_zero: int,
                         what: str) -> tuple[FloatArray, FloatArray]:
     """The k smallest eigenpairs after the n_zero zero ones."""
@@ -485,9 +519,7 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         raise ValueError(f"kind must be 'gradient' or 'hodge', got {kind!r}.")
     n_h = min(nb, n_fields)
     n_rest = n_fields - n_h
-    c = mesh.n_components
-    n_max = nb + (mesh.n_vertices - c) + (mesh.n_vertices - mesh.boundary_vertex_count - c
-                                          + int((mesh.boundary_counts > 0).sum()))
+    n_max = max_basis_fields(mesh, "gradient")
     if n_fields > n_max:
         raise ValueError(f"n_fields={n_fields} exceeds the {n_max} gradient-basis fields this "
                          "mesh has; ask for fewer.")

@@ -10,8 +10,10 @@ Laplace–Beltrami basis (Eq. 12)
     the corners of face ``r``. It acts on spectral coefficients.
 
 Non-tangent fields: ``D_V`` sees only the tangential part of ``V``. Every function here projects
-the field onto the face planes and warns (:class:`NonTangentFieldWarning`) when the normal part
-exceeds :data:`TANGENT_RTOL` of the largest vector.
+the field onto the face planes. Smooth fields sampled at face centers (``axis × center``) lie
+O(h) off the faces, which is expected; a :class:`NonTangentFieldWarning` is raised only when the
+normal part exceeds :data:`TANGENT_RTOL` (10%) of the largest vector, which usually means the
+wrong array (normals, per-vertex data) was passed.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 #: Relative normal component above which a field is reported as not tangent.
-TANGENT_RTOL = 1e-6
+TANGENT_RTOL = 0.1
 #: Faces per chunk when assembling spectral operators (bounds memory at |chunk|·N_f·3 floats).
 CHUNK_FACES = 16384
 

@@ -1,0 +1,92 @@
+"""A small LRU cache of :class:`~fvfviz.core.algebra.FVFSpace` objects.
+
+Keys are the mesh's geometry hash (:attr:`TriMesh.key`) and the basis parameters, and the cached
+objects are immutable, so an entry can never go stale: a changed mesh is a different key. The
+filters use :data:`default_cache` unless given another one (or ``cache=None`` to disable).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import OrderedDict
+
+from .algebra import FVFSpace
+from .eigen import LBBasis, laplacian_eigenbasis, vector_field_basis
+from .mesh import TriMesh
+
+__all__ = ["SpaceCache", "default_cache"]
+
+log = logging.getLogger(__name__)
+
+
+class SpaceCache:
+    """Least-recently-used cache of FVF spaces.
+
+    Parameters
+    ----------
+    maxsize : int
+        Number of spaces kept (each holds ``N_D·N_f²`` operator entries plus the bases).
+    """
+
+    def __init__(self, maxsize: int = 8) -> None:
+        if maxsize < 0:
+            raise ValueError(f"maxsize must be >= 0, got {maxsize}.")
+        self.maxsize = maxsize
+        self._data: OrderedDict[tuple, object] = OrderedDict()
+        self._lock = threading.Lock()
+        self.hits = 0
+        self.misses = 0
+
+    def _lookup(self, key: tuple) -> object | None:
+        with self._lock:
+            if key in self._data:
+                self._data.move_to_end(key)
+                self.hits += 1
+                return self._data[key]
+        self.misses += 1
+        return None
+
+    def _store(self, key: tuple, value: object) -> None:
+        with self._lock:
+            self._data[key] = value
+            while len(self._data) > self.maxsize:
+                self._data.popitem(last=False)
+
+    def lb(self, mesh: TriMesh, n_functions: int) -> LBBasis:
+        """Laplace–Beltrami eigenpairs (built on a miss): the first ``n_functions``, or fewer so
+        that the basis ends at a spectral gap (see ``end_at_gap`` of
+        :func:`~fvfviz.core.eigen.laplacian_eigenbasis`)."""
+        key = ("lb", mesh.key, int(n_functions))
+        hit = self._lookup(key)
+        if isinstance(hit, LBBasis):
+            return hit
+        log.info("Laplace-Beltrami basis: %d vertices, N_f=%d", mesh.n_vertices, n_functions)
+        lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True)
+        self._store(key, lb)
+        return lb
+
+    def get(self, mesh: TriMesh, *, n_functions: int, n_fields: int, kind: str) -> FVFSpace:
+        """The space for these parameters (built on a miss, reusing a cached LB basis)."""
+        key = ("space", mesh.key, int(n_functions), int(n_fields), kind)
+        hit = self._lookup(key)
+        if isinstance(hit, FVFSpace):
+            return hit
+        lb = self.lb(mesh, n_functions)
+        log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis", mesh.n_vertices,
+                 n_functions, n_fields, kind)
+        vb = vector_field_basis(mesh, int(n_fields), kind=kind, lb=lb)
+        space = FVFSpace.from_bases(mesh, lb, vb)
+        self._store(key, space)
+        return space
+
+    def clear(self) -> None:
+        with self._lock:
+            self._data.clear()
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+
+#: The cache the PyVista filters share by default.
+default_cache = SpaceCache()

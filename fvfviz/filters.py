@@ -1,0 +1,645 @@
+"""PyVista filters: ``mesh.fvf_akvf()``, ``mesh.fvf_flow(f, t)``, ...
+
+Every filter is a typed function here (``fvfviz.akvf(mesh, ...)``) and a PyVista accessor of the
+same name with an ``fvf_`` prefix (``mesh.fvf_akvf(...)``), registered through the
+``pyvista.accessors`` entry points, so ``import pyvista`` finds them without importing fvfviz
+first.
+
+Conventions (the public contract)
+---------------------------------
+- The input mesh is never modified; a new mesh is returned unless ``inplace=True``.
+- Vector fields are **cell data**, shape ``(n_cells, 3)``, world coordinates, tangent to the
+  cells; scalar functions are **point data**. Inputs are array names or numpy arrays.
+- Each returned mesh has its new vector field set as the active vectors.
+- Non-tangent input fields are projected onto the faces with a
+  :class:`~fvfviz.core.NonTangentFieldWarning`.
+- Spectral sizes: ``n_functions`` (N_f) Laplace–Beltrami eigenfunctions and ``n_basis_fields``
+  (N_D) basis fields, clamped to what the mesh supports; the sizes used are stored in the field
+  data ``fvf_n_functions`` and ``fvf_n_basis_fields``.
+- Bases are cached (:data:`fvfviz.core.cache.default_cache`, keyed by geometry and sizes):
+  a second call on the same mesh reuses them. Pass ``cache=None`` to recompute.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import pyvista as pv
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from . import _bridge
+from .core import algebra as al
+from .core.cache import SpaceCache, default_cache
+from .core.eigen import max_basis_fields
+from .core.fvf import as_face_field, spectral_fvf
+
+__all__ = [
+    "akvf",
+    "covariant_derivative",
+    "design",
+    "flow",
+    "joint_design",
+    "lie_bracket",
+    "self_map",
+    "symmetrize",
+    "transport",
+]
+
+FloatArray = NDArray[np.float64]
+_DEFAULT = object()
+
+
+# --------------------------------------------------------------------------------------------
+# shared plumbing
+
+
+def _cache(cache: Any) -> SpaceCache:
+    if cache is _DEFAULT:
+        return default_cache
+    if cache is None:
+        return SpaceCache(maxsize=0)
+    if not isinstance(cache, SpaceCache):
+        raise TypeError(f"cache must be a fvfviz.core.cache.SpaceCache or None, got "
+                        f"{type(cache).__name__}.")
+    return cache
+
+
+def _check_positive_int(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an int, got {type(value).__name__}.")
+    if value < 1:
+        raise ValueError(f"{name} must be at least 1, got {value}.")
+    return int(value)
+
+
+def _space(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str,
+           cache: Any) -> al.FVFSpace:
+    nf = _check_positive_int(n_functions, "n_functions")
+    nd = _check_positive_int(n_basis_fields, "n_basis_fields")
+    if basis not in ("gradient", "hodge"):
+        raise ValueError(f"basis must be 'gradient' or 'hodge', got {basis!r}.")
+    tri = br.tri
+    nf = min(nf, tri.n_vertices)
+    nd = min(nd, max_basis_fields(tri, basis))
+    return _cache(cache).get(tri, n_functions=nf, n_fields=nd, kind=basis)
+
+
+def _output(mesh: pv.PolyData, inplace: bool) -> pv.PolyData:
+    if not isinstance(inplace, bool):
+        raise TypeError(f"inplace must be a bool, got {type(inplace).__name__}.")
+    return mesh if inplace else mesh.copy(deep=True)
+
+
+def _record_sizes(out: pv.PolyData, space: al.FVFSpace) -> None:
+    out.field_data["fvf_n_functions"] = np.array([space.n_functions])
+    out.field_data["fvf_n_basis_fields"] = np.array([space.n_fields])
+
+
+def _face_field(br: _bridge.Bridge, mesh: pv.PolyData, field: ArrayLike | str | None,
+                name: str) -> FloatArray:
+    return as_face_field(br.tri, br.face_vectors(_bridge.cell_vectors(mesh, field, name=name)),
+                         name=name)
+
+
+def _set_vectors(out: pv.PolyData, name: str, br: _bridge.Bridge, face_vectors: FloatArray
+                 ) -> None:
+    out.cell_data[name] = br.cell_vectors(face_vectors)
+    out.set_active_vectors(name, preference="cell")
+
+
+def _check_name(name: Any) -> str:
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"array names must be non-empty strings, got {name!r}.")
+    return name
+
+
+# --------------------------------------------------------------------------------------------
+# filters
+
+
+def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
+         n_basis_fields: int = 100, basis: str = "gradient", method: str = "fvf",
+         inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
+    """Approximately Killing vector fields (paper Section 5.2).
+
+    The fields whose operators commute best with the Laplace–Beltrami operator,
+    ``min ‖D_V Λ - Λ D_V‖`` over unit-L2 fields, ordered by that residual.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A surface (polygons are triangulated, seam duplicates merged).
+    n_fields : int, default: 1
+        How many fields.
+    n_functions, n_basis_fields : int, default: 100
+        N_f and N_D.
+    basis : {"gradient", "hodge"}
+        Vector-field basis (see :func:`fvfviz.core.vector_field_basis`).
+    method : {"fvf", "killing_energy"}
+        ``"fvf"``: this paper. ``"killing_energy"``: the Ben-Chen et al. 2010 baseline (smallest
+        eigen-1-forms of the Killing energy; ``n_functions``/``n_basis_fields`` are unused).
+    inplace : bool, default: False
+    cache : SpaceCache or None
+
+    Returns
+    -------
+    pyvista.PolyData
+        Cell arrays ``akvf_0 … akvf_{n_fields-1}`` (unit L2 norm over the surface), field data
+        ``akvf_residuals`` (relative commutator residual, or Killing energy for the baseline);
+        active vectors ``akvf_0``.
+
+    Examples
+    --------
+    >>> import pyvista as pv
+    >>> import fvfviz
+    >>> out = pv.Sphere(theta_resolution=24, phi_resolution=24).fvf_akvf(3)
+    >>> [name for name in out.cell_data if name.startswith("akvf")]
+    ['akvf_0', 'akvf_1', 'akvf_2']
+    >>> bool(out.field_data["akvf_residuals"].max() < 0.05)
+    True
+    """
+    mesh = _bridge.as_polydata(mesh)
+    n_fields = _check_positive_int(n_fields, "n_fields")
+    br = _bridge.bridge(mesh)
+    out = _output(mesh, inplace)
+    if method == "fvf":
+        space = _space(br, n_functions, n_basis_fields, basis, cache)
+        if n_fields > space.n_fields:
+            raise ValueError(f"n_fields={n_fields} exceeds the basis size {space.n_fields}; "
+                             "raise n_basis_fields.")
+        coeffs, res = al.akvf(space, n_fields)
+        fields = [space.field(c) for c in coeffs]
+        _record_sizes(out, space)
+    elif method == "killing_energy":
+        F, res = al.killing_baseline(br.tri, n_fields)
+        fields = list(F)
+    else:
+        raise ValueError(f"method must be 'fvf' or 'killing_energy', got {method!r}.")
+    for k, V in enumerate(fields):
+        out.cell_data[f"akvf_{k}"] = br.cell_vectors(V)
+    out.field_data["akvf_residuals"] = np.asarray(res, dtype=np.float64)
+    out.set_active_vectors("akvf_0", preference="cell")
+    return out
+
+
+def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
+         field: ArrayLike | str | None = None, n_functions: int = 100, method: str = "spectral",
+         name: str = "fvf_flow", inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
+    """Flow a function along a vector field: ``f ∘ Φ^t = exp(t D_V) f`` (Lemma 2.5).
+
+    Parameters
+    ----------
+    f : str or array_like, shape (n_points,)
+        Point scalar (name or values).
+    t : float or sequence of float
+        Flow time(s), in the units of the field (a unit-speed field moves by ``t``).
+    field : str or array_like, shape (n_cells, 3), optional
+        Cell vectors (name or values); default: the active cell vectors.
+    n_functions : int, default: 100
+        N_f for ``method="spectral"``.
+    method : {"spectral", "hat"}
+        ``"spectral"``: dense ``expm`` of the N_f × N_f operator (f is first projected on the
+        eigenbasis, so details finer than N_f are lost). ``"hat"``: ``expm_multiply`` of the sparse
+        hat-basis operator (no truncation; dispersive for discontinuous f).
+    name : str, default: "fvf_flow"
+        For a scalar ``t`` one point array ``name``; for a sequence, ``name_0, name_1, …`` plus the
+        field data ``name_times``.
+
+    Examples
+    --------
+    >>> import numpy as np, pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    >>> c = s.cell_centers().points
+    >>> s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], c)
+    >>> out = s.fvf_flow(s.points[:, 0], np.pi / 2, field="rot")
+    >>> err = np.abs(out.point_data["fvf_flow"] + s.points[:, 1]).max()
+    >>> bool(err < 0.05)
+    True
+    """
+    mesh = _bridge.as_polydata(mesh)
+    _check_name(name)
+    fv = _bridge.point_array(mesh, f)
+    ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    if ts.ndim != 1 or ts.size == 0 or not np.isfinite(ts).all():
+        raise ValueError(f"t must be a finite number or a non-empty sequence of them, got {t!r}.")
+    br = _bridge.bridge(mesh)
+    V = _face_field(br, mesh, field, "field")
+    f0 = br.vertex_values(fv)
+    if method == "spectral":
+        nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
+        lb = _cache(cache).lb(br.tri, nf)
+        vals = al.flow(lb, spectral_fvf(br.tri, lb, V), f0, ts)
+    elif method == "hat":
+        vals = al.flow_hat(br.tri, V, f0, ts)
+    else:
+        raise ValueError(f"method must be 'spectral' or 'hat', got {method!r}.")
+    out = _output(mesh, inplace)
+    if np.ndim(t) == 0:
+        out.point_data[name] = br.point_values(vals[0])
+    else:
+        for k in range(ts.size):
+            out.point_data[f"{name}_{k}"] = br.point_values(vals[k])
+        out.field_data[f"{name}_times"] = ts
+    return out
+
+
+def _pair(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, n_functions: int,
+          n_basis_fields: int, basis: str, cache: Any
+          ) -> tuple[_bridge.Bridge, al.FVFSpace, FloatArray, FloatArray]:
+    br = _bridge.bridge(mesh)
+    Va, Vb = _face_field(br, mesh, a, "a"), _face_field(br, mesh, b, "b")
+    space = _space(br, n_functions, n_basis_fields, basis, cache)
+    return br, space, space.coefficients(Va), space.coefficients(Vb)
+
+
+def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
+                n_functions: int = 100, n_basis_fields: int = 100, basis: str = "gradient",
+                name: str = "lie_bracket", inplace: bool = False, cache: Any = _DEFAULT
+                ) -> pv.PolyData:
+    """The Lie bracket ``[V_a, V_b]`` from ``D_a D_b - D_b D_a`` (paper Eq. 5).
+
+    Both fields are first projected on the N_D basis fields.
+
+    Returns
+    -------
+    pyvista.PolyData
+        Cell array ``name`` (default ``"lie_bracket"``, active vectors) and field data
+        ``name + "_residual"`` (how far the commutator is from a vector field's operator).
+
+    Examples
+    --------
+    >>> import numpy as np, pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    >>> c = s.cell_centers().points
+    >>> s.cell_data["x"] = np.cross([1.0, 0, 0], c)
+    >>> s.cell_data["y"] = np.cross([0, 1.0, 0], c)
+    >>> out = s.fvf_lie_bracket("x", "y")
+    >>> z = np.cross([0, 0, 1.0], c)  # [X_x, X_y] = -X_z
+    >>> cosine = np.sum(out.cell_data["lie_bracket"] * z) / np.sum(z * z)
+    >>> bool(cosine < -0.9)
+    True
+    """
+    mesh = _bridge.as_polydata(mesh)
+    _check_name(name)
+    br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache)
+    coeffs, res = al.lie_bracket(space, ca, cb)
+    out = _output(mesh, inplace)
+    _set_vectors(out, name, br, space.field(coeffs))
+    out.field_data[f"{name}_residual"] = np.array([res])
+    _record_sizes(out, space)
+    return out
+
+
+def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
+                         n_functions: int = 100, n_basis_fields: int = 100,
+                         basis: str = "gradient", name: str = "covariant_derivative",
+                         inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
+    """The covariant derivative ``∇_{V_a} V_b`` through the Koszul formula (paper Eq. 7).
+
+    See :func:`fvfviz.core.algebra.covariant_derivative` for the discretization.
+
+    Returns
+    -------
+    pyvista.PolyData
+        Cell array ``name`` (default ``"covariant_derivative"``, active vectors).
+    """
+    mesh = _bridge.as_polydata(mesh)
+    _check_name(name)
+    br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache)
+    out = _output(mesh, inplace)
+    _set_vectors(out, name, br, space.field(al.covariant_derivative(space, ca, cb)))
+    _record_sizes(out, space)
+    return out
+
+
+def _vertex_p2p(src: _bridge.Bridge, tgt: _bridge.Bridge, correspondence: ArrayLike,
+                name: str = "correspondence") -> NDArray[np.int64]:
+    """Point map (source points → target points) → vertex map of the validated meshes."""
+    c = np.asarray(correspondence)
+    if c.ndim != 1 or c.shape[0] != src.n_points:
+        raise ValueError(f"{name} must give one target point index per source point: shape "
+                         f"({src.n_points},), got {c.shape}.")
+    if not np.issubdtype(c.dtype, np.integer):
+        raise TypeError(f"{name} must hold integer point indices, got dtype {c.dtype}.")
+    if c.min() < 0 or c.max() >= tgt.n_points:
+        raise ValueError(f"{name} has indices outside [0, {tgt.n_points - 1}] (the target's points).")
+    v = tgt.point_to_vertex[c[src.vertex_to_point]]
+    if (v < 0).any():
+        raise ValueError(f"{name} maps {int((v < 0).sum())} points to target points that no "
+                         "target face uses.")
+    return v.astype(np.int64)
+
+
+def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | None = None, *,
+              correspondence: ArrayLike, method: str = "functional", n_functions: int = 100,
+              n_basis_fields: int = 100, basis: str = "gradient", name: str = "transported",
+              cache: Any = _DEFAULT) -> pv.PolyData:
+    """Push a field to another mesh through a map (paper Lemma 2.4, Fig. 5).
+
+    Parameters
+    ----------
+    target : pyvista.PolyData
+        Any connectivity.
+    field : str or array_like, shape (n_cells, 3), optional
+        Cell vectors on ``mesh``; default its active cell vectors.
+    correspondence : array_like of int, shape (mesh.n_points,)
+        For each point of ``mesh``, the point of ``target`` it maps to (e.g. the shared files
+        ``camel-1_to_3`` and ``lion2cat`` are in this form).
+    method : {"functional", "differential"}
+        ``"functional"``: ``D_2 = T_F⁻¹ D_1 T_F`` with the functional map of the correspondence,
+        projected on the target's basis operators. ``"differential"``: the piecewise-affine
+        differential of the map (the paper's noisier baseline).
+
+    Returns
+    -------
+    pyvista.PolyData
+        A copy of ``target`` with cell array ``name`` (active vectors).
+    """
+    mesh = _bridge.as_polydata(mesh)
+    target = _bridge.as_polydata(target, name="target")
+    _check_name(name)
+    src, tgt = _bridge.bridge(mesh), _bridge.bridge(target)
+    V = _face_field(src, mesh, field, "field")
+    p2p = _vertex_p2p(src, tgt, correspondence)
+    out = target.copy(deep=True)
+    if method == "functional":
+        s1 = _space(src, n_functions, n_basis_fields, basis, cache)
+        s2 = _space(tgt, n_functions, n_basis_fields, basis, cache)
+        coeffs, res = al.transport(s1, s2, s1.coefficients(V), p2p)
+        _set_vectors(out, name, tgt, s2.field(coeffs))
+        out.field_data[f"{name}_residual"] = np.array([res])
+    elif method == "differential":
+        _set_vectors(out, name, tgt, al.differential_transport(src.tri, tgt.tri, V, p2p))
+    else:
+        raise ValueError(f"method must be 'functional' or 'differential', got {method!r}.")
+    return out
+
+
+def _self_map_of(br: _bridge.Bridge, space: al.FVFSpace, spec: Any) -> FloatArray:
+    """A symmetry spec → functional map (N_f × N_f)."""
+    if isinstance(spec, al.SelfMap):
+        return spec.fmap
+    if isinstance(spec, dict):
+        unknown = set(spec) - {"reflection", "rotation", "angle", "center"}
+        if unknown or ("reflection" in spec) == ("rotation" in spec):
+            raise ValueError("a symmetry must be {'reflection': normal} or {'rotation': axis, "
+                             f"'angle': radians}}, optionally with 'center'; got keys {sorted(spec)}.")
+        sm = al.self_map(br.tri, space.lb, reflection_normal=spec.get("reflection"),
+                         rotation_axis=spec.get("rotation"), angle=spec.get("angle", math.pi),
+                         center=spec.get("center"))
+        return sm.fmap
+    arr = np.asarray(spec, dtype=np.float64)
+    if arr.shape != (space.n_functions, space.n_functions):
+        raise ValueError(f"a symmetry must be a dict, a SelfMap or an ({space.n_functions}, "
+                         f"{space.n_functions}) functional map; got shape {arr.shape}.")
+    return arr
+
+
+def _weighted(items: Sequence[Any]) -> list[tuple[Any, float]]:
+    out = []
+    for it in items:
+        if isinstance(it, tuple) and len(it) == 2 and isinstance(it[1], (int, float)):
+            out.append((it[0], float(it[1])))
+        else:
+            out.append((it, 1.0))
+    return out
+
+
+def _design_kwargs(br: _bridge.Bridge, space: al.FVFSpace, *, directions: Sequence = (),
+                   zeros: Sequence = (), killing: float = 0.0, symmetries: Sequence = (),
+                   antisymmetries: Sequence = (), direction_weight: float = 1.0,
+                   zero_weight: float = 1.0) -> dict[str, Any]:
+    tri = br.tri
+    centers = tri.vertices[tri.faces].mean(axis=1)
+    dirs: list[tuple[int, FloatArray]] = []
+    for item in directions:
+        if not (isinstance(item, (tuple, list)) and len(item) == 2):
+            raise ValueError("each direction must be (location, vector): a cell id or a 3-D point, "
+                             f"and a 3-vector; got {item!r}.")
+        loc, vec = item
+        if np.isscalar(loc):
+            cell = int(loc)  # type: ignore[arg-type]
+            if not 0 <= cell < br.n_cells:
+                raise ValueError(f"direction at cell {cell}: cells are 0..{br.n_cells - 1}.")
+            faces = np.flatnonzero(br.face_to_cell == cell)
+        else:
+            p = np.asarray(loc, dtype=np.float64)
+            if p.shape != (3,):
+                raise ValueError(f"a direction's location must be a cell id or a 3-D point, got {loc!r}.")
+            faces = np.array([int(cKDTree(centers).query(p)[1])])
+        dirs.extend((int(fc), np.asarray(vec, dtype=np.float64)) for fc in faces)
+    zs: list[int] = []
+    for z in zeros:
+        if np.isscalar(z):
+            pid = int(z)  # type: ignore[arg-type]
+            if not 0 <= pid < br.n_points or br.point_to_vertex[pid] < 0:
+                raise ValueError(f"zero at point {pid}: not a point of the surface.")
+            zs.append(int(br.point_to_vertex[pid]))
+        else:
+            zs.append(int(cKDTree(tri.vertices).query(np.asarray(z, dtype=np.float64))[1]))
+    return {
+        "directions": dirs, "zeros": zs, "killing": float(killing),
+        "symmetries": [(_self_map_of(br, space, s), w) for s, w in _weighted(symmetries)],
+        "antisymmetries": [(_self_map_of(br, space, s), w) for s, w in _weighted(antisymmetries)],
+        "direction_weight": float(direction_weight), "zero_weight": float(zero_weight),
+    }
+
+
+def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = (),
+           killing: float = 0.0, symmetries: Sequence = (), antisymmetries: Sequence = (),
+           direction_weight: float = 1.0, zero_weight: float = 1.0, n_functions: int = 100,
+           n_basis_fields: int = 100, basis: str = "gradient", name: str = "design",
+           inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
+    """Design a vector field with any mix of constraints in one least-squares solve (Section 5).
+
+    Parameters
+    ----------
+    directions : sequence of (location, vector)
+        ``location`` is a cell id or a 3-D point (the nearest face is used); ``vector`` is the
+        wanted field there (projected on the face).
+    zeros : sequence of int or 3-D points
+        Singularities: the field vanishes around these points.
+    killing : float
+        Weight of the Killing term ``‖D_V Λ - Λ D_V‖``.
+    symmetries, antisymmetries : sequence
+        ``‖D_V S ∓ S D_V‖`` terms. Each item is a spec ``{"reflection": normal}`` or
+        ``{"rotation": axis, "angle": radians}`` (optional ``"center"``), a
+        :class:`fvfviz.core.algebra.SelfMap`, or an N_f × N_f functional map; or ``(item, weight)``.
+    direction_weight, zero_weight : float
+
+    Returns
+    -------
+    pyvista.PolyData
+        Cell array ``name`` (default ``"design"``, active vectors), field data
+        ``name + "_residual"``. If every constraint is homogeneous (no non-zero direction) the
+        field has unit L2 norm.
+
+    Examples
+    --------
+    >>> import pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere(theta_resolution=30, phi_resolution=30)
+    >>> out = s.fvf_design(zeros=[(0, 0, 0.5), (0, 0, -0.5)], killing=1.0)  # a rotation about z
+    >>> v = out.cell_data["design"]
+    >>> bool(abs(v[:, 2]).max() < 0.1 * abs(v).max())
+    True
+    """
+    mesh = _bridge.as_polydata(mesh)
+    _check_name(name)
+    br = _bridge.bridge(mesh)
+    space = _space(br, n_functions, n_basis_fields, basis, cache)
+    kw = _design_kwargs(br, space, directions=directions, zeros=zeros, killing=killing,
+                        symmetries=symmetries, antisymmetries=antisymmetries,
+                        direction_weight=direction_weight, zero_weight=zero_weight)
+    coeffs, res = al.design(space, **kw)
+    out = _output(mesh, inplace)
+    _set_vectors(out, name, br, space.field(coeffs))
+    out.field_data[f"{name}_residual"] = np.array([res])
+    _record_sizes(out, space)
+    return out
+
+
+def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
+                 couplings: Sequence[tuple[int, int, ArrayLike, float]], *,
+                 n_functions: int = 100, n_basis_fields: int = 100, basis: str = "gradient",
+                 name: str = "design", cache: Any = _DEFAULT) -> list[pv.PolyData]:
+    """Design fields on several meshes at once, coupled by maps (paper Section 5.3, Fig. 12).
+
+    Parameters
+    ----------
+    meshes : sequence of pyvista.PolyData
+    constraints : sequence of dict
+        Keyword arguments of :func:`design` (``directions``, ``zeros``, ``killing``, ...) per mesh.
+    couplings : sequence of (i, j, correspondence_ij, weight)
+        ``correspondence_ij`` maps each point of mesh ``i`` to a point of mesh ``j``; the
+        coupling term is ``‖D_i C - C D_j‖`` with ``C`` its functional map.
+
+    Returns
+    -------
+    list of pyvista.PolyData
+        Copies of the meshes with cell array ``name`` (active vectors).
+    """
+    polys = [_bridge.as_polydata(m, name=f"meshes[{k}]") for k, m in enumerate(meshes)]
+    _check_name(name)
+    if len(constraints) != len(polys):
+        raise ValueError(f"give one constraints dict per mesh ({len(polys)}), got {len(constraints)}.")
+    brs = [_bridge.bridge(m) for m in polys]
+    spaces = [_space(b, n_functions, n_basis_fields, basis, cache) for b in brs]
+    cons = [_design_kwargs(b, s, **c) for b, s, c in zip(brs, spaces, constraints, strict=True)]
+    core_couplings = []
+    for i, j, corr, w in couplings:
+        p2p = _vertex_p2p(brs[i], brs[j], corr, name=f"coupling ({i}, {j}) correspondence")
+        C = al.fmap_from_p2p(spaces[i].lb, spaces[j].lb, p2p)  # coefficients on j -> on i
+        core_couplings.append((j, i, C, float(w)))
+    coeffs, _ = al.joint_design(spaces, cons, core_couplings)
+    outs = []
+    for m, b, s, c in zip(polys, brs, spaces, coeffs, strict=True):
+        o = m.copy(deep=True)
+        _set_vectors(o, name, b, s.field(c))
+        _record_sizes(o, s)
+        outs.append(o)
+    return outs
+
+
+def symmetrize(mesh: pv.PolyData, f: ArrayLike | str, *, field: ArrayLike | str | None = None,
+               tol: float = 0.02, n_functions: int = 100, name: str = "symmetrized",
+               inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
+    """Symmetrize a function: project it on the numerical kernel of ``D_V`` (paper Fig. 10).
+
+    With ``V`` an (approximate) Killing field, the kernel holds the functions invariant under its
+    flow, so the result is ``f`` averaged along the flow lines.
+
+    Returns
+    -------
+    pyvista.PolyData
+        Point array ``name`` and field data ``name + "_kernel_dim"``.
+    """
+    mesh = _bridge.as_polydata(mesh)
+    _check_name(name)
+    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
+        raise ValueError(f"tol must be in (0, 1), got {tol!r}.")
+    fv = _bridge.point_array(mesh, f)
+    br = _bridge.bridge(mesh)
+    V = _face_field(br, mesh, field, "field")
+    nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
+    lb = _cache(cache).lb(br.tri, nf)
+    vals, k = al.symmetrize(lb, spectral_fvf(br.tri, lb, V), br.vertex_values(fv), tol=tol)
+    out = _output(mesh, inplace)
+    out.point_data[name] = br.point_values(vals)
+    out.field_data[f"{name}_kernel_dim"] = np.array([k])
+    return out
+
+
+def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
+             rotation_axis: ArrayLike | None = None, angle: float = math.pi,
+             center: ArrayLike | None = None, n_functions: int = 100, name: str = "self_map",
+             inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
+    """A user-given reflection or rotation as a point map, with its quality.
+
+    Returns
+    -------
+    pyvista.PolyData
+        Point array ``name`` (the matched point of each point's image; -1 for unused points),
+        field data ``name + "_mean_distance"`` (in mean edge lengths) and
+        ``name + "_orthogonality_error"`` (of its N_f × N_f functional map).
+    """
+    mesh = _bridge.as_polydata(mesh)
+    _check_name(name)
+    br = _bridge.bridge(mesh)
+    nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
+    sm = al.self_map(br.tri, _cache(cache).lb(br.tri, nf), reflection_normal=reflection_normal,
+                     rotation_axis=rotation_axis, angle=angle, center=center)
+    out = _output(mesh, inplace)
+    pts = np.full(br.n_points, -1, dtype=np.int64)
+    used = br.point_to_vertex >= 0
+    pts[used] = br.vertex_to_point[sm.p2p[br.point_to_vertex[used]]]
+    out.point_data[name] = pts
+    out.field_data[f"{name}_mean_distance"] = np.array([sm.mean_distance])
+    out.field_data[f"{name}_orthogonality_error"] = np.array([sm.orthogonality_error])
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# accessor registration: mesh.fvf_<name>(...)
+
+FILTERS: dict[str, Callable[..., Any]] = {
+    "fvf_akvf": akvf,
+    "fvf_flow": flow,
+    "fvf_lie_bracket": lie_bracket,
+    "fvf_covariant_derivative": covariant_derivative,
+    "fvf_transport": transport,
+    "fvf_design": design,
+    "fvf_symmetrize": symmetrize,
+    "fvf_self_map": self_map,
+}
+
+
+def _make_accessor(func: Callable[..., Any]) -> type:
+    class _Accessor:
+        __doc__ = func.__doc__
+
+        def __init__(self, mesh: pv.PolyData) -> None:
+            self._mesh = mesh
+
+        def __call__(self, *args: Any, **kwargs: Any) -> Any:
+            return func(self._mesh, *args, **kwargs)
+
+    _Accessor.__name__ = _Accessor.__qualname__ = f"{func.__name__}_accessor"
+    return _Accessor
+
+
+def _register_all() -> None:
+    # Registered once, when this module is first imported (directly or through PyVista's
+    # entry points). Do not call pv.registered_accessors() here: it resolves pending entry
+    # points, re-entering this import.
+    for acc_name, func in FILTERS.items():
+        pv.register_dataset_accessor(acc_name, pv.PolyData)(_make_accessor(func))
+
+
+_register_all()
