@@ -16,6 +16,9 @@ _LAZY: dict[str, str] = {
     name: ".filters"
     for name in ("akvf", "covariant_derivative", "design", "flow", "joint_design", "lie_bracket",
                  "self_map", "symmetrize", "transport")
+} | {
+    name: ".render"
+    for name in ("animate_flow", "field_plotter", "glyphs", "lic_actor", "plot_field", "streamlines")
 }
 
 __all__ = ["__version__", "core", *sorted(_LAZY)]

@@ -63,3 +63,9 @@ def random_tangent_field(mesh: TriMesh, seed: int = 0) -> np.ndarray:
 
     V = np.random.default_rng(seed).standard_normal((mesh.n_faces, 3))
     return dec.tangent_part(mesh, V)[0]
+
+
+# headless rendering through EGL (no X server warning)
+import os  # noqa: E402
+
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")

@@ -1,0 +1,227 @@
+"""The ``fvfviz`` command line: ``fvfviz akvf MESH -o out.vtp --png fig.png`` and friends.
+
+Every subcommand reads any mesh PyVista reads (OBJ, PLY, OFF, STL, VTP, VTK; ``default`` is the
+embedded vase), prints progress to stderr, exits 0 on success and 2 with a one-line message on
+bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+EXIT_BAD_INPUT = 2
+
+
+class _Progress:
+    """Step messages with elapsed times, on stderr (silenced by --quiet)."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
+        self.t0 = time.perf_counter()
+
+    def __call__(self, msg: str) -> None:
+        if not self.quiet:
+            print(f"[{time.perf_counter() - self.t0:6.1f}s] {msg}", file=sys.stderr, flush=True)
+
+
+def _load(path: str) -> Any:
+    from . import datasets
+    from .io import read_mesh
+
+    return datasets.default_mesh() if path == "default" else read_mesh(path)
+
+
+def _add_mesh_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mesh", help="mesh file (OBJ, PLY, OFF, STL, VTP, VTK, ...) or 'default' for "
+                                "the embedded vase")
+
+
+def _add_basis_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--n-functions", type=int, default=100, metavar="N_F",
+                   help="Laplace-Beltrami eigenfunctions N_f (default: 100)")
+    p.add_argument("--n-basis-fields", type=int, default=100, metavar="N_D",
+                   help="basis vector fields N_D (default: 100)")
+    p.add_argument("--basis", choices=("gradient", "hodge"), default="gradient",
+                   help="vector-field basis: gradients of LB eigenfunctions plus harmonic fields "
+                        "(fast, default) or 1-form Hodge eigenfields (the paper's)")
+
+
+def _add_render_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seeds", type=int, default=150, help="number of flow lines (default: 150)")
+    p.add_argument("--time", type=float, default=None,
+                   help="flow-line time (default: 10%% of the bounding-box diagonal at median speed)")
+    p.add_argument("--glyphs", action="store_true", help="draw arrows too")
+    p.add_argument("--lic", action="store_true", help="line integral convolution instead of flat colour")
+    p.add_argument("--window-size", type=int, nargs=2, default=(800, 600), metavar=("W", "H"))
+
+
+def _render(mesh: Any, field: str, png: str, args: argparse.Namespace, progress: _Progress) -> None:
+    from .render import plot_field
+
+    progress(f"rendering {field} to {png}")
+    plot_field(mesh, field, screenshot=png, glyphs=args.glyphs, lic=args.lic, n_seeds=args.seeds,
+               time=args.time, window_size=tuple(args.window_size))
+
+
+def _save(mesh: Any, path: str, progress: _Progress) -> None:
+    progress(f"writing {path}")
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    if Path(path).suffix.lower() != ".vtp":
+        raise ValueError(f"-o must name a .vtp file (it keeps every array), got {path!r}.")
+    mesh.save(path)
+
+
+def cmd_akvf(args: argparse.Namespace, progress: _Progress) -> None:
+    from .filters import akvf
+
+    mesh = _load(args.mesh)
+    progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
+    progress(f"computing {args.n} AKVF(s) (N_f={args.n_functions}, N_D={args.n_basis_fields}, "
+             f"{args.basis} basis)")
+    out = akvf(mesh, args.n, n_functions=args.n_functions, n_basis_fields=args.n_basis_fields,
+               basis=args.basis, method=args.method)
+    res = ", ".join(f"{r:.3g}" for r in out.field_data["akvf_residuals"])
+    progress(f"residuals: {res}")
+    if args.output:
+        _save(out, args.output, progress)
+    if args.png:
+        _render(out, "akvf_0", args.png, args, progress)
+
+
+def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
+    import numpy as np
+
+    from .filters import akvf, flow
+
+    mesh = _load(args.mesh)
+    progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
+    field = args.field
+    if field is None:
+        progress("no --field: flowing along the first AKVF")
+        mesh = akvf(mesh, 1, n_functions=args.n_functions)
+        field = "akvf_0"
+    if args.function in ("x", "y", "z"):
+        fname = f"coord_{args.function}"
+        mesh = mesh.copy()
+        mesh.point_data[fname] = np.asarray(mesh.points[:, "xyz".index(args.function)], float)
+    else:
+        fname = args.function
+    times = args.time
+    progress(f"flowing {fname} along {field} for t = {', '.join(map(str, times))}")
+    out = flow(mesh, fname, times if len(times) > 1 else times[0], field=field,
+               n_functions=args.n_functions, method=args.method)
+    if args.output:
+        _save(out, args.output, progress)
+    if args.gif:
+        from .render import animate_flow
+
+        progress(f"animating to {args.gif}")
+        animate_flow(mesh, fname, times, args.gif, field=field, n_functions=args.n_functions,
+                     method=args.method, progress=not args.quiet)
+
+
+def cmd_render(args: argparse.Namespace, progress: _Progress) -> None:
+    mesh = _load(args.mesh)
+    field = args.field or mesh.active_vectors_name
+    if not field or field not in mesh.cell_data:
+        raise ValueError(f"{args.mesh} has no cell vectors {field!r}; name one with --field "
+                         f"(cell arrays: {sorted(mesh.cell_data.keys())}).")
+    _render(mesh, field, args.output, args, progress)
+
+
+def cmd_demo(args: argparse.Namespace, progress: _Progress) -> None:
+    import numpy as np
+
+    from . import datasets
+    from .filters import akvf, flow
+    from .render import plot_field
+
+    out_dir = Path(args.output_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    mesh = datasets.default_mesh()
+    progress(f"embedded default mesh (vase): {mesh.n_points} points, {mesh.n_cells} cells")
+    progress("computing 2 approximately Killing vector fields")
+    out = akvf(mesh, 2)
+    res = out.field_data["akvf_residuals"]
+    progress(f"residuals: {res[0]:.3g} (the rotation about the axis), {res[1]:.3g}")
+    plot_field(out, "akvf_0", screenshot=out_dir / "demo_akvf.png", n_seeds=80,
+               title=f"AKVF 0 on the vase (residual {res[0]:.2g})")
+    progress(f"wrote {out_dir / 'demo_akvf.png'}")
+    out.point_data["bump"] = np.exp(-8 * np.sum((out.points - [0.7, 0.0, 0.2]) ** 2, axis=1))
+    out = flow(out, "bump", np.pi / 2, field="akvf_0", name="bump_flowed")
+    out.save(out_dir / "demo.vtp")
+    progress(f"wrote {out_dir / 'demo.vtp'} (arrays: {', '.join(out.array_names)})")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="fvfviz",
+        description="Tangent vector fields on triangle meshes as operators (Azencot et al. 2013).")
+    parser.add_argument("--quiet", "-q", action="store_true", help="no progress messages")
+    parser.add_argument("--verbose", "-v", action="store_true", help="log library details")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("demo", help="compute and render fields on the embedded default mesh",
+                       description="AKVFs on the embedded vase; writes demo_akvf.png and demo.vtp.")
+    p.add_argument("--output-dir", default="figures", help="where to write (default: figures)")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("akvf", help="approximately Killing vector fields",
+                       description="Compute AKVFs (cell arrays akvf_0 ...) and save/render them.")
+    _add_mesh_arg(p)
+    p.add_argument("-n", type=int, default=1, help="number of fields (default: 1)")
+    p.add_argument("--method", choices=("fvf", "killing_energy"), default="fvf",
+                   help="this paper (fvf) or the Ben-Chen et al. 2010 baseline")
+    _add_basis_args(p)
+    p.add_argument("-o", "--output", help="write the mesh with the fields (.vtp)")
+    p.add_argument("--png", help="render akvf_0 to this PNG")
+    _add_render_args(p)
+    p.set_defaults(func=cmd_akvf)
+
+    p = sub.add_parser("flow", help="flow a function along a vector field",
+                       description="f ∘ Φ^t = exp(t D_V) f for one or more times.")
+    _add_mesh_arg(p)
+    p.add_argument("--function", default="x",
+                   help="point array to flow, or x, y, z for a coordinate (default: x)")
+    p.add_argument("--field", help="cell vector array (default: compute the first AKVF)")
+    p.add_argument("--time", type=float, nargs="+", default=[1.0], help="flow time(s)")
+    p.add_argument("--method", choices=("spectral", "hat"), default="spectral")
+    p.add_argument("--n-functions", type=int, default=100, metavar="N_F")
+    p.add_argument("-o", "--output", help="write the mesh with the flowed function(s) (.vtp)")
+    p.add_argument("--gif", help="write an animation over the times")
+    p.set_defaults(func=cmd_flow)
+
+    p = sub.add_parser("render", help="render a cell vector field to PNG",
+                       description="The paper's figure style: |V| colour plus flow lines.")
+    _add_mesh_arg(p)
+    p.add_argument("--field", help="cell vector array (default: the active vectors)")
+    p.add_argument("-o", "--output", required=True, help="PNG to write")
+    _add_render_args(p)
+    p.set_defaults(func=cmd_render)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(name)s: %(message)s")
+    progress = _Progress(args.quiet)
+    try:
+        args.func(args, progress)
+    except (ValueError, TypeError, FileNotFoundError) as exc:
+        print(f"fvfviz {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

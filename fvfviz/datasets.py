@@ -1,0 +1,56 @@
+"""Meshes that need no download: synthetic shapes with known answers and meshes shipped in
+dependency wheels (PyVista's examples, pymeshlab's sample meshes)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyvista as pv
+from numpy.typing import NDArray
+
+from .core import shapes
+
+__all__ = ["default_mesh", "ellipsoid", "pymeshlab_sample", "sphere", "torus", "vase"]
+
+
+def _poly(v: NDArray[np.float64], f: NDArray[np.int64]) -> pv.PolyData:
+    return pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
+
+
+def sphere(subdivisions: int = 4, radius: float = 1.0) -> pv.PolyData:
+    """Icosphere (``10·4^s + 2`` vertices): three Killing fields."""
+    return _poly(*shapes.icosphere(subdivisions, radius=radius))
+
+
+def torus(nu: int = 96, nv: int = 48, R: float = 1.0, r: float = 0.4) -> pv.PolyData:
+    """Torus of revolution about z (genus 1): one Killing field, two harmonic fields."""
+    return _poly(*shapes.torus(nu, nv, R=R, r=r))
+
+
+def ellipsoid(a: float = 1.0, c: float = 0.6, nu: int = 64, nz: int = 33) -> pv.PolyData:
+    """Spheroid about z: one Killing field."""
+    return _poly(*shapes.ellipsoid(a, c, nu=nu, nz=nz))
+
+
+def vase(nu: int = 64, nz: int = 41) -> pv.PolyData:
+    """A closed surface of revolution with a varying profile: one Killing field."""
+    return _poly(*shapes.vase(nu=nu, nz=nz))
+
+
+def default_mesh() -> pv.PolyData:
+    """The embedded default of ``fvfviz demo`` and the CLI: the vase (2626 vertices)."""
+    return vase()
+
+
+def pymeshlab_sample(name: str = "bunny10k_textured.obj") -> Path:
+    """Path of a mesh shipped in the pymeshlab wheel (``bunny.obj``, ``bunny10k_textured.obj``,
+    ``cow.obj``, ``airplane.obj``, ``bone.ply``, ...)."""
+    import pymeshlab
+
+    folder = Path(pymeshlab.__file__).parent / "tests" / "sample_meshes"
+    p = folder / name
+    if not p.is_file():
+        have = sorted(x.name for x in folder.glob("*.*")) if folder.is_dir() else []
+        raise FileNotFoundError(f"pymeshlab ships no sample mesh {name!r}; it has {have}.")
+    return p

@@ -1,0 +1,64 @@
+"""Reading meshes: every format PyVista reads, plus OFF (read here, no meshio needed)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pyvista as pv
+
+__all__ = ["read_mesh", "read_off"]
+
+
+def read_off(path: str | os.PathLike) -> pv.PolyData:
+    """Read an ASCII OFF file: polygons of any size; colours after the indices and comments are
+    ignored."""
+    lines = [ln.split("#", 1)[0].split() for ln in Path(path).read_text().splitlines()]
+    lines = [ln for ln in lines if ln]
+    if not lines or not lines[0][0].upper().endswith("OFF"):
+        raise ValueError(f"{path}: not an OFF file (no 'OFF' header).")
+    try:
+        head = lines[0][1:] if len(lines[0]) > 1 else lines[1]
+        start = 1 if len(lines[0]) > 1 else 2
+        nv, nf = int(head[0]), int(head[1])
+        verts = np.array([ln[:3] for ln in lines[start:start + nv]], dtype=np.float64)
+        cells: list[int] = []
+        for ln in lines[start + nv:start + nv + nf]:
+            k = int(ln[0])
+            cells.extend([k, *map(int, ln[1:1 + k])])
+        if verts.shape != (nv, 3) or len(lines) < start + nv + nf:
+            raise ValueError("fewer vertex or face lines than the header announces")
+    except (IndexError, ValueError) as exc:
+        raise ValueError(f"{path}: malformed OFF file ({exc}).") from exc
+    return pv.PolyData(verts, faces=np.asarray(cells, dtype=np.int64))
+
+
+def read_mesh(path: str | os.PathLike) -> pv.PolyData:
+    """Read a surface mesh as PolyData: OBJ, PLY, STL, VTP, VTK, OFF and what meshio reads.
+
+    The result is returned as stored (seam duplicates and polygons are handled by the filters).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ValueError
+        If the format is unknown or the file holds no surface.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"no such mesh file: {p}")
+    if p.suffix.lower() == ".off":
+        return read_off(p)
+    try:
+        data = pv.read(p)
+    except Exception as exc:  # PyVista raises several types for unknown/broken files
+        raise ValueError(f"{p}: cannot read this file as a mesh ({exc}).") from exc
+    if isinstance(data, pv.MultiBlock):
+        data = data.combine().extract_surface(algorithm=None)
+    if not isinstance(data, pv.PolyData):
+        data = data.extract_surface(algorithm=None)
+    if data.n_cells == 0:
+        raise ValueError(f"{p}: the file holds no cells.")
+    return data

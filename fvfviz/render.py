@@ -1,0 +1,335 @@
+"""Seeing vector fields: surface streamlines, glyphs, LIC, and paper-style figures.
+
+``mesh.fvf_streamlines(field)`` and ``mesh.fvf_glyphs(field)`` return PolyData that chain into
+any PyVista plot; :func:`plot_field` makes the paper's figure style (norm as colour plus flow
+lines for a fixed time) in one call, deterministically; :func:`animate_flow` writes the flow of a
+function as a GIF.
+
+Streamlines are traced exactly on the piecewise-constant field (:mod:`fvfviz.core.trace`), not
+with VTK's tracer, which returns nothing for cell-data vectors.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyvista as pv
+from numpy.typing import ArrayLike, NDArray
+
+from . import _bridge
+from .core import dec
+from .core import trace as tr
+
+__all__ = ["animate_flow", "field_plotter", "glyphs", "lic_actor", "plot_field", "streamlines"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _field_name(mesh: pv.PolyData, field: ArrayLike | str | None) -> str:
+    if isinstance(field, str):
+        return field
+    if field is None and mesh.active_vectors_name in mesh.cell_data:
+        return str(mesh.active_vectors_name)
+    return "field"
+
+
+def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_seeds: int = 100,
+                time: float | None = None, seeds: ArrayLike | None = None,
+                direction: str = "both") -> pv.PolyData:
+    """Flow lines of a per-cell field that stay on the surface, for a fixed time.
+
+    Parameters
+    ----------
+    field : str or array_like, shape (n_cells, 3), optional
+        Cell vectors; default the active cell vectors.
+    n_seeds : int, default: 100
+        Seeds spread evenly over the surface (farthest-point sampling), unless ``seeds``.
+    time : float, optional
+        Flow time per direction. Default: the time a line at the median speed needs to travel
+        10% of the bounding-box diagonal.
+    seeds : array_like, shape (k, 3), optional
+        Seed points (snapped to the surface).
+    direction : {"both", "forward", "backward"}
+
+    Returns
+    -------
+    pyvista.PolyData
+        Lines with point arrays ``speed`` (|V|), ``seed_id`` and ``time`` (signed), and field data
+        ``time`` (the flow time used).
+
+    Examples
+    --------
+    >>> import numpy as np, pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    >>> s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    >>> lines = s.fvf_streamlines("rot", n_seeds=20, time=1.0)
+    >>> lines.n_lines
+    40
+    """
+    mesh = _bridge.as_polydata(mesh)
+    br = _bridge.bridge(mesh)
+    V = br.face_vectors(_bridge.cell_vectors(mesh, field))
+    V, _ = dec.tangent_part(br.tri, V)
+    speed = np.linalg.norm(V, axis=1)
+    if time is None:
+        med = float(np.median(speed[speed > 0])) if np.any(speed > 0) else 1.0
+        time = 0.1 * br.tri.bbox_diagonal / med
+    if seeds is None:
+        if isinstance(n_seeds, bool) or not isinstance(n_seeds, (int, np.integer)) or n_seeds < 1:
+            raise ValueError(f"n_seeds must be a positive int, got {n_seeds!r}.")
+        faces = tr.even_faces(br.tri, int(n_seeds))
+        bary = None
+    else:
+        faces, bary = tr.seed_points(br.tri, seeds)
+    fl = tr.trace(br.tri, V, faces, bary, time=float(time), direction=direction)
+    lines = np.concatenate([np.r_[b - a, np.arange(a, b)]
+                            for a, b in zip(fl.offsets[:-1], fl.offsets[1:], strict=True)]) \
+        if fl.n_lines else np.zeros(0, dtype=np.int64)
+    out = pv.PolyData(fl.points, lines=lines) if fl.n_lines else pv.PolyData()
+    if fl.n_lines:
+        per_point_seed = np.repeat(fl.seed_ids, np.diff(fl.offsets))
+        out.point_data["speed"] = fl.speeds
+        out.point_data["seed_id"] = per_point_seed
+        out.point_data["time"] = fl.times
+        out.set_active_scalars("speed")
+    out.field_data["time"] = np.array([float(time)])
+    return out
+
+
+def glyphs(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_glyphs: int = 300,
+           scale: float | None = None, geom: pv.PolyData | None = None) -> pv.PolyData:
+    """Arrows at an even subset of the cells, oriented and scaled by the field.
+
+    Parameters
+    ----------
+    n_glyphs : int, default: 300
+        Number of arrows (cells chosen by farthest-point sampling).
+    scale : float, optional
+        Length of the longest arrow. Default: 80% of the mean spacing between glyphs.
+    geom : pyvista.PolyData, optional
+        Glyph geometry (default :func:`pyvista.Arrow`).
+
+    Returns
+    -------
+    pyvista.PolyData
+        The arrows, with point array ``magnitude``.
+
+    Examples
+    --------
+    >>> import numpy as np, pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere()
+    >>> s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    >>> arrows = s.fvf_glyphs("rot", n_glyphs=50)
+    >>> arrows.n_points > 0
+    True
+    """
+    mesh = _bridge.as_polydata(mesh)
+    br = _bridge.bridge(mesh)
+    V = br.face_vectors(_bridge.cell_vectors(mesh, field))
+    V, _ = dec.tangent_part(br.tri, V)
+    n = int(min(max(int(n_glyphs), 1), br.tri.n_faces))
+    faces = tr.even_faces(br.tri, n)
+    centers = br.tri.vertices[br.tri.faces[faces]].mean(axis=1)
+    vec = V[faces]
+    mag = np.linalg.norm(vec, axis=1)
+    area = float(dec.face_areas(br.tri).sum())
+    spacing = np.sqrt(area / n)
+    length = 0.8 * spacing if scale is None else float(scale)
+    vmax = float(mag.max()) if mag.size and mag.max() > 0 else 1.0
+    pts = pv.PolyData(centers)
+    pts.point_data["vectors"] = vec
+    pts.point_data["magnitude"] = mag
+    return pts.glyph(orient="vectors", scale="magnitude", factor=length / vmax,
+                     geom=geom if geom is not None else pv.Arrow())
+
+
+_streamlines, _glyphs = streamlines, glyphs  # for functions whose options shadow the names
+
+
+def _point_vectors(br: _bridge.Bridge, V: FloatArray) -> FloatArray:
+    """Area-weighted average of per-face vectors at each vertex (for LIC)."""
+    a = dec.face_areas(br.tri)
+    acc = np.zeros((br.tri.n_vertices, 3))
+    for k in range(3):
+        np.add.at(acc, br.tri.faces[:, k], a[:, None] * V)
+    return acc / dec.vertex_areas(br.tri)[:, None] / 3.0
+
+
+def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: int = 1,
+              steps: int = 40, step_size: float = 0.4, cmap: str = "viridis",
+              clim: Sequence[float] | None = None) -> pv.Actor:
+    """A surface line-integral-convolution actor (``vtkSurfaceLICMapper``) coloured by ``|V|``.
+
+    Deterministic: the noise texture comes from ``seed``.
+    """
+    from vtkmodules.vtkRenderingLICOpenGL2 import vtkSurfaceLICMapper
+
+    mesh = _bridge.as_polydata(mesh)
+    br = _bridge.bridge(mesh)
+    V, _ = dec.tangent_part(br.tri, br.face_vectors(_bridge.cell_vectors(mesh, field)))
+    surf = pv.PolyData(br.tri.vertices, faces=np.hstack(
+        [np.full((br.tri.n_faces, 1), 3), br.tri.faces]).ravel())
+    pv_vec = _point_vectors(br, V)
+    surf.point_data["lic_vectors"] = pv_vec
+    norm = np.linalg.norm(pv_vec, axis=1)
+    surf.point_data["lic_norm"] = norm
+    mapper = vtkSurfaceLICMapper()
+    mapper.SetInputData(surf)
+    mapper.SetInputArrayToProcess(0, 0, 0, 0, "lic_vectors")
+    lic = mapper.GetLICInterface()
+    lic.SetGenerateNoiseTexture(1)
+    lic.SetNoiseGeneratorSeed(int(seed))
+    lic.SetEnhanceContrast(1)
+    lic.SetNumberOfSteps(int(steps))
+    lic.SetStepSize(float(step_size))
+    lic.SetColorMode(1)
+    lic.SetLICIntensity(0.8)
+    lo, hi = (0.0, float(norm.max()) or 1.0) if clim is None else (float(clim[0]), float(clim[1]))
+    lut = pv.LookupTable(cmap=cmap, scalar_range=(lo, hi))
+    mapper.SetLookupTable(lut)
+    mapper.SetScalarModeToUsePointFieldData()
+    mapper.SelectColorArray("lic_norm")
+    mapper.SetScalarRange(lo, hi)
+    mapper.ScalarVisibilityOn()
+    return pv.Actor(mapper=mapper)
+
+
+def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
+                  streamlines: bool = True, n_seeds: int = 150, time: float | None = None,
+                  glyphs: bool = False, n_glyphs: int = 300, lic: bool = False,
+                  cmap: str = "viridis", line_color: str = "white", line_width: float = 2.0,
+                  window_size: tuple[int, int] = (800, 600), camera_position: Any = "iso",
+                  title: str | None = None, off_screen: bool | None = None,
+                  plotter: pv.Plotter | None = None) -> pv.Plotter:
+    """A plotter holding the paper's style of figure; see :func:`plot_field`."""
+    mesh = _bridge.as_polydata(mesh)
+    name = _field_name(mesh, field)
+    values = _bridge.cell_vectors(mesh, field)
+    surf = pv.PolyData(mesh.points, faces=mesh.faces)
+    surf.cell_data[f"{name} norm"] = np.linalg.norm(values, axis=1)
+    surf.cell_data[name] = values
+    p = plotter if plotter is not None else pv.Plotter(
+        off_screen=pv.OFF_SCREEN if off_screen is None else off_screen, window_size=window_size,
+        theme=pv.themes.DocumentTheme())
+    p.disable_anti_aliasing()
+    if lic:
+        p.add_actor(lic_actor(surf, name, cmap=cmap))
+    else:
+        p.add_mesh(surf, scalars=f"{name} norm", cmap=cmap, show_scalar_bar=True,
+                   scalar_bar_args={"title": f"{name} norm"}, smooth_shading=False)
+    if streamlines:
+        lines = _streamlines(surf, name, n_seeds=n_seeds, time=time)
+        if lines.n_points:
+            p.add_mesh(lines, color=line_color, line_width=line_width, show_scalar_bar=False)
+    if glyphs:
+        p.add_mesh(_glyphs(surf, name, n_glyphs=n_glyphs), color="black", show_scalar_bar=False)
+    if title:
+        p.add_text(title, font_size=12)
+    p.camera_position = camera_position
+    return p
+
+
+def plot_field(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
+               screenshot: str | os.PathLike | None = None, streamlines: bool = True,
+               glyphs: bool = False, lic: bool = False, **kwargs: Any) -> NDArray[np.uint8] | None:
+    """The paper's figure in one call: ``|V|`` as colour plus flow lines for a fixed time.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+    field : str or array_like, shape (n_cells, 3), optional
+        Default: the active cell vectors.
+    screenshot : path, optional
+        Write a PNG there and return the image; otherwise show the window interactively.
+    streamlines, glyphs, lic : bool
+        Layers to draw (LIC replaces the flat colour map).
+    **kwargs
+        ``n_seeds``, ``time``, ``n_glyphs``, ``cmap``, ``window_size``, ``camera_position``,
+        ``title``, ``line_color``, ``line_width`` (see :func:`field_plotter`).
+
+    Returns
+    -------
+    ndarray of uint8, shape (height, width, 3), or None when shown interactively.
+
+    Notes
+    -----
+    Deterministic: a fixed window size, no anti-aliasing, a fixed theme, evenly spread seeds
+    chosen without randomness, and a fixed LIC noise seed: the same call gives the same image.
+    """
+    p = field_plotter(mesh, field, streamlines=streamlines, glyphs=glyphs, lic=lic,
+                      off_screen=True if screenshot is not None else None, **kwargs)
+    if screenshot is None:
+        p.show()
+        return None
+    Path(screenshot).parent.mkdir(parents=True, exist_ok=True)
+    img = p.screenshot(str(screenshot), return_img=True)
+    p.close()
+    return np.asarray(img)
+
+
+def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], path: str | os.PathLike,
+                 *, field: ArrayLike | str | None = None, n_functions: int = 100,
+                 method: str = "spectral", cmap: str = "viridis",
+                 window_size: tuple[int, int] = (600, 450), fps: int = 10,
+                 camera_position: Any = "iso", progress: bool = True) -> Path:
+    """Write the flow ``f ∘ Φ^t`` for each ``t`` in ``times`` as an animated GIF (or frames).
+
+    Parameters
+    ----------
+    path : path
+        ``.gif`` for an animation; any other suffix writes numbered PNG frames
+        ``stem_000.png, ...`` next to it.
+    progress : bool
+        Show a progress bar over the frames.
+
+    Returns
+    -------
+    pathlib.Path
+        The GIF, or the folder of the frames.
+    """
+    import imageio.v3 as iio
+    from tqdm.auto import tqdm
+
+    from .filters import flow
+
+    ts = [float(t) for t in times]
+    if not ts:
+        raise ValueError("times must hold at least one time.")
+    mesh = _bridge.as_polydata(mesh)
+    out = flow(mesh, f, ts, field=field, n_functions=n_functions, method=method, name="_frame")
+    vals = np.stack([out.point_data[f"_frame_{k}"] for k in range(len(ts))])
+    clim = (float(np.nanmin(vals)), float(np.nanmax(vals)))
+    surf = pv.PolyData(mesh.points, faces=mesh.faces)
+    frames = []
+    p = pv.Plotter(off_screen=True, window_size=window_size, theme=pv.themes.DocumentTheme())
+    p.disable_anti_aliasing()
+    surf.point_data["f"] = vals[0]
+    p.add_mesh(surf, scalars="f", cmap=cmap, clim=clim, show_scalar_bar=True)
+    p.camera_position = camera_position
+    label = p.add_text("t = 0", font_size=12)
+    for k in tqdm(range(len(ts)), disable=not progress, desc="flow frames"):
+        surf.point_data["f"] = vals[k]
+        p.render()  # screenshot() alone does not re-render a changed dataset
+        label.SetText(2, f"t = {ts[k]:.3g}")
+        frames.append(np.asarray(p.screenshot(return_img=True)))
+    p.close()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".gif":
+        iio.imwrite(path, np.stack(frames), duration=1000 / fps, loop=0)
+        return path
+    for k, fr in enumerate(frames):
+        iio.imwrite(path.with_name(f"{path.stem}_{k:03d}.png"), fr)
+    return path.parent
+
+
+for _name, _func in (("fvf_streamlines", streamlines), ("fvf_glyphs", glyphs)):
+    from .filters import _make_accessor
+
+    pv.register_dataset_accessor(_name, pv.PolyData)(_make_accessor(_func))

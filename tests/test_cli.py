@@ -1,0 +1,83 @@
+"""The fvfviz command line and mesh reading."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import pyvista as pv
+
+from fvfviz import datasets
+from fvfviz.cli import main
+from fvfviz.io import read_mesh, read_off
+
+from .conftest import SHARED_MESHES
+
+
+def test_help_lists_commands(capsys) -> None:
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    for cmd in ("demo", "akvf", "flow", "render"):
+        assert cmd in out
+
+
+def test_akvf_command(tmp_path, capsys) -> None:
+    mesh = tmp_path / "m.vtp"
+    datasets.ellipsoid(nu=32, nz=17).save(mesh)
+    rc = main(["akvf", str(mesh), "-n", "2", "-o", str(tmp_path / "o.vtp"), "--png",
+               str(tmp_path / "o.png"), "--seeds", "20", "--window-size", "320", "240"])
+    assert rc == 0
+    out = pv.read(tmp_path / "o.vtp")
+    assert "akvf_1" in out.cell_data and (tmp_path / "o.png").stat().st_size > 1000
+    assert "residuals" in capsys.readouterr().err
+
+
+def test_flow_and_render_commands(tmp_path) -> None:
+    m = datasets.sphere(2)
+    m.cell_data["rot"] = np.cross([0, 0, 1.0], m.cell_centers().points)
+    m.save(tmp_path / "s.vtp")
+    assert main(["-q", "flow", str(tmp_path / "s.vtp"), "--field", "rot", "--time", "0.5", "1.0",
+                 "-o", str(tmp_path / "f.vtp"), "--gif", str(tmp_path / "f.gif")]) == 0
+    out = pv.read(tmp_path / "f.vtp")
+    assert {"fvf_flow_0", "fvf_flow_1"} <= set(out.point_data.keys())
+    assert (tmp_path / "f.gif").is_file()
+    assert main(["-q", "render", str(tmp_path / "s.vtp"), "--field", "rot", "-o",
+                 str(tmp_path / "r.png"), "--lic"]) == 0
+
+
+@pytest.mark.parametrize(("argv", "fragment"), [
+    (["akvf", "missing.obj"], "no such mesh file"),
+    (["render", "default", "--field", "nope", "-o", "x.png"], "no cell vectors 'nope'"),
+    (["akvf", "default", "-n", "0"], "at least 1"),
+    (["akvf", "default", "-o", "out.obj"], ".vtp"),
+])
+def test_bad_input_one_line_exit_2(argv, fragment, capsys, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err[-1:]) == 1 and fragment in err[-1] and err[-1].startswith("fvfviz ")
+
+
+def test_demo(tmp_path) -> None:
+    assert main(["-q", "demo", "--output-dir", str(tmp_path)]) == 0
+    assert (tmp_path / "demo_akvf.png").stat().st_size > 10_000
+    assert "bump_flowed" in pv.read(tmp_path / "demo.vtp").point_data
+
+
+def test_read_off(tmp_path) -> None:
+    p = tmp_path / "t.off"
+    p.write_text("OFF\n# a comment\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2 255 0 0\n")
+    m = read_off(p)
+    assert m.n_points == 4 and m.n_cells == 2
+    bad = tmp_path / "b.off"
+    bad.write_text("OFF\n4 2 0\n0 0 0\n")
+    with pytest.raises(ValueError, match="malformed"):
+        read_off(bad)
+
+
+@pytest.mark.skipif(not SHARED_MESHES.is_dir(), reason="../shared/meshes is absent")
+@pytest.mark.parametrize("name", ["camel-gallop-01.off", "spot.obj", "woody.obj"])
+def test_read_shared_formats(name) -> None:
+    m = read_mesh(SHARED_MESHES / name)
+    assert m.n_points > 0 and m.n_cells > 0

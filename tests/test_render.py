@@ -1,0 +1,140 @@
+"""Streamlines (geometry), glyphs, LIC and figures (image regression), animations."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import pyvista as pv
+
+import fvfviz
+from fvfviz import datasets
+from fvfviz.core import shapes, validate_mesh
+from fvfviz.core import trace as tr
+
+REFERENCE = Path(__file__).parent / "reference_images"
+#: pyvista.compare_images error above which an image counts as changed (pytest-pyvista's default)
+IMAGE_THRESHOLD = 500.0
+
+
+def check_image(png: Path, name: str) -> None:
+    """Compare a PNG with tests/reference_images/NAME.png; FVFVIZ_UPDATE_IMAGES=1 rewrites them."""
+    import shutil
+
+    import imageio.v3 as iio
+
+    ref = REFERENCE / f"{name}.png"
+    if os.environ.get("FVFVIZ_UPDATE_IMAGES") == "1":
+        REFERENCE.mkdir(exist_ok=True)
+        shutil.copyfile(png, ref)
+    assert ref.is_file(), f"missing reference image {ref}; run with FVFVIZ_UPDATE_IMAGES=1"
+    assert iio.imread(ref).shape == iio.imread(png).shape
+    err = pv.compare_images(str(ref), str(png))
+    assert err < IMAGE_THRESHOLD, f"{name}: image error {err:.1f} >= {IMAGE_THRESHOLD}"
+
+
+@pytest.fixture(scope="module")
+def sphere() -> pv.PolyData:
+    s = datasets.sphere(4)
+    s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    return s
+
+
+def test_streamlines_are_circles_on_sphere(sphere) -> None:
+    """Rotation about z: each line keeps its height and radius (closed circles after 2π)."""
+    lines = sphere.fvf_streamlines("rot", n_seeds=30, time=2 * np.pi, direction="forward")
+    assert lines.n_lines == 30
+    pts = lines.points
+    assert np.abs(np.linalg.norm(pts, axis=1) - 1).max() < 0.01  # on the (unit) surface
+    offs = np.r_[0, np.cumsum([lines.get_cell(k).n_points for k in range(lines.n_lines)])]
+    for k in range(lines.n_lines):
+        L = pts[offs[k]:offs[k + 1]]
+        r = np.hypot(L[:, 0], L[:, 1])
+        # flat facets: deviations of O(h²) ≈ 0.005 at level 4, absolute (also near the poles)
+        assert np.ptp(L[:, 2]) < 0.005 and np.ptp(r) < 0.005
+        assert np.linalg.norm(L[0] - L[-1]) < 0.05  # closed after one turn
+    assert set(lines.point_data) >= {"speed", "seed_id", "time"}
+
+
+def test_streamline_time_is_respected(sphere) -> None:
+    """Speed |e_z × p| = r: a line of time t has arc length t·r (polygon inscribed: ≤)."""
+    lines = sphere.fvf_streamlines("rot", n_seeds=10, time=1.0, direction="forward")
+    for k in range(lines.n_lines):
+        L = lines.get_cell(k).points
+        r = np.hypot(L[:, 0], L[:, 1]).mean()
+        length = np.linalg.norm(np.diff(L, axis=0), axis=1).sum()
+        assert abs(length - r) < 0.02 * max(r, 0.05)
+
+
+def test_streamlines_both_directions_and_seeds(sphere) -> None:
+    both = sphere.fvf_streamlines("rot", seeds=[[1.0, 0, 0], [0, 1.0, 0]], time=0.5)
+    assert both.n_lines == 4
+    t = both.point_data["time"]
+    assert t.min() == pytest.approx(-0.5) and t.max() == pytest.approx(0.5)
+
+
+def test_streamlines_stop_at_boundary() -> None:
+    m = validate_mesh(*shapes.grid(10, 10))
+    V = np.tile([1.0, 0.0, 0.0], (m.n_faces, 1))
+    fl = tr.trace(m, V, [0], time=100.0, direction="forward")
+    assert fl.points[-1, 0] == pytest.approx(1.0)  # ran to the right edge and stopped
+    assert fl.times[-1] < 1.01
+
+
+def test_glyphs(sphere) -> None:
+    g = sphere.fvf_glyphs("rot", n_glyphs=40)
+    single = pv.Arrow()
+    assert g.n_points == 40 * single.n_points
+
+
+def test_even_faces_deterministic(sphere) -> None:
+    m = validate_mesh(np.asarray(sphere.points, float), sphere.regular_faces)
+    assert np.array_equal(tr.even_faces(m, 50), tr.even_faces(m, 50))
+
+
+def test_plot_field_deterministic_and_matches_reference(sphere, tmp_path) -> None:
+    a = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "a.png", window_size=(400, 300),
+                          n_seeds=40)
+    b = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "b.png", window_size=(400, 300),
+                          n_seeds=40)
+    assert a is not None and b is not None and np.array_equal(a, b)
+    assert (tmp_path / "a.png").is_file()
+    assert a.std() > 10  # not blank
+    check_image(tmp_path / "a.png", "sphere_rotation")
+
+
+def test_plot_field_lic_and_glyphs(sphere, tmp_path) -> None:
+    img = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "lic.png", lic=True,
+                            glyphs=True, window_size=(400, 300), n_seeds=20)
+    assert img is not None and img.std() > 10
+    check_image(tmp_path / "lic.png", "sphere_rotation_lic")
+
+
+def test_akvf_figure_torus(tmp_path) -> None:
+    out = datasets.torus(64, 32).fvf_akvf(1)
+    img = fvfviz.plot_field(out, "akvf_0", screenshot=tmp_path / "t.png", window_size=(400, 300))
+    assert img is not None
+    check_image(tmp_path / "t.png", "torus_akvf0")
+
+
+def test_animate_flow_gif(sphere, tmp_path) -> None:
+    import imageio.v3 as iio
+
+    s = sphere.copy()
+    s.point_data["x"] = s.points[:, 0]
+    path = fvfviz.animate_flow(s, "x", [0.0, 0.5, 1.0], tmp_path / "flow.gif", field="rot",
+                               window_size=(200, 150), progress=False)
+    frames = iio.imread(path, index=None)
+    assert frames.shape[0] == 3 and not np.array_equal(frames[0], frames[2])
+
+
+def test_saved_results_roundtrip_vtp(sphere, tmp_path) -> None:
+    out = sphere.fvf_akvf(2)
+    out.save(tmp_path / "r.vtp")
+    back = pv.read(tmp_path / "r.vtp")
+    for name in ("akvf_0", "akvf_1", "akvf_residuals", "fvf_n_functions"):
+        assert np.array_equal(np.asarray(back[name] if name in back.array_names else
+                                          back.field_data[name]), np.asarray(
+            out[name] if name in out.array_names else out.field_data[name]))
