@@ -32,8 +32,9 @@ FloatArray = NDArray[np.float64]
 def _field_name(mesh: pv.PolyData, field: ArrayLike | str | None) -> str:
     if isinstance(field, str):
         return field
-    if field is None and mesh.active_vectors_name in mesh.cell_data:
-        return str(mesh.active_vectors_name)
+    active = mesh.active_vectors_name
+    if field is None and active is not None and active in mesh.cell_data:
+        return str(active)
     return "field"
 
 
