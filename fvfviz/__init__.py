@@ -15,7 +15,7 @@ __version__ = "0.1.0"
 _LAZY: dict[str, str] = {
     name: ".filters"
     for name in ("akvf", "covariant_derivative", "design", "flow", "joint_design", "lie_bracket",
-                 "self_map", "symmetrize", "transport")
+                 "repair", "self_map", "symmetrize", "transport")
 } | {
     name: ".render"
     for name in ("animate_flow", "field_plotter", "glyphs", "lic_actor", "plot_field", "streamlines")

@@ -125,26 +125,53 @@ def bridge(mesh: pv.PolyData) -> Bridge:
     if not np.isfinite(pts).all():
         bad = int((~np.isfinite(pts)).any(axis=1).sum())
         raise ValueError(f"{bad} points have NaN or inf coordinates; remove or fix them.")
-    # merge exact duplicates (texture seams), then drop unused points
-    uniq, first, inverse = np.unique(pts, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    faces_u = inverse[faces]
-    used = np.zeros(uniq.shape[0], dtype=bool)
-    used[faces_u.ravel()] = True
-    new_index = np.full(uniq.shape[0], -1, dtype=np.int64)
-    new_index[used] = np.arange(int(used.sum()))
-    # keep the vertex order of the input (order of first appearance) for determinism
-    order = np.argsort(first[used], kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    new_index[used] = rank
-    vertices = uniq[used][order]
-    tri_faces = new_index[faces_u]
+    tri_faces, vertices, point_to_vertex, vertex_to_point = _merge_seams(pts, faces)
     tri = validate_mesh(vertices, tri_faces)
-    point_to_vertex = new_index[inverse]
-    vertex_to_point = first[used][order].astype(np.int64)
-    return Bridge(tri, point_to_vertex.astype(np.int64), vertex_to_point, face_to_cell,
-                  mesh.n_points, mesh.n_cells)
+    return Bridge(tri, point_to_vertex, vertex_to_point, face_to_cell, mesh.n_points,
+                  mesh.n_cells)
+
+
+def _merge_seams(pts: FloatArray, faces: NDArray[np.int64]
+                 ) -> tuple[NDArray[np.int64], FloatArray, NDArray[np.int64], NDArray[np.int64]]:
+    """Merge points with identical coordinates (texture seams) and drop unused points.
+
+    A merge that would glue separate fans of faces into a bow-tie vertex is undone when the fans
+    came from different input points (e.g. a vertex split by :func:`fvfviz.filters.repair`). A
+    bow-tie at a single input point is kept, for :func:`validate_mesh` to report.
+
+    Returns faces, vertices, point → vertex (-1: unused) and vertex → first input point, with
+    vertices in the order of their first input point (the identity on a clean mesh).
+    """
+    from .core.repair import _split_bowties
+
+    uniq, inverse = np.unique(pts, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    merged = inverse[faces]
+    split, origin, n_split = _split_bowties(merged, uniq.shape[0])
+    corner_in, corner_new = faces.ravel(), split.ravel()
+    if n_split:
+        pairs = np.unique(np.stack([corner_in, corner_new], 1), axis=0)
+        if np.any(pairs[1:, 0] == pairs[:-1, 0]):  # one input point in two fans: a real bow-tie
+            split, origin = merged, np.arange(uniq.shape[0])
+            corner_new = split.ravel()
+    n_new = origin.size
+    big = np.iinfo(np.int64).max
+    first_point = np.full(n_new, big, dtype=np.int64)
+    np.minimum.at(first_point, corner_new, corner_in)
+    used = first_point < big
+    order = np.argsort(first_point[used], kind="stable")
+    rank = np.empty(order.size, dtype=np.int64)
+    rank[order] = np.arange(order.size)
+    new_index = np.full(n_new, -1, dtype=np.int64)
+    new_index[np.flatnonzero(used)] = rank
+    vertices = uniq[origin[used]][order]
+    # points no face uses take the vertex of a coincident point (if any), else -1
+    by_coord = np.full(uniq.shape[0], -1, dtype=np.int64)
+    by_coord[origin[corner_new]] = new_index[corner_new]
+    point_to_vertex = by_coord[inverse]
+    point_to_vertex[corner_in] = new_index[corner_new]
+    vertex_to_point = first_point[used][order]
+    return new_index[split], vertices, point_to_vertex, vertex_to_point
 
 
 def point_array(mesh: pv.PolyData, f: ArrayLike | str, *, name: str = "f") -> FloatArray:

@@ -23,6 +23,7 @@ Conventions (the public contract)
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -38,12 +39,14 @@ from .core.eigen import max_basis_fields
 from .core.fvf import as_face_field, spectral_fvf
 
 __all__ = [
+    "AKVFQualityWarning",
     "akvf",
     "covariant_derivative",
     "design",
     "flow",
     "joint_design",
     "lie_bracket",
+    "repair",
     "self_map",
     "symmetrize",
     "transport",
@@ -51,6 +54,14 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 _DEFAULT = object()
+
+#: Relative commutator residual of the first AKVF above which the result is flagged.
+AKVF_RESIDUAL_WARN = 0.25
+
+
+class AKVFQualityWarning(UserWarning):
+    """The best approximately Killing field is far from Killing: the shape has no near-symmetry
+    (or the basis is too small)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -174,6 +185,12 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
         coeffs, res = al.akvf(space, n_fields)
         fields = [space.field(c) for c in coeffs]
         _record_sizes(out, space)
+        if res[0] > AKVF_RESIDUAL_WARN:
+            warnings.warn(
+                f"the best AKVF has a relative commutator residual of {res[0]:.2f} (> "
+                f"{AKVF_RESIDUAL_WARN}): the surface has no near-isometric flow, so akvf_0 is only "
+                "the least non-Killing field. Larger bases (n_functions, n_basis_fields) help "
+                "only if the residual falls with them.", AKVFQualityWarning, stacklevel=2)
     elif method == "killing_energy":
         F, res = al.killing_baseline(br.tri, n_fields)
         fields = list(F)
@@ -643,3 +660,59 @@ def _register_all() -> None:
 
 
 _register_all()
+
+
+def repair(mesh: pv.PolyData, *, merge_tolerance: float = 1e-9, orient: bool = True,
+           split_nonmanifold: bool = True) -> pv.PolyData:
+    """Repair a surface for the FVF filters (see :mod:`fvfviz.core.repair` for the steps).
+
+    Merges close vertices, removes degenerate, duplicated and non-manifold-edge faces, orients
+    faces consistently, splits non-manifold vertices and drops unused points. The input's point
+    and cell arrays are carried over.
+
+    Returns
+    -------
+    pyvista.PolyData
+        Triangles, with point array ``fvf_input_point`` and cell array ``fvf_input_cell`` (where
+        each came from in the input), and field data ``fvf_repair_<step>`` counts and
+        ``fvf_repair_summary``.
+
+    Examples
+    --------
+    >>> import pyvista as pv
+    >>> import fvfviz
+    >>> cube = pv.Cube().clean()  # quads
+    >>> out = cube.fvf_repair()
+    >>> out.is_all_triangles, out.n_cells
+    (True, 12)
+    """
+    from .core.repair import repair_mesh
+
+    mesh = _bridge.as_polydata(mesh)
+    n_polys = mesh.GetNumberOfPolys() + mesh.GetNumberOfStrips()
+    if mesh.n_cells == 0 or n_polys == 0:
+        raise ValueError("the mesh has no polygons to repair (a point cloud or a line set).")
+    work = pv.PolyData(mesh.points.copy(), faces=mesh.faces.copy())
+    work.cell_data["_fvf_cell"] = np.arange(mesh.n_cells, dtype=np.int64)
+    tri = work.triangulate() if not work.is_all_triangles else work
+    cell_of_tri = np.asarray(tri.cell_data["_fvf_cell"], dtype=np.int64)
+    v, f, rep = repair_mesh(np.asarray(tri.points, float), tri.regular_faces,
+                            merge_tolerance=merge_tolerance, orient=orient,
+                            split_nonmanifold=split_nonmanifold)
+    out = pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
+    in_point = rep.vertex_to_input
+    in_cell = cell_of_tri[rep.face_to_input]
+    for k, arr in mesh.point_data.items():
+        out.point_data[k] = np.asarray(arr)[in_point]
+    for k, arr in mesh.cell_data.items():
+        out.cell_data[k] = np.asarray(arr)[in_cell]
+    out.point_data["fvf_input_point"] = in_point
+    out.cell_data["fvf_input_cell"] = in_cell
+    for k, n in rep.counts().items():
+        out.field_data[f"fvf_repair_{k}"] = np.array([n])
+    out.field_data["fvf_repair_summary"] = [rep.summary()]
+    return out
+
+
+FILTERS["fvf_repair"] = repair
+pv.register_dataset_accessor("fvf_repair", pv.PolyData)(_make_accessor(repair))

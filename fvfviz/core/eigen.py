@@ -165,7 +165,7 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     if not np.all(np.isfinite(rel)) or rel.max() > RESIDUAL_TOL:
         raise EigenSolverError(
             f"inaccurate {what}: max relative residual {np.nanmax(rel):.2e} > {RESIDUAL_TOL:.0e} "
-            f"(size {n}, k {k}); the mesh may be badly conditioned: try fvfviz.repair.")
+            f"(size {n}, k {k}); the mesh may be badly conditioned: try mesh.fvf_repair().")
     return evals, evecs
 
 

@@ -268,7 +268,7 @@ def _as_faces(faces: ArrayLike, n_vertices: int) -> IntArray:
         rows = np.flatnonzero(rep)
         raise ValueError(
             f"{_plural(rows.size, 'face')} with a repeated vertex index (first: {_first(rows)}); "
-            "remove these collapsed faces (fvfviz.repair or PyVista's clean()).")
+            "remove these collapsed faces (mesh.fvf_repair()).")
     return f
 
 
@@ -286,7 +286,7 @@ def _edge_structure(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
         raise ValueError(
             f"{_plural(bad.size, 'non-manifold edge')} shared by more than two faces "
             f"(first: {', '.join(f'({edges[i, 0]}, {edges[i, 1]})' for i in bad[:3])}); "
-            "split them (fvfviz.repair(..., split_nonmanifold=True) or MeshLab's "
+            "split them (mesh.fvf_repair() or MeshLab's "
             "'repair non manifold edges').")
     signs = np.where(a < b, 1, -1).astype(np.int64)
     # each interior edge must be traversed once in each direction
@@ -298,7 +298,7 @@ def _edge_structure(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
         raise ValueError(
             f"inconsistent face orientation across {_plural(int(bad.sum()), 'edge')} "
             f"({faces_bad.size} faces involved, first: {_first(faces_bad)}); orient the faces "
-            "consistently (PyVista: mesh.compute_normals(auto_orient_normals=True)); a "
+            "consistently (mesh.fvf_repair()); a "
             "non-orientable surface (Moebius strip) has no global tangent frame and is not supported.")
     return (edges.astype(np.int64), inverse.reshape(m, 3).astype(np.int64), signs.reshape(m, 3))
 
@@ -346,14 +346,14 @@ def validate_mesh(vertices: ArrayLike, faces: ArrayLike) -> TriMesh:
         raise ValueError(
             f"{_plural(n_dup, 'duplicated face')} (same three vertices as an earlier face, first "
             f"original: {_first(np.sort(first[counts > 1]))}); remove duplicates "
-            "(fvfviz.repair or PyVista's clean()).")
+            "(mesh.fvf_repair()).")
     used = np.zeros(v.shape[0], dtype=bool)
     used[f.ravel()] = True
     if not used.all():
         unused = np.flatnonzero(~used)
         raise ValueError(
             f"{_plural(unused.size, 'unreferenced vertex')} (first: {_first(unused)}); functions "
-            "on them are undefined. Remove them (PyVista: mesh.clean(), or fvfviz.repair).")
+            "on them are undefined. Remove them (PyVista: mesh.clean(), or mesh.fvf_repair()).")
     x0, x1, x2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     area2 = np.linalg.norm(np.cross(x1 - x0, x2 - x0), axis=1)
     diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
@@ -362,7 +362,7 @@ def validate_mesh(vertices: ArrayLike, faces: ArrayLike) -> TriMesh:
         rows = np.flatnonzero(thin)
         raise ValueError(
             f"{_plural(rows.size, 'zero-area face')} (first: {_first(rows)}); their gradients "
-            "are undefined. Remove degenerate faces (fvfviz.repair).")
+            "are undefined. Remove degenerate faces (mesh.fvf_repair()).")
     edges, face_edges, signs = _edge_structure(f)
     _check_manifold_vertices(f, v.shape[0])
     return TriMesh(vertices=_readonly(v), faces=_readonly(f),
@@ -398,5 +398,5 @@ def _check_manifold_vertices(f: IntArray, n: int) -> None:
     if bad.size:
         raise ValueError(
             f"{_plural(bad.size, 'non-manifold vertex')} where separate fans of faces meet at "
-            f"one point (first: {_first(bad)}); split them (fvfviz.repair(..., "
-            "split_nonmanifold=True) or MeshLab's 'split non manifold vertices').")
+            f"one point (first: {_first(bad)}); split them (mesh.fvf_repair(), or "
+            "fvfviz.core.repair.repair_mesh for arrays).")

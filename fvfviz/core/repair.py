@@ -1,0 +1,242 @@
+"""Mesh repair (numpy only): make real-world triangle meshes acceptable to :func:`validate_mesh`.
+
+Steps, in order, each counted in the :class:`RepairReport`:
+
+1. merge vertices closer than ``merge_tolerance`` × bounding-box diagonal (texture seams);
+2. drop faces with a repeated vertex and faces of (near) zero area;
+3. drop duplicated faces (same three vertices), keeping the first;
+4. drop faces on non-manifold edges beyond two per edge (the smallest ones go first);
+5. orient faces consistently per component (outwards for closed components);
+6. split non-manifold ("bow-tie") vertices: one copy per fan of faces;
+7. drop unreferenced vertices.
+
+The maps in the report lead back to the input: ``vertex_to_input[v]`` is the input vertex a
+repaired vertex came from, ``input_to_vertex[i]`` the repaired vertex of input vertex ``i`` (-1 if
+dropped; the first copy of a split vertex) and ``face_to_input[f]`` the input face of a repaired
+face.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+from .mesh import DEGENERATE_AREA_RTOL
+
+__all__ = ["RepairReport", "repair_mesh"]
+
+IntArray = NDArray[np.int64]
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RepairReport:
+    """What :func:`repair_mesh` changed."""
+
+    merged_vertices: int = 0
+    degenerate_faces: int = 0
+    duplicate_faces: int = 0
+    nonmanifold_edge_faces: int = 0
+    flipped_faces: int = 0
+    split_vertices: int = 0
+    unreferenced_vertices: int = 0
+    vertex_to_input: IntArray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False)
+    input_to_vertex: IntArray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False)
+    face_to_input: IntArray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False)
+
+    @property
+    def changed(self) -> bool:
+        return any(self.counts().values())
+
+    def counts(self) -> dict[str, int]:
+        return {k: int(getattr(self, k)) for k in (
+            "merged_vertices", "degenerate_faces", "duplicate_faces", "nonmanifold_edge_faces",
+            "flipped_faces", "split_vertices", "unreferenced_vertices")}
+
+    def summary(self) -> str:
+        parts = [f"{v} {k.replace('_', ' ')}" for k, v in self.counts().items() if v]
+        return "no changes" if not parts else ", ".join(parts)
+
+
+def _edge_keys(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
+    """Local edges (opposite each corner): undirected key ids, direction (+1 low→high), and the
+    unique (lo, hi) pairs."""
+    a = f[:, [1, 2, 0]].ravel()
+    b = f[:, [2, 0, 1]].ravel()
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    uniq, inv = np.unique(np.stack([lo, hi], 1), axis=0, return_inverse=True)
+    return inv.reshape(-1), np.where(a < b, 1, -1), uniq
+
+
+def _drop_nonmanifold_edge_faces(v: FloatArray, f: IntArray) -> NDArray[np.bool_]:
+    """Mask of faces to keep so that no edge has more than two faces (small faces go first)."""
+    keep = np.ones(f.shape[0], dtype=bool)
+    area = np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
+    while True:
+        inv, _, _ = _edge_keys(f[keep])
+        counts = np.bincount(inv)
+        if counts.max(initial=0) <= 2:
+            return keep
+        idx = np.flatnonzero(keep)
+        bad_face_local = np.unique(np.flatnonzero(counts[inv] > 2) // 3)
+        # drop the smallest face touching a non-manifold edge, then re-check
+        worst = idx[bad_face_local[np.argmin(area[idx[bad_face_local]])]]
+        keep[worst] = False
+
+
+def _orient(v: FloatArray, f: IntArray) -> tuple[IntArray, int]:
+    """Flip faces so that neighbours agree; closed components get outward normals."""
+    m = f.shape[0]
+    inv, sgn, _ = _edge_keys(f)
+    order = np.argsort(inv, kind="stable")
+    ks = inv[order]
+    pair = np.flatnonzero(ks[1:] == ks[:-1])
+    fa, fb = order[pair] // 3, order[pair + 1] // 3
+    same = (sgn[order[pair]] == sgn[order[pair + 1]]).astype(np.int64)  # 1: inconsistent
+    g = sp.coo_matrix((np.ones(fa.size), (fa, fb)), shape=(m, m)).tocsr()
+    g = g + g.T
+    s_mat = sp.coo_matrix((same + 1, (fa, fb)), shape=(m, m)).tocsr()
+    s_mat = s_mat + s_mat.T
+    n_comp, labels = connected_components(g, directed=False)
+    flip = np.zeros(m, dtype=np.int64)
+    for c in range(n_comp):
+        root = int(np.flatnonzero(labels == c)[0])
+        nodes, pred = breadth_first_order(g, root, directed=False, return_predecessors=True)
+        for node in nodes[1:]:
+            p = pred[node]
+            flip[node] = flip[p] ^ (int(s_mat[p, node]) - 1)
+    bad = (flip[fa] ^ flip[fb]) != same
+    if bad.any():
+        raise ValueError("the surface is not orientable (e.g. a Moebius strip); tangent vector "
+                         "fields need an orientable surface.")
+    out = f.copy()
+    out[flip == 1] = out[flip == 1][:, [0, 2, 1]]
+    # closed components: outward (positive signed volume)
+    inv2, _, _ = _edge_keys(out)
+    boundary_face = np.zeros(m, dtype=bool)
+    counts = np.bincount(inv2)
+    boundary_face[np.flatnonzero(counts[inv2] == 1) // 3] = True
+    x0, x1, x2 = v[out[:, 0]], v[out[:, 1]], v[out[:, 2]]
+    vol = np.einsum("ij,ij->i", x0, np.cross(x1, x2))
+    for c in range(n_comp):
+        sel = labels == c
+        if not boundary_face[sel].any() and vol[sel].sum() < 0:
+            out[sel] = out[sel][:, [0, 2, 1]]
+            flip[sel] ^= 1
+    return out, int(flip.sum())
+
+
+def _split_bowties(f: IntArray, n: int) -> tuple[IntArray, IntArray, int]:
+    """Duplicate every vertex shared by more than one fan. Returns new faces, the original
+    vertex of each new vertex, and the number of copies added."""
+    m = f.shape[0]
+    corner_v = f.ravel()
+    nxt = f[:, [1, 2, 0]].ravel()
+    prv = f[:, [2, 0, 1]].ravel()
+    corner = np.arange(3 * m)
+    keys = np.concatenate([corner_v * n + nxt, corner_v * n + prv])
+    owners = np.concatenate([corner, corner])
+    order = np.argsort(keys, kind="stable")
+    ks, os_ = keys[order], owners[order]
+    same = ks[1:] == ks[:-1]
+    g = sp.coo_matrix((np.ones(int(same.sum())), (os_[:-1][same], os_[1:][same])),
+                      shape=(3 * m, 3 * m))
+    _, fan = connected_components(g, directed=False)
+    pairs = np.unique(np.stack([corner_v, fan], 1), axis=0)  # sorted by vertex then fan
+    first_of_vertex = np.r_[True, pairs[1:, 0] != pairs[:-1, 0]]
+    new_id = np.where(first_of_vertex, pairs[:, 0], -1)
+    extra = np.flatnonzero(~first_of_vertex)
+    new_id[extra] = n + np.arange(extra.size)
+    lookup = {(int(a), int(b)): int(c) for (a, b), c in zip(pairs, new_id, strict=True)}
+    new_corner = np.array([lookup[(int(a), int(b))] for a, b in zip(corner_v, fan, strict=True)])
+    origin = np.concatenate([np.arange(n), pairs[extra, 0]]).astype(np.int64)
+    return new_corner.reshape(m, 3).astype(np.int64), origin, int(extra.size)
+
+
+def repair_mesh(vertices: ArrayLike, faces: ArrayLike, *, merge_tolerance: float = 1e-9,
+                orient: bool = True, split_nonmanifold: bool = True
+                ) -> tuple[FloatArray, IntArray, RepairReport]:
+    """Repair a triangle mesh; see the module docstring for the steps.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (n, 3)
+    faces : array_like, shape (m, 3)
+    merge_tolerance : float
+        Vertices closer than this fraction of the bounding-box diagonal are merged (0: exact
+        duplicates only).
+    orient, split_nonmanifold : bool
+        Run steps 5 and 6.
+
+    Returns
+    -------
+    vertices : ndarray, shape (n', 3)
+    faces : ndarray, shape (m', 3)
+    report : RepairReport
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces)
+    if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
+        raise ValueError(f"repair_mesh needs vertices (n, 3) and triangles (m, 3), got {v.shape} "
+                         f"and {f.shape}.")
+    if not np.isfinite(v).all():
+        raise ValueError("vertices with NaN or inf cannot be repaired; remove them first.")
+    f = f.astype(np.int64)
+    if f.size and (f.min() < 0 or f.max() >= v.shape[0]):
+        raise ValueError("faces index vertices that do not exist; fix the indices first.")
+    n0 = v.shape[0]
+    face_ids = np.arange(f.shape[0], dtype=np.int64)
+    # 1. merge close vertices (grid snapping at the tolerance, then exact unique)
+    diag = float(np.linalg.norm(v.max(0) - v.min(0))) if n0 else 0.0
+    tol = merge_tolerance * diag
+    key = np.round(v / tol).astype(np.int64) if tol > 0 else v
+    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    # keep the groups in order of first appearance (a clean mesh keeps its numbering)
+    appear = np.argsort(first, kind="stable")
+    rank = np.empty_like(appear)
+    rank[appear] = np.arange(appear.size)
+    inv, first = rank[inv.reshape(-1)], first[appear]
+    merged = n0 - first.size
+    vm = v[first]
+    fm = inv[f]
+    origin = first.astype(np.int64)
+    # 2. degenerate faces
+    rep = (fm[:, 0] == fm[:, 1]) | (fm[:, 1] == fm[:, 2]) | (fm[:, 2] == fm[:, 0])
+    area2 = np.linalg.norm(np.cross(vm[fm[:, 1]] - vm[fm[:, 0]], vm[fm[:, 2]] - vm[fm[:, 0]]), axis=1)
+    thin = area2 <= DEGENERATE_AREA_RTOL * max(diag, np.finfo(float).tiny) ** 2
+    bad = rep | thin
+    fm, face_ids = fm[~bad], face_ids[~bad]
+    # 3. duplicate faces
+    _, keep_first = np.unique(np.sort(fm, axis=1), axis=0, return_index=True)
+    keep_first.sort()
+    n_dup = fm.shape[0] - keep_first.size
+    fm, face_ids = fm[keep_first], face_ids[keep_first]
+    # 4. non-manifold edges
+    keep = _drop_nonmanifold_edge_faces(vm, fm) if fm.size else np.ones(0, bool)
+    n_nm = int((~keep).sum())
+    fm, face_ids = fm[keep], face_ids[keep]
+    # 5. orientation
+    flipped = 0
+    if orient and fm.size:
+        fm, flipped = _orient(vm, fm)
+    # 6. bow-tie vertices
+    split = 0
+    if split_nonmanifold and fm.size:
+        fm, vorig, split = _split_bowties(fm, vm.shape[0])
+        vm = vm[vorig]
+        origin = origin[vorig]
+    # 7. unreferenced vertices
+    used = np.zeros(vm.shape[0], dtype=bool)
+    used[fm.ravel()] = True
+    remap = np.full(vm.shape[0], -1, dtype=np.int64)
+    remap[used] = np.arange(int(used.sum()))
+    report = RepairReport(
+        merged_vertices=int(merged), degenerate_faces=int(bad.sum()), duplicate_faces=int(n_dup),
+        nonmanifold_edge_faces=n_nm, flipped_faces=int(flipped), split_vertices=int(split),
+        unreferenced_vertices=int((~used).sum()),
+        vertex_to_input=origin[used], input_to_vertex=remap[inv], face_to_input=face_ids)
+    return vm[used], remap[fm], report

@@ -1,0 +1,85 @@
+"""Every shared real mesh: filters work after fvf_repair (or say exactly what is wrong), outputs
+are finite and tangent, and the input is never modified."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from fvfviz.io import read_mesh
+
+from .conftest import SHARED_MESHES
+from .test_filters import assert_unchanged, snapshot
+
+MESHES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")) \
+    if SHARED_MESHES.is_dir() else []
+#: what validation says about each mesh before repair (None: works as it is)
+EXPECTED_ERROR = {
+    "camel-gallop-01.off": "duplicated face",
+    "cow.obj": "non-manifold vertex",
+    "suzanne.obj": "duplicated face",
+    "teapot.obj": "non-manifold vertex",
+}
+
+pytestmark = pytest.mark.skipif(not MESHES, reason="../shared/meshes is absent")
+
+
+@pytest.mark.parametrize("name", MESHES)
+def test_shared_mesh(name) -> None:
+    mesh = read_mesh(SHARED_MESHES / name)
+    before = snapshot(mesh)
+    kw = {"n_functions": 40, "n_basis_fields": 40}
+    if name in EXPECTED_ERROR:
+        with pytest.raises(ValueError, match=EXPECTED_ERROR[name]) as info:
+            mesh.fvf_akvf(1, **kw)
+        assert "fvf_repair" in str(info.value)
+        work = mesh.fvf_repair()
+    else:
+        work = mesh
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # AKVFQualityWarning on shapes without symmetry
+        out = work.fvf_akvf(1, **kw)
+    V = np.asarray(out["akvf_0"])
+    assert V.shape == (work.n_cells, 3) and np.isfinite(V).all()
+    n = out.compute_normals(cell_normals=True, point_normals=False, split_vertices=False,
+                            consistent_normals=False, auto_orient_normals=False).cell_normals
+    assert np.abs(np.einsum("ij,ij->i", V, n)).max() < 1e-5 * np.abs(V).max()
+    out.point_data["x"] = np.asarray(out.points[:, 0], float)
+    fl = out.fvf_flow("x", 0.1, field="akvf_0", n_functions=40)
+    assert np.isfinite(fl["fvf_flow"][~np.isnan(fl["fvf_flow"])]).all()
+    lines = out.fvf_streamlines("akvf_0", n_seeds=20)
+    assert lines.n_lines > 0 and np.isfinite(lines.points).all()
+    assert_unchanged(mesh, before)
+
+
+@pytest.mark.filterwarnings("ignore::fvfviz.core.NonTangentFieldWarning")
+def test_seams_map_back_to_input_points() -> None:
+    """spot.obj stores 17568 points for 2930 vertices (UV seams): arrays line up with the input."""
+    mesh = read_mesh(SHARED_MESHES / "spot.obj")
+    mesh.cell_data["v"] = np.cross([0, 0, 1.0], mesh.cell_centers().points)
+    mesh.point_data["x"] = np.asarray(mesh.points[:, 0], float)
+    out = mesh.fvf_flow("x", 0.2, field="v", n_functions=40)
+    f = out["fvf_flow"]
+    assert f.shape == (mesh.n_points,)
+    pts = np.asarray(mesh.points)
+    _, inv = np.unique(pts, axis=0, return_inverse=True)
+    used = ~np.isnan(f)
+    for g in np.unique(inv[used])[:200]:  # coincident points carry equal values
+        vals = f[(inv == g) & used]
+        assert np.ptp(vals) == 0.0
+
+
+def test_cow_topology_explained() -> None:
+    """cow.obj has V - E + F = 1 although it looks closed: one vertex is a pinch where two fans of
+    faces meet. Splitting it gives a closed genus-0 surface (V - E + F = 2)."""
+    from fvfviz._bridge import bridge
+
+    mesh = read_mesh(SHARED_MESHES / "cow.obj")
+    with pytest.raises(ValueError, match="1 non-manifold vertex"):
+        bridge(mesh)
+    fixed = mesh.fvf_repair()
+    assert int(fixed.field_data["fvf_repair_split_vertices"][0]) == 1
+    tri = bridge(fixed).tri
+    assert tri.euler_characteristic == 2 and tri.is_closed and tri.genus == 0
