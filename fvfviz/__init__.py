@@ -18,7 +18,8 @@ _LAZY: dict[str, str] = {
                  "repair", "self_map", "symmetrize", "transport")
 } | {
     name: ".render"
-    for name in ("animate_flow", "field_plotter", "glyphs", "lic_actor", "plot_field", "streamlines")
+    for name in ("animate_flow", "field_plotter", "figure_path", "glyphs", "lic_actor",
+                 "plot_field", "plot_panels", "streamlines")
 }
 
 __all__ = ["__version__", "core", *sorted(_LAZY)]

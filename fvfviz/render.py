@@ -24,7 +24,16 @@ from . import _bridge
 from .core import dec
 from .core import trace as tr
 
-__all__ = ["animate_flow", "field_plotter", "glyphs", "lic_actor", "plot_field", "streamlines"]
+__all__ = [
+    "animate_flow",
+    "field_plotter",
+    "figure_path",
+    "glyphs",
+    "lic_actor",
+    "plot_field",
+    "plot_panels",
+    "streamlines",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -334,3 +343,63 @@ for _name, _func in (("fvf_streamlines", streamlines), ("fvf_glyphs", glyphs)):
     from .filters import _make_accessor
 
     pv.register_dataset_accessor(_name, pv.PolyData)(_make_accessor(_func))
+
+
+def figure_path(name: str) -> Path:
+    """Where a figure named ``name`` goes: ``$FVFVIZ_FIGURE_DIR/name`` (default ``./figures``)."""
+    folder = Path(os.environ.get("FVFVIZ_FIGURE_DIR", "figures"))
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / name
+
+
+def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
+                panel_size: tuple[int, int] = (420, 380), camera_position: Any = "iso",
+                link_views: bool = True) -> NDArray[np.uint8]:
+    """Several meshes side by side, one row, written to a PNG (paper-style multi-panel figures).
+
+    Each panel is a dict with ``mesh`` and either ``field`` (cell vectors: norm colour plus flow
+    lines; options ``n_seeds``, ``time``, ``glyphs``) or ``scalars`` (a point or cell array),
+    plus optional ``title``, ``cmap``, ``clim``, ``points`` (an (k, 3) array drawn as red dots)
+    and ``lines`` (extra PolyData drawn in black).
+
+    Returns the image (also written to ``path``).
+    """
+    n = len(panels)
+    if n == 0:
+        raise ValueError("plot_panels needs at least one panel.")
+    p = pv.Plotter(off_screen=True, shape=(1, n), window_size=(panel_size[0] * n, panel_size[1]),
+                   theme=pv.themes.DocumentTheme(), border=False)
+    p.disable_anti_aliasing()
+    for k, spec in enumerate(panels):
+        p.subplot(0, k)
+        mesh = _bridge.as_polydata(spec["mesh"])
+        cmap = spec.get("cmap", "viridis")
+        if "field" in spec:
+            field_plotter(mesh, spec["field"], plotter=p, n_seeds=spec.get("n_seeds", 120),
+                          time=spec.get("time"), glyphs=spec.get("glyphs", False), cmap=cmap,
+                          camera_position=camera_position)
+        else:
+            surf = pv.PolyData(mesh.points, faces=mesh.faces)
+            arr = spec["scalars"]
+            vals = np.asarray(mesh[arr] if isinstance(arr, str) else arr, dtype=float)
+            label = arr if isinstance(arr, str) else spec.get("title", "value")
+            if vals.shape[0] == mesh.n_points:
+                surf.point_data[label] = vals
+            else:
+                surf.cell_data[label] = vals
+            p.add_mesh(surf, scalars=label, cmap=cmap, clim=spec.get("clim"),
+                       scalar_bar_args={"title": label})
+            p.camera_position = camera_position
+        if "points" in spec:
+            p.add_mesh(pv.PolyData(np.asarray(spec["points"], float)), color="red",
+                       point_size=12, render_points_as_spheres=True)
+        if "lines" in spec:
+            p.add_mesh(spec["lines"], color="black", line_width=2)
+        if spec.get("title"):
+            p.add_text(spec["title"], font_size=10)
+    if link_views:
+        p.link_views()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    img = np.asarray(p.screenshot(str(path), return_img=True))
+    p.close()
+    return img

@@ -196,6 +196,8 @@ def test_operator_basis_chunking_is_exact(bumpy_mesh, monkeypatch) -> None:
     full = operator_basis(bumpy_mesh, lb, vb)
     monkeypatch.setattr(fvf, "CHUNK_FACES", 100)
     assert np.allclose(operator_basis(bumpy_mesh, lb, vb), full, atol=1e-13, rtol=0)
+    single = operator_basis(bumpy_mesh, lb, vb, dtype=np.float32)
+    assert np.abs(single - full).max() < 1e-5 * np.abs(full).max()
 
 
 def test_matches_pyfm_orientation_op(bumpy_mesh) -> None:

@@ -4,7 +4,7 @@ Meshes (:mod:`.mesh`), discrete exterior calculus (:mod:`.dec`), eigenbases (:mo
 functional vector field operators (:mod:`.fvf`) and synthetic shapes (:mod:`.shapes`).
 """
 
-from . import dec, eigen, fvf, mesh, shapes
+from . import dec, eigen, fvf, mesh, metrics, shapes
 from .dec import (
     cotan_laplacian,
     d0,
@@ -76,6 +76,7 @@ __all__ = [
     "laplacian_eigenbasis",
     "mass_matrix",
     "mesh",
+    "metrics",
     "operator_basis",
     "shapes",
     "spectral_fvf",

@@ -83,7 +83,7 @@ class FVFSpace:
 
     @classmethod
     def build(cls, mesh: TriMesh, *, n_functions: int = 100, n_fields: int = 100,
-              kind: str = "gradient") -> FVFSpace:
+              kind: str = "gradient", dtype: type = np.float64) -> FVFSpace:
         """Compute the bases and the operator tensor.
 
         Parameters
@@ -94,17 +94,21 @@ class FVFSpace:
             ``N_D``, number of basis fields.
         kind : {"gradient", "hodge"}
             See :func:`~fvfviz.core.eigen.vector_field_basis`.
+        dtype : numpy float type
+            Precision of the operator-tensor products (see
+            :func:`~fvfviz.core.fvf.operator_basis`); the tensor is stored in float64.
         """
         n_functions = int(min(n_functions, mesh.n_vertices))
         lb = laplacian_eigenbasis(mesh, n_functions)
         vb = vector_field_basis(mesh, n_fields, kind=kind, lb=lb)
-        return cls.from_bases(mesh, lb, vb)
+        return cls.from_bases(mesh, lb, vb, dtype=dtype)
 
     @classmethod
-    def from_bases(cls, mesh: TriMesh, lb: LBBasis, basis: VectorFieldBasis) -> FVFSpace:
+    def from_bases(cls, mesh: TriMesh, lb: LBBasis, basis: VectorFieldBasis, *,
+                   dtype: type = np.float64) -> FVFSpace:
         if lb.mesh_key != mesh.key or basis.mesh_key != mesh.key:
             raise ValueError("the bases were computed on a different mesh.")
-        ops = operator_basis(mesh, lb, basis)
+        ops = operator_basis(mesh, lb, basis, dtype=dtype)
         gram = basis.gram(dec.face_areas(mesh))
         return cls(mesh, lb, basis, _ro(ops), _ro(gram))
 
@@ -174,6 +178,13 @@ class FVFSpace:
         gaps = (lam[ks] - lam[ks - 1]) / np.maximum(np.abs(lam[ks]), np.finfo(float).tiny)
         return int(ks[int(np.argmax(gaps))])
 
+    def n_low_fields(self, block: int | None = None) -> int:
+        """How many leading basis fields a ``block × block`` comparison resolves: those whose
+        eigenvalue is at most ``λ_block`` (default block :meth:`product_block`)."""
+        k = self.product_block() if block is None else int(block)
+        lam = self.lb.evals[k - 1] * (1 + 1e-9)
+        return max(1, int(np.sum(self.basis.evals <= lam)))
+
     def _coeffs(self, coeffs: ArrayLike) -> FloatArray:
         a = np.asarray(coeffs, dtype=np.float64)
         if a.shape != (self.n_fields,):
@@ -190,13 +201,19 @@ class FVFSpace:
 
 
 def _commutator_stack(space: FVFSpace, M: FloatArray | None, sign: float) -> FloatArray:
-    """``(N_f², N_D)`` matrix whose column i is vec(D_i M - sign·M D_i); M = Λ/λ_max if None."""
+    """Matrix whose column i is vec(D_i M - sign·M D_i).
+
+    ``M = None`` means ``Λ/λ_max`` (diagonal, exact: all ``N_f²`` entries are used). For a
+    functional map ``M`` the products of truncated matrices are compared on the leading
+    :meth:`FVFSpace.product_block` only, as in :func:`lie_bracket`.
+    """
     T = space.ops
     if M is None:
         lam = space.lb.evals / max(float(space.lb.evals[-1]), np.finfo(float).tiny)
         C = T * (lam[None, None, :] - sign * lam[None, :, None])
     else:
-        C = T @ M - sign * np.einsum("kl,ilj->ikj", M, T)
+        k = space.product_block()
+        C = (T @ M - sign * np.einsum("kl,ilj->ikj", M, T))[:, :k, :k]
     return C.reshape(space.n_fields, -1).T
 
 
@@ -348,7 +365,7 @@ def covariant_derivative(space: FVFSpace, a: ArrayLike, b: ArrayLike) -> FloatAr
     t5 = -(c_yz @ Ga)
     t6 = c_zx @ Gb
     rhs = 0.5 * (t1 + t2 + t3 + t4 + t5 + t6)
-    n_low = max(1, int(np.sum(space.basis.evals <= space.lb.evals[k - 1] * (1 + 1e-9))))
+    n_low = space.n_low_fields(k)
     out = np.zeros(space.n_fields)
     out[:n_low] = sla.solve(space.gram[:n_low, :n_low], rhs[:n_low], assume_a="pos")
     return out
@@ -396,8 +413,9 @@ def transport(source: FVFSpace, target: FVFSpace, a: ArrayLike, p2p: ArrayLike
               ) -> tuple[FloatArray, float]:
     """Push a field from ``source`` (M) to ``target`` (N) by Lemma 2.4: ``D_2 = T_F⁻¹ D_1 T_F``.
 
-    Solved as ``min_b ‖T_F D_2(b) - D_1 T_F‖_F`` over the target's basis operators, which needs
-    no inverse of the (truncated, possibly ill-conditioned) functional map.
+    Solved as ``min_b ‖T_F D_2(b) - D_1 T_F‖_F`` over the target's basis operators, on the
+    leading low-frequency block (:meth:`FVFSpace.product_block`); this needs no inverse of the
+    (truncated, possibly ill-conditioned) functional map.
 
     Parameters
     ----------
@@ -413,12 +431,19 @@ def transport(source: FVFSpace, target: FVFSpace, a: ArrayLike, p2p: ArrayLike
     """
     C = fmap_from_p2p(source.lb, target.lb, p2p)
     # D_1 C = C D_2: solve for D_2 = Σ b_i D_i(N) by least squares, with no inverse of C
-    # (a truncated C has small singular values that an inverse would amplify).
-    A = np.einsum("kl,dlm->dkm", C, target.ops).reshape(target.n_fields, -1).T
-    rhs = (source.operator(a) @ C).ravel()
-    coeffs, *_ = np.linalg.lstsq(A, rhs, rcond=None)
+    # (a truncated C has small singular values that an inverse would amplify). Both sides are
+    # products of truncated matrices, reliable only in their low-frequency block (and a rough
+    # map's C is noise at high frequencies): compare the leading block only.
+    # Only the target fields resolvable in that block are solved for (the others are nearly
+    # invisible there and would take huge coefficients).
+    k = min(source.product_block(), target.product_block())
+    n_low = target.n_low_fields(k)
+    A = np.einsum("kl,dlm->dkm", C[:k], target.ops[:n_low, :, :k]).reshape(n_low, -1).T
+    rhs = (source.operator(a) @ C)[:k, :k].ravel()
+    coeffs = np.zeros(target.n_fields)
+    coeffs[:n_low] = np.linalg.lstsq(A, rhs, rcond=None)[0]
     nb = float(np.linalg.norm(rhs))
-    return coeffs, float(np.linalg.norm(A @ coeffs - rhs) / nb) if nb > 0 else 0.0
+    return coeffs, float(np.linalg.norm(A @ coeffs[:n_low] - rhs) / nb) if nb > 0 else 0.0
 
 
 def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p2p: ArrayLike
@@ -556,13 +581,11 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
                 rhs.append(np.zeros(3))
     if killing:
         rows.append(killing * _commutator_stack(space, None, 1.0))
-        rhs.append(np.zeros(space.n_functions ** 2))
     for S, wgt in symmetries:
         rows.append(wgt * _commutator_stack(space, _check_fmap(space, S), 1.0))
-        rhs.append(np.zeros(space.n_functions ** 2))
     for S, wgt in antisymmetries:
         rows.append(wgt * _commutator_stack(space, _check_fmap(space, S), -1.0))
-        rhs.append(np.zeros(space.n_functions ** 2))
+    rhs.extend(np.zeros(r.shape[0]) for r in rows[len(rhs):])
     return rows, rhs, inhom
 
 

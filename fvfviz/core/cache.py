@@ -3,6 +3,7 @@
 Keys are the mesh's geometry hash (:attr:`TriMesh.key`) and the basis parameters, and the cached
 objects are immutable, so an entry can never go stale: a changed mesh is a different key. The
 filters use :data:`default_cache` unless given another one (or ``cache=None`` to disable).
+Spaces built here assemble their operator tensor with float32 products (float64 accumulation).
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from __future__ import annotations
 import logging
 import threading
 from collections import OrderedDict
+
+import numpy as np
 
 from .algebra import FVFSpace
 from .eigen import LBBasis, laplacian_eigenbasis, vector_field_basis
@@ -76,7 +79,8 @@ class SpaceCache:
         log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis", mesh.n_vertices,
                  n_functions, n_fields, kind)
         vb = vector_field_basis(mesh, int(n_fields), kind=kind, lb=lb)
-        space = FVFSpace.from_bases(mesh, lb, vb)
+        # float32 products, float64 accumulation: ~3x faster, errors ~1e-6 (see operator_basis)
+        space = FVFSpace.from_bases(mesh, lb, vb, dtype=np.float32)
         self._store(key, space)
         return space
 

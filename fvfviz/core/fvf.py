@@ -46,8 +46,8 @@ FloatArray = NDArray[np.float64]
 
 #: Relative normal component above which a field is reported as not tangent.
 TANGENT_RTOL = 0.1
-#: Faces per chunk when assembling spectral operators (bounds memory at |chunk|·N_f·3 floats).
-CHUNK_FACES = 16384
+#: Faces per chunk when assembling spectral operators (memory ~ chunk·N_D·N_f floats).
+CHUNK_FACES = 512
 
 
 class NonTangentFieldWarning(UserWarning):
@@ -166,17 +166,22 @@ def spectral_fvf(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> FloatArray:
     return operator_basis(mesh, lb, V[None])[0]
 
 
-def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray
-                   ) -> FloatArray:
+def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray, *,
+                   dtype: type = np.float64, chunk_faces: int | None = None) -> FloatArray:
     """The basis operators ``D^LB_{ψ_i}`` for many fields at once, shape ``(N_D, N_f, N_f)``.
 
-    ``T[i, k, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_l, ψ_i⟩_r``. Assembled over chunks of
-    :data:`CHUNK_FACES` faces, so no array of size ``|F| · N_f · 3`` is held at once.
+    ``T[i, k, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_l, ψ_i⟩_r``, assembled over chunks of faces (default
+    :data:`CHUNK_FACES`), so no array of size ``|F| · N_f · 3`` is held at once; each chunk is one
+    wide matrix product ``(N_f × c)(c × N_D·N_f)``.
 
     Parameters
     ----------
     fields : VectorFieldBasis or ndarray, shape (N_D, m, 3)
         Tangent per-face fields (not re-projected).
+    dtype : numpy float type
+        Precision of the per-chunk products; they are accumulated in float64. ``np.float32`` is
+        about 3× faster, with relative errors of ~1e-6 (far below the discretization error).
+    chunk_faces : int, optional
     """
     if lb.mesh_key != mesh.key:
         raise ValueError("the Laplace-Beltrami basis was computed on a different mesh.")
@@ -186,16 +191,16 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     nd, nf = psi.shape[0], lb.size
     B = lb.evecs
     a = dec.face_areas(mesh)
-    out = np.zeros((nd, nf, nf))
-    for sl in _face_chunks(mesh.n_faces):
+    out = np.zeros((nf, nd * nf))
+    for sl in _face_chunks(mesh.n_faces, chunk_faces or CHUNK_FACES):
         sub = mesh.faces[sl]
-        g = dec.hat_gradients(mesh, sl)  # (c, 3 local, 3)
-        grad_phi = np.einsum("rjx,rjl->rxl", g, B[sub])  # (c, 3, N_f)
-        abar = (a[sl, None] / 3.0) * B[sub].sum(axis=1)  # (c, N_f): A_r * mean(phi_k)
-        for i in range(nd):
-            q = np.einsum("rx,rxl->rl", psi[i, sl], grad_phi)  # (c, N_f)
-            out[i] += abar.T @ q
-    return out
+        Bs = B[sub]  # (c, 3 corners, N_f)
+        grad_phi = np.einsum("rjx,rjl->rxl", dec.hat_gradients(mesh, sl), Bs).astype(dtype)
+        abar = ((a[sl, None] / 3.0) * Bs.sum(axis=1)).astype(dtype)  # A_r * mean(phi_k)
+        ps = np.ascontiguousarray(psi[:, sl].transpose(1, 0, 2), dtype=dtype)  # (c, N_D, 3)
+        q = np.matmul(ps, grad_phi)  # (c, N_D, N_f): <psi_i, grad phi_l> per face
+        out += abar.T @ q.reshape(q.shape[0], -1)
+    return np.ascontiguousarray(out.reshape(nf, nd, nf).transpose(1, 0, 2))
 
 
 def field_from_operator(D: NDArray, basis_ops: NDArray, basis: VectorFieldBasis | None = None

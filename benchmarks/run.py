@@ -1,0 +1,221 @@
+"""fvfviz benchmarks: bases + operators + AKVF against the eigen-solvers a user would pick.
+
+Each case runs in a fresh subprocess (so its peak RSS is its own) and every baseline is measured
+in the same run, so the table reports ratios on this machine, not absolute claims.
+
+    python benchmarks/run.py                 # 10k and 40k vertices, N_f = N_D = 200
+    python benchmarks/run.py --sizes 5 6 7   # icosphere levels (10k, 40k, 160k vertices)
+    python benchmarks/run.py --real          # also the shared real meshes (if ../shared exists)
+
+Writes ``benchmarks/results/latest.json`` and ``latest.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SHARED = HERE.parent.parent / "shared" / "meshes"
+
+
+def bumpy_sphere(level: int):
+    import numpy as np
+
+    from fvfviz.core import shapes
+
+    v, f = shapes.icosphere(level)
+    rng = np.random.default_rng(0)
+    centers = rng.standard_normal((8, 3))
+    bump = sum(0.15 * np.exp(-3 * np.sum((v - c / np.linalg.norm(c)) ** 2, 1)) for c in centers)
+    return v * (1 + bump)[:, None], f
+
+
+def load(spec: str):
+    import numpy as np
+
+    if spec.startswith("sphere"):
+        return bumpy_sphere(int(spec[6:]))
+    from fvfviz._bridge import bridge
+    from fvfviz.io import read_mesh
+
+    mesh = read_mesh(SHARED / spec)
+    try:
+        tri = bridge(mesh).tri
+    except ValueError:
+        tri = bridge(mesh.fvf_repair()).tri
+    return np.asarray(tri.vertices), np.asarray(tri.faces)
+
+
+def residual(L, M, evals, evecs) -> float:
+    import numpy as np
+
+    r = L @ evecs - (M @ evecs) * evals
+    return float((np.linalg.norm(r, axis=0) / np.maximum(np.linalg.norm(L @ evecs, axis=0),
+                                                          1e-300))[1:].max())
+
+
+def case(method: str, spec: str, k: int) -> dict:
+    """Run one measurement; returns seconds, peak RSS (MiB) and a residual where meaningful."""
+    import warnings
+
+    import numpy as np
+    import scipy.sparse.linalg as spla
+
+    warnings.simplefilter("ignore")
+    v, f = load(spec)
+    out: dict = {"n": len(v)}
+    t0 = time.perf_counter()
+    if method == "fvfviz_akvf":
+        import pyvista as pv
+
+        import fvfviz  # noqa: F401  (registers the filters)
+        from fvfviz.core.cache import SpaceCache
+
+        mesh = pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
+        cache = SpaceCache()
+        t0 = time.perf_counter()
+        mesh.fvf_akvf(1, n_functions=k, n_basis_fields=k, cache=cache)
+        out["seconds"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        res = mesh.fvf_akvf(1, n_functions=k, n_basis_fields=k, cache=cache)
+        out["second_call_seconds"] = time.perf_counter() - t1
+        out["akvf_residual"] = float(res.field_data["akvf_residuals"][0])
+        # operations on an existing space
+        from fvfviz.core import algebra as al
+        from fvfviz.core import spectral_fvf
+
+        space = next(iter(s for s in cache._data.values() if isinstance(s, al.FVFSpace)))
+        a, b = np.eye(space.n_fields)[0], np.eye(space.n_fields)[1]
+        t2 = time.perf_counter()
+        al.lie_bracket(space, a, b)
+        out["lie_bracket_seconds"] = time.perf_counter() - t2
+        V = space.field(a)
+        t3 = time.perf_counter()
+        al.flow(space.lb, spectral_fvf(space.mesh, space.lb, V), v[:, 0], 1.0)
+        out["flow_seconds"] = time.perf_counter() - t3
+        lb = space.lb
+        from fvfviz.core import dec
+
+        L, M = dec.cotan_laplacian(space.mesh), dec.mass_matrix(space.mesh)
+        out["residual"] = residual(L, M, lb.evals, lb.evecs)
+    elif method == "scipy_eigsh":
+        from fvfviz.core import dec, validate_mesh
+
+        m = validate_mesh(v, f)
+        L, M = dec.cotan_laplacian(m).tocsc(), dec.mass_matrix(m).tocsc()
+        t0 = time.perf_counter()
+        ev, vec = spla.eigsh(L, k=k, M=M, sigma=-0.01, which="LM")
+        out["seconds"] = time.perf_counter() - t0
+        out["residual"] = residual(L, M, ev, vec)
+    elif method == "pyfm":
+        from pyFM.mesh import TriMesh as FMMesh
+
+        t0 = time.perf_counter()
+        fm = FMMesh(v, f)
+        fm.process(k=k, intrinsic=False, verbose=False)
+        out["seconds"] = time.perf_counter() - t0
+        out["residual"] = residual(fm.W, fm.A, fm.eigenvalues, fm.eigenvectors)
+    elif method == "robust_laplacian":
+        import robust_laplacian
+
+        t0 = time.perf_counter()
+        L, M = robust_laplacian.mesh_laplacian(v, f)
+        ev, vec = spla.eigsh(L.tocsc(), k=k, M=M.tocsc(), sigma=-0.01, which="LM")
+        out["seconds"] = time.perf_counter() - t0
+        out["residual"] = residual(L, M, ev, vec)
+    else:
+        raise ValueError(method)
+    out["peak_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return out
+
+
+METHODS = ["fvfviz_akvf", "scipy_eigsh", "pyfm", "robust_laplacian"]
+
+
+def run_subprocess(method: str, spec: str, k: int, timeout: float) -> dict:
+    cmd = [sys.executable, __file__, "--case", method, spec, str(k)]
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"error": f"timeout after {timeout:.0f} s"}
+    if p.returncode != 0:
+        return {"error": (p.stderr.strip().splitlines() or ["failed"])[-1][:200]}
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def machine() -> dict:
+    import numpy  # noqa: F401  (load the BLAS libraries so threadpoolctl sees them)
+    import scipy.sparse.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+
+    return {"python": platform.python_version(), "machine": platform.machine(),
+            "cores": os.cpu_count(), "processor": platform.processor() or platform.machine(),
+            "blas": sorted({f"{i['internal_api']}:{i['num_threads']}" for i in threadpool_info()})}
+
+
+def markdown(rows: list[dict], info: dict) -> str:
+    lines = [f"Machine: {info['cores']} cores, {info['machine']}, Python {info['python']}, "
+             f"BLAS {', '.join(info['blas'])}. Date: {info['date']}. N_f = N_D = {info['k']}.", "",
+             "| mesh | n | fvfviz AKVF (total) | 2nd call (cached) | scipy eigsh (LB only) | "
+             "pyFM spectrum | robust-laplacian + eigsh | AKVF / eigsh | peak MiB (fvfviz) | "
+             "LB residual (fvfviz / eigsh) | bracket, flow (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        f, e = r["fvfviz_akvf"], r["scipy_eigsh"]
+
+        def s(x: dict, key: str = "seconds") -> str:
+            return x.get("error", f"{x[key]:.2f} s") if key in x or "error" in x else "-"
+
+        ratio = f"{f['seconds'] / e['seconds']:.2f}" if "seconds" in f and "seconds" in e else "-"
+        res = (f"{f.get('residual', float('nan')):.1e} / {e.get('residual', float('nan')):.1e}")
+        ops = (f"{f['lie_bracket_seconds']:.2f}, {f['flow_seconds']:.2f}"
+               if "flow_seconds" in f else "-")
+        lines.append(f"| {r['mesh']} | {f.get('n', e.get('n', '-'))} | {s(f)} | "
+                     f"{s(f, 'second_call_seconds')} | {s(e)} | {s(r['pyfm'])} | "
+                     f"{s(r['robust_laplacian'])} | {ratio} | {f.get('peak_mib', 0):.0f} | {res} | "
+                     f"{ops} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--case", nargs=3, metavar=("METHOD", "MESH", "K"), help=argparse.SUPPRESS)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[5, 6],
+                    help="icosphere subdivision levels (5: 10k, 6: 40k, 7: 160k vertices)")
+    ap.add_argument("--k", type=int, default=200, help="N_f = N_D = k eigenpairs (default 200)")
+    ap.add_argument("--real", action="store_true", help="also the shared real meshes")
+    ap.add_argument("--timeout", type=float, default=900.0)
+    args = ap.parse_args()
+    if args.case:
+        method, spec, k = args.case
+        print(json.dumps(case(method, spec, int(k))))
+        return
+    specs = [f"sphere{s}" for s in args.sizes]
+    if args.real and SHARED.is_dir():
+        specs += ["spot.obj", "stanford-bunny.obj", "cat-00.off"]
+    info = machine() | {"date": time.strftime("%Y-%m-%d"), "k": args.k}
+    rows = []
+    for spec in specs:
+        row = {"mesh": spec}
+        for method in METHODS:
+            row[method] = run_subprocess(method, spec, args.k, args.timeout)
+            print(f"{spec:>20} {method:>18}: {row[method]}", file=sys.stderr, flush=True)
+        rows.append(row)
+    outdir = HERE / "results"
+    outdir.mkdir(exist_ok=True)
+    (outdir / "latest.json").write_text(json.dumps({"machine": info, "rows": rows}, indent=2))
+    md = markdown(rows, info)
+    (outdir / "latest.md").write_text(md)
+    print(md)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,67 @@
+"""
+Reconstructing a field from its operator with more basis operators (paper Fig. 8)
+=================================================================================
+
+A field is represented by its coefficients on the basis operators; with more basis fields N_D
+the reconstruction improves. The test field is a unit direction field with an index-2
+singularity (the normalized gradient of the stereographic coordinate x/(1-z) on the sphere,
+whose only singularity is a dipole at the north pole): its jump from unit norm to zero at the
+singularity is hard to represent exactly, as the paper notes.
+
+Claim checked: the relative L2 reconstruction error falls as N_D grows (monotone over the sizes
+shown, and at least halved from the smallest to the largest).
+"""
+
+# %%
+import matplotlib
+
+matplotlib.use("Agg")
+import itertools
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+import fvfviz
+from fvfviz import datasets
+from fvfviz._bridge import bridge
+from fvfviz.core import algebra as al
+from fvfviz.core import dec, metrics, shapes
+
+mesh = datasets.sphere(4)
+mesh.points = mesh.points @ shapes.random_rotation(1).T @ shapes.random_rotation(1)  # generic
+tri = bridge(mesh).tri
+c = tri.vertices[tri.faces].mean(axis=1)
+c /= np.linalg.norm(c, axis=1, keepdims=True)
+x, z = c[:, 0], c[:, 2]
+g = np.stack([1 / (1 - z), 0 * z, x / (1 - z) ** 2], axis=1)  # R³ gradient of x / (1 - z)
+V = dec.tangent_part(tri, g)[0]
+V /= np.linalg.norm(V, axis=1, keepdims=True)
+mesh.cell_data["V"] = V
+
+sizes = [10, 20, 40, 80, 160]
+space = al.FVFSpace.build(tri, n_functions=200, n_fields=max(sizes))
+errors = []
+for nd in sizes:
+    sub = al.FVFSpace.from_bases(tri, space.lb, space.basis.truncate(nd))
+    rec = sub.field(sub.coefficients(V))
+    errors.append(metrics.l2_norm(tri, rec - V) / metrics.l2_norm(tri, V))
+    mesh.cell_data[f"N_D = {nd}"] = rec
+print("N_D:", sizes)
+print("relative error:", np.round(errors, 4))
+assert all(b < a for a, b in itertools.pairwise(errors))
+assert errors[-1] < 0.5 * errors[0]
+
+# %%
+fig, ax = plt.subplots(figsize=(4, 3))
+ax.plot(sizes, errors, "o-")
+ax.set_xlabel("N_D (basis operators)")
+ax.set_ylabel("relative L2 error")
+ax.set_title("reconstruction error")
+fig.tight_layout()
+fig.savefig(fvfviz.figure_path("fig08_reconstruction_error.png"), dpi=100)
+
+cam = [(0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0)]  # look at the north pole
+fvfviz.plot_panels([{"mesh": mesh, "field": "V", "title": "V (index 2 at the pole)"}]
+                   + [{"mesh": mesh, "field": f"N_D = {n}", "title": f"N_D = {n}"}
+                      for n in (10, 40, 160)],
+                   fvfviz.figure_path("fig08_reconstruction.png"), camera_position=cam)

@@ -1,0 +1,79 @@
+"""
+Symmetric and anti-symmetric design on a bilaterally symmetric shape (paper Fig. 11)
+====================================================================================
+
+With a self-map S (here a left/right reflection), ``‖D_V S - S D_V‖`` asks for a symmetric
+field (``V(S p) = dS V(p)``) and ``‖D_V S + S D_V‖`` for an anti-symmetric one
+(``V(S p) = -dS V(p)``). Left: a design from direction constraints on one side only; centre: the
+same with the symmetry term, which carries the behaviour over to the other side; right: the
+anti-symmetric version. The paper's human is not available; spot (``../shared/meshes``, nearly
+bilateral) is used when present, otherwise a synthetic mirror-symmetric shape.
+
+Claim checked: the pointwise symmetry error ``|V(S p) ∓ dS V(p)|`` (relative to |V|) falls by
+at least 3× when the symmetric / anti-symmetric term is added.
+"""
+
+# %%
+from pathlib import Path
+
+import numpy as np
+import pyvista as pv
+from scipy.spatial import cKDTree
+
+import fvfviz
+from fvfviz.core import shapes
+from fvfviz.io import read_mesh
+
+shared = Path(__file__).resolve().parents[2] / "shared" / "meshes" / "spot.obj"
+if shared.is_file():
+    mesh = read_mesh(shared).fvf_repair()
+    mesh.points = mesh.points - np.asarray(mesh.points).mean(axis=0)
+    normal = [1.0, 0.0, 0.0]  # spot's bilateral plane is x = 0
+else:
+    v, f = shapes.icosphere(4)
+    v = v * [1.0, 0.6, 0.5]
+    v[:, 1] += 0.25 * np.exp(-4 * (v[:, 0] ** 2 + (v[:, 2] - 0.3) ** 2))  # mirror-symmetric bump
+    mesh = pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
+    normal = [1.0, 0.0, 0.0]
+
+centers = np.asarray(mesh.cell_centers().points)
+side = centers @ normal > 0.05 * np.ptp(centers @ normal)
+rng = np.random.default_rng(0)
+cells = rng.choice(np.flatnonzero(side), 6, replace=False)  # constraints on one side only
+normals = mesh.cell_normals
+dirs = [(int(c), np.cross(normals[c], [0.0, 0.3, 1.0])) for c in cells]
+refl = {"reflection": normal, "center": [0.0, 0.0, 0.0]}
+kw = {"n_functions": 80, "n_basis_fields": 80, "killing": 0.05}
+plain = mesh.fvf_design(directions=dirs, **kw)
+sym = mesh.fvf_design(directions=dirs, symmetries=[(refl, 5.0)], **kw)
+anti = mesh.fvf_design(directions=dirs, antisymmetries=[(refl, 5.0)], **kw)
+
+# pointwise symmetry error: compare V at the mirrored face with the mirrored vector
+n = np.asarray(normal) / np.linalg.norm(normal)
+mirror = np.eye(3) - 2 * np.outer(n, n)
+partner = cKDTree(centers).query(centers @ mirror.T)[1]
+
+
+def symmetry_error(V: np.ndarray, sign: float) -> float:
+    d = V[partner] - sign * V @ mirror.T
+    return float(np.linalg.norm(d) / np.linalg.norm(V))
+
+
+errs = {
+    "plain (sym)": symmetry_error(np.asarray(plain["design"]), 1.0),
+    "symmetric": symmetry_error(np.asarray(sym["design"]), 1.0),
+    "plain (anti)": symmetry_error(np.asarray(plain["design"]), -1.0),
+    "anti-symmetric": symmetry_error(np.asarray(anti["design"]), -1.0),
+}
+for k, e in errs.items():
+    print(f"{k:>15}: relative symmetry error {e:.3f}")
+assert errs["symmetric"] < errs["plain (sym)"] / 3
+assert errs["anti-symmetric"] < errs["plain (anti)"] / 3
+
+# %%
+cam = [(0.0, -3.0, 1.5), (0, 0, 0), (0, 0, 1)]
+fvfviz.plot_panels([
+    {"mesh": plain, "field": "design", "title": "constraints only", "points": centers[cells]},
+    {"mesh": sym, "field": "design", "title": "+ symmetric", "points": centers[cells]},
+    {"mesh": anti, "field": "design", "title": "+ anti-symmetric", "points": centers[cells]},
+], fvfviz.figure_path("fig11_symmetric_design.png"), camera_position=cam)
