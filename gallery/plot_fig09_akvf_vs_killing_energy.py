@@ -70,7 +70,8 @@ def distortion(mesh: pv.PolyData, field: str, n_pairs: int = 25) -> tuple[float,
 
     def geodesic(a: tuple, b: tuple) -> float:
         (va, ba), (vb, bb) = a, b
-        return float(sum(wa * np.dot(bb, dist_from_vertex(int(i))[vb]) for i, wa in zip(va, ba, strict=False)))
+        return float(sum(wa * np.dot(bb, dist_from_vertex(int(i))[vb])
+                         for i, wa in zip(va, ba, strict=True)))
 
     line_of = {int(sid): k for k, sid in enumerate(lines.seed_ids)}  # a seed may give no line
     errs = []

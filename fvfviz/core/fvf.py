@@ -197,7 +197,7 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
         Bs = B[sub]  # (c, 3 corners, N_f)
         grad_phi = np.einsum("rjx,rjl->rxl", dec.hat_gradients(mesh, sl), Bs).astype(dtype)
         abar = ((a[sl, None] / 3.0) * Bs.sum(axis=1)).astype(dtype)  # A_r * mean(phi_k)
-        ps = np.ascontiguousarray(psi[:, sl].transpose(1, 0, 2), dtype=dtype)  # (c, N_D, 3)
+        ps: NDArray = np.ascontiguousarray(psi[:, sl].transpose(1, 0, 2), dtype=dtype)  # (c, N_D, 3)
         q = np.matmul(ps, grad_phi)  # (c, N_D, N_f): <psi_i, grad phi_l> per face
         out += abar.T @ q.reshape(q.shape[0], -1)
     return np.ascontiguousarray(out.reshape(nf, nd, nf).transpose(1, 0, 2))
