@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from .core import shapes
 
-__all__ = ["default_mesh", "ellipsoid", "pymeshlab_sample", "sphere", "torus", "vase"]
+__all__ = ["default_mesh", "ellipsoid", "pymeshlab_sample", "shared_meshes", "sphere", "torus", "vase"]
 
 
 def _poly(v: NDArray[np.float64], f: NDArray[np.int64]) -> pv.PolyData:
@@ -54,3 +54,18 @@ def pymeshlab_sample(name: str = "bunny10k_textured.obj") -> Path:
         have = sorted(x.name for x in folder.glob("*.*")) if folder.is_dir() else []
         raise FileNotFoundError(f"pymeshlab ships no sample mesh {name!r}; it has {have}.")
     return p
+
+
+def shared_meshes() -> Path | None:
+    """The folder of the project's shared real meshes, if this machine has it.
+
+    ``$FVFVIZ_SHARED_MESHES`` if set, else ``shared/meshes`` beside the source checkout that
+    fvfviz is imported from (as laid out for development and CI); ``None`` when absent (an
+    installed wheel): callers fall back to synthetic shapes.
+    """
+    import os
+
+    env = os.environ.get("FVFVIZ_SHARED_MESHES")
+    candidates = [Path(env)] if env else []
+    candidates.append(Path(__file__).resolve().parents[2] / "shared" / "meshes")
+    return next((c for c in candidates if c.is_dir()), None)

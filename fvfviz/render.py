@@ -68,7 +68,7 @@ def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_se
     Returns
     -------
     pyvista.PolyData
-        Lines with point arrays ``speed`` (|V|), ``seed_id`` and ``time`` (signed), and field data
+        Lines with point arrays ``speed`` (``|V|``), ``seed_id`` and ``time`` (signed), and field data
         ``time`` (the flow time used).
 
     Examples
@@ -231,8 +231,13 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     if lic:
         p.add_actor(lic_actor(surf, name, cmap=cmap))
     else:
-        p.add_mesh(surf, scalars=f"{name} norm", cmap=cmap, show_scalar_bar=True,
-                   scalar_bar_args={"title": f"{name} norm"}, smooth_shading=False)
+        norm = surf.cell_data[f"{name} norm"]
+        hi = float(norm.max()) if norm.size else 1.0
+        # a (nearly) constant norm would stretch round-off over the whole colour map
+        clim = (0.0, hi or 1.0) if np.ptp(norm) <= 1e-6 * max(hi, 1e-300) else None
+        p.add_mesh(surf, scalars=f"{name} norm", cmap=cmap, show_scalar_bar=True, clim=clim,
+                   scalar_bar_args={"title": f"{name} norm", "n_labels": 3, "fmt": "%.2g"},
+                   smooth_shading=False)
     if streamlines:
         lines = _streamlines(surf, name, n_seeds=n_seeds, time=time)
         if lines.n_points:
@@ -388,7 +393,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             else:
                 surf.cell_data[label] = vals
             p.add_mesh(surf, scalars=label, cmap=cmap, clim=spec.get("clim"),
-                       scalar_bar_args={"title": label})
+                       scalar_bar_args={"title": label, "n_labels": 3, "fmt": "%.2g"})
             p.camera_position = camera_position
         if "points" in spec:
             p.add_mesh(pv.PolyData(np.asarray(spec["points"], float)), color="red",

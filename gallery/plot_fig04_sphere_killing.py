@@ -7,7 +7,7 @@ sphere has exactly three, the rotations. Killing fields form a Lie algebra (Lemm
 bracket ``V4 = [V1, V2]`` of two of them is again Killing: on the sphere, the third one.
 
 Claim checked: three AKVFs with tiny residuals span the rotations (fit residual < 5% for each
-axis), the fourth residual is far larger, and ``[V1, V2]`` is parallel to V3 (|cos| > 0.95).
+axis), the fourth residual is far larger, and ``[V1, V2]`` is parallel to V3 (``|cos| > 0.95``).
 """
 
 # %%

@@ -26,10 +26,11 @@ from scipy.spatial import cKDTree
 import fvfviz
 from fvfviz import datasets
 from fvfviz._bridge import bridge
-from fvfviz.core import metrics, shapes
+from fvfviz.core import dec, metrics, shapes
+from fvfviz.core.cache import default_cache
 from fvfviz.io import read_mesh
 
-shared = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+shared = datasets.shared_meshes() or Path("/nonexistent")
 if (shared / "lion2cat").is_file():
     M = read_mesh(shared / "lion-00.off")
     N = read_mesh(shared / "cat-00.off")
@@ -42,10 +43,13 @@ else:
     corr = cKDTree(N.points).query(M.points * [1.3, 1.0, 0.8])[1]
     name = "sphere -> ellipsoid"
 
-# A smooth field on M: the first AKVF
-Mv = M.fvf_akvf(1, n_functions=80, n_basis_fields=80)
-V2 = Mv.fvf_transport(N, "akvf_0", correspondence=corr, n_functions=80, n_basis_fields=80)
-V3 = Mv.fvf_transport(N, "akvf_0", correspondence=corr, method="differential")
+# A smooth, large-scale field on M: the rotated gradient of the first non-constant eigenfunction
+tm = bridge(M).tri
+phi1 = default_cache.lb(tm, 80).evecs[:, 1]
+Mv = M.copy()
+Mv.cell_data["V1"] = dec.rotate_field(tm, dec.gradient(tm, phi1))
+V2 = Mv.fvf_transport(N, "V1", correspondence=corr, n_functions=80, n_basis_fields=80)
+V3 = Mv.fvf_transport(N, "V1", correspondence=corr, method="differential")
 
 tri = bridge(N).tri
 
@@ -75,7 +79,7 @@ assert exact > 0.95
 
 # %%
 fvfviz.plot_panels([
-    {"mesh": Mv, "field": "akvf_0", "title": "V1 on M"},
+    {"mesh": Mv, "field": "V1", "title": "V1 on M"},
     {"mesh": V2, "field": "transported", "title": "V2 = T_F^-1 D_V1 T_F"},
     {"mesh": V3, "field": "transported", "title": "V3 = dT(V1)"},
-], fvfviz.figure_path("fig05_transport.png"))
+], fvfviz.figure_path("fig05_transport.png"), camera_position="yz", link_views=False)

@@ -9,7 +9,7 @@ same with the symmetry term, which carries the behaviour over to the other side;
 anti-symmetric version. The paper's human is not available; spot (``../shared/meshes``, nearly
 bilateral) is used when present, otherwise a synthetic mirror-symmetric shape.
 
-Claim checked: the pointwise symmetry error ``|V(S p) ∓ dS V(p)|`` (relative to |V|) falls by
+Claim checked: the pointwise symmetry error ``|V(S p) ∓ dS V(p)|`` (relative to ``|V|``) falls by
 at least 3× when the symmetric / anti-symmetric term is added.
 """
 
@@ -21,10 +21,11 @@ import pyvista as pv
 from scipy.spatial import cKDTree
 
 import fvfviz
+from fvfviz import datasets
 from fvfviz.core import shapes
 from fvfviz.io import read_mesh
 
-shared = Path(__file__).resolve().parents[2] / "shared" / "meshes" / "spot.obj"
+shared = (datasets.shared_meshes() or Path("/nonexistent")) / "spot.obj"
 if shared.is_file():
     mesh = read_mesh(shared).fvf_repair()
     mesh.points = mesh.points - np.asarray(mesh.points).mean(axis=0)

@@ -1,0 +1,64 @@
+"""Sphinx configuration for the fvfviz documentation (``make docs``)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE / "sphinxext"))
+
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+os.environ.setdefault("MPLBACKEND", "Agg")
+FIGURES = HERE / "_build" / "gallery_figures"
+os.environ["FVFVIZ_FIGURE_DIR"] = str(FIGURES)
+
+import pyvista  # noqa: E402
+
+pyvista.OFF_SCREEN = True
+pyvista.BUILDING_GALLERY = True
+
+import fvfviz  # noqa: E402
+from fvf_scraper import FigureDirScraper  # noqa: E402
+
+project = "fvfviz"
+author = "the fvfviz developers"
+release = version = fvfviz.__version__
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+    "sphinx_gallery.gen_gallery",
+]
+napoleon_google_docstring = False
+napoleon_numpy_docstring = True
+napoleon_use_rtype = False
+napoleon_use_ivar = True
+autodoc_typehints = "description"
+autodoc_member_order = "bysource"
+autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": False}
+autosummary_generate = False
+exclude_patterns = ["_build", "auto_gallery/*.ipynb", "auto_gallery/*.py.md5"]
+html_theme = "alabaster"
+html_static_path: list[str] = []
+suppress_warnings = ["config.cache"]
+nitpicky = False
+
+
+shutil.rmtree(FIGURES, ignore_errors=True)  # stale PNGs would be collected by the scraper
+FIGURES.mkdir(parents=True, exist_ok=True)
+sphinx_gallery_conf = {
+    "examples_dirs": str(HERE.parent / "gallery"),
+    "gallery_dirs": "auto_gallery",
+    "filename_pattern": r"/plot_",
+    "image_scrapers": (FigureDirScraper(FIGURES),),
+    "download_all_examples": False,
+    "remove_config_comments": True,
+    "within_subsection_order": "FileNameSortKey",
+    "reset_modules": (),
+}
