@@ -24,7 +24,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)
-	$(BIN)/ruff check fvfviz tests gallery benchmarks filters
+	$(BIN)/ruff check fvfviz tests gallery benchmarks filters docs
 	$(BIN)/mypy
 
 bench: $(STAMP)

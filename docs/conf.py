@@ -21,8 +21,9 @@ import pyvista  # noqa: E402
 pyvista.OFF_SCREEN = True
 pyvista.BUILDING_GALLERY = True
 
-import fvfviz  # noqa: E402
 from fvf_scraper import FigureDirScraper  # noqa: E402
+
+import fvfviz  # noqa: E402
 
 project = "fvfviz"
 author = "the fvfviz developers"

@@ -20,7 +20,7 @@ class FigureDirScraper:
     def __repr__(self) -> str:  # stable, for sphinx's config cache
         return "FigureDirScraper"
 
-    def __call__(self, block, block_vars, gallery_conf):  # noqa: ANN001, ANN204
+    def __call__(self, block, block_vars, gallery_conf):
         from sphinx_gallery.scrapers import figure_rst
 
         new = []
