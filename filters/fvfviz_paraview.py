@@ -1,0 +1,361 @@
+"""ParaView / VTK pipeline plugin: functional vector fields (fvfviz.core only).
+
+Load it in ParaView with Tools → Manage Plugins → Load New (this file), or ``LoadPlugin(path,
+ns=globals())`` in pvpython/pvbatch. The filters appear under Filters → FVF:
+
+- **FVF AKVF**: approximately Killing vector fields (cell arrays ``akvf_0`` ...).
+- **FVF Flow**: flow a point array along a cell vector field for a time t (``fvf_flow``).
+- **FVF Lie Bracket**: the bracket of two cell vector fields (``lie_bracket``).
+- **FVF Design**: a field from direction constraints at cells plus a Killing term (``design``).
+- **FVF Surface Streamlines**: exact flow lines of a cell vector field on the surface.
+
+Each filter works on the triangulated surface of its input with coincident points merged (the
+output is that surface, carrying the input's arrays). The same classes work in plain VTK
+pipelines: ``alg = FVFAKVF(); alg.SetInputDataObject(polydata); alg.Update()``.
+
+Only ``fvfviz.core`` (numpy + scipy) is used, so ParaView's own Python runs it. The fvfviz
+source tree next to this file is put on ``sys.path`` if ``fvfviz`` is not importable.
+
+Debian's ParaView 5.11 on Python 3.11 needs ``inspect.getargspec``: put this folder on
+``PYTHONPATH`` so that its ``sitecustomize.py`` restores it (see the docs).
+"""
+
+from __future__ import annotations
+
+import inspect
+import sys
+from pathlib import Path
+
+if not hasattr(inspect, "getargspec"):  # ParaView 5.11's decorators call it (gone in 3.11)
+    inspect.getargspec = inspect.getfullargspec  # type: ignore[attr-defined]
+
+try:
+    import fvfviz.core  # noqa: F401
+except ImportError:  # running from a source checkout: filters/ sits beside fvfviz/
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np
+from vtkmodules.numpy_interface import dataset_adapter as dsa
+from vtkmodules.util.vtkAlgorithm import VTKPythonAlgorithmBase
+from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkPolyData
+from vtkmodules.vtkFiltersCore import vtkCleanPolyData, vtkTriangleFilter
+
+from fvfviz.core import algebra as al
+from fvfviz.core import dec, spectral_fvf, trace
+from fvfviz.core.cache import SpaceCache
+from fvfviz.core.mesh import TriMesh, validate_mesh
+
+try:  # inside ParaView: proxy decorators; in plain VTK they are no-ops
+    from paraview.util.vtkAlgorithm import smdomain, smhint, smproperty, smproxy
+except ImportError:  # pragma: no cover - plain VTK
+    class _NoOp:
+        def __getattr__(self, name):
+            def deco(*args, **kwargs):
+                return lambda f: f
+            return deco
+
+    smdomain = smhint = smproperty = smproxy = _NoOp()
+
+_CACHE = SpaceCache(maxsize=4)  # bases are reused while the mesh is unchanged
+
+
+def _surface(pd: vtkPolyData) -> tuple[vtkPolyData, TriMesh]:
+    """Triangulate and merge coincident points; returns the surface and its validated mesh."""
+    tri = vtkTriangleFilter()
+    tri.SetInputData(pd)
+    tri.PassLinesOff()
+    tri.PassVertsOff()
+    clean = vtkCleanPolyData()
+    clean.SetInputConnection(tri.GetOutputPort())
+    clean.PointMergingOn()
+    clean.SetTolerance(0.0)
+    clean.Update()
+    surf = vtkPolyData()
+    surf.ShallowCopy(clean.GetOutput())
+    w = dsa.WrapDataObject(surf)
+    polys = np.asarray(w.Polygons).reshape(-1, 4)[:, 1:]
+    return surf, validate_mesh(np.asarray(w.Points, dtype=np.float64), polys)
+
+
+def _vectors(surf: vtkPolyData, name: str, mesh: TriMesh) -> np.ndarray:
+    arr = dsa.WrapDataObject(surf).CellData[name]
+    if arr is None or isinstance(arr, dsa.VTKNoneArray):
+        raise ValueError(f"no cell array named {name!r}: vector fields are cell data.")
+    v = np.asarray(arr, dtype=np.float64)
+    if v.shape != (mesh.n_faces, 3):
+        raise ValueError(f"cell array {name!r} must have 3 components, got shape {v.shape}.")
+    return dec.tangent_part(mesh, v)[0]
+
+
+def _array_name(alg: VTKPythonAlgorithmBase, idx: int) -> str:
+    info = alg.GetInputArrayInformation(idx)
+    if info is None or not info.Has(vtkDataObject.FIELD_NAME()):
+        raise ValueError("select an input array.")
+    return info.Get(vtkDataObject.FIELD_NAME())
+
+
+def _add(surf: vtkPolyData, name: str, values: np.ndarray, *, cells: bool) -> None:
+    w = dsa.WrapDataObject(surf)
+    (w.CellData if cells else w.PointData).append(np.ascontiguousarray(values), name)
+    if cells and values.ndim == 2:
+        surf.GetCellData().SetActiveVectors(name)
+
+
+_VECTORS_XML = """
+<StringVectorProperty name="{name}" label="{label}" command="SetInputArrayToProcess"
+    number_of_elements="5" element_types="0 0 0 0 2" default_values="{idx}">
+  <ArrayListDomain name="array_list" attribute_type="Vectors" input_domain_name="input_array">
+    <RequiredProperties><Property name="Input" function="Input"/></RequiredProperties>
+  </ArrayListDomain>
+  <Documentation>{doc}</Documentation>
+</StringVectorProperty>"""
+
+_SCALARS_XML = """
+<StringVectorProperty name="{name}" label="{label}" command="SetInputArrayToProcess"
+    number_of_elements="5" element_types="0 0 0 0 2" default_values="{idx}">
+  <ArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array">
+    <RequiredProperties><Property name="Input" function="Input"/></RequiredProperties>
+  </ArrayListDomain>
+  <Documentation>{doc}</Documentation>
+</StringVectorProperty>"""
+
+
+class _FVFBase(VTKPythonAlgorithmBase):
+    def __init__(self) -> None:
+        super().__init__(nInputPorts=1, nOutputPorts=1, outputType="vtkPolyData")
+        self._nf, self._nd = 100, 100
+
+    def _space(self, mesh: TriMesh) -> al.FVFSpace:
+        nf = min(self._nf, mesh.n_vertices)
+        return _CACHE.get(mesh, n_functions=nf, n_fields=self._nd, kind="gradient")
+
+    def FillInputPortInformation(self, port, info):  # noqa: N802 (VTK API)
+        info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkPolyData")
+        return 1
+
+
+def _with_n_functions(cls):
+    """Add the N_f property. ParaView reads properties from the class's own ``__dict__`` only,
+    so shared setters are injected by these class decorators rather than inherited."""
+
+    @smproperty.intvector(name="NumberOfFunctions", label="Number Of Functions",
+                          default_values=100)
+    @smdomain.intrange(min=4, max=500)
+    def SetNumberOfFunctions(self, n):  # noqa: N802
+        self._nf = int(n)
+        self.Modified()
+
+    cls.SetNumberOfFunctions = SetNumberOfFunctions
+    return cls
+
+
+def _with_n_basis_fields(cls):
+    """Add the N_D property (see :func:`_with_n_functions`)."""
+
+    @smproperty.intvector(name="NumberOfBasisFields", label="Number Of Basis Fields",
+                          default_values=100)
+    @smdomain.intrange(min=2, max=500)
+    def SetNumberOfBasisFields(self, n):  # noqa: N802
+        self._nd = int(n)
+        self.Modified()
+
+    cls.SetNumberOfBasisFields = SetNumberOfBasisFields
+    return cls
+
+
+@smproxy.filter(name="FVFAKVF", label="FVF AKVF")
+@smhint.xml('<ShowInMenu category="FVF"/>')
+@smproperty.input(name="Input", port_index=0)
+@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
+@_with_n_functions
+@_with_n_basis_fields
+class FVFAKVF(_FVFBase):
+    """Approximately Killing vector fields (cell arrays akvf_0 ...), residuals in field data."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._n = 1
+
+    @smproperty.intvector(name="NumberOfFields", label="Number Of Fields", default_values=1)
+    @smdomain.intrange(min=1, max=20)
+    def SetNumberOfFields(self, n):  # noqa: N802
+        self._n = int(n)
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
+        space = self._space(mesh)
+        coeffs, res = al.akvf(space, min(self._n, space.n_fields))
+        for k, c in enumerate(coeffs):
+            _add(surf, f"akvf_{k}", space.field(c), cells=True)
+        surf.GetCellData().SetActiveVectors("akvf_0")
+        dsa.WrapDataObject(surf).FieldData.append(np.asarray(res), "akvf_residuals")
+        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        return 1
+
+
+@smproxy.filter(name="FVFFlow", label="FVF Flow")
+@smhint.xml('<ShowInMenu category="FVF"/>')
+@smproperty.input(name="Input", port_index=0)
+@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
+@_with_n_functions
+class FVFFlow(_FVFBase):
+    """Flow of a point scalar along a cell vector field: f ∘ Φ^t = exp(t D_V) f."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._t = 1.0
+
+    @smproperty.xml(_SCALARS_XML.format(name="SelectFunction", label="Function", idx=0,
+                                        doc="Point scalar array to flow."))
+    def SetFunctionArray(self, *args):  # noqa: N802 (unused: SetInputArrayToProcess does it)
+        pass
+
+    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=1,
+                                        doc="Cell vector field to flow along."))
+    def SetFieldArray(self, *args):  # noqa: N802
+        pass
+
+    @smproperty.doublevector(name="Time", label="Time", default_values=1.0)
+    def SetTime(self, t):  # noqa: N802
+        self._t = float(t)
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
+        fname, vname = _array_name(self, 0), _array_name(self, 1)
+        f = np.asarray(dsa.WrapDataObject(surf).PointData[fname], dtype=np.float64)
+        V = _vectors(surf, vname, mesh)
+        lb = _CACHE.lb(mesh, min(self._nf, mesh.n_vertices))
+        _add(surf, "fvf_flow", al.flow(lb, spectral_fvf(mesh, lb, V), f, self._t), cells=False)
+        surf.GetPointData().SetActiveScalars("fvf_flow")
+        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        return 1
+
+
+@smproxy.filter(name="FVFLieBracket", label="FVF Lie Bracket")
+@smhint.xml('<ShowInMenu category="FVF"/>')
+@smproperty.input(name="Input", port_index=0)
+@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
+@_with_n_functions
+@_with_n_basis_fields
+class FVFLieBracket(_FVFBase):
+    """The Lie bracket [A, B] of two cell vector fields, from D_A D_B - D_B D_A."""
+
+    @smproperty.xml(_VECTORS_XML.format(name="SelectFieldA", label="Field A", idx=0,
+                                        doc="First cell vector field."))
+    def SetFieldA(self, *args):  # noqa: N802
+        pass
+
+    @smproperty.xml(_VECTORS_XML.format(name="SelectFieldB", label="Field B", idx=1,
+                                        doc="Second cell vector field."))
+    def SetFieldB(self, *args):  # noqa: N802
+        pass
+
+    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
+        space = self._space(mesh)
+        a = space.coefficients(_vectors(surf, _array_name(self, 0), mesh))
+        b = space.coefficients(_vectors(surf, _array_name(self, 1), mesh))
+        c, _ = al.lie_bracket(space, a, b)
+        _add(surf, "lie_bracket", space.field(c), cells=True)
+        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        return 1
+
+
+@smproxy.filter(name="FVFDesign", label="FVF Design")
+@smhint.xml('<ShowInMenu category="FVF"/>')
+@smproperty.input(name="Input", port_index=0)
+@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
+@_with_n_functions
+@_with_n_basis_fields
+class FVFDesign(_FVFBase):
+    """A field from direction constraints (cell ids and vectors) plus a Killing term."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._cells: list[int] = [0]
+        self._dirs: list[float] = [1.0, 0.0, 0.0]
+        self._killing = 1.0
+
+    @smproperty.stringvector(name="ConstraintCells", label="Constraint Cells",
+                             default_values="0")
+    def SetConstraintCells(self, text):  # noqa: N802
+        self._cells = [int(c) for c in str(text).split()]
+        self.Modified()
+
+    @smproperty.stringvector(name="ConstraintDirections", label="Constraint Directions",
+                             default_values="1 0 0")
+    def SetConstraintDirections(self, text):  # noqa: N802
+        self._dirs = [float(x) for x in str(text).split()]
+        self.Modified()
+
+    @smproperty.doublevector(name="KillingWeight", label="Killing Weight", default_values=1.0)
+    def SetKillingWeight(self, w):  # noqa: N802
+        self._killing = float(w)
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
+        if len(self._dirs) != 3 * len(self._cells):
+            raise ValueError("give one x y z direction per constraint cell.")
+        dirs = np.asarray(self._dirs).reshape(-1, 3)
+        space = self._space(mesh)
+        coeffs, _ = al.design(space, directions=list(zip(self._cells, dirs, strict=True)),
+                              killing=self._killing)
+        _add(surf, "design", space.field(coeffs), cells=True)
+        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        return 1
+
+
+@smproxy.filter(name="FVFStreamlines", label="FVF Surface Streamlines")
+@smhint.xml('<ShowInMenu category="FVF"/>')
+@smproperty.input(name="Input", port_index=0)
+@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
+class FVFStreamlines(_FVFBase):
+    """Exact flow lines of a cell vector field on the surface, for a fixed time."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._seeds, self._time = 100, 0.0
+
+    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=0,
+                                        doc="Cell vector field to trace."))
+    def SetFieldArray(self, *args):  # noqa: N802
+        pass
+
+    @smproperty.intvector(name="NumberOfSeeds", label="Number Of Seeds", default_values=100)
+    @smdomain.intrange(min=1, max=5000)
+    def SetNumberOfSeeds(self, n):  # noqa: N802
+        self._seeds = int(n)
+        self.Modified()
+
+    @smproperty.doublevector(name="Time", label="Time", default_values=0.0)
+    def SetTime(self, t):  # noqa: N802
+        self._time = float(t)
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+        from vtkmodules.vtkCommonCore import vtkPoints
+        from vtkmodules.vtkCommonDataModel import vtkCellArray
+
+        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
+        V = _vectors(surf, _array_name(self, 0), mesh)
+        speed = np.linalg.norm(V, axis=1)
+        t = self._time or 0.1 * mesh.bbox_diagonal / float(np.median(speed[speed > 0]))
+        fl = trace.trace(mesh, V, trace.even_faces(mesh, self._seeds), time=t)
+        out = vtkPolyData()
+        pts = vtkPoints()
+        for p in fl.points:
+            pts.InsertNextPoint(*p)
+        lines = vtkCellArray()
+        for a, b in zip(fl.offsets[:-1], fl.offsets[1:], strict=True):
+            lines.InsertNextCell(int(b - a))
+            for i in range(int(a), int(b)):
+                lines.InsertCellPoint(i)
+        out.SetPoints(pts)
+        out.SetLines(lines)
+        _add(out, "speed", fl.speeds, cells=False)
+        _add(out, "time", fl.times, cells=False)
+        vtkPolyData.GetData(outInfo).ShallowCopy(out)
+        return 1
