@@ -129,7 +129,7 @@ class _FVFBase(VTKPythonAlgorithmBase):
         nf = min(self._nf, mesh.n_vertices)
         return _CACHE.get(mesh, n_functions=nf, n_fields=self._nd, kind="gradient")
 
-    def FillInputPortInformation(self, port, info):  # noqa: N802 (VTK API)
+    def FillInputPortInformation(self, port, info):
         info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkPolyData")
         return 1
 
@@ -141,7 +141,7 @@ def _with_n_functions(cls):
     @smproperty.intvector(name="NumberOfFunctions", label="Number Of Functions",
                           default_values=100)
     @smdomain.intrange(min=4, max=500)
-    def SetNumberOfFunctions(self, n):  # noqa: N802
+    def SetNumberOfFunctions(self, n):
         self._nf = int(n)
         self.Modified()
 
@@ -155,7 +155,7 @@ def _with_n_basis_fields(cls):
     @smproperty.intvector(name="NumberOfBasisFields", label="Number Of Basis Fields",
                           default_values=100)
     @smdomain.intrange(min=2, max=500)
-    def SetNumberOfBasisFields(self, n):  # noqa: N802
+    def SetNumberOfBasisFields(self, n):
         self._nd = int(n)
         self.Modified()
 
@@ -178,11 +178,11 @@ class FVFAKVF(_FVFBase):
 
     @smproperty.intvector(name="NumberOfFields", label="Number Of Fields", default_values=1)
     @smdomain.intrange(min=1, max=20)
-    def SetNumberOfFields(self, n):  # noqa: N802
+    def SetNumberOfFields(self, n):
         self._n = int(n)
         self.Modified()
 
-    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+    def RequestData(self, request, inInfo, outInfo):
         surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
         space = self._space(mesh)
         coeffs, res = al.akvf(space, min(self._n, space.n_fields))
@@ -208,20 +208,20 @@ class FVFFlow(_FVFBase):
 
     @smproperty.xml(_SCALARS_XML.format(name="SelectFunction", label="Function", idx=0,
                                         doc="Point scalar array to flow."))
-    def SetFunctionArray(self, *args):  # noqa: N802 (unused: SetInputArrayToProcess does it)
+    def SetFunctionArray(self, *args):
         pass
 
     @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=1,
                                         doc="Cell vector field to flow along."))
-    def SetFieldArray(self, *args):  # noqa: N802
+    def SetFieldArray(self, *args):
         pass
 
     @smproperty.doublevector(name="Time", label="Time", default_values=1.0)
-    def SetTime(self, t):  # noqa: N802
+    def SetTime(self, t):
         self._t = float(t)
         self.Modified()
 
-    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+    def RequestData(self, request, inInfo, outInfo):
         surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
         fname, vname = _array_name(self, 0), _array_name(self, 1)
         f = np.asarray(dsa.WrapDataObject(surf).PointData[fname], dtype=np.float64)
@@ -244,15 +244,15 @@ class FVFLieBracket(_FVFBase):
 
     @smproperty.xml(_VECTORS_XML.format(name="SelectFieldA", label="Field A", idx=0,
                                         doc="First cell vector field."))
-    def SetFieldA(self, *args):  # noqa: N802
+    def SetFieldA(self, *args):
         pass
 
     @smproperty.xml(_VECTORS_XML.format(name="SelectFieldB", label="Field B", idx=1,
                                         doc="Second cell vector field."))
-    def SetFieldB(self, *args):  # noqa: N802
+    def SetFieldB(self, *args):
         pass
 
-    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+    def RequestData(self, request, inInfo, outInfo):
         surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
         space = self._space(mesh)
         a = space.coefficients(_vectors(surf, _array_name(self, 0), mesh))
@@ -280,22 +280,22 @@ class FVFDesign(_FVFBase):
 
     @smproperty.stringvector(name="ConstraintCells", label="Constraint Cells",
                              default_values="0")
-    def SetConstraintCells(self, text):  # noqa: N802
+    def SetConstraintCells(self, text):
         self._cells = [int(c) for c in str(text).split()]
         self.Modified()
 
     @smproperty.stringvector(name="ConstraintDirections", label="Constraint Directions",
                              default_values="1 0 0")
-    def SetConstraintDirections(self, text):  # noqa: N802
+    def SetConstraintDirections(self, text):
         self._dirs = [float(x) for x in str(text).split()]
         self.Modified()
 
     @smproperty.doublevector(name="KillingWeight", label="Killing Weight", default_values=1.0)
-    def SetKillingWeight(self, w):  # noqa: N802
+    def SetKillingWeight(self, w):
         self._killing = float(w)
         self.Modified()
 
-    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+    def RequestData(self, request, inInfo, outInfo):
         surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
         if len(self._dirs) != 3 * len(self._cells):
             raise ValueError("give one x y z direction per constraint cell.")
@@ -321,21 +321,21 @@ class FVFStreamlines(_FVFBase):
 
     @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=0,
                                         doc="Cell vector field to trace."))
-    def SetFieldArray(self, *args):  # noqa: N802
+    def SetFieldArray(self, *args):
         pass
 
     @smproperty.intvector(name="NumberOfSeeds", label="Number Of Seeds", default_values=100)
     @smdomain.intrange(min=1, max=5000)
-    def SetNumberOfSeeds(self, n):  # noqa: N802
+    def SetNumberOfSeeds(self, n):
         self._seeds = int(n)
         self.Modified()
 
     @smproperty.doublevector(name="Time", label="Time", default_values=0.0)
-    def SetTime(self, t):  # noqa: N802
+    def SetTime(self, t):
         self._time = float(t)
         self.Modified()
 
-    def RequestData(self, request, inInfo, outInfo):  # noqa: N802
+    def RequestData(self, request, inInfo, outInfo):
         from vtkmodules.vtkCommonCore import vtkPoints
         from vtkmodules.vtkCommonDataModel import vtkCellArray
 

@@ -160,6 +160,14 @@ def cmd_demo(args: argparse.Namespace, progress: _Progress) -> None:
     progress(f"wrote {out_dir / 'demo.vtp'} (arrays: {', '.join(out.array_names)})")
 
 
+def cmd_explore(args: argparse.Namespace, progress: _Progress) -> None:
+    from .explore import run
+
+    mesh = _load(args.mesh)
+    progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
+    run(mesh, host=args.host, port=args.port)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fvfviz",
@@ -205,6 +213,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="PNG to write")
     _add_render_args(p)
     p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("explore", help="interactive browser explorer (trame)",
+                       description="Serve a web app: compute AKVFs, switch views, flow a function.")
+    p.add_argument("mesh", nargs="?", default="default",
+                   help="mesh file, or 'default' for the embedded vase (default)")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8080, help="port (default: 8080)")
+    p.set_defaults(func=cmd_explore)
     return parser
 
 
