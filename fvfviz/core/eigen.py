@@ -125,7 +125,7 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     # Single-vector Lanczos can miss copies of a multiple eigenvalue near the end of the wanted
     # range (seen on icospheres: one of five at ℓ = 6); a buffer of extra pairs prevents that and
     # tells us λ_{k+1}, so a cut inside an eigenspace can be reported.
-    kk = min(n, k + max(16, k // 5))
+    kk = min(n, k + max(16, k // 10))
     if n <= DENSE_LIMIT or kk >= n - 1:
         evals, evecs = sla.eigh(A.toarray(), M.toarray())
         evals, evecs = evals[:kk], evecs[:, :kk]
