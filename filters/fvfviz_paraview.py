@@ -163,12 +163,24 @@ def _with_n_basis_fields(cls):
     return cls
 
 
-@smproxy.filter(name="FVFAKVF", label="FVF AKVF")
-@smhint.xml('<ShowInMenu category="FVF"/>')
-@smproperty.input(name="Input", port_index=0)
-@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
-@_with_n_functions
-@_with_n_basis_fields
+def _fvf_filter(name: str, label: str, *, n_functions: bool = True,
+                n_basis_fields: bool = True):
+    """The decorators every FVF filter shares: proxy, menu, one vtkPolyData input, N_f / N_D."""
+
+    def deco(cls):
+        if n_basis_fields:
+            cls = _with_n_basis_fields(cls)
+        if n_functions:
+            cls = _with_n_functions(cls)
+        cls = smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)(cls)
+        cls = smproperty.input(name="Input", port_index=0)(cls)
+        cls = smhint.xml('<ShowInMenu category="FVF"/>')(cls)
+        return smproxy.filter(name=name, label=label)(cls)
+
+    return deco
+
+
+@_fvf_filter("FVFAKVF", "FVF AKVF")
 class FVFAKVF(_FVFBase):
     """Approximately Killing vector fields (cell arrays akvf_0 ...), residuals in field data."""
 
@@ -194,11 +206,7 @@ class FVFAKVF(_FVFBase):
         return 1
 
 
-@smproxy.filter(name="FVFFlow", label="FVF Flow")
-@smhint.xml('<ShowInMenu category="FVF"/>')
-@smproperty.input(name="Input", port_index=0)
-@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
-@_with_n_functions
+@_fvf_filter("FVFFlow", "FVF Flow", n_basis_fields=False)
 class FVFFlow(_FVFBase):
     """Flow of a point scalar along a cell vector field: f ∘ Φ^t = exp(t D_V) f."""
 
@@ -233,12 +241,7 @@ class FVFFlow(_FVFBase):
         return 1
 
 
-@smproxy.filter(name="FVFLieBracket", label="FVF Lie Bracket")
-@smhint.xml('<ShowInMenu category="FVF"/>')
-@smproperty.input(name="Input", port_index=0)
-@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
-@_with_n_functions
-@_with_n_basis_fields
+@_fvf_filter("FVFLieBracket", "FVF Lie Bracket")
 class FVFLieBracket(_FVFBase):
     """The Lie bracket [A, B] of two cell vector fields, from D_A D_B - D_B D_A."""
 
@@ -263,12 +266,7 @@ class FVFLieBracket(_FVFBase):
         return 1
 
 
-@smproxy.filter(name="FVFDesign", label="FVF Design")
-@smhint.xml('<ShowInMenu category="FVF"/>')
-@smproperty.input(name="Input", port_index=0)
-@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
-@_with_n_functions
-@_with_n_basis_fields
+@_fvf_filter("FVFDesign", "FVF Design")
 class FVFDesign(_FVFBase):
     """A field from direction constraints (cell ids and vectors) plus a Killing term."""
 
@@ -308,10 +306,7 @@ class FVFDesign(_FVFBase):
         return 1
 
 
-@smproxy.filter(name="FVFStreamlines", label="FVF Surface Streamlines")
-@smhint.xml('<ShowInMenu category="FVF"/>')
-@smproperty.input(name="Input", port_index=0)
-@smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)
+@_fvf_filter("FVFStreamlines", "FVF Surface Streamlines", n_functions=False, n_basis_fields=False)
 class FVFStreamlines(_FVFBase):
     """Exact flow lines of a cell vector field on the surface, for a fixed time."""
 

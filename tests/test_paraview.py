@@ -75,8 +75,12 @@ def test_plugin_in_pvbatch(tmp_path) -> None:
     script.write_text(PVBATCH_SCRIPT.format(plugin=PLUGIN, png=png))
     env = dict(os.environ, PYTHONPATH=str(PLUGIN.parent))  # sitecustomize.py: getargspec
     env.pop("VIRTUAL_ENV", None)
-    p = subprocess.run(["xvfb-run", "-a", "pvbatch", str(script)], capture_output=True, text=True,
-                       timeout=600, env=env, cwd=tmp_path)
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24 -nolisten tcp", "pvbatch", str(script)]
+    for _ in range(2):  # Xvfb can lose a start-up race on a loaded machine: retry that only
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env,
+                           cwd=tmp_path)
+        if "bad X server connection" not in p.stderr:
+            break
     assert "PVBATCH-OK" in p.stdout, (p.stdout[-2000:], p.stderr[-4000:])
     img = np.asarray(iio.imread(png), dtype=float)
     assert img.std() > 10  # not blank

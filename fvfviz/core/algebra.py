@@ -571,7 +571,7 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
         rhs.append(direction_weight * v)
         inhom = inhom or bool(np.any(v != 0))
     if zeros:
-        vf = _vertex_faces(mesh)
+        vf = mesh.vertex_faces
         for vtx in zeros:
             vtx = int(vtx)
             if not 0 <= vtx < mesh.n_vertices:
@@ -602,12 +602,6 @@ def _single_face(mesh: TriMesh, face: int) -> TriMesh:
 
     f = mesh.faces[face]
     return validate_mesh(mesh.vertices[f], [[0, 1, 2]])
-
-
-def _vertex_faces(mesh: TriMesh) -> list[NDArray[np.int64]]:
-    order = np.argsort(mesh.faces.ravel(), kind="stable")
-    counts = np.bincount(mesh.faces.ravel(), minlength=mesh.n_vertices)
-    return np.split(order // 3, np.cumsum(counts)[:-1])
 
 
 def _solve_stacked(rows: list[FloatArray], rhs: list[FloatArray], gram: FloatArray, inhom: bool,

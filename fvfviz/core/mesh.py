@@ -118,6 +118,14 @@ class TriMesh:
         return _readonly(out)
 
     @cached_property
+    def vertex_faces(self) -> tuple[IntArray, ...]:
+        """The faces around each vertex: ``vertex_faces[i]`` lists the faces that use vertex i."""
+        order = np.argsort(self.faces.ravel(), kind="stable")
+        counts = np.bincount(self.faces.ravel(), minlength=self.n_vertices)
+        return tuple(_readonly(a.astype(np.int64))
+                     for a in np.split(order // 3, np.cumsum(counts)[:-1]))
+
+    @cached_property
     def boundary_edges(self) -> IntArray:
         """Indices of edges with a single adjacent face."""
         return _readonly(np.flatnonzero((self.edge_faces < 0).any(axis=1)).astype(np.int64))

@@ -102,14 +102,8 @@ def _barycentric(mesh: TriMesh, face: int, q: FloatArray) -> FloatArray:
     return b / b.sum()
 
 
-def _vertex_faces(mesh: TriMesh) -> list[NDArray[np.int64]]:
-    order = np.argsort(mesh.faces.ravel(), kind="stable")
-    counts = np.bincount(mesh.faces.ravel(), minlength=mesh.n_vertices)
-    return np.split(order // 3, np.cumsum(counts)[:-1])
-
-
 def _leave_vertex(mesh: TriMesh, V: FloatArray, G: FloatArray, vertex: int, came_from: int,
-                  vf: list[NDArray[np.int64]]) -> tuple[int, FloatArray] | None:
+                  vf: tuple[NDArray[np.int64], ...]) -> tuple[int, FloatArray] | None:
     """The face around ``vertex`` that the field carries a line into, from the vertex."""
     for g in vf[vertex]:
         if g == came_from:
@@ -125,7 +119,7 @@ def _leave_vertex(mesh: TriMesh, V: FloatArray, G: FloatArray, vertex: int, came
 
 
 def _trace_one(mesh: TriMesh, V: FloatArray, G: FloatArray, face: int, bary: FloatArray,
-               t_total: float, max_segments: int, vf: list[NDArray[np.int64]]
+               t_total: float, max_segments: int, vf: tuple[NDArray[np.int64], ...]
                ) -> tuple[list[FloatArray], list[int], list[float]]:
     f = mesh.faces
     ef, fe = mesh.edge_faces, mesh.face_edges
@@ -218,7 +212,7 @@ def trace(mesh: TriMesh, field: ArrayLike, seed_faces: ArrayLike, seed_bary: Arr
           else np.asarray(seed_bary, dtype=np.float64))
     signs = {"both": (1.0, -1.0), "forward": (1.0,), "backward": (-1.0,)}[direction]
     speed = np.linalg.norm(V, axis=1)
-    vf = _vertex_faces(mesh)
+    vf = mesh.vertex_faces
     all_pts: list[FloatArray] = []
     all_faces: list[int] = []
     all_times: list[float] = []
