@@ -325,6 +325,21 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
     -------
     pyvista.PolyData
         Cell array ``name`` (default ``"covariant_derivative"``, active vectors).
+
+    Examples
+    --------
+    On the unit sphere ``∇_X X`` of the rotation X = e_z × p points towards the axis.
+
+    >>> import numpy as np, pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    >>> c = s.cell_centers().points
+    >>> s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], c)
+    >>> out = s.fvf_covariant_derivative("rot", "rot")
+    >>> radial = -c[:, :2] / np.linalg.norm(c[:, :2], axis=1, keepdims=True)
+    >>> v = out["covariant_derivative"][:, :2]
+    >>> bool(np.mean(np.sum(v * radial, axis=1) > 0) > 0.9)
+    True
     """
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
@@ -377,6 +392,19 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     -------
     pyvista.PolyData
         A copy of ``target`` with cell array ``name`` (active vectors).
+
+    Examples
+    --------
+    >>> import numpy as np, pyvista as pv
+    >>> from scipy.spatial import cKDTree
+    >>> import fvfviz
+    >>> a = pv.Sphere(theta_resolution=30, phi_resolution=30)
+    >>> b = pv.Sphere(theta_resolution=24, phi_resolution=36)  # other connectivity
+    >>> a.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], a.cell_centers().points)
+    >>> corr = cKDTree(b.points).query(a.points)[1]  # each point of a -> a point of b
+    >>> out = a.fvf_transport(b, "rot", correspondence=corr)
+    >>> out.active_vectors_name
+    'transported'
     """
     mesh = _bridge.as_polydata(mesh)
     target = _bridge.as_polydata(target, name="target")
@@ -541,6 +569,20 @@ def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
     -------
     list of pyvista.PolyData
         Copies of the meshes with cell array ``name`` (active vectors).
+
+    Examples
+    --------
+    >>> import numpy as np, pyvista as pv
+    >>> from scipy.spatial import cKDTree
+    >>> import fvfviz
+    >>> a = pv.Sphere(theta_resolution=30, phi_resolution=30)
+    >>> b = pv.Sphere(theta_resolution=24, phi_resolution=36)
+    >>> corr = cKDTree(b.points).query(a.points)[1]
+    >>> d = np.cross([0.0, 0.0, 1.0], a.cell_centers().points[5])
+    >>> outs = fvfviz.joint_design([a, b], [{"directions": [(5, d)], "killing": 1.0},
+    ...                                     {"killing": 1.0}], [(0, 1, corr, 1.0)])
+    >>> [o.active_vectors_name for o in outs]
+    ['design', 'design']
     """
     polys = [_bridge.as_polydata(m, name=f"meshes[{k}]") for k, m in enumerate(meshes)]
     _check_name(name)
@@ -576,6 +618,20 @@ def symmetrize(mesh: pv.PolyData, f: ArrayLike | str, *, field: ArrayLike | str 
     -------
     pyvista.PolyData
         Point array ``name`` and field data ``name + "_kernel_dim"``.
+
+    Examples
+    --------
+    Under the rotation about z, the symmetrized function depends on z only.
+
+    >>> import numpy as np, pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    >>> s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    >>> s.point_data["f"] = (s.points[:, 0] > 0.3).astype(float)
+    >>> out = s.fvf_symmetrize("f", field="rot")
+    >>> ring = np.abs(s.points[:, 2] - s.points[100, 2]) < 1e-6  # one latitude circle
+    >>> bool(np.ptp(out["symmetrized"][ring]) < 0.05)
+    True
     """
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
@@ -605,6 +661,15 @@ def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
         Point array ``name`` (the matched point of each point's image; -1 for unused points),
         field data ``name + "_mean_distance"`` (in mean edge lengths) and
         ``name + "_orthogonality_error"`` (of its N_f × N_f functional map).
+
+    Examples
+    --------
+    >>> import pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    >>> out = s.fvf_self_map(reflection_normal=[0.0, 0.0, 1.0], center=[0, 0, 0])
+    >>> bool(out.field_data["self_map_mean_distance"][0] < 0.01)
+    True
     """
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
