@@ -50,4 +50,4 @@ for p in pts:
 fvfviz.plot_panels([
     {"mesh": out1, "field": "design", "title": "one direction", "points": [c[cell]]},
     {"mesh": out2, "field": "design", "title": "four zeros", "points": pts},
-], fvfviz.figure_path("fig07_design_constraints.png"))
+], fvfviz.figure_path("fig07_design_constraints.png"), link_views=False)
