@@ -378,11 +378,15 @@ class VectorFieldBasis:
             raise ValueError(f"expected {self.size} coefficients, got shape {a.shape}.")
         return np.tensordot(a, self.fields, axes=1)
 
-    def gram(self, face_areas: NDArray) -> FloatArray:
-        """Gram matrix ``Σ_r A_r ⟨ψ_i, ψ_j⟩``, shape (N_D, N_D)."""
-        f = self.fields.reshape(self.size, -1)
-        w = np.repeat(np.asarray(face_areas, dtype=np.float64), 3)
-        return (f * w) @ f.T
+    def gram(self, face_areas: NDArray, *, chunk_faces: int = 8192) -> FloatArray:
+        """Gram matrix ``Σ_r A_r ⟨ψ_i, ψ_j⟩``, shape (N_D, N_D) (accumulated over face chunks,
+        so no temporary of the size of the fields is made)."""
+        a = np.asarray(face_areas, dtype=np.float64)
+        G = np.zeros((self.size, self.size))
+        for s in range(0, a.size, chunk_faces):
+            f = self.fields[:, s:s + chunk_faces].reshape(self.size, -1)
+            G += (f * np.repeat(a[s:s + chunk_faces], 3)) @ f.T
+        return G
 
     def truncate(self, k: int) -> VectorFieldBasis:
         if not 1 <= k <= self.size:
@@ -434,23 +438,16 @@ def _nonzero_eigenpairs(mesh: TriMesh, A: sp.spmatrix, M: sp.spmatrix, k: int, n
 
 def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Unit gradient fields ∇φ/√λ (Neumann φ) and rotated fields N×∇ψ/√μ (Dirichlet ψ on
-    components with boundary, ψ = φ on closed ones), enough of each to pick the n smallest."""
+    """Eigenfunctions for the gradient basis: Neumann ``(φ, λ)`` for the gradients and
+    ``(ψ, μ)`` for the rotated gradients (Dirichlet on components with boundary, ψ = φ on closed
+    ones), enough of each to pick the n smallest eigenvalues."""
     c = mesh.n_components
-    normals = dec.face_normals(mesh)
-
-    def unit_grads(phi: FloatArray, lam: FloatArray) -> FloatArray:
-        if (lam <= 0).any():
-            raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
-        return np.moveaxis(dec.gradient(mesh, phi), -1, 0) / np.sqrt(lam)[:, None, None]
-
     if mesh.is_closed:
         k = (n + 1) // 2
         if lb is None or lb.size < c + k or lb.mesh_key != mesh.key:
             lb = laplacian_eigenbasis(mesh, c + k)
-        lam = lb.evals[c:c + k]
-        g = unit_grads(lb.evecs[:, c:c + k], lam)
-        return g, lam, np.cross(normals[None], g), lam
+        phi, lam = lb.evecs[:, c:c + k], lb.evals[c:c + k]
+        return phi, lam, phi, lam
     L, W = dec.cotan_laplacian(mesh), dec.mass_matrix(mesh)
     interior = np.ones(mesh.n_vertices, dtype=bool)
     interior[mesh.edges[mesh.boundary_edges].ravel()] = False
@@ -473,9 +470,19 @@ def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
         k *= 2
     psi = np.zeros((mesh.n_vertices, psi_i.shape[1]))
     psi[interior] = psi_i
-    g = unit_grads(phi, ln)
-    jg = np.cross(normals[None], unit_grads(psi, ld)) if kd else np.zeros((0, mesh.n_faces, 3))
-    return g, ln, jg, ld
+    return phi, ln, psi, ld
+
+
+def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, slots: NDArray, funcs: FloatArray,
+                         lam: FloatArray, *, rotate: bool, batch: int = 16) -> None:
+    """Write ``∇f_j/√λ_j`` (or ``N × ∇f_j/√λ_j``) into ``out[slots[j]]``, a batch at a time."""
+    if (lam <= 0).any():
+        raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
+    normals = dec.face_normals(mesh) if rotate else None
+    for s in range(0, slots.size, batch):
+        idx = np.arange(s, min(slots.size, s + batch))
+        g = np.moveaxis(dec.gradient(mesh, funcs[:, idx]), -1, 0) / np.sqrt(lam[idx])[:, None, None]
+        out[slots[idx]] = np.cross(normals[None], g) if normals is not None else g
 
 
 def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
@@ -523,8 +530,8 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
     if n_fields > n_max:
         raise ValueError(f"n_fields={n_fields} exceeds the {n_max} gradient-basis fields this "
                          "mesh has; ask for fewer.")
-    parts: list[FloatArray] = []
-    ev: list[FloatArray] = []
+    fields = np.empty((n_fields, mesh.n_faces, 3))  # filled in place: one copy of the fields
+    evals = np.zeros(n_fields)
     if n_h:
         H = _fields_from_forms(mesh, harmonic_forms(mesh)[:, :n_h])
         # orthonormalize the harmonic fields in the face-area inner product
@@ -532,14 +539,18 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         flat_h = H.reshape(n_h, -1)
         G = (flat_h * np.repeat(a, 3)) @ flat_h.T
         R = np.linalg.cholesky(0.5 * (G + G.T)).T
-        parts.append(sla.solve_triangular(R, flat_h, trans="T").reshape(n_h, -1, 3))
-        ev.append(np.zeros(n_h))
+        fields[:n_h] = sla.solve_triangular(R, flat_h, trans="T").reshape(n_h, -1, 3)
     if n_rest:
-        g, gl, jg, jl = _gradient_pairs(mesh, n_rest, lb)
+        phi, lam, psi, mu = _gradient_pairs(mesh, n_rest, lb)
         # merge by eigenvalue, gradients first on ties; exactly n_rest fields
-        lam = np.concatenate([gl, jl])
-        order = np.argsort(lam, kind="stable")[:n_rest]
-        parts.append(np.concatenate([g, jg])[order])
-        ev.append(lam[order])
-    fields = np.concatenate(parts, axis=0)
-    return VectorFieldBasis(_ro(fields), _ro(np.concatenate(ev)), "gradient", n_h, mesh.key)
+        order = np.argsort(np.concatenate([lam, mu]), kind="stable")[:n_rest]
+        slot = np.full(lam.size + mu.size, -1)
+        slot[order] = n_h + np.arange(order.size)
+        for funcs, vals, sl, rotate in ((phi, lam, slot[:lam.size], False),
+                                        (psi, mu, slot[lam.size:], True)):
+            keep = np.flatnonzero(sl >= 0)
+            if keep.size:
+                _fill_unit_gradients(mesh, fields, sl[keep], funcs[:, keep], vals[keep],
+                                     rotate=rotate)
+                evals[sl[keep]] = vals[keep]
+    return VectorFieldBasis(_ro(fields), _ro(evals), "gradient", n_h, mesh.key)
