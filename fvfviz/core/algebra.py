@@ -33,7 +33,7 @@ from .eigen import (
     smallest_eigenpairs,
     vector_field_basis,
 )
-from .fvf import as_face_field, fvf_operator_mesh, operator_basis, spectral_fvf
+from .fvf import as_face_field, face_to_vertex_operator, fvf_operator_mesh, operator_basis
 from .mesh import TriMesh
 
 __all__ = [
@@ -335,8 +335,6 @@ def covariant_derivative(space: FVFSpace, a: ArrayLike, b: ArrayLike) -> FloatAr
     psi = space.basis.fields  # (N_D, m, 3)
     X, Y = space.field(a), space.field(b)
     G = dec.gradient_matrix(mesh)
-    from .fvf import face_to_vertex_operator
-
     P = face_to_vertex_operator(mesh)
 
     def grad_of_face_scalar(g: FloatArray) -> FloatArray:
@@ -537,12 +535,6 @@ def self_map(mesh: TriMesh, lb: LBBasis, *, reflection_normal: ArrayLike | None 
 
 # --------------------------------------------------------------------------------------------
 # Design: one stacked least-squares problem
-
-
-@dataclass(frozen=True)
-class _Problem:
-    rows: FloatArray  # (k, N_D)
-    rhs: FloatArray  # (k,)
 
 
 def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
@@ -775,8 +767,3 @@ def _gaussian_curvature(mesh: TriMesh) -> FloatArray:
         bv = np.unique(mesh.edges[mesh.boundary_edges])
         full[bv] = math.pi
     return (full - total) / dec.vertex_areas(mesh)
-
-
-def spectral_field_operator(space: FVFSpace, field: ArrayLike) -> FloatArray:
-    """``D^LB_V`` of any per-face field on this space's LB basis (no projection on ψ)."""
-    return spectral_fvf(space.mesh, space.lb, field)

@@ -323,13 +323,13 @@ def harmonic_forms(mesh: TriMesh) -> FloatArray:
     gens = cand[~cot_mask]
     if gens.size != nb:
         raise RuntimeError(f"tree-cotree found {gens.size} generators, expected betti1 = {nb}.")
-    D1 = d1c = dec.d1(mesh).tocsc()
+    D1 = dec.d1(mesh).tocsc()
     # drop one face equation per closed component (its equations are dependent)
     closed = np.flatnonzero(mesh.boundary_counts == 0)
     _, first_face = np.unique(mesh.face_components, return_index=True)
     rows = np.ones(m, dtype=bool)
     rows[first_face[closed]] = False
-    A = d1c[:, cotree].tocsr()[rows].tocsc()
+    A = D1[:, cotree].tocsr()[rows].tocsc()
     rhs = -D1[:, gens].toarray()[rows]
     x = spla.splu(A).solve(rhs) if cotree.size else np.zeros((0, nb))
     c = np.zeros((ne, nb))
