@@ -203,7 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", choices=("spectral", "hat"), default="spectral")
     p.add_argument("--n-functions", type=int, default=100, metavar="N_F")
     p.add_argument("-o", "--output", help="write the mesh with the flowed function(s) (.vtp)")
-    p.add_argument("--gif", help="write an animation over the times")
+    p.add_argument("--gif", metavar="PATH", help="write an animation over the times (.gif or .mp4)")
     p.set_defaults(func=cmd_flow)
 
     p = sub.add_parser("render", help="render a cell vector field to PNG",

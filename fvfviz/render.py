@@ -293,13 +293,13 @@ def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], 
                  method: str = "spectral", cmap: str = "viridis",
                  window_size: tuple[int, int] = (600, 450), fps: int = 10,
                  camera_position: Any = "iso", progress: bool = True) -> Path:
-    """Write the flow ``f ∘ Φ^t`` for each ``t`` in ``times`` as an animated GIF (or frames).
+    """Write the flow ``f ∘ Φ^t`` for each ``t`` in ``times`` as a GIF or MP4 (or PNG frames).
 
     Parameters
     ----------
     path : path
-        ``.gif`` for an animation; any other suffix writes numbered PNG frames
-        ``stem_000.png, ...`` next to it.
+        ``.gif`` or ``.mp4`` (H.264 through imageio-ffmpeg) for an animation; any other suffix
+        writes numbered PNG frames ``stem_000.png, ...`` next to it.
     progress : bool
         Show a progress bar over the frames.
 
@@ -338,6 +338,16 @@ def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], 
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".gif":
         iio.imwrite(path, np.stack(frames), duration=1000 / fps, loop=0)
+        return path
+    if path.suffix.lower() == ".mp4":
+        import imageio.v2 as iio2
+
+        # H.264 needs even frame sizes
+        h, w = (frames[0].shape[0] // 2) * 2, (frames[0].shape[1] // 2) * 2
+        with iio2.get_writer(path, fps=fps, codec="libx264", quality=8,
+                             macro_block_size=1) as writer:
+            for fr in frames:
+                writer.append_data(fr[:h, :w])
         return path
     for k, fr in enumerate(frames):
         iio.imwrite(path.with_name(f"{path.stem}_{k:03d}.png"), fr)

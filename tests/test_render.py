@@ -130,6 +130,19 @@ def test_animate_flow_gif(sphere, tmp_path) -> None:
     assert frames.shape[0] == 3 and not np.array_equal(frames[0], frames[2])
 
 
+def test_animate_flow_mp4(sphere, tmp_path) -> None:
+    import imageio.v2 as iio2
+
+    s = sphere.copy()
+    s.point_data["x"] = s.points[:, 0]
+    path = fvfviz.animate_flow(s, "x", [0.0, 0.5, 1.0, 1.5], tmp_path / "flow.mp4", field="rot",
+                               window_size=(200, 150), progress=False)
+    with iio2.get_reader(path) as reader:
+        frames = [np.asarray(f, dtype=float) for f in reader]
+    assert len(frames) == 4 and frames[0].shape[:2] == (150, 200)
+    assert np.abs(frames[0] - frames[3]).mean() > 1  # the function moved
+
+
 def test_saved_results_roundtrip_vtp(sphere, tmp_path) -> None:
     out = sphere.fvf_akvf(2)
     out.save(tmp_path / "r.vtp")
