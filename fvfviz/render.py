@@ -344,8 +344,9 @@ def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], 
 
         # H.264 needs even frame sizes
         h, w = (frames[0].shape[0] // 2) * 2, (frames[0].shape[1] // 2) * 2
-        with iio2.get_writer(path, fps=fps, codec="libx264", quality=8,
-                             macro_block_size=1) as writer:
+        writer: Any = iio2.get_writer(path, fps=fps, codec="libx264", quality=8,
+                                      macro_block_size=1)
+        with writer:
             for fr in frames:
                 writer.append_data(fr[:h, :w])
         return path
