@@ -135,19 +135,21 @@ def _merge_seams(pts: FloatArray, faces: NDArray[np.int64]
                  ) -> tuple[NDArray[np.int64], FloatArray, NDArray[np.int64], NDArray[np.int64]]:
     """Merge points with identical coordinates (texture seams) and drop unused points.
 
-    A merge that would glue separate fans of faces into a bow-tie vertex is undone when the fans
-    came from different input points (e.g. a vertex split by :func:`fvfviz.filters.repair`). A
-    bow-tie at a single input point is kept, for :func:`validate_mesh` to report.
+    A merge that would glue separate fans of faces into a bow-tie vertex, or sheets along a
+    non-manifold edge, is undone when they came from different input points (e.g. vertices split
+    by :func:`fvfviz.filters.repair`). A bow-tie or non-manifold edge at single input points is
+    kept, for :func:`validate_mesh` to report.
 
     Returns faces, vertices, point → vertex (-1: unused) and vertex → first input point, with
     vertices in the order of their first input point (the identity on a clean mesh).
     """
-    from .core.repair import _split_bowties
+    from .core.repair import _pair_nonmanifold_edges, _split_bowties
 
     uniq, inverse = np.unique(pts, axis=0, return_inverse=True)
     inverse = inverse.reshape(-1)
     merged = inverse[faces]
-    split, origin, n_split = _split_bowties(merged, uniq.shape[0])
+    edge_pairs = _pair_nonmanifold_edges(uniq, merged)  # sheets the merge glued along an edge
+    split, origin, n_split = _split_bowties(merged, uniq.shape[0], edge_pairs or None)
     corner_in, corner_new = faces.ravel(), split.ravel()
     if n_split:
         pairs = np.unique(np.stack([corner_in, corner_new], 1), axis=0)

@@ -6,8 +6,9 @@ Two meshes of one shape (different connectivity) each get a few direction constr
 separately, the fields disagree; designed jointly with the coupling ``‖D_2 C - C D_1‖`` (C the
 functional map of the correspondence, Section 5.3) they agree. As in the paper, V1 is transported
 to the second shape and the angle to V2 is measured on every face (histogram). The camel poses of
-``../shared/meshes`` are not used because one of them only becomes manifold by removing faces,
-which disconnects it; two differently meshed copies of a deformed sphere stand in.
+``../shared/meshes`` are not used: one of them carries a separate tiny tetrahedron glued to the
+body along two edges (``fvf_repair`` cuts it off as a second component), which a functional map
+between the poses does not expect; two differently meshed copies of a deformed sphere stand in.
 
 Claim checked: the mean angle of the joint design is below half that of the separate designs.
 """

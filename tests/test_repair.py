@@ -145,3 +145,23 @@ def test_bit_identical_runs() -> None:
     a = mesh.fvf_akvf(2, cache=None)
     b = mesh.fvf_akvf(2, cache=None)
     assert np.array_equal(a["akvf_0"], b["akvf_0"]) and np.array_equal(a["akvf_1"], b["akvf_1"])
+
+
+def test_repair_cuts_sheets_touching_along_an_edge() -> None:
+    """Two tetrahedra glued along one edge (four faces on it): repair cuts them apart by
+    duplicating the edge's two vertices, dropping no face; two closed components result."""
+    # a second tetrahedron on the edge (0,0,0)-(1,0,0) of the first: vertices 0 and 1 shared
+    v = np.concatenate([TET_V, [[0.3, -1, 0], [0.3, -0.2, -1]]])
+    fb = np.array([[0, 1, 4], [0, 4, 5], [0, 5, 1], [1, 5, 4]])
+    # orient the second tetrahedron outwards
+    x0, x1, x2 = (v[fb[:, k]] for k in range(3))
+    c = v[[0, 1, 4, 5]].mean(axis=0)
+    if np.einsum("ij,ij->i", x0 - c, np.cross(x1 - x0, x2 - x0)).sum() < 0:
+        fb = fb[:, ::-1]
+    f = np.concatenate([TET_F, fb])
+    with pytest.raises(ValueError, match="non-manifold edge"):
+        validate_mesh(v, f)
+    v2, f2, rep = repair_mesh(v, f)
+    assert rep.nonmanifold_edge_faces == 0 and rep.split_vertices == 2 and len(f2) == 8
+    m = validate_mesh(v2, f2)
+    assert m.n_components == 2 and list(m.euler_characteristics) == [2, 2] and m.is_closed

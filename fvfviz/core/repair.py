@@ -5,7 +5,9 @@ Steps, in order, each counted in the :class:`RepairReport`:
 1. merge vertices closer than ``merge_tolerance`` × bounding-box diagonal (texture seams);
 2. drop faces with a repeated vertex and faces of (near) zero area;
 3. drop duplicated faces (same three vertices), keeping the first;
-4. drop faces on non-manifold edges beyond two per edge (the smallest ones go first);
+4. non-manifold edges: where sheets touch along an edge (its faces pair up into consistently
+   oriented sheets), cut them apart by duplicating the edge's vertices; otherwise drop faces
+   beyond two per edge (the smallest ones go first);
 5. orient faces consistently per component (outwards for closed components);
 6. split non-manifold ("bow-tie") vertices: one copy per fan of faces;
 7. drop unreferenced vertices.
@@ -130,9 +132,56 @@ def _orient(v: FloatArray, f: IntArray) -> tuple[IntArray, int]:
     return out, int(flip.sum())
 
 
-def _split_bowties(f: IntArray, n: int) -> tuple[IntArray, IntArray, int]:
+def _pair_nonmanifold_edges(v: FloatArray, f: IntArray) -> dict[tuple[int, int], list[tuple[int, int]]]:
+    """Pair the faces of each non-manifold edge into manifold pairs, where that is possible.
+
+    Sheets that touch along an edge give it 2k faces, k traversing it each way. Around the edge,
+    faces are sorted by angle and each is paired with its neighbour of opposite direction, so
+    every pair is a consistently oriented, locally manifold sheet. Edges with an unbalanced or
+    odd set of faces are left out (they fall back to dropping faces).
+    """
+    inv, sgn, uniq = _edge_keys(f)
+    counts = np.bincount(inv)
+    out: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for e in np.flatnonzero(counts > 2):
+        locs = np.flatnonzero(inv == e)
+        faces, dirs = locs // 3, sgn[locs]
+        if faces.size % 2 or dirs.sum() != 0:
+            continue
+        i, j = (int(x) for x in uniq[e])
+        axis = v[j] - v[i]
+        axis /= np.linalg.norm(axis)
+        ref = np.cross(axis, [1.0, 0.0, 0.0])
+        if np.linalg.norm(ref) < 1e-6:
+            ref = np.cross(axis, [0.0, 1.0, 0.0])
+        ref /= np.linalg.norm(ref)
+        ref2 = np.cross(axis, ref)
+        ang = []
+        for r in faces:
+            k = int(f[r][(f[r] != i) & (f[r] != j)][0])
+            d = v[k] - v[i]
+            ang.append(np.arctan2(d @ ref2, d @ ref))
+        order = np.argsort(ang, kind="stable")
+        fs, ds = faces[order], dirs[order]
+        # pair neighbours around the edge, starting where the direction alternates
+        start = 0 if ds[0] != ds[1] else 1
+        rolled_f, rolled_d = np.roll(fs, -start), np.roll(ds, -start)
+        if np.any(rolled_d[0::2] == rolled_d[1::2]):
+            continue  # orientations do not alternate around the edge: leave it
+        out[(i, j)] = [(int(a), int(b)) for a, b in zip(rolled_f[0::2], rolled_f[1::2], strict=True)]
+    return out
+
+
+def _split_bowties(f: IntArray, n: int,
+                   edge_pairs: dict[tuple[int, int], list[tuple[int, int]]] | None = None
+                   ) -> tuple[IntArray, IntArray, int]:
     """Duplicate every vertex shared by more than one fan. Returns new faces, the original
-    vertex of each new vertex, and the number of copies added."""
+    vertex of each new vertex, and the number of copies added.
+
+    Corners at a vertex belong to one fan when their faces share an edge through it; across a
+    non-manifold edge listed in ``edge_pairs`` only the paired faces count as sharing it, which
+    cuts the sheets apart there.
+    """
     m = f.shape[0]
     corner_v = f.ravel()
     nxt = f[:, [1, 2, 0]].ravel()
@@ -143,8 +192,22 @@ def _split_bowties(f: IntArray, n: int) -> tuple[IntArray, IntArray, int]:
     order = np.argsort(keys, kind="stable")
     ks, os_ = keys[order], owners[order]
     same = ks[1:] == ks[:-1]
-    g = sp.coo_matrix((np.ones(int(same.sum())), (os_[:-1][same], os_[1:][same])),
-                      shape=(3 * m, 3 * m))
+    a_links, b_links = os_[:-1][same], os_[1:][same]
+    if edge_pairs:
+        cut = np.zeros(keys.max() + 1 if keys.size else 0, dtype=bool)
+        extra_a, extra_b = [], []
+        for (i, j), face_pairs in edge_pairs.items():
+            cut[i * n + j] = cut[j * n + i] = True
+            for fa, fb in face_pairs:
+                for vtx in (i, j):
+                    ca = 3 * fa + int(np.flatnonzero(f[fa] == vtx)[0])
+                    cb = 3 * fb + int(np.flatnonzero(f[fb] == vtx)[0])
+                    extra_a.append(ca)
+                    extra_b.append(cb)
+        keep = ~cut[ks[:-1][same]]
+        a_links = np.concatenate([a_links[keep], np.asarray(extra_a, dtype=np.int64)])
+        b_links = np.concatenate([b_links[keep], np.asarray(extra_b, dtype=np.int64)])
+    g = sp.coo_matrix((np.ones(a_links.size), (a_links, b_links)), shape=(3 * m, 3 * m))
     _, fan = connected_components(g, directed=False)
     pairs = np.unique(np.stack([corner_v, fan], 1), axis=0)  # sorted by vertex then fan
     first_of_vertex = np.r_[True, pairs[1:, 0] != pairs[:-1, 0]]
@@ -215,7 +278,13 @@ def repair_mesh(vertices: ArrayLike, faces: ArrayLike, *, merge_tolerance: float
     keep_first.sort()
     n_dup = fm.shape[0] - keep_first.size
     fm, face_ids = fm[keep_first], face_ids[keep_first]
-    # 4. non-manifold edges
+    # 4. non-manifold edges: cut touching sheets apart where the faces pair up, else drop faces
+    split = 0
+    edge_pairs = _pair_nonmanifold_edges(vm, fm) if (split_nonmanifold and fm.size) else {}
+    if edge_pairs:
+        fm, vorig, split = _split_bowties(fm, vm.shape[0], edge_pairs)
+        vm = vm[vorig]
+        origin = origin[vorig]
     keep = _drop_nonmanifold_edge_faces(vm, fm) if fm.size else np.ones(0, bool)
     n_nm = int((~keep).sum())
     fm, face_ids = fm[keep], face_ids[keep]
@@ -224,11 +293,11 @@ def repair_mesh(vertices: ArrayLike, faces: ArrayLike, *, merge_tolerance: float
     if orient and fm.size:
         fm, flipped = _orient(vm, fm)
     # 6. bow-tie vertices
-    split = 0
     if split_nonmanifold and fm.size:
-        fm, vorig, split = _split_bowties(fm, vm.shape[0])
+        fm, vorig, n_bow = _split_bowties(fm, vm.shape[0])
         vm = vm[vorig]
         origin = origin[vorig]
+        split += n_bow
     # 7. unreferenced vertices
     used = np.zeros(vm.shape[0], dtype=bool)
     used[fm.ravel()] = True
