@@ -25,11 +25,17 @@ _LAZY: dict[str, str] = {
 __all__ = ["__version__", "core", *sorted(_LAZY)]
 
 
+#: Submodules loaded on first attribute access (they import pyvista).
+_SUBMODULES = ("cli", "datasets", "explore", "filters", "io", "render")
+
+
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | set(_SUBMODULES))
 
 
 def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name], __name__), name)
     raise AttributeError(f"module 'fvfviz' has no attribute {name!r}")
