@@ -86,7 +86,7 @@ def cmd_akvf(args: argparse.Namespace, progress: _Progress) -> None:
     progress(f"computing {args.n} AKVF(s) (N_f={args.n_functions}, N_D={args.n_basis_fields}, "
              f"{args.basis} basis)")
     out = akvf(mesh, args.n, n_functions=args.n_functions, n_basis_fields=args.n_basis_fields,
-               basis=args.basis, method=args.method)
+               basis=args.basis, method=args.method, progress_bar=not args.quiet)
     res = ", ".join(f"{r:.3g}" for r in out.field_data["akvf_residuals"])
     progress(f"residuals: {res}")
     if args.output:

@@ -18,11 +18,13 @@ Conventions (the public contract)
   data ``fvf_n_functions`` and ``fvf_n_basis_fields``.
 - Bases are cached (:data:`fvfviz.core.cache.default_cache`, keyed by geometry and sizes):
   a second call on the same mesh reuses them. Pass ``cache=None`` to recompute.
+- ``progress_bar=True`` (filters that build bases) reports the long steps on stderr.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -87,8 +89,37 @@ def _check_positive_int(value: Any, name: str) -> int:
     return int(value)
 
 
+class _Progress:
+    """tqdm progress for the long steps (eigen-solves, tensor assembly); silent when disabled."""
+
+    def __init__(self, enabled: bool) -> None:
+        if not isinstance(enabled, bool):
+            raise TypeError(f"progress_bar must be a bool, got {type(enabled).__name__}.")
+        self.enabled = enabled
+        self._bar: Any = None
+
+    def step(self, message: str) -> None:
+        from tqdm.auto import tqdm
+
+        tqdm.write(f"fvfviz: {message}", file=sys.stderr)
+
+    def chunk(self, done: int, total: int) -> None:
+        from tqdm.auto import tqdm
+
+        if self._bar is None:
+            self._bar = tqdm(total=total, desc="fvfviz: operator tensor", unit="faces",
+                             file=sys.stderr)
+        self._bar.update(done - self._bar.n)
+        if done >= total:
+            self._bar.close()
+            self._bar = None
+
+    def callbacks(self) -> dict[str, Any]:
+        return {"progress": self.step, "chunk_progress": self.chunk} if self.enabled else {}
+
+
 def _space(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str,
-           cache: Any) -> al.FVFSpace:
+           cache: Any, progress_bar: bool = False) -> al.FVFSpace:
     nf = _check_positive_int(n_functions, "n_functions")
     nd = _check_positive_int(n_basis_fields, "n_basis_fields")
     if basis not in ("gradient", "hodge"):
@@ -96,7 +127,8 @@ def _space(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str
     tri = br.tri
     nf = min(nf, tri.n_vertices)
     nd = min(nd, max_basis_fields(tri, basis))
-    return _cache(cache).get(tri, n_functions=nf, n_fields=nd, kind=basis)
+    return _cache(cache).get(tri, n_functions=nf, n_fields=nd, kind=basis,
+                             **_Progress(progress_bar).callbacks())
 
 
 def _output(mesh: pv.PolyData, inplace: bool) -> pv.PolyData:
@@ -134,7 +166,8 @@ def _check_name(name: Any) -> str:
 
 def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
          n_basis_fields: int = 100, basis: str = "gradient", method: str = "fvf",
-         inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
+         inplace: bool = False, cache: Any = _DEFAULT, progress_bar: bool = False
+         ) -> pv.PolyData:
     """Approximately Killing vector fields (paper Section 5.2).
 
     The fields whose operators commute best with the Laplace–Beltrami operator,
@@ -155,6 +188,8 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
         eigen-1-forms of the Killing energy; ``n_functions``/``n_basis_fields`` are unused).
     inplace : bool, default: False
     cache : SpaceCache or None
+    progress_bar : bool, default: False
+        Report the long steps (eigen-solves, operator tensor) on stderr.
 
     Returns
     -------
@@ -178,7 +213,7 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
     br = _bridge.bridge(mesh)
     out = _output(mesh, inplace)
     if method == "fvf":
-        space = _space(br, n_functions, n_basis_fields, basis, cache)
+        space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
         if n_fields > space.n_fields:
             raise ValueError(f"n_fields={n_fields} exceeds the basis size {space.n_fields}; "
                              "raise n_basis_fields.")
@@ -266,18 +301,18 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
 
 
 def _pair(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, n_functions: int,
-          n_basis_fields: int, basis: str, cache: Any
+          n_basis_fields: int, basis: str, cache: Any, progress_bar: bool
           ) -> tuple[_bridge.Bridge, al.FVFSpace, FloatArray, FloatArray]:
     br = _bridge.bridge(mesh)
     Va, Vb = _face_field(br, mesh, a, "a"), _face_field(br, mesh, b, "b")
-    space = _space(br, n_functions, n_basis_fields, basis, cache)
+    space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
     return br, space, space.coefficients(Va), space.coefficients(Vb)
 
 
 def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
                 n_functions: int = 100, n_basis_fields: int = 100, basis: str = "gradient",
-                name: str = "lie_bracket", inplace: bool = False, cache: Any = _DEFAULT
-                ) -> pv.PolyData:
+                name: str = "lie_bracket", inplace: bool = False, cache: Any = _DEFAULT,
+                progress_bar: bool = False) -> pv.PolyData:
     """The Lie bracket ``[V_a, V_b]`` from ``D_a D_b - D_b D_a`` (paper Eq. 5).
 
     Both fields are first projected on the N_D basis fields.
@@ -304,7 +339,8 @@ def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
     """
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
-    br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache)
+    br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache,
+                              progress_bar)
     coeffs, res = al.lie_bracket(space, ca, cb)
     out = _output(mesh, inplace)
     _set_vectors(out, name, br, space.field(coeffs))
@@ -316,7 +352,8 @@ def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
 def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
                          n_functions: int = 100, n_basis_fields: int = 100,
                          basis: str = "gradient", name: str = "covariant_derivative",
-                         inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
+                         inplace: bool = False, cache: Any = _DEFAULT,
+                         progress_bar: bool = False) -> pv.PolyData:
     """The covariant derivative ``∇_{V_a} V_b`` through the Koszul formula (paper Eq. 7).
 
     See :func:`fvfviz.core.algebra.covariant_derivative` for the discretization.
@@ -343,7 +380,8 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
     """
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
-    br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache)
+    br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache,
+                              progress_bar)
     out = _output(mesh, inplace)
     _set_vectors(out, name, br, space.field(al.covariant_derivative(space, ca, cb)))
     _record_sizes(out, space)
@@ -371,7 +409,7 @@ def _vertex_p2p(src: _bridge.Bridge, tgt: _bridge.Bridge, correspondence: ArrayL
 def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | None = None, *,
               correspondence: ArrayLike, method: str = "functional", n_functions: int = 100,
               n_basis_fields: int = 100, basis: str = "gradient", name: str = "transported",
-              cache: Any = _DEFAULT) -> pv.PolyData:
+              cache: Any = _DEFAULT, progress_bar: bool = False) -> pv.PolyData:
     """Push a field to another mesh through a map (paper Lemma 2.4, Fig. 5).
 
     Parameters
@@ -414,8 +452,8 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     p2p = _vertex_p2p(src, tgt, correspondence)
     out = target.copy(deep=True)
     if method == "functional":
-        s1 = _space(src, n_functions, n_basis_fields, basis, cache)
-        s2 = _space(tgt, n_functions, n_basis_fields, basis, cache)
+        s1 = _space(src, n_functions, n_basis_fields, basis, cache, progress_bar)
+        s2 = _space(tgt, n_functions, n_basis_fields, basis, cache, progress_bar)
         coeffs, res = al.transport(s1, s2, s1.coefficients(V), p2p)
         _set_vectors(out, name, tgt, s2.field(coeffs))
         out.field_data[f"{name}_residual"] = np.array([res])
@@ -500,7 +538,8 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
            killing: float = 0.0, symmetries: Sequence = (), antisymmetries: Sequence = (),
            direction_weight: float = 1.0, zero_weight: float = 1.0, n_functions: int = 100,
            n_basis_fields: int = 100, basis: str = "gradient", name: str = "design",
-           inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
+           inplace: bool = False, cache: Any = _DEFAULT, progress_bar: bool = False
+           ) -> pv.PolyData:
     """Design a vector field with any mix of constraints in one least-squares solve (Section 5).
 
     Parameters
@@ -538,7 +577,7 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
     br = _bridge.bridge(mesh)
-    space = _space(br, n_functions, n_basis_fields, basis, cache)
+    space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
     kw = _design_kwargs(br, space, directions=directions, zeros=zeros, killing=killing,
                         symmetries=symmetries, antisymmetries=antisymmetries,
                         direction_weight=direction_weight, zero_weight=zero_weight)
@@ -553,7 +592,8 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
 def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
                  couplings: Sequence[tuple[int, int, ArrayLike, float]], *,
                  n_functions: int = 100, n_basis_fields: int = 100, basis: str = "gradient",
-                 name: str = "design", cache: Any = _DEFAULT) -> list[pv.PolyData]:
+                 name: str = "design", cache: Any = _DEFAULT, progress_bar: bool = False
+                 ) -> list[pv.PolyData]:
     """Design fields on several meshes at once, coupled by maps (paper Section 5.3, Fig. 12).
 
     Parameters
@@ -589,7 +629,7 @@ def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
     if len(constraints) != len(polys):
         raise ValueError(f"give one constraints dict per mesh ({len(polys)}), got {len(constraints)}.")
     brs = [_bridge.bridge(m) for m in polys]
-    spaces = [_space(b, n_functions, n_basis_fields, basis, cache) for b in brs]
+    spaces = [_space(b, n_functions, n_basis_fields, basis, cache, progress_bar) for b in brs]
     cons = [_design_kwargs(b, s, **c) for b, s, c in zip(brs, spaces, constraints, strict=True)]
     core_couplings = []
     for i, j, corr, w in couplings:

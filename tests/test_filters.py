@@ -125,6 +125,16 @@ def test_cache_reuse(sphere) -> None:
     assert cache.misses > misses  # a changed mesh is a new key
 
 
+def test_progress_bar_reports_long_steps(sphere, capsys) -> None:
+    sphere.fvf_akvf(1, cache=None, progress_bar=True)
+    err = capsys.readouterr().err
+    assert "Laplace-Beltrami eigenpairs" in err and "operator tensor" in err
+    sphere.fvf_akvf(1, cache=None)
+    assert capsys.readouterr().err == ""  # silent by default
+    with pytest.raises(TypeError, match="progress_bar must be a bool"):
+        sphere.fvf_akvf(1, cache=None, progress_bar="yes")
+
+
 def test_flow_matches_rotation(sphere) -> None:
     out = sphere.fvf_flow("x", np.pi / 2, field="rot_z")
     y = sphere.points[:, 1]

@@ -12,7 +12,7 @@ Sign conventions: ``D_V f = ⟨∇f, V⟩`` and ``[V, W] ↔ D_V D_W - D_W D_V``
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,10 +105,13 @@ class FVFSpace:
 
     @classmethod
     def from_bases(cls, mesh: TriMesh, lb: LBBasis, basis: VectorFieldBasis, *,
-                   dtype: type = np.float64) -> FVFSpace:
+                   dtype: type = np.float64,
+                   progress: Callable[[int, int], None] | None = None) -> FVFSpace:
+        """Assemble the operator tensor for given bases (``progress`` as in
+        :func:`~fvfviz.core.fvf.operator_basis`)."""
         if lb.mesh_key != mesh.key or basis.mesh_key != mesh.key:
             raise ValueError("the bases were computed on a different mesh.")
-        ops = operator_basis(mesh, lb, basis, dtype=dtype)
+        ops = operator_basis(mesh, lb, basis, dtype=dtype, progress=progress)
         gram = basis.gram(dec.face_areas(mesh))
         return cls(mesh, lb, basis, _ro(ops), _ro(gram))
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections import OrderedDict
+from collections.abc import Callable
 
 import numpy as np
 
@@ -56,7 +57,8 @@ class SpaceCache:
             while len(self._data) > self.maxsize:
                 self._data.popitem(last=False)
 
-    def lb(self, mesh: TriMesh, n_functions: int) -> LBBasis:
+    def lb(self, mesh: TriMesh, n_functions: int, *,
+           progress: Callable[[str], None] | None = None) -> LBBasis:
         """Laplace–Beltrami eigenpairs (built on a miss): the first ``n_functions``, or fewer so
         that the basis ends at a spectral gap (see ``end_at_gap`` of
         :func:`~fvfviz.core.eigen.laplacian_eigenbasis`)."""
@@ -65,22 +67,33 @@ class SpaceCache:
         if isinstance(hit, LBBasis):
             return hit
         log.info("Laplace-Beltrami basis: %d vertices, N_f=%d", mesh.n_vertices, n_functions)
+        if progress is not None:
+            progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
         lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True)
         self._store(key, lb)
         return lb
 
-    def get(self, mesh: TriMesh, *, n_functions: int, n_fields: int, kind: str) -> FVFSpace:
-        """The space for these parameters (built on a miss, reusing a cached LB basis)."""
+    def get(self, mesh: TriMesh, *, n_functions: int, n_fields: int, kind: str,
+            progress: Callable[[str], None] | None = None,
+            chunk_progress: Callable[[int, int], None] | None = None) -> FVFSpace:
+        """The space for these parameters (built on a miss, reusing a cached LB basis).
+
+        ``progress(step)`` is called before each long step and ``chunk_progress(done, total)``
+        during the operator-tensor assembly (both optional: no output by default)."""
         key = ("space", mesh.key, int(n_functions), int(n_fields), kind)
         hit = self._lookup(key)
         if isinstance(hit, FVFSpace):
             return hit
-        lb = self.lb(mesh, n_functions)
+        lb = self.lb(mesh, n_functions, progress=progress)
         log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis", mesh.n_vertices,
                  n_functions, n_fields, kind)
+        if progress is not None:
+            progress(f"{kind} vector-field basis (N_D={n_fields})")
         vb = vector_field_basis(mesh, int(n_fields), kind=kind, lb=lb)
+        if progress is not None:
+            progress("operator tensor")
         # float32 products, float64 accumulation: ~3x faster, errors ~1e-6 (see operator_basis)
-        space = FVFSpace.from_bases(mesh, lb, vb, dtype=np.float32)
+        space = FVFSpace.from_bases(mesh, lb, vb, dtype=np.float32, progress=chunk_progress)
         self._store(key, space)
         return space
 

@@ -19,7 +19,7 @@ wrong array (normals, per-vertex data) was passed.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import scipy.sparse as sp
@@ -167,7 +167,8 @@ def spectral_fvf(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> FloatArray:
 
 
 def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray, *,
-                   dtype: type = np.float64, chunk_faces: int | None = None) -> FloatArray:
+                   dtype: type = np.float64, chunk_faces: int | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> FloatArray:
     """The basis operators ``D^LB_{ψ_i}`` for many fields at once, shape ``(N_D, N_f, N_f)``.
 
     ``T[i, k, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_l, ψ_i⟩_r``, assembled over chunks of faces (default
@@ -182,6 +183,8 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
         Precision of the per-chunk products; they are accumulated in float64. ``np.float32`` is
         about 3× faster, with relative errors of ~1e-6 (far below the discretization error).
     chunk_faces : int, optional
+    progress : callable, optional
+        Called as ``progress(done_faces, total_faces)`` after each chunk.
     """
     if lb.mesh_key != mesh.key:
         raise ValueError("the Laplace-Beltrami basis was computed on a different mesh.")
@@ -200,6 +203,8 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
         ps: NDArray = np.ascontiguousarray(psi[:, sl].transpose(1, 0, 2), dtype=dtype)  # (c, N_D, 3)
         q = np.matmul(ps, grad_phi)  # (c, N_D, N_f): <psi_i, grad phi_l> per face
         out += abar.T @ q.reshape(q.shape[0], -1)
+        if progress is not None:
+            progress(sl.stop, mesh.n_faces)
     return np.ascontiguousarray(out.reshape(nf, nd, nf).transpose(1, 0, 2))
 
 
