@@ -377,30 +377,45 @@ def validate_mesh(vertices: ArrayLike, faces: ArrayLike) -> TriMesh:
                    _edge_data=(_readonly(edges), _readonly(face_edges), _readonly(signs)))
 
 
-def _check_manifold_vertices(f: IntArray, n: int) -> None:
-    """Raise if a vertex's faces form more than one fan (a 'bow-tie' vertex)."""
+def corner_fans(f: IntArray, n: int,
+                edge_pairs: dict[tuple[int, int], list[tuple[int, int]]] | None = None
+                ) -> IntArray:
+    """Fan label of every corner ``3 r + k`` (face r, local vertex k).
+
+    Two corners at the same vertex are in one fan when their faces share an edge through it;
+    the fans of a vertex are the components of that graph. Across a non-manifold edge listed in
+    ``edge_pairs`` (``{(i, j): [(face_a, face_b), ...]}``) only the paired faces count as
+    sharing it, which cuts the sheets apart there.
+    """
     m = f.shape[0]
-    # corners (face, local k); two corners at the same vertex are linked when their faces share
-    # the edge through that vertex. The fans of a vertex are the components of this graph.
     corner_v = f.ravel()
-    # edges from each corner: (v, next) and (v, prev)
-    nxt = f[:, [1, 2, 0]].ravel()
-    prv = f[:, [2, 0, 1]].ravel()
     corner = np.arange(3 * m)
-    # key an oriented half-edge (v -> w) to its corner at v; its twin is (w -> v) at w, whose
-    # corner at v is the corner of the same face whose "next" is v ... simpler: link corners at v
-    # through the undirected edge {v, w}.
-    key_a = corner_v * n + nxt  # corner at v, edge to nxt
-    key_b = corner_v * n + prv  # corner at v, edge to prv
-    keys = np.concatenate([key_a, key_b])
+    # each corner at v touches the edges (v, next) and (v, prev): key them as v * n + w
+    keys = np.concatenate([corner_v * n + f[:, [1, 2, 0]].ravel(),
+                           corner_v * n + f[:, [2, 0, 1]].ravel()])
     owners = np.concatenate([corner, corner])
     order = np.argsort(keys, kind="stable")
     ks, os_ = keys[order], owners[order]
     same = ks[1:] == ks[:-1]
     a, b = os_[:-1][same], os_[1:][same]
+    if edge_pairs:
+        cut = {i * n + j for i, j in edge_pairs} | {j * n + i for i, j in edge_pairs}
+        keep = ~np.isin(ks[:-1][same], np.fromiter(cut, dtype=np.int64))
+        extra = [(3 * fa + int(np.flatnonzero(f[fa] == v)[0]),
+                  3 * fb + int(np.flatnonzero(f[fb] == v)[0]))
+                 for (i, j), face_pairs in edge_pairs.items()
+                 for fa, fb in face_pairs for v in (i, j)]
+        ea = np.asarray([x for x, _ in extra], dtype=np.int64)
+        eb = np.asarray([y for _, y in extra], dtype=np.int64)
+        a, b = np.concatenate([a[keep], ea]), np.concatenate([b[keep], eb])
     g = sp.coo_matrix((np.ones(a.size), (a, b)), shape=(3 * m, 3 * m))
-    _n_fans, lab = connected_components(g, directed=False)
-    fans_per_vertex = np.bincount(np.unique(np.stack([corner_v, lab], 1), axis=0)[:, 0],
+    return connected_components(g, directed=False)[1].astype(np.int64)
+
+
+def _check_manifold_vertices(f: IntArray, n: int) -> None:
+    """Raise if a vertex's faces form more than one fan (a 'bow-tie' vertex)."""
+    fans = corner_fans(f, n)
+    fans_per_vertex = np.bincount(np.unique(np.stack([f.ravel(), fans], 1), axis=0)[:, 0],
                                   minlength=n)
     bad = np.flatnonzero(fans_per_vertex > 1)
     if bad.size:

@@ -27,7 +27,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-from .mesh import DEGENERATE_AREA_RTOL
+from .mesh import DEGENERATE_AREA_RTOL, corner_fans
 
 __all__ = ["RepairReport", "repair_mesh"]
 
@@ -182,42 +182,17 @@ def _split_bowties(f: IntArray, n: int,
     non-manifold edge listed in ``edge_pairs`` only the paired faces count as sharing it, which
     cuts the sheets apart there.
     """
-    m = f.shape[0]
     corner_v = f.ravel()
-    nxt = f[:, [1, 2, 0]].ravel()
-    prv = f[:, [2, 0, 1]].ravel()
-    corner = np.arange(3 * m)
-    keys = np.concatenate([corner_v * n + nxt, corner_v * n + prv])
-    owners = np.concatenate([corner, corner])
-    order = np.argsort(keys, kind="stable")
-    ks, os_ = keys[order], owners[order]
-    same = ks[1:] == ks[:-1]
-    a_links, b_links = os_[:-1][same], os_[1:][same]
-    if edge_pairs:
-        cut = np.zeros(keys.max() + 1 if keys.size else 0, dtype=bool)
-        extra_a, extra_b = [], []
-        for (i, j), face_pairs in edge_pairs.items():
-            cut[i * n + j] = cut[j * n + i] = True
-            for fa, fb in face_pairs:
-                for vtx in (i, j):
-                    ca = 3 * fa + int(np.flatnonzero(f[fa] == vtx)[0])
-                    cb = 3 * fb + int(np.flatnonzero(f[fb] == vtx)[0])
-                    extra_a.append(ca)
-                    extra_b.append(cb)
-        keep = ~cut[ks[:-1][same]]
-        a_links = np.concatenate([a_links[keep], np.asarray(extra_a, dtype=np.int64)])
-        b_links = np.concatenate([b_links[keep], np.asarray(extra_b, dtype=np.int64)])
-    g = sp.coo_matrix((np.ones(a_links.size), (a_links, b_links)), shape=(3 * m, 3 * m))
-    _, fan = connected_components(g, directed=False)
-    pairs = np.unique(np.stack([corner_v, fan], 1), axis=0)  # sorted by vertex then fan
+    fan = corner_fans(f, n, edge_pairs)
+    # (vertex, fan) pairs sorted by vertex then fan; the first fan of a vertex keeps its index
+    pairs, which = np.unique(np.stack([corner_v, fan], 1), axis=0, return_inverse=True)
     first_of_vertex = np.r_[True, pairs[1:, 0] != pairs[:-1, 0]]
     new_id = np.where(first_of_vertex, pairs[:, 0], -1)
     extra = np.flatnonzero(~first_of_vertex)
     new_id[extra] = n + np.arange(extra.size)
-    lookup = {(int(a), int(b)): int(c) for (a, b), c in zip(pairs, new_id, strict=True)}
-    new_corner = np.array([lookup[(int(a), int(b))] for a, b in zip(corner_v, fan, strict=True)])
+    new_corner = new_id[which.reshape(-1)]
     origin = np.concatenate([np.arange(n), pairs[extra, 0]]).astype(np.int64)
-    return new_corner.reshape(m, 3).astype(np.int64), origin, int(extra.size)
+    return new_corner.reshape(-1, 3).astype(np.int64), origin, int(extra.size)
 
 
 def repair_mesh(vertices: ArrayLike, faces: ArrayLike, *, merge_tolerance: float = 1e-9,
