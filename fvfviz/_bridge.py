@@ -176,6 +176,20 @@ def _merge_seams(pts: FloatArray, faces: NDArray[np.int64]
     return new_index[split], vertices, point_to_vertex, vertex_to_point
 
 
+def _checked(arr: NDArray, shape: tuple[int, ...], name: str, what: str, hint: str = ""
+             ) -> FloatArray:
+    """Numeric dtype, the expected shape and finite values, else a TypeError / ValueError."""
+    if arr.dtype == object or not np.issubdtype(arr.dtype, np.number):
+        raise TypeError(f"{name} must be numeric, got dtype {arr.dtype}.")
+    if arr.shape != shape:
+        raise ValueError(f"{name} must be {what}, shape {shape}, got {arr.shape}.{hint}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        rows = int(bad.reshape(arr.shape[0], -1).any(axis=1).sum())
+        raise ValueError(f"{name} has NaN or inf values at {rows} {what.split()[-1]}s.")
+    return arr.astype(np.float64)
+
+
 def point_array(mesh: pv.PolyData, f: ArrayLike | str, *, name: str = "f") -> FloatArray:
     """A point scalar given by name or as an array, shape (n_points,)."""
     if isinstance(f, str):
@@ -186,14 +200,7 @@ def point_array(mesh: pv.PolyData, f: ArrayLike | str, *, name: str = "f") -> Fl
         arr = np.asarray(mesh.point_data[f])
     else:
         arr = np.asarray(f)
-    if arr.dtype == object or not np.issubdtype(arr.dtype, np.number):
-        raise TypeError(f"{name} must be numeric, got dtype {arr.dtype}.")
-    if arr.shape != (mesh.n_points,):
-        raise ValueError(f"{name} must be one scalar per point, shape ({mesh.n_points},), got "
-                         f"{arr.shape}.")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} has {int((~np.isfinite(arr)).sum())} NaN or inf values.")
-    return arr.astype(np.float64)
+    return _checked(arr, (mesh.n_points,), name, "one scalar per point")
 
 
 def cell_vectors(mesh: pv.PolyData, field: ArrayLike | str | None, *, name: str = "field"
@@ -217,13 +224,6 @@ def cell_vectors(mesh: pv.PolyData, field: ArrayLike | str | None, *, name: str 
         arr = np.asarray(mesh.cell_data[field])
     else:
         arr = np.asarray(field)
-    if arr.dtype == object or not np.issubdtype(arr.dtype, np.number):
-        raise TypeError(f"{name} must be numeric, got dtype {arr.dtype}.")
-    if arr.shape != (mesh.n_cells, 3):
-        hint = (" It has one vector per point: vector fields here are per cell "
-                "(mesh.point_data_to_cell_data())." if arr.shape == (mesh.n_points, 3) else "")
-        raise ValueError(f"{name} must be one 3-vector per cell, shape ({mesh.n_cells}, 3), got "
-                         f"{arr.shape}.{hint}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} has NaN or inf values on {int((~np.isfinite(arr)).any(1).sum())} cells.")
-    return arr.astype(np.float64)
+    hint = (" It has one vector per point: vector fields here are per cell "
+            "(mesh.point_data_to_cell_data())." if arr.shape == (mesh.n_points, 3) else "")
+    return _checked(arr, (mesh.n_cells, 3), name, "one 3-vector per cell", hint)
