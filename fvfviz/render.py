@@ -49,7 +49,7 @@ def _field_name(mesh: pv.PolyData, field: ArrayLike | str | None) -> str:
 
 def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_seeds: int = 100,
                 time: float | None = None, seeds: ArrayLike | None = None,
-                direction: str = "both") -> pv.PolyData:
+                direction: str = "both", seed: ArrayLike | None = None) -> pv.PolyData:
     """Flow lines of a per-cell field that stay on the surface, for a fixed time.
 
     Parameters
@@ -64,6 +64,8 @@ def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_se
     seeds : array_like, shape (k, 3), optional
         Seed points (snapped to the surface).
     direction : {"both", "forward", "backward"}
+    seed : array_like, shape (k, 3), optional
+        The same as ``seeds`` (the name used in the filter's specification); give one of them.
 
     Returns
     -------
@@ -81,6 +83,10 @@ def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_se
     >>> lines.n_lines
     40
     """
+    if seed is not None:
+        if seeds is not None:
+            raise TypeError("give seed points once: seeds= or seed=, not both.")
+        seeds = seed
     mesh = _bridge.as_polydata(mesh)
     br = _bridge.bridge(mesh)
     V = br.face_vectors(_bridge.cell_vectors(mesh, field))

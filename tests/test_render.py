@@ -73,6 +73,10 @@ def test_streamlines_both_directions_and_seeds(sphere) -> None:
     assert both.n_lines == 4
     t = both.point_data["time"]
     assert t.min() == pytest.approx(-0.5) and t.max() == pytest.approx(0.5)
+    alias = sphere.fvf_streamlines("rot", seed=[[1.0, 0, 0], [0, 1.0, 0]], time=0.5)
+    assert np.array_equal(alias.points, both.points)
+    with pytest.raises(TypeError, match="not both"):
+        sphere.fvf_streamlines("rot", seed=[[1.0, 0, 0]], seeds=[[1.0, 0, 0]])
 
 
 def test_streamlines_stop_at_boundary() -> None:
