@@ -36,6 +36,7 @@ except ImportError:  # running from a source checkout: filters/ sits beside fvfv
 
 import numpy as np
 from vtkmodules.numpy_interface import dataset_adapter as dsa
+from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.util.vtkAlgorithm import VTKPythonAlgorithmBase
 from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkPolyData
 from vtkmodules.vtkFiltersCore import vtkCleanPolyData, vtkTriangleFilter
@@ -73,8 +74,9 @@ def _surface(pd: vtkPolyData) -> tuple[vtkPolyData, TriMesh]:
     surf = vtkPolyData()
     surf.ShallowCopy(clean.GetOutput())
     w = dsa.WrapDataObject(surf)
-    polys = np.asarray(w.Polygons).reshape(-1, 4)[:, 1:]
-    return surf, validate_mesh(np.asarray(w.Points, dtype=np.float64), polys)
+    # after the triangle filter every cell is a triangle (VTK >= 9.0 connectivity array)
+    polys = vtk_to_numpy(surf.GetPolys().GetConnectivityArray()).reshape(-1, 3)
+    return surf, validate_mesh(np.asarray(w.Points, dtype=np.float64), polys.astype(np.int64))
 
 
 def _vectors(surf: vtkPolyData, name: str, mesh: TriMesh) -> np.ndarray:
