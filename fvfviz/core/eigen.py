@@ -84,6 +84,13 @@ def _canonical_signs(vecs: FloatArray) -> FloatArray:
     return vecs * s
 
 
+def _orthonormalize(X: FloatArray, G: FloatArray) -> FloatArray:
+    """Rows of ``X`` (shape (k, d)) made orthonormal, given their Gram matrix ``G`` (k, k) in the
+    wanted inner product; Cholesky, so the order is kept as in Gram–Schmidt."""
+    R = np.linalg.cholesky(0.5 * (G + G.T)).T
+    return sla.solve_triangular(R, X, trans="T")
+
+
 def _start_vector(n: int) -> FloatArray:
     """Fixed starting vector for Krylov solvers (deterministic, not a constant)."""
     return np.random.default_rng(20130701).standard_normal(n)
@@ -340,9 +347,7 @@ def harmonic_forms(mesh: TriMesh) -> FloatArray:
     alpha = _solve_grounded(mesh, dec.cotan_laplacian(mesh), D0.T @ (M1 @ c))
     h = c - D0 @ alpha
     # M1-orthonormalize (Cholesky of the Gram matrix keeps the generator order)
-    G = h.T @ (M1 @ h)
-    R = np.linalg.cholesky(0.5 * (G + G.T)).T
-    return _canonical_signs(sla.solve_triangular(R, h.T, trans="T").T)
+    return _canonical_signs(_orthonormalize(h.T, h.T @ (M1 @ h)).T)
 
 
 @dataclass(frozen=True, eq=False)
@@ -535,11 +540,9 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
     if n_h:
         H = _fields_from_forms(mesh, harmonic_forms(mesh)[:, :n_h])
         # orthonormalize the harmonic fields in the face-area inner product
-        a = dec.face_areas(mesh)
         flat_h = H.reshape(n_h, -1)
-        G = (flat_h * np.repeat(a, 3)) @ flat_h.T
-        R = np.linalg.cholesky(0.5 * (G + G.T)).T
-        fields[:n_h] = sla.solve_triangular(R, flat_h, trans="T").reshape(n_h, -1, 3)
+        G = (flat_h * np.repeat(dec.face_areas(mesh), 3)) @ flat_h.T
+        fields[:n_h] = _orthonormalize(flat_h, G).reshape(n_h, -1, 3)
     if n_rest:
         phi, lam, psi, mu = _gradient_pairs(mesh, n_rest, lb)
         # merge by eigenvalue, gradients first on ties; exactly n_rest fields

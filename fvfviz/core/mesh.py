@@ -280,15 +280,24 @@ def _as_faces(faces: ArrayLike, n_vertices: int) -> IntArray:
     return f
 
 
-def _edge_structure(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
-    m = f.shape[0]
-    # local edge k is opposite local vertex k, oriented counter-clockwise
+def edge_keys(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
+    """Local edges of the faces, without any check.
+
+    Local edge k of a face is opposite local vertex k, oriented counter-clockwise. Returns, for
+    the ``3m`` local edges, the index of their undirected edge, their direction (+1 when the face
+    runs from the lower to the higher vertex index, else -1), and the unique ``(lo, hi)`` edges.
+    """
     a = f[:, [1, 2, 0]].ravel()
     b = f[:, [2, 0, 1]].ravel()
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    keys = np.stack([lo, hi], axis=1)
-    edges, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.reshape(-1)
+    edges, inverse = np.unique(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1), axis=0,
+                               return_inverse=True)
+    return inverse.reshape(-1), np.where(a < b, 1, -1).astype(np.int64), edges
+
+
+def _edge_structure(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
+    m = f.shape[0]
+    inverse, signs, edges = edge_keys(f)
+    counts = np.bincount(inverse, minlength=edges.shape[0])
     if (counts > 2).any():
         bad = np.flatnonzero(counts > 2)
         raise ValueError(
@@ -296,7 +305,6 @@ def _edge_structure(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
             f"(first: {', '.join(f'({edges[i, 0]}, {edges[i, 1]})' for i in bad[:3])}); "
             "split them (mesh.fvf_repair() or MeshLab's "
             "'repair non manifold edges').")
-    signs = np.where(a < b, 1, -1).astype(np.int64)
     # each interior edge must be traversed once in each direction
     fwd = np.bincount(inverse, weights=(signs > 0), minlength=edges.shape[0])
     shared = counts == 2

@@ -27,7 +27,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-from .mesh import DEGENERATE_AREA_RTOL, corner_fans
+from .mesh import DEGENERATE_AREA_RTOL, corner_fans, edge_keys
 
 __all__ = ["RepairReport", "repair_mesh"]
 
@@ -64,22 +64,12 @@ class RepairReport:
         return "no changes" if not parts else ", ".join(parts)
 
 
-def _edge_keys(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
-    """Local edges (opposite each corner): undirected key ids, direction (+1 low→high), and the
-    unique (lo, hi) pairs."""
-    a = f[:, [1, 2, 0]].ravel()
-    b = f[:, [2, 0, 1]].ravel()
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    uniq, inv = np.unique(np.stack([lo, hi], 1), axis=0, return_inverse=True)
-    return inv.reshape(-1), np.where(a < b, 1, -1), uniq
-
-
 def _drop_nonmanifold_edge_faces(v: FloatArray, f: IntArray) -> NDArray[np.bool_]:
     """Mask of faces to keep so that no edge has more than two faces (small faces go first)."""
     keep = np.ones(f.shape[0], dtype=bool)
     area = np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
     while True:
-        inv, _, _ = _edge_keys(f[keep])
+        inv, _, _ = edge_keys(f[keep])
         counts = np.bincount(inv)
         if counts.max(initial=0) <= 2:
             return keep
@@ -93,7 +83,7 @@ def _drop_nonmanifold_edge_faces(v: FloatArray, f: IntArray) -> NDArray[np.bool_
 def _orient(v: FloatArray, f: IntArray) -> tuple[IntArray, int]:
     """Flip faces so that neighbours agree; closed components get outward normals."""
     m = f.shape[0]
-    inv, sgn, _ = _edge_keys(f)
+    inv, sgn, _ = edge_keys(f)
     order = np.argsort(inv, kind="stable")
     ks = inv[order]
     pair = np.flatnonzero(ks[1:] == ks[:-1])
@@ -118,7 +108,7 @@ def _orient(v: FloatArray, f: IntArray) -> tuple[IntArray, int]:
     out = f.copy()
     out[flip == 1] = out[flip == 1][:, [0, 2, 1]]
     # closed components: outward (positive signed volume)
-    inv2, _, _ = _edge_keys(out)
+    inv2, _, _ = edge_keys(out)
     boundary_face = np.zeros(m, dtype=bool)
     counts = np.bincount(inv2)
     boundary_face[np.flatnonzero(counts[inv2] == 1) // 3] = True
@@ -140,7 +130,7 @@ def _pair_nonmanifold_edges(v: FloatArray, f: IntArray) -> dict[tuple[int, int],
     every pair is a consistently oriented, locally manifold sheet. Edges with an unbalanced or
     odd set of faces are left out (they fall back to dropping faces).
     """
-    inv, sgn, uniq = _edge_keys(f)
+    inv, sgn, uniq = edge_keys(f)
     counts = np.bincount(inv)
     out: dict[tuple[int, int], list[tuple[int, int]]] = {}
     for e in np.flatnonzero(counts > 2):
