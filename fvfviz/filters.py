@@ -499,7 +499,8 @@ def _design_kwargs(br: _bridge.Bridge, space: al.FVFSpace, *, directions: Sequen
                    antisymmetries: Sequence = (), direction_weight: float = 1.0,
                    zero_weight: float = 1.0) -> dict[str, Any]:
     tri = br.tri
-    centers = tri.vertices[tri.faces].mean(axis=1)
+    face_tree: cKDTree | None = None  # built on first use, once
+    vertex_tree: cKDTree | None = None
     dirs: list[tuple[int, FloatArray]] = []
     for item in directions:
         if not (isinstance(item, (tuple, list)) and len(item) == 2):
@@ -515,7 +516,9 @@ def _design_kwargs(br: _bridge.Bridge, space: al.FVFSpace, *, directions: Sequen
             p = np.asarray(loc, dtype=np.float64)
             if p.shape != (3,):
                 raise ValueError(f"a direction's location must be a cell id or a 3-D point, got {loc!r}.")
-            faces = np.array([int(cKDTree(centers).query(p)[1])])
+            if face_tree is None:
+                face_tree = cKDTree(tri.vertices[tri.faces].mean(axis=1))
+            faces = np.array([int(face_tree.query(p)[1])])
         dirs.extend((int(fc), np.asarray(vec, dtype=np.float64)) for fc in faces)
     zs: list[int] = []
     for z in zeros:
@@ -525,7 +528,9 @@ def _design_kwargs(br: _bridge.Bridge, space: al.FVFSpace, *, directions: Sequen
                 raise ValueError(f"zero at point {pid}: not a point of the surface.")
             zs.append(int(br.point_to_vertex[pid]))
         else:
-            zs.append(int(cKDTree(tri.vertices).query(np.asarray(z, dtype=np.float64))[1]))
+            if vertex_tree is None:
+                vertex_tree = cKDTree(tri.vertices)
+            zs.append(int(vertex_tree.query(np.asarray(z, dtype=np.float64))[1]))
     return {
         "directions": dirs, "zeros": zs, "killing": float(killing),
         "symmetries": [(_self_map_of(br, space, s), w) for s, w in _weighted(symmetries)],

@@ -194,10 +194,6 @@ class FVFSpace:
             raise ValueError(f"expected {self.n_fields} coefficients, got shape {a.shape}.")
         return a
 
-    def functional_map_from(self, other: FVFSpace, p2p: ArrayLike) -> FloatArray:
-        """Functional map on coefficients from ``other`` to ``self``; see :func:`fmap_from_p2p`."""
-        return fmap_from_p2p(other.lb, self.lb, p2p)
-
 
 # --------------------------------------------------------------------------------------------
 # Killing fields, brackets, flows
@@ -554,6 +550,7 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
     area = float(dec.face_areas(mesh).sum())
     # field values are per unit L2 norm ~ 1/sqrt(area); scale rows to be O(1)
     s = math.sqrt(area)
+    normals = dec.face_normals(mesh)
     for face, vec in directions:
         face = int(face)
         if not 0 <= face < mesh.n_faces:
@@ -561,7 +558,8 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
         v = np.asarray(vec, dtype=np.float64)
         if v.shape != (3,) or not np.isfinite(v).all():
             raise ValueError(f"direction at face {face} must be a finite 3-vector, got {v!r}.")
-        v = dec.tangent_part(_single_face(mesh, face), v[None])[0][0]
+        n = normals[face]
+        v = v - np.dot(v, n) * n  # the tangential part
         rows.append(direction_weight * s * psi[:, face, :].T)
         rhs.append(direction_weight * v)
         inhom = inhom or bool(np.any(v != 0))
@@ -590,13 +588,6 @@ def _check_fmap(space: FVFSpace, S: ArrayLike) -> FloatArray:
     if Sm.shape != (k, k):
         raise ValueError(f"a self-map's functional map must be ({k}, {k}) (N_f × N_f), got {Sm.shape}.")
     return Sm
-
-
-def _single_face(mesh: TriMesh, face: int) -> TriMesh:
-    from .mesh import validate_mesh
-
-    f = mesh.faces[face]
-    return validate_mesh(mesh.vertices[f], [[0, 1, 2]])
 
 
 def _solve_stacked(rows: list[FloatArray], rhs: list[FloatArray], gram: FloatArray, inhom: bool,
