@@ -45,11 +45,6 @@ class Bridge:
     n_points: int
     n_cells: int
 
-    @property
-    def identity(self) -> bool:
-        return (self.tri.n_vertices == self.n_points and self.tri.n_faces == self.n_cells
-                and bool(np.all(self.point_to_vertex == np.arange(self.n_points))))
-
     # -- input → core -------------------------------------------------------------------------
     def vertex_values(self, values: NDArray) -> FloatArray:
         """Input point values ``(n_points, ...)`` → vertex values ``(n, ...)``."""

@@ -107,11 +107,10 @@ def _orient(v: FloatArray, f: IntArray) -> tuple[IntArray, int]:
                          "fields need an orientable surface.")
     out = f.copy()
     out[flip == 1] = out[flip == 1][:, [0, 2, 1]]
-    # closed components: outward (positive signed volume)
-    inv2, _, _ = edge_keys(out)
+    # closed components: outward (positive signed volume); flipping a face keeps its edges, so
+    # the faces on a boundary edge come from the keys computed above
     boundary_face = np.zeros(m, dtype=bool)
-    counts = np.bincount(inv2)
-    boundary_face[np.flatnonzero(counts[inv2] == 1) // 3] = True
+    boundary_face[np.flatnonzero(np.bincount(inv)[inv] == 1) // 3] = True
     x0, x1, x2 = v[out[:, 0]], v[out[:, 1]], v[out[:, 2]]
     vol = np.einsum("ij,ij->i", x0, np.cross(x1, x2))
     for c in range(n_comp):
