@@ -47,6 +47,15 @@ def _field_name(mesh: pv.PolyData, field: ArrayLike | str | None) -> str:
     return "field"
 
 
+def _tangent_field(mesh: pv.PolyData, field: ArrayLike | str | None
+                   ) -> tuple[_bridge.Bridge, FloatArray]:
+    """The validated surface of ``mesh`` and the field's per-triangle tangential part."""
+    poly = _bridge.as_polydata(mesh)
+    br = _bridge.bridge(poly)
+    V, _ = dec.tangent_part(br.tri, br.face_vectors(_bridge.cell_vectors(poly, field)))
+    return br, V
+
+
 def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_seeds: int = 100,
                 time: float | None = None, seeds: ArrayLike | None = None,
                 direction: str = "both", seed: ArrayLike | None = None) -> pv.PolyData:
@@ -87,10 +96,7 @@ def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_se
         if seeds is not None:
             raise TypeError("give seed points once: seeds= or seed=, not both.")
         seeds = seed
-    mesh = _bridge.as_polydata(mesh)
-    br = _bridge.bridge(mesh)
-    V = br.face_vectors(_bridge.cell_vectors(mesh, field))
-    V, _ = dec.tangent_part(br.tri, V)
+    br, V = _tangent_field(mesh, field)
     speed = np.linalg.norm(V, axis=1)
     if time is None:
         med = float(np.median(speed[speed > 0])) if np.any(speed > 0) else 1.0
@@ -145,10 +151,7 @@ def glyphs(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_glyphs:
     >>> arrows.n_points > 0
     True
     """
-    mesh = _bridge.as_polydata(mesh)
-    br = _bridge.bridge(mesh)
-    V = br.face_vectors(_bridge.cell_vectors(mesh, field))
-    V, _ = dec.tangent_part(br.tri, V)
+    br, V = _tangent_field(mesh, field)
     n = int(min(max(int(n_glyphs), 1), br.tri.n_faces))
     faces = tr.even_faces(br.tri, n)
     centers = br.tri.vertices[br.tri.faces[faces]].mean(axis=1)
@@ -186,9 +189,7 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     """
     from vtkmodules.vtkRenderingLICOpenGL2 import vtkSurfaceLICMapper
 
-    mesh = _bridge.as_polydata(mesh)
-    br = _bridge.bridge(mesh)
-    V, _ = dec.tangent_part(br.tri, br.face_vectors(_bridge.cell_vectors(mesh, field)))
+    br, V = _tangent_field(mesh, field)
     surf = pv.PolyData(br.tri.vertices, faces=np.hstack(
         [np.full((br.tri.n_faces, 1), 3), br.tri.faces]).ravel())
     pv_vec = _point_vectors(br, V)
