@@ -33,9 +33,8 @@ class _Progress:
 
 def _load(path: str) -> Any:
     from . import datasets
-    from .io import read_mesh
 
-    return datasets.default_mesh() if path == "default" else read_mesh(path)
+    return datasets.load(path)
 
 
 def _add_mesh_arg(p: argparse.ArgumentParser) -> None:
@@ -71,10 +70,10 @@ def _render(mesh: Any, field: str, png: str, args: argparse.Namespace, progress:
 
 
 def _save(mesh: Any, path: str, progress: _Progress) -> None:
-    progress(f"writing {path}")
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
     if Path(path).suffix.lower() != ".vtp":
         raise ValueError(f"-o must name a .vtp file (it keeps every array), got {path!r}.")
+    progress(f"writing {path}")
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     mesh.save(path)
 
 

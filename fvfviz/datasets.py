@@ -11,7 +11,8 @@ from numpy.typing import NDArray
 
 from .core import shapes
 
-__all__ = ["default_mesh", "ellipsoid", "pymeshlab_sample", "shared_meshes", "sphere", "torus", "vase"]
+__all__ = ["default_mesh", "ellipsoid", "load", "pymeshlab_sample", "shared_meshes", "sphere", "torus",
+           "vase"]
 
 
 def _poly(v: NDArray[np.float64], f: NDArray[np.int64]) -> pv.PolyData:
@@ -41,6 +42,13 @@ def vase(nu: int = 64, nz: int = 41) -> pv.PolyData:
 def default_mesh() -> pv.PolyData:
     """The embedded default of ``fvfviz demo`` and the CLI: the vase (2626 vertices)."""
     return vase()
+
+
+def load(path: str) -> pv.PolyData:
+    """A mesh by file name, or the embedded :func:`default_mesh` for ``"default"`` (or ``""``)."""
+    from .io import read_mesh
+
+    return default_mesh() if path.strip() in ("", "default") else read_mesh(path)
 
 
 def pymeshlab_sample(name: str = "bunny10k_textured.obj") -> Path:

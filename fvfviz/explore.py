@@ -17,7 +17,6 @@ import pyvista as pv
 
 from . import _bridge, datasets
 from .filters import AKVFQualityWarning, akvf, flow
-from .io import read_mesh
 from .render import _glyphs, _streamlines, lic_actor
 
 __all__ = ["Explorer", "build_app"]
@@ -38,14 +37,13 @@ class Explorer:
         self.load(mesh)
 
     def load(self, mesh: pv.PolyData) -> None:
-        self.mesh = _bridge.as_polydata(mesh)
-        _bridge.bridge(self.mesh)  # validate now: a clear error before any computation
+        mesh = _bridge.as_polydata(mesh)
+        _bridge.bridge(mesh)  # validate now: a clear error before any computation
+        self.mesh = mesh.copy(deep=True)  # the bump array below must not land on the caller's mesh
         self.result: pv.PolyData | None = None
         p = self.mesh.points
-        center = p.mean(axis=0)
         self.mesh.point_data["fvf_bump"] = np.exp(
             -np.sum((p - p[np.argmax(p[:, 0])]) ** 2, axis=1) / (0.05 * np.ptp(p, axis=0).max() ** 2))
-        self.center = center
         self.status = f"{self.mesh.n_points} points, {self.mesh.n_cells} cells"
         self.redraw(reset_camera=True)
 
@@ -125,8 +123,7 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
 
     def on_load() -> None:
         try:
-            path = str(state.mesh_path).strip()
-            ex.load(datasets.default_mesh() if path in ("", "default") else read_mesh(path))
+            ex.load(datasets.load(str(state.mesh_path)))
         except (ValueError, TypeError, FileNotFoundError) as exc:
             ex.status = f"error: {exc}"
         refresh()

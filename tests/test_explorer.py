@@ -18,7 +18,9 @@ from fvfviz.explore import MODES, Explorer
 
 
 def test_explorer_scene_modes() -> None:
-    ex = Explorer(datasets.ellipsoid(nu=32, nz=17), window_size=(300, 200))
+    mesh = datasets.ellipsoid(nu=32, nz=17)
+    ex = Explorer(mesh, window_size=(300, 200))
+    assert "fvf_bump" not in mesh.point_data  # the caller's mesh is left alone
     ex.n_functions = ex.n_basis_fields = 30
     ex.compute()
     assert "residuals" in ex.status and ex.result is not None
