@@ -37,7 +37,7 @@ from scipy.spatial import cKDTree
 from . import _bridge
 from .core import algebra as al
 from .core.cache import SpaceCache, default_cache
-from .core.eigen import max_basis_fields
+from .core.eigen import LBBasis, max_basis_fields
 from .core.fvf import as_face_field, spectral_fvf
 
 __all__ = [
@@ -129,6 +129,13 @@ def _space(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str
     nd = min(nd, max_basis_fields(tri, basis))
     return _cache(cache).get(tri, n_functions=nf, n_fields=nd, kind=basis,
                              **_Progress(progress_bar).callbacks())
+
+
+def _lb(br: _bridge.Bridge, n_functions: int, cache: Any) -> LBBasis:
+    """The cached LB eigenbasis (N_f clamped to the vertex count) for filters that need no
+    vector-field basis."""
+    nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
+    return _cache(cache).lb(br.tri, nf)
 
 
 def _output(mesh: pv.PolyData, inplace: bool) -> pv.PolyData:
@@ -283,8 +290,7 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     V = _face_field(br, mesh, field, "field")
     f0 = br.vertex_values(fv)
     if method == "spectral":
-        nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
-        lb = _cache(cache).lb(br.tri, nf)
+        lb = _lb(br, n_functions, cache)
         vals = al.flow(lb, spectral_fvf(br.tri, lb, V), f0, ts)
     elif method == "hat":
         vals = al.flow_hat(br.tri, V, f0, ts)
@@ -685,8 +691,7 @@ def symmetrize(mesh: pv.PolyData, f: ArrayLike | str, *, field: ArrayLike | str 
     fv = _bridge.point_array(mesh, f)
     br = _bridge.bridge(mesh)
     V = _face_field(br, mesh, field, "field")
-    nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
-    lb = _cache(cache).lb(br.tri, nf)
+    lb = _lb(br, n_functions, cache)
     vals, k = al.symmetrize(lb, spectral_fvf(br.tri, lb, V), br.vertex_values(fv), tol=tol)
     out = _output(mesh, inplace)
     out.point_data[name] = br.point_values(vals)
@@ -719,8 +724,7 @@ def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
     br = _bridge.bridge(mesh)
-    nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
-    sm = al.self_map(br.tri, _cache(cache).lb(br.tri, nf), reflection_normal=reflection_normal,
+    sm = al.self_map(br.tri, _lb(br, n_functions, cache), reflection_normal=reflection_normal,
                      rotation_axis=rotation_axis, angle=angle, center=center)
     out = _output(mesh, inplace)
     pts = np.full(br.n_points, -1, dtype=np.int64)
