@@ -188,14 +188,18 @@ def test_field_from_operator_recovers_combination(torus_mesh) -> None:
     assert field is not None and np.allclose(field, vb.combine(a))
 
 
-def test_operator_basis_chunking_is_exact(bumpy_mesh, monkeypatch) -> None:
-    from fvfviz.core import fvf
-
+def test_operator_basis_chunking_is_exact(bumpy_mesh) -> None:
     lb = laplacian_eigenbasis(bumpy_mesh, 10)
     vb = vector_field_basis(bumpy_mesh, 6, lb=lb)
     full = operator_basis(bumpy_mesh, lb, vb)
-    monkeypatch.setattr(fvf, "CHUNK_FACES", 100)
-    assert np.allclose(operator_basis(bumpy_mesh, lb, vb), full, atol=1e-13, rtol=0)
+    # chunks of 37 vertices (and a last, shorter one) change nothing but round-off
+    assert np.allclose(operator_basis(bumpy_mesh, lb, vb, chunk_vertices=37), full, atol=1e-13,
+                       rtol=0)
+    # the face-by-face formula of Eq. 12, summed directly
+    grad = np.einsum("rjx,rjl->rxl", dec.hat_gradients(bumpy_mesh), lb.evecs[bumpy_mesh.faces])
+    abar = (dec.face_areas(bumpy_mesh) / 3)[:, None] * lb.evecs[bumpy_mesh.faces].sum(axis=1)
+    direct = np.einsum("rk,irx,rxl->ikl", abar, vb.fields, grad)
+    assert np.allclose(full, direct, atol=1e-13 * np.abs(direct).max(), rtol=0)
     single = operator_basis(bumpy_mesh, lb, vb, dtype=np.float32)
     assert np.abs(single - full).max() < 1e-5 * np.abs(full).max()
 

@@ -27,9 +27,9 @@ from .eigen import (
     LBBasis,
     VectorFieldBasis,
     _canonical_signs,
-    _eig_scale,
     _ro,
     laplacian_eigenbasis,
+    shift,
     smallest_eigenpairs,
     vector_field_basis,
 )
@@ -738,7 +738,7 @@ def killing_baseline(mesh: TriMesh, n_fields: int = 1) -> tuple[FloatArray, Floa
     E = D1.T @ dec.hodge2(mesh) @ D1 + 2 * (B @ sp.diags(1 / dec.vertex_areas(mesh)) @ B.T) \
         - (kappa @ M1 + M1 @ kappa)
     E = (0.5 * (E + E.T)).tocsr()
-    evals, forms = smallest_eigenpairs(E, M1, n_fields, sigma=-0.01 * _eig_scale(mesh),
+    evals, forms = smallest_eigenpairs(E, M1, n_fields, sigma=shift(mesh),
                                        what="Killing-energy eigenpairs")
     fields = np.moveaxis(dec.whitney_sharp(mesh, forms), -1, 0)
     a = dec.face_areas(mesh)

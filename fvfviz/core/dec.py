@@ -84,12 +84,13 @@ def vertex_areas(mesh: TriMesh) -> FloatArray:
     return np.bincount(mesh.faces.ravel(), weights=a, minlength=mesh.n_vertices).astype(np.float64)
 
 
-def hat_gradients(mesh: TriMesh, faces: slice | None = None) -> FloatArray:
+def hat_gradients(mesh: TriMesh, faces: slice | NDArray | None = None) -> FloatArray:
     """Gradients of the hat functions on each face, shape ``(m, 3, 3)``, pointwise.
 
     ``G[r, j]`` is ``∇γ_{faces[r, j]}`` on face ``r``: ``N_r × E_j / (2 A_r)`` with ``E_j`` the
     counter-clockwise edge opposite local vertex ``j``. The three gradients of a face sum to zero.
-    ``faces`` restricts the computation to a slice of the faces (for chunked assembly).
+    ``faces`` restricts the computation to a slice or an index array of faces (for chunked
+    assembly).
     """
     v, f = mesh.vertices, mesh.faces if faces is None else mesh.faces[faces]
     x0, x1, x2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]

@@ -34,7 +34,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import minimum_spanning_tree
 
-from . import dec
+from . import dec, lanczos
 from .mesh import TriMesh
 
 __all__ = [
@@ -96,10 +96,20 @@ def _start_vector(n: int) -> FloatArray:
     return np.random.default_rng(20130701).standard_normal(n)
 
 
+def _is_diagonal(M: sp.spmatrix) -> bool:
+    Mc = sp.coo_matrix(M)
+    return bool(np.all(Mc.row == Mc.col))
+
+
 def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
                         what: str = "eigenpairs", end_at_gap: bool = False
                         ) -> tuple[FloatArray, FloatArray]:
     """The ``k`` smallest eigenpairs of the symmetric pencil ``A x = λ M x``.
+
+    The method depends on the problem: dense ``eigh`` up to :data:`DENSE_LIMIT` unknowns;
+    shift-invert block Lanczos on one sparse Cholesky factor (:mod:`fvfviz.core.lanczos`) when
+    ``M`` is diagonal (the LB problems, lumped mass); otherwise ARPACK (``eigsh``) with the same
+    factor as its inverse operator (the Hodge problems, Whitney mass).
 
     Parameters
     ----------
@@ -136,10 +146,22 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     if n <= DENSE_LIMIT or kk >= n - 1:
         evals, evecs = sla.eigh(A.toarray(), M.toarray())
         evals, evecs = evals[:kk], evecs[:, :kk]
+    elif _is_diagonal(M) and lanczos.basis_size(kk) + lanczos.BLOCK < n:
+        try:
+            evals, evecs, info = lanczos.smallest_eigenpairs_diagonal_mass(
+                A, M.diagonal(), kk, sigma=sigma, k_accurate=k)
+        except lanczos.LanczosNoConvergence as exc:
+            raise EigenSolverError(f"the eigensolver did not converge for {k} {what} (size {n}): "
+                                   f"{exc}. Try fewer {what} or repair the mesh.") from exc
+        log.debug("%s: %d pairs by block Lanczos (%s), %d solves", what, kk, info["backend"],
+                 info["solves"])
     else:
+        solve, _ = lanczos.factorize_spd(sp.csc_matrix(A) - sigma * sp.csc_matrix(M))
+        op_inv = spla.LinearOperator((n, n), matvec=solve, dtype=np.float64)
         try:
             evals, evecs = spla.eigsh(A.tocsc(), k=kk, M=M.tocsc(), sigma=sigma, which="LM",
-                                      v0=_start_vector(n), tol=0.0, maxiter=max(1000, 20 * kk))
+                                      OPinv=op_inv, v0=_start_vector(n), tol=0.0,
+                                      maxiter=max(1000, 20 * kk))
         except spla.ArpackNoConvergence as exc:
             raise EigenSolverError(
                 f"the eigensolver did not converge for {k} {what} (size {n}); "
@@ -176,9 +198,14 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     return evals, evecs
 
 
-def _eig_scale(mesh: TriMesh) -> float:
-    """Eigenvalue scale of the mesh: 1 / (total area / 4π), the λ_1/2 of a sphere of that area."""
-    return 4.0 * math.pi / float(dec.face_areas(mesh).sum())
+def shift(mesh: TriMesh) -> float:
+    """The shift-invert shift for the mesh's eigenproblems: ``-4π / area``, minus the ``λ_1 / 2``
+    of a sphere of the same area.
+
+    Of the order of the first eigenvalues, so the null space (``θ = 1 / (0 - σ)``) does not
+    dominate the shifted-inverted spectrum and Ritz residuals can reach ~1e-14 relative; the
+    convergence of the higher eigenvalues barely depends on it."""
+    return -4.0 * math.pi / float(dec.face_areas(mesh).sum())
 
 
 @dataclass(frozen=True, eq=False)
@@ -264,7 +291,7 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = 
         raise TypeError(f"n_functions must be an int, got {type(n_functions).__name__}.")
     L = dec.cotan_laplacian(mesh)
     W = dec.mass_matrix(mesh)
-    evals, evecs = smallest_eigenpairs(L, W, int(n_functions), sigma=-0.01 * _eig_scale(mesh),
+    evals, evecs = smallest_eigenpairs(L, W, int(n_functions), sigma=shift(mesh),
                                        what="Laplace-Beltrami eigenpairs", end_at_gap=end_at_gap)
     evals = np.where(np.abs(evals) < 1e-10 * max(1.0, abs(evals[-1])), 0.0, evals)
     return LBBasis(_ro(evals), _ro(evecs), _ro(np.asarray(W.diagonal())), mesh.key)
@@ -437,7 +464,7 @@ def _nonzero_eigenpairs(mesh: TriMesh, A: sp.spmatrix, M: sp.spmatrix, k: int, n
     k_all = min(A.shape[0], k + n_zero)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SplitEigenspaceWarning)
-        evals, evecs = smallest_eigenpairs(A, M, k_all, sigma=-0.01 * _eig_scale(mesh), what=what)
+        evals, evecs = smallest_eigenpairs(A, M, k_all, sigma=shift(mesh), what=what)
     return evals[n_zero:], evecs[:, n_zero:]
 
 
@@ -478,16 +505,22 @@ def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
     return phi, ln, psi, ld
 
 
-def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, slots: NDArray, funcs: FloatArray,
-                         lam: FloatArray, *, rotate: bool, batch: int = 16) -> None:
-    """Write ``∇f_j/√λ_j`` (or ``N × ∇f_j/√λ_j``) into ``out[slots[j]]``, a batch at a time."""
+def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, funcs: FloatArray, lam: FloatArray,
+                         slots: NDArray, rot_slots: NDArray, *, batch: int = 16) -> None:
+    """Write ``∇f_j/√λ_j`` into ``out[slots[j]]`` and ``N × ∇f_j/√λ_j`` into ``out[rot_slots[j]]``
+    (a slot of -1 skips that field), a batch at a time; each gradient is computed once."""
     if (lam <= 0).any():
         raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
-    normals = dec.face_normals(mesh) if rotate else None
-    for s in range(0, slots.size, batch):
-        idx = np.arange(s, min(slots.size, s + batch))
+    normals = dec.face_normals(mesh) if (rot_slots >= 0).any() else None
+    use = np.flatnonzero((slots >= 0) | (rot_slots >= 0))
+    for s in range(0, use.size, batch):
+        idx = use[s:s + batch]
         g = np.moveaxis(dec.gradient(mesh, funcs[:, idx]), -1, 0) / np.sqrt(lam[idx])[:, None, None]
-        out[slots[idx]] = np.cross(normals[None], g) if normals is not None else g
+        keep = slots[idx] >= 0
+        out[slots[idx][keep]] = g[keep]
+        keep = rot_slots[idx] >= 0
+        if normals is not None and keep.any():
+            out[rot_slots[idx][keep]] = np.cross(normals[None], g[keep])
 
 
 def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
@@ -520,7 +553,7 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         if n_fields > mesh.n_edges:
             raise ValueError(f"n_fields={n_fields} exceeds the number of edges ({mesh.n_edges}).")
         K, M1 = dec.hodge_laplacian_1form(mesh)
-        evals, forms = smallest_eigenpairs(K, M1, n_fields, sigma=-0.01 * _eig_scale(mesh),
+        evals, forms = smallest_eigenpairs(K, M1, n_fields, sigma=shift(mesh),
                                            what="Hodge 1-form eigenpairs")
         tol = 1e-8 * max(1.0, abs(evals[-1]))
         n_harm = int(np.sum(np.abs(evals) < tol))
@@ -549,11 +582,12 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         order = np.argsort(np.concatenate([lam, mu]), kind="stable")[:n_rest]
         slot = np.full(lam.size + mu.size, -1)
         slot[order] = n_h + np.arange(order.size)
-        for funcs, vals, sl, rotate in ((phi, lam, slot[:lam.size], False),
-                                        (psi, mu, slot[lam.size:], True)):
-            keep = np.flatnonzero(sl >= 0)
-            if keep.size:
-                _fill_unit_gradients(mesh, fields, sl[keep], funcs[:, keep], vals[keep],
-                                     rotate=rotate)
-                evals[sl[keep]] = vals[keep]
+        gs, rs = slot[:lam.size], slot[lam.size:]
+        if psi is phi:  # closed: the rotated gradients are of the same functions
+            _fill_unit_gradients(mesh, fields, phi, lam, gs, rs)
+        else:
+            _fill_unit_gradients(mesh, fields, phi, lam, gs, np.full_like(gs, -1))
+            _fill_unit_gradients(mesh, fields, psi, mu, np.full_like(rs, -1), rs)
+        for vals, sl in ((lam, gs), (mu, rs)):
+            evals[sl[sl >= 0]] = vals[sl >= 0]
     return VectorFieldBasis(_ro(fields), _ro(evals), "gradient", n_h, mesh.key)

@@ -46,8 +46,9 @@ FloatArray = NDArray[np.float64]
 
 #: Relative normal component above which a field is reported as not tangent.
 TANGENT_RTOL = 0.1
-#: Faces per chunk when assembling spectral operators (memory ~ chunk·N_D·N_f floats).
-CHUNK_FACES = 512
+#: Bytes of the per-vertex products ``P_v`` (chunk · N_D · N_f floats) held at once when
+#: assembling spectral operators; ~500 vertices at N_D = N_f = 200 in float32 (measured best).
+CHUNK_BYTES = 80 * 2**20
 
 
 class NonTangentFieldWarning(UserWarning):
@@ -152,11 +153,6 @@ def spectral_operator(lb: LBBasis, D: sp.spmatrix | NDArray) -> FloatArray:
     return B.T @ (lb.mass[:, None] * (D @ B))
 
 
-def _face_chunks(m: int, size: int = CHUNK_FACES) -> Iterator[slice]:
-    for s in range(0, m, size):
-        yield slice(s, min(m, s + size))
-
-
 def spectral_fvf(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> FloatArray:
     """``D^LB_V`` of Eq. 12 for one field, shape ``(N_f, N_f)``, without forming ``D_V``.
 
@@ -166,14 +162,34 @@ def spectral_fvf(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> FloatArray:
     return operator_basis(mesh, lb, V[None])[0]
 
 
+def _vertex_chunks(mesh: TriMesh, size: int) -> Iterator[tuple[int, int, NDArray, NDArray]]:
+    """Chunks of consecutive vertices with their incident faces, padded to the chunk's largest
+    valence: ``(v0, v1, faces (c, D), valid (c, D))``; padded slots repeat a real face and are
+    marked invalid."""
+    flat = mesh.faces.ravel()
+    order = np.argsort(flat, kind="stable") // 3
+    counts = np.bincount(flat, minlength=mesh.n_vertices)
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    for v0 in range(0, mesh.n_vertices, size):
+        v1 = min(mesh.n_vertices, v0 + size)
+        cnt = counts[v0:v1]
+        j = np.arange(max(1, int(cnt.max())))
+        valid = j[None, :] < cnt[:, None]
+        pos = np.minimum(starts[v0:v1, None] + j[None, :], max(starts[v1] - 1, 0))
+        yield v0, v1, order[pos], valid
+
+
 def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray, *,
-                   dtype: type = np.float64, chunk_faces: int | None = None,
+                   dtype: type = np.float64, chunk_vertices: int | None = None,
                    progress: Callable[[int, int], None] | None = None) -> FloatArray:
     """The basis operators ``D^LB_{ψ_i}`` for many fields at once, shape ``(N_D, N_f, N_f)``.
 
-    ``T[i, k, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_l, ψ_i⟩_r``, assembled over chunks of faces (default
-    :data:`CHUNK_FACES`), so no array of size ``|F| · N_f · 3`` is held at once; each chunk is one
-    wide matrix product ``(N_f × c)(c × N_D·N_f)``.
+    ``T[i, k, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_l, ψ_i⟩_r`` (Eq. 12 with Eq. 10–11). Since
+    ``φ̄_k(r)`` is the mean of ``φ_k`` over the corners of ``r``, this is
+    ``Σ_v φ_k(v) P_v[i, l]`` with ``P_v = Σ_{r ∋ v} (A_r / 3) ⟨ψ_i, ∇φ_l⟩_r``: one small matrix
+    product per vertex (inner size 3 × valence) and one wide product over vertices, half as many
+    rows as over faces. Vertices are taken in chunks (default: about :data:`CHUNK_BYTES` per
+    chunk), so no array of size ``|F| · N_f · 3`` is held at once.
 
     Parameters
     ----------
@@ -181,10 +197,11 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
         Tangent per-face fields (not re-projected).
     dtype : numpy float type
         Precision of the per-chunk products; they are accumulated in float64. ``np.float32`` is
-        about 3× faster, with relative errors of ~1e-6 (far below the discretization error).
-    chunk_faces : int, optional
+        about 2× faster, with relative errors of ~1e-6 (far below the discretization error).
+    chunk_vertices : int, optional
+        Vertices per chunk.
     progress : callable, optional
-        Called as ``progress(done_faces, total_faces)`` after each chunk.
+        Called as ``progress(done_vertices, total_vertices)`` after each chunk.
     """
     if lb.mesh_key != mesh.key:
         raise ValueError("the Laplace-Beltrami basis was computed on a different mesh.")
@@ -193,18 +210,23 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
         raise ValueError(f"fields must have shape (N_D, {mesh.n_faces}, 3), got {psi.shape}.")
     nd, nf = psi.shape[0], lb.size
     B = lb.evecs
-    a = dec.face_areas(mesh)
+    a3 = dec.face_areas(mesh) / 3.0
+    size = chunk_vertices or int(np.clip(
+        CHUNK_BYTES // (np.dtype(dtype).itemsize * nd * nf), 32, 4096))
     out = np.zeros((nf, nd * nf))
-    for sl in _face_chunks(mesh.n_faces, chunk_faces or CHUNK_FACES):
-        sub = mesh.faces[sl]
-        Bs = B[sub]  # (c, 3 corners, N_f)
-        grad_phi = np.einsum("rjx,rjl->rxl", dec.hat_gradients(mesh, sl), Bs).astype(dtype)
-        abar = ((a[sl, None] / 3.0) * Bs.sum(axis=1)).astype(dtype)  # A_r * mean(phi_k)
-        ps: NDArray = np.ascontiguousarray(psi[:, sl].transpose(1, 0, 2), dtype=dtype)  # (c, N_D, 3)
-        q = np.matmul(ps, grad_phi)  # (c, N_D, N_f): <psi_i, grad phi_l> per face
-        out += abar.T @ q.reshape(q.shape[0], -1)
+    for v0, v1, vf, valid in _vertex_chunks(mesh, size):
+        uf, loc = np.unique(vf, return_inverse=True)  # the chunk's faces, each computed once
+        loc = loc.reshape(vf.shape)
+        c, deg = vf.shape
+        grad_phi = np.einsum("rjx,rjl->rxl", dec.hat_gradients(mesh, uf), B[mesh.faces[uf]])
+        G = grad_phi.astype(dtype)[loc].reshape(c, 3 * deg, nf)  # (c, 3·D, N_f)
+        w = np.where(valid, a3[vf], 0.0)
+        ps: NDArray = (psi[:, uf].transpose(1, 0, 2).astype(dtype)[loc] * w[:, :, None, None].astype(dtype))
+        Psi = ps.transpose(0, 2, 1, 3).reshape(c, nd, 3 * deg)  # (c, N_D, 3·D), area-weighted
+        P = np.matmul(Psi, G)  # (c, N_D, N_f): P_v per vertex
+        out += B[v0:v1].T.astype(dtype) @ P.reshape(c, -1)
         if progress is not None:
-            progress(sl.stop, mesh.n_faces)
+            progress(v1, mesh.n_vertices)
     return np.ascontiguousarray(out.reshape(nf, nd, nf).transpose(1, 0, 2))
 
 

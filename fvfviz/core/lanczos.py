@@ -1,0 +1,289 @@
+"""Thick-restart block Lanczos for the smallest eigenpairs of ``A x = λ D x`` with diagonal ``D``.
+
+This is the fast eigen path of :func:`fvfviz.core.eigen.smallest_eigenpairs` (DESIGN.md §7). It
+runs Lanczos on the symmetric operator ``C = D^½ (A - σD)⁻¹ D^½``, whose largest eigenvalues
+``θ = 1 / (λ - σ)`` belong to the smallest ``λ``:
+
+* one sparse Cholesky factorization of ``A - σD`` (CHOLMOD through ``cholespy`` when it is
+  installed, else SuperLU), then only **block** solves of ``b`` right-hand sides at a time, which
+  cost a fraction of ``b`` single solves;
+* full re-orthogonalization by two passes of block classical Gram–Schmidt (matrix products, so
+  BLAS 3 and all threads), instead of ARPACK's vector-at-a-time work;
+* thick restarts: at a full basis of ``m`` vectors keep the best ``k + (m - k)/3`` Ritz vectors
+  and the residual block, so the projected matrix stays a small dense "arrowhead".
+
+A Ritz pair counts as converged when its Lanczos residual ``‖C y - θ y‖`` is at most
+``tol · θ``. Everything is deterministic: a fixed random start block and fixed block sizes.
+
+Only numpy and scipy are required; ``cholespy`` (a dependency of the full package) is optional.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+__all__ = ["LanczosNoConvergence", "basis_size", "factorize_spd",
+           "smallest_eigenpairs_diagonal_mass"]
+
+log = logging.getLogger(__name__)
+FloatArray = NDArray[np.float64]
+Solve = Callable[[FloatArray], FloatArray]
+
+#: Right-hand sides per block solve (CHOLMOD: 1.65 ms per vector at 40k vertices in blocks of
+#: 16 against 3.8 ms one at a time; wider blocks gain little and cost orthogonalization).
+BLOCK = 16
+#: Relative Lanczos residual ``‖C y - θ y‖ / θ`` at which a Ritz pair is converged.
+TOL = 1e-10
+#: The same for pairs computed only as a buffer (their eigenvalues, to see eigenspace cuts).
+BUFFER_TOL = 1e-6
+
+
+class LanczosNoConvergence(RuntimeError):
+    """The block Lanczos iteration did not converge within its restart budget."""
+
+
+def _cholespy_solver(K: sp.spmatrix) -> Solve | None:
+    try:
+        import cholespy
+    except ImportError:
+        return None
+    Kc = sp.coo_matrix(K)
+    n = Kc.shape[0]
+    fac = cholespy.CholeskySolverD(n, Kc.row.astype(np.int32), Kc.col.astype(np.int32),
+                                   Kc.data.astype(np.float64), cholespy.MatrixType.COO)
+
+    def solve(B: FloatArray) -> FloatArray:
+        B = np.ascontiguousarray(B, dtype=np.float64)
+        X = np.empty_like(B)
+        fac.solve(B, X)
+        return X
+
+    return solve
+
+
+def factorize_spd(K: sp.spmatrix) -> tuple[Solve, str]:
+    """A solver for the symmetric positive definite ``K`` (shape (n, n)).
+
+    Returns
+    -------
+    solve : callable
+        ``solve(B)`` for ``B`` of shape (n,) or (n, b) returns ``K⁻¹ B`` (same shape).
+    backend : str
+        ``"cholmod"`` (through ``cholespy``) or ``"superlu"``.
+    """
+    solve = _cholespy_solver(K)
+    if solve is not None:
+        return solve, "cholmod"
+    lu = spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                   options={"SymmetricMode": True})
+    return (lambda B: lu.solve(np.asarray(B, dtype=np.float64))), "superlu"
+
+
+def _orthogonalize(Q: FloatArray, W: FloatArray, lo: int = 0) -> FloatArray:
+    """Make the columns of ``W`` (n, b) orthogonal to the orthonormal columns of ``Q`` (n, p), in
+    place; returns the coefficients ``Qᵀ W_in`` (p, b).
+
+    Two passes of block classical Gram–Schmidt: the first only against ``Q[:, lo:]`` (for a
+    Lanczos block, the two latest blocks hold all of ``Qᵀ W`` but round-off), the second against
+    all of ``Q``. Each pass reads ``Q`` twice, which is what the iteration's time is spent on."""
+    h = np.zeros((Q.shape[1], W.shape[1]))
+    h[lo:] = Q[:, lo:].T @ W
+    W -= Q[:, lo:] @ h[lo:]
+    h2 = Q.T @ W
+    W -= Q @ h2
+    return h + h2
+
+
+def _new_block(Q: FloatArray, W: FloatArray, rng: np.random.Generator, scale: float
+               ) -> tuple[FloatArray, FloatArray]:
+    """Orthonormal basis ``q`` (n, b) of ``W`` (already orthogonal to ``Q``) and ``R`` with
+    ``W = q R``. Directions lost to (near) breakdown are replaced by random ones orthogonal to
+    ``Q``, with zero rows in ``R``, so the Krylov space keeps growing.
+
+    Cholesky QR twice (two matrix products and triangular solves); Householder QR only when the
+    block is (nearly) rank deficient and the Cholesky factorization fails."""
+    try:
+        R1 = np.linalg.cholesky(W.T @ W).T
+        q = W @ sla.solve_triangular(R1, np.eye(R1.shape[0]))
+        R2 = np.linalg.cholesky(q.T @ q).T
+        q = q @ sla.solve_triangular(R2, np.eye(R2.shape[0]))
+        R = R2 @ R1
+        if np.abs(np.diag(R)).min() > 1e-8 * scale:
+            return q, R
+    except np.linalg.LinAlgError:
+        pass
+    q, R = np.linalg.qr(W)
+    bad = np.abs(np.diag(R)) <= 1e-12 * scale
+    if bad.any():
+        Z = rng.standard_normal((W.shape[0], int(bad.sum())))
+        _orthogonalize(np.hstack([Q, q[:, ~bad]]), Z)
+        q[:, bad] = np.linalg.qr(Z)[0]
+        R[bad] = 0.0
+    return q, R
+
+
+def basis_size(k: int, block: int = BLOCK) -> int:
+    """Lanczos basis size at a restart for ``k`` wanted pairs (plus one more block is stored)."""
+    return block * math.ceil(max(2 * k + 2 * block, k + 4 * block) / block)
+
+
+def _largest_cluster(theta: FloatArray, rtol: float = 1e-8) -> int:
+    """Size of the largest run of (relatively) equal values in the descending ``theta``."""
+    if theta.size < 2:
+        return int(theta.size)
+    close = np.abs(np.diff(theta)) <= rtol * np.abs(theta[1:])
+    best = run = 1
+    for c in close:
+        run = run + 1 if c else 1
+        best = max(best, run)
+    return best
+
+
+def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int, tol: float,
+                   max_restarts: int, seed: int) -> tuple[FloatArray, FloatArray, int]:
+    """The ``k`` largest eigenpairs of the symmetric operator ``apply`` (on (n, b) blocks).
+
+    The first ``k_accurate`` converge to ``tol``, the others (a buffer whose eigenvalues are only
+    looked at) to ``BUFFER_TOL``. Returns ``θ`` (k,) descending, orthonormal ``Y`` (n, k) and the
+    number of operator applications (vectors).
+    """
+    b = block
+    m = basis_size(k, block)
+    if m + b > n:
+        raise ValueError(f"block Lanczos needs more than {m + b} unknowns for k={k}; got {n}.")
+    keep = min(k + (m - k) // 3, m - 2 * b)
+    rng = np.random.default_rng(seed)
+    Q = np.empty((n, m + b), order="F")
+    H = np.zeros((m + b, m + b))
+    Q[:, :b] = np.linalg.qr(rng.standard_normal((n, b)))[0]
+    s, p, lo, applied, scale = 0, b, 0, 0, 0.0
+    for cycle in range(max_restarts + 1):
+        while True:  # expand: the last block Q[:, s:p] gives the next one at Q[:, p:p+b]
+            W = apply(Q[:, s:p])
+            applied += b
+            H[:p, s:p] = _orthogonalize(Q[:, :p], W, lo)
+            scale = max(scale, float(np.abs(np.diag(H)[s:p]).max()))
+            Q[:, p:p + b], R = _new_block(Q[:, :p], W, rng, scale)
+            if p + b > m:
+                break
+            H[p:p + b, s:p] = R
+            lo, s, p = s, p, p + b
+        T = np.triu(H[:p, :p])
+        T = T + np.triu(T, 1).T
+        theta, S = np.linalg.eigh(T)
+        theta, S = theta[::-1], S[:, ::-1]
+        resid = np.linalg.norm(R @ S[s:p], axis=0)
+        want = np.where(np.arange(k) < k_accurate, tol, max(tol, BUFFER_TOL)) * np.abs(theta[:k])
+        n_conv = int(np.argmin(np.append(resid[:k] <= want, False)))
+        log.debug("block Lanczos cycle %d: basis %d, %d of %d converged, %d applications",
+                  cycle, p, n_conv, k, applied)
+        if n_conv >= k:
+            return theta[:k], Q[:, :p] @ S[:, :k], applied
+        # thick restart: best Ritz vectors, then the residual block; arrowhead coupling R S
+        Q[:, :keep] = Q[:, :p] @ S[:, :keep]
+        Q[:, keep:keep + b] = Q[:, p:p + b]
+        H[:] = 0.0
+        H[np.arange(keep), np.arange(keep)] = theta[:keep]
+        H[:keep, keep:keep + b] = (R @ S[s:p, :keep]).T
+        lo, s, p = 0, keep, keep + b
+    raise LanczosNoConvergence(
+        f"block Lanczos: {n_conv} of {k} eigenpairs converged after {max_restarts} restarts.")
+
+
+def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sigma: float,
+                                      k_accurate: int | None = None,
+                                      block: int = BLOCK, tol: float = TOL,
+                                      max_restarts: int = 200, seed: int = 20130701
+                                      ) -> tuple[FloatArray, FloatArray, dict[str, object]]:
+    """The ``k`` smallest eigenpairs of ``A x = λ diag(d) x`` by shift-invert block Lanczos.
+
+    Parameters
+    ----------
+    A : sparse, shape (n, n)
+        Symmetric positive semi-definite.
+    d : ndarray, shape (n,)
+        Positive diagonal of the mass matrix (integrated vertex areas for the LB problem).
+    k : int
+        Number of eigenpairs; ``n`` must exceed the Lanczos basis (about ``2k + 3·block``).
+    sigma : float
+        Negative shift: ``A - σ diag(d)`` must be positive definite.
+    k_accurate : int, optional
+        Only the first ``k_accurate`` pairs (default all ``k``) converge to ``tol``; the rest are a
+        buffer converged to a relative residual of :data:`BUFFER_TOL` (enough for eigenvalues).
+
+    Returns
+    -------
+    evals : ndarray, shape (k,), ascending
+    evecs : ndarray, shape (n, k), ``diag(d)``-orthonormal (signs not normalized)
+    info : dict
+        ``backend`` (``"cholmod"`` or ``"superlu"``) and ``solves`` (vectors solved for).
+
+    Raises
+    ------
+    LanczosNoConvergence
+        If fewer than ``k`` Ritz pairs converge within ``max_restarts`` restarts.
+    """
+    d = np.asarray(d, dtype=np.float64)
+    if sigma >= 0:
+        raise ValueError(f"sigma must be negative for a positive semi-definite A, got {sigma}.")
+    if d.ndim != 1 or d.shape[0] != A.shape[0] or not np.all(d > 0):
+        raise ValueError("the mass diagonal must be positive with one entry per unknown.")
+    solve, backend = factorize_spd(sp.csc_matrix(A) - sigma * sp.diags(d))
+    sq = np.sqrt(d)[:, None]
+
+    def apply(X: FloatArray) -> FloatArray:
+        return sq * solve(sq * X)
+
+    k_acc = k if k_accurate is None else k_accurate
+    theta, Y, applied = _block_lanczos(apply, A.shape[0], k, block=block, tol=tol,
+                                       k_accurate=k_acc, max_restarts=max_restarts, seed=seed)
+    # A block Krylov space holds at most `block` vectors of one eigenspace (more only through
+    # round-off). When a cluster that large shows up, search the orthogonal complement of what
+    # was found for further copies until none lies in the wanted range.
+    rounds = 0
+    while _largest_cluster(theta) >= block and Y.shape[0] > Y.shape[1] + basis_size(block, block):
+        Yc = Y
+
+        def deflated(X: FloatArray, Yc: FloatArray = Yc) -> FloatArray:
+            X = X - Yc @ (Yc.T @ X)
+            W = apply(X)
+            return W - Yc @ (Yc.T @ W)
+
+        rounds += 1
+        t2, Y2, extra = _block_lanczos(deflated, A.shape[0], block, block=block, tol=tol,
+                                       k_accurate=block, max_restarts=max_restarts,
+                                       seed=seed + rounds)
+        applied += extra
+        new = t2 > theta[-1]
+        if not new.any():
+            break
+        theta = np.concatenate([theta, t2[new]])
+        Y = np.hstack([Y, Y2[:, new]])
+        order = np.argsort(-theta, kind="stable")[:k]
+        theta, Y = theta[order], Y[:, order]
+    # One step of inverse iteration and a Rayleigh–Ritz on its span. A small Lanczos residual r
+    # of C leaves a residual K D^-½ r in the pencil, amplified by the high frequencies of r;
+    # the extra solve damps each of them by (λ - σ) / (λ_high - σ).
+    X = solve(d[:, None] * (Y / sq))
+    X = _rayleigh_ritz(A, d, X)
+    evals = np.einsum("ij,ij->j", X, A @ X)
+    return evals, X, {"backend": backend, "solves": applied + X.shape[1]}
+
+
+def _rayleigh_ritz(A: sp.spmatrix, d: FloatArray, X: FloatArray) -> FloatArray:
+    """Ritz vectors of the pencil ``(A, diag(d))`` in the span of the columns of ``X`` (n, k),
+    ascending by Ritz value and ``diag(d)``-orthonormal."""
+    G = X.T @ (d[:, None] * X)
+    R = np.linalg.cholesky(0.5 * (G + G.T)).T
+    X = X @ sla.solve_triangular(R, np.eye(R.shape[0]))
+    H = X.T @ (A @ X)
+    _, S = np.linalg.eigh(0.5 * (H + H.T))
+    return X @ S

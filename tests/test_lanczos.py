@@ -1,0 +1,90 @@
+"""The block Lanczos eigen path (fvfviz.core.lanczos) against dense solvers and known spectra."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from fvfviz.core import dec, lanczos, shapes, validate_mesh
+from fvfviz.core.lanczos import LanczosNoConvergence, smallest_eigenpairs_diagonal_mass
+
+
+@pytest.fixture(scope="module")
+def bumpy4():
+    v, f = shapes.icosphere(4)
+    v = v * (1 + 0.1 * np.sin(3 * v[:, 0]) * np.cos(2 * v[:, 1]))[:, None]
+    m = validate_mesh(v, f)
+    L, W = dec.cotan_laplacian(m), dec.mass_matrix(m)
+    ref_vals, ref_vecs = sla.eigh(L.toarray(), W.toarray())
+    return L, W.diagonal(), ref_vals, ref_vecs
+
+
+@pytest.mark.parametrize("backend", ["cholmod", "superlu"])
+def test_matches_dense_solver(bumpy4, backend, monkeypatch) -> None:
+    """Eigenvalues to 1e-10 (relative to λ_k), the eigenspace to 1e-8, D-orthonormal to 1e-12;
+    residuals ‖Lx − λWx‖/‖Lx‖ ≤ 1e-9 (the polish step's inverse iteration gets them there)."""
+    if backend == "superlu":
+        monkeypatch.setattr(lanczos, "_cholespy_solver", lambda K: None)
+    else:
+        pytest.importorskip("cholespy")
+    L, d, ref_vals, ref_vecs = bumpy4
+    k = 40 + int(np.argmax(np.diff(ref_vals[39:71])))  # a size that ends at a clear gap
+    ev, X, info = smallest_eigenpairs_diagonal_mass(L, d, k, sigma=-1.0)
+    assert info["backend"] == backend
+    assert np.abs(ev - ref_vals[:k]).max() < 1e-10 * ref_vals[k - 1]
+    assert np.abs(X.T @ (d[:, None] * X) - np.eye(k)).max() < 1e-12
+    assert ref_vals[k] - ref_vals[k - 1] > 1e-3 * ref_vals[k - 1]
+    P = ref_vecs[:, :k].T @ (d[:, None] * X)
+    assert np.abs(np.linalg.svd(P, compute_uv=False) - 1).max() < 1e-8
+    res = np.linalg.norm(L @ X - d[:, None] * X * ev, axis=0)
+    assert (res[1:] / np.linalg.norm(L @ X, axis=0)[1:]).max() < 1e-9
+
+
+def test_multiplicity_larger_than_block() -> None:
+    """A 40-fold eigenvalue with blocks of 16 vectors: every copy is found (a block Krylov space
+    holds at most 16 of them; the solver searches the complement when it sees such a cluster)."""
+    n = 3000
+    vals = np.concatenate([[0.0], np.full(40, 1.0), np.linspace(2.0, 500.0, n - 41)])
+    rng = np.random.default_rng(1)
+    d = rng.uniform(0.5, 2.0, n)
+    # A = D^½ diag(vals) D^½ has the pencil eigenvalues vals (eigenvectors D^-½ e_i)
+    A = sp.diags(np.sqrt(d) * vals * np.sqrt(d)).tocsc()
+    ev, X, _ = smallest_eigenpairs_diagonal_mass(A, d, 45, sigma=-0.5)
+    assert np.allclose(ev, vals[:45], rtol=0, atol=1e-10)
+    assert np.abs(X.T @ (d[:, None] * X) - np.eye(45)).max() < 1e-12
+
+
+def test_deterministic(bumpy4) -> None:
+    L, d, *_ = bumpy4
+    a = smallest_eigenpairs_diagonal_mass(L, d, 20, sigma=-1.0)
+    b = smallest_eigenpairs_diagonal_mass(L, d, 20, sigma=-1.0)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+def test_bad_input_and_no_convergence(bumpy4) -> None:
+    L, d, *_ = bumpy4
+    with pytest.raises(ValueError, match="sigma must be negative"):
+        smallest_eigenpairs_diagonal_mass(L, d, 5, sigma=0.0)
+    with pytest.raises(ValueError, match="positive"):
+        smallest_eigenpairs_diagonal_mass(L, -d, 5, sigma=-1.0)
+    with pytest.raises(ValueError, match="unknowns"):
+        smallest_eigenpairs_diagonal_mass(L, d, 2000, sigma=-1.0)
+    with pytest.raises(LanczosNoConvergence, match="converged"):
+        smallest_eigenpairs_diagonal_mass(L, d, 200, sigma=-1.0, tol=1e-15, max_restarts=0)
+
+
+def test_many_components_null_space() -> None:
+    """20 separate spheres: the 20-dimensional null space and the next eigenvalue, found whole."""
+    from fvfviz.core.eigen import smallest_eigenpairs
+
+    v, f = shapes.icosphere(2)
+    vs = np.vstack([v + np.array([3.0 * i, 0, 0]) for i in range(20)])
+    fs = np.vstack([f + i * len(v) for i in range(20)])
+    m = validate_mesh(vs, fs)
+    L, W = dec.cotan_laplacian(m), dec.mass_matrix(m)
+    ev, _ = smallest_eigenpairs(L, W, 25, sigma=-1.0)
+    assert np.abs(ev[:20]).max() < 1e-10 and ev[20] > 1.0
+    ref = sla.eigh(L.toarray(), W.toarray(), eigvals_only=True)[:25]
+    assert np.allclose(ev, ref, atol=1e-9)
