@@ -3,7 +3,7 @@
 Each case runs in a fresh subprocess (so its peak RSS is its own) and every baseline is measured
 in the same run, so the table reports ratios on this machine, not absolute claims.
 
-    python benchmarks/run.py                 # 10k and 40k vertices, N_f = N_D = 200
+    python benchmarks/run.py                 # 10k and 40k vertices, N_f = N_D = 200, 2 runs each
     python benchmarks/run.py --sizes 5 6 7   # icosphere levels (10k, 40k, 160k vertices)
     python benchmarks/run.py --real          # also the shared real meshes (if ../shared exists)
 
@@ -106,6 +106,14 @@ def case(method: str, spec: str, k: int) -> dict:
 
         L, M = dec.cotan_laplacian(space.mesh), dec.mass_matrix(space.mesh)
         out["residual"] = residual(L, M, lb.evals, lb.evecs)
+    elif method == "fvfviz_lb":
+        from fvfviz.core import dec, laplacian_eigenbasis, validate_mesh
+        m = validate_mesh(v, f)
+        t0 = time.perf_counter()
+        lb = laplacian_eigenbasis(m, k)
+        out["seconds"] = time.perf_counter() - t0
+        out["backend"] = _backend()
+        out["residual"] = residual(dec.cotan_laplacian(m), dec.mass_matrix(m), lb.evals, lb.evecs)
     elif method == "scipy_eigsh":
         from fvfviz.core import dec, validate_mesh
 
@@ -113,6 +121,20 @@ def case(method: str, spec: str, k: int) -> dict:
         L, M = dec.cotan_laplacian(m).tocsc(), dec.mass_matrix(m).tocsc()
         t0 = time.perf_counter()
         ev, vec = spla.eigsh(L, k=k, M=M, sigma=-0.01, which="LM")
+        out["seconds"] = time.perf_counter() - t0
+        out["residual"] = residual(L, M, ev, vec)
+    elif method == "eigsh_cholmod":
+        from fvfviz.core import dec, validate_mesh
+        from fvfviz.core.lanczos import _cholespy_solver
+
+        m = validate_mesh(v, f)
+        L, M = dec.cotan_laplacian(m).tocsc(), dec.mass_matrix(m).tocsc()
+        t0 = time.perf_counter()
+        solve = _cholespy_solver(L + 0.01 * M)
+        if solve is None:
+            raise RuntimeError("cholespy is not installed")
+        op = spla.LinearOperator(L.shape, matvec=solve, dtype=float)
+        ev, vec = spla.eigsh(L, k=k, M=M, sigma=-0.01, which="LM", OPinv=op)
         out["seconds"] = time.perf_counter() - t0
         out["residual"] = residual(L, M, ev, vec)
     elif method == "pyfm":
@@ -137,7 +159,38 @@ def case(method: str, spec: str, k: int) -> dict:
     return out
 
 
-METHODS = ["fvfviz_akvf", "scipy_eigsh", "pyfm", "robust_laplacian"]
+METHODS = ["fvfviz_akvf", "fvfviz_lb", "scipy_eigsh", "eigsh_cholmod", "pyfm", "robust_laplacian"]
+
+
+def _backend() -> str:
+    import scipy.sparse as sp
+
+    from fvfviz.core.lanczos import _cholespy_solver
+
+    return "cholmod" if _cholespy_solver(sp.identity(2, format="csc")) is not None else "superlu"
+
+
+def median_of(runs: list[dict]) -> dict:
+    """The run with the median time (its other numbers come along), plus all times."""
+    ok = [r for r in runs if "seconds" in r]
+    if not ok:
+        return runs[-1]
+    ok.sort(key=lambda r: r["seconds"])
+    med = dict(ok[(len(ok) - 1) // 2])
+    med["all_seconds"] = [round(r["seconds"], 3) for r in ok]
+    return med
+
+
+def exponent(rows: list[dict], method: str) -> float | None:
+    """Least-squares slope of log(time) against log(n) over the synthetic meshes."""
+    import numpy as np
+
+    pts = [(r[method]["n"], r[method]["seconds"]) for r in rows
+           if r["mesh"].startswith("sphere") and "seconds" in r[method]]
+    if len(pts) < 2:
+        return None
+    x, y = np.log(np.array(pts, dtype=float)).T
+    return float(np.polyfit(x, y, 1)[0])
 
 
 def run_subprocess(method: str, spec: str, k: int, timeout: float) -> dict:
@@ -163,26 +216,51 @@ def machine() -> dict:
 
 def markdown(rows: list[dict], info: dict) -> str:
     lines = [f"Machine: {info['cores']} cores, {info['machine']}, Python {info['python']}, "
-             f"BLAS {', '.join(info['blas'])}. Date: {info['date']}. N_f = N_D = {info['k']}.", "",
-             "| mesh | n | fvfviz AKVF (total) | 2nd call (cached) | scipy eigsh (LB only) | "
-             "pyFM spectrum | robust-laplacian + eigsh | AKVF / eigsh | peak MiB (fvfviz) | "
-             "LB residual (fvfviz / eigsh) | bracket, flow (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             f"BLAS {', '.join(info['blas'])}. Date: {info['date']}. N_f = N_D = {info['k']}; "
+             f"median of {info['repeat']} run(s), each in its own process.", "",
+             "| mesh | n | fvfviz AKVF (total) | 2nd call (cached) | fvfviz LB only | scipy eigsh | "
+             "eigsh + CHOLMOD | pyFM spectrum | robust-laplacian + eigsh | AKVF / eigsh | "
+             "LB / eigsh | peak MiB (AKVF) | LB residual (fvfviz / eigsh) | bracket, flow (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def s(x: dict, key: str = "seconds") -> str:
+        return x.get("error", f"{x[key]:.2f} s") if key in x or "error" in x else "-"
+
+    def ratio(a: dict, b: dict) -> str:
+        return f"{a['seconds'] / b['seconds']:.2f}" if "seconds" in a and "seconds" in b else "-"
+
     for r in rows:
-        f, e = r["fvfviz_akvf"], r["scipy_eigsh"]
-
-        def s(x: dict, key: str = "seconds") -> str:
-            return x.get("error", f"{x[key]:.2f} s") if key in x or "error" in x else "-"
-
-        ratio = f"{f['seconds'] / e['seconds']:.2f}" if "seconds" in f and "seconds" in e else "-"
-        res = (f"{f.get('residual', float('nan')):.1e} / {e.get('residual', float('nan')):.1e}")
+        f, lb, e = r["fvfviz_akvf"], r["fvfviz_lb"], r["scipy_eigsh"]
+        res = f"{lb.get('residual', float('nan')):.1e} / {e.get('residual', float('nan')):.1e}"
         ops = (f"{f['lie_bracket_seconds']:.2f}, {f['flow_seconds']:.2f}"
                if "flow_seconds" in f else "-")
         lines.append(f"| {r['mesh']} | {f.get('n', e.get('n', '-'))} | {s(f)} | "
-                     f"{s(f, 'second_call_seconds')} | {s(e)} | {s(r['pyfm'])} | "
-                     f"{s(r['robust_laplacian'])} | {ratio} | {f.get('peak_mib', 0):.0f} | {res} | "
-                     f"{ops} |")
+                     f"{s(f, 'second_call_seconds')} | {s(lb)} | {s(e)} | {s(r['eigsh_cholmod'])} | "
+                     f"{s(r['pyfm'])} | {s(r['robust_laplacian'])} | {ratio(f, e)} | "
+                     f"{ratio(lb, e)} | {f.get('peak_mib', 0):.0f} | {res} | {ops} |")
+    fits = [(name, exponent(rows, key)) for name, key in
+            (("fvfviz AKVF", "fvfviz_akvf"), ("fvfviz LB", "fvfviz_lb"), ("scipy eigsh", "scipy_eigsh"))]
+    fits = [(n, e) for n, e in fits if e is not None]
+    if fits:
+        lines += ["", "Fitted time exponent in n (synthetic meshes): "
+                  + ", ".join(f"{n} {e:.2f}" for n, e in fits) + "."]
+    backend = next((r["fvfviz_lb"].get("backend") for r in rows if "backend" in r["fvfviz_lb"]), None)
+    if backend:
+        lines += ["", f"fvfviz factorization backend: {backend}."]
     return "\n".join(lines) + "\n"
+
+
+def csv_table(md: str) -> str:
+    """The markdown table's rows as CSV (for the Sphinx page)."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    for line in md.splitlines():
+        if line.startswith("|") and not line.startswith("|---"):
+            writer.writerow([c.strip() for c in line.strip("|").split("|")])
+    return buf.getvalue()
 
 
 def main() -> None:
@@ -193,6 +271,8 @@ def main() -> None:
     ap.add_argument("--k", type=int, default=200, help="N_f = N_D = k eigenpairs (default 200)")
     ap.add_argument("--real", action="store_true", help="also the shared real meshes")
     ap.add_argument("--timeout", type=float, default=900.0)
+    ap.add_argument("--repeat", type=int, default=2, help="runs per case; the median is reported")
+    ap.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
     args = ap.parse_args()
     if args.case:
         method, spec, k = args.case
@@ -201,19 +281,26 @@ def main() -> None:
     specs = [f"sphere{s}" for s in args.sizes]
     if args.real and SHARED.is_dir():
         specs += ["spot.obj", "stanford-bunny.obj", "cat-00.off"]
-    info = machine() | {"date": time.strftime("%Y-%m-%d"), "k": args.k}
+    info = machine() | {"date": time.strftime("%Y-%m-%d"), "k": args.k, "repeat": args.repeat}
     rows = []
     for spec in specs:
         row = {"mesh": spec}
         for method in METHODS:
-            row[method] = run_subprocess(method, spec, args.k, args.timeout)
-            print(f"{spec:>20} {method:>18}: {row[method]}", file=sys.stderr, flush=True)
+            if method not in args.methods:
+                row[method] = {"error": "not run"}
+                continue
+            runs = []
+            for _ in range(args.repeat):
+                runs.append(run_subprocess(method, spec, args.k, args.timeout))
+                print(f"{spec:>20} {method:>18}: {runs[-1]}", file=sys.stderr, flush=True)
+            row[method] = median_of(runs)
         rows.append(row)
     outdir = HERE / "results"
     outdir.mkdir(exist_ok=True)
     (outdir / "latest.json").write_text(json.dumps({"machine": info, "rows": rows}, indent=2))
     md = markdown(rows, info)
     (outdir / "latest.md").write_text(md)
+    (outdir / "latest.csv").write_text(csv_table(md))
     print(md)
 
 

@@ -112,9 +112,9 @@ def _new_block(Q: FloatArray, W: FloatArray, rng: np.random.Generator, scale: fl
     block is (nearly) rank deficient and the Cholesky factorization fails."""
     try:
         R1 = np.linalg.cholesky(W.T @ W).T
-        q = W @ sla.solve_triangular(R1, np.eye(R1.shape[0]))
-        R2 = np.linalg.cholesky(q.T @ q).T
-        q = q @ sla.solve_triangular(R2, np.eye(R2.shape[0]))
+        q = W @ np.linalg.inv(R1)  # b × b: a triangular inverse is cheap and the second pass
+        R2 = np.linalg.cholesky(q.T @ q).T  # restores orthonormality to round-off
+        q = q @ np.linalg.inv(R2)
         R = R2 @ R1
         if np.abs(np.diag(R)).min() > 1e-8 * scale:
             return q, R
