@@ -190,7 +190,7 @@ def test_field_from_operator_recovers_combination(torus_mesh) -> None:
 
 def test_operator_basis_chunking_is_exact(bumpy_mesh) -> None:
     lb = laplacian_eigenbasis(bumpy_mesh, 10)
-    vb = vector_field_basis(bumpy_mesh, 6, lb=lb)
+    vb = vector_field_basis(bumpy_mesh, 12, lb=lb)
     full = operator_basis(bumpy_mesh, lb, vb)
     # chunks of 37 vertices (and a last, shorter one) change nothing but round-off
     assert np.allclose(operator_basis(bumpy_mesh, lb, vb, chunk_vertices=37), full, atol=1e-13,
@@ -200,6 +200,9 @@ def test_operator_basis_chunking_is_exact(bumpy_mesh) -> None:
     abar = (dec.face_areas(bumpy_mesh) / 3)[:, None] * lb.evecs[bumpy_mesh.faces].sum(axis=1)
     direct = np.einsum("rk,irx,rxl->ikl", abar, vb.fields, grad)
     assert np.allclose(full, direct, atol=1e-13 * np.abs(direct).max(), rtol=0)
+    # few fields take the face-by-face path
+    few = operator_basis(bumpy_mesh, lb, vb.fields[:3])
+    assert np.allclose(few, direct[:3], atol=1e-13 * np.abs(direct).max(), rtol=0)
     single = operator_basis(bumpy_mesh, lb, vb, dtype=np.float32)
     assert np.abs(single - full).max() < 1e-5 * np.abs(full).max()
 

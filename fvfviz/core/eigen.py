@@ -491,7 +491,10 @@ def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
     k = min(n, max(n_neu, n_dir), (n + 1) // 2 + 16)
     while True:
         kn, kd = min(k, n_neu), min(k, n_dir)
-        ln, phi = _nonzero_eigenpairs(mesh, L, W, kn, c, "Neumann eigenpairs")
+        if lb is not None and lb.mesh_key == mesh.key and lb.size >= c + kn:
+            ln, phi = lb.evals[c:c + kn], lb.evecs[:, c:c + kn]  # the Neumann problem is LB's
+        else:
+            ln, phi = _nonzero_eigenpairs(mesh, L, W, kn, c, "Neumann eigenpairs")
         ld, psi_i = (_nonzero_eigenpairs(mesh, LI, WI, kd, n_closed, "Dirichlet eigenpairs")
                      if kd else (np.zeros(0), np.zeros((int(interior.sum()), 0))))
         merged = np.sort(np.concatenate([ln, ld]))[:n]
@@ -509,10 +512,10 @@ def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, funcs: FloatArray, lam:
                          slots: NDArray, rot_slots: NDArray, *, batch: int = 16) -> None:
     """Write ``∇f_j/√λ_j`` into ``out[slots[j]]`` and ``N × ∇f_j/√λ_j`` into ``out[rot_slots[j]]``
     (a slot of -1 skips that field), a batch at a time; each gradient is computed once."""
-    if (lam <= 0).any():
+    use = np.flatnonzero((slots >= 0) | (rot_slots >= 0))
+    if (lam[use] <= 0).any():
         raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
     normals = dec.face_normals(mesh) if (rot_slots >= 0).any() else None
-    use = np.flatnonzero((slots >= 0) | (rot_slots >= 0))
     for s in range(0, use.size, batch):
         idx = use[s:s + batch]
         g = np.moveaxis(dec.gradient(mesh, funcs[:, idx]), -1, 0) / np.sqrt(lam[idx])[:, None, None]

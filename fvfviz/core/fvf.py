@@ -49,6 +49,8 @@ TANGENT_RTOL = 0.1
 #: Bytes of the per-vertex products ``P_v`` (chunk · N_D · N_f floats) held at once when
 #: assembling spectral operators; ~500 vertices at N_D = N_f = 200 in float32 (measured best).
 CHUNK_BYTES = 80 * 2**20
+#: Below this many fields :func:`operator_basis` sums face by face instead of per vertex.
+FEW_FIELDS = 8
 
 
 class NonTangentFieldWarning(UserWarning):
@@ -179,6 +181,22 @@ def _vertex_chunks(mesh: TriMesh, size: int) -> Iterator[tuple[int, int, NDArray
         yield v0, v1, order[pos], valid
 
 
+def _operator_basis_by_faces(mesh: TriMesh, lb: LBBasis, psi: FloatArray) -> FloatArray:
+    """:func:`operator_basis` summed face by face in float64: for a few fields (e.g. one, in
+    :func:`spectral_fvf`) the per-vertex gathers cost more than they save."""
+    nd, nf = psi.shape[0], lb.size
+    out = np.zeros((nf, nd * nf))
+    a3 = dec.face_areas(mesh) / 3.0
+    step = max(256, CHUNK_BYTES // (8 * nd * nf))
+    for s in range(0, mesh.n_faces, step):
+        sl = slice(s, min(mesh.n_faces, s + step))
+        Bs = lb.evecs[mesh.faces[sl]]  # (c, 3 corners, N_f)
+        grad_phi = np.einsum("rjx,rjl->rxl", dec.hat_gradients(mesh, sl), Bs)
+        q = np.matmul(psi[:, sl].transpose(1, 0, 2), grad_phi)  # (c, N_D, N_f)
+        out += (a3[sl, None] * Bs.sum(axis=1)).T @ q.reshape(q.shape[0], -1)
+    return np.ascontiguousarray(out.reshape(nf, nd, nf).transpose(1, 0, 2))
+
+
 def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray, *,
                    dtype: type = np.float64, chunk_vertices: int | None = None,
                    progress: Callable[[int, int], None] | None = None) -> FloatArray:
@@ -189,7 +207,8 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     ``Σ_v φ_k(v) P_v[i, l]`` with ``P_v = Σ_{r ∋ v} (A_r / 3) ⟨ψ_i, ∇φ_l⟩_r``: one small matrix
     product per vertex (inner size 3 × valence) and one wide product over vertices, half as many
     rows as over faces. Vertices are taken in chunks (default: about :data:`CHUNK_BYTES` per
-    chunk), so no array of size ``|F| · N_f · 3`` is held at once.
+    chunk), so no array of size ``|F| · N_f · 3`` is held at once. Fewer than
+    :data:`FEW_FIELDS` fields are summed face by face, in float64.
 
     Parameters
     ----------
@@ -209,6 +228,8 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     if psi.ndim != 3 or psi.shape[1:] != (mesh.n_faces, 3):
         raise ValueError(f"fields must have shape (N_D, {mesh.n_faces}, 3), got {psi.shape}.")
     nd, nf = psi.shape[0], lb.size
+    if nd < FEW_FIELDS:
+        return _operator_basis_by_faces(mesh, lb, psi)
     B = lb.evecs
     a3 = dec.face_areas(mesh) / 3.0
     size = chunk_vertices or int(np.clip(

@@ -108,8 +108,8 @@ def _new_block(Q: FloatArray, W: FloatArray, rng: np.random.Generator, scale: fl
     ``W = q R``. Directions lost to (near) breakdown are replaced by random ones orthogonal to
     ``Q``, with zero rows in ``R``, so the Krylov space keeps growing.
 
-    Cholesky QR twice (two matrix products and triangular solves); Householder QR only when the
-    block is (nearly) rank deficient and the Cholesky factorization fails."""
+    Cholesky QR twice (Gram matrices and ``b × b`` triangular inverses: matrix products only);
+    Householder QR when the block is (nearly) rank deficient."""
     try:
         R1 = np.linalg.cholesky(W.T @ W).T
         q = W @ np.linalg.inv(R1)  # b × b: a triangular inverse is cheap and the second pass
