@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fvfviz.core import dec, shapes, validate_mesh
-from fvfviz.core.eigen import laplacian_eigenbasis, smallest_eigenpairs
+from fvfviz.core.eigen import smallest_eigenpairs
 
 from .conftest import random_tangent_field
 
@@ -95,12 +95,17 @@ def test_sharp_fields_are_tangent(bumpy_mesh) -> None:
 
 @pytest.mark.parametrize("mass1", ["whitney", "diagonal"])
 def test_lb_eigenvalues_reappear_in_hodge_spectrum(sphere3, mass1) -> None:
-    """Every LB eigenpair (λ, φ) gives (λ, d0 φ) for the 1-form Hodge pencil, to round-off."""
+    """Every LB eigenpair (λ, φ) gives (λ, d0 φ) for the 1-form Hodge pencil, to round-off.
+
+    Exact (dense) eigenpairs, so that the test is of the DEC identity and not of the iterative
+    solver's tolerance (tested in test_lanczos.py)."""
+    import scipy.linalg as sla
+
     m = sphere3
     K, M1 = dec.hodge_laplacian_1form(m, mass1=mass1)
-    lb = laplacian_eigenbasis(m, 10)
-    x = dec.d0(m) @ lb.evecs[:, 1:]
-    r = K @ x - (M1 @ x) * lb.evals[1:]
+    evals, evecs = sla.eigh(dec.cotan_laplacian(m).toarray(), dec.mass_matrix(m).toarray())
+    x = dec.d0(m) @ evecs[:, 1:10]
+    r = K @ x - (M1 @ x) * evals[1:10]
     assert np.abs(r).max() < 1e-11 * np.abs(K @ x).max()
 
 

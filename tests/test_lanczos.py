@@ -24,7 +24,8 @@ def bumpy4():
 @pytest.mark.parametrize("backend", ["cholmod", "superlu"])
 def test_matches_dense_solver(bumpy4, backend, monkeypatch) -> None:
     """Eigenvalues to 1e-10 (relative to λ_k), the eigenspace to 1e-8, D-orthonormal to 1e-12;
-    residuals ‖Lx − λWx‖/‖Lx‖ ≤ 1e-9 (the polish step's inverse iteration gets them there)."""
+    residuals ‖Lx − λWx‖/‖Lx‖ ≤ 1e-9 (Lanczos converges to 1e-12; the pencil residual is
+    amplified by up to ~100× through the high frequencies)."""
     if backend == "superlu":
         monkeypatch.setattr(lanczos, "_cholespy_solver", lambda K: None)
     else:

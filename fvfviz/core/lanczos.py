@@ -25,7 +25,6 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
@@ -41,7 +40,7 @@ Solve = Callable[[FloatArray], FloatArray]
 #: 16 against 3.8 ms one at a time; wider blocks gain little and cost orthogonalization).
 BLOCK = 16
 #: Relative Lanczos residual ``‖C y - θ y‖ / θ`` at which a Ritz pair is converged.
-TOL = 1e-10
+TOL = 1e-12
 #: The same for pairs computed only as a buffer (their eigenvalues, to see eigenspace cuts).
 BUFFER_TOL = 1e-6
 
@@ -269,21 +268,4 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
         Y = np.hstack([Y, Y2[:, new]])
         order = np.argsort(-theta, kind="stable")[:k]
         theta, Y = theta[order], Y[:, order]
-    # One step of inverse iteration and a Rayleigh–Ritz on its span. A small Lanczos residual r
-    # of C leaves a residual K D^-½ r in the pencil, amplified by the high frequencies of r;
-    # the extra solve damps each of them by (λ - σ) / (λ_high - σ).
-    X = solve(d[:, None] * (Y / sq))
-    X = _rayleigh_ritz(A, d, X)
-    evals = np.einsum("ij,ij->j", X, A @ X)
-    return evals, X, {"backend": backend, "solves": applied + X.shape[1]}
-
-
-def _rayleigh_ritz(A: sp.spmatrix, d: FloatArray, X: FloatArray) -> FloatArray:
-    """Ritz vectors of the pencil ``(A, diag(d))`` in the span of the columns of ``X`` (n, k),
-    ascending by Ritz value and ``diag(d)``-orthonormal."""
-    G = X.T @ (d[:, None] * X)
-    R = np.linalg.cholesky(0.5 * (G + G.T)).T
-    X = X @ sla.solve_triangular(R, np.eye(R.shape[0]))
-    H = X.T @ (A @ X)
-    _, S = np.linalg.eigh(0.5 * (H + H.T))
-    return X @ S
+    return sigma + 1.0 / theta, Y / sq, {"backend": backend, "solves": applied}
