@@ -143,8 +143,11 @@ def _merge_seams(pts: FloatArray, faces: NDArray[np.int64]
     uniq, inverse = np.unique(pts, axis=0, return_inverse=True)
     inverse = inverse.reshape(-1)
     merged = inverse[faces]
-    edge_pairs = _pair_nonmanifold_edges(uniq, merged)  # sheets the merge glued along an edge
-    split, origin, n_split = _split_bowties(merged, uniq.shape[0], edge_pairs or None)
+    if uniq.shape[0] == pts.shape[0]:  # nothing merged, so no fans or sheets were glued
+        split, origin, n_split = merged, np.arange(uniq.shape[0]), 0
+    else:
+        edge_pairs = _pair_nonmanifold_edges(uniq, merged)  # sheets glued along an edge
+        split, origin, n_split = _split_bowties(merged, uniq.shape[0], edge_pairs or None)
     corner_in, corner_new = faces.ravel(), split.ravel()
     if n_split:
         pairs = np.unique(np.stack([corner_in, corner_new], 1), axis=0)

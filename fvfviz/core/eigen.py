@@ -515,15 +515,20 @@ def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, funcs: FloatArray, lam:
     use = np.flatnonzero((slots >= 0) | (rot_slots >= 0))
     if (lam[use] <= 0).any():
         raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
-    normals = dec.face_normals(mesh) if (rot_slots >= 0).any() else None
+    n = dec.face_normals(mesh)
+    hat = dec.hat_gradients(mesh)
     for s in range(0, use.size, batch):
         idx = use[s:s + batch]
-        g = np.moveaxis(dec.gradient(mesh, funcs[:, idx]), -1, 0) / np.sqrt(lam[idx])[:, None, None]
+        g = np.einsum("rjx,rjb->brx", hat, funcs[:, idx][mesh.faces]) / np.sqrt(lam[idx])[:, None, None]
         keep = slots[idx] >= 0
         out[slots[idx][keep]] = g[keep]
         keep = rot_slots[idx] >= 0
-        if normals is not None and keep.any():
-            out[rot_slots[idx][keep]] = np.cross(normals[None], g[keep])
+        if keep.any():
+            gk = g[keep]
+            rot = np.empty_like(gk)
+            for c, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):  # N × g, componentwise
+                np.subtract(n[:, a] * gk[..., b], n[:, b] * gk[..., a], out=rot[..., c])
+            out[rot_slots[idx][keep]] = rot
 
 
 def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
