@@ -338,3 +338,16 @@ def test_bad_arguments(sphere3) -> None:
         al.self_map(sphere3, S.lb)
     with pytest.raises(ValueError, match=r"\(16, 16\)"):
         al.design(S, symmetries=[(np.eye(3), 1.0)])
+
+
+@pytest.mark.filterwarnings("ignore::fvfviz.core.SplitEigenspaceWarning")
+def test_product_block_ends_at_an_eigenspace(sphere3) -> None:
+    """The default product block never cuts an eigenspace, even when [N_f/4, N_f/3] lies inside
+    one (N_f = 25 on an icosphere: 6..8 are inside the five ℓ = 2 harmonics, indices 4..8)."""
+    from fvfviz.core.eigen import DEGENERATE_RTOL
+
+    for nf in (16, 25, 36, 49):
+        S = al.FVFSpace.build(sphere3, n_functions=nf, n_fields=8)
+        k, lam = S.product_block(), S.lb.evals
+        assert lam[k] - lam[k - 1] > DEGENERATE_RTOL * lam[k], (nf, k)
+    assert al.FVFSpace.build(sphere3, n_functions=25, n_fields=8).product_block() == 9

@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 
 from . import dec
 from .eigen import (
+    DEGENERATE_RTOL,
     LBBasis,
     VectorFieldBasis,
     _canonical_signs,
@@ -170,16 +171,26 @@ class FVFSpace:
 
         The ``k`` in ``[N_f/4, N_f/3]`` with the largest relative eigenvalue gap
         ``(λ_k - λ_{k-1}) / λ_k``, so the block never splits an eigenspace (on a sphere with
-        ``N_f = 100`` it is 25: the complete ℓ ≤ 4 harmonics).
+        ``N_f = 100`` it is 25: the complete ℓ ≤ 4 harmonics). When that range lies inside one
+        eigenspace (no gap above :data:`~fvfviz.core.eigen.DEGENERATE_RTOL`), the nearest ``k``
+        outside it that ends an eigenspace (the smaller one on a tie), so the choice does not
+        depend on round-off.
         """
         nf = self.n_functions
         lo, hi = max(1, nf // 4), max(1, nf // 3)
         if hi <= lo or nf < 2:
             return hi
         lam = self.lb.evals
-        ks = np.arange(lo, hi + 1)
+        ks = np.arange(1, nf)
         gaps = (lam[ks] - lam[ks - 1]) / np.maximum(np.abs(lam[ks]), np.finfo(float).tiny)
-        return int(ks[int(np.argmax(gaps))])
+        inside = (ks >= lo) & (ks <= hi)
+        if gaps[inside].max() > DEGENERATE_RTOL:
+            return int(ks[inside][int(np.argmax(gaps[inside]))])
+        real = np.flatnonzero(gaps > DEGENERATE_RTOL)
+        if real.size == 0:
+            return hi
+        dist = np.where(ks[real] < lo, lo - ks[real], ks[real] - hi)
+        return int(ks[real][int(np.lexsort((ks[real], dist))[0])])
 
     def n_low_fields(self, block: int | None = None) -> int:
         """How many leading basis fields a ``block × block`` comparison resolves: those whose

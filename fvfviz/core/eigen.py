@@ -21,11 +21,13 @@ parameters, so they can be cached and compared; ``save``/``load`` round-trip the
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -391,6 +393,14 @@ class VectorFieldBasis:
     n_harmonic : int
         How many leading fields are harmonic.
     mesh_key : str
+    sources : ndarray of int, shape (N_D,), optional
+        For gradient-basis fields made from the columns of a Laplace–Beltrami basis: field ``i``
+        is ``∇φ_m/√λ_m`` (or ``N × ∇φ_m/√λ_m`` where ``rotated[i]``) with ``m = sources[i]``;
+        -1 for other fields. Lets :func:`~fvfviz.core.fvf.operator_basis` use the symmetry of
+        ``⟨∇φ_m, ∇φ_l⟩`` and the antisymmetry of ``⟨N × ∇φ_m, ∇φ_l⟩``.
+    rotated : ndarray of bool, shape (N_D,), optional
+    sources_key : str
+        :func:`columns_key` of that basis's eigenvectors (to check it is the same basis).
     """
 
     fields: FloatArray
@@ -398,6 +408,9 @@ class VectorFieldBasis:
     kind: str
     n_harmonic: int
     mesh_key: str
+    sources: NDArray[np.int64] | None = None
+    rotated: NDArray[np.bool_] | None = None
+    sources_key: str = ""
 
     @property
     def size(self) -> int:
@@ -423,18 +436,37 @@ class VectorFieldBasis:
     def truncate(self, k: int) -> VectorFieldBasis:
         if not 1 <= k <= self.size:
             raise ValueError(f"cannot truncate a basis of {self.size} fields to {k}.")
+        src = None if self.sources is None else _ro(self.sources[:k])
+        rot = None if self.rotated is None else _ro(self.rotated[:k])
         return VectorFieldBasis(_ro(self.fields[:k]), _ro(self.evals[:k]), self.kind,
-                                min(self.n_harmonic, k), self.mesh_key)
+                                min(self.n_harmonic, k), self.mesh_key, src, rot,
+                                self.sources_key)
 
     def save(self, path: str | Path) -> None:
-        np.savez(path, fields=self.fields, evals=self.evals, kind=np.asarray(self.kind),
-                 n_harmonic=np.asarray(self.n_harmonic), mesh_key=np.asarray(self.mesh_key))
+        arrays: dict[str, Any] = {
+            "fields": self.fields, "evals": self.evals, "kind": np.asarray(self.kind),
+            "n_harmonic": np.asarray(self.n_harmonic), "mesh_key": np.asarray(self.mesh_key)}
+        if self.sources is not None and self.rotated is not None:
+            arrays |= {"sources": self.sources, "rotated": self.rotated,
+                       "sources_key": np.asarray(self.sources_key)}
+        np.savez(path, **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> VectorFieldBasis:
         with np.load(path) as z:
+            src = _ro(z["sources"]) if "sources" in z else None
+            rot = _ro(z["rotated"]) if "rotated" in z else None
+            key = str(z["sources_key"]) if "sources_key" in z else ""
             return cls(_ro(z["fields"]), _ro(z["evals"]), str(z["kind"]), int(z["n_harmonic"]),
-                       str(z["mesh_key"]))
+                       str(z["mesh_key"]), src, rot, key)
+
+
+def columns_key(evecs: NDArray, columns: NDArray) -> str:
+    """Fingerprint of some columns of an eigenvector matrix (a strided sample of their rows)."""
+    sample = np.ascontiguousarray(np.asarray(evecs)[::97][:, columns])
+    h = hashlib.blake2b(sample.tobytes(), digest_size=16)
+    h.update(np.asarray([evecs.shape[0], *np.asarray(columns).tolist()]).tobytes())
+    return h.hexdigest()
 
 
 def _fields_from_forms(mesh: TriMesh, forms: FloatArray) -> FloatArray:
@@ -469,17 +501,18 @@ def _nonzero_eigenpairs(mesh: TriMesh, A: sp.spmatrix, M: sp.spmatrix, k: int, n
 
 
 def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
-                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
     """Eigenfunctions for the gradient basis: Neumann ``(φ, λ)`` for the gradients and
     ``(ψ, μ)`` for the rotated gradients (Dirichlet on components with boundary, ψ = φ on closed
-    ones), enough of each to pick the n smallest eigenvalues."""
+    ones), enough of each to pick the n smallest eigenvalues; and the LB eigenvectors ``φ`` are
+    the columns ``c, c+1, …`` of (``c`` components), or None if computed apart."""
     c = mesh.n_components
     if mesh.is_closed:
         k = (n + 1) // 2
         if lb is None or lb.size < c + k or lb.mesh_key != mesh.key:
             lb = laplacian_eigenbasis(mesh, c + k)
         phi, lam = lb.evecs[:, c:c + k], lb.evals[c:c + k]
-        return phi, lam, phi, lam
+        return phi, lam, phi, lam, lb.evecs
     L, W = dec.cotan_laplacian(mesh), dec.mass_matrix(mesh)
     interior = np.ones(mesh.n_vertices, dtype=bool)
     interior[mesh.edges[mesh.boundary_edges].ravel()] = False
@@ -491,8 +524,10 @@ def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
     k = min(n, max(n_neu, n_dir), (n + 1) // 2 + 16)
     while True:
         kn, kd = min(k, n_neu), min(k, n_dir)
+        origin = None
         if lb is not None and lb.mesh_key == mesh.key and lb.size >= c + kn:
             ln, phi = lb.evals[c:c + kn], lb.evecs[:, c:c + kn]  # the Neumann problem is LB's
+            origin = lb.evecs
         else:
             ln, phi = _nonzero_eigenpairs(mesh, L, W, kn, c, "Neumann eigenpairs")
         ld, psi_i = (_nonzero_eigenpairs(mesh, LI, WI, kd, n_closed, "Dirichlet eigenpairs")
@@ -505,7 +540,7 @@ def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
         k *= 2
     psi = np.zeros((mesh.n_vertices, psi_i.shape[1]))
     psi[interior] = psi_i
-    return phi, ln, psi, ld
+    return phi, ln, psi, ld, origin
 
 
 def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, funcs: FloatArray, lam: FloatArray,
@@ -584,8 +619,11 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         flat_h = H.reshape(n_h, -1)
         G = (flat_h * np.repeat(dec.face_areas(mesh), 3)) @ flat_h.T
         fields[:n_h] = _orthonormalize(flat_h, G).reshape(n_h, -1, 3)
+    sources = np.full(n_fields, -1, dtype=np.int64)
+    rotated = np.zeros(n_fields, dtype=bool)
+    sources_key = ""
     if n_rest:
-        phi, lam, psi, mu = _gradient_pairs(mesh, n_rest, lb)
+        phi, lam, psi, mu, origin = _gradient_pairs(mesh, n_rest, lb)
         # merge by eigenvalue, gradients first on ties; exactly n_rest fields
         order = np.argsort(np.concatenate([lam, mu]), kind="stable")[:n_rest]
         slot = np.full(lam.size + mu.size, -1)
@@ -598,4 +636,14 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
             _fill_unit_gradients(mesh, fields, psi, mu, np.full_like(rs, -1), rs)
         for vals, sl in ((lam, gs), (mu, rs)):
             evals[sl[sl >= 0]] = vals[sl >= 0]
-    return VectorFieldBasis(_ro(fields), _ro(evals), "gradient", n_h, mesh.key)
+        if origin is not None:  # record which LB columns the fields are gradients of
+            c = mesh.n_components
+            j = np.flatnonzero(gs >= 0)
+            sources[gs[j]] = c + j
+            if psi is phi:
+                j = np.flatnonzero(rs >= 0)
+                sources[rs[j]] = c + j
+                rotated[rs[j]] = True
+            sources_key = columns_key(origin, np.unique(sources[sources >= 0]))
+    return VectorFieldBasis(_ro(fields), _ro(evals), "gradient", n_h, mesh.key, _ro(sources),
+                            _ro(rotated), sources_key)

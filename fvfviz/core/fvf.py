@@ -18,6 +18,7 @@ wrong array (normals, per-vertex data) was passed.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable, Iterator
 
@@ -26,7 +27,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from . import dec
-from .eigen import LBBasis, VectorFieldBasis
+from .eigen import LBBasis, VectorFieldBasis, columns_key
 from .mesh import TriMesh, validate_mesh
 
 __all__ = [
@@ -51,6 +52,8 @@ TANGENT_RTOL = 0.1
 CHUNK_BYTES = 80 * 2**20
 #: Below this many fields :func:`operator_basis` sums face by face instead of per vertex.
 FEW_FIELDS = 8
+#: Rows per block in the (anti)symmetric products of gradient fields (see _gradient_products).
+SOURCE_BLOCK = 20
 
 
 class NonTangentFieldWarning(UserWarning):
@@ -210,6 +213,11 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     chunk), so no array of size ``|F| · N_f · 3`` is held at once. Fewer than
     :data:`FEW_FIELDS` fields are summed face by face, in float64.
 
+    Fields of a gradient basis built from ``lb`` itself (``ψ_i = ∇φ_m/√λ_m`` or
+    ``N × ∇φ_m/√λ_m``, see :attr:`VectorFieldBasis.sources`) are not read at all: their
+    ``P_v[m, l]`` is symmetric (resp. antisymmetric) in ``(m, l)``, so only one of each pair
+    goes through the wide product — a quarter fewer operations.
+
     Parameters
     ----------
     fields : VectorFieldBasis or ndarray, shape (N_D, m, 3)
@@ -228,8 +236,103 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     if psi.ndim != 3 or psi.shape[1:] != (mesh.n_faces, 3):
         raise ValueError(f"fields must have shape (N_D, {mesh.n_faces}, 3), got {psi.shape}.")
     nd, nf = psi.shape[0], lb.size
-    if nd < FEW_FIELDS:
-        return _operator_basis_by_faces(mesh, lb, psi)
+    src = _lb_sources(fields, lb) if isinstance(fields, VectorFieldBasis) else None
+    if src is None or int((src[0] >= 0).sum()) < FEW_FIELDS:
+        if nd < FEW_FIELDS:
+            return _operator_basis_by_faces(mesh, lb, psi)
+        return _operator_basis_by_vertices(mesh, lb, psi, dtype, chunk_vertices, progress)
+    sources, rotated = src
+    T = np.empty((nd, nf, nf))
+    rest = np.flatnonzero(sources < 0)
+    if rest.size:
+        T[rest] = (_operator_basis_by_faces(mesh, lb, psi[rest]) if rest.size < FEW_FIELDS else
+                   _operator_basis_by_vertices(mesh, lb, psi[rest], dtype, chunk_vertices, None))
+    assert isinstance(fields, VectorFieldBasis)
+    groups = [np.unique(sources[(sources >= 0) & (rotated == r)]) for r in (False, True)]
+    U = _gradient_products(mesh, lb, groups[0], groups[1], dtype, chunk_vertices, progress)
+    for r, (g, Ug) in enumerate(zip(groups, U, strict=True)):
+        for i in np.flatnonzero((sources >= 0) & (rotated == bool(r))):
+            T[i] = Ug[:, int(np.searchsorted(g, sources[i])), :] / math.sqrt(fields.evals[i])
+    return T
+
+
+def _lb_sources(fields: VectorFieldBasis, lb: LBBasis) -> tuple[NDArray, NDArray] | None:
+    """``(sources, rotated)`` if the fields record gradients of columns of this very ``lb``."""
+    s, r = fields.sources, fields.rotated
+    if s is None or r is None or not fields.sources_key or not (s >= 0).any():
+        return None
+    used = np.unique(s[s >= 0])
+    if used[-1] >= lb.size or columns_key(lb.evecs, used) != fields.sources_key:
+        return None
+    return s, r
+
+
+def _gradient_products(mesh: TriMesh, lb: LBBasis, src_g: NDArray, src_r: NDArray, dtype: type,
+                       chunk_vertices: int | None, progress: Callable[[int, int], None] | None
+                       ) -> tuple[FloatArray, FloatArray]:
+    """``U[k, j, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_{s_j}, ∇φ_l⟩_r`` for the sources ``s = src_g`` and
+    the same with ``N × ∇φ_{s_j}`` for ``s = src_r``; shapes (N_f, |s|, N_f).
+
+    Per vertex, ``P_v[s_j, l]`` is symmetric (antisymmetric) in ``(s_j, l)`` where ``l`` is a
+    source too. With the sources ordered first, the rows ``j`` are taken in blocks of
+    :data:`SOURCE_BLOCK` against the columns from the block's first source on: an upper block
+    triangle (about 80% of the products) whose mirror fills the rest."""
+    nf = lb.size
+    a3 = dec.face_areas(mesh) / 3.0
+    normals = dec.face_normals(mesh)
+    groups = [(src, np.concatenate([src, np.setdiff1d(np.arange(nf), src)]), rot)
+              for src, rot in ((src_g, False), (src_r, True)) if src.size]
+    perms = {tuple(p.tolist()): lb.evecs[:, p] for _, p, _ in groups}  # usually one
+    blocks = [[(j0, min(j0 + SOURCE_BLOCK, src.size)) for j0 in range(0, src.size, SOURCE_BLOCK)]
+              for src, _, _ in groups]
+    cols = sum((j1 - j0) * (nf - j0) for bl in blocks for j0, j1 in bl)
+    size = chunk_vertices or int(np.clip(CHUNK_BYTES // (np.dtype(dtype).itemsize * cols), 32,
+                                         4096))
+    acc = [[np.zeros((nf, (j1 - j0) * (nf - j0))) for j0, j1 in bl] for bl in blocks]
+    B = lb.evecs
+    for v0, v1, vf, valid in _vertex_chunks(mesh, size):
+        uf, loc = np.unique(vf, return_inverse=True)
+        loc = loc.reshape(vf.shape)
+        c, deg = vf.shape
+        hat = dec.hat_gradients(mesh, uf)
+        w: NDArray = np.where(valid, a3[vf], 0.0).astype(dtype)[:, :, None, None]
+        Bc: NDArray = B[v0:v1].T.astype(dtype)
+        grads = {key: np.einsum("rjx,rjl->rxl", hat, Bp[mesh.faces[uf]])
+                 for key, Bp in perms.items()}  # (u, 3, N_f), columns in that order
+        for (src, perm, rotated), bl, accs in zip(groups, blocks, acc, strict=True):
+            gp = grads[tuple(perm.tolist())]
+            G = gp.astype(dtype)[loc].reshape(c, 3 * deg, nf)
+            left = gp[:, :, :src.size]
+            if rotated:  # N × ∇φ_s, componentwise
+                n = normals[uf][:, :, None]
+                left = np.stack([n[:, 1] * left[:, 2] - n[:, 2] * left[:, 1],
+                                 n[:, 2] * left[:, 0] - n[:, 0] * left[:, 2],
+                                 n[:, 0] * left[:, 1] - n[:, 1] * left[:, 0]], axis=1)
+            Psi = (left.astype(dtype)[loc] * w).reshape(c, 3 * deg, src.size).transpose(0, 2, 1)
+            for (j0, j1), a in zip(bl, accs, strict=True):
+                a += Bc @ np.matmul(Psi[:, j0:j1], G[:, :, j0:]).reshape(c, -1)
+        if progress is not None:
+            progress(v1, mesh.n_vertices)
+    out = []
+    for (src, perm, rotated), bl, accs in zip(groups, blocks, acc, strict=True):
+        Up = np.zeros((nf, src.size, nf))  # columns in perm order
+        for (j0, j1), a in zip(bl, accs, strict=True):
+            Up[:, j0:j1, j0:] = a.reshape(nf, j1 - j0, nf - j0)
+            mirror = Up[:, :j0, j0:j1].transpose(0, 2, 1)
+            Up[:, j0:j1, :j0] = -mirror if rotated else mirror
+        U = np.empty_like(Up)
+        U[:, :, perm] = Up
+        out.append(U)
+    empty = np.zeros((nf, 0, nf))
+    it = iter(out)
+    return (next(it) if src_g.size else empty), (next(it) if src_r.size else empty)
+
+
+def _operator_basis_by_vertices(mesh: TriMesh, lb: LBBasis, psi: FloatArray, dtype: type,
+                                chunk_vertices: int | None,
+                                progress: Callable[[int, int], None] | None) -> FloatArray:
+    """:func:`operator_basis` for arbitrary fields, summed per vertex."""
+    nd, nf = psi.shape[0], lb.size
     B = lb.evecs
     a3 = dec.face_areas(mesh) / 3.0
     size = chunk_vertices or int(np.clip(
