@@ -3,8 +3,8 @@
 Each case runs in a fresh subprocess (so its peak RSS is its own) and every baseline is measured
 in the same run, so the table reports ratios on this machine, not absolute claims.
 
-    python benchmarks/run.py                 # 10k and 40k vertices, N_f = N_D = 200, 2 runs each
-    python benchmarks/run.py --sizes 5 6 7   # icosphere levels (10k, 40k, 160k vertices)
+    python benchmarks/run.py                 # 10k and 41k vertices, N_f = N_D = 200, 2 runs each
+    python benchmarks/run.py --meshes sphere5 sphere6 sphere7 torus200k   # up to 205k vertices
     python benchmarks/run.py --real          # also the shared real meshes (if ../shared exists)
 
 Writes ``benchmarks/results/latest.json`` and ``latest.md``.
@@ -38,11 +38,30 @@ def bumpy_sphere(level: int):
     return v * (1 + bump)[:, None], f
 
 
+def bumpy_torus(n_u: int):
+    """A torus of revolution with n_u × n_u/2 vertices and a few bumps (genus 1: harmonic fields)."""
+    import numpy as np
+
+    from fvfviz.core import shapes
+
+    v, f = shapes.torus(n_u, n_u // 2)
+    rng = np.random.default_rng(1)
+    centers = v[rng.choice(len(v), 6, replace=False)]
+    bump = sum(0.1 * np.exp(-8 * np.sum((v - c) ** 2, 1)) for c in centers)
+    return v * (1 + bump)[:, None], f
+
+
+#: Synthetic meshes by name: icosphere levels 5/6/7 (10k/41k/164k vertices) and a 205k torus.
+SYNTHETIC = {"sphere5": lambda: bumpy_sphere(5), "sphere6": lambda: bumpy_sphere(6),
+             "sphere7": lambda: bumpy_sphere(7), "torus200k": lambda: bumpy_torus(640)}
+LARGE = {"sphere7", "torus200k"}
+
+
 def load(spec: str):
     import numpy as np
 
-    if spec.startswith("sphere"):
-        return bumpy_sphere(int(spec[6:]))
+    if spec in SYNTHETIC:
+        return SYNTHETIC[spec]()
     from fvfviz._bridge import bridge
     from fvfviz.io import read_mesh
 
@@ -186,7 +205,7 @@ def exponent(rows: list[dict], method: str) -> float | None:
     import numpy as np
 
     pts = [(r[method]["n"], r[method]["seconds"]) for r in rows
-           if r["mesh"].startswith("sphere") and "seconds" in r[method]]
+           if r["mesh"] in SYNTHETIC and "seconds" in r[method]]
     if len(pts) < 2:
         return None
     x, y = np.log(np.array(pts, dtype=float)).T
@@ -217,7 +236,8 @@ def machine() -> dict:
 def markdown(rows: list[dict], info: dict) -> str:
     lines = [f"Machine: {info['cores']} cores, {info['machine']}, Python {info['python']}, "
              f"BLAS {', '.join(info['blas'])}. Date: {info['date']}. N_f = N_D = {info['k']}; "
-             f"median of {info['repeat']} run(s), each in its own process.", "",
+             f"median of {info['repeat']} run(s) ({info['large_repeat']} above 100k vertices and "
+             "on the real meshes), each in its own process.", "",
              "| mesh | n | fvfviz AKVF (total) | 2nd call (cached) | fvfviz LB only | scipy eigsh | "
              "eigsh + CHOLMOD | pyFM spectrum | robust-laplacian + eigsh | AKVF / eigsh | "
              "LB / eigsh | peak MiB (AKVF) | LB residual (fvfviz / eigsh) | bracket, flow (s) |",
@@ -266,22 +286,25 @@ def csv_table(md: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--case", nargs=3, metavar=("METHOD", "MESH", "K"), help=argparse.SUPPRESS)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[5, 6],
-                    help="icosphere subdivision levels (5: 10k, 6: 40k, 7: 160k vertices)")
+    ap.add_argument("--meshes", nargs="+", default=["sphere5", "sphere6"], choices=sorted(SYNTHETIC),
+                    help="synthetic meshes (sphere5/6/7: 10k/41k/164k vertices, torus200k: 205k)")
     ap.add_argument("--k", type=int, default=200, help="N_f = N_D = k eigenpairs (default 200)")
     ap.add_argument("--real", action="store_true", help="also the shared real meshes")
     ap.add_argument("--timeout", type=float, default=900.0)
     ap.add_argument("--repeat", type=int, default=2, help="runs per case; the median is reported")
+    ap.add_argument("--large-repeat", type=int, default=1,
+                    help="runs per case on the meshes above 100k vertices and the real ones")
     ap.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
     args = ap.parse_args()
     if args.case:
         method, spec, k = args.case
         print(json.dumps(case(method, spec, int(k))))
         return
-    specs = [f"sphere{s}" for s in args.sizes]
+    specs = list(args.meshes)
     if args.real and SHARED.is_dir():
         specs += ["spot.obj", "stanford-bunny.obj", "cat-00.off"]
-    info = machine() | {"date": time.strftime("%Y-%m-%d"), "k": args.k, "repeat": args.repeat}
+    info = machine() | {"date": time.strftime("%Y-%m-%d"), "k": args.k, "repeat": args.repeat,
+                        "large_repeat": args.large_repeat}
     rows = []
     for spec in specs:
         row = {"mesh": spec}
@@ -290,7 +313,8 @@ def main() -> None:
                 row[method] = {"error": "not run"}
                 continue
             runs = []
-            for _ in range(args.repeat):
+            for _ in range(args.repeat if spec in SYNTHETIC and spec not in LARGE
+                           else args.large_repeat):
                 runs.append(run_subprocess(method, spec, args.k, args.timeout))
                 print(f"{spec:>20} {method:>18}: {runs[-1]}", file=sys.stderr, flush=True)
             row[method] = median_of(runs)

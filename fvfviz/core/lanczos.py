@@ -160,7 +160,7 @@ def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int,
         raise ValueError(f"block Lanczos needs more than {m + b} unknowns for k={k}; got {n}.")
     keep = min(k + (m - k) // 3, m - 2 * b)
     rng = np.random.default_rng(seed)
-    Q = np.empty((n, m + b), order="F")
+    Q = np.empty((n, m + b))  # C order: restarts write Ritz vectors row by row
     H = np.zeros((m + b, m + b))
     Q[:, :b] = np.linalg.qr(rng.standard_normal((n, b)))[0]
     s, p, lo, applied, scale = 0, b, 0, 0, 0.0
