@@ -50,8 +50,10 @@ TANGENT_RTOL = 0.1
 #: Bytes of the per-vertex products ``P_v`` (chunk · N_D · N_f floats) held at once when
 #: assembling spectral operators; ~500 vertices at N_D = N_f = 200 in float32 (measured best).
 CHUNK_BYTES = 80 * 2**20
-#: Below this many fields :func:`operator_basis` sums face by face instead of per vertex.
+#: Below this many fields :func:`operator_basis` sums face by face instead of per vertex, in
+#: chunks of CHUNK_FACES faces (measured best: larger chunks leave the cache).
 FEW_FIELDS = 8
+CHUNK_FACES = 512
 #: Rows per block in the (anti)symmetric products of gradient fields (see _gradient_products).
 SOURCE_BLOCK = 20
 
@@ -190,9 +192,8 @@ def _operator_basis_by_faces(mesh: TriMesh, lb: LBBasis, psi: FloatArray) -> Flo
     nd, nf = psi.shape[0], lb.size
     out = np.zeros((nf, nd * nf))
     a3 = dec.face_areas(mesh) / 3.0
-    step = max(256, CHUNK_BYTES // (8 * nd * nf))
-    for s in range(0, mesh.n_faces, step):
-        sl = slice(s, min(mesh.n_faces, s + step))
+    for s in range(0, mesh.n_faces, CHUNK_FACES):
+        sl = slice(s, min(mesh.n_faces, s + CHUNK_FACES))
         Bs = lb.evecs[mesh.faces[sl]]  # (c, 3 corners, N_f)
         grad_phi = np.einsum("rjx,rjl->rxl", dec.hat_gradients(mesh, sl), Bs)
         q = np.matmul(psi[:, sl].transpose(1, 0, 2), grad_phi)  # (c, N_D, N_f)
