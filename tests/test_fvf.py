@@ -215,3 +215,41 @@ def test_matches_pyfm_orientation_op(bumpy_mesh) -> None:
                                       dec.vertex_areas(m), rotated=True)
     D = fvf_operator_mesh(m, V)
     assert abs(D - ref).max() < 1e-12 * abs(D).max()
+
+
+@pytest.mark.filterwarnings("ignore::fvfviz.core.SplitEigenspaceWarning")
+@pytest.mark.parametrize("shape", ["sphere", "torus", "grid"])
+def test_gradient_basis_products_match_generic(shape) -> None:
+    """The (anti)symmetric path for gradient-basis fields equals the generic per-vertex sum:
+    closed (sphere), closed with harmonic fields (torus), with boundary (grid: gradients only)."""
+    from fvfviz.core import LBBasis
+    from fvfviz.core.fvf import _lb_sources, _operator_basis_by_vertices
+
+    m = validate_mesh(*{"sphere": shapes.icosphere(3), "torus": shapes.torus(40, 20),
+                        "grid": shapes.grid(20, 20)}[shape])
+    lb = laplacian_eigenbasis(m, 40)
+    vb = vector_field_basis(m, 30, lb=lb)
+    assert _lb_sources(vb, lb) is not None
+    ref = _operator_basis_by_vertices(m, lb, vb.fields, np.float64, None, None)
+    scale = np.abs(ref).max()
+    assert np.abs(operator_basis(m, lb, vb) - ref).max() < 1e-13 * scale
+    assert np.abs(operator_basis(m, lb, vb, dtype=np.float32) - ref).max() < 1e-5 * scale
+    # another LB basis (a flipped column): the recorded sources do not apply, the generic path runs
+    evecs = lb.evecs.copy()
+    evecs[:, 2] *= -1
+    other = LBBasis(lb.evals, evecs, lb.mass, lb.mesh_key)
+    assert _lb_sources(vb, other) is None
+    direct = _operator_basis_by_vertices(m, other, vb.fields, np.float64, None, None)
+    assert np.abs(operator_basis(m, other, vb) - direct).max() < 1e-13 * scale
+
+
+def test_sources_survive_truncate_and_save(tmp_path, bumpy_mesh) -> None:
+    from fvfviz.core import VectorFieldBasis
+
+    lb = laplacian_eigenbasis(bumpy_mesh, 20)
+    vb = vector_field_basis(bumpy_mesh, 12, lb=lb)
+    vb.save(tmp_path / "vb.npz")
+    back = VectorFieldBasis.load(tmp_path / "vb.npz")
+    assert back.sources_key == vb.sources_key and np.array_equal(back.sources, vb.sources)
+    t = vb.truncate(5)
+    assert t.sources is not None and np.array_equal(t.sources, vb.sources[:5])

@@ -237,8 +237,9 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     if psi.ndim != 3 or psi.shape[1:] != (mesh.n_faces, 3):
         raise ValueError(f"fields must have shape (N_D, {mesh.n_faces}, 3), got {psi.shape}.")
     nd, nf = psi.shape[0], lb.size
-    src = _lb_sources(fields, lb) if isinstance(fields, VectorFieldBasis) else None
-    if src is None or int((src[0] >= 0).sum()) < FEW_FIELDS:
+    vb = fields if isinstance(fields, VectorFieldBasis) else None
+    src = _lb_sources(vb, lb) if vb is not None else None
+    if vb is None or src is None or int((src[0] >= 0).sum()) < FEW_FIELDS:
         if nd < FEW_FIELDS:
             return _operator_basis_by_faces(mesh, lb, psi)
         return _operator_basis_by_vertices(mesh, lb, psi, dtype, chunk_vertices, progress)
@@ -248,12 +249,11 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     if rest.size:
         T[rest] = (_operator_basis_by_faces(mesh, lb, psi[rest]) if rest.size < FEW_FIELDS else
                    _operator_basis_by_vertices(mesh, lb, psi[rest], dtype, chunk_vertices, None))
-    assert isinstance(fields, VectorFieldBasis)
     groups = [np.unique(sources[(sources >= 0) & (rotated == r)]) for r in (False, True)]
     U = _gradient_products(mesh, lb, groups[0], groups[1], dtype, chunk_vertices, progress)
     for r, (g, Ug) in enumerate(zip(groups, U, strict=True)):
         for i in np.flatnonzero((sources >= 0) & (rotated == bool(r))):
-            T[i] = Ug[:, int(np.searchsorted(g, sources[i])), :] / math.sqrt(fields.evals[i])
+            T[i] = Ug[:, int(np.searchsorted(g, sources[i])), :] / math.sqrt(vb.evals[i])
     return T
 
 
