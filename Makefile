@@ -28,7 +28,7 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/run.py
+	$(BIN)/python benchmarks/run.py --meshes sphere5 sphere6 sphere7 torus200k --real
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info $(FIGURE_DIR)

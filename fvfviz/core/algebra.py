@@ -135,35 +135,39 @@ class FVFSpace:
     def coefficients(self, field: ArrayLike) -> FloatArray:
         """L2 projection of a per-face field on the basis: ``G⁻¹ Σ_r A_r ⟨ψ_i, V⟩``."""
         V = as_face_field(self.mesh, field)
-        a = dec.face_areas(self.mesh)
-        rhs = np.einsum("kri,ri->k", self.basis.fields, a[:, None] * V)
+        rhs = self.basis.inner(V, dec.face_areas(self.mesh))
         return sla.solve(self.gram, rhs, assume_a="pos")
 
-    def project_operator(self, D: ArrayLike, *, block: int | None = None
-                         ) -> tuple[FloatArray, float]:
+    def project_operator(self, D: ArrayLike, *, block: int | None = None,
+                         n_fields: int | None = None) -> tuple[FloatArray, float]:
         """Coefficients of the basis combination closest to ``D`` (Frobenius), and the
         relative residual ``‖Σ a_i D_i - D‖ / ‖D‖``. Several operators: shape (k, N_f, N_f).
 
         ``block`` compares only the leading ``block × block`` sub-matrices (low frequencies);
         products of truncated operators are accurate only there (see :func:`lie_bracket`).
+        ``n_fields`` solves for the leading basis fields only (the others get 0): in a small
+        block the high fields are nearly invisible, and the least-squares problem would be
+        underdetermined and decided by round-off.
         """
         Dm = np.asarray(D, dtype=np.float64)
         k = self.n_functions if block is None else int(block)
         if not 1 <= k <= self.n_functions:
             raise ValueError(f"block must be in 1..{self.n_functions}, got {block}.")
-        A = self._design_matrix(k)
+        n = self.n_fields if n_fields is None else int(n_fields)
+        A = self._design_matrix(k, n)
         b = Dm[..., :k, :k].reshape(-1, k * k).T
-        coeffs = np.asarray(np.linalg.lstsq(A, b, rcond=None)[0], dtype=np.float64)
+        coeffs = np.zeros((self.n_fields, b.shape[1]))
+        coeffs[:n] = np.linalg.lstsq(A, b, rcond=None)[0]
         nb = np.linalg.norm(b, axis=0)
-        res = np.linalg.norm(A @ coeffs - b, axis=0) / np.where(nb > 0, nb, 1.0)
+        res = np.linalg.norm(A @ coeffs[:n] - b, axis=0) / np.where(nb > 0, nb, 1.0)
         if Dm.ndim == 2:
             return coeffs[:, 0], float(res[0])
         return coeffs.T, float(res.max())
 
-    def _design_matrix(self, k: int) -> FloatArray:
-        key = f"A{k}"
+    def _design_matrix(self, k: int, n: int) -> FloatArray:
+        key = f"A{k},{n}"
         if key not in self._cache:
-            self._cache[key] = _ro(self.ops[:, :k, :k].reshape(self.n_fields, -1).T.copy())
+            self._cache[key] = _ro(self.ops[:n, :k, :k].reshape(n, -1).T.copy())
         return self._cache[key]
 
     def product_block(self) -> int:
@@ -265,7 +269,8 @@ def lie_bracket(space: FVFSpace, a: ArrayLike, b: ArrayLike, *, block: int | Non
 
     The product of two truncated operators is wrong in its high-frequency rows and columns
     (``D`` maps the top eigenfunctions partly outside the basis), so the commutator is formed in
-    the full ``N_f`` basis and matched on its leading ``block × block`` sub-matrix only.
+    the full ``N_f`` basis and matched on its leading ``block × block`` sub-matrix only, by the
+    fields resolvable there (:meth:`FVFSpace.n_low_fields`).
 
     Parameters
     ----------
@@ -280,8 +285,9 @@ def lie_bracket(space: FVFSpace, a: ArrayLike, b: ArrayLike, *, block: int | Non
         How far the commutator block is from the span of the basis operators' blocks.
     """
     Da, Db = space.operator(a), space.operator(b)
-    return space.project_operator(Da @ Db - Db @ Da,
-                                  block=space.product_block() if block is None else block)
+    k = space.product_block() if block is None else int(block)
+    n_low = space.n_low_fields(k) if 1 <= k <= space.n_functions else None  # else: the error
+    return space.project_operator(Da @ Db - Db @ Da, block=k, n_fields=n_low)
 
 
 def flow(lb: LBBasis, D: FloatArray, f: ArrayLike, t: float | ArrayLike) -> FloatArray:

@@ -26,6 +26,7 @@ import logging
 import math
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,7 @@ from .mesh import TriMesh
 
 __all__ = [
     "EigenSolverError",
+    "GradientRecipe",
     "LBBasis",
     "SplitEigenspaceWarning",
     "VectorFieldBasis",
@@ -380,13 +382,108 @@ def harmonic_forms(mesh: TriMesh) -> FloatArray:
 
 
 @dataclass(frozen=True, eq=False)
+class GradientRecipe:
+    """The fields of a gradient basis kept as the functions they are gradients of.
+
+    ``ψ[g_slots[j]] = ∇φ_j/√λ_j``, ``ψ[r_slots[j]] = N × ∇ψ_j/√μ_j`` (slot -1: not in the
+    basis) and ``ψ[:n_h] = harmonic``. Combinations, Gram matrices and inner products are computed
+    from the functions with sparse gradient matrices, so the ``N_D × m × 3`` array of fields is
+    only built when asked for (:attr:`VectorFieldBasis.fields`).
+    """
+
+    mesh: TriMesh
+    harmonic: FloatArray  # (n_h, m, 3), pointwise
+    phi: FloatArray  # (n, kφ) vertex values
+    lam: FloatArray
+    g_slots: NDArray[np.int64]
+    psi: FloatArray  # (n, kψ); the same array as phi on closed meshes
+    mu: FloatArray
+    r_slots: NDArray[np.int64]
+    n_fields: int
+
+    def _scaled(self, funcs: FloatArray, vals: FloatArray, slots: NDArray
+                ) -> tuple[FloatArray, NDArray]:
+        j = np.flatnonzero(slots >= 0)
+        return funcs[:, j] / np.sqrt(vals[j]), slots[j]
+
+    def build(self, idx: NDArray | None = None) -> FloatArray:
+        """The fields ``idx`` (default all), shape (len(idx), m, 3), pointwise."""
+        idx = np.arange(self.n_fields) if idx is None else np.asarray(idx, dtype=np.int64)
+        pos = np.full(self.n_fields + 1, -1, dtype=np.int64)  # pos[-1] = -1 for unused slots
+        pos[idx] = np.arange(idx.size)
+        out = np.empty((idx.size, self.mesh.n_faces, 3))
+        n_h = self.harmonic.shape[0]
+        h = idx[idx < n_h]
+        out[pos[h]] = self.harmonic[h]
+        gs, rs = pos[self.g_slots], pos[self.r_slots]
+        if self.psi is self.phi:
+            _fill_unit_gradients(self.mesh, out, self.phi, self.lam, gs, rs)
+        else:
+            _fill_unit_gradients(self.mesh, out, self.phi, self.lam, gs, np.full_like(gs, -1))
+            _fill_unit_gradients(self.mesh, out, self.psi, self.mu, np.full_like(rs, -1), rs)
+        return out
+
+    def combine(self, a: FloatArray) -> FloatArray:
+        """``Σ_i a_i ψ_i``, shape (m, 3): the gradient of one function plus a rotated one."""
+        Pg, sg = self._scaled(self.phi, self.lam, self.g_slots)
+        Pr, sr = self._scaled(self.psi, self.mu, self.r_slots)
+        V = dec.gradient(self.mesh, Pg @ a[sg])
+        V += dec.rotate_field(self.mesh, dec.gradient(self.mesh, Pr @ a[sr]))
+        n_h = self.harmonic.shape[0]
+        if n_h:
+            V += np.tensordot(a[:n_h], self.harmonic, axes=1)
+        return V
+
+    def inner(self, W: FloatArray) -> FloatArray:
+        """``Σ_r ⟨ψ_i, W_r⟩`` for an integrated per-face field ``W`` (m, 3): shape (N_D,)."""
+        w = np.asarray(W, dtype=np.float64).ravel()
+        out = np.zeros(self.n_fields)
+        for funcs, vals, slots, rot in ((self.phi, self.lam, self.g_slots, False),
+                                        (self.psi, self.mu, self.r_slots, True)):
+            P, s = self._scaled(funcs, vals, slots)
+            out[s] = P.T @ (dec.gradient_matrix(self.mesh, rotate=rot).T @ w)
+        n_h = self.harmonic.shape[0]
+        if n_h:
+            out[:n_h] = self.harmonic.reshape(n_h, -1) @ w
+        return out
+
+    def gram(self, face_areas: NDArray) -> FloatArray:
+        """``Σ_r A_r ⟨ψ_i, ψ_j⟩`` from the stiffness matrix ``L = Gᵀ A G`` (exact for P1) and the
+        rotated ``Gᵀ A R``; shape (N_D, N_D)."""
+        a3 = np.repeat(np.asarray(face_areas, dtype=np.float64), 3)
+        G = dec.gradient_matrix(self.mesh)
+        R = dec.gradient_matrix(self.mesh, rotate=True)
+        AG, AR = G.multiply(a3[:, None]).tocsr(), R.multiply(a3[:, None]).tocsr()
+        blocks = [(*self._scaled(self.phi, self.lam, self.g_slots), AG, G),
+                  (*self._scaled(self.psi, self.mu, self.r_slots), AR, R)]
+        out = np.zeros((self.n_fields, self.n_fields))
+        for Pa, sa, Aa, _ in blocks:
+            for Pb, sb, _, Mb in blocks:
+                out[np.ix_(sa, sb)] = Pa.T @ ((Aa.T @ Mb) @ Pb)
+        n_h = self.harmonic.shape[0]
+        if n_h:
+            H = self.harmonic.reshape(n_h, -1)
+            out[:n_h, :n_h] = (H * a3) @ H.T
+            for Pb, sb, Ab, _ in blocks:
+                out[np.ix_(np.arange(n_h), sb)] = (Ab.T @ H.T).T @ Pb
+                out[np.ix_(sb, np.arange(n_h))] = out[np.ix_(np.arange(n_h), sb)].T
+        return out
+
+    def truncate(self, k: int) -> GradientRecipe:
+        keep = lambda slots: np.where(slots < k, slots, -1)  # noqa: E731
+        return GradientRecipe(self.mesh, self.harmonic[:k], self.phi, self.lam,
+                              keep(self.g_slots), self.psi, self.mu, keep(self.r_slots), k)
+
+
+@dataclass(frozen=True, eq=False)
 class VectorFieldBasis:
     """An ordered basis of per-face tangent vector fields ``ψ_1 … ψ_{N_D}``.
 
     Attributes
     ----------
     fields : ndarray, shape (N_D, m, 3)
-        Pointwise per-face vectors in world coordinates, tangent to their faces.
+        Pointwise per-face vectors in world coordinates, tangent to their faces. For the
+        gradient basis built on first use (see :class:`GradientRecipe`).
     evals : ndarray, shape (N_D,)
         Hodge eigenvalue of each field (0 for harmonic fields), ascending.
     kind : {"hodge", "gradient"}
@@ -401,9 +498,11 @@ class VectorFieldBasis:
     rotated : ndarray of bool, shape (N_D,), optional
     sources_key : str
         :func:`columns_key` of that basis's eigenvectors (to check it is the same basis).
+    recipe : GradientRecipe, optional
+        The functions behind a gradient basis; then ``stored`` is None.
     """
 
-    fields: FloatArray
+    stored: FloatArray | None
     evals: FloatArray
     kind: str
     n_harmonic: int
@@ -411,21 +510,46 @@ class VectorFieldBasis:
     sources: NDArray[np.int64] | None = None
     rotated: NDArray[np.bool_] | None = None
     sources_key: str = ""
+    recipe: GradientRecipe | None = None
+
+    @cached_property
+    def fields(self) -> FloatArray:
+        if self.stored is not None:
+            return self.stored
+        assert self.recipe is not None
+        return _ro(self.recipe.build())
 
     @property
     def size(self) -> int:
-        return int(self.fields.shape[0])
+        return int(self.evals.shape[0])
+
+    def fields_at(self, idx: NDArray) -> FloatArray:
+        """The fields ``idx`` only, shape (len(idx), m, 3) (without building the others)."""
+        if self.recipe is not None and "fields" not in self.__dict__:
+            return self.recipe.build(idx)
+        return self.fields[np.asarray(idx, dtype=np.int64)]
 
     def combine(self, coeffs: NDArray) -> FloatArray:
         """The field ``Σ_i a_i ψ_i`` for coefficients ``a`` of shape (N_D,): shape (m, 3)."""
         a = np.asarray(coeffs, dtype=np.float64)
         if a.shape != (self.size,):
             raise ValueError(f"expected {self.size} coefficients, got shape {a.shape}.")
+        if self.recipe is not None:
+            return self.recipe.combine(a)
         return np.tensordot(a, self.fields, axes=1)
+
+    def inner(self, field: NDArray, face_areas: NDArray) -> FloatArray:
+        """``Σ_r A_r ⟨ψ_i, V_r⟩`` for a pointwise per-face field ``V`` (m, 3): shape (N_D,)."""
+        W = np.asarray(face_areas, dtype=np.float64)[:, None] * np.asarray(field, dtype=np.float64)
+        if self.recipe is not None:
+            return self.recipe.inner(W)
+        return np.einsum("kri,ri->k", self.fields, W)
 
     def gram(self, face_areas: NDArray, *, chunk_faces: int = 8192) -> FloatArray:
         """Gram matrix ``Σ_r A_r ⟨ψ_i, ψ_j⟩``, shape (N_D, N_D) (accumulated over face chunks,
         so no temporary of the size of the fields is made)."""
+        if self.recipe is not None:
+            return self.recipe.gram(face_areas)
         a = np.asarray(face_areas, dtype=np.float64)
         G = np.zeros((self.size, self.size))
         for s in range(0, a.size, chunk_faces):
@@ -438,6 +562,10 @@ class VectorFieldBasis:
             raise ValueError(f"cannot truncate a basis of {self.size} fields to {k}.")
         src = None if self.sources is None else _ro(self.sources[:k])
         rot = None if self.rotated is None else _ro(self.rotated[:k])
+        if self.recipe is not None:
+            return VectorFieldBasis(None, _ro(self.evals[:k]), self.kind, min(self.n_harmonic, k),
+                                    self.mesh_key, src, rot, self.sources_key,
+                                    self.recipe.truncate(k))
         return VectorFieldBasis(_ro(self.fields[:k]), _ro(self.evals[:k]), self.kind,
                                 min(self.n_harmonic, k), self.mesh_key, src, rot,
                                 self.sources_key)
@@ -548,8 +676,6 @@ def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, funcs: FloatArray, lam:
     """Write ``∇f_j/√λ_j`` into ``out[slots[j]]`` and ``N × ∇f_j/√λ_j`` into ``out[rot_slots[j]]``
     (a slot of -1 skips that field), a batch at a time; each gradient is computed once."""
     use = np.flatnonzero((slots >= 0) | (rot_slots >= 0))
-    if (lam[use] <= 0).any():
-        raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
     n = dec.face_normals(mesh)
     hat = dec.hat_gradients(mesh)
     for s in range(0, use.size, batch):
@@ -611,17 +737,21 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
     if n_fields > n_max:
         raise ValueError(f"n_fields={n_fields} exceeds the {n_max} gradient-basis fields this "
                          "mesh has; ask for fewer.")
-    fields = np.empty((n_fields, mesh.n_faces, 3))  # filled in place: one copy of the fields
     evals = np.zeros(n_fields)
+    harmonic = np.zeros((0, mesh.n_faces, 3))
     if n_h:
         H = _fields_from_forms(mesh, harmonic_forms(mesh)[:, :n_h])
         # orthonormalize the harmonic fields in the face-area inner product
         flat_h = H.reshape(n_h, -1)
         G = (flat_h * np.repeat(dec.face_areas(mesh), 3)) @ flat_h.T
-        fields[:n_h] = _orthonormalize(flat_h, G).reshape(n_h, -1, 3)
+        harmonic = _orthonormalize(flat_h, G).reshape(n_h, -1, 3)
     sources = np.full(n_fields, -1, dtype=np.int64)
     rotated = np.zeros(n_fields, dtype=bool)
     sources_key = ""
+    none = np.zeros(0, dtype=np.int64)
+    phi = psi = np.zeros((mesh.n_vertices, 0))
+    lam = mu = np.zeros(0)
+    gs = rs = none
     if n_rest:
         phi, lam, psi, mu, origin = _gradient_pairs(mesh, n_rest, lb)
         # merge by eigenvalue, gradients first on ties; exactly n_rest fields
@@ -629,13 +759,10 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         slot = np.full(lam.size + mu.size, -1)
         slot[order] = n_h + np.arange(order.size)
         gs, rs = slot[:lam.size], slot[lam.size:]
-        if psi is phi:  # closed: the rotated gradients are of the same functions
-            _fill_unit_gradients(mesh, fields, phi, lam, gs, rs)
-        else:
-            _fill_unit_gradients(mesh, fields, phi, lam, gs, np.full_like(gs, -1))
-            _fill_unit_gradients(mesh, fields, psi, mu, np.full_like(rs, -1), rs)
         for vals, sl in ((lam, gs), (mu, rs)):
             evals[sl[sl >= 0]] = vals[sl >= 0]
+        if (lam[gs >= 0] <= 0).any() or (mu[rs >= 0] <= 0).any():
+            raise EigenSolverError("found more zero Laplace-Beltrami eigenvalues than components.")
         if origin is not None:  # record which LB columns the fields are gradients of
             c = mesh.n_components
             j = np.flatnonzero(gs >= 0)
@@ -645,5 +772,6 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
                 sources[rs[j]] = c + j
                 rotated[rs[j]] = True
             sources_key = columns_key(origin, np.unique(sources[sources >= 0]))
-    return VectorFieldBasis(_ro(fields), _ro(evals), "gradient", n_h, mesh.key, _ro(sources),
-                            _ro(rotated), sources_key)
+    recipe = GradientRecipe(mesh, _ro(harmonic), phi, lam, gs, psi, mu, rs, n_fields)
+    return VectorFieldBasis(None, _ro(evals), "gradient", n_h, mesh.key, _ro(sources),
+                            _ro(rotated), sources_key, recipe)

@@ -233,22 +233,25 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     """
     if lb.mesh_key != mesh.key:
         raise ValueError("the Laplace-Beltrami basis was computed on a different mesh.")
-    psi = fields.fields if isinstance(fields, VectorFieldBasis) else np.asarray(fields, float)
-    if psi.ndim != 3 or psi.shape[1:] != (mesh.n_faces, 3):
-        raise ValueError(f"fields must have shape (N_D, {mesh.n_faces}, 3), got {psi.shape}.")
-    nd, nf = psi.shape[0], lb.size
     vb = fields if isinstance(fields, VectorFieldBasis) else None
+    if vb is not None and vb.mesh_key != mesh.key:
+        raise ValueError("the vector-field basis was computed on a different mesh.")
     src = _lb_sources(vb, lb) if vb is not None else None
     if vb is None or src is None or int((src[0] >= 0).sum()) < FEW_FIELDS:
-        if nd < FEW_FIELDS:
+        psi = vb.fields if vb is not None else np.asarray(fields, float)
+        if psi.ndim != 3 or psi.shape[1:] != (mesh.n_faces, 3):
+            raise ValueError(f"fields must have shape (N_D, {mesh.n_faces}, 3), got {psi.shape}.")
+        if psi.shape[0] < FEW_FIELDS:
             return _operator_basis_by_faces(mesh, lb, psi)
         return _operator_basis_by_vertices(mesh, lb, psi, dtype, chunk_vertices, progress)
     sources, rotated = src
+    nd, nf = vb.size, lb.size
     T = np.empty((nd, nf, nf))
     rest = np.flatnonzero(sources < 0)
-    if rest.size:
-        T[rest] = (_operator_basis_by_faces(mesh, lb, psi[rest]) if rest.size < FEW_FIELDS else
-                   _operator_basis_by_vertices(mesh, lb, psi[rest], dtype, chunk_vertices, None))
+    if rest.size:  # e.g. the harmonic fields
+        psi = vb.fields_at(rest)
+        T[rest] = (_operator_basis_by_faces(mesh, lb, psi) if rest.size < FEW_FIELDS else
+                   _operator_basis_by_vertices(mesh, lb, psi, dtype, chunk_vertices, None))
     groups = [np.unique(sources[(sources >= 0) & (rotated == r)]) for r in (False, True)]
     U = _gradient_products(mesh, lb, groups[0], groups[1], dtype, chunk_vertices, progress)
     for r, (g, Ug) in enumerate(zip(groups, U, strict=True)):
