@@ -184,3 +184,24 @@ def test_bases_agree_on_sphere(sphere3) -> None:
 def test_gradient_basis_with_boundary(disk_mesh) -> None:
     vb = vector_field_basis(disk_mesh, 7)
     assert vb.n_harmonic == 0 and np.isfinite(vb.fields).all()
+
+
+@pytest.mark.parametrize("shape", ["torus", "grid"])
+def test_lazy_gradient_basis_matches_its_fields(shape) -> None:
+    """Combinations, inner products and the Gram matrix from the eigenfunctions (sparse) equal
+    those from the built fields, to round-off; harmonic fields (torus) and boundary (grid)."""
+    m = validate_mesh(*{"torus": shapes.torus(32, 16), "grid": shapes.grid(16, 16)}[shape])
+    vb = vector_field_basis(m, 20)
+    assert vb.recipe is not None and "fields" not in vb.__dict__
+    a = np.random.default_rng(3).standard_normal(20)
+    V = np.random.default_rng(4).standard_normal((m.n_faces, 3))
+    A = dec.face_areas(m)
+    combo, inner, gram = vb.combine(a), vb.inner(V, A), vb.gram(A)
+    assert np.allclose(vb.fields_at(np.array([3, 1])), vb.fields[[3, 1]], atol=0, rtol=0)
+    F = vb.fields
+    assert np.abs(combo - np.tensordot(a, F, 1)).max() < 1e-12 * np.abs(combo).max()
+    assert np.abs(inner - np.einsum("kri,ri->k", F, A[:, None] * V)).max() < 1e-12 * np.abs(inner).max()
+    ref = np.einsum("irx,jrx,r->ij", F, F, A)
+    assert np.abs(gram - ref).max() < 1e-12 and np.abs(gram - np.eye(20)).max() < 1e-9
+    t = vb.truncate(7)
+    assert t.recipe is not None and np.allclose(t.fields, F[:7], atol=0, rtol=0)

@@ -454,17 +454,20 @@ class GradientRecipe:
         G = dec.gradient_matrix(self.mesh)
         R = dec.gradient_matrix(self.mesh, rotate=True)
         AG, AR = G.multiply(a3[:, None]).tocsr(), R.multiply(a3[:, None]).tocsr()
-        blocks = [(*self._scaled(self.phi, self.lam, self.g_slots), AG, G),
-                  (*self._scaled(self.psi, self.mu, self.r_slots), AR, R)]
+        GG = (AG.T @ G).tocsr()  # = RᵀAR: the rotation keeps inner products
+        GR = (AG.T @ R).tocsr()
+        stiff = {(0, 0): GG, (1, 1): GG, (0, 1): GR, (1, 0): GR.T.tocsr()}
+        blocks = [(*self._scaled(self.phi, self.lam, self.g_slots), AG),
+                  (*self._scaled(self.psi, self.mu, self.r_slots), AR)]
         out = np.zeros((self.n_fields, self.n_fields))
-        for Pa, sa, Aa, _ in blocks:
-            for Pb, sb, _, Mb in blocks:
-                out[np.ix_(sa, sb)] = Pa.T @ ((Aa.T @ Mb) @ Pb)
+        for i, (Pa, sa, _) in enumerate(blocks):
+            for j, (Pb, sb, _) in enumerate(blocks):
+                out[np.ix_(sa, sb)] = Pa.T @ (stiff[i, j] @ Pb)
         n_h = self.harmonic.shape[0]
         if n_h:
             H = self.harmonic.reshape(n_h, -1)
             out[:n_h, :n_h] = (H * a3) @ H.T
-            for Pb, sb, Ab, _ in blocks:
+            for Pb, sb, Ab in blocks:
                 out[np.ix_(np.arange(n_h), sb)] = (Ab.T @ H.T).T @ Pb
                 out[np.ix_(sb, np.arange(n_h))] = out[np.ix_(np.arange(n_h), sb)].T
         return out
