@@ -190,7 +190,8 @@ def _backend() -> str:
 
 
 def median_of(runs: list[dict]) -> dict:
-    """The run with the median time (its other numbers come along), plus all times."""
+    """The run with the median time (the lower middle one of an even count; its other numbers
+    come along), plus all times."""
     ok = [r for r in runs if "seconds" in r]
     if not ok:
         return runs[-1]
@@ -236,8 +237,9 @@ def machine() -> dict:
 def markdown(rows: list[dict], info: dict) -> str:
     lines = [f"Machine: {info['cores']} cores, {info['machine']}, Python {info['python']}, "
              f"BLAS {', '.join(info['blas'])}. Date: {info['date']}. N_f = N_D = {info['k']}; "
-             f"median of {info['repeat']} run(s) ({info['large_repeat']} above 100k vertices and "
-             "on the real meshes), each in its own process.", "",
+             f"median of {info['repeat']} run(s) (the lower middle of an even count; "
+             f"{info['large_repeat']} above 100k vertices and on the real meshes), each in its own "
+             "process.", "",
              "| mesh | n | fvfviz AKVF (total) | 2nd call (cached) | fvfviz LB only | scipy eigsh | "
              "eigsh + CHOLMOD | pyFM spectrum | robust-laplacian + eigsh | AKVF / eigsh | "
              "LB / eigsh | peak MiB (AKVF) | LB residual (fvfviz / eigsh) | bracket, flow (s) |",
