@@ -473,9 +473,9 @@ class GradientRecipe:
         return out
 
     def truncate(self, k: int) -> GradientRecipe:
-        keep = lambda slots: np.where(slots < k, slots, -1)  # noqa: E731
-        return GradientRecipe(self.mesh, self.harmonic[:k], self.phi, self.lam,
-                              keep(self.g_slots), self.psi, self.mu, keep(self.r_slots), k)
+        gs, rs = (np.where(s < k, s, -1) for s in (self.g_slots, self.r_slots))
+        return GradientRecipe(self.mesh, self.harmonic[:k], self.phi, self.lam, gs, self.psi,
+                              self.mu, rs, k)
 
 
 @dataclass(frozen=True, eq=False)
