@@ -240,8 +240,9 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     else:
         norm = surf.cell_data[f"{name} norm"]
         hi = float(norm.max()) if norm.size else 1.0
-        # a (nearly) constant norm would stretch round-off over the whole colour map
-        clim = (0.0, hi or 1.0) if np.ptp(norm) <= 1e-6 * max(hi, 1e-300) else None
+        # a (nearly) constant norm (within 0.1%: round-off or sampling at centroids) would
+        # stretch that noise over the whole colour map
+        clim = (0.0, hi or 1.0) if np.ptp(norm) <= 1e-3 * max(hi, 1e-300) else None
         p.add_mesh(surf, scalars=f"{name} norm", cmap=cmap, show_scalar_bar=True, clim=clim,
                    scalar_bar_args={"title": f"{name} norm", "n_labels": 3, "fmt": "%.2g"},
                    smooth_shading=False)
