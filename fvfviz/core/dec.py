@@ -199,7 +199,7 @@ def gradient(mesh: TriMesh, f: ArrayLike) -> FloatArray:
     vals = fa[mesh.faces]  # (m, 3) or (m, 3, k)
     if fa.ndim == 1:
         return np.einsum("rjc,rj->rc", g, vals)
-    return np.einsum("rjc,rjk->rck", g, vals)
+    return np.matmul(g.transpose(0, 2, 1), vals)  # (m, 3, k); matmul: ~10x einsum here
 
 
 def divergence(mesh: TriMesh, field: ArrayLike) -> FloatArray:

@@ -683,7 +683,8 @@ def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, funcs: FloatArray, lam:
     hat = dec.hat_gradients(mesh)
     for s in range(0, use.size, batch):
         idx = use[s:s + batch]
-        g = np.einsum("rjx,rjb->brx", hat, funcs[:, idx][mesh.faces]) / np.sqrt(lam[idx])[:, None, None]
+        g = np.matmul(hat.transpose(0, 2, 1), funcs[:, idx][mesh.faces]).transpose(2, 0, 1)
+        g = g / np.sqrt(lam[idx])[:, None, None]  # (b, m, 3)
         keep = slots[idx] >= 0
         out[slots[idx][keep]] = g[keep]
         keep = rot_slots[idx] >= 0

@@ -195,7 +195,7 @@ def _operator_basis_by_faces(mesh: TriMesh, lb: LBBasis, psi: FloatArray) -> Flo
     for s in range(0, mesh.n_faces, CHUNK_FACES):
         sl = slice(s, min(mesh.n_faces, s + CHUNK_FACES))
         Bs = lb.evecs[mesh.faces[sl]]  # (c, 3 corners, N_f)
-        grad_phi = np.einsum("rjx,rjl->rxl", dec.hat_gradients(mesh, sl), Bs)
+        grad_phi = np.matmul(dec.hat_gradients(mesh, sl).transpose(0, 2, 1), Bs)  # (c, 3, N_f)
         q = np.matmul(psi[:, sl].transpose(1, 0, 2), grad_phi)  # (c, N_D, N_f)
         out += (a3[sl, None] * Bs.sum(axis=1)).T @ q.reshape(q.shape[0], -1)
     return np.ascontiguousarray(out.reshape(nf, nd, nf).transpose(1, 0, 2))
@@ -301,7 +301,7 @@ def _gradient_products(mesh: TriMesh, lb: LBBasis, src_g: NDArray, src_r: NDArra
         hat = dec.hat_gradients(mesh, uf)
         w: NDArray = np.where(valid, a3[vf], 0.0).astype(dtype)[:, :, None, None]
         Bc: NDArray = B[v0:v1].T.astype(dtype)
-        grads = {key: np.einsum("rjx,rjl->rxl", hat, Bp[mesh.faces[uf]])
+        grads = {key: np.matmul(hat.transpose(0, 2, 1), Bp[mesh.faces[uf]])
                  for key, Bp in perms.items()}  # (u, 3, N_f), columns in that order
         for (src, perm, rotated), bl, accs in zip(groups, blocks, acc, strict=True):
             gp = grads[tuple(perm.tolist())]
@@ -346,7 +346,7 @@ def _operator_basis_by_vertices(mesh: TriMesh, lb: LBBasis, psi: FloatArray, dty
         uf, loc = np.unique(vf, return_inverse=True)  # the chunk's faces, each computed once
         loc = loc.reshape(vf.shape)
         c, deg = vf.shape
-        grad_phi = np.einsum("rjx,rjl->rxl", dec.hat_gradients(mesh, uf), B[mesh.faces[uf]])
+        grad_phi = np.matmul(dec.hat_gradients(mesh, uf).transpose(0, 2, 1), B[mesh.faces[uf]])
         G = grad_phi.astype(dtype)[loc].reshape(c, 3 * deg, nf)  # (c, 3·D, N_f)
         w = np.where(valid, a3[vf], 0.0)
         ps: NDArray = (psi[:, uf].transpose(1, 0, 2).astype(dtype)[loc] * w[:, :, None, None].astype(dtype))
