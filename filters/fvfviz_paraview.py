@@ -136,32 +136,19 @@ class _FVFBase(VTKPythonAlgorithmBase):
         return 1
 
 
-def _with_n_functions(cls):
-    """Add the N_f property. ParaView reads properties from the class's own ``__dict__`` only,
-    so shared setters are injected by these class decorators rather than inherited."""
+def _with_int_property(cls, name: str, label: str, attr: str, default: int, lo: int, hi: int):
+    """Add an integer property setting ``self.<attr>``. ParaView reads properties from the
+    class's own ``__dict__`` only, and takes the command from the setter's name, so the setter is
+    named ``Set<name>`` before it is decorated and injected (not inherited)."""
 
-    @smproperty.intvector(name="NumberOfFunctions", label="Number Of Functions",
-                          default_values=100)
-    @smdomain.intrange(min=4, max=500)
-    def SetNumberOfFunctions(self, n):
-        self._nf = int(n)
+    def setter(self, n):
+        setattr(self, attr, int(n))
         self.Modified()
 
-    cls.SetNumberOfFunctions = SetNumberOfFunctions
-    return cls
-
-
-def _with_n_basis_fields(cls):
-    """Add the N_D property (see :func:`_with_n_functions`)."""
-
-    @smproperty.intvector(name="NumberOfBasisFields", label="Number Of Basis Fields",
-                          default_values=100)
-    @smdomain.intrange(min=2, max=500)
-    def SetNumberOfBasisFields(self, n):
-        self._nd = int(n)
-        self.Modified()
-
-    cls.SetNumberOfBasisFields = SetNumberOfBasisFields
+    setter.__name__ = setter.__qualname__ = f"Set{name}"
+    setter = smdomain.intrange(min=lo, max=hi)(setter)
+    setter = smproperty.intvector(name=name, label=label, default_values=default)(setter)
+    setattr(cls, f"Set{name}", setter)
     return cls
 
 
@@ -171,9 +158,11 @@ def _fvf_filter(name: str, label: str, *, n_functions: bool = True,
 
     def deco(cls):
         if n_basis_fields:
-            cls = _with_n_basis_fields(cls)
+            cls = _with_int_property(cls, "NumberOfBasisFields", "Number Of Basis Fields", "_nd",
+                                     100, 2, 500)
         if n_functions:
-            cls = _with_n_functions(cls)
+            cls = _with_int_property(cls, "NumberOfFunctions", "Number Of Functions", "_nf",
+                                     100, 4, 500)
         cls = smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)(cls)
         cls = smproperty.input(name="Input", port_index=0)(cls)
         cls = smhint.xml('<ShowInMenu category="FVF"/>')(cls)
