@@ -401,6 +401,12 @@ class GradientRecipe:
     r_slots: NDArray[np.int64]
     n_fields: int
 
+    @cached_property
+    def _gradient_matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """``(G, R)``: sparse per-face gradient and rotated gradient (built once, shared by
+        :meth:`inner` and :meth:`gram`)."""
+        return dec.gradient_matrix(self.mesh), dec.gradient_matrix(self.mesh, rotate=True)
+
     def _scaled(self, funcs: FloatArray, vals: FloatArray, slots: NDArray
                 ) -> tuple[FloatArray, NDArray]:
         j = np.flatnonzero(slots >= 0)
@@ -438,10 +444,11 @@ class GradientRecipe:
         """``Σ_r ⟨ψ_i, W_r⟩`` for an integrated per-face field ``W`` (m, 3): shape (N_D,)."""
         w = np.asarray(W, dtype=np.float64).ravel()
         out = np.zeros(self.n_fields)
-        for funcs, vals, slots, rot in ((self.phi, self.lam, self.g_slots, False),
-                                        (self.psi, self.mu, self.r_slots, True)):
+        for funcs, vals, slots, M in zip((self.phi, self.psi), (self.lam, self.mu),
+                                         (self.g_slots, self.r_slots), self._gradient_matrices,
+                                         strict=True):
             P, s = self._scaled(funcs, vals, slots)
-            out[s] = P.T @ (dec.gradient_matrix(self.mesh, rotate=rot).T @ w)
+            out[s] = P.T @ (M.T @ w)
         n_h = self.harmonic.shape[0]
         if n_h:
             out[:n_h] = self.harmonic.reshape(n_h, -1) @ w
@@ -451,8 +458,7 @@ class GradientRecipe:
         """``Σ_r A_r ⟨ψ_i, ψ_j⟩`` from the stiffness matrix ``L = Gᵀ A G`` (exact for P1) and the
         rotated ``Gᵀ A R``; shape (N_D, N_D)."""
         a3 = np.repeat(np.asarray(face_areas, dtype=np.float64), 3)
-        G = dec.gradient_matrix(self.mesh)
-        R = dec.gradient_matrix(self.mesh, rotate=True)
+        G, R = self._gradient_matrices
         AG, AR = G.multiply(a3[:, None]).tocsr(), R.multiply(a3[:, None]).tocsr()
         GG = (AG.T @ G).tocsr()  # = RᵀAR: the rotation keeps inner products
         GR = (AG.T @ R).tocsr()

@@ -169,10 +169,12 @@ def spectral_fvf(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> FloatArray:
     return operator_basis(mesh, lb, V[None])[0]
 
 
-def _vertex_chunks(mesh: TriMesh, size: int) -> Iterator[tuple[int, int, NDArray, NDArray]]:
+def _vertex_chunks(mesh: TriMesh, size: int
+                   ) -> Iterator[tuple[int, int, NDArray, NDArray, NDArray, NDArray]]:
     """Chunks of consecutive vertices with their incident faces, padded to the chunk's largest
-    valence: ``(v0, v1, faces (c, D), valid (c, D))``; padded slots repeat a real face and are
-    marked invalid."""
+    valence: ``(v0, v1, faces (c, D), valid (c, D), uf, loc)``; padded slots repeat a real face
+    and are marked invalid. ``uf`` are the chunk's distinct faces (so per-face work is done once)
+    and ``faces = uf[loc]``."""
     flat = mesh.faces.ravel()
     order = np.argsort(flat, kind="stable") // 3
     counts = np.bincount(flat, minlength=mesh.n_vertices)
@@ -183,7 +185,9 @@ def _vertex_chunks(mesh: TriMesh, size: int) -> Iterator[tuple[int, int, NDArray
         j = np.arange(max(1, int(cnt.max())))
         valid = j[None, :] < cnt[:, None]
         pos = np.minimum(starts[v0:v1, None] + j[None, :], max(starts[v1] - 1, 0))
-        yield v0, v1, order[pos], valid
+        vf = order[pos]
+        uf, loc = np.unique(vf, return_inverse=True)
+        yield v0, v1, vf, valid, uf, loc.reshape(vf.shape)
 
 
 def _operator_basis_by_faces(mesh: TriMesh, lb: LBBasis, psi: FloatArray) -> FloatArray:
@@ -294,9 +298,7 @@ def _gradient_products(mesh: TriMesh, lb: LBBasis, src_g: NDArray, src_r: NDArra
                                          4096))
     acc = [[np.zeros((nf, (j1 - j0) * (nf - j0))) for j0, j1 in bl] for bl in blocks]
     B = lb.evecs
-    for v0, v1, vf, valid in _vertex_chunks(mesh, size):
-        uf, loc = np.unique(vf, return_inverse=True)
-        loc = loc.reshape(vf.shape)
+    for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
         c, deg = vf.shape
         hat = dec.hat_gradients(mesh, uf)
         w: NDArray = np.where(valid, a3[vf], 0.0).astype(dtype)[:, :, None, None]
@@ -342,9 +344,7 @@ def _operator_basis_by_vertices(mesh: TriMesh, lb: LBBasis, psi: FloatArray, dty
     size = chunk_vertices or int(np.clip(
         CHUNK_BYTES // (np.dtype(dtype).itemsize * nd * nf), 32, 4096))
     out = np.zeros((nf, nd * nf))
-    for v0, v1, vf, valid in _vertex_chunks(mesh, size):
-        uf, loc = np.unique(vf, return_inverse=True)  # the chunk's faces, each computed once
-        loc = loc.reshape(vf.shape)
+    for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
         c, deg = vf.shape
         grad_phi = np.matmul(dec.hat_gradients(mesh, uf).transpose(0, 2, 1), B[mesh.faces[uf]])
         G = grad_phi.astype(dtype)[loc].reshape(c, 3 * deg, nf)  # (c, 3·D, N_f)
