@@ -32,6 +32,40 @@ def test_cotan_laplacian_identities(bumpy_mesh) -> None:
     assert abs(L - D0.T @ dec.whitney_mass(m) @ D0).max() < 1e-12 * abs(L).max()
 
 
+@pytest.mark.parametrize("name", ["bumpy_mesh", "disk_mesh"])
+def test_face_stiffness_integrates_gradient_products(name, request) -> None:
+    """``fᵀ S g`` per face is ``A ⟨∇f, ∇g⟩`` (``A ⟨∇f, N × ∇g⟩`` rotated); assembled they give
+    the cotan Laplacian and the rotated stiffness ``K``, which is antisymmetric and, by Stokes,
+    zero on a closed mesh (round-off only) and non-zero only at boundary edges otherwise."""
+    m = request.getfixturevalue(name)
+    rng = np.random.default_rng(5)
+    f, g = rng.standard_normal((2, m.n_vertices))
+    A = dec.face_areas(m)
+    gf, gg = dec.gradient(m, f), dec.gradient(m, g)
+    S, J = dec.face_stiffness(m), dec.face_stiffness(m, rotate=True)
+    assert np.allclose(np.einsum("ra,rab,rb->r", f[m.faces], S, g[m.faces]),
+                       A * np.sum(gf * gg, 1), rtol=1e-12, atol=1e-14)
+    rot = A * np.sum(gf * dec.rotate_field(m, gg), 1)
+    assert np.allclose(np.einsum("ra,rab,rb->r", f[m.faces], J, g[m.faces]), rot,
+                       rtol=1e-12, atol=1e-14)
+    assert np.allclose(np.abs(J[:, [0, 1, 2], [1, 2, 0]]), 0.5, rtol=1e-12)
+    L, K = dec.cotan_laplacian(m), dec.rotated_stiffness(m)
+    rows = np.repeat(m.faces, 3, axis=1).ravel()
+    cols = np.tile(m.faces, 3).ravel()
+    import scipy.sparse as sp
+    LS = sp.csr_matrix((S.ravel(), (rows, cols)), shape=L.shape)
+    assert abs(LS - L).max() < 1e-12 * abs(L).max()
+    assert abs(K + K.T).max() == 0 and np.isclose(f @ (K @ g), rot.sum(), atol=1e-12)
+    on_boundary = np.zeros(m.n_vertices, bool)
+    on_boundary[m.edges[m.boundary_edges].ravel()] = True
+    if name == "bumpy_mesh":
+        assert K.nnz == 0
+    else:
+        Kc = K.tocoo()
+        assert K.nnz == 2 * m.boundary_edges.size and on_boundary[Kc.row].all()
+        assert on_boundary[Kc.col].all()
+
+
 def test_whitney_mass_positive_definite_on_obtuse(disk_mesh) -> None:
     m = disk_mesh
     M1 = dec.whitney_mass(m).toarray()

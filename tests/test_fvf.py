@@ -233,6 +233,7 @@ def test_gradient_basis_products_match_generic(shape) -> None:
     ref = _operator_basis_by_vertices(m, lb, vb.fields, np.float64, None, None)
     scale = np.abs(ref).max()
     assert np.abs(operator_basis(m, lb, vb) - ref).max() < 1e-13 * scale
+    assert np.abs(operator_basis(m, lb, vb, chunk_vertices=37) - ref).max() < 1e-13 * scale
     assert np.abs(operator_basis(m, lb, vb, dtype=np.float32) - ref).max() < 1e-5 * scale
     # another LB basis (a flipped column): the recorded sources do not apply, the generic path runs
     evecs = lb.evecs.copy()

@@ -37,6 +37,7 @@ __all__ = [
     "divergence",
     "face_areas",
     "face_normals",
+    "face_stiffness",
     "flat",
     "gradient",
     "gradient_matrix",
@@ -47,6 +48,7 @@ __all__ = [
     "hodge_laplacian_1form",
     "mass_matrix",
     "rotate_field",
+    "rotated_stiffness",
     "tangent_part",
     "vertex_areas",
     "whitney_mass",
@@ -92,13 +94,19 @@ def hat_gradients(mesh: TriMesh, faces: slice | NDArray | None = None) -> FloatA
     ``faces`` restricts the computation to a slice or an index array of faces (for chunked
     assembly).
     """
+    return _hat_frame(mesh, faces)[0]
+
+
+def _hat_frame(mesh: TriMesh, faces: slice | NDArray | None
+               ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(hat gradients (m, 3, 3), unit normals (m, 3), areas (m,))`` of the selected faces."""
     v, f = mesh.vertices, mesh.faces if faces is None else mesh.faces[faces]
     x0, x1, x2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     c = np.cross(x1 - x0, x2 - x0)
     a2 = np.linalg.norm(c, axis=1, keepdims=True)  # 2 A_r
     n = c / a2
     e = np.stack([x2 - x1, x0 - x2, x1 - x0], axis=1)  # (m, 3 local edges, 3)
-    return np.cross(n[:, None, :], e) / a2[:, :, None]
+    return np.cross(n[:, None, :], e) / a2[:, :, None], n, a2[:, 0] / 2.0
 
 
 def cotan_weights(mesh: TriMesh) -> FloatArray:
@@ -167,6 +175,41 @@ def cotan_laplacian(mesh: TriMesh) -> sp.csr_matrix:
     """
     D = d0(mesh)
     return (D.T @ hodge1(mesh) @ D).tocsr()
+
+
+def face_stiffness(mesh: TriMesh, faces: slice | NDArray | None = None, *,
+                   rotate: bool = False) -> FloatArray:
+    """Per-face corner forms ``S[r, a, b] = A_r ⟨∇γ_a, ∇γ_b⟩`` (the face's P1 stiffness, the
+    cotan weights), shape ``(m, 3, 3)``, integrated over the face; with ``rotate``,
+    ``A_r ⟨∇γ_a, N × ∇γ_b⟩ = ∫_r dγ_a ∧ dγ_b``, which is metric-free: ``-1/2`` for consecutive
+    counter-clockwise corners ``(a, a+1)``, ``+1/2`` for ``(a+1, a)``, 0 on the diagonal (so it
+    is exact, and sums cancel exactly).
+
+    For piecewise-linear ``f, g`` the integral ``∫_r ⟨∇f, ∇g⟩`` (resp. ``⟨∇f, N × ∇g⟩``) is
+    ``f_rᵀ S_r g_r`` with ``f_r`` the corner values. ``faces`` as in :func:`hat_gradients`.
+    """
+    if rotate:
+        m = mesh.n_faces if faces is None else mesh.faces[faces].shape[0]
+        J = -0.5 * np.array([[0.0, 1.0, -1.0], [-1.0, 0.0, 1.0], [1.0, -1.0, 0.0]])
+        return np.broadcast_to(J, (m, 3, 3)).copy()
+    g, _, areas = _hat_frame(mesh, faces)  # g: (m, 3 corners, 3 components)
+    return areas[:, None, None] * np.matmul(g, g.transpose(0, 2, 1))
+
+
+def rotated_stiffness(mesh: TriMesh) -> sp.csr_matrix:
+    """``K_ij = Σ_r A_r ⟨∇γ_i, N × ∇γ_j⟩ = ∫ dγ_i ∧ dγ_j``, ``(n, n)``, antisymmetric, integrated.
+
+    ``fᵀ K g = ∫ ⟨∇f, N × ∇g⟩``. The two faces of an interior edge cancel exactly (Stokes; the
+    face forms are ``±1/2``), so only boundary edges are stored: on a closed mesh ``K = 0``.
+    """
+    S = face_stiffness(mesh, rotate=True)
+    f = mesh.faces
+    rows = np.broadcast_to(f[:, :, None], S.shape)
+    cols = np.broadcast_to(f[:, None, :], S.shape)
+    n = mesh.n_vertices
+    K = sp.csr_matrix((S.ravel(), (rows.ravel(), cols.ravel())), shape=(n, n))
+    K.eliminate_zeros()
+    return K
 
 
 def gradient_matrix(mesh: TriMesh, *, rotate: bool = False) -> sp.csr_matrix:

@@ -304,7 +304,8 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = 
 def _solve_grounded(mesh: TriMesh, A: sp.spmatrix, rhs: FloatArray) -> FloatArray:
     """Solve ``A x = rhs`` for a Laplacian-like ``A`` whose kernel is the constants per component.
 
-    One vertex per component is held at 0; ``rhs`` must sum to zero on each component.
+    One vertex per component is held at 0; ``rhs`` must sum to zero on each component. Sparse
+    Cholesky (:func:`~fvfviz.core.lanczos.factorize_spd`), LU if that fails.
     """
     comp = mesh.vertex_components
     _, ground = np.unique(comp, return_index=True)
@@ -313,7 +314,11 @@ def _solve_grounded(mesh: TriMesh, A: sp.spmatrix, rhs: FloatArray) -> FloatArra
     Ak = A.tocsr()[keep][:, keep].tocsc()
     x = np.zeros((mesh.n_vertices, *rhs.shape[1:]))
     if keep.any():
-        x[keep] = spla.splu(Ak).solve(np.ascontiguousarray(rhs[keep]))
+        b = np.ascontiguousarray(rhs[keep])
+        try:  # a P1 stiffness matrix held at one vertex per component is positive definite
+            x[keep] = lanczos.factorize_spd(Ak)[0](b)
+        except ValueError:
+            x[keep] = spla.splu(Ak).solve(b)
     return x
 
 
@@ -455,27 +460,28 @@ class GradientRecipe:
         return out
 
     def gram(self, face_areas: NDArray) -> FloatArray:
-        """``Σ_r A_r ⟨ψ_i, ψ_j⟩`` from the stiffness matrix ``L = Gᵀ A G`` (exact for P1) and the
-        rotated ``Gᵀ A R``; shape (N_D, N_D)."""
-        a3 = np.repeat(np.asarray(face_areas, dtype=np.float64), 3)
-        G, R = self._gradient_matrices
-        AG, AR = G.multiply(a3[:, None]).tocsr(), R.multiply(a3[:, None]).tocsr()
-        GG = (AG.T @ G).tocsr()  # = RᵀAR: the rotation keeps inner products
-        GR = (AG.T @ R).tocsr()
-        stiff = {(0, 0): GG, (1, 1): GG, (0, 1): GR, (1, 0): GR.T.tocsr()}
-        blocks = [(*self._scaled(self.phi, self.lam, self.g_slots), AG),
-                  (*self._scaled(self.psi, self.mu, self.r_slots), AR)]
+        """``Σ_r A_r ⟨ψ_i, ψ_j⟩``, shape (N_D, N_D), from the stiffness matrices (exact for P1):
+        ``Σ_r A_r ⟨∇f, ∇g⟩ = fᵀ L g`` (the rotation keeps inner products) and
+        ``Σ_r A_r ⟨∇f, N × ∇g⟩ = fᵀ K g`` (:func:`~fvfviz.core.dec.rotated_stiffness`)."""
+        L, K = dec.cotan_laplacian(self.mesh), dec.rotated_stiffness(self.mesh)
+        Pg, sg = self._scaled(self.phi, self.lam, self.g_slots)
+        Pr, sr = self._scaled(self.psi, self.mu, self.r_slots)
         out = np.zeros((self.n_fields, self.n_fields))
-        for i, (Pa, sa, _) in enumerate(blocks):
-            for j, (Pb, sb, _) in enumerate(blocks):
-                out[np.ix_(sa, sb)] = Pa.T @ (stiff[i, j] @ Pb)
+        out[np.ix_(sg, sg)] = Pg.T @ (L @ Pg)
+        same = self.psi is self.phi and np.array_equal(np.flatnonzero(self.g_slots >= 0),
+                                                       np.flatnonzero(self.r_slots >= 0))
+        out[np.ix_(sr, sr)] = out[np.ix_(sg, sg)] if same else Pr.T @ (L @ Pr)
+        out[np.ix_(sg, sr)] = Pg.T @ (K @ Pr)
+        out[np.ix_(sr, sg)] = out[np.ix_(sg, sr)].T
         n_h = self.harmonic.shape[0]
         if n_h:
             H = self.harmonic.reshape(n_h, -1)
-            out[:n_h, :n_h] = (H * a3) @ H.T
-            for Pb, sb, Ab in blocks:
-                out[np.ix_(np.arange(n_h), sb)] = (Ab.T @ H.T).T @ Pb
-                out[np.ix_(sb, np.arange(n_h))] = out[np.ix_(np.arange(n_h), sb)].T
+            Hw = H * np.repeat(np.asarray(face_areas, dtype=np.float64), 3)
+            h = np.arange(n_h)
+            out[:n_h, :n_h] = Hw @ H.T
+            for (P, s), M in zip(((Pg, sg), (Pr, sr)), self._gradient_matrices, strict=True):
+                out[np.ix_(h, s)] = (M.T @ Hw.T).T @ P
+                out[np.ix_(s, h)] = out[np.ix_(h, s)].T
         return out
 
     def truncate(self, k: int) -> GradientRecipe:

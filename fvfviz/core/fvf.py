@@ -275,55 +275,87 @@ def _lb_sources(fields: VectorFieldBasis, lb: LBBasis) -> tuple[NDArray, NDArray
     return s, r
 
 
+def _ring_forms(mesh: TriMesh, v0: int, vf: NDArray, valid: NDArray, loc: NDArray,
+                forms: list[FloatArray]) -> tuple[NDArray, list[FloatArray]]:
+    """Per-face corner forms gathered per vertex of a chunk from :func:`_vertex_chunks`.
+
+    ``forms`` are ``(u, 3, 3)`` matrices over the corners of the chunk's distinct faces. Returns
+    ``ring`` (c, R): each vertex's closed one-ring (the corners of its faces; padded with the
+    vertex itself) and, per form, ``K`` (c, R, R) with ``K[v, a, b]`` the sum over the faces
+    ``r ∋ v`` of the form's entry for the corners ``ring[v, a]``, ``ring[v, b]`` of ``r``."""
+    c, deg = vf.shape
+    n = mesh.n_vertices
+    rows = np.arange(c)
+    own = v0 + rows
+    corners = np.where(valid[:, :, None], mesh.faces[vf], own[:, None, None])  # (c, deg, 3)
+    uk, inv = np.unique((rows[:, None, None] * n + corners).ravel(), return_inverse=True)
+    owner = uk // n
+    slot = np.arange(uk.size) - np.searchsorted(owner, rows)[owner]
+    R = int(slot.max()) + 1
+    ring = np.repeat(own[:, None], R, axis=1)
+    ring[owner, slot] = uk - owner * n
+    pos = slot[inv].reshape(c, deg, 3)  # ring slot of each face corner
+    flat = ((rows[:, None, None, None] * R + pos[:, :, :, None]) * R + pos[:, :, None, :]).ravel()
+    keep = valid[:, :, None, None]
+    return ring, [np.bincount(flat, weights=np.where(keep, F[loc], 0.0).ravel(),
+                              minlength=c * R * R).reshape(c, R, R) for F in forms]
+
+
 def _gradient_products(mesh: TriMesh, lb: LBBasis, src_g: NDArray, src_r: NDArray, dtype: type,
                        chunk_vertices: int | None, progress: Callable[[int, int], None] | None
                        ) -> tuple[FloatArray, FloatArray]:
     """``U[k, j, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_{s_j}, ∇φ_l⟩_r`` for the sources ``s = src_g`` and
     the same with ``N × ∇φ_{s_j}`` for ``s = src_r``; shapes (N_f, |s|, N_f).
 
-    Per vertex, ``P_v[s_j, l]`` is symmetric (antisymmetric) in ``(s_j, l)`` where ``l`` is a
-    source too. With the sources ordered first, the rows ``j`` are taken in blocks of
-    :data:`SOURCE_BLOCK` against the columns from the block's first source on: an upper block
-    triangle (about 80% of the products) whose mirror fills the rest."""
+    On a face ``r`` both integrands are bilinear forms of the corner values:
+    ``(A_r/3) ⟨∇a, ∇b⟩_r = aᵀ S_r b`` (the face's cotan stiffness over 3) and
+    ``(A_r/3) ⟨N × ∇a, ∇b⟩_r = aᵀ J_r b`` (antisymmetric). Summed over the faces at a vertex,
+    ``P_v[s, l] = Φ_ringᵀ K_v Φ_ring`` with ``K_v`` of the size of the closed one-ring (about 7),
+    so the per-vertex product has an inner size of about 7 instead of 3 × valence.
+    ``P_v[s_j, l]`` is symmetric (antisymmetric) in ``(s_j, l)`` where ``l`` is a source too.
+    With the sources ordered first, the rows ``j`` are taken in blocks of :data:`SOURCE_BLOCK`
+    against the columns from the block's first source on: an upper block triangle (about 80% of
+    the products) whose mirror fills the rest. All blocks go through one wide product per
+    chunk."""
     nf = lb.size
-    a3 = dec.face_areas(mesh) / 3.0
-    normals = dec.face_normals(mesh)
     groups = [(src, np.concatenate([src, np.setdiff1d(np.arange(nf), src)]), rot)
               for src, rot in ((src_g, False), (src_r, True)) if src.size]
-    perms = {tuple(p.tolist()): lb.evecs[:, p] for _, p, _ in groups}  # usually one
     blocks = [[(j0, min(j0 + SOURCE_BLOCK, src.size)) for j0 in range(0, src.size, SOURCE_BLOCK)]
               for src, _, _ in groups]
-    cols = sum((j1 - j0) * (nf - j0) for bl in blocks for j0, j1 in bl)
+    widths = [[(j1 - j0) * (nf - j0) for j0, j1 in bl] for bl in blocks]
+    offsets = np.cumsum([0] + [w for ws in widths for w in ws])
+    cols = int(offsets[-1])
     size = chunk_vertices or int(np.clip(CHUNK_BYTES // (np.dtype(dtype).itemsize * cols), 32,
                                          4096))
-    acc = [[np.zeros((nf, (j1 - j0) * (nf - j0))) for j0, j1 in bl] for bl in blocks]
+    acc = np.zeros((nf, cols))
     B = lb.evecs
     for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
-        c, deg = vf.shape
-        hat = dec.hat_gradients(mesh, uf)
-        w: NDArray = np.where(valid, a3[vf], 0.0).astype(dtype)[:, :, None, None]
-        Bc: NDArray = B[v0:v1].T.astype(dtype)
-        grads = {key: np.matmul(hat.transpose(0, 2, 1), Bp[mesh.faces[uf]])
-                 for key, Bp in perms.items()}  # (u, 3, N_f), columns in that order
-        for (src, perm, rotated), bl, accs in zip(groups, blocks, acc, strict=True):
-            gp = grads[tuple(perm.tolist())]
-            G = gp.astype(dtype)[loc].reshape(c, 3 * deg, nf)
-            left = gp[:, :, :src.size]
-            if rotated:  # N × ∇φ_s, componentwise
-                n = normals[uf][:, :, None]
-                left = np.stack([n[:, 1] * left[:, 2] - n[:, 2] * left[:, 1],
-                                 n[:, 2] * left[:, 0] - n[:, 0] * left[:, 2],
-                                 n[:, 0] * left[:, 1] - n[:, 1] * left[:, 0]], axis=1)
-            Psi = (left.astype(dtype)[loc] * w).reshape(c, 3 * deg, src.size).transpose(0, 2, 1)
-            for (j0, j1), a in zip(bl, accs, strict=True):
-                a += Bc @ np.matmul(Psi[:, j0:j1], G[:, :, j0:]).reshape(c, -1)
+        c = vf.shape[0]
+        # (A_r/3) ⟨∇a, ∇b⟩ and (A_r/3) ⟨N × ∇a, ∇b⟩ = -(A_r/3) ⟨∇a, N × ∇b⟩ as corner forms
+        forms = [dec.face_stiffness(mesh, uf, rotate=rot) / (-3.0 if rot else 3.0)
+                 for _, _, rot in groups]
+        ring, Ks = _ring_forms(mesh, v0, vf, valid, loc, forms)
+        Br = B[ring]  # (c, R, N_f)
+        X = np.empty((c, cols), dtype)
+        k = 0
+        for (src, perm, _), K, bl in zip(groups, Ks, blocks, strict=True):
+            Phi = Br[:, :, perm].astype(dtype)
+            Y = np.matmul(K.astype(dtype), Phi)  # (c, R, N_f)
+            left_t = Phi[:, :, :src.size].transpose(0, 2, 1)  # (c, |s|, R)
+            for j0, j1 in bl:
+                X[:, offsets[k]:offsets[k + 1]] = np.matmul(left_t[:, j0:j1],
+                                                             Y[:, :, j0:]).reshape(c, -1)
+                k += 1
+        acc += B[v0:v1].T.astype(dtype) @ X
         if progress is not None:
             progress(v1, mesh.n_vertices)
     out = []
-    for (src, perm, rotated), bl, accs in zip(groups, blocks, acc, strict=True):
+    k = 0
+    for (src, perm, rotated), bl in zip(groups, blocks, strict=True):
         Up = np.zeros((nf, src.size, nf))  # columns in perm order
-        for (j0, j1), a in zip(bl, accs, strict=True):
-            Up[:, j0:j1, j0:] = a.reshape(nf, j1 - j0, nf - j0)
+        for j0, j1 in bl:
+            Up[:, j0:j1, j0:] = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, j1 - j0, nf - j0)
+            k += 1
             mirror = Up[:, :j0, j0:j1].transpose(0, 2, 1)
             Up[:, j0:j1, :j0] = -mirror if rotated else mirror
         U = np.empty_like(Up)

@@ -289,8 +289,10 @@ def edge_keys(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
     """
     a = f[:, [1, 2, 0]].ravel()
     b = f[:, [2, 0, 1]].ravel()
-    edges, inverse = np.unique(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1), axis=0,
-                               return_inverse=True)
+    n = int(f.max()) + 1 if f.size else 1
+    keys, inverse = np.unique(np.minimum(a, b).astype(np.int64) * n + np.maximum(a, b),
+                              return_inverse=True)  # 1-D keys: far faster than unique rows
+    edges = np.stack([keys // n, keys % n], axis=1)
     return inverse.reshape(-1), np.where(a < b, 1, -1).astype(np.int64), edges
 
 
@@ -423,8 +425,9 @@ def corner_fans(f: IntArray, n: int,
 def _check_manifold_vertices(f: IntArray, n: int) -> None:
     """Raise if a vertex's faces form more than one fan (a 'bow-tie' vertex)."""
     fans = corner_fans(f, n)
-    fans_per_vertex = np.bincount(np.unique(np.stack([f.ravel(), fans], 1), axis=0)[:, 0],
-                                  minlength=n)
+    span = int(fans.max()) + 1 if fans.size else 1
+    pairs = np.unique(f.ravel().astype(np.int64) * span + fans)  # distinct (vertex, fan)
+    fans_per_vertex = np.bincount(pairs // span, minlength=n)
     bad = np.flatnonzero(fans_per_vertex > 1)
     if bad.size:
         raise ValueError(
