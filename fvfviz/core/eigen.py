@@ -476,12 +476,13 @@ class GradientRecipe:
         n_h = self.harmonic.shape[0]
         if n_h:
             H = self.harmonic.reshape(n_h, -1)
-            Hw = H * np.repeat(np.asarray(face_areas, dtype=np.float64), 3)
-            h = np.arange(n_h)
-            out[:n_h, :n_h] = Hw @ H.T
-            for (P, s), M in zip(((Pg, sg), (Pr, sr)), self._gradient_matrices, strict=True):
-                out[np.ix_(h, s)] = (M.T @ Hw.T).T @ P
-                out[np.ix_(s, h)] = out[np.ix_(h, s)].T
+            out[:n_h, :n_h] = (H * np.repeat(np.asarray(face_areas, dtype=np.float64), 3)) @ H.T
+            # Σ_r A_r ⟨h, ∇f⟩ = -Σ_j w_j f_j div(h)_j and ⟨h, N × ∇f⟩ = -⟨N × h, ∇f⟩
+            w = dec.vertex_areas(self.mesh)
+            for i, h in enumerate(self.harmonic):
+                out[i, sg] = -(w * dec.divergence(self.mesh, h)) @ Pg
+                out[i, sr] = (w * dec.divergence(self.mesh, dec.rotate_field(self.mesh, h))) @ Pr
+            out[n_h:, :n_h] = out[:n_h, n_h:].T
         return out
 
     def truncate(self, k: int) -> GradientRecipe:

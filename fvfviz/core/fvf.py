@@ -276,7 +276,7 @@ def _lb_sources(fields: VectorFieldBasis, lb: LBBasis) -> tuple[NDArray, NDArray
 
 
 def _ring_forms(mesh: TriMesh, v0: int, vf: NDArray, valid: NDArray, loc: NDArray,
-                forms: list[FloatArray]) -> tuple[NDArray, list[FloatArray]]:
+                forms: list[FloatArray]) -> tuple[NDArray, list[NDArray]]:
     """Per-face corner forms gathered per vertex of a chunk from :func:`_vertex_chunks`.
 
     ``forms`` are ``(u, 3, 3)`` matrices over the corners of the chunk's distinct faces. Returns
@@ -311,59 +311,77 @@ def _gradient_products(mesh: TriMesh, lb: LBBasis, src_g: NDArray, src_r: NDArra
     ``(A_r/3) ⟨∇a, ∇b⟩_r = aᵀ S_r b`` (the face's cotan stiffness over 3) and
     ``(A_r/3) ⟨N × ∇a, ∇b⟩_r = aᵀ J_r b`` (antisymmetric). Summed over the faces at a vertex,
     ``P_v[s, l] = Φ_ringᵀ K_v Φ_ring`` with ``K_v`` of the size of the closed one-ring (about 7),
-    so the per-vertex product has an inner size of about 7 instead of 3 × valence.
+    so the per-vertex product has an inner size of about 7 instead of 3 × valence, and the
+    gradient and rotated products share their right factor ``Φ_ring`` when their sources are
+    the same (one product for both).
     ``P_v[s_j, l]`` is symmetric (antisymmetric) in ``(s_j, l)`` where ``l`` is a source too.
     With the sources ordered first, the rows ``j`` are taken in blocks of :data:`SOURCE_BLOCK`
     against the columns from the block's first source on: an upper block triangle (about 80% of
     the products) whose mirror fills the rest. All blocks go through one wide product per
     chunk."""
     nf = lb.size
-    groups = [(src, np.concatenate([src, np.setdiff1d(np.arange(nf), src)]), rot)
-              for src, rot in ((src_g, False), (src_r, True)) if src.size]
+    # bundles of the groups with the same sources: (sources, column order, rotated flags)
+    bundles: list[tuple[NDArray, NDArray, list[bool]]] = []
+    for src, rot in ((src_g, False), (src_r, True)):
+        if not src.size:
+            continue
+        if bundles and np.array_equal(bundles[0][0], src):
+            bundles[0][2].append(rot)
+        else:
+            bundles.append((src, np.concatenate([src, np.setdiff1d(np.arange(nf), src)]), [rot]))
     blocks = [[(j0, min(j0 + SOURCE_BLOCK, src.size)) for j0 in range(0, src.size, SOURCE_BLOCK)]
-              for src, _, _ in groups]
-    widths = [[(j1 - j0) * (nf - j0) for j0, j1 in bl] for bl in blocks]
-    offsets = np.cumsum([0] + [w for ws in widths for w in ws])
+              for src, _, _ in bundles]
+    widths = [(j1 - j0) * (nf - j0) * len(rots)
+              for (_, _, rots), bl in zip(bundles, blocks, strict=True) for j0, j1 in bl]
+    offsets = np.cumsum([0, *widths])
     cols = int(offsets[-1])
     size = chunk_vertices or int(np.clip(CHUNK_BYTES // (np.dtype(dtype).itemsize * cols), 32,
                                          4096))
     acc = np.zeros((nf, cols))
     B = lb.evecs
+    rots = sorted({r for _, _, rs in bundles for r in rs})
+
     for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
         c = vf.shape[0]
         # (A_r/3) ⟨∇a, ∇b⟩ and (A_r/3) ⟨N × ∇a, ∇b⟩ = -(A_r/3) ⟨∇a, N × ∇b⟩ as corner forms
-        forms = [dec.face_stiffness(mesh, uf, rotate=rot) / (-3.0 if rot else 3.0)
-                 for _, _, rot in groups]
-        ring, Ks = _ring_forms(mesh, v0, vf, valid, loc, forms)
+        ring, Ks = _ring_forms(mesh, v0, vf, valid, loc,
+                               [dec.face_stiffness(mesh, uf, rotate=r) / (-3.0 if r else 3.0)
+                                for r in rots])
         Br = B[ring]  # (c, R, N_f)
-        X = np.empty((c, cols), dtype)
+        X: NDArray = np.empty((c, cols), dtype)  # the chunk's P_v blocks, side by side
         k = 0
-        for (src, perm, _), K, bl in zip(groups, Ks, blocks, strict=True):
+        for (src, perm, rs), bl in zip(bundles, blocks, strict=True):
             Phi = Br[:, :, perm].astype(dtype)
-            Y = np.matmul(K.astype(dtype), Phi)  # (c, R, N_f)
+            # left[v, g, s, :] = Φ_ring[:, s]ᵀ K_g: both groups against the same right factor
             left_t = Phi[:, :, :src.size].transpose(0, 2, 1)  # (c, |s|, R)
+            left = np.stack([np.matmul(left_t, Ks[rots.index(r)].astype(dtype)) for r in rs],
+                            axis=1)  # (c, G, |s|, R)
             for j0, j1 in bl:
-                X[:, offsets[k]:offsets[k + 1]] = np.matmul(left_t[:, j0:j1],
-                                                             Y[:, :, j0:]).reshape(c, -1)
+                lhs = left[:, :, j0:j1].reshape(c, -1, left.shape[3])
+                dst = X[:, offsets[k]:offsets[k + 1]].reshape(c, lhs.shape[1], nf - j0)
+                assert np.may_share_memory(dst, X)  # a view: the product lands in X
+                np.matmul(lhs, Phi[:, :, j0:], out=dst)
                 k += 1
         acc += B[v0:v1].T.astype(dtype) @ X
         if progress is not None:
             progress(v1, mesh.n_vertices)
-    out = []
+    out: dict[bool, FloatArray] = {}
     k = 0
-    for (src, perm, rotated), bl in zip(groups, blocks, strict=True):
-        Up = np.zeros((nf, src.size, nf))  # columns in perm order
+    for (src, perm, rs), bl in zip(bundles, blocks, strict=True):
+        Up = np.zeros((len(rs), nf, src.size, nf))  # columns in perm order
         for j0, j1 in bl:
-            Up[:, j0:j1, j0:] = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, j1 - j0, nf - j0)
+            a = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, len(rs), j1 - j0, nf - j0)
+            Up[:, :, j0:j1, j0:] = a.transpose(1, 0, 2, 3)
             k += 1
-            mirror = Up[:, :j0, j0:j1].transpose(0, 2, 1)
-            Up[:, j0:j1, :j0] = -mirror if rotated else mirror
-        U = np.empty_like(Up)
-        U[:, :, perm] = Up
-        out.append(U)
+            for g, rotated in enumerate(rs):
+                mirror = Up[g, :, :j0, j0:j1].transpose(0, 2, 1)
+                Up[g, :, j0:j1, :j0] = -mirror if rotated else mirror
+        for g, rotated in enumerate(rs):
+            U = np.empty((nf, src.size, nf))
+            U[:, :, perm] = Up[g]
+            out[rotated] = U
     empty = np.zeros((nf, 0, nf))
-    it = iter(out)
-    return (next(it) if src_g.size else empty), (next(it) if src_r.size else empty)
+    return out.get(False, empty), out.get(True, empty)
 
 
 def _operator_basis_by_vertices(mesh: TriMesh, lb: LBBasis, psi: FloatArray, dtype: type,

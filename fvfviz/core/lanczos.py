@@ -43,6 +43,8 @@ BLOCK = 16
 TOL = 1e-12
 #: The same for pairs computed only as a buffer (their eigenvalues, to see eigenspace cuts).
 BUFFER_TOL = 1e-6
+#: Rows per block when Ritz vectors replace the basis in place (see _rotate_basis).
+ROTATE_ROWS = 2048
 
 
 class LanczosNoConvergence(RuntimeError):
@@ -99,6 +101,17 @@ def _orthogonalize(Q: FloatArray, W: FloatArray, lo: int = 0) -> FloatArray:
     h2 = Q.T @ W
     W -= Q @ h2
     return h + h2
+
+
+def _rotate_basis(Q: FloatArray, p: int, S: FloatArray) -> None:
+    """``Q[:, :j] = Q[:, :p] @ S`` in place for ``S`` of shape (p, j), ``j <= p``, by blocks of
+    rows: each row's new values depend only on its old ones, so no ``n × j`` temporary is
+    needed (a fresh one costs as much in page faults as the product itself)."""
+    S = np.ascontiguousarray(S)
+    j = S.shape[1]
+    for r0 in range(0, Q.shape[0], ROTATE_ROWS):
+        rows = slice(r0, r0 + ROTATE_ROWS)
+        Q[rows, :j] = Q[rows, :p] @ S
 
 
 def _new_block(Q: FloatArray, W: FloatArray, rng: np.random.Generator, scale: float
@@ -185,9 +198,10 @@ def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int,
         log.debug("block Lanczos cycle %d: basis %d, %d of %d converged, %d applications",
                   cycle, p, n_conv, k, applied)
         if n_conv >= k:
-            return theta[:k], Q[:, :p] @ S[:, :k], applied
+            _rotate_basis(Q, p, S[:, :k])
+            return theta[:k], Q[:, :k], applied
         # thick restart: best Ritz vectors, then the residual block; arrowhead coupling R S
-        Q[:, :keep] = Q[:, :p] @ S[:, :keep]
+        _rotate_basis(Q, p, S[:, :keep])
         Q[:, keep:keep + b] = Q[:, p:p + b]
         H[:] = 0.0
         H[np.arange(keep), np.arange(keep)] = theta[:keep]
