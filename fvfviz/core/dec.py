@@ -246,7 +246,7 @@ def gradient(mesh: TriMesh, f: ArrayLike) -> FloatArray:
 
 
 def divergence(mesh: TriMesh, field: ArrayLike) -> FloatArray:
-    """Vertex divergence of a per-face field, shape ``(n,)``, pointwise.
+    """Vertex divergence of a per-face field ``(m, 3)``, shape ``(n,)``, pointwise.
 
     ``div(V)_j = -(1/w_j) Σ_{r∋j} A_r ⟨∇γ_j, V_r⟩``: the negative adjoint of :func:`gradient` in
     the lumped inner products, so a field pointing outwards from a vertex has positive divergence.
@@ -254,14 +254,19 @@ def divergence(mesh: TriMesh, field: ArrayLike) -> FloatArray:
 
         Σ_r A_r ⟨∇f, V⟩_r = -Σ_j w_j f_j div(V)_j.
 
-    With this sign Lemma 4.3 reads ``Σ w (D_V f) = -Σ w f div(V)``.
+    With this sign Lemma 4.3 reads ``Σ w (D_V f) = -Σ w f div(V)``. A stack of fields
+    ``(k, m, 3)`` gives ``(k, n)``.
     """
     V = np.asarray(field, dtype=np.float64)
     g = hat_gradients(mesh)
     a = face_areas(mesh)
-    contrib = a[:, None] * np.einsum("rjc,rc->rj", g, V)
-    s = np.bincount(mesh.faces.ravel(), weights=contrib.ravel(), minlength=mesh.n_vertices)
-    return -s / vertex_areas(mesh)
+    w = vertex_areas(mesh)
+    out = np.empty((*V.shape[:-2], mesh.n_vertices))
+    for idx in np.ndindex(V.shape[:-2]):
+        contrib = a[:, None] * np.einsum("rjc,rc->rj", g, V[idx])
+        out[idx] = -np.bincount(mesh.faces.ravel(), weights=contrib.ravel(),
+                                minlength=mesh.n_vertices) / w
+    return out
 
 
 def rotate_field(mesh: TriMesh, field: ArrayLike) -> FloatArray:

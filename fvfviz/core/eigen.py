@@ -471,17 +471,18 @@ class GradientRecipe:
         same = self.psi is self.phi and np.array_equal(np.flatnonzero(self.g_slots >= 0),
                                                        np.flatnonzero(self.r_slots >= 0))
         out[np.ix_(sr, sr)] = out[np.ix_(sg, sg)] if same else Pr.T @ (L @ Pr)
-        out[np.ix_(sg, sr)] = Pg.T @ (K @ Pr)
+        if K.nnz:  # K = 0 on closed meshes
+            out[np.ix_(sg, sr)] = Pg.T @ (K @ Pr)
         out[np.ix_(sr, sg)] = out[np.ix_(sg, sr)].T
         n_h = self.harmonic.shape[0]
         if n_h:
             H = self.harmonic.reshape(n_h, -1)
             out[:n_h, :n_h] = (H * np.repeat(np.asarray(face_areas, dtype=np.float64), 3)) @ H.T
             # Σ_r A_r ⟨h, ∇f⟩ = -Σ_j w_j f_j div(h)_j and ⟨h, N × ∇f⟩ = -⟨N × h, ∇f⟩
-            w = dec.vertex_areas(self.mesh)
-            for i, h in enumerate(self.harmonic):
-                out[i, sg] = -(w * dec.divergence(self.mesh, h)) @ Pg
-                out[i, sr] = (w * dec.divergence(self.mesh, dec.rotate_field(self.mesh, h))) @ Pr
+            wdiv = dec.vertex_areas(self.mesh) * dec.divergence(
+                self.mesh, np.concatenate([self.harmonic, dec.rotate_field(self.mesh, self.harmonic)]))
+            out[:n_h, sg] = -wdiv[:n_h] @ Pg
+            out[:n_h, sr] = wdiv[n_h:] @ Pr
             out[n_h:, :n_h] = out[:n_h, n_h:].T
         return out
 

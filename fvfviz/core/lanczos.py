@@ -176,7 +176,18 @@ def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int,
     Q = np.empty((n, m + b))  # C order: restarts write Ritz vectors row by row
     H = np.zeros((m + b, m + b))
     Q[:, :b] = np.linalg.qr(rng.standard_normal((n, b)))[0]
-    s, p, lo, applied, scale = 0, b, 0, 0, 0.0
+    want = np.where(np.arange(k) < k_accurate, tol, max(tol, BUFFER_TOL))
+
+    def ritz(p: int, s: int, R: FloatArray) -> tuple[FloatArray, FloatArray, int]:
+        """Ritz values (descending), vectors in the basis, and how many lead converged."""
+        T = np.triu(H[:p, :p])
+        T = T + np.triu(T, 1).T
+        theta, S = np.linalg.eigh(T)
+        theta, S = theta[::-1], S[:, ::-1]
+        resid = np.linalg.norm(R @ S[s:p], axis=0)
+        return theta, S, int(np.argmin(np.append(resid[:k] <= want * np.abs(theta[:k]), False)))
+
+    s, p, lo, applied, scale, n_conv = 0, b, 0, 0, 0.0, 0
     for cycle in range(max_restarts + 1):
         while True:  # expand: the last block Q[:, s:p] gives the next one at Q[:, p:p+b]
             W = apply(Q[:, s:p])
@@ -184,17 +195,15 @@ def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int,
             H[:p, s:p] = _orthogonalize(Q[:, :p], W, lo)
             scale = max(scale, float(np.abs(np.diag(H)[s:p]).max()))
             Q[:, p:p + b], R = _new_block(Q[:, :p], W, rng, scale)
-            if p + b > m:
-                break
+            full = p + b > m
+            # at a full basis; and after every block once only a few pairs are left (a dense
+            # eigen-solve of the small projected matrix costs much less than a block step)
+            if full or (p >= k and k - n_conv <= 2 * b):
+                theta, S, n_conv = ritz(p, s, R)
+                if full or n_conv >= k:
+                    break
             H[p:p + b, s:p] = R
             lo, s, p = s, p, p + b
-        T = np.triu(H[:p, :p])
-        T = T + np.triu(T, 1).T
-        theta, S = np.linalg.eigh(T)
-        theta, S = theta[::-1], S[:, ::-1]
-        resid = np.linalg.norm(R @ S[s:p], axis=0)
-        want = np.where(np.arange(k) < k_accurate, tol, max(tol, BUFFER_TOL)) * np.abs(theta[:k])
-        n_conv = int(np.argmin(np.append(resid[:k] <= want, False)))
         log.debug("block Lanczos cycle %d: basis %d, %d of %d converged, %d applications",
                   cycle, p, n_conv, k, applied)
         if n_conv >= k:
