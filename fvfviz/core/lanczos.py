@@ -88,18 +88,24 @@ def factorize_spd(K: sp.spmatrix) -> tuple[Solve, str]:
     return (lambda B: lu.solve(np.asarray(B, dtype=np.float64))), "superlu"
 
 
+def _times(A: FloatArray, X: FloatArray) -> FloatArray:
+    """``A @ X`` for a tall column-major ``A`` (n, p) and a small ``X`` (p, b), as a column-major
+    (n, b) array: computed as ``(Xᵀ Aᵀ)ᵀ``, about 3× faster here than numpy's default layout."""
+    return (X.T @ A.T).T
+
+
 def _orthogonalize(Q: FloatArray, W: FloatArray, lo: int = 0) -> FloatArray:
     """Make the columns of ``W`` (n, b) orthogonal to the orthonormal columns of ``Q`` (n, p), in
-    place; returns the coefficients ``Qᵀ W_in`` (p, b).
+    place; returns the coefficients ``Qᵀ W_in`` (p, b). ``Q`` is column-major.
 
     Two passes of block classical Gram–Schmidt: the first only against ``Q[:, lo:]`` (for a
     Lanczos block, the two latest blocks hold all of ``Qᵀ W`` but round-off), the second against
     all of ``Q``. Each pass reads ``Q`` twice, which is what the iteration's time is spent on."""
     h = np.zeros((Q.shape[1], W.shape[1]))
     h[lo:] = Q[:, lo:].T @ W
-    W -= Q[:, lo:] @ h[lo:]
+    W -= _times(Q[:, lo:], h[lo:])
     h2 = Q.T @ W
-    W -= Q @ h2
+    W -= _times(Q, h2)
     return h + h2
 
 
@@ -107,11 +113,10 @@ def _rotate_basis(Q: FloatArray, p: int, S: FloatArray) -> None:
     """``Q[:, :j] = Q[:, :p] @ S`` in place for ``S`` of shape (p, j), ``j <= p``, by blocks of
     rows: each row's new values depend only on its old ones, so no ``n × j`` temporary is
     needed (a fresh one costs as much in page faults as the product itself)."""
-    S = np.ascontiguousarray(S)
     j = S.shape[1]
     for r0 in range(0, Q.shape[0], ROTATE_ROWS):
         rows = slice(r0, r0 + ROTATE_ROWS)
-        Q[rows, :j] = Q[rows, :p] @ S
+        Q[rows, :j] = _times(Q[rows, :p], S)
 
 
 def _new_block(Q: FloatArray, W: FloatArray, rng: np.random.Generator, scale: float
@@ -124,9 +129,9 @@ def _new_block(Q: FloatArray, W: FloatArray, rng: np.random.Generator, scale: fl
     Householder QR when the block is (nearly) rank deficient."""
     try:
         R1 = np.linalg.cholesky(W.T @ W).T
-        q = W @ np.linalg.inv(R1)  # b × b: a triangular inverse is cheap and the second pass
-        R2 = np.linalg.cholesky(q.T @ q).T  # restores orthonormality to round-off
-        q = q @ np.linalg.inv(R2)
+        q = _times(W, np.linalg.inv(R1))  # b × b: a triangular inverse is cheap and the
+        R2 = np.linalg.cholesky(q.T @ q).T  # second pass restores orthonormality to round-off
+        q = _times(q, np.linalg.inv(R2))
         R = R2 @ R1
         if np.abs(np.diag(R)).min() > 1e-8 * scale:
             return q, R
@@ -173,7 +178,7 @@ def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int,
         raise ValueError(f"block Lanczos needs more than {m + b} unknowns for k={k}; got {n}.")
     keep = min(k + (m - k) // 3, m - 2 * b)
     rng = np.random.default_rng(seed)
-    Q = np.empty((n, m + b))  # C order: restarts write Ritz vectors row by row
+    Q = np.empty((n, m + b), order="F")  # F order: blocks of columns are contiguous
     H = np.zeros((m + b, m + b))
     Q[:, :b] = np.linalg.qr(rng.standard_normal((n, b)))[0]
     want = np.where(np.arange(k) < k_accurate, tol, max(tol, BUFFER_TOL))
@@ -190,7 +195,7 @@ def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int,
     s, p, lo, applied, scale, n_conv = 0, b, 0, 0, 0.0, 0
     for cycle in range(max_restarts + 1):
         while True:  # expand: the last block Q[:, s:p] gives the next one at Q[:, p:p+b]
-            W = apply(Q[:, s:p])
+            W = np.asfortranarray(apply(Q[:, s:p]))
             applied += b
             H[:p, s:p] = _orthogonalize(Q[:, :p], W, lo)
             scale = max(scale, float(np.abs(np.diag(H)[s:p]).max()))
@@ -275,9 +280,9 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
         Yc = Y
 
         def deflated(X: FloatArray, Yc: FloatArray = Yc) -> FloatArray:
-            X = X - Yc @ (Yc.T @ X)
+            X = X - _times(Yc, Yc.T @ X)
             W = apply(X)
-            return W - Yc @ (Yc.T @ W)
+            return W - _times(Yc, Yc.T @ W)
 
         rounds += 1
         t2, Y2, extra = _block_lanczos(deflated, A.shape[0], block, block=block, tol=tol,
@@ -288,7 +293,7 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
         if not new.any():
             break
         theta = np.concatenate([theta, t2[new]])
-        Y = np.hstack([Y, Y2[:, new]])
+        Y = np.asfortranarray(np.hstack([Y, Y2[:, new]]))
         order = np.argsort(-theta, kind="stable")[:k]
         theta, Y = theta[order], Y[:, order]
     return sigma + 1.0 / theta, Y / sq, {"backend": backend, "solves": applied}
