@@ -192,9 +192,9 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     evals, evecs = evals[:k], evecs[:, :k]
     # M-orthonormalize (eigsh returns M-orthonormal vectors up to round-off; dense eigh exactly)
     evecs = _canonical_signs(evecs)
-    res = A @ evecs - (M @ evecs) * evals
-    ref = np.linalg.norm(A @ evecs - sigma * (M @ evecs), axis=0)
-    rel = np.linalg.norm(res, axis=0) / ref
+    AX = A @ evecs
+    MX = M.diagonal()[:, None] * evecs if _is_diagonal(M) else M @ evecs  # dia @ dense is slow
+    rel = np.linalg.norm(AX - MX * evals, axis=0) / np.linalg.norm(AX - sigma * MX, axis=0)
     if not np.all(np.isfinite(rel)) or rel.max() > RESIDUAL_TOL:
         raise EigenSolverError(
             f"inaccurate {what}: max relative residual {np.nanmax(rel):.2e} > {RESIDUAL_TOL:.0e} "
