@@ -219,28 +219,36 @@ def test_matches_pyfm_orientation_op(bumpy_mesh) -> None:
 
 @pytest.mark.filterwarnings("ignore::fvfviz.core.SplitEigenspaceWarning")
 @pytest.mark.parametrize("shape", ["sphere", "torus", "grid"])
-def test_gradient_basis_products_match_generic(shape) -> None:
-    """The (anti)symmetric path for gradient-basis fields equals the generic per-vertex sum:
-    closed (sphere), closed with harmonic fields (torus), with boundary (grid: gradients only)."""
+def test_ring_products_match_face_sum(shape) -> None:
+    """The per-vertex ring products equal the plain face-by-face sum (an independent float64
+    implementation of Eq. 12) to round-off, for all three kinds of fields: gradients and rotated
+    gradients of LB columns ((anti)symmetric path), harmonic fields (torus: any per-face field),
+    Dirichlet rotated gradients (grid: gradients of other vertex functions), and for a plain
+    array of fields; in several chunks and in float32."""
     from fvfviz.core import LBBasis
-    from fvfviz.core.fvf import _lb_sources, _operator_basis_by_vertices
+    from fvfviz.core.fvf import _basis_parts, _lb_sources, _operator_basis_by_faces
 
     m = validate_mesh(*{"sphere": shapes.icosphere(3), "torus": shapes.torus(40, 20),
                         "grid": shapes.grid(20, 20)}[shape])
     lb = laplacian_eigenbasis(m, 40)
     vb = vector_field_basis(m, 30, lb=lb)
     assert _lb_sources(vb, lb) is not None
-    ref = _operator_basis_by_vertices(m, lb, vb.fields, np.float64, None, None)
+    parts = _basis_parts(vb, lb)
+    kinds = {"sphere": (False, False), "torus": (False, True), "grid": (True, False)}[shape]
+    assert (bool(parts.funcs), parts.face is not None) == kinds
+    ref = _operator_basis_by_faces(m, lb, vb.fields)
     scale = np.abs(ref).max()
     assert np.abs(operator_basis(m, lb, vb) - ref).max() < 1e-13 * scale
     assert np.abs(operator_basis(m, lb, vb, chunk_vertices=37) - ref).max() < 1e-13 * scale
     assert np.abs(operator_basis(m, lb, vb, dtype=np.float32) - ref).max() < 1e-5 * scale
-    # another LB basis (a flipped column): the recorded sources do not apply, the generic path runs
+    assert np.abs(operator_basis(m, lb, np.asarray(vb.fields)) - ref).max() < 1e-13 * scale
+    # another LB basis (a flipped column): the recorded sources do not apply (the fields are
+    # taken as gradients of the recipe's functions instead) and the result is still exact
     evecs = lb.evecs.copy()
     evecs[:, 2] *= -1
     other = LBBasis(lb.evals, evecs, lb.mass, lb.mesh_key)
-    assert _lb_sources(vb, other) is None
-    direct = _operator_basis_by_vertices(m, other, vb.fields, np.float64, None, None)
+    assert _lb_sources(vb, other) is None and _basis_parts(vb, other).lb is None
+    direct = _operator_basis_by_faces(m, other, vb.fields)
     assert np.abs(operator_basis(m, other, vb) - direct).max() < 1e-13 * scale
 
 

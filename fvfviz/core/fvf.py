@@ -18,9 +18,9 @@ wrong array (normals, per-vertex data) was passed.
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -212,16 +212,18 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
 
     ``T[i, k, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_l, ψ_i⟩_r`` (Eq. 12 with Eq. 10–11). Since
     ``φ̄_k(r)`` is the mean of ``φ_k`` over the corners of ``r``, this is
-    ``Σ_v φ_k(v) P_v[i, l]`` with ``P_v = Σ_{r ∋ v} (A_r / 3) ⟨ψ_i, ∇φ_l⟩_r``: one small matrix
-    product per vertex (inner size 3 × valence) and one wide product over vertices, half as many
-    rows as over faces. Vertices are taken in chunks (default: about :data:`CHUNK_BYTES` per
-    chunk), so no array of size ``|F| · N_f · 3`` is held at once. Fewer than
-    :data:`FEW_FIELDS` fields are summed face by face, in float64.
+    ``Σ_v φ_k(v) P_v[i, l]`` with ``P_v = Σ_{r ∋ v} (A_r / 3) ⟨ψ_i, ∇φ_l⟩_r``, a bilinear
+    (for gradient fields) or linear (any field) form in the values of ``φ`` on the closed
+    one-ring of ``v``: one small product per vertex (inner size about 7) and one wide product
+    over vertices (see :func:`_ring_products`). Vertices are taken in chunks (default: about
+    :data:`CHUNK_BYTES` per chunk), so no array of size ``|F| · N_f · 3`` is held at once.
+    Fewer than :data:`FEW_FIELDS` fields are summed face by face, in float64.
 
-    Fields of a gradient basis built from ``lb`` itself (``ψ_i = ∇φ_m/√λ_m`` or
-    ``N × ∇φ_m/√λ_m``, see :attr:`VectorFieldBasis.sources`) are not read at all: their
-    ``P_v[m, l]`` is symmetric (resp. antisymmetric) in ``(m, l)``, so only one of each pair
-    goes through the wide product — a quarter fewer operations.
+    The fields of a gradient basis are not read at all but taken as the functions they are
+    gradients of (:class:`~fvfviz.core.eigen.GradientRecipe`); those built from ``lb`` itself
+    (``ψ_i = ∇φ_m/√λ_m`` or ``N × ∇φ_m/√λ_m``, see :attr:`VectorFieldBasis.sources`) have a
+    ``P_v[m, l]`` symmetric (resp. antisymmetric) in ``(m, l)``, so only one of each pair goes
+    through the wide product — a quarter fewer operations.
 
     Parameters
     ----------
@@ -237,31 +239,59 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     """
     if lb.mesh_key != mesh.key:
         raise ValueError("the Laplace-Beltrami basis was computed on a different mesh.")
-    vb = fields if isinstance(fields, VectorFieldBasis) else None
-    if vb is not None and vb.mesh_key != mesh.key:
-        raise ValueError("the vector-field basis was computed on a different mesh.")
-    src = _lb_sources(vb, lb) if vb is not None else None
-    if vb is None or src is None or int((src[0] >= 0).sum()) < FEW_FIELDS:
-        psi = vb.fields if vb is not None else np.asarray(fields, float)
+    if isinstance(fields, VectorFieldBasis):
+        if fields.mesh_key != mesh.key:
+            raise ValueError("the vector-field basis was computed on a different mesh.")
+        if fields.size < FEW_FIELDS:
+            return _operator_basis_by_faces(mesh, lb, fields.fields)
+        parts = _basis_parts(fields, lb)
+    else:
+        psi = np.asarray(fields, float)
         if psi.ndim != 3 or psi.shape[1:] != (mesh.n_faces, 3):
             raise ValueError(f"fields must have shape (N_D, {mesh.n_faces}, 3), got {psi.shape}.")
         if psi.shape[0] < FEW_FIELDS:
             return _operator_basis_by_faces(mesh, lb, psi)
-        return _operator_basis_by_vertices(mesh, lb, psi, dtype, chunk_vertices, progress)
-    sources, rotated = src
-    nd, nf = vb.size, lb.size
-    T = np.empty((nd, nf, nf))
-    rest = np.flatnonzero(sources < 0)
-    if rest.size:  # e.g. the harmonic fields
-        psi = vb.fields_at(rest)
-        T[rest] = (_operator_basis_by_faces(mesh, lb, psi) if rest.size < FEW_FIELDS else
-                   _operator_basis_by_vertices(mesh, lb, psi, dtype, chunk_vertices, None))
-    groups = [np.unique(sources[(sources >= 0) & (rotated == r)]) for r in (False, True)]
-    U = _gradient_products(mesh, lb, groups[0], groups[1], dtype, chunk_vertices, progress)
-    for r, (g, Ug) in enumerate(zip(groups, U, strict=True)):
-        for i in np.flatnonzero((sources >= 0) & (rotated == bool(r))):
-            T[i] = Ug[:, int(np.searchsorted(g, sources[i])), :] / math.sqrt(vb.evals[i])
-    return T
+        parts = _Parts(psi.shape[0], face=(np.arange(psi.shape[0]), psi))
+    return _ring_products(mesh, lb, parts, dtype, chunk_vertices, progress)
+
+
+@dataclass(frozen=True)
+class _Parts:
+    """A basis of ``n`` fields split by how :func:`_ring_products` builds their ``P_v``.
+
+    ``lb``: ``(slots, columns, rotated, scale)``, fields ``scale · ∇φ_c`` (``N × ∇φ_c`` where
+    rotated) of columns ``c`` of the LB basis itself; ``funcs``: ``(slots, F (n, q), rotated)``,
+    gradients (rotated) of other vertex functions, already scaled; ``face``:
+    ``(slots, fields (q, m, 3))``, any per-face fields."""
+
+    n: int
+    lb: tuple[NDArray, NDArray, NDArray, NDArray] | None = None
+    funcs: tuple[tuple[NDArray, FloatArray, bool], ...] = ()
+    face: tuple[NDArray, FloatArray] | None = None
+
+
+def _basis_parts(basis: VectorFieldBasis, lb: LBBasis) -> _Parts:
+    covered = np.zeros(basis.size, dtype=bool)
+    lb_part = None
+    src = _lb_sources(basis, lb)
+    if src is not None:
+        s, r = src
+        slots = np.flatnonzero(s >= 0)
+        lb_part = (slots, s[slots], r[slots], 1.0 / np.sqrt(basis.evals[slots]))
+        covered[slots] = True
+    funcs = []
+    rec = basis.recipe
+    if rec is not None:
+        for F, vals, slot_of, rotated in ((rec.phi, rec.lam, rec.g_slots, False),
+                                         (rec.psi, rec.mu, rec.r_slots, True)):
+            j = np.flatnonzero(slot_of >= 0)
+            j = j[~covered[slot_of[j]]]
+            if j.size:
+                funcs.append((slot_of[j], F[:, j] / np.sqrt(vals[j]), rotated))
+                covered[slot_of[j]] = True
+    rest = np.flatnonzero(~covered)
+    face = (rest, basis.fields_at(rest)) if rest.size else None
+    return _Parts(basis.size, lb_part, tuple(funcs), face)
 
 
 def _lb_sources(fields: VectorFieldBasis, lb: LBBasis) -> tuple[NDArray, NDArray] | None:
@@ -276,13 +306,14 @@ def _lb_sources(fields: VectorFieldBasis, lb: LBBasis) -> tuple[NDArray, NDArray
 
 
 def _ring_forms(mesh: TriMesh, v0: int, vf: NDArray, valid: NDArray, loc: NDArray,
-                forms: list[FloatArray]) -> tuple[NDArray, list[NDArray]]:
+                forms: list[FloatArray]) -> tuple[NDArray, NDArray, list[NDArray]]:
     """Per-face corner forms gathered per vertex of a chunk from :func:`_vertex_chunks`.
 
     ``forms`` are ``(u, 3, 3)`` matrices over the corners of the chunk's distinct faces. Returns
     ``ring`` (c, R): each vertex's closed one-ring (the corners of its faces; padded with the
-    vertex itself) and, per form, ``K`` (c, R, R) with ``K[v, a, b]`` the sum over the faces
-    ``r ∋ v`` of the form's entry for the corners ``ring[v, a]``, ``ring[v, b]`` of ``r``."""
+    vertex itself), ``pos`` (c, valence, 3): the ring slot of each corner of each face, and, per
+    form, ``K`` (c, R, R) with ``K[v, a, b]`` the sum over the faces ``r ∋ v`` of the form's
+    entry for the corners ``ring[v, a]``, ``ring[v, b]`` of ``r``."""
     c, deg = vf.shape
     n = mesh.n_vertices
     rows = np.arange(c)
@@ -294,118 +325,136 @@ def _ring_forms(mesh: TriMesh, v0: int, vf: NDArray, valid: NDArray, loc: NDArra
     R = int(slot.max()) + 1
     ring = np.repeat(own[:, None], R, axis=1)
     ring[owner, slot] = uk - owner * n
-    pos = slot[inv].reshape(c, deg, 3)  # ring slot of each face corner
+    pos = slot[inv].reshape(c, deg, 3)
     flat = ((rows[:, None, None, None] * R + pos[:, :, :, None]) * R + pos[:, :, None, :]).ravel()
     keep = valid[:, :, None, None]
-    return ring, [np.bincount(flat, weights=np.where(keep, F[loc], 0.0).ravel(),
-                              minlength=c * R * R).reshape(c, R, R) for F in forms]
+    return ring, pos, [np.bincount(flat, weights=np.where(keep, F[loc], 0.0).ravel(),
+                                   minlength=c * R * R).reshape(c, R, R) for F in forms]
 
 
-def _gradient_products(mesh: TriMesh, lb: LBBasis, src_g: NDArray, src_r: NDArray, dtype: type,
-                       chunk_vertices: int | None, progress: Callable[[int, int], None] | None
-                       ) -> tuple[FloatArray, FloatArray]:
-    """``U[k, j, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_{s_j}, ∇φ_l⟩_r`` for the sources ``s = src_g`` and
-    the same with ``N × ∇φ_{s_j}`` for ``s = src_r``; shapes (N_f, |s|, N_f).
+def _ring_weights(pos: NDArray, valid: NDArray, loc: NDArray, R: int, g: FloatArray
+                  ) -> FloatArray:
+    """``w[v, i, a]``: the per-face corner weights ``g`` (u, 3, q) summed per vertex of the
+    chunk over its faces into its ring slots; shape (c, q, R)."""
+    c = valid.shape[0]
+    rows = (np.arange(c)[:, None, None] * R + pos).ravel()
+    cols = (3 * loc[:, :, None] + np.arange(3)).ravel()
+    S = sp.csr_matrix((np.repeat(valid.ravel(), 3).astype(np.float64), (rows, cols)),
+                      shape=(c * R, g.shape[0] * 3))
+    return (S @ g.reshape(-1, g.shape[2])).reshape(c, R, -1).transpose(0, 2, 1)
 
-    On a face ``r`` both integrands are bilinear forms of the corner values:
-    ``(A_r/3) ⟨∇a, ∇b⟩_r = aᵀ S_r b`` (the face's cotan stiffness over 3) and
-    ``(A_r/3) ⟨N × ∇a, ∇b⟩_r = aᵀ J_r b`` (antisymmetric). Summed over the faces at a vertex,
-    ``P_v[s, l] = Φ_ringᵀ K_v Φ_ring`` with ``K_v`` of the size of the closed one-ring (about 7),
-    so the per-vertex product has an inner size of about 7 instead of 3 × valence, and the
-    gradient and rotated products share their right factor ``Φ_ring`` when their sources are
-    the same (one product for both).
-    ``P_v[s_j, l]`` is symmetric (antisymmetric) in ``(s_j, l)`` where ``l`` is a source too.
-    With the sources ordered first, the rows ``j`` are taken in blocks of :data:`SOURCE_BLOCK`
-    against the columns from the block's first source on: an upper block triangle (about 80% of
-    the products) whose mirror fills the rest. All blocks go through one wide product per
-    chunk."""
+
+def _matmul_into(X: NDArray, start: int, left: NDArray, right: NDArray) -> None:
+    """``left @ right`` (c, p, q) written into the columns ``start : start + p·q`` of ``X``."""
+    c, p, q = left.shape[0], left.shape[1], right.shape[2]
+    dst = X[:, start:start + p * q].reshape(c, p, q)
+    assert np.may_share_memory(dst, X)  # a view: the product lands in X
+    np.matmul(left, right, out=dst)
+
+
+def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
+                   chunk_vertices: int | None, progress: Callable[[int, int], None] | None
+                   ) -> FloatArray:
+    """:func:`operator_basis` from per-vertex ring forms, shape ``(N_D, N_f, N_f)``.
+
+    On a face ``r`` the integrands are forms of the corner values:
+    ``(A_r/3) ⟨∇a, ∇b⟩_r = aᵀ S_r b`` (the face's cotan stiffness over 3),
+    ``(A_r/3) ⟨N × ∇a, ∇b⟩_r = aᵀ J_r b`` (antisymmetric) and, for any field,
+    ``(A_r/3) ⟨ψ, ∇b⟩_r = g_rᵀ b``. Summed over the faces at a vertex,
+    ``P_v[s, l] = F_ringᵀ K_v Φ_ring`` (``K_v`` of the size of the closed one-ring, about 7)
+    or ``w_vᵀ Φ_ring``: per vertex a product of inner size about 7, and all fields side by side
+    in one wide product with ``Φ`` per chunk.
+
+    For the fields from columns of ``lb`` (gradient and rotated share ``Φ_ring`` when their
+    sources agree), ``P_v[s_j, l]`` is symmetric (antisymmetric) in ``(s_j, l)`` where ``l`` is
+    a source too. With the sources ordered first, the rows ``j`` are taken in blocks of
+    :data:`SOURCE_BLOCK` against the columns from the block's first source on: an upper block
+    triangle (about 80% of the products) whose mirror fills the rest."""
     nf = lb.size
-    # bundles of the groups with the same sources: (sources, column order, rotated flags)
+    B = lb.evecs
+    # bundles of lb-column fields with the same sources: (sources, column order, rotated flags)
     bundles: list[tuple[NDArray, NDArray, list[bool]]] = []
-    for src, rot in ((src_g, False), (src_r, True)):
-        if not src.size:
-            continue
-        if bundles and np.array_equal(bundles[0][0], src):
-            bundles[0][2].append(rot)
-        else:
-            bundles.append((src, np.concatenate([src, np.setdiff1d(np.arange(nf), src)]), [rot]))
+    if parts.lb is not None:
+        _, cols_lb, rot_lb, _ = parts.lb
+        for rot in (False, True):
+            src = np.unique(cols_lb[rot_lb == rot])
+            if not src.size:
+                continue
+            if bundles and np.array_equal(bundles[0][0], src):
+                bundles[0][2].append(rot)
+            else:
+                order = np.concatenate([src, np.setdiff1d(np.arange(nf), src)])
+                bundles.append((src, order, [rot]))
     blocks = [[(j0, min(j0 + SOURCE_BLOCK, src.size)) for j0 in range(0, src.size, SOURCE_BLOCK)]
               for src, _, _ in bundles]
     widths = [(j1 - j0) * (nf - j0) * len(rots)
               for (_, _, rots), bl in zip(bundles, blocks, strict=True) for j0, j1 in bl]
+    widths += [F.shape[1] * nf for _, F, _ in parts.funcs]
+    if parts.face is not None:
+        widths.append(parts.face[1].shape[0] * nf)
     offsets = np.cumsum([0, *widths])
     cols = int(offsets[-1])
     size = chunk_vertices or int(np.clip(CHUNK_BYTES // (np.dtype(dtype).itemsize * cols), 32,
                                          4096))
+    forms = sorted({r for _, _, rs in bundles for r in rs} | {r for _, _, r in parts.funcs})
+    a3 = dec.face_areas(mesh) / 3.0
     acc = np.zeros((nf, cols))
-    B = lb.evecs
-    rots = sorted({r for _, _, rs in bundles for r in rs})
-
     for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
         c = vf.shape[0]
         # (A_r/3) ⟨∇a, ∇b⟩ and (A_r/3) ⟨N × ∇a, ∇b⟩ = -(A_r/3) ⟨∇a, N × ∇b⟩ as corner forms
-        ring, Ks = _ring_forms(mesh, v0, vf, valid, loc,
-                               [dec.face_stiffness(mesh, uf, rotate=r) / (-3.0 if r else 3.0)
-                                for r in rots])
+        ring, pos, Ks = _ring_forms(mesh, v0, vf, valid, loc,
+                                    [dec.face_stiffness(mesh, uf, rotate=r) / (-3.0 if r else 3.0)
+                                     for r in forms])
+        R = ring.shape[1]
         Br = B[ring]  # (c, R, N_f)
+        Phi_all = Br.astype(dtype)
         X: NDArray = np.empty((c, cols), dtype)  # the chunk's P_v blocks, side by side
         k = 0
-        for (src, perm, rs), bl in zip(bundles, blocks, strict=True):
-            Phi = Br[:, :, perm].astype(dtype)
+        for (src, order, rs), bl in zip(bundles, blocks, strict=True):
+            Phi = Phi_all[:, :, order]
             # left[v, g, s, :] = Φ_ring[:, s]ᵀ K_g: both groups against the same right factor
             left_t = Phi[:, :, :src.size].transpose(0, 2, 1)  # (c, |s|, R)
-            left = np.stack([np.matmul(left_t, Ks[rots.index(r)].astype(dtype)) for r in rs],
+            left = np.stack([np.matmul(left_t, Ks[forms.index(r)].astype(dtype)) for r in rs],
                             axis=1)  # (c, G, |s|, R)
             for j0, j1 in bl:
-                lhs = left[:, :, j0:j1].reshape(c, -1, left.shape[3])
-                dst = X[:, offsets[k]:offsets[k + 1]].reshape(c, lhs.shape[1], nf - j0)
-                assert np.may_share_memory(dst, X)  # a view: the product lands in X
-                np.matmul(lhs, Phi[:, :, j0:], out=dst)
+                _matmul_into(X, offsets[k], left[:, :, j0:j1].reshape(c, -1, R), Phi[:, :, j0:])
                 k += 1
+        for _, F, rot in parts.funcs:
+            Fr = F[ring].astype(dtype).transpose(0, 2, 1)  # (c, q, R)
+            _matmul_into(X, offsets[k], np.matmul(Fr, Ks[forms.index(rot)].astype(dtype)), Phi_all)
+            k += 1
+        if parts.face is not None:
+            psi = parts.face[1][:, uf]  # (q, u, 3)
+            g = a3[uf, None, None] * np.matmul(dec.hat_gradients(mesh, uf), psi.transpose(1, 2, 0))
+            _matmul_into(X, offsets[k], _ring_weights(pos, valid, loc, R, g).astype(dtype), Phi_all)
         acc += B[v0:v1].T.astype(dtype) @ X
         if progress is not None:
             progress(v1, mesh.n_vertices)
-    out: dict[bool, FloatArray] = {}
+    T = np.empty((parts.n, nf, nf))
     k = 0
-    for (src, perm, rs), bl in zip(bundles, blocks, strict=True):
-        Up = np.zeros((len(rs), nf, src.size, nf))  # columns in perm order
+    for (src, order, rs), bl in zip(bundles, blocks, strict=True):
+        Up = np.zeros((len(rs), nf, src.size, nf))  # columns in `order`
         for j0, j1 in bl:
             a = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, len(rs), j1 - j0, nf - j0)
             Up[:, :, j0:j1, j0:] = a.transpose(1, 0, 2, 3)
             k += 1
-            for g, rotated in enumerate(rs):
-                mirror = Up[g, :, :j0, j0:j1].transpose(0, 2, 1)
-                Up[g, :, j0:j1, :j0] = -mirror if rotated else mirror
-        for g, rotated in enumerate(rs):
+            for g_, rotated in enumerate(rs):
+                mirror = Up[g_, :, :j0, j0:j1].transpose(0, 2, 1)
+                Up[g_, :, j0:j1, :j0] = -mirror if rotated else mirror
+        assert parts.lb is not None
+        slots, cols_lb, rot_lb, scale = parts.lb
+        for g_, rotated in enumerate(rs):
             U = np.empty((nf, src.size, nf))
-            U[:, :, perm] = Up[g]
-            out[rotated] = U
-    empty = np.zeros((nf, 0, nf))
-    return out.get(False, empty), out.get(True, empty)
-
-
-def _operator_basis_by_vertices(mesh: TriMesh, lb: LBBasis, psi: FloatArray, dtype: type,
-                                chunk_vertices: int | None,
-                                progress: Callable[[int, int], None] | None) -> FloatArray:
-    """:func:`operator_basis` for arbitrary fields, summed per vertex."""
-    nd, nf = psi.shape[0], lb.size
-    B = lb.evecs
-    a3 = dec.face_areas(mesh) / 3.0
-    size = chunk_vertices or int(np.clip(
-        CHUNK_BYTES // (np.dtype(dtype).itemsize * nd * nf), 32, 4096))
-    out = np.zeros((nf, nd * nf))
-    for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
-        c, deg = vf.shape
-        grad_phi = np.matmul(dec.hat_gradients(mesh, uf).transpose(0, 2, 1), B[mesh.faces[uf]])
-        G = grad_phi.astype(dtype)[loc].reshape(c, 3 * deg, nf)  # (c, 3·D, N_f)
-        w = np.where(valid, a3[vf], 0.0)
-        ps: NDArray = (psi[:, uf].transpose(1, 0, 2).astype(dtype)[loc] * w[:, :, None, None].astype(dtype))
-        Psi = ps.transpose(0, 2, 1, 3).reshape(c, nd, 3 * deg)  # (c, N_D, 3·D), area-weighted
-        P = np.matmul(Psi, G)  # (c, N_D, N_f): P_v per vertex
-        out += B[v0:v1].T.astype(dtype) @ P.reshape(c, -1)
-        if progress is not None:
-            progress(v1, mesh.n_vertices)
-    return np.ascontiguousarray(out.reshape(nf, nd, nf).transpose(1, 0, 2))
+            U[:, :, order] = Up[g_]
+            mine = np.flatnonzero(rot_lb == rotated)
+            j = np.searchsorted(src, cols_lb[mine])
+            T[slots[mine]] = U[:, j, :].transpose(1, 0, 2) * scale[mine, None, None]
+    for slots, _, _ in parts.funcs:
+        T[slots] = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, -1, nf).transpose(1, 0, 2)
+        k += 1
+    if parts.face is not None:
+        T[parts.face[0]] = acc[:, offsets[k]:].reshape(nf, -1, nf).transpose(1, 0, 2)
+    return T
 
 
 def field_from_operator(D: NDArray, basis_ops: NDArray, basis: VectorFieldBasis | None = None
