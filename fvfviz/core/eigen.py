@@ -464,12 +464,13 @@ class GradientRecipe:
         ``Σ_r A_r ⟨∇f, ∇g⟩ = fᵀ L g`` (the rotation keeps inner products) and
         ``Σ_r A_r ⟨∇f, N × ∇g⟩ = fᵀ K g`` (:func:`~fvfviz.core.dec.rotated_stiffness`)."""
         L, K = dec.cotan_laplacian(self.mesh), dec.rotated_stiffness(self.mesh)
+        same = self.psi is self.phi and self.mu is self.lam and np.array_equal(np.flatnonzero(self.g_slots >= 0),
+                                                       np.flatnonzero(self.r_slots >= 0))
         Pg, sg = self._scaled(self.phi, self.lam, self.g_slots)
-        Pr, sr = self._scaled(self.psi, self.mu, self.r_slots)
+        Pr, sr = (Pg, self.r_slots[self.r_slots >= 0]) if same else self._scaled(
+            self.psi, self.mu, self.r_slots)
         out = np.zeros((self.n_fields, self.n_fields))
         out[np.ix_(sg, sg)] = Pg.T @ (L @ Pg)
-        same = self.psi is self.phi and np.array_equal(np.flatnonzero(self.g_slots >= 0),
-                                                       np.flatnonzero(self.r_slots >= 0))
         out[np.ix_(sr, sr)] = out[np.ix_(sg, sg)] if same else Pr.T @ (L @ Pr)
         if K.nnz:  # K = 0 on closed meshes
             out[np.ix_(sg, sr)] = Pg.T @ (K @ Pr)
