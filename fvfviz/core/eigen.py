@@ -464,8 +464,9 @@ class GradientRecipe:
         ``Σ_r A_r ⟨∇f, ∇g⟩ = fᵀ L g`` (the rotation keeps inner products) and
         ``Σ_r A_r ⟨∇f, N × ∇g⟩ = fᵀ K g`` (:func:`~fvfviz.core.dec.rotated_stiffness`)."""
         L, K = dec.cotan_laplacian(self.mesh), dec.rotated_stiffness(self.mesh)
-        same = self.psi is self.phi and self.mu is self.lam and np.array_equal(np.flatnonzero(self.g_slots >= 0),
-                                                       np.flatnonzero(self.r_slots >= 0))
+        same = (self.psi is self.phi and self.mu is self.lam
+                and np.array_equal(np.flatnonzero(self.g_slots >= 0),
+                                   np.flatnonzero(self.r_slots >= 0)))
         Pg, sg = self._scaled(self.phi, self.lam, self.g_slots)
         Pr, sr = (Pg, self.r_slots[self.r_slots >= 0]) if same else self._scaled(
             self.psi, self.mu, self.r_slots)
