@@ -267,7 +267,8 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
     sq = np.sqrt(d)[:, None]
 
     def apply(X: FloatArray) -> FloatArray:
-        return sq * solve(sq * X)
+        # the scalings also convert the layout: row-major for the solver, column-major back
+        return np.multiply(sq, solve(np.multiply(sq, X, order="C")), order="F")
 
     k_acc = k if k_accurate is None else k_accurate
     theta, Y, applied = _block_lanczos(apply, A.shape[0], k, block=block, tol=tol,
