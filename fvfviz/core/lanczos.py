@@ -44,7 +44,7 @@ TOL = 1e-12
 #: The same for pairs computed only as a buffer (their eigenvalues, to see eigenspace cuts).
 BUFFER_TOL = 1e-6
 #: Rows per block when Ritz vectors replace the basis in place (see _rotate_basis).
-ROTATE_ROWS = 2048
+ROTATE_ROWS = 8192
 
 
 class LanczosNoConvergence(RuntimeError):
