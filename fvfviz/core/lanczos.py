@@ -297,4 +297,5 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
         Y = np.asfortranarray(np.hstack([Y, Y2[:, new]]))
         order = np.argsort(-theta, kind="stable")[:k]
         theta, Y = theta[order], Y[:, order]
-    return sigma + 1.0 / theta, Y / sq, {"backend": backend, "solves": applied}
+    Y = np.divide(Y, sq, order="C")  # row-major, as the eigenbasis is used (rows gathered)
+    return sigma + 1.0 / theta, Y, {"backend": backend, "solves": applied}
