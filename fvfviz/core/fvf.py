@@ -47,14 +47,15 @@ FloatArray = NDArray[np.float64]
 
 #: Relative normal component above which a field is reported as not tangent.
 TANGENT_RTOL = 0.1
-#: Bytes of the per-vertex products ``P_v`` (chunk · N_D · N_f floats) held at once when
-#: assembling spectral operators; ~500 vertices at N_D = N_f = 200 in float32 (measured best).
+#: Bytes of the per-vertex products ``P_v`` (chunk · columns floats) held at once when
+#: assembling spectral operators; ~650 vertices at N_D = N_f = 200 in float32 (400 to 2000
+#: measured the same).
 CHUNK_BYTES = 80 * 2**20
 #: Below this many fields :func:`operator_basis` sums face by face instead of per vertex, in
 #: chunks of CHUNK_FACES faces (measured best: larger chunks leave the cache).
 FEW_FIELDS = 8
 CHUNK_FACES = 512
-#: Rows per block in the (anti)symmetric products of gradient fields (see _gradient_products).
+#: Rows per block in the (anti)symmetric products of gradient fields (see _ring_products).
 SOURCE_BLOCK = 20
 
 
