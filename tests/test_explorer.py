@@ -27,8 +27,16 @@ def test_explorer_scene_modes() -> None:
     images = {}
     for mode in MODES:
         ex.mode, ex.time = mode, 1.0
-        ex.redraw()
-        images[mode] = np.asarray(ex.plotter.screenshot(return_img=True))
+        # Surface LIC under llvmpipe has once (in 1 of 5 full runs, late in a long pytest
+        # process with many render windows) drawn a blank frame, with VTK reporting "Invalid color
+        # range" from vtkLineIntegralConvolution2D; not reproduced in 15 runs alone, even under
+        # load. A fresh redraw is allowed there, so the flake cannot fail CI but a LIC mode that
+        # never draws still does.
+        for _ in range(3 if mode == "lic" else 1):
+            ex.redraw()
+            images[mode] = np.asarray(ex.plotter.screenshot(return_img=True))
+            if images[mode].std() > 5:
+                break
         assert images[mode].std() > 5, mode
     assert not np.array_equal(images["norm"], images["streamlines"])
     ex.plotter.close()
