@@ -215,9 +215,9 @@ def rotated_stiffness(mesh: TriMesh) -> sp.csr_matrix:
 def gradient_matrix(mesh: TriMesh, *, rotate: bool = False) -> sp.csr_matrix:
     """Per-face gradient operator, ``(3m, n)``; row ``3r + c`` is component ``c`` on face ``r``.
     With ``rotate``, the rotated gradient ``N × ∇f`` instead."""
-    g = hat_gradients(mesh)  # (m, 3 local, 3 comp)
+    g, normals, _ = _hat_frame(mesh, None)  # g: (m, 3 local, 3 comp)
     if rotate:
-        g = np.cross(face_normals(mesh)[:, None, :], g)
+        g = np.cross(normals[:, None, :], g)
     m = mesh.n_faces
     rows = (3 * np.arange(m)[:, None, None] + np.arange(3)[None, None, :]).repeat(3, axis=1)
     cols = np.broadcast_to(mesh.faces[:, :, None], (m, 3, 3))

@@ -147,10 +147,11 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     # range (seen on icospheres: one of five at ℓ = 6); a buffer of extra pairs prevents that and
     # tells us λ_{k+1}, so a cut inside an eigenspace can be reported.
     kk = min(n, k + max(16, k // 10))
+    diagonal = _is_diagonal(M)
     if n <= DENSE_LIMIT or kk >= n - 1:
         evals, evecs = sla.eigh(A.toarray(), M.toarray())
         evals, evecs = evals[:kk], evecs[:, :kk]
-    elif _is_diagonal(M) and lanczos.basis_size(kk) + lanczos.BLOCK < n:
+    elif diagonal and lanczos.basis_size(kk) + lanczos.BLOCK < n:
         try:
             evals, evecs, info = lanczos.smallest_eigenpairs_diagonal_mass(
                 A, M.diagonal(), kk, sigma=sigma, k_accurate=k)
@@ -193,7 +194,7 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     # M-orthonormalize (eigsh returns M-orthonormal vectors up to round-off; dense eigh exactly)
     evecs = _canonical_signs(evecs)
     AX = A @ evecs
-    MX = M.diagonal()[:, None] * evecs if _is_diagonal(M) else M @ evecs  # dia @ dense is slow
+    MX = M.diagonal()[:, None] * evecs if diagonal else M @ evecs  # dia @ dense is slow
     rel = np.linalg.norm(AX - MX * evals, axis=0) / np.linalg.norm(AX - sigma * MX, axis=0)
     if not np.all(np.isfinite(rel)) or rel.max() > RESIDUAL_TOL:
         raise EigenSolverError(
@@ -408,8 +409,8 @@ class GradientRecipe:
 
     @cached_property
     def _gradient_matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """``(G, R)``: sparse per-face gradient and rotated gradient (built once, shared by
-        :meth:`inner` and :meth:`gram`)."""
+        """``(G, R)``: sparse per-face gradient and rotated gradient (built once for
+        :meth:`inner`, which a design calls repeatedly)."""
         return dec.gradient_matrix(self.mesh), dec.gradient_matrix(self.mesh, rotate=True)
 
     def _scaled(self, funcs: FloatArray, vals: FloatArray, slots: NDArray

@@ -406,23 +406,23 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
         ring, pos, Ks = _ring_forms(mesh, v0, vf, valid, loc,
                                     [dec.face_stiffness(mesh, uf, rotate=r) / (-3.0 if r else 3.0)
                                      for r in forms])
+        Ks = [K.astype(dtype) for K in Ks]
         R = ring.shape[1]
-        Br = B[ring]  # (c, R, N_f)
-        Phi_all = Br.astype(dtype)
+        Phi_all = B[ring].astype(dtype)  # (c, R, N_f)
         X: NDArray = np.empty((c, cols), dtype)  # the chunk's P_v blocks, side by side
         k = 0
         for (src, order, rs), bl in zip(bundles, blocks, strict=True):
             Phi = Phi_all[:, :, order]
             # left[v, g, s, :] = Φ_ring[:, s]ᵀ K_g: both groups against the same right factor
             left_t = Phi[:, :, :src.size].transpose(0, 2, 1)  # (c, |s|, R)
-            left = np.stack([np.matmul(left_t, Ks[forms.index(r)].astype(dtype)) for r in rs],
+            left = np.stack([np.matmul(left_t, Ks[forms.index(r)]) for r in rs],
                             axis=1)  # (c, G, |s|, R)
             for j0, j1 in bl:
                 _matmul_into(X, offsets[k], left[:, :, j0:j1].reshape(c, -1, R), Phi[:, :, j0:])
                 k += 1
         for _, F, rot in parts.funcs:
             Fr = F[ring].astype(dtype).transpose(0, 2, 1)  # (c, q, R)
-            _matmul_into(X, offsets[k], np.matmul(Fr, Ks[forms.index(rot)].astype(dtype)), Phi_all)
+            _matmul_into(X, offsets[k], np.matmul(Fr, Ks[forms.index(rot)]), Phi_all)
             k += 1
         if parts.face is not None:
             psi = parts.face[1][:, uf]  # (q, u, 3)
