@@ -16,6 +16,8 @@ from fvfviz.core import (
     validate_mesh,
     vector_field_basis,
 )
+from fvfviz.core import eigen
+from fvfviz.core.cache import SpaceCache
 from fvfviz.core.eigen import smallest_eigenpairs
 
 
@@ -131,6 +133,43 @@ def test_harmonic_forms_torus(torus_mesh) -> None:
     assert np.abs(h.T @ (M1 @ h) - np.eye(2)).max() < 1e-10
     K, _ = dec.hodge_laplacian_1form(torus_mesh)
     assert np.abs(K @ h).max() < 1e-9
+
+
+def test_harmonic_forms_reuse_the_lb_factor(torus_mesh, monkeypatch) -> None:
+    """With the LB eigen-solve's factor kept, the Poisson solve is a preconditioned CG: the same
+    forms as the direct solve to 1e-9 (both co-closed to ~1e-14; the generators' entries are
+    O(1)), and a CG that stops short falls back to the direct solve."""
+    lb = laplacian_eigenbasis(torus_mesh, 40, keep_factor=True)
+    assert lb.shifted_solve is not None
+    # the kept solver is (L - σW)⁻¹
+    L, W = dec.cotan_laplacian(torus_mesh), dec.mass_matrix(torus_mesh)
+    b = np.random.default_rng(0).standard_normal((torus_mesh.n_vertices, 2))
+    x = lb.shifted_solve(b)
+    assert np.abs((L - eigen.shift(torus_mesh) * W) @ x - b).max() < 1e-10 * np.abs(b).max()
+    M1 = dec.whitney_mass(torus_mesh)
+    direct = harmonic_forms(torus_mesh)
+    reused = harmonic_forms(torus_mesh, lb=lb)
+    assert np.abs(dec.d0(torus_mesh).T @ (M1 @ reused)).max() < 1e-12
+    assert np.abs(dec.d1(torus_mesh) @ reused).max() < 1e-12
+    assert np.abs(reused - direct).max() < 1e-9
+    monkeypatch.setattr(eigen, "POISSON_MAXITER", 0)
+    assert eigen._solve_poisson_reusing(L, dec.d0(torus_mesh).T @ (M1 @ direct), lb) is None
+    assert np.abs(harmonic_forms(torus_mesh, lb=lb) - direct).max() < 1e-9
+
+
+def test_factor_is_dropped(torus_mesh) -> None:
+    """The factor is kept only when asked for, survives truncation, and is neither saved nor
+    held by the cache or by a space (it is freed once the harmonic fields are built)."""
+    assert laplacian_eigenbasis(torus_mesh, 12).shifted_solve is None
+    lb = laplacian_eigenbasis(torus_mesh, 12, keep_factor=True)
+    assert lb.truncate(5).shifted_solve is lb.shifted_solve
+    bare = lb.without_factor()
+    assert bare.shifted_solve is None and bare.without_factor() is bare
+    assert np.array_equal(bare.evecs, lb.evecs) and bare.mesh_key == lb.mesh_key
+    cache = SpaceCache()
+    space = cache.get(torus_mesh, n_functions=12, n_fields=10, kind="gradient")
+    assert space.lb.shifted_solve is None
+    assert cache.lb(torus_mesh, 12).shifted_solve is None
 
 
 def test_harmonic_forms_genus2_and_annulus() -> None:

@@ -43,6 +43,22 @@ def test_matches_dense_solver(bumpy4, backend, monkeypatch) -> None:
     assert (res[1:] / np.linalg.norm(L @ X, axis=0)[1:]).max() < 1e-9
 
 
+def test_given_solver_is_used(bumpy4) -> None:
+    """A solver passed in replaces the factorization: the same pairs, backend "given"."""
+    L, d, _, _ = bumpy4
+    ev, X, info = smallest_eigenpairs_diagonal_mass(L, d, 20, sigma=-1.0)
+    solve, _ = lanczos.factorize_spd(L + sp.diags(d))
+    calls = []
+
+    def counted(B):
+        calls.append(B.shape)
+        return solve(B)
+
+    ev2, X2, info2 = smallest_eigenpairs_diagonal_mass(L, d, 20, sigma=-1.0, solve=counted)
+    assert info2["backend"] == "given" and len(calls) * lanczos.BLOCK == info2["solves"]
+    assert np.abs(ev2 - ev).max() < 1e-12 * ev[-1] and np.abs(X2 - X).max() < 1e-8
+
+
 def test_multiplicity_larger_than_block() -> None:
     """A 40-fold eigenvalue with blocks of 16 vectors: every copy is found (a block Krylov space
     holds at most 16 of them; the solver searches the complement when it sees such a cluster)."""

@@ -100,9 +100,9 @@ class FVFSpace:
             :func:`~fvfviz.core.fvf.operator_basis`); the tensor is stored in float64.
         """
         n_functions = int(min(n_functions, mesh.n_vertices))
-        lb = laplacian_eigenbasis(mesh, n_functions)
+        lb = laplacian_eigenbasis(mesh, n_functions, keep_factor=True)
         vb = vector_field_basis(mesh, n_fields, kind=kind, lb=lb)
-        return cls.from_bases(mesh, lb, vb, dtype=dtype)
+        return cls.from_bases(mesh, lb.without_factor(), vb, dtype=dtype)
 
     @classmethod
     def from_bases(cls, mesh: TriMesh, lb: LBBasis, basis: VectorFieldBasis, *,

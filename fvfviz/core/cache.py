@@ -62,6 +62,12 @@ class SpaceCache:
         """Laplace–Beltrami eigenpairs (built on a miss): the first ``n_functions``, or fewer so
         that the basis ends at a spectral gap (see ``end_at_gap`` of
         :func:`~fvfviz.core.eigen.laplacian_eigenbasis`)."""
+        return self._lb(mesh, n_functions, progress=progress, keep_factor=False)
+
+    def _lb(self, mesh: TriMesh, n_functions: int, *, progress: Callable[[str], None] | None,
+            keep_factor: bool) -> LBBasis:
+        """:meth:`lb`; on a miss with ``keep_factor`` the basis returned keeps its
+        :attr:`~fvfviz.core.eigen.LBBasis.shifted_solve` (the cache stores it without)."""
         key = ("lb", mesh.key, int(n_functions))
         hit = self._lookup(key)
         if isinstance(hit, LBBasis):
@@ -69,8 +75,9 @@ class SpaceCache:
         log.info("Laplace-Beltrami basis: %d vertices, N_f=%d", mesh.n_vertices, n_functions)
         if progress is not None:
             progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
-        lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True)
-        self._store(key, lb)
+        lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True,
+                                  keep_factor=keep_factor)
+        self._store(key, lb.without_factor())
         return lb
 
     def get(self, mesh: TriMesh, *, n_functions: int, n_fields: int, kind: str,
@@ -84,12 +91,13 @@ class SpaceCache:
         hit = self._lookup(key)
         if isinstance(hit, FVFSpace):
             return hit
-        lb = self.lb(mesh, n_functions, progress=progress)
+        lb = self._lb(mesh, n_functions, progress=progress, keep_factor=True)
         log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis", mesh.n_vertices,
                  n_functions, n_fields, kind)
         if progress is not None:
             progress(f"{kind} vector-field basis (N_D={n_fields})")
         vb = vector_field_basis(mesh, int(n_fields), kind=kind, lb=lb)
+        lb = lb.without_factor()  # the factor is freed here, before the operator tensor
         if progress is not None:
             progress("operator tensor")
         # float32 products, float64 accumulation: ~3x faster, errors ~1e-6 (see operator_basis)

@@ -25,7 +25,7 @@ import hashlib
 import logging
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -140,6 +140,16 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
         On non-convergence or when a residual ``‖Ax - λMx‖ / ‖(A - σM)x‖`` exceeds
         :data:`RESIDUAL_TOL`. There is no silent fallback to another method.
     """
+    evals, evecs, _ = _eigenpairs_and_factor(A, M, k, sigma=sigma, what=what,
+                                             end_at_gap=end_at_gap)
+    return evals, evecs
+
+
+def _eigenpairs_and_factor(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float, what: str,
+                           end_at_gap: bool
+                           ) -> tuple[FloatArray, FloatArray, lanczos.Solve | None]:
+    """:func:`smallest_eigenpairs`, and the solver of ``A - σM`` it factorized (None when the
+    problem was small enough for dense ``eigh``)."""
     n = A.shape[0]
     if not 1 <= k <= n:
         raise ValueError(f"cannot compute {k} {what} of a problem of size {n}; ask for 1..{n}.")
@@ -148,18 +158,20 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     # tells us λ_{k+1}, so a cut inside an eigenspace can be reported.
     kk = min(n, k + max(16, k // 10))
     diagonal = _is_diagonal(M)
+    solve: lanczos.Solve | None = None
     if n <= DENSE_LIMIT or kk >= n - 1:
         evals, evecs = sla.eigh(A.toarray(), M.toarray())
         evals, evecs = evals[:kk], evecs[:, :kk]
     elif diagonal and lanczos.basis_size(kk) + lanczos.BLOCK < n:
+        solve, backend = lanczos.factorize_spd(sp.csc_matrix(A) - sigma * sp.diags(M.diagonal()))
         try:
             evals, evecs, info = lanczos.smallest_eigenpairs_diagonal_mass(
-                A, M.diagonal(), kk, sigma=sigma, k_accurate=k)
+                A, M.diagonal(), kk, sigma=sigma, k_accurate=k, solve=solve)
         except lanczos.LanczosNoConvergence as exc:
             raise EigenSolverError(f"the eigensolver did not converge for {k} {what} (size {n}): "
                                    f"{exc}. Try fewer {what} or repair the mesh.") from exc
-        log.debug("%s: %d pairs by block Lanczos (%s), %d solves", what, kk, info["backend"],
-                 info["solves"])
+        log.debug("%s: %d pairs by block Lanczos (%s), %d solves", what, kk, backend,
+                  info["solves"])
     else:
         solve, _ = lanczos.factorize_spd(sp.csc_matrix(A) - sigma * sp.csc_matrix(M))
         op_inv = spla.LinearOperator((n, n), matvec=solve, dtype=np.float64)
@@ -200,7 +212,7 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
         raise EigenSolverError(
             f"inaccurate {what}: max relative residual {np.nanmax(rel):.2e} > {RESIDUAL_TOL:.0e} "
             f"(size {n}, k {k}); the mesh may be badly conditioned: try mesh.fvf_repair().")
-    return evals, evecs
+    return evals, evecs, solve
 
 
 def shift(mesh: TriMesh) -> float:
@@ -227,12 +239,19 @@ class LBBasis:
         Barycentric vertex areas ``w`` (integrated).
     mesh_key : str
         :attr:`TriMesh.key` of the mesh they were computed on.
+    shifted_solve : callable or None
+        ``B ↦ (L - σW)⁻¹ B`` (``B`` of shape (n,) or (n, b), ``σ =`` :func:`shift`): the sparse
+        Cholesky factor of the eigen-solve, kept only when asked for
+        (``laplacian_eigenbasis(..., keep_factor=True)``) so that :func:`harmonic_forms` can
+        reuse it; it can take about 100 MB at 200k vertices. Not saved;
+        :meth:`without_factor` drops it.
     """
 
     evals: FloatArray
     evecs: FloatArray
     mass: FloatArray
     mesh_key: str
+    shifted_solve: lanczos.Solve | None = field(default=None, repr=False)
 
     @property
     def size(self) -> int:
@@ -252,7 +271,12 @@ class LBBasis:
         """The first ``k`` eigenpairs."""
         if not 1 <= k <= self.size:
             raise ValueError(f"cannot truncate a basis of {self.size} functions to {k}.")
-        return LBBasis(_ro(self.evals[:k]), _ro(self.evecs[:, :k]), self.mass, self.mesh_key)
+        return LBBasis(_ro(self.evals[:k]), _ro(self.evecs[:, :k]), self.mass, self.mesh_key,
+                       self.shifted_solve)
+
+    def without_factor(self) -> LBBasis:
+        """The same eigenpairs without :attr:`shifted_solve` (so its memory can be freed)."""
+        return self if self.shifted_solve is None else replace(self, shifted_solve=None)
 
     def save(self, path: str | Path) -> None:
         """Write to a ``.npz`` file (arrays ``evals``, ``evecs``, ``mass``, ``mesh_key``)."""
@@ -265,8 +289,8 @@ class LBBasis:
             return cls(_ro(z["evals"]), _ro(z["evecs"]), _ro(z["mass"]), str(z["mesh_key"]))
 
 
-def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = False
-                         ) -> LBBasis:
+def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = False,
+                         keep_factor: bool = False) -> LBBasis:
     """The first ``n_functions`` Laplace–Beltrami eigenpairs (Neumann on boundaries).
 
     Deterministic: a fixed starting vector and canonical signs (the entry of largest magnitude of
@@ -282,6 +306,10 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = 
     end_at_gap : bool
         Return fewer functions (down to half) rather than cut an eigenspace; see
         :func:`smallest_eigenpairs`.
+    keep_factor : bool
+        Keep the solver of the shifted problem in :attr:`LBBasis.shifted_solve` (for
+        :func:`vector_field_basis` / :func:`harmonic_forms` right after; drop it with
+        :meth:`LBBasis.without_factor` once done). Small problems solved densely have none.
 
     Returns
     -------
@@ -296,10 +324,12 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = 
         raise TypeError(f"n_functions must be an int, got {type(n_functions).__name__}.")
     L = dec.cotan_laplacian(mesh)
     W = dec.mass_matrix(mesh)
-    evals, evecs = smallest_eigenpairs(L, W, int(n_functions), sigma=shift(mesh),
-                                       what="Laplace-Beltrami eigenpairs", end_at_gap=end_at_gap)
+    evals, evecs, solve = _eigenpairs_and_factor(L, W, int(n_functions), sigma=shift(mesh),
+                                                 what="Laplace-Beltrami eigenpairs",
+                                                 end_at_gap=end_at_gap)
     evals = np.where(np.abs(evals) < 1e-10 * max(1.0, abs(evals[-1])), 0.0, evals)
-    return LBBasis(_ro(evals), _ro(evecs), _ro(np.asarray(W.diagonal())), mesh.key)
+    return LBBasis(_ro(evals), _ro(evecs), _ro(np.asarray(W.diagonal())), mesh.key,
+                   solve if keep_factor else None)
 
 
 def _solve_grounded(mesh: TriMesh, A: sp.spmatrix, rhs: FloatArray) -> FloatArray:
@@ -323,6 +353,50 @@ def _solve_grounded(mesh: TriMesh, A: sp.spmatrix, rhs: FloatArray) -> FloatArra
     return x
 
 
+#: Relative residual ``‖b - L x‖ / ‖b‖`` at which the preconditioned CG of
+#: :func:`_solve_poisson_reusing` stops (a direct solve reaches ~1e-15), and its iteration cap.
+POISSON_RTOL = 1e-13
+POISSON_MAXITER = 60
+
+
+def _solve_poisson_reusing(L: sp.spmatrix, rhs: FloatArray, lb: LBBasis) -> FloatArray | None:
+    """Solve ``L x = rhs`` (``rhs`` (n, q) summing to zero on each component) with what the
+    LB eigen-solve left: ``x`` is unique up to constants per component.
+
+    Conjugate gradients preconditioned by ``(L - σW)⁻¹`` (:attr:`LBBasis.shifted_solve`), which
+    shares its eigenvectors with ``L``: the preconditioned operator has the eigenvalues
+    ``λ / (λ - σ)``. The start ``Σ φ_j φ_jᵀ rhs / λ_j`` over the nonzero eigenpairs of ``lb``
+    leaves a residual in the eigenspaces beyond ``lb`` (up to the eigenpairs' accuracy), where
+    ``λ ≫ |σ|``: a few iterations reach :data:`POISSON_RTOL`. Returns None if they do not
+    (the caller then factorizes)."""
+    solve = lb.shifted_solve
+    if solve is None:
+        return None
+    nz = lb.evals > 0
+    Phi = lb.evecs[:, nz]
+    x = Phi @ ((Phi.T @ rhs) / lb.evals[nz, None])
+    r = rhs - L @ x
+    target = POISSON_RTOL * np.linalg.norm(rhs, axis=0)
+    z = solve(r)
+    p = z.copy()
+    rz = np.einsum("ij,ij->j", r, z)
+    for it in range(POISSON_MAXITER):
+        if np.all(np.linalg.norm(r, axis=0) <= target):
+            log.debug("harmonic forms: Poisson solve by PCG in %d iterations", it)
+            return x
+        Lp = L @ p
+        pLp = np.einsum("ij,ij->j", p, Lp)
+        alpha = np.divide(rz, pLp, out=np.zeros_like(rz), where=pLp > 0)
+        x += alpha * p
+        r -= alpha * Lp
+        z = solve(r)
+        rz_new = np.einsum("ij,ij->j", r, z)
+        beta = np.divide(rz_new, rz, out=np.zeros_like(rz), where=rz > 0)
+        p = z + beta * p
+        rz = rz_new
+    return None
+
+
 def _spanning_edges(n_nodes: int, a: NDArray, b: NDArray) -> NDArray[np.bool_]:
     """Mask of the edges ``(a[k], b[k])`` that form a deterministic spanning forest."""
     k = a.size
@@ -337,12 +411,19 @@ def _spanning_edges(n_nodes: int, a: NDArray, b: NDArray) -> NDArray[np.bool_]:
     return mask
 
 
-def harmonic_forms(mesh: TriMesh) -> FloatArray:
+def harmonic_forms(mesh: TriMesh, *, lb: LBBasis | None = None) -> FloatArray:
     """A basis of the harmonic 1-forms: ``d1 h = 0`` and ``d0ᵀ M1 h = 0`` (Whitney mass).
 
     Built from tree–cotree cohomology generators (Erickson–Whittlesey), made co-closed by one
     Poisson solve, then ``M1``-orthonormalized. On a closed component of genus g there are 2g of
     them; a component with b > 0 boundary loops has 2g + b - 1 (fields tangent to the boundary).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    lb : LBBasis, optional
+        Eigenpairs of this mesh with a :attr:`~LBBasis.shifted_solve`: the Poisson solve then
+        reuses that factor (preconditioned CG) instead of factorizing the Laplacian again.
 
     Returns
     -------
@@ -381,7 +462,12 @@ def harmonic_forms(mesh: TriMesh) -> FloatArray:
     c[cotree] = x
     M1 = dec.whitney_mass(mesh)
     D0 = dec.d0(mesh)
-    alpha = _solve_grounded(mesh, dec.cotan_laplacian(mesh), D0.T @ (M1 @ c))
+    L = dec.cotan_laplacian(mesh)
+    rhs = D0.T @ (M1 @ c)
+    alpha = (_solve_poisson_reusing(L, rhs, lb) if lb is not None and lb.mesh_key == mesh.key
+             else None)
+    if alpha is None:
+        alpha = _solve_grounded(mesh, L, rhs)
     h = c - D0 @ alpha
     # M1-orthonormalize (Cholesky of the Gram matrix keeps the generator order)
     return _canonical_signs(_orthonormalize(h.T, h.T @ (M1 @ h)).T)
@@ -727,7 +813,8 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
     kind : {"gradient", "hodge"}
         See the module docstring.
     lb : LBBasis, optional
-        For ``kind="gradient"``: reuse these eigenfunctions if there are enough of them.
+        For ``kind="gradient"``: reuse these eigenfunctions if there are enough of them, and
+        their :attr:`~LBBasis.shifted_solve` (if kept) for the harmonic fields.
 
     Returns
     -------
@@ -761,7 +848,7 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
     evals = np.zeros(n_fields)
     harmonic = np.zeros((0, mesh.n_faces, 3))
     if n_h:
-        H = _fields_from_forms(mesh, harmonic_forms(mesh)[:, :n_h])
+        H = _fields_from_forms(mesh, harmonic_forms(mesh, lb=lb)[:, :n_h])
         # orthonormalize the harmonic fields in the face-area inner product
         flat_h = H.reshape(n_h, -1)
         G = (flat_h * np.repeat(dec.face_areas(mesh), 3)) @ flat_h.T

@@ -400,6 +400,9 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
     forms = sorted({r for _, _, rs in bundles for r in rs} | {r for _, _, r in parts.funcs})
     a3 = dec.face_areas(mesh) / 3.0
     acc = np.zeros((nf, cols))
+    # buffers reused by every chunk: a fresh one would cost its size in page faults each time
+    X_buf: NDArray = np.empty((min(size, mesh.n_vertices), cols), dtype)
+    prod: NDArray = np.empty((nf, cols), dtype)
     for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
         c = vf.shape[0]
         # (A_r/3) ⟨∇a, ∇b⟩ and (A_r/3) ⟨N × ∇a, ∇b⟩ = -(A_r/3) ⟨∇a, N × ∇b⟩ as corner forms
@@ -409,7 +412,7 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
         Ks = [K.astype(dtype) for K in Ks]
         R = ring.shape[1]
         Phi_all = B[ring].astype(dtype)  # (c, R, N_f)
-        X: NDArray = np.empty((c, cols), dtype)  # the chunk's P_v blocks, side by side
+        X = X_buf[:c]  # the chunk's P_v blocks, side by side
         k = 0
         for (src, order, rs), bl in zip(bundles, blocks, strict=True):
             Phi = Phi_all[:, :, order]
@@ -428,7 +431,7 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
             psi = parts.face[1][:, uf]  # (q, u, 3)
             g = a3[uf, None, None] * np.matmul(dec.hat_gradients(mesh, uf), psi.transpose(1, 2, 0))
             _matmul_into(X, offsets[k], _ring_weights(pos, valid, loc, R, g).astype(dtype), Phi_all)
-        acc += B[v0:v1].T.astype(dtype) @ X
+        acc += np.matmul(B[v0:v1].T.astype(dtype), X, out=prod)
         if progress is not None:
             progress(v1, mesh.n_vertices)
     T = np.empty((parts.n, nf, nf))

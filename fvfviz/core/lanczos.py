@@ -228,7 +228,8 @@ def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int,
 def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sigma: float,
                                       k_accurate: int | None = None,
                                       block: int = BLOCK, tol: float = TOL,
-                                      max_restarts: int = 200, seed: int = 20130701
+                                      max_restarts: int = 200, seed: int = 20130701,
+                                      solve: Solve | None = None
                                       ) -> tuple[FloatArray, FloatArray, dict[str, object]]:
     """The ``k`` smallest eigenpairs of ``A x = λ diag(d) x`` by shift-invert block Lanczos.
 
@@ -245,13 +246,17 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
     k_accurate : int, optional
         Only the first ``k_accurate`` pairs (default all ``k``) converge to ``tol``; the rest are a
         buffer converged to a relative residual of :data:`BUFFER_TOL` (enough for eigenvalues).
+    solve : callable, optional
+        A solver of ``A - σ diag(d)`` (as from :func:`factorize_spd`) if one is at hand; else
+        it is factorized here.
 
     Returns
     -------
     evals : ndarray, shape (k,), ascending
     evecs : ndarray, shape (n, k), ``diag(d)``-orthonormal (signs not normalized)
     info : dict
-        ``backend`` (``"cholmod"`` or ``"superlu"``) and ``solves`` (vectors solved for).
+        ``backend`` (``"cholmod"``, ``"superlu"``, or ``"given"`` for a ``solve`` passed in) and
+        ``solves`` (vectors solved for).
 
     Raises
     ------
@@ -263,7 +268,9 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
         raise ValueError(f"sigma must be negative for a positive semi-definite A, got {sigma}.")
     if d.ndim != 1 or d.shape[0] != A.shape[0] or not np.all(d > 0):
         raise ValueError("the mass diagonal must be positive with one entry per unknown.")
-    solve, backend = factorize_spd(sp.csc_matrix(A) - sigma * sp.diags(d))
+    backend = "given"
+    if solve is None:
+        solve, backend = factorize_spd(sp.csc_matrix(A) - sigma * sp.diags(d))
     sq = np.sqrt(d)[:, None]
 
     def apply(X: FloatArray) -> FloatArray:
