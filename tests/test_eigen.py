@@ -10,13 +10,13 @@ from fvfviz.core import (
     LBBasis,
     VectorFieldBasis,
     dec,
+    eigen,
     harmonic_forms,
     laplacian_eigenbasis,
     shapes,
     validate_mesh,
     vector_field_basis,
 )
-from fvfviz.core import eigen
 from fvfviz.core.cache import SpaceCache
 from fvfviz.core.eigen import smallest_eigenpairs
 

@@ -46,7 +46,7 @@ def test_matches_dense_solver(bumpy4, backend, monkeypatch) -> None:
 def test_given_solver_is_used(bumpy4) -> None:
     """A solver passed in replaces the factorization: the same pairs, backend "given"."""
     L, d, _, _ = bumpy4
-    ev, X, info = smallest_eigenpairs_diagonal_mass(L, d, 20, sigma=-1.0)
+    ev, X, _ = smallest_eigenpairs_diagonal_mass(L, d, 20, sigma=-1.0)
     solve, _ = lanczos.factorize_spd(L + sp.diags(d))
     calls = []
 

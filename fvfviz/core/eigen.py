@@ -205,14 +205,33 @@ def _eigenpairs_and_factor(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: flo
     evals, evecs = evals[:k], evecs[:, :k]
     # M-orthonormalize (eigsh returns M-orthonormal vectors up to round-off; dense eigh exactly)
     evecs = _canonical_signs(evecs)
-    AX = A @ evecs
-    MX = M.diagonal()[:, None] * evecs if diagonal else M @ evecs  # dia @ dense is slow
-    rel = np.linalg.norm(AX - MX * evals, axis=0) / np.linalg.norm(AX - sigma * MX, axis=0)
+    rel = _relative_residuals(A, M.diagonal() if diagonal else M, evals, evecs, sigma)
     if not np.all(np.isfinite(rel)) or rel.max() > RESIDUAL_TOL:
         raise EigenSolverError(
             f"inaccurate {what}: max relative residual {np.nanmax(rel):.2e} > {RESIDUAL_TOL:.0e} "
             f"(size {n}, k {k}); the mesh may be badly conditioned: try mesh.fvf_repair().")
     return evals, evecs, solve
+
+
+def _relative_residuals(A: sp.spmatrix, M: sp.spmatrix | FloatArray, evals: FloatArray,
+                        evecs: FloatArray, sigma: float, *, rows: int = 8192) -> FloatArray:
+    """``‖A x - λ M x‖ / ‖(A - σM) x‖`` per eigenpair, shape (k,); ``M`` sparse or its diagonal
+    (``dia @ dense`` is slow). Computed by blocks of rows of the (row-major) ``evecs``:
+    temporaries of the full ``n × k`` size cost more in page faults than the products do."""
+    A = sp.csr_matrix(A)
+    diag = isinstance(M, np.ndarray)
+    Mc = M if diag else sp.csr_matrix(M)
+    num = np.zeros(evals.shape[0])
+    den = np.zeros(evals.shape[0])
+    for r0 in range(0, evecs.shape[0], rows):
+        sl = slice(r0, r0 + rows)
+        AX = A[sl] @ evecs
+        MX = Mc[sl, None] * evecs[sl] if diag else Mc[sl] @ evecs
+        R = AX - MX * evals
+        num += np.einsum("ij,ij->j", R, R)
+        R = AX - sigma * MX
+        den += np.einsum("ij,ij->j", R, R)
+    return np.sqrt(num / den)
 
 
 def shift(mesh: TriMesh) -> float:
@@ -372,9 +391,9 @@ def _solve_poisson_reusing(L: sp.spmatrix, rhs: FloatArray, lb: LBBasis) -> Floa
     solve = lb.shifted_solve
     if solve is None:
         return None
-    nz = lb.evals > 0
-    Phi = lb.evecs[:, nz]
-    x = Phi @ ((Phi.T @ rhs) / lb.evals[nz, None])
+    j0 = int(np.searchsorted(lb.evals, 0.0, side="right"))  # the zero eigenvalues come first
+    Phi = lb.evecs[:, j0:]
+    x = Phi @ ((Phi.T @ rhs) / lb.evals[j0:, None])
     r = rhs - L @ x
     target = POISSON_RTOL * np.linalg.norm(rhs, axis=0)
     z = solve(r)
