@@ -47,10 +47,14 @@ FloatArray = NDArray[np.float64]
 
 #: Relative normal component above which a field is reported as not tangent.
 TANGENT_RTOL = 0.1
-#: Bytes of the per-vertex products ``P_v`` (chunk · columns floats) held at once when
-#: assembling spectral operators; ~650 vertices at N_D = N_f = 200 in float32 (400 to 2000
-#: measured the same).
-CHUNK_BYTES = 80 * 2**20
+#: Bounds on the bytes of the per-vertex products ``P_v`` (chunk · columns floats) held at once
+#: when assembling spectral operators, and the number of chunks aimed at in between: ~650 to
+#: ~2600 vertices a chunk at N_D = N_f = 200 in float32. Fewer, larger chunks make the wide
+#: product faster (the chunk is its inner dimension) and add the float64 accumulator less often
+#: (the 205k torus's tensor: 27 s at 80 MiB, 24 s at 320 MiB), but the buffer's first touch is a
+#: fixed cost that a small mesh does not win back (10k vertices: 1.4 s at 80 MiB, 1.8 s at 320).
+CHUNK_BYTES = (80 * 2**20, 320 * 2**20)
+CHUNKS = 80
 #: Below this many fields :func:`operator_basis` sums face by face instead of per vertex, in
 #: chunks of CHUNK_FACES faces (measured best: larger chunks leave the cache).
 FEW_FIELDS = 8
@@ -217,7 +221,8 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     (for gradient fields) or linear (any field) form in the values of ``φ`` on the closed
     one-ring of ``v``: one small product per vertex (inner size about 7) and one wide product
     over vertices (see :func:`_ring_products`). Vertices are taken in chunks (default: about
-    :data:`CHUNK_BYTES` per chunk), so no array of size ``|F| · N_f · 3`` is held at once.
+    :data:`CHUNKS` of them, each between the bounds of :data:`CHUNK_BYTES`), so no array of
+    size ``|F| · N_f · 3`` is held at once.
     Fewer than :data:`FEW_FIELDS` fields are summed face by face, in float64.
 
     The fields of a gradient basis are not read at all but taken as the functions they are
@@ -395,8 +400,10 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
         widths.append(parts.face[1].shape[0] * nf)
     offsets = np.cumsum([0, *widths])
     cols = int(offsets[-1])
-    size = chunk_vertices or int(np.clip(CHUNK_BYTES // (np.dtype(dtype).itemsize * cols), 32,
-                                         4096))
+    row_bytes = np.dtype(dtype).itemsize * cols
+    size = chunk_vertices or int(np.clip(np.clip(-(-mesh.n_vertices // CHUNKS),
+                                                 CHUNK_BYTES[0] // row_bytes,
+                                                 CHUNK_BYTES[1] // row_bytes), 32, 4096))
     forms = sorted({r for _, _, rs in bundles for r in rs} | {r for _, _, r in parts.funcs})
     a3 = dec.face_areas(mesh) / 3.0
     acc = np.zeros((nf, cols))
