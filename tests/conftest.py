@@ -68,4 +68,5 @@ def random_tangent_field(mesh: TriMesh, seed: int = 0) -> np.ndarray:
 # headless rendering through EGL (no X server warning)
 import os  # noqa: E402
 
-os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+if not os.environ.get("VTK_DEFAULT_OPENGL_WINDOW"):  # unset or empty (VTK crashes on "")
+    os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
