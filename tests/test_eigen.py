@@ -102,6 +102,9 @@ def test_bad_requests(sphere3) -> None:
         laplacian_eigenbasis(sphere3, 5.0)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="kind"):
         vector_field_basis(sphere3, 4, kind="nope")
+    L, W = dec.cotan_laplacian(sphere3), dec.mass_matrix(sphere3)
+    with pytest.raises(ValueError, match="sigma must be negative"):
+        smallest_eigenpairs(L, W, 5, sigma=0.0)
 
 
 def test_inaccurate_eigenpairs_raise(sphere3) -> None:

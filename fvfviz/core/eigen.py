@@ -153,6 +153,9 @@ def _eigenpairs_and_factor(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: flo
     n = A.shape[0]
     if not 1 <= k <= n:
         raise ValueError(f"cannot compute {k} {what} of a problem of size {n}; ask for 1..{n}.")
+    if not sigma < 0:
+        raise ValueError(f"sigma must be negative (A - σM is factorized as positive definite), "
+                         f"got {sigma}; use eigen.shift(mesh).")
     # Single-vector Lanczos can miss copies of a multiple eigenvalue near the end of the wanted
     # range (seen on icospheres: one of five at ℓ = 6); a buffer of extra pairs prevents that and
     # tells us λ_{k+1}, so a cut inside an eigenspace can be reported.
