@@ -49,6 +49,21 @@ def test_sphere_akvf_spans_rotations(rotated_sphere) -> None:
     assert np.allclose(np.diag(coeffs @ S.gram @ coeffs.T), 1.0)
 
 
+def test_killing_energy_and_residuals(rotated_sphere) -> None:
+    """The cached AKVF energy is ``CᵀC`` of the explicit commutator stack, and the residuals
+    (from ``D_a`` alone) equal ``‖C a‖ / ‖D_a Λ‖`` to round-off; a second call reuses it."""
+    _, S = rotated_sphere
+    C = al._commutator_stack(S, None, 1.0)
+    E = S.killing_energy()
+    assert np.abs(E - C.T @ C).max() < 1e-12 * np.abs(E).max()
+    assert S.killing_energy() is E
+    coeffs, res = al.akvf(S, 5)
+    lam = S.lb.evals / S.lb.evals[-1]
+    for a, r in zip(coeffs, res, strict=True):
+        ref = np.linalg.norm(C @ a) / np.linalg.norm(S.operator(a) * lam[None, :])
+        assert abs(r - ref) < 1e-12 * max(ref, 1e-3)
+
+
 def test_sphere_bracket_of_rotations(rotated_sphere) -> None:
     """[X_x, X_y] = -X_z for X_i = e_i × p (within 10% in L2, right sign)."""
     m, S = rotated_sphere

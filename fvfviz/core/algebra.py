@@ -170,6 +170,15 @@ class FVFSpace:
             self._cache[key] = _ro(self.ops[:n, :k, :k].reshape(n, -1).T.copy())
         return self._cache[key]
 
+    def killing_energy(self) -> FloatArray:
+        """``CᵀC`` with ``C a = vec(D_a Λ - Λ D_a)`` and ``Λ = diag(λ) / λ_max``: the AKVF
+        energy of :func:`akvf`, shape (N_D, N_D), computed once per space (it needs the
+        ``N_f² × N_D`` matrix ``C``)."""
+        if "killing" not in self._cache:
+            C = _commutator_stack(self, None, 1.0)
+            self._cache["killing"] = _ro(C.T @ C)
+        return self._cache["killing"]
+
     def product_block(self) -> int:
         """Default size ``k`` of the leading block in which products of operators are compared.
 
@@ -253,13 +262,13 @@ def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
     """
     if not 1 <= n_fields <= space.n_fields:
         raise ValueError(f"n_fields must be in 1..{space.n_fields} (the basis size), got {n_fields}.")
-    C = _commutator_stack(space, None, 1.0)
-    _, vecs = _smallest_generalized(C.T @ C, space.gram, n_fields)
+    _, vecs = _smallest_generalized(space.killing_energy(), space.gram, n_fields)
     lam = space.lb.evals / max(float(space.lb.evals[-1]), np.finfo(float).tiny)
     res = np.empty(n_fields)
     for j in range(n_fields):
-        D = space.operator(vecs[:, j])
-        res[j] = np.linalg.norm(C @ vecs[:, j]) / max(float(np.linalg.norm(D * lam[None, :])), 1e-300)
+        D = space.operator(vecs[:, j])  # C a = vec(D ⊙ (λ_l - λ_k)), without C
+        res[j] = (np.linalg.norm(D * (lam[None, :] - lam[:, None]))
+                  / max(float(np.linalg.norm(D * lam[None, :])), 1e-300))
     return vecs.T, res
 
 
