@@ -381,7 +381,7 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
     # bundles of lb-column fields with the same sources: (sources, column order, rotated flags)
     bundles: list[tuple[NDArray, NDArray, list[bool]]] = []
     if parts.lb is not None:
-        _, cols_lb, rot_lb, _ = parts.lb
+        slots_lb, cols_lb, rot_lb, scale_lb = parts.lb
         for rot in (False, True):
             src = np.unique(cols_lb[rot_lb == rot])
             if not src.size:
@@ -452,14 +452,12 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
             for g_, rotated in enumerate(rs):
                 mirror = Up[g_, :, :j0, j0:j1].transpose(0, 2, 1)
                 Up[g_, :, j0:j1, :j0] = -mirror if rotated else mirror
-        assert parts.lb is not None
-        slots, cols_lb, rot_lb, scale = parts.lb
         for g_, rotated in enumerate(rs):
             U = np.empty((nf, src.size, nf))
             U[:, :, order] = Up[g_]
             mine = np.flatnonzero(rot_lb == rotated)
             j = np.searchsorted(src, cols_lb[mine])
-            T[slots[mine]] = U[:, j, :].transpose(1, 0, 2) * scale[mine, None, None]
+            T[slots_lb[mine]] = U[:, j, :].transpose(1, 0, 2) * scale_lb[mine, None, None]
     for slots, _, _ in parts.funcs:
         T[slots] = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, -1, nf).transpose(1, 0, 2)
         k += 1
