@@ -402,10 +402,12 @@ def _solve_poisson_reusing(L: sp.spmatrix, rhs: FloatArray, lb: LBBasis) -> Floa
     z = solve(r)
     p = z.copy()
     rz = np.einsum("ij,ij->j", r, z)
-    for it in range(POISSON_MAXITER):
+    for it in range(POISSON_MAXITER + 1):  # the residual is tested after the last step too
         if np.all(np.linalg.norm(r, axis=0) <= target):
             log.debug("harmonic forms: Poisson solve by PCG in %d iterations", it)
             return x
+        if it == POISSON_MAXITER:
+            break
         Lp = L @ p
         pLp = np.einsum("ij,ij->j", p, Lp)
         alpha = np.divide(rz, pLp, out=np.zeros_like(rz), where=pLp > 0)
