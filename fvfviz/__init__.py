@@ -14,7 +14,8 @@ from . import core
 __version__ = "0.1.0"
 _LAZY: dict[str, str] = {
     name: ".filters"
-    for name in ("akvf", "covariant_derivative", "design", "flow", "joint_design", "lie_bracket",
+    for name in ("AKVFQualityWarning", "MeshFixWarning", "TransportQualityWarning", "akvf",
+                 "covariant_derivative", "design", "flow", "joint_design", "lie_bracket",
                  "repair", "self_map", "symmetrize", "transport")
 } | {
     name: ".render"

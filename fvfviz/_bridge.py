@@ -10,6 +10,7 @@ result back on the input's own points and cells:
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,6 +19,7 @@ import pyvista as pv
 from numpy.typing import ArrayLike, NDArray
 
 from .core import TriMesh, dec, validate_mesh
+from .core.mesh import MeshValidationError
 
 FloatArray = NDArray[np.float64]
 
@@ -36,6 +38,9 @@ class Bridge:
     face_to_cell : ndarray, shape (m,)
         Input cell of each triangle.
     n_cells : int
+    twin_cells, twin_faces : ndarray, shape (k,)
+        Input cells (their triangles) dropped as exact duplicates, and the face of ``tri`` each
+        duplicates: they take that face's vectors.
     """
 
     tri: TriMesh
@@ -44,6 +49,8 @@ class Bridge:
     face_to_cell: NDArray[np.int64]
     n_points: int
     n_cells: int
+    twin_cells: NDArray[np.int64]
+    twin_faces: NDArray[np.int64]
 
     # -- input → core -------------------------------------------------------------------------
     def vertex_values(self, values: NDArray) -> FloatArray:
@@ -64,15 +71,20 @@ class Bridge:
         return out
 
     def cell_vectors(self, values: NDArray) -> FloatArray:
-        """Per-triangle vectors ``(m, 3)`` → input cell vectors (area-weighted mean)."""
+        """Per-triangle vectors ``(m, 3)`` → input cell vectors (area-weighted mean over a cell's
+        triangles; a dropped duplicate takes its twin's)."""
         v = np.asarray(values, dtype=np.float64)
-        if self.tri.n_faces == self.n_cells and np.all(self.face_to_cell == np.arange(self.n_cells)):
+        if (self.tri.n_faces == self.n_cells and not self.twin_cells.size
+                and np.all(self.face_to_cell == np.arange(self.n_cells))):
             return v.copy()
         a = dec.face_areas(self.tri)
+        faces = np.concatenate([np.arange(self.tri.n_faces), self.twin_faces])
+        cells = np.concatenate([self.face_to_cell, self.twin_cells])
+        shape = (-1,) + (1,) * (v.ndim - 1)
         out = np.zeros((self.n_cells, *v.shape[1:]))
-        np.add.at(out, self.face_to_cell, a.reshape((-1,) + (1,) * (v.ndim - 1)) * v)
-        wsum = np.bincount(self.face_to_cell, weights=a, minlength=self.n_cells)
-        return out / wsum.reshape((-1,) + (1,) * (v.ndim - 1))
+        np.add.at(out, cells, a[faces].reshape(shape) * v[faces])
+        wsum = np.bincount(cells, weights=a[faces], minlength=self.n_cells)
+        return out / wsum.reshape(shape)
 
 
 def as_polydata(mesh: Any, *, name: str = "mesh") -> pv.PolyData:
@@ -88,11 +100,18 @@ def as_polydata(mesh: Any, *, name: str = "mesh") -> pv.PolyData:
 def bridge(mesh: pv.PolyData) -> Bridge:
     """Validate a PolyData surface for the numerical core.
 
+    Polygons and triangle strips are triangulated, texture-seam duplicates merged and unused
+    points dropped (silently: nothing of the surface changes). Two lossless fixes are applied with
+    a :class:`MeshFixWarning` that names the user's cells and points: exact duplicate faces are
+    dropped (the duplicate takes its twin's results) and pinch ("bow-tie") vertices are split into
+    one vertex per fan of faces (the point takes the first copy's values).
+
     Raises
     ------
     ValueError
-        If the mesh has no polygons (a point cloud or a line set), or the triangulated, merged
-        surface fails :func:`fvfviz.core.validate_mesh`.
+        If the mesh has no polygons (a point cloud or a line set), a cell indexes a point that
+        does not exist, or the triangulated, merged surface fails
+        :func:`fvfviz.core.validate_mesh` (defects that need a lossy repair: ``fvf_repair``).
     """
     mesh = as_polydata(mesh)
     if mesh.n_points == 0 or mesh.n_cells == 0:
@@ -107,53 +126,150 @@ def bridge(mesh: pv.PolyData) -> Bridge:
             f"the mesh mixes {n_polys} polygons with {mesh.n_cells - n_polys} vertex or line "
             "cells; keep only the surface: mesh.extract_surface().triangulate() or remove them "
             "with mesh.remove_cells(...).")
-    if mesh.is_all_triangles:
+    _check_connectivity(mesh)
+    pts = np.asarray(mesh.points, dtype=np.float64)
+    if not np.isfinite(pts).all():
+        bad = np.flatnonzero(~np.isfinite(pts).all(axis=1))
+        raise ValueError(f"{bad.size} points have NaN or inf coordinates (first: "
+                         f"{', '.join(map(str, bad[:5]))}); remove or fix them.")
+    if mesh.is_all_triangles and mesh.GetNumberOfStrips() == 0:
         faces = mesh.regular_faces.astype(np.int64)
         face_to_cell = np.arange(mesh.n_cells, dtype=np.int64)
     else:
-        work = pv.PolyData(mesh.points.copy(), faces=mesh.faces.copy())
-        work.cell_data["_fvf_cell"] = np.arange(mesh.n_cells, dtype=np.int64)
-        tri = work.triangulate()
-        faces = tri.regular_faces.astype(np.int64)
-        face_to_cell = np.asarray(tri.cell_data["_fvf_cell"], dtype=np.int64)
-    pts = np.asarray(mesh.points, dtype=np.float64)
-    if not np.isfinite(pts).all():
-        bad = int((~np.isfinite(pts)).any(axis=1).sum())
-        raise ValueError(f"{bad} points have NaN or inf coordinates; remove or fix them.")
-    tri_faces, vertices, point_to_vertex, vertex_to_point = _merge_seams(pts, faces)
-    tri = validate_mesh(vertices, tri_faces)
-    return Bridge(tri, point_to_vertex, vertex_to_point, face_to_cell, mesh.n_points,
-                  mesh.n_cells)
+        faces, face_to_cell = _triangulate(mesh)
+    tri_faces, vertices, point_to_vertex, vertex_to_point, fixes = _merge_seams(pts, faces)
+    keep = fixes.kept_faces
+    if fixes.split_points.size or fixes.twin.size:
+        warnings.warn(_fix_message(fixes, face_to_cell), MeshFixWarning, stacklevel=3)
+    try:
+        tri = validate_mesh(vertices, tri_faces)
+    except MeshValidationError as exc:
+        raise ValueError(_in_user_numbering(exc, face_to_cell[keep], vertex_to_point)) from None
+    twin_cells = face_to_cell[fixes.dropped_faces]
+    return Bridge(tri, point_to_vertex, vertex_to_point, face_to_cell[keep], mesh.n_points,
+                  mesh.n_cells, twin_cells, fixes.twin)
+
+
+class MeshFixWarning(UserWarning):
+    """A lossless fix was applied to the input surface (duplicate faces dropped, pinch vertices
+    split); results are mapped back to the input's own points and cells."""
+
+
+@dataclass(frozen=True)
+class _Fixes:
+    kept_faces: NDArray[np.int64]     # input triangles kept, in order
+    dropped_faces: NDArray[np.int64]  # input triangles dropped as exact duplicates
+    twin: NDArray[np.int64]           # for each dropped triangle, the kept face it duplicates
+    split_points: NDArray[np.int64]   # input points split into several vertices (pinches)
+
+
+def _check_connectivity(mesh: pv.PolyData) -> None:
+    """Every cell's point ids in ``0..n_points-1`` (VTK would read past the end or wrap)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    for what, cells in (("polygon", mesh.GetPolys()), ("triangle strip", mesh.GetStrips())):
+        if cells.GetNumberOfCells() == 0:
+            continue
+        conn = vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64)
+        offs = vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64)
+        bad = (conn < 0) | (conn >= mesh.n_points)
+        if bad.any():
+            pos = int(np.flatnonzero(bad)[0])
+            cell = int(np.searchsorted(offs, pos, side="right") - 1)
+            if what == "triangle strip":
+                cell += mesh.GetNumberOfVerts() + mesh.GetNumberOfLines() + mesh.GetNumberOfPolys()
+            else:
+                cell += mesh.GetNumberOfVerts() + mesh.GetNumberOfLines()
+            raise ValueError(
+                f"cell {cell} (a {what}) uses point id {int(conn[pos])}, but the mesh has "
+                f"{mesh.n_points} points (ids 0..{mesh.n_points - 1}); "
+                f"{int(bad.sum())} point ids are out of range. Fix the file's connectivity.")
+
+
+def _triangulate(mesh: pv.PolyData) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Triangles of every polygon and strip, and the input cell each came from."""
+    work = pv.PolyData()
+    work.points = mesh.points
+    work.SetPolys(mesh.GetPolys())
+    work.SetStrips(mesh.GetStrips())
+    work.cell_data["_fvf_cell"] = np.arange(mesh.n_cells, dtype=np.int64)
+    tri = work.triangulate()
+    if tri.n_cells and not tri.is_all_triangles:
+        raise ValueError("some polygons could not be triangulated (fewer than three distinct "
+                         "points); remove them (mesh.fvf_repair()).")
+    return (tri.regular_faces.astype(np.int64) if tri.n_cells else np.zeros((0, 3), np.int64),
+            np.asarray(tri.cell_data["_fvf_cell"], dtype=np.int64))
+
+
+def _listing(ids: NDArray[np.int64], k: int = 5) -> str:
+    """The first ``k`` ids (edges, shape (n, 2), as pairs) and how many there are."""
+    items = [f"({int(a)}, {int(b)})" for a, b in ids[:k]] if ids.ndim == 2 else [
+        str(int(i)) for i in ids[:k]]
+    return ", ".join(items) + (f", … ({len(ids)} in all)" if len(ids) > k else "")
+
+
+def _fix_message(fixes: _Fixes, face_to_cell: NDArray[np.int64]) -> str:
+    parts = []
+    if fixes.twin.size:
+        cells = np.unique(face_to_cell[fixes.dropped_faces])
+        parts.append(f"dropped {fixes.twin.size} exact duplicate face(s) (cells {_listing(cells)}; "
+                     "they take the results of the face they duplicate)")
+    if fixes.split_points.size:
+        parts.append(f"split {fixes.split_points.size} pinch vertex(es) where separate fans of "
+                     f"faces meet (points {_listing(fixes.split_points)}; each takes its first "
+                     "fan's values)")
+    return ("lossless mesh fixes: " + "; ".join(parts) + ". Results are on the input's own points "
+            "and cells; mesh.fvf_repair() makes the fixes explicit.")
+
+
+def _in_user_numbering(exc: MeshValidationError, face_to_cell: NDArray[np.int64],
+                       vertex_to_point: NDArray[np.int64]) -> str:
+    """The message of a validation error on the triangulated, merged mesh, naming the user's own
+    cells and points."""
+    table = face_to_cell if exc.items == "faces" else vertex_to_point
+    ids = table[exc.ids]
+    if exc.items == "faces":
+        ids = np.unique(ids)  # several triangles of one polygon
+    word = {"faces": "cells", "vertices": "points", "edges": "points"}[exc.items]
+    return exc.template.replace("(first", f"(input {word}, first").replace("{first}", _listing(ids))
 
 
 def _merge_seams(pts: FloatArray, faces: NDArray[np.int64]
-                 ) -> tuple[NDArray[np.int64], FloatArray, NDArray[np.int64], NDArray[np.int64]]:
-    """Merge points with identical coordinates (texture seams) and drop unused points.
+                 ) -> tuple[NDArray[np.int64], FloatArray, NDArray[np.int64], NDArray[np.int64],
+                            _Fixes]:
+    """Merge points with identical coordinates (texture seams), drop exact duplicate triangles,
+    split pinch vertices and drop unused points.
 
-    A merge that would glue separate fans of faces into a bow-tie vertex, or sheets along a
-    non-manifold edge, is undone when they came from different input points (e.g. vertices split
-    by :func:`fvfviz.filters.repair`). A bow-tie or non-manifold edge at single input points is
-    kept, for :func:`validate_mesh` to report.
+    A vertex where separate fans of faces meet (after merging, or already in the input) gets one
+    copy per fan, and sheets that touch along an edge with consistently paired faces are cut
+    apart there; neither changes a face. Non-manifold edges whose faces do not pair up are kept,
+    for :func:`validate_mesh` to report (they need a lossy repair).
 
-    Returns faces, vertices, point → vertex (-1: unused) and vertex → first input point, with
-    vertices in the order of their first input point (the identity on a clean mesh).
+    Returns faces, vertices, point → vertex (-1: unused; a split point: its first copy), vertex →
+    first input point, with vertices in the order of their first input point (the identity on a
+    clean mesh), and the fixes made (duplicates dropped, input points split).
     """
-    from .core.repair import _pair_nonmanifold_edges, _split_bowties
+    from .core.repair import pair_nonmanifold_edges, split_bowties
 
     uniq, inverse = np.unique(pts, axis=0, return_inverse=True)
     inverse = inverse.reshape(-1)
     merged = inverse[faces]
-    if uniq.shape[0] == pts.shape[0]:  # nothing merged, so no fans or sheets were glued
-        split, origin, n_split = merged, np.arange(uniq.shape[0]), 0
-    else:
-        edge_pairs = _pair_nonmanifold_edges(uniq, merged)  # sheets glued along an edge
-        split, origin, n_split = _split_bowties(merged, uniq.shape[0], edge_pairs or None)
+    # exact duplicates (same three vertices after merging): keep the first of each
+    _, first, which = np.unique(np.sort(merged, axis=1), axis=0, return_index=True,
+                                return_inverse=True)
+    which = which.reshape(-1)
+    is_first = np.zeros(merged.shape[0], dtype=bool)
+    is_first[first] = True
+    kept, dropped = np.flatnonzero(is_first), np.flatnonzero(~is_first)
+    pos = np.full(merged.shape[0], -1, dtype=np.int64)
+    pos[kept] = np.arange(kept.size)
+    twin = pos[first[which[dropped]]]
+    merged, faces = merged[kept], faces[kept]
+    edge_pairs = pair_nonmanifold_edges(uniq, merged)  # sheets touching along an edge
+    split, origin, _ = split_bowties(merged, uniq.shape[0], edge_pairs or None)
     corner_in, corner_new = faces.ravel(), split.ravel()
-    if n_split:
-        pairs = np.unique(np.stack([corner_in, corner_new], 1), axis=0)
-        if np.any(pairs[1:, 0] == pairs[:-1, 0]):  # one input point in two fans: a real bow-tie
-            split, origin = merged, np.arange(uniq.shape[0])
-            corner_new = split.ravel()
+    pairs = np.unique(np.stack([corner_in, corner_new], 1), axis=0)
+    split_points = np.unique(pairs[1:, 0][pairs[1:, 0] == pairs[:-1, 0]])  # in two vertices
     n_new = origin.size
     big = np.iinfo(np.int64).max
     first_point = np.full(n_new, big, dtype=np.int64)
@@ -169,9 +285,13 @@ def _merge_seams(pts: FloatArray, faces: NDArray[np.int64]
     by_coord = np.full(uniq.shape[0], -1, dtype=np.int64)
     by_coord[origin[corner_new]] = new_index[corner_new]
     point_to_vertex = by_coord[inverse]
-    point_to_vertex[corner_in] = new_index[corner_new]
+    # a used point: the lowest-numbered of its vertices (a split point: its first fan)
+    best = np.full(pts.shape[0], big, dtype=np.int64)
+    np.minimum.at(best, corner_in, new_index[corner_new])
+    point_to_vertex[corner_in] = best[corner_in]
     vertex_to_point = first_point[used][order]
-    return new_index[split], vertices, point_to_vertex, vertex_to_point
+    fixes = _Fixes(kept, dropped, twin, split_points.astype(np.int64))
+    return new_index[split], vertices, point_to_vertex, vertex_to_point, fixes
 
 
 def _checked(arr: NDArray, shape: tuple[int, ...], name: str, what: str, hint: str = ""

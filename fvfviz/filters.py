@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from . import _bridge
+from ._bridge import MeshFixWarning
 from .core import algebra as al
 from .core.cache import SpaceCache, default_cache
 from .core.eigen import LBBasis, max_basis_fields
@@ -42,6 +43,8 @@ from .core.fvf import as_face_field, spectral_fvf
 
 __all__ = [
     "AKVFQualityWarning",
+    "MeshFixWarning",
+    "TransportQualityWarning",
     "akvf",
     "covariant_derivative",
     "design",
@@ -412,8 +415,13 @@ def _vertex_p2p(src: _bridge.Bridge, tgt: _bridge.Bridge, correspondence: ArrayL
     return v.astype(np.int64)
 
 
+class TransportQualityWarning(UserWarning):
+    """The correspondence given to :func:`transport` tears the shape (pulled-back eigenfunctions
+    oscillate far more than on the target), so the transported field cannot be trusted."""
+
+
 def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | None = None, *,
-              correspondence: ArrayLike, method: str = "functional", n_functions: int = 100,
+              correspondence: ArrayLike, method: str = "functional", n_functions: int = 200,
               n_basis_fields: int = 100, basis: str = "gradient", name: str = "transported",
               cache: Any = _DEFAULT, progress_bar: bool = False) -> pv.PolyData:
     """Push a field to another mesh through a map (paper Lemma 2.4, Fig. 5).
@@ -426,16 +434,26 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
         Cell vectors on ``mesh``; default its active cell vectors.
     correspondence : array_like of int, shape (mesh.n_points,)
         For each point of ``mesh``, the point of ``target`` it maps to (e.g. the shared files
-        ``camel-1_to_3`` and ``lion2cat`` are in this form).
-    method : {"functional", "differential"}
-        ``"functional"``: ``D_2 = T_F⁻¹ D_1 T_F`` with the functional map of the correspondence,
-        projected on the target's basis operators. ``"differential"``: the piecewise-affine
-        differential of the map (the paper's noisier baseline).
+        ``camel-3_to_1`` and ``lion2cat`` are in this form).
+    method : {"functional", "operator", "differential"}
+        ``"functional"`` (default): Lemma 2.4 through the field's Hodge potentials, transported as
+        functions by the functional map (see :mod:`fvfviz.core.maps`): a field ``∇(g ∘ T)`` goes
+        to ``∇g``. ``"operator"``: the paper's literal fit of the target's basis operators to
+        ``C⁻¹ D_1 C`` (regularized; ill-posed on real maps, kept for comparison).
+        ``"differential"``: the piecewise-affine differential of the map (the paper's noisier
+        baseline).
+    n_functions : int, default: 200
+        N_f on both meshes: the transported potentials live in this many eigenfunctions (a
+        camel's coordinate functions need about 200 for a 0.9 cosine).
 
     Returns
     -------
     pyvista.PolyData
-        A copy of ``target`` with cell array ``name`` (active vectors).
+        A copy of ``target`` with cell array ``name`` (active vectors); for the spectral methods
+        field data ``name + "_residual"`` (Lemma 2.4's relative residual on the low-frequency
+        block), ``name + "_map_distortion"`` and ``name + "_map_conditioning"`` (see
+        :class:`fvfviz.core.maps.MapQuality`). A :class:`TransportQualityWarning` is raised when
+        the map tears the shape.
 
     Examples
     --------
@@ -453,20 +471,29 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     mesh = _bridge.as_polydata(mesh)
     target = _bridge.as_polydata(target, name="target")
     _check_name(name)
+    if method not in ("functional", "operator", "differential"):
+        raise ValueError(f"method must be 'functional', 'operator' or 'differential', got {method!r}.")
     src, tgt = _bridge.bridge(mesh), _bridge.bridge(target)
     V = _face_field(src, mesh, field, "field")
     p2p = _vertex_p2p(src, tgt, correspondence)
     out = target.copy(deep=True)
-    if method == "functional":
-        s1 = _space(src, n_functions, n_basis_fields, basis, cache, progress_bar)
-        s2 = _space(tgt, n_functions, n_basis_fields, basis, cache, progress_bar)
-        coeffs, res = al.transport(s1, s2, s1.coefficients(V), p2p)
-        _set_vectors(out, name, tgt, s2.field(coeffs))
-        out.field_data[f"{name}_residual"] = np.array([res])
-    elif method == "differential":
+    if method == "differential":
         _set_vectors(out, name, tgt, al.differential_transport(src.tri, tgt.tri, V, p2p))
-    else:
-        raise ValueError(f"method must be 'functional' or 'differential', got {method!r}.")
+        return out
+    s1 = _space(src, n_functions, n_basis_fields, basis, cache, progress_bar)
+    s2 = _space(tgt, n_functions, n_basis_fields, basis, cache, progress_bar)
+    res = al.transport(s1, s2, V, p2p, method="potentials" if method == "functional" else "operator")
+    _set_vectors(out, name, tgt, res.field)
+    out.field_data[f"{name}_residual"] = np.array([res.residual])
+    out.field_data[f"{name}_map_distortion"] = np.array([res.quality.distortion])
+    out.field_data[f"{name}_map_conditioning"] = np.array([res.quality.conditioning])
+    if not res.quality.ok:
+        warnings.warn(
+            f"the correspondence tears the shape: pulled-back eigenfunctions have "
+            f"{res.quality.distortion:.1f}x the Dirichlet energy they have on the target (a "
+            f"continuous near-isometric map gives about 1); the transported field cannot be "
+            "trusted. Check the map's direction (one point of the target per point of mesh) and "
+            "its continuity.", TransportQualityWarning, stacklevel=2)
     return out
 
 

@@ -233,9 +233,11 @@ def test_transport_between_different_connectivity() -> None:
     _, p2p = cKDTree(m2.vertices).query(m1.vertices @ Q.T)
     k = np.array([0.3, -0.4, 0.87])
     a1 = S1.coefficients(rotation_field(m1, k))
-    a2, _ = al.transport(S1, S2, a1, p2p)
     expected = rotation_field(m2, Q @ k)
-    assert cos(m2, S2.field(a2), expected) > 0.95
+    for method in ("potentials", "operator"):
+        res = al.transport(S1, S2, S1.field(a1), p2p, method=method)
+        assert cos(m2, res.field, expected) > 0.95, method
+        assert cos(m2, S2.field(res.coeffs), expected) > 0.95, method
     V3 = al.differential_transport(m1, m2, rotation_field(m1, k), p2p)
     assert cos(m2, V3, expected) > 0.9
 
@@ -296,7 +298,7 @@ def test_joint_design_agrees_across_shapes_paper_fig12() -> None:
           "killing": 1.0}
 
     def mean_angle(a1, a2) -> float:
-        V = S2.field(al.transport(S1, S2, a1, p2p_12)[0])
+        V = al.transport(S1, S2, S1.field(a1), p2p_12).field
         W = S2.field(a2)
         c = np.einsum("ij,ij->i", V, W) / np.linalg.norm(V, axis=1) / np.linalg.norm(W, axis=1)
         return float(np.degrees(np.arccos(np.clip(c, -1, 1))).mean())

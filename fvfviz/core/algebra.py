@@ -35,11 +35,19 @@ from .eigen import (
     vector_field_basis,
 )
 from .fvf import as_face_field, face_to_vertex_operator, fvf_operator_mesh, operator_basis
+from .maps import (
+    TransportResult,
+    differential_transport,
+    fmap_from_p2p,
+    map_quality,
+    transport,
+)
 from .mesh import TriMesh
 
 __all__ = [
     "FVFSpace",
     "SelfMap",
+    "TransportResult",
     "akvf",
     "covariant_derivative",
     "design",
@@ -51,6 +59,7 @@ __all__ = [
     "killing_baseline",
     "lie_bracket",
     "self_map",
+    "map_quality",
     "symmetrize",
     "transport",
 ]
@@ -396,112 +405,6 @@ def covariant_derivative(space: FVFSpace, a: ArrayLike, b: ArrayLike) -> FloatAr
 
 # --------------------------------------------------------------------------------------------
 # Maps between shapes
-
-
-def _as_p2p(p2p: ArrayLike, n_source: int, n_target: int, name: str = "correspondence"
-            ) -> NDArray[np.int64]:
-    m = np.asarray(p2p)
-    if m.ndim != 1 or m.shape[0] != n_source:
-        raise ValueError(f"{name} must have one target vertex index per source vertex: shape "
-                         f"({n_source},), got {m.shape}.")
-    if not np.issubdtype(m.dtype, np.integer):
-        raise TypeError(f"{name} must hold integer vertex indices, got dtype {m.dtype}.")
-    if m.size and (m.min() < 0 or m.max() >= n_target):
-        raise ValueError(f"{name} has indices outside [0, {n_target - 1}] (the target's vertices).")
-    return m.astype(np.int64)
-
-
-def fmap_from_p2p(lb_source: LBBasis, lb_target: LBBasis, p2p: ArrayLike) -> FloatArray:
-    """Functional map of a vertex map ``T: M → N`` on spectral coefficients.
-
-    Pull-back ``T_F g = g ∘ T`` takes functions on ``N`` (target) to functions on ``M`` (source).
-
-    Parameters
-    ----------
-    lb_source, lb_target : LBBasis
-        Eigenbases of ``M`` and ``N``.
-    p2p : array_like of int, shape (n_M,)
-        ``p2p[i]`` is the vertex of ``N`` that vertex ``i`` of ``M`` maps to.
-
-    Returns
-    -------
-    ndarray, shape (N_f(M), N_f(N))
-        ``C = Φ_Mᵀ W_M Φ_N[p2p]``: coefficients on ``N`` → coefficients on ``M``.
-    """
-    m = _as_p2p(p2p, lb_source.evecs.shape[0], lb_target.evecs.shape[0])
-    return lb_source.evecs.T @ (lb_source.mass[:, None] * lb_target.evecs[m])
-
-
-def transport(source: FVFSpace, target: FVFSpace, a: ArrayLike, p2p: ArrayLike
-              ) -> tuple[FloatArray, float]:
-    """Push a field from ``source`` (M) to ``target`` (N) by Lemma 2.4: ``D_2 = T_F⁻¹ D_1 T_F``.
-
-    Solved as ``min_b ‖T_F D_2(b) - D_1 T_F‖_F`` over the target's basis operators, on the
-    leading low-frequency block (:meth:`FVFSpace.product_block`); this needs no inverse of the
-    (truncated, possibly ill-conditioned) functional map.
-
-    Parameters
-    ----------
-    a : array_like, shape (N_D(M),)
-        Coefficients of the field on ``source``.
-    p2p : array_like of int, shape (n_M,)
-        Vertex map ``T: M → N`` (for each source vertex, its target vertex).
-
-    Returns
-    -------
-    coeffs : ndarray, shape (N_D(N),)
-    relative_residual : float
-    """
-    C = fmap_from_p2p(source.lb, target.lb, p2p)
-    # D_1 C = C D_2: solve for D_2 = Σ b_i D_i(N) by least squares, with no inverse of C
-    # (a truncated C has small singular values that an inverse would amplify). Both sides are
-    # products of truncated matrices, reliable only in their low-frequency block (and a rough
-    # map's C is noise at high frequencies): compare the leading block only.
-    # Only the target fields resolvable in that block are solved for (the others are nearly
-    # invisible there and would take huge coefficients).
-    k = min(source.product_block(), target.product_block())
-    n_low = target.n_low_fields(k)
-    A = np.einsum("kl,dlm->dkm", C[:k], target.ops[:n_low, :, :k]).reshape(n_low, -1).T
-    rhs = (source.operator(a) @ C)[:k, :k].ravel()
-    coeffs = np.zeros(target.n_fields)
-    coeffs[:n_low] = np.linalg.lstsq(A, rhs, rcond=None)[0]
-    nb = float(np.linalg.norm(rhs))
-    return coeffs, float(np.linalg.norm(A @ coeffs[:n_low] - rhs) / nb) if nb > 0 else 0.0
-
-
-def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p2p: ArrayLike
-                           ) -> FloatArray:
-    """Transport by the differential of the piecewise-affine map (the paper's Fig. 5 baseline).
-
-    Each source face is mapped affinely onto the triangle spanned by the images of its
-    vertices; the pushed vector is assigned to the target face whose barycenter is nearest to
-    the image triangle's barycenter (averaging when several land on one face) and projected on
-    it. Target faces that receive nothing take the value of the nearest face that did.
-
-    Returns
-    -------
-    ndarray, shape (m_N, 3)
-    """
-    V = as_face_field(source, field)
-    m = _as_p2p(p2p, source.n_vertices, target.n_vertices)
-    fs = source.faces
-    e1 = source.vertices[fs[:, 1:]] - source.vertices[fs[:, :1]]  # (m, 2, 3)
-    G = np.einsum("rix,rjx->rij", e1, e1)
-    coef = np.linalg.solve(G, np.einsum("rix,rx->ri", e1, V)[..., None])[..., 0]
-    img = target.vertices[m[fs]]  # (m, 3, 3)
-    e2 = img[:, 1:] - img[:, :1]
-    pushed = np.einsum("ri,rix->rx", coef, e2)
-    tb = target.vertices[target.faces].mean(axis=1)
-    _, near = cKDTree(tb).query(img.mean(axis=1))
-    acc = np.zeros((target.n_faces, 3))
-    np.add.at(acc, near, pushed)
-    cnt = np.bincount(near, minlength=target.n_faces)
-    hit = cnt > 0
-    acc[hit] /= cnt[hit, None]
-    if (~hit).any():
-        _, nn = cKDTree(tb[hit]).query(tb[~hit])
-        acc[~hit] = acc[hit][nn]
-    return dec.tangent_part(target, acc)[0]
 
 
 @dataclass(frozen=True)

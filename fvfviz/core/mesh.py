@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["TriMesh", "validate_mesh"]
+__all__ = ["MeshValidationError", "TriMesh", "validate_mesh"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -41,14 +41,43 @@ def _readonly(a: NDArray) -> NDArray:
     return a
 
 
+_IRREGULAR_PLURALS = {"vertex": "vertices", "non-manifold vertex": "non-manifold vertices",
+                      "unreferenced vertex": "unreferenced vertices"}
+
+
 def _plural(n: int, word: str) -> str:
-    return f"{n} {word}" + ("" if n == 1 else "s")
+    return f"{n} {word if n == 1 else _IRREGULAR_PLURALS.get(word, word + 's')}"
 
 
 def _first(idx: NDArray, k: int = 5) -> str:
-    idx = np.asarray(idx).ravel()
+    idx = np.asarray(idx)
+    if idx.ndim == 2:  # edges as vertex pairs
+        s = ", ".join(f"({int(a)}, {int(b)})" for a, b in idx[:k])
+        return s + (", ..." if idx.shape[0] > k else "")
+    idx = idx.ravel()
     s = ", ".join(str(int(i)) for i in idx[:k])
     return s + (", ..." if idx.size > k else "")
+
+
+class MeshValidationError(ValueError):
+    """A mesh defect found by :func:`validate_mesh`, with the offending elements.
+
+    Attributes
+    ----------
+    items : {"faces", "vertices", "edges"}
+        What ``ids`` index: rows of ``faces``, rows of ``vertices``, or edges as vertex pairs.
+    ids : ndarray, shape (k,) or (k, 2)
+        Every offender, 0-based (edges: ``(k, 2)`` vertex pairs).
+    template : str
+        The message with ``{first}`` where the first offenders are listed, so a caller that
+        renumbered the mesh (e.g. the PyVista layer) can name its user's own ids.
+    """
+
+    def __init__(self, template: str, items: str, ids: ArrayLike) -> None:
+        self.template = template
+        self.items = items
+        self.ids = np.asarray(ids, dtype=np.int64)
+        super().__init__(template.format(first=_first(self.ids)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -242,9 +271,10 @@ def _as_vertices(vertices: ArrayLike) -> FloatArray:
     v = v.astype(np.float64)
     bad = ~np.isfinite(v).all(axis=1)
     if bad.any():
-        raise ValueError(
+        raise MeshValidationError(
             f"{_plural(int(bad.sum()), 'vertex')} with NaN or inf coordinates "
-            f"(first: {_first(np.flatnonzero(bad))}); remove or fix them before building operators.")
+            "(first: {first}); remove or fix them before building operators.",
+            "vertices", np.flatnonzero(bad))
     return v
 
 
@@ -268,15 +298,15 @@ def _as_faces(faces: ArrayLike, n_vertices: int) -> IntArray:
     out = (f < 0) | (f >= n_vertices)
     if out.any():
         rows = np.flatnonzero(out.any(axis=1))
-        raise ValueError(
+        raise MeshValidationError(
             f"{_plural(rows.size, 'face')} with vertex indices outside [0, {n_vertices - 1}] "
-            f"(first: {_first(rows)}); indices are 0-based row numbers of vertices.")
+            "(first: {first}); indices are 0-based row numbers of vertices.", "faces", rows)
     rep = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
     if rep.any():
         rows = np.flatnonzero(rep)
-        raise ValueError(
-            f"{_plural(rows.size, 'face')} with a repeated vertex index (first: {_first(rows)}); "
-            "remove these collapsed faces (mesh.fvf_repair()).")
+        raise MeshValidationError(
+            f"{_plural(rows.size, 'face')} with a repeated vertex index (first: {{first}}); "
+            "remove these collapsed faces (mesh.fvf_repair()).", "faces", rows)
     return f
 
 
@@ -302,22 +332,21 @@ def _edge_structure(f: IntArray) -> tuple[IntArray, IntArray, IntArray]:
     counts = np.bincount(inverse, minlength=edges.shape[0])
     if (counts > 2).any():
         bad = np.flatnonzero(counts > 2)
-        raise ValueError(
+        raise MeshValidationError(
             f"{_plural(bad.size, 'non-manifold edge')} shared by more than two faces "
-            f"(first: {', '.join(f'({edges[i, 0]}, {edges[i, 1]})' for i in bad[:3])}); "
-            "split them (mesh.fvf_repair() or MeshLab's "
-            "'repair non manifold edges').")
+            "(first: {first}); split them (mesh.fvf_repair() or MeshLab's "
+            "'repair non manifold edges').", "edges", edges[bad])
     # each interior edge must be traversed once in each direction
     fwd = np.bincount(inverse, weights=(signs > 0), minlength=edges.shape[0])
     shared = counts == 2
     bad = shared & (fwd != 1)
     if bad.any():
         faces_bad = np.unique(np.flatnonzero(np.isin(inverse, np.flatnonzero(bad))) // 3)
-        raise ValueError(
+        raise MeshValidationError(
             f"inconsistent face orientation across {_plural(int(bad.sum()), 'edge')} "
-            f"({faces_bad.size} faces involved, first: {_first(faces_bad)}); orient the faces "
-            "consistently (mesh.fvf_repair()); a "
-            "non-orientable surface (Moebius strip) has no global tangent frame and is not supported.")
+            f"({faces_bad.size} faces involved, first: {{first}}); orient the faces "
+            "consistently (mesh.fvf_repair()); a non-orientable surface (Moebius strip) has no "
+            "global tangent frame and is not supported.", "faces", faces_bad)
     return (edges.astype(np.int64), inverse.reshape(m, 3).astype(np.int64), signs.reshape(m, 3))
 
 
@@ -361,26 +390,27 @@ def validate_mesh(vertices: ArrayLike, faces: ArrayLike) -> TriMesh:
     _, first, counts = np.unique(srt, axis=0, return_index=True, return_counts=True)
     if (counts > 1).any():
         n_dup = int((counts - 1).sum())
-        raise ValueError(
+        raise MeshValidationError(
             f"{_plural(n_dup, 'duplicated face')} (same three vertices as an earlier face, first "
-            f"original: {_first(np.sort(first[counts > 1]))}); remove duplicates "
-            "(mesh.fvf_repair()).")
+            "original: {first}); remove duplicates (mesh.fvf_repair()).", "faces",
+            np.sort(first[counts > 1]))
     used = np.zeros(v.shape[0], dtype=bool)
     used[f.ravel()] = True
     if not used.all():
         unused = np.flatnonzero(~used)
-        raise ValueError(
-            f"{_plural(unused.size, 'unreferenced vertex')} (first: {_first(unused)}); functions "
-            "on them are undefined. Remove them (PyVista: mesh.clean(), or mesh.fvf_repair()).")
+        raise MeshValidationError(
+            f"{_plural(unused.size, 'unreferenced vertex')} (first: {{first}}); functions "
+            "on them are undefined. Remove them (PyVista: mesh.clean(), or mesh.fvf_repair()).",
+            "vertices", unused)
     x0, x1, x2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     area2 = np.linalg.norm(np.cross(x1 - x0, x2 - x0), axis=1)
     diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
     thin = area2 <= DEGENERATE_AREA_RTOL * max(diag, np.finfo(float).tiny) ** 2
     if thin.any():
         rows = np.flatnonzero(thin)
-        raise ValueError(
-            f"{_plural(rows.size, 'zero-area face')} (first: {_first(rows)}); their gradients "
-            "are undefined. Remove degenerate faces (mesh.fvf_repair()).")
+        raise MeshValidationError(
+            f"{_plural(rows.size, 'zero-area face')} (first: {{first}}); their gradients "
+            "are undefined. Remove degenerate faces (mesh.fvf_repair()).", "faces", rows)
     edges, face_edges, signs = _edge_structure(f)
     _check_manifold_vertices(f, v.shape[0])
     return TriMesh(vertices=_readonly(v), faces=_readonly(f),
@@ -430,7 +460,7 @@ def _check_manifold_vertices(f: IntArray, n: int) -> None:
     fans_per_vertex = np.bincount(pairs // span, minlength=n)
     bad = np.flatnonzero(fans_per_vertex > 1)
     if bad.size:
-        raise ValueError(
+        raise MeshValidationError(
             f"{_plural(bad.size, 'non-manifold vertex')} where separate fans of faces meet at "
-            f"one point (first: {_first(bad)}); split them (mesh.fvf_repair(), or "
-            "fvfviz.core.repair.repair_mesh for arrays).")
+            "one point (first: {first}); split them (mesh.fvf_repair(), or "
+            "fvfviz.core.repair.repair_mesh for arrays).", "vertices", bad)

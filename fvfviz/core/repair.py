@@ -121,7 +121,7 @@ def _orient(v: FloatArray, f: IntArray) -> tuple[IntArray, int]:
     return out, int(flip.sum())
 
 
-def _pair_nonmanifold_edges(v: FloatArray, f: IntArray) -> dict[tuple[int, int], list[tuple[int, int]]]:
+def pair_nonmanifold_edges(v: FloatArray, f: IntArray) -> dict[tuple[int, int], list[tuple[int, int]]]:
     """Pair the faces of each non-manifold edge into manifold pairs, where that is possible.
 
     Sheets that touch along an edge give it 2k faces, k traversing it each way. Around the edge,
@@ -161,7 +161,7 @@ def _pair_nonmanifold_edges(v: FloatArray, f: IntArray) -> dict[tuple[int, int],
     return out
 
 
-def _split_bowties(f: IntArray, n: int,
+def split_bowties(f: IntArray, n: int,
                    edge_pairs: dict[tuple[int, int], list[tuple[int, int]]] | None = None
                    ) -> tuple[IntArray, IntArray, int]:
     """Duplicate every vertex shared by more than one fan. Returns new faces, the original
@@ -244,9 +244,9 @@ def repair_mesh(vertices: ArrayLike, faces: ArrayLike, *, merge_tolerance: float
     fm, face_ids = fm[keep_first], face_ids[keep_first]
     # 4. non-manifold edges: cut touching sheets apart where the faces pair up, else drop faces
     split = 0
-    edge_pairs = _pair_nonmanifold_edges(vm, fm) if (split_nonmanifold and fm.size) else {}
+    edge_pairs = pair_nonmanifold_edges(vm, fm) if (split_nonmanifold and fm.size) else {}
     if edge_pairs:
-        fm, vorig, split = _split_bowties(fm, vm.shape[0], edge_pairs)
+        fm, vorig, split = split_bowties(fm, vm.shape[0], edge_pairs)
         vm = vm[vorig]
         origin = origin[vorig]
     keep = _drop_nonmanifold_edge_faces(vm, fm) if fm.size else np.ones(0, bool)
@@ -258,7 +258,7 @@ def repair_mesh(vertices: ArrayLike, faces: ArrayLike, *, merge_tolerance: float
         fm, flipped = _orient(vm, fm)
     # 6. bow-tie vertices
     if split_nonmanifold and fm.size:
-        fm, vorig, n_bow = _split_bowties(fm, vm.shape[0])
+        fm, vorig, n_bow = split_bowties(fm, vm.shape[0])
         vm = vm[vorig]
         origin = origin[vorig]
         split += n_bow
