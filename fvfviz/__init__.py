@@ -14,7 +14,7 @@ from . import core
 __version__ = "0.1.0"
 _LAZY: dict[str, str] = {
     name: ".filters"
-    for name in ("AKVFQualityWarning", "MeshFixWarning", "TransportQualityWarning", "akvf",
+    for name in ("AKVFQualityWarning", "FlowAccuracyWarning", "MeshFixWarning", "TransportQualityWarning", "akvf",
                  "covariant_derivative", "design", "flow", "joint_design", "lie_bracket",
                  "repair", "self_map", "symmetrize", "transport")
 } | {

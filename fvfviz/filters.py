@@ -43,6 +43,7 @@ from .core.fvf import as_face_field, spectral_fvf
 
 __all__ = [
     "AKVFQualityWarning",
+    "FlowAccuracyWarning",
     "MeshFixWarning",
     "TransportQualityWarning",
     "akvf",
@@ -248,25 +249,57 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
     return out
 
 
+class FlowAccuracyWarning(UserWarning):
+    """A flowed function left the range of the initial one (a flow only moves values): the method
+    is unstable or inaccurate for this field and time (use ``method="trace"``)."""
+
+
+#: Overshoot of ``[min f, max f]``, as a fraction of its width, above which a flow warns.
+FLOW_RANGE_TOL = 0.05
+
+
+def _flow_times(t: Any) -> tuple[FloatArray, bool]:
+    """Validated flow times and whether ``t`` was a scalar."""
+    scalar = np.ndim(t) == 0
+    items = [t] if scalar else list(t) if isinstance(t, (list, tuple, np.ndarray)) else None
+    if items is None:
+        raise TypeError(f"t must be a number or a sequence of numbers, got {type(t).__name__}.")
+    for x in items:
+        if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
+            raise TypeError(f"flow times must be real numbers, got {x!r} ({type(x).__name__}).")
+    ts = np.asarray(items, dtype=np.float64)
+    if ts.size == 0 or not np.isfinite(ts).all():
+        raise ValueError(f"t must be a finite number or a non-empty sequence of them, got {t!r}.")
+    return ts, scalar
+
+
 def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
-         field: ArrayLike | str | None = None, n_functions: int = 100, method: str = "spectral",
+         field: ArrayLike | str | None = None, method: str = "trace", n_functions: int = 100,
          name: str = "fvf_flow", inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
-    """Flow a function along a vector field: ``f ∘ Φ^t = exp(t D_V) f`` (Lemma 2.5).
+    """Flow a function along a vector field: ``f ∘ Φ^t`` (Lemma 2.5).
 
     Parameters
     ----------
     f : str or array_like, shape (n_points,)
         Point scalar (name or values).
     t : float or sequence of float
-        Flow time(s), in the units of the field (a unit-speed field moves by ``t``).
+        Flow time(s), in the units of the field (a unit-speed field moves by ``t``); negative
+        times flow backwards.
     field : str or array_like, shape (n_cells, 3), optional
         Cell vectors (name or values); default: the active cell vectors.
+    method : {"trace", "spectral", "hat"}
+        ``"trace"`` (default): characteristics — every point follows its exact flow line of the
+        per-face field and takes the interpolated value of ``f`` there; stable for any field and
+        time (values stay in ``[min f, max f]``), accurate to ~0.3% on a 2.5k-vertex sphere at
+        ``t = 3`` for the flow of ``∇z``. ``"spectral"``: ``exp(t D_V) f`` with the dense
+        ``N_f × N_f`` operator (Eq. 12; f is first projected on the eigenbasis): exact for
+        Killing fields resolved by the basis, but it leaves the eigenbasis' span for other fields.
+        ``"hat"``: ``expm_multiply`` of the sparse hat-basis operator; unstable on real meshes
+        (eigenvalues with large positive real parts at tiny vertex areas). The two exponentials
+        warn (:class:`FlowAccuracyWarning`) when the result leaves the initial range by more than
+        5% of its width.
     n_functions : int, default: 100
         N_f for ``method="spectral"``.
-    method : {"spectral", "hat"}
-        ``"spectral"``: dense ``expm`` of the N_f × N_f operator (f is first projected on the
-        eigenbasis, so details finer than N_f are lost). ``"hat"``: ``expm_multiply`` of the sparse
-        hat-basis operator (no truncation; dispersive for discontinuous f).
     name : str, default: "fvf_flow"
         For a scalar ``t`` one point array ``name``; for a sequence, ``name_0, name_1, …`` plus the
         field data ``name_times``.
@@ -285,22 +318,35 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     """
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
+    if method not in ("trace", "spectral", "hat"):
+        raise ValueError(f"method must be 'trace', 'spectral' or 'hat', got {method!r}.")
+    ts, scalar = _flow_times(t)
     fv = _bridge.point_array(mesh, f)
-    ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
-    if ts.ndim != 1 or ts.size == 0 or not np.isfinite(ts).all():
-        raise ValueError(f"t must be a finite number or a non-empty sequence of them, got {t!r}.")
     br = _bridge.bridge(mesh)
     V = _face_field(br, mesh, field, "field")
     f0 = br.vertex_values(fv)
-    if method == "spectral":
-        lb = _lb(br, n_functions, cache)
-        vals = al.flow(lb, spectral_fvf(br.tri, lb, V), f0, ts)
-    elif method == "hat":
-        vals = al.flow_hat(br.tri, V, f0, ts)
+    if method == "trace":
+        vals, unfinished = al.flow_trace(br.tri, V, f0, ts)
+        if unfinished:
+            warnings.warn(f"{unfinished} flow lines hit the bound on face crossings before their "
+                          "time was used up (a very long time for this field); their values are "
+                          "where they stopped.", FlowAccuracyWarning, stacklevel=2)
     else:
-        raise ValueError(f"method must be 'spectral' or 'hat', got {method!r}.")
+        if method == "spectral":
+            lb = _lb(br, n_functions, cache)
+            vals = al.flow(lb, spectral_fvf(br.tri, lb, V), f0, ts)
+        else:
+            vals = al.flow_hat(br.tri, V, f0, ts)
+        lo, hi = float(f0.min()), float(f0.max())
+        width = max(hi - lo, np.finfo(float).tiny)
+        over = float(np.max(np.maximum(vals - hi, lo - vals))) / width
+        if not np.isfinite(vals).all() or over > FLOW_RANGE_TOL:
+            warnings.warn(
+                f"the {method} flow leaves the range of f by {over:.3g} of its width (a flow only "
+                f"moves values); method='{method}' is not accurate for this field and time, use "
+                "method='trace'.", FlowAccuracyWarning, stacklevel=2)
     out = _output(mesh, inplace)
-    if np.ndim(t) == 0:
+    if scalar:
         out.point_data[name] = br.point_values(vals[0])
     else:
         for k in range(ts.size):

@@ -43,6 +43,7 @@ from .maps import (
     transport,
 )
 from .mesh import TriMesh
+from .trace import advect_vertices
 
 __all__ = [
     "FVFSpace",
@@ -54,6 +55,7 @@ __all__ = [
     "differential_transport",
     "flow",
     "flow_hat",
+    "flow_trace",
     "fmap_from_p2p",
     "joint_design",
     "killing_baseline",
@@ -332,13 +334,67 @@ def flow(lb: LBBasis, D: FloatArray, f: ArrayLike, t: float | ArrayLike) -> Floa
     return out[0] if np.ndim(t) == 0 else out
 
 
+#: ``t ‖D_V‖₁`` above which :func:`flow_hat` refuses (``expm_multiply``'s cost grows with it).
+HAT_FLOW_MAX_NORM = 1e5
+
+
 def flow_hat(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | ArrayLike) -> FloatArray:
-    """``exp(t D_V) f`` with the sparse hat-basis operator (``expm_multiply``), no truncation."""
+    """``exp(t D_V) f`` with the sparse hat-basis operator (``expm_multiply``), no truncation.
+
+    Not a usable flow on real meshes: ``D_V`` has eigenvalues with large positive real parts
+    where vertex areas are tiny (cat-00: ~3e3), so ``exp(t D_V)`` grows without bound; compare
+    with :func:`flow_trace`. Raises ``ValueError`` when ``|t| ‖D_V‖₁`` exceeds
+    :data:`HAT_FLOW_MAX_NORM` (the cost of ``expm_multiply`` grows with it).
+    """
     D = fvf_operator_mesh(mesh, field).tocsc()
     fa = np.asarray(f, dtype=np.float64)
     ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    norm = float(abs(D).sum(axis=0).max()) * float(np.abs(ts).max())
+    if norm > HAT_FLOW_MAX_NORM:
+        raise ValueError(f"|t| * ||D_V||_1 = {norm:.3g} is too large for the hat-basis exponential "
+                         f"(> {HAT_FLOW_MAX_NORM:g}); use method='trace'.")
     out = np.stack([spla.expm_multiply(tk * D, fa) for tk in ts])
     return out[0] if np.ndim(t) == 0 else out
+
+
+def flow_trace(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | ArrayLike
+               ) -> tuple[FloatArray, int]:
+    """``f ∘ Φ^t`` by characteristics: each vertex follows its exact flow line of the
+    piecewise-constant field for time ``t`` (:func:`~fvfviz.core.trace.advect_vertices`) and
+    takes the barycentric interpolation of ``f`` there (semi-Lagrangian).
+
+    Stable for any field and time: every value is a convex combination of values of ``f``, so the
+    result stays in ``[min f, max f]``. First-order in the mesh size for smooth ``f``
+    (``O(h²)`` measured on spheres).
+
+    Parameters
+    ----------
+    field : array_like, shape (m, 3)
+        Per-face field (pointwise).
+    f : array_like, shape (n,)
+        Vertex values.
+    t : float or sequence of float
+        Any signs (negative times flow along ``-V``).
+
+    Returns
+    -------
+    values : ndarray, shape (n,) for a scalar ``t``, else (len(t), n)
+    unfinished : int
+        Lines stopped by the crossing bound before their time was used up (0 normally).
+    """
+    fa = np.asarray(f, dtype=np.float64)
+    ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    if not np.isfinite(ts).all():
+        raise ValueError("flow times must be finite.")
+    out = np.empty((ts.size, mesh.n_vertices))
+    unfinished = 0
+    for sel in (ts >= 0, ts < 0):
+        idx = np.flatnonzero(sel)
+        if idx.size:
+            for i, adv in zip(idx, advect_vertices(mesh, field, ts[idx]), strict=True):
+                out[i] = adv.interpolate(mesh, fa)
+                unfinished = max(unfinished, adv.unfinished)
+    return (out[0] if np.ndim(t) == 0 else out), unfinished
 
 
 # --------------------------------------------------------------------------------------------

@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from . import dec
 from .mesh import TriMesh
 
-__all__ = ["FlowLines", "even_faces", "seed_points", "trace"]
+__all__ = ["Advected", "FlowLines", "advect_vertices", "even_faces", "seed_points", "trace"]
 
 FloatArray = NDArray[np.float64]
 _EPS = 1e-12
@@ -238,3 +238,232 @@ def trace(mesh: TriMesh, field: ArrayLike, seed_faces: ArrayLike, seed_bary: Arr
         times=np.asarray(all_times, dtype=np.float64),
         speeds=speed[faces_arr] if faces_arr.size else np.zeros(0),
     )
+
+
+@dataclass(frozen=True)
+class _Exits:
+    """How a flow line leaves each vertex: into a face (``face``, ``local`` ≥ 0), else sliding
+    along an edge (``slide_face`` holds the edge, ``slide_db`` its barycentric velocity there);
+    -1 in both where the field leaves the vertex in no direction (a discrete sink)."""
+
+    face: NDArray[np.int64]
+    local: NDArray[np.int64]
+    slide_face: NDArray[np.int64]
+    slide_db: FloatArray
+
+
+def _vertex_exits(mesh: TriMesh, V: FloatArray, DB: FloatArray) -> _Exits:
+    """Exit of every vertex (see :class:`_Exits`).
+
+    A line leaves vertex ``k`` of face ``r`` into ``r`` when the barycentric velocity ``DB[r]``
+    lowers the weight of ``k`` and raises (or keeps) the two others; among such corners the most
+    interior direction wins (the lowest face on ties). Where no face takes the line, it slides
+    along the edge out of the vertex with the largest component of the mean of its two faces'
+    fields (the Filippov sliding motion), if that component is positive.
+    """
+    m, n = mesh.n_faces, mesh.n_vertices
+    f = mesh.faces
+    k = np.tile(np.arange(3), m)
+    r = np.repeat(np.arange(m), 3)
+    idx = np.arange(3 * m)
+    db = DB[r]
+    others = np.stack([db[idx, (k + 1) % 3], db[idx, (k + 2) % 3]], 1).min(axis=1)
+    ok = (db[idx, k] < -_EPS) & (others >= -_EPS)
+    vert = f.ravel()
+    order = np.lexsort((r, -np.where(ok, others, -np.inf), vert))
+    best = order[np.r_[True, vert[order][1:] != vert[order][:-1]]]
+    best = best[ok[best]]
+    face = np.full(n, -1, dtype=np.int64)
+    local = np.full(n, -1, dtype=np.int64)
+    face[vert[best]], local[vert[best]] = r[best], k[best]
+    # sliding exits: directed edges (corner k -> corner k+1 and k -> k+2 of each face)
+    x = mesh.vertices
+    ef = mesh.edge_faces
+    fe = mesh.face_edges
+    slide_face = np.full(n, -1, dtype=np.int64)
+    slide_db = np.zeros((n, 3))
+    rows, kk, jj = [], [], []
+    for step in (1, 2):
+        rows.append(r)
+        kk.append(k)
+        jj.append((k + step) % 3)
+    R, K, J = np.concatenate(rows), np.concatenate(kk), np.concatenate(jj)
+    opp = 3 - K - J  # the local edge opposite the third vertex is the edge (K, J)
+    e = fe[R, opp]
+    pair = ef[e]
+    vmean = np.where((pair[:, 1] >= 0)[:, None], 0.5 * (V[pair[:, 0]] + V[np.maximum(pair[:, 1], 0)]),
+                     V[pair[:, 0]])
+    d = x[f[R, J]] - x[f[R, K]]
+    length = np.linalg.norm(d, axis=1)
+    speed = np.einsum("ij,ij->i", vmean, d) / length  # along the edge, away from vertex K
+    src = f[R, K]
+    need = face[src] < 0
+    cand = np.flatnonzero(need & (speed > _EPS))
+    if cand.size:
+        order = np.lexsort((R[cand], -speed[cand], src[cand]))
+        c = cand[order][np.r_[True, src[cand][order][1:] != src[cand][order][:-1]]]
+        slide_face[src[c]] = R[c]
+        rate = speed[c] / length[c]
+        slide_db[src[c], K[c]] = -rate
+        slide_db[src[c], J[c]] = rate
+    return _Exits(face, local, slide_face, slide_db)
+
+
+def _edge_slide(mesh: TriMesh, V: FloatArray, face: NDArray[np.int64], k: NDArray[np.int64],
+                nxt: NDArray[np.int64]) -> FloatArray:
+    """Barycentric velocity (in ``face``) of the sliding motion along its edge ``k`` shared with
+    ``nxt``, where the two faces' fields meet head on: the mean of the two fields along the edge
+    (0 where it vanishes)."""
+    f, x = mesh.faces, mesh.vertices
+    a, b = (k + 1) % 3, (k + 2) % 3
+    rows = np.arange(face.size)
+    d = x[f[face, b]] - x[f[face, a]]
+    length2 = np.einsum("ij,ij->i", d, d)
+    rate = np.einsum("ij,ij->i", 0.5 * (V[face] + V[nxt]), d) / length2
+    out = np.zeros((face.size, 3))
+    out[rows, a] = -rate
+    out[rows, b] = rate
+    return out
+
+
+@dataclass(frozen=True)
+class Advected:
+    """Where flow lines are after a time: a face and barycentric coordinates per line.
+
+    Attributes
+    ----------
+    faces : ndarray, shape (k,)
+    bary : ndarray, shape (k, 3)
+    unfinished : int
+        Lines stopped by the step bound before their time was used up.
+    """
+
+    faces: NDArray[np.int64]
+    bary: FloatArray
+    unfinished: int
+
+    def interpolate(self, mesh: TriMesh, f: ArrayLike) -> FloatArray:
+        """Values of the piecewise-linear vertex function ``f`` (n,) at the points, shape (k,)."""
+        fv = np.asarray(f, dtype=np.float64)
+        return np.einsum("kj,kj->k", self.bary, fv[mesh.faces[self.faces]])
+
+
+def advect_vertices(mesh: TriMesh, field: ArrayLike, times: ArrayLike, *,
+                    max_crossings: int | None = None) -> list[Advected]:
+    """Follow the exact flow line of every vertex for each of the given times.
+
+    All lines advance together (vectorized over the lines), triangle to triangle as in
+    :func:`trace`. Where the fields of two faces meet head on at an edge, or no face around a
+    vertex takes the line, it slides along the edge with the mean of the two fields (the Filippov
+    solution of a piecewise-constant field, which is what a smooth field's flow line becomes in
+    the limit). A line stops for good at a boundary edge, where the field vanishes, and at
+    discrete sinks (no way out of a vertex or along an edge).
+
+    Parameters
+    ----------
+    field : array_like, shape (m, 3)
+        Per-face vectors (projected on the faces).
+    times : array_like, shape (T,)
+        Flow times, all ≥ 0 or all ≤ 0 (negative: backwards, along ``-V``).
+    max_crossings : int, optional
+        Bound on the face crossings of one line over the largest time (default ``50 √m + 1000``).
+
+    Returns
+    -------
+    list of Advected
+        One per time, in the order given.
+    """
+    ts = np.asarray(times, dtype=np.float64).ravel()
+    if ts.size == 0 or not np.isfinite(ts).all():
+        raise ValueError("times must be a non-empty array of finite numbers.")
+    if (ts > 0).any() and (ts < 0).any():
+        raise ValueError("times must be all >= 0 or all <= 0 (trace the two directions apart).")
+    V, _ = dec.tangent_part(mesh, field)
+    if (ts < 0).any():
+        V = -V
+    DB = np.einsum("rjc,rc->rj", dec.hat_gradients(mesh), V)  # barycentric velocity per face
+    ex = _vertex_exits(mesh, V, DB)
+    f, fe, ef = mesh.faces, mesh.face_edges, mesh.edge_faces
+    n = mesh.n_vertices
+    cap = int(max_crossings if max_crossings is not None else 50 * np.sqrt(mesh.n_faces) + 1000)
+    face = np.zeros(n, dtype=np.int64)
+    bary = np.zeros((n, 3))
+    slide = np.zeros(n, dtype=bool)
+    slide_db = np.zeros((n, 3))
+    alive = np.ones(n, dtype=bool)
+    any_face = np.zeros(n, dtype=np.int64)
+    any_face[f.ravel()] = np.repeat(np.arange(mesh.n_faces), 3)
+
+    def leave_vertex(lines: NDArray[np.int64], vtx: NDArray[np.int64]) -> None:
+        into = ex.face[vtx] >= 0
+        sl = ~into & (ex.slide_face[vtx] >= 0)
+        stuck = ~into & ~sl
+        fc = np.where(into, ex.face[vtx], np.where(sl, ex.slide_face[vtx], any_face[vtx]))
+        face[lines] = fc
+        bary[lines] = 0.0
+        bary[lines, np.argmax(f[fc] == vtx[:, None], axis=1)] = 1.0
+        slide[lines] = sl
+        slide_db[lines] = np.where(sl[:, None], ex.slide_db[vtx], 0.0)
+        alive[lines[stuck]] = False
+
+    leave_vertex(np.arange(n), np.arange(n))
+    crossings = np.zeros(n, dtype=np.int64)
+    rem = np.zeros(n)
+    elapsed = 0.0
+    out: list[Advected | None] = [None] * ts.size
+    for ti in np.argsort(np.abs(ts), kind="stable"):
+        target = abs(float(ts[ti]))
+        rem[:] = target - elapsed
+        moving = np.flatnonzero(alive & (rem > 0))
+        while moving.size:
+            fc, b, r = face[moving], bary[moving], rem[moving]
+            db = np.where(slide[moving, None], slide_db[moving], DB[fc])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                te = np.where(db < -_EPS, b / -db, np.inf)
+            k = np.argmin(te, axis=1)
+            dt = te[np.arange(moving.size), k]
+            stop = ~np.isfinite(dt)  # no way out: the field vanishes here
+            done = ~stop & (dt >= r)
+            if done.any():
+                d = moving[done]
+                bary[d] = np.clip(b[done] + r[done, None] * db[done], 0.0, None)
+                bary[d] /= bary[d].sum(axis=1, keepdims=True)
+                rem[d] = 0.0
+            alive[moving[stop]] = False
+            go = ~stop & ~done
+            g, fg, kg = moving[go], fc[go], k[go]
+            nb = np.clip(b[go] + dt[go, None] * db[go], 0.0, None)
+            nb[np.arange(g.size), kg] = 0.0
+            nb[nb < _VERTEX_TOL] = 0.0
+            nb /= nb.sum(axis=1, keepdims=True)
+            rem[g] -= dt[go]
+            crossings[g] += 1
+            bary[g] = nb
+            at_vertex = (np.count_nonzero(nb, axis=1) == 1) | slide[g]
+            if at_vertex.any():
+                gv = g[at_vertex]
+                leave_vertex(gv, f[fg[at_vertex], np.argmax(nb[at_vertex], axis=1)])
+            e = ~at_vertex
+            if e.any():
+                ge, fe_, ke, be = g[e], fg[e], kg[e], nb[e]
+                pair = ef[fe[fe_, ke]]
+                nxt = np.where(pair[:, 0] == fe_, pair[:, 1], pair[:, 0])
+                boundary = nxt < 0
+                alive[ge[boundary]] = False
+                inner = ~boundary
+                gi, fi, bi, ni, ki = ge[inner], fe_[inner], be[inner], nxt[inner], ke[inner]
+                match = f[ni][:, :, None] == f[fi][:, None, :]  # (c, 3 in nxt, 3 in face)
+                opp = np.argmin(match.any(axis=2), axis=1)  # the vertex of nxt off the edge
+                enters = DB[ni, opp] > _EPS
+                face[gi[enters]] = ni[enters]
+                bary[gi[enters]] = np.einsum("cij,cj->ci", match[enters], bi[enters])
+                # the fields meet head on: slide along the edge
+                h = ~enters
+                sdb = _edge_slide(mesh, V, fi[h], ki[h], ni[h])
+                slide[gi[h]] = True
+                slide_db[gi[h]] = sdb
+            alive &= crossings < cap
+            moving = np.flatnonzero(alive & (rem > 0))
+        elapsed = target
+        out[ti] = Advected(face.copy(), bary.copy(), int(((crossings >= cap) & (rem > 0)).sum()))
+    return [o for o in out if o is not None]
