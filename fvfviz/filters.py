@@ -40,6 +40,8 @@ from .core import algebra as al
 from .core.cache import SpaceCache, default_cache
 from .core.eigen import LBBasis, max_basis_fields
 from .core.fvf import as_face_field, spectral_fvf
+from .core.singularities import SINGULARITY_KINDS
+from .core.singularities import singularities as _core_singularities
 
 __all__ = [
     "AKVFQualityWarning",
@@ -54,6 +56,7 @@ __all__ = [
     "lie_bracket",
     "repair",
     "self_map",
+    "singularities",
     "symmetrize",
     "transport",
 ]
@@ -575,8 +578,10 @@ def _weighted(items: Sequence[Any]) -> list[tuple[Any, float]]:
 
 def _design_kwargs(br: _bridge.Bridge, space: al.FVFSpace, *, directions: Sequence = (),
                    zeros: Sequence = (), killing: float = 0.0, symmetries: Sequence = (),
-                   antisymmetries: Sequence = (), direction_weight: float = 1.0,
-                   zero_weight: float = 1.0) -> dict[str, Any]:
+                   antisymmetries: Sequence = (), singularities: Sequence = (),
+                   direction_weight: float = 1.0, zero_weight: float = 1.0,
+                   singularity_weight: float = 1.0, singularity_radius: float | None = None
+                   ) -> dict[str, Any]:
     tri = br.tri
     face_tree: cKDTree | None = None  # built on first use, once
     vertex_tree: cKDTree | None = None
@@ -599,28 +604,45 @@ def _design_kwargs(br: _bridge.Bridge, space: al.FVFSpace, *, directions: Sequen
                 face_tree = cKDTree(tri.vertices[tri.faces].mean(axis=1))
             faces = np.array([int(face_tree.query(p)[1])])
         dirs.extend((int(fc), np.asarray(vec, dtype=np.float64)) for fc in faces)
-    zs: list[int] = []
-    for z in zeros:
+
+    def vertex_of(z: Any, what: str) -> int:
+        nonlocal vertex_tree
         if np.isscalar(z):
             pid = int(z)  # type: ignore[arg-type]
             if not 0 <= pid < br.n_points or br.point_to_vertex[pid] < 0:
-                raise ValueError(f"zero at point {pid}: not a point of the surface.")
-            zs.append(int(br.point_to_vertex[pid]))
-        else:
-            if vertex_tree is None:
-                vertex_tree = cKDTree(tri.vertices)
-            zs.append(int(vertex_tree.query(np.asarray(z, dtype=np.float64))[1]))
+                raise ValueError(f"{what} at point {pid}: not a point of the surface.")
+            return int(br.point_to_vertex[pid])
+        p = np.asarray(z, dtype=np.float64)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise ValueError(f"a {what}'s location must be a point id or a finite 3-D point, got {z!r}.")
+        if vertex_tree is None:
+            vertex_tree = cKDTree(tri.vertices)
+        return int(vertex_tree.query(p)[1])
+
+    zs = [vertex_of(z, "zero") for z in zeros]
+    sings: list[tuple[int, str]] = []
+    for item in singularities:
+        if not (isinstance(item, (tuple, list)) and len(item) == 2 and isinstance(item[1], str)):
+            raise ValueError("each singularity must be (location, kind) with kind one of "
+                             f"{sorted(SINGULARITY_KINDS)}; got {item!r}.")
+        if item[1] not in SINGULARITY_KINDS:
+            raise ValueError(f"singularity kind must be one of {sorted(SINGULARITY_KINDS)}, got "
+                             f"{item[1]!r}.")
+        sings.append((vertex_of(item[0], "singularity"), item[1]))
     return {
-        "directions": dirs, "zeros": zs, "killing": float(killing),
+        "directions": dirs, "zeros": zs, "killing": killing,
         "symmetries": [(_self_map_of(br, space, s), w) for s, w in _weighted(symmetries)],
         "antisymmetries": [(_self_map_of(br, space, s), w) for s, w in _weighted(antisymmetries)],
-        "direction_weight": float(direction_weight), "zero_weight": float(zero_weight),
+        "singularities": sings, "direction_weight": direction_weight, "zero_weight": zero_weight,
+        "singularity_weight": singularity_weight, "singularity_radius": singularity_radius,
     }
 
 
 def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = (),
            killing: float = 0.0, symmetries: Sequence = (), antisymmetries: Sequence = (),
-           direction_weight: float = 1.0, zero_weight: float = 1.0, n_functions: int = 100,
+           singularities: Sequence = (), direction_weight: float = 1.0,
+           zero_weight: float = 1.0, singularity_weight: float = 1.0,
+           singularity_radius: float | None = None, n_functions: int = 100,
            n_basis_fields: int = 100, basis: str = "gradient", name: str = "design",
            inplace: bool = False, cache: Any = _DEFAULT, progress_bar: bool = False
            ) -> pv.PolyData:
@@ -632,14 +654,24 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
         ``location`` is a cell id or a 3-D point (the nearest face is used); ``vector`` is the
         wanted field there (projected on the face).
     zeros : sequence of int or 3-D points
-        Singularities: the field vanishes around these points.
+        The field vanishes around these points (a zero is not a singularity: the field may
+        keep its direction through it; use ``singularities`` for a prescribed index).
+    singularities : sequence of (location, kind)
+        ``location`` a point id or a 3-D point (nearest vertex); ``kind`` one of ``"source"``,
+        ``"sink"``, ``"vortex"``, ``"clockwise vortex"`` (index +1) or ``"saddle"`` (index -1).
+        The field winds like the model around the point, at ``singularity_radius`` (default: a
+        quarter of the shortest wavelength of the basis fields), and vanishes there. Check the
+        result with :func:`singularities`; on a closed surface the indices sum to its Euler
+        characteristic, so prescribe a consistent set.
     killing : float
         Weight of the Killing term ``‖D_V Λ - Λ D_V‖``.
     symmetries, antisymmetries : sequence
         ``‖D_V S ∓ S D_V‖`` terms. Each item is a spec ``{"reflection": normal}`` or
         ``{"rotation": axis, "angle": radians}`` (optional ``"center"``), a
         :class:`fvfviz.core.algebra.SelfMap`, or an N_f × N_f functional map; or ``(item, weight)``.
-    direction_weight, zero_weight : float
+    direction_weight, zero_weight, singularity_weight : float
+    singularity_radius : float, optional
+        World units.
 
     Returns
     -------
@@ -664,7 +696,9 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
     space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
     kw = _design_kwargs(br, space, directions=directions, zeros=zeros, killing=killing,
                         symmetries=symmetries, antisymmetries=antisymmetries,
-                        direction_weight=direction_weight, zero_weight=zero_weight)
+                        singularities=singularities, direction_weight=direction_weight,
+                        zero_weight=zero_weight, singularity_weight=singularity_weight,
+                        singularity_radius=singularity_radius)
     coeffs, res = al.design(space, **kw)
     out = _output(mesh, inplace)
     _set_vectors(out, name, br, space.field(coeffs))
@@ -809,6 +843,50 @@ def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
     return out
 
 
+def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
+                  name: str = "singularity_index", inplace: bool = False) -> pv.PolyData:
+    """Singular points of a per-cell field and their indices (the discrete index of each
+    vertex: the field's turn around its one-ring, corrected by the angle defect; see
+    :mod:`fvfviz.core.singularities`).
+
+    Parameters
+    ----------
+    field : str or array_like, shape (n_cells, 3), optional
+        Cell vectors (name or values); default: the active cell vectors.
+
+    Returns
+    -------
+    pyvista.PolyData
+        Point array ``name`` (int: +1 sources, sinks, vortices; -1 saddles; 0 elsewhere and on
+        the boundary), field data ``name + "_total"`` (the Euler characteristic on a closed
+        surface, by Poincaré–Hopf) and ``name + "_points"`` (the singular points' ids).
+
+    Examples
+    --------
+    >>> import numpy as np, pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere(theta_resolution=30, phi_resolution=30)
+    >>> s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    >>> out = s.fvf_singularities("rot")
+    >>> int(out.field_data["singularity_index_total"][0]), np.abs(out.points[out.field_data[
+    ...     "singularity_index_points"], 2]).round(3).tolist()
+    (2, [1.0, 1.0])
+    """
+    mesh = _bridge.as_polydata(mesh)
+    _check_name(name)
+    br = _bridge.bridge(mesh)
+    V = _face_field(br, mesh, field, "field")
+    res = _core_singularities(br.tri, V)
+    out = _output(mesh, inplace)
+    idx = np.zeros(br.n_points, dtype=np.int64)
+    used = br.point_to_vertex >= 0
+    idx[used] = res.index[br.point_to_vertex[used]]
+    out.point_data[name] = idx
+    out.field_data[f"{name}_total"] = np.array([res.total])
+    out.field_data[f"{name}_points"] = br.vertex_to_point[res.vertices]
+    return out
+
+
 # --------------------------------------------------------------------------------------------
 # accessor registration: mesh.fvf_<name>(...)
 
@@ -821,6 +899,7 @@ FILTERS: dict[str, Callable[..., Any]] = {
     "fvf_design": design,
     "fvf_symmetrize": symmetrize,
     "fvf_self_map": self_map,
+    "fvf_singularities": singularities,
 }
 
 

@@ -241,3 +241,105 @@ def test_flow_filter_warns_for_unstable_exponentials() -> None:
                      (np.nan, ValueError), ([], ValueError)):
         with pytest.raises(exc):
             s.fvf_flow("x", bad, field="v")
+
+
+# --------------------------------------------------------------------------------------------
+# Singularities (Fig. 7)
+
+from fvfviz.core.singularities import singularities  # noqa: E402
+
+
+def _index_at(mesh, res, point) -> int:
+    return int(res.index[int(np.argmin(np.linalg.norm(mesh.vertices - point, axis=1)))])
+
+
+def test_index_of_known_fields_on_the_sphere(sphere4) -> None:
+    """∇z: +1 at both poles (a source and a sink) and nowhere else; the rotation about z: +1 at
+    both poles (vortices); ∇(x² - y²): saddles (-1) at the poles, +1 at the four extrema on the
+    equator. -V and N × V have the same indices."""
+    m = sphere4
+    x, y, z = m.vertices.T
+    poles = [(0, 0, 1), (0, 0, -1)]
+    cases = {
+        "grad z": (dec.gradient(m, z), {p: 1 for p in poles}),
+        "rotation": (np.cross([0.0, 0, 1], m.vertices[m.faces].mean(1)), {p: 1 for p in poles}),
+        "saddles": (dec.gradient(m, x * x - y * y),
+                    {**{p: -1 for p in poles},
+                     **{p: 1 for p in [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)]}}),
+    }
+    n = dec.face_normals(m)
+    for name, (V, expected) in cases.items():
+        V = dec.tangent_part(m, V)[0]
+        for W in (V, -V, np.cross(n, V)):
+            res = singularities(m, W)
+            assert res.total == 2, name
+            assert len(res.vertices) == len(expected), (name, res.vertices)
+            for p, k in expected.items():
+                assert _index_at(m, res, np.array(p, float)) == k, (name, p)
+
+
+def test_index_of_a_planar_saddle_and_source(disk_mesh) -> None:
+    """On a flat square: (x, -y) about the centre has index -1, (x, y) +1; the boundary has no
+    index."""
+    c = disk_mesh.vertices[disk_mesh.faces].mean(axis=1) - [0.5, 0.5, 0.0]
+    centre = np.array([0.5, 0.5, 0.0])
+    for sgn, k in ((-1.0, -1), (1.0, 1)):
+        V = np.stack([c[:, 0], sgn * c[:, 1], np.zeros(len(c))], 1)
+        res = singularities(disk_mesh, V)
+        assert _index_at(disk_mesh, res, centre) == k
+        assert res.vertices.size == 1
+        assert not res.interior[np.unique(disk_mesh.edges[disk_mesh.boundary_edges])].any()
+
+
+@pytest.mark.parametrize("name", SHARED_NAMES)
+def test_poincare_hopf_on_real_meshes(name) -> None:
+    """Indices sum to the Euler characteristic on every closed shared mesh, for a random field
+    and for the gradient of a coordinate; on meshes with boundary every boundary vertex is
+    excluded."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _bridge.MeshFixWarning)
+        mesh = read_mesh(SHARED_MESHES / name)
+        try:
+            br = _bridge.bridge(mesh)
+        except ValueError:
+            br = _bridge.bridge(mesh.fvf_repair())
+    m = br.tri
+    rng = np.random.default_rng(0)
+    for V in (rng.standard_normal((m.n_faces, 3)), dec.gradient(m, m.vertices[:, 1])):
+        res = singularities(m, dec.tangent_part(m, V)[0])
+        if m.boundary_edges.size == 0:
+            assert res.total == m.euler_characteristic
+        else:
+            assert not res.interior[np.unique(m.edges[m.boundary_edges])].any()
+
+
+def test_design_prescribes_singularities_of_stated_index() -> None:
+    """Fig. 7's spheroid, four points: every combination's prescribed index is the index inside
+    a disk around the point (radius 1.5x the imposed winding circle), and the total is 2. Zeros
+    alone give winding 0 there (the issue's failure), so the test fails without the winding."""
+    import fvfviz
+    from fvfviz import datasets
+
+    ell = datasets.ellipsoid(1.0, 0.7)
+    pts = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], float)
+
+    def disk_sums(out, radius):
+        s = out.fvf_singularities("design")
+        d = np.linalg.norm(s.points[:, None, :] - pts[None], axis=2)
+        return [int(s["singularity_index"][d[:, k] < radius].sum()) for k in range(4)], \
+            int(s.field_data["singularity_index_total"][0])
+
+    kw = {"n_functions": 80, "n_basis_fields": 80}
+    space = fvfviz.core.cache.default_cache.get(_bridge.bridge(ell).tri, n_functions=80,
+                                                 n_fields=80, kind="gradient")
+    radius = 1.5 * al.default_singularity_radius(space)
+    for kinds in (("source", "sink", "vortex", "saddle"), ("source", "source", "saddle", "saddle"),
+                  ("vortex", "clockwise vortex", "sink", "sink")):
+        out = ell.fvf_design(singularities=list(zip(list(pts), kinds, strict=True)), **kw)
+        sums, total = disk_sums(out, radius)
+        assert sums == [1 if k != "saddle" else -1 for k in kinds], (kinds, sums)
+        assert total == 2
+    zeros_only = ell.fvf_design(zeros=list(pts), killing=0.05, **kw)
+    assert disk_sums(zeros_only, radius)[0] != [1, 1, 1, -1]
+    with pytest.raises(ValueError, match="singularity kind must be one of"):
+        ell.fvf_design(singularities=[(pts[0], "spiral")], **kw)

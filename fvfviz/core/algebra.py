@@ -43,6 +43,7 @@ from .maps import (
     transport,
 )
 from .mesh import TriMesh
+from .singularities import singularity_directions
 from .trace import advect_vertices
 
 __all__ = [
@@ -521,13 +522,49 @@ def self_map(mesh: TriMesh, lb: LBBasis, *, reflection_normal: ArrayLike | None 
 # Design: one stacked least-squares problem
 
 
+def default_singularity_radius(space: FVFSpace) -> float:
+    """Radius at which :func:`design` imposes a prescribed singularity's winding: a quarter of
+    the shortest wavelength ``2π / √λ`` among the basis fields (smaller circles are not resolved by
+    the basis), at least three mean edge lengths."""
+    lam = float(space.basis.evals.max())
+    e = space.mesh.edges
+    h = float(np.linalg.norm(space.mesh.vertices[e[:, 0]] - space.mesh.vertices[e[:, 1]], axis=1).mean())
+    wavelength = 2 * math.pi / math.sqrt(lam) if lam > 0 else space.mesh.diagonal
+    return max(0.25 * wavelength, 3 * h)
+
+
+def _check_weight(value: float, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__}.")
+    w = float(value)
+    if not (math.isfinite(w) and w >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}.")
+    return w
+
+
 def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
                      zeros: Sequence[int] = (), killing: float = 0.0,
                      symmetries: Sequence[tuple[FloatArray, float]] = (),
                      antisymmetries: Sequence[tuple[FloatArray, float]] = (),
-                     direction_weight: float = 1.0, zero_weight: float = 1.0
+                     singularities: Sequence[tuple[int, str]] = (),
+                     direction_weight: float = 1.0, zero_weight: float = 1.0,
+                     singularity_weight: float = 1.0, singularity_radius: float | None = None
                      ) -> tuple[list[FloatArray], list[FloatArray], bool]:
     mesh = space.mesh
+    killing = _check_weight(killing, "killing")
+    direction_weight = _check_weight(direction_weight, "direction_weight")
+    zero_weight = _check_weight(zero_weight, "zero_weight")
+    singularity_weight = _check_weight(singularity_weight, "singularity_weight")
+    if singularities:
+        radius = (default_singularity_radius(space) if singularity_radius is None
+                  else _check_weight(singularity_radius, "singularity_radius"))
+        sing_dirs: list[tuple[int, FloatArray]] = []
+        for vtx, kind in singularities:
+            vtx = int(vtx)
+            if not 0 <= vtx < mesh.n_vertices:
+                raise ValueError(f"singularity at vertex {vtx}: vertices are 0..{mesh.n_vertices - 1}.")
+            sing_dirs += singularity_directions(mesh, vtx, kind, radius=radius)
+        zeros = [*zeros, *(int(v) for v, _ in singularities)]
     psi = space.basis.fields
     rows: list[FloatArray] = []
     rhs: list[FloatArray] = []
@@ -544,10 +581,18 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
         if v.shape != (3,) or not np.isfinite(v).all():
             raise ValueError(f"direction at face {face} must be a finite 3-vector, got {v!r}.")
         n = normals[face]
-        v = v - np.dot(v, n) * n  # the tangential part
+        t = v - np.dot(v, n) * n  # the tangential part
+        if np.linalg.norm(t) <= 1e-6 * np.linalg.norm(v):
+            raise ValueError(f"the direction at face {face} is along the face's normal "
+                             f"{np.round(n, 4).tolist()}: it has no tangential part to prescribe.")
         rows.append(direction_weight * s * psi[:, face, :].T)
-        rhs.append(direction_weight * v)
-        inhom = inhom or bool(np.any(v != 0))
+        rhs.append(direction_weight * t)
+        inhom = inhom or bool(np.any(t != 0))
+    if singularities:
+        for face, v in sing_dirs:
+            rows.append(singularity_weight * s * psi[:, face, :].T)
+            rhs.append(singularity_weight * v)
+        inhom = True
     if zeros:
         vf = mesh.vertex_faces
         for vtx in zeros:
@@ -560,9 +605,11 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
     if killing:
         rows.append(killing * _commutator_stack(space, None, 1.0))
     for S, wgt in symmetries:
-        rows.append(wgt * _commutator_stack(space, _check_fmap(space, S), 1.0))
+        rows.append(_check_weight(wgt, "a symmetry's weight")
+                    * _commutator_stack(space, _check_fmap(space, S), 1.0))
     for S, wgt in antisymmetries:
-        rows.append(wgt * _commutator_stack(space, _check_fmap(space, S), -1.0))
+        rows.append(_check_weight(wgt, "an antisymmetry's weight")
+                    * _commutator_stack(space, _check_fmap(space, S), -1.0))
     rhs.extend(np.zeros(r.shape[0]) for r in rows[len(rhs):])
     return rows, rhs, inhom
 
@@ -595,7 +642,10 @@ def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
            zeros: Sequence[int] = (), killing: float = 0.0,
            symmetries: Sequence[tuple[ArrayLike, float]] = (),
            antisymmetries: Sequence[tuple[ArrayLike, float]] = (),
-           direction_weight: float = 1.0, zero_weight: float = 1.0) -> tuple[FloatArray, float]:
+           singularities: Sequence[tuple[int, str]] = (),
+           direction_weight: float = 1.0, zero_weight: float = 1.0,
+           singularity_weight: float = 1.0, singularity_radius: float | None = None
+           ) -> tuple[FloatArray, float]:
     """Design a field by one stacked least-squares solve ``W a = c`` (paper Section 5.1).
 
     Parameters
@@ -608,7 +658,13 @@ def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
         Weight of ``‖D_V Λ - Λ D_V‖`` (Λ normalized by its largest eigenvalue).
     symmetries, antisymmetries : sequence of (fmap, weight)
         ``‖D_V S ∓ S D_V‖`` for functional maps ``S`` of self-maps (``N_f × N_f``).
-    direction_weight, zero_weight : float
+    singularities : sequence of (vertex, kind)
+        A singularity of index +1 (``"source"``, ``"sink"``, ``"vortex"``,
+        ``"clockwise vortex"``) or -1 (``"saddle"``) at a vertex: a zero there plus the model
+        field's directions on faces around it at ``singularity_radius`` (default
+        :func:`default_singularity_radius`); see
+        :func:`~fvfviz.core.singularities.singularity_directions`.
+    direction_weight, zero_weight, singularity_weight : float
 
     Returns
     -------
@@ -620,7 +676,8 @@ def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
         space, directions=directions, zeros=zeros, killing=killing,
         symmetries=[(np.asarray(S, float), w) for S, w in symmetries],
         antisymmetries=[(np.asarray(S, float), w) for S, w in antisymmetries],
-        direction_weight=direction_weight, zero_weight=zero_weight)
+        singularities=singularities, direction_weight=direction_weight, zero_weight=zero_weight,
+        singularity_weight=singularity_weight, singularity_radius=singularity_radius)
     return _solve_stacked(rows, rhs, space.gram, inhom)
 
 
