@@ -64,8 +64,10 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 _DEFAULT = object()
 
-#: Relative commutator residual of the first AKVF above which the result is flagged.
-AKVF_RESIDUAL_WARN = 0.25
+#: Relative commutator residual of the first AKVF above which the result is flagged. Measured at
+#: N_f = N_D = 100: surfaces of revolution and spheres 0.002-0.009 (teapot's body 0.009), shapes
+#: without a continuous symmetry 0.12-0.17 (homer, fandisk, spot, bunny, cat, camel, lion, cow).
+AKVF_RESIDUAL_WARN = 0.05
 
 
 class AKVFQualityWarning(UserWarning):
@@ -870,7 +872,7 @@ def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     >>> out = s.fvf_singularities("rot")
     >>> int(out.field_data["singularity_index_total"][0]), np.abs(out.points[out.field_data[
     ...     "singularity_index_points"], 2]).round(3).tolist()
-    (2, [1.0, 1.0])
+    (2, [0.5, 0.5])
     """
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)

@@ -343,3 +343,114 @@ def test_design_prescribes_singularities_of_stated_index() -> None:
     assert disk_sums(zeros_only, radius)[0] != [1, 1, 1, -1]
     with pytest.raises(ValueError, match="singularity kind must be one of"):
         ell.fvf_design(singularities=[(pts[0], "spiral")], **kw)
+
+
+# --------------------------------------------------------------------------------------------
+# AKVF quality signals and small cases
+
+
+def _poly(v, f):
+    import pyvista as pv
+
+    return pv.PolyData.from_regular_faces(np.asarray(v, float), np.asarray(f))
+
+
+def test_akvf_warning_separates_symmetric_from_generic_shapes() -> None:
+    """Surfaces of revolution (vase, spheroid, torus) do not warn; a shape with no continuous
+    symmetry (a sphere with strong random bumps: residual ~0.1, like homer or spot) does. The
+    order of the fields follows the reported residual."""
+    import fvfviz
+    from fvfviz import datasets
+
+    for mesh in (datasets.vase(), datasets.ellipsoid(), datasets.torus()):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", fvfviz.AKVFQualityWarning)
+            out = mesh.fvf_akvf(3)
+        r = out.field_data["akvf_residuals"]
+        assert r[0] < 0.02 and np.all(np.diff(r) >= 0)
+    v, f = shapes.icosphere(4)
+    rng = np.random.default_rng(5)
+    c = rng.standard_normal((12, 3))
+    bump = sum(0.25 * np.exp(-12.0 * np.sum((v - ci / np.linalg.norm(ci)) ** 2, 1)) for ci in c)
+    with pytest.warns(fvfviz.AKVFQualityWarning, match="no near-isometric flow"):
+        out = _poly(v * (1 + bump)[:, None], f).fvf_akvf(3)
+    r = out.field_data["akvf_residuals"]
+    assert r[0] > 0.05 and np.all(np.diff(r) >= 0)
+
+
+def test_akvf_teapot_body_rotation_comes_first() -> None:
+    """teapot.obj (several pieces, boundaries): the rotation of the body about the vertical
+    axis is the best field and is reported first (it was field 4, behind residuals ~1)."""
+    if not SHARED_MESHES.is_dir():
+        pytest.skip("../shared/meshes is absent")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        out = read_mesh(SHARED_MESHES / "teapot.obj").fvf_akvf(4)
+    r = out.field_data["akvf_residuals"]
+    assert r[0] < 0.02 and np.all(np.diff(r) >= 0)
+    # the body's axis: the direction the field's rotation is about (least-squares axis)
+    c = np.asarray(out.cell_centers().points)
+    V = np.asarray(out["akvf_0"])
+    a = np.asarray(out.compute_cell_sizes()["Area"])
+    big = np.linalg.norm(V, axis=1) > 0.2 * np.linalg.norm(V, axis=1).max()
+    center = (a[big, None] * c[big]).sum(0) / a[big].sum()
+    # V ≈ ω × (p - center): solve for ω
+    P = c[big] - center
+    A = np.zeros((3 * big.sum(), 3))
+    A[0::3] = np.stack([np.zeros(len(P)), P[:, 2], -P[:, 1]], 1)
+    A[1::3] = np.stack([-P[:, 2], np.zeros(len(P)), P[:, 0]], 1)
+    A[2::3] = np.stack([P[:, 1], -P[:, 0], np.zeros(len(P))], 1)
+    omega = np.linalg.lstsq(A, V[big].ravel(), rcond=None)[0]
+    axis = omega / np.linalg.norm(omega)
+    up = np.argmax(np.ptp(c, axis=0) * 0 + [0, 1, 0])  # the teapot's y is its vertical axis
+    assert abs(axis[up]) > 0.95, axis
+
+
+def fvfviz_core_cache():
+    from fvfviz.core.cache import default_cache
+
+    return default_cache
+
+
+def test_symmetrize_with_a_zero_field_keeps_the_function() -> None:
+    """Under V = 0 every function is invariant: the result is f's projection on the
+    eigenbasis (it was all zeros), so in particular its mean is f's mean."""
+    s = _poly(*shapes.icosphere(3))
+    s.cell_data["zero"] = np.zeros((s.n_cells, 3))
+    f = s.points[:, 0] + 0.3
+    out = s.fvf_symmetrize(f, field="zero", n_functions=40)
+    g = out["symmetrized"]
+    w = dec.vertex_areas(_bridge.bridge(s).tri)
+    assert abs((w * g).sum() / w.sum() - (w * f).sum() / w.sum()) < 1e-12
+    lb = fvfviz_core_cache().lb(_bridge.bridge(s).tri, 40)
+    assert np.abs(g - lb.reconstruct(lb.project(f))).max() < 1e-10  # the whole projection
+    assert np.sqrt((w * (g - f) ** 2).sum() / (w * f * f).sum()) < 1e-3
+    assert int(out.field_data["symmetrized_kernel_dim"][0]) == lb.size
+
+
+def test_killing_baseline_energies_are_non_negative() -> None:
+    """The Killing energy is >= 0; its discrete eigenvalues on an ellipsoid dipped to -8e-5."""
+    m = validate_mesh(*shapes.ellipsoid(1.0, 0.6, nu=48, nz=25))
+    _, e = al.killing_baseline(m, 4)
+    assert (e >= 0).all() and e[0] < 0.1 * e[1]  # the rotation about the axis, separated
+
+
+@pytest.mark.parametrize("call, exc, match", [
+    (lambda s: s.fvf_design(directions=[(0, [1.0, 0, 0])], direction_weight=np.nan), ValueError,
+     "direction_weight must be a finite number"),
+    (lambda s: s.fvf_design(killing=-1.0), ValueError, "killing must be a finite number >= 0"),
+    (lambda s: s.fvf_design(killing=np.nan), ValueError, "killing must be a finite number"),
+    (lambda s: s.fvf_design(killing="1"), TypeError, "killing must be a number"),
+    (lambda s: s.fvf_design(directions=[(0, s.cell_normals[0])]), ValueError,
+     "along the face's normal"),
+    (lambda s: s.fvf_self_map(rotation_axis=[0, 0, 0]), ValueError, "rotation_axis is the zero"),
+    (lambda s: s.fvf_self_map(reflection_normal=[0, 0, 0]), ValueError,
+     "reflection_normal is the zero"),
+    (lambda s: s.fvf_self_map(rotation_axis=[0, 0, 1], angle=np.inf), ValueError, "angle must be"),
+    (lambda s: s.fvf_self_map(reflection_normal=[0, 0, 1], center=[0, np.nan, 0]), ValueError,
+     "center must be a finite 3-vector"),
+])
+def test_design_and_self_map_bad_input(call, exc, match) -> None:
+    s = _poly(*shapes.icosphere(2))
+    with pytest.raises(exc, match=match):
+        call(s)

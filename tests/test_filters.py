@@ -268,15 +268,30 @@ def test_point_cloud_and_lines_rejected() -> None:
 
 
 def test_tiny_meshes() -> None:
+    """A tetrahedron or one triangle has too few eigenfunctions for a meaningful commutator
+    (N_f(N_f-1) < 2 N_D: some field has residual 0 on any shape): a clear error, not a field
+    reported as exactly Killing. Other filters still work there."""
     tet = polydata(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float),
                    np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
-    out = tet.fvf_akvf(1)
-    assert np.isfinite(out["akvf_0"]).all()
+    with pytest.raises(ValueError, match="n_functions=4 is too small"):
+        tet.fvf_akvf(1)
     tri = polydata(np.eye(3), np.array([[0, 1, 2]]))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        out = tri.fvf_akvf(1)
-    assert np.isfinite(out["akvf_0"]).all()
+    with pytest.raises(ValueError, match="too small"):
+        tri.fvf_akvf(1)
+    tet.cell_data["v"] = np.cross(tet.cell_normals, [1.0, 0.0, 0.0])
+    out = tet.fvf_flow(tet.points[:, 0], 0.5, field="v")
+    assert np.isfinite(out["fvf_flow"]).all()
+
+
+def test_akvf_small_sizes_are_rejected(bumpy_mesh) -> None:
+    """n_functions = 1..3 made the commutator underdetermined (residual 0 reported on a bumpy
+    sphere whose true best residual is ~0.006-0.02)."""
+    bumpy = polydata(bumpy_mesh.vertices, bumpy_mesh.faces)
+    for nf in (1, 2, 3):
+        with pytest.raises(ValueError, match="too small"):
+            bumpy.fvf_akvf(1, n_functions=nf)
+    out = bumpy.fvf_akvf(1, n_functions=20, n_basis_fields=20)
+    assert out.field_data["akvf_residuals"][0] > 1e-4
 
 
 def test_copy_semantics_of_deepcopy(sphere) -> None:

@@ -8,6 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
+from fvfviz import MeshFixWarning
 from fvfviz.io import read_mesh
 
 from .conftest import SHARED_MESHES
@@ -15,12 +16,15 @@ from .test_filters import assert_unchanged, snapshot
 
 MESHES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")) \
     if SHARED_MESHES.is_dir() else []
-#: what validation says about each mesh before repair (None: works as it is)
+#: meshes that need a lossy repair: what validation says before fvf_repair
 EXPECTED_ERROR = {
-    "camel-gallop-01.off": "duplicated face",
-    "cow.obj": "non-manifold vertex",
-    "suzanne.obj": "duplicated face",
-    "teapot.obj": "non-manifold vertex",
+    "suzanne.obj": "non-manifold edge",
+}
+#: lossless defects fixed inside every filter, with a MeshFixWarning
+EXPECTED_FIX = {
+    "camel-gallop-01.off": "dropped 2 exact duplicate face",
+    "cow.obj": "split 1 pinch vertex",
+    "teapot.obj": "split 1 pinch vertex",
 }
 
 pytestmark = pytest.mark.skipif(not MESHES, reason="../shared/meshes is absent")
@@ -31,15 +35,17 @@ def test_shared_mesh(name) -> None:
     mesh = read_mesh(SHARED_MESHES / name)
     before = snapshot(mesh)
     kw = {"n_functions": 40, "n_basis_fields": 40}
+    work = mesh
     if name in EXPECTED_ERROR:
         with pytest.raises(ValueError, match=EXPECTED_ERROR[name]) as info:
             mesh.fvf_akvf(1, **kw)
         assert "fvf_repair" in str(info.value)
         work = mesh.fvf_repair()
-    else:
-        work = mesh
+    elif name in EXPECTED_FIX:
+        with pytest.warns(MeshFixWarning, match=EXPECTED_FIX[name]):
+            mesh.fvf_akvf(1, **kw)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # AKVFQualityWarning on shapes without symmetry
+        warnings.simplefilter("ignore")  # AKVFQualityWarning, MeshFixWarning
         out = work.fvf_akvf(1, **kw)
     V = np.asarray(out["akvf_0"])
     assert V.shape == (work.n_cells, 3) and np.isfinite(V).all()
@@ -73,13 +79,15 @@ def test_seams_map_back_to_input_points() -> None:
 
 def test_cow_topology_explained() -> None:
     """cow.obj has V - E + F = 1 although it looks closed: one vertex is a pinch where two fans of
-    faces meet. Splitting it gives a closed genus-0 surface (V - E + F = 2)."""
+    faces meet. The filters split it losslessly (with a warning naming the input point), which
+    gives a closed genus-0 surface (V - E + F = 2), the same one fvf_repair makes."""
     from fvfviz._bridge import bridge
 
     mesh = read_mesh(SHARED_MESHES / "cow.obj")
-    with pytest.raises(ValueError, match="1 non-manifold vertex"):
-        bridge(mesh)
+    with pytest.warns(MeshFixWarning, match=r"split 1 pinch vertex.*points 253"):
+        tri = bridge(mesh).tri
+    assert tri.euler_characteristic == 2 and tri.is_closed and tri.genus == 0
     fixed = mesh.fvf_repair()
     assert int(fixed.field_data["fvf_repair_split_vertices"][0]) == 1
-    tri = bridge(fixed).tri
-    assert tri.euler_characteristic == 2 and tri.is_closed and tri.genus == 0
+    tri2 = bridge(fixed).tri
+    assert tri2.euler_characteristic == 2 and tri2.n_faces == tri.n_faces

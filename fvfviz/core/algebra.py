@@ -184,12 +184,31 @@ class FVFSpace:
 
     def killing_energy(self) -> FloatArray:
         """``CᵀC`` with ``C a = vec(D_a Λ - Λ D_a)`` and ``Λ = diag(λ) / λ_max``: the AKVF
-        energy of :func:`akvf`, shape (N_D, N_D), computed once per space (it needs the
-        ``N_f² × N_D`` matrix ``C``)."""
+        energy of :func:`akvf`, shape (N_D, N_D), computed once per space (from the operator
+        tensor directly: ``Σ_kl T_ikl T_jkl (λ_l - λ_k)²``)."""
         if "killing" not in self._cache:
-            C = _commutator_stack(self, None, 1.0)
-            self._cache["killing"] = _ro(C.T @ C)
+            lam = self.lb.evals / max(float(self.lb.evals[-1]), np.finfo(float).tiny)
+            self._cache["killing"] = _ro(self._weighted_gram((lam[None, :] - lam[:, None]) ** 2))
         return self._cache["killing"]
+
+    def operator_scale(self) -> FloatArray:
+        """``EᵀE`` with ``E a = vec(D_a Λ)``, shape (N_D, N_D): the squared size against which
+        :func:`akvf` measures the commutator (``Σ_kl T_ikl T_jkl λ_l²``)."""
+        if "scale" not in self._cache:
+            lam = self.lb.evals / max(float(self.lb.evals[-1]), np.finfo(float).tiny)
+            self._cache["scale"] = _ro(self._weighted_gram(np.broadcast_to(
+                lam[None, :] ** 2, (self.n_functions, self.n_functions))))
+        return self._cache["scale"]
+
+    def _weighted_gram(self, w: FloatArray) -> FloatArray:
+        """``Σ_kl T_ikl T_jkl w_kl`` over the operator tensor, by blocks of rows ``k``."""
+        nd, nf = self.n_fields, self.n_functions
+        out = np.zeros((nd, nd))
+        step = max(1, (1 << 24) // max(1, nd * nf))
+        for k0 in range(0, nf, step):
+            blk = self.ops[:, k0:k0 + step, :].reshape(nd, -1)
+            out += (blk * w[k0:k0 + step].ravel()) @ blk.T
+        return 0.5 * (out + out.T)
 
     def product_block(self) -> int:
         """Default size ``k`` of the leading block in which products of operators are compared.
@@ -259,29 +278,58 @@ def _smallest_generalized(Q: FloatArray, G: FloatArray, n: int) -> tuple[FloatAr
     return np.maximum(mu[:n], 0.0), vecs
 
 
-def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
-    """Approximate Killing vector fields: ``min ‖D_V Λ - Λ D_V‖_F`` over unit-L2 fields.
+def min_functions_for(n_fields: int) -> int:
+    """The smallest ``N_f`` for which the AKVF commutator ``[D_V, Λ]`` determines ``N_D`` fields:
+    its ``N_f (N_f - 1)`` off-diagonal entries must be at least ``2 N_D`` (with fewer, some
+    non-zero field has residual 0 whatever the shape), and at least 6."""
+    return max(6, int(math.ceil(0.5 + math.sqrt(0.25 + 2 * n_fields))))
 
-    ``Λ`` is the diagonal of LB eigenvalues normalized by the largest one, so residuals are
-    dimensionless. Solved as the generalized eigenproblem ``(CᵀC) a = μ G a``.
+
+def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
+    """Approximate Killing vector fields: the fields whose operator commutes best with ``Λ``.
+
+    ``Λ`` is the diagonal of LB eigenvalues normalized by the largest one. The objective is the
+    relative commutator residual ``r(V) = ‖D_V Λ - Λ D_V‖_F / ‖D_V Λ‖_F``: the generalized
+    eigenproblem ``(CᵀC) a = r² (EᵀE) a`` (:meth:`FVFSpace.killing_energy`,
+    :meth:`FVFSpace.operator_scale`), so the order of the fields, the reported residuals and any
+    threshold on them agree. (The unit-L2 energy ``‖C a‖`` alone favours fields the truncated
+    LB basis barely sees — their operators are small, not Killing.)
 
     Returns
     -------
     coeffs : ndarray, shape (n_fields, N_D)
         Ordered by residual, each with ``aᵀ G a = 1`` (unit L2 field) and canonical sign.
     residuals : ndarray, shape (n_fields,)
-        ``‖[D_V, Λ]‖_F / ‖D_V Λ‖_F`` for each field.
+        ``r(V)`` for each field, ascending.
+
+    Raises
+    ------
+    ValueError
+        ``n_fields`` outside ``1..N_D``, or ``N_f`` below :func:`min_functions_for` ``(N_D)``.
     """
     if not 1 <= n_fields <= space.n_fields:
         raise ValueError(f"n_fields must be in 1..{space.n_fields} (the basis size), got {n_fields}.")
-    _, vecs = _smallest_generalized(space.killing_energy(), space.gram, n_fields)
+    need = min_functions_for(space.n_fields)
+    if space.n_functions < need:
+        raise ValueError(
+            f"n_functions={space.n_functions} is too small for {space.n_fields} basis fields: the "
+            f"commutator with the Laplacian has only N_f(N_f-1) = "
+            f"{space.n_functions * (space.n_functions - 1)} entries, so some field has residual 0 "
+            f"on any shape. Use n_functions >= {need} or fewer basis fields.")
+    Q, B = space.killing_energy(), space.operator_scale()
+    eps = 1e-10 * max(float(np.trace(B)), np.finfo(float).tiny) / space.n_fields
+    scale = float(np.trace(B)) / max(float(np.trace(space.gram)), np.finfo(float).tiny)
+    mu, vecs = sla.eigh(Q, B + eps * scale * space.gram)
     lam = space.lb.evals / max(float(space.lb.evals[-1]), np.finfo(float).tiny)
-    res = np.empty(n_fields)
-    for j in range(n_fields):
+    res = np.empty(vecs.shape[1])
+    for j in range(vecs.shape[1]):
         D = space.operator(vecs[:, j])  # C a = vec(D ⊙ (λ_l - λ_k)), without C
         res[j] = (np.linalg.norm(D * (lam[None, :] - lam[:, None]))
                   / max(float(np.linalg.norm(D * lam[None, :])), 1e-300))
-    return vecs.T, res
+    order = np.argsort(res, kind="stable")[:n_fields]
+    vecs = vecs[:, order]
+    vecs = vecs / np.sqrt(np.einsum("ij,ik,kj->j", vecs, space.gram, vecs))[None, :]
+    return _canonical_signs(vecs).T, res[order]
 
 
 def lie_bracket(space: FVFSpace, a: ArrayLike, b: ArrayLike, *, block: int | None = None
@@ -487,6 +535,22 @@ class SelfMap:
     orthogonality_error: float
 
 
+def _unit_or_point(value: ArrayLike, name: str, *, unit: bool = True) -> FloatArray:
+    """A finite 3-vector (normalized when ``unit``), else a clear error."""
+    try:
+        v = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a 3-vector of numbers, got {value!r}.") from None
+    if v.shape != (3,) or not np.isfinite(v).all():
+        raise ValueError(f"{name} must be a finite 3-vector, got {value!r}.")
+    if unit:
+        n = float(np.linalg.norm(v))
+        if n == 0:
+            raise ValueError(f"{name} is the zero vector; give a direction, e.g. [0, 0, 1].")
+        v = v / n
+    return v
+
+
 def self_map(mesh: TriMesh, lb: LBBasis, *, reflection_normal: ArrayLike | None = None,
              rotation_axis: ArrayLike | None = None, angle: float = math.pi,
              center: ArrayLike | None = None) -> SelfMap:
@@ -500,14 +564,17 @@ def self_map(mesh: TriMesh, lb: LBBasis, *, reflection_normal: ArrayLike | None 
         raise ValueError("give exactly one of reflection_normal or rotation_axis.")
     x = mesh.vertices
     w = dec.vertex_areas(mesh)
-    c = np.asarray(center, float) if center is not None else (w[:, None] * x).sum(0) / w.sum()
+    c = (w[:, None] * x).sum(0) / w.sum()
+    if center is not None:
+        c = _unit_or_point(center, "center", unit=False)
     if reflection_normal is not None:
-        n = np.asarray(reflection_normal, float)
-        n = n / np.linalg.norm(n)
+        n = _unit_or_point(reflection_normal, "reflection_normal")
         y = x - 2.0 * ((x - c) @ n)[:, None] * n
     else:
-        k = np.asarray(rotation_axis, float)
-        k = k / np.linalg.norm(k)
+        k = _unit_or_point(rotation_axis, "rotation_axis")
+        if isinstance(angle, bool) or not (isinstance(angle, (int, float, np.number))
+                                           and math.isfinite(float(angle))):
+            raise ValueError(f"angle must be a finite number of radians, got {angle!r}.")
         R = sla.expm(angle * np.cross(np.eye(3), k))
         y = (x - c) @ R.T + c
     dist, p2p = cKDTree(x).query(y)
@@ -753,7 +820,7 @@ def symmetrize(lb: LBBasis, D: FloatArray, f: ArrayLike, *, tol: float = 0.02
     kernel_dim : int
     """
     _, s, vt = np.linalg.svd(D)
-    ker = vt[s < tol * s[0]]
+    ker = vt if s[0] <= np.finfo(float).tiny else vt[s < tol * s[0]]  # V = 0: everything
     c = lb.project(np.asarray(f, dtype=np.float64))
     return lb.reconstruct(ker.T @ (ker @ c)), int(ker.shape[0])
 
@@ -770,6 +837,7 @@ def killing_baseline(mesh: TriMesh, n_fields: int = 1) -> tuple[FloatArray, Floa
     fields : ndarray, shape (n_fields, m, 3)
         Per-face fields (Whitney sharp), unit L2 (face-area inner product).
     energies : ndarray, shape (n_fields,)
+        Rayleigh quotients, clamped at 0.
     """
     M1 = dec.whitney_mass(mesh)
     D0, D1 = dec.d0(mesh), dec.d1(mesh)
@@ -782,6 +850,9 @@ def killing_baseline(mesh: TriMesh, n_fields: int = 1) -> tuple[FloatArray, Floa
     E = (0.5 * (E + E.T)).tocsr()
     evals, forms = smallest_eigenpairs(E, M1, n_fields, sigma=shift(mesh),
                                        what="Killing-energy eigenpairs")
+    # the smooth energy is >= 0; the discrete curvature term can dip below by round-off-sized
+    # amounts (-8e-5 on an ellipsoid): report 0 there
+    evals = np.maximum(evals, 0.0)
     fields = np.moveaxis(dec.whitney_sharp(mesh, forms), -1, 0)
     a = dec.face_areas(mesh)
     norms = np.sqrt(np.einsum("r,krc,krc->k", a, fields, fields))
