@@ -7,10 +7,31 @@ Scaling V2 by a function s that varies along V1 gives ``[V1, s V2] = V1(s) V2``,
 Brackets are commutators of operators, ``D_1 D_2 - D_2 D_1`` (Eq. 5), projected back on the
 basis operators.
 
-Claim checked: ``|[V1, V2]| ≤ 1% of |[V1, s V2]|`` and ``[V1, s V2] ∥ V2`` (cosine with the
-closed form ``-0.5 sin(u) V2`` above 0.95). The paper reports an average norm of 1e-8 for
-fields given exactly in its basis; here the fields are sampled analytically and projected, so
-the residual is the O(h) projection error (1.1% at 96×48, 0.6% at 128×64).
+Claims checked: ``|[V1, V2]| ≤ 1% of |[V1, s V2]|``, ``[V1, s V2] ∥ V2`` (cosine with the
+closed form ``-0.5 sin(u) V2`` above 0.95), and the bracket of the commuting pair falls like
+``h²`` under refinement.
+
+**The paper's 1e-8 is not reproduced.** The paper reports an average norm of ``[V1, V2]`` "on
+the order of 1e-8" with the operators of its Section 4. Here V1 (``|V1| = ρ ≈ 1``) and V2
+(``|V2| = r = 0.4``) are sampled analytically on each face; the average norm of their computed
+bracket (N_f = N_D = 150) converges to 0 like ``h²``:
+
+======== ============================== ======================================
+grid     average ``|[V1, V2]|`` (ours)  hat-basis ``‖D1 D2 - D2 D1‖ / ‖D1 D2‖``
+======== ============================== ======================================
+48×24    5.0e-3                         7.9e-3
+96×48    1.3e-3                         2.0e-3
+128×64   7.5e-4                         1.1e-3
+192×96   3.3e-4                         5.0e-4
+======== ============================== ======================================
+
+(against ``avg |V1||V2| = 0.43``). The hat-basis commutator itself — Eq. 10–11 with no spectral
+truncation and no projection — is of the same size and order, so the residual is the
+discretization of the two fields as piecewise-constant face vectors, not the spectral method.
+Reaching 1e-8 this way would need a grid about 10⁴ times finer in each direction; we found no
+construction of the two fields in the paper's text that gives it (fields taken exactly as basis
+combinations commute no better: their projections are what is measured above), so we report the
+convergence instead.
 """
 
 # %%
@@ -41,6 +62,27 @@ parallel = metrics.cosine(tri, b13, (-0.5 * np.sin(u))[:, None] * V2)
 print(f"|[V1,V2]| / |[V1,sV2]| = {ratio:.4f};  cos([V1,sV2], V1(s) V2) = {parallel:.4f}")
 assert ratio <= 0.01
 assert parallel > 0.95
+
+
+def average_bracket(nu: int, nv: int) -> float:
+    """Average norm of the computed [V1, V2] on a nu × nv torus."""
+    m = datasets.torus(nu, nv, R=R, r=r)
+    t = bridge(m).tri
+    cc = m.cell_centers().points
+    uu = np.arctan2(cc[:, 1], cc[:, 0])
+    ww = np.arctan2(cc[:, 2], np.hypot(cc[:, 0], cc[:, 1]) - R)
+    m.cell_data["V1"] = dec.tangent_part(t, np.stack([-cc[:, 1], cc[:, 0], 0 * uu], 1))[0]
+    m.cell_data["V2"] = dec.tangent_part(t, r * np.stack(
+        [-np.sin(ww) * np.cos(uu), -np.sin(ww) * np.sin(uu), np.cos(ww)], 1))[0]
+    b = m.fvf_lie_bracket("V1", "V2", name="b", **kw)["b"]
+    a = dec.face_areas(t)
+    return float((a * np.linalg.norm(b, axis=1)).sum() / a.sum())
+
+
+coarse, mid, fine = average_bracket(48, 24), average_bracket(96, 48), average_bracket(128, 64)
+print(f"average |[V1, V2]|: {coarse:.2e} (48x24), {mid:.2e} (96x48), {fine:.2e} (128x64)")
+assert coarse / mid > 3.0  # h halves: second order gives 4 (measured 3.8)
+assert mid / fine > 1.5  # h shrinks by 3/4: second order gives 1.78
 
 # %%
 out.cell_data["s"] = s
