@@ -14,9 +14,10 @@ from . import core
 __version__ = "0.1.0"
 _LAZY: dict[str, str] = {
     name: ".filters"
-    for name in ("AKVFQualityWarning", "FlowAccuracyWarning", "MeshFixWarning", "TransportQualityWarning", "akvf",
-                 "covariant_derivative", "design", "flow", "joint_design", "lie_bracket",
-                 "repair", "self_map", "singularities", "symmetrize", "transport")
+    for name in ("AKVFQualityWarning", "FlowAccuracyWarning", "MeshFixWarning",
+                 "TransportQualityWarning", "akvf", "covariant_derivative", "design", "flow",
+                 "gradient", "joint_design", "lie_bracket", "repair", "self_map",
+                 "singularities", "symmetrize", "transport")
 } | {
     name: ".render"
     for name in ("animate_flow", "field_plotter", "figure_path", "glyphs", "lic_actor",

@@ -37,6 +37,7 @@ from scipy.spatial import cKDTree
 from . import _bridge
 from ._bridge import MeshFixWarning
 from .core import algebra as al
+from .core import dec
 from .core.cache import SpaceCache, default_cache
 from .core.eigen import LBBasis, max_basis_fields
 from .core.fvf import as_face_field, spectral_fvf
@@ -52,6 +53,7 @@ __all__ = [
     "covariant_derivative",
     "design",
     "flow",
+    "gradient",
     "joint_design",
     "lie_bracket",
     "repair",
@@ -845,6 +847,47 @@ def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
     return out
 
 
+def gradient(mesh: pv.PolyData, f: ArrayLike | str, *, rotated: bool = False,
+             name: str | None = None, inplace: bool = False) -> pv.PolyData:
+    """The surface gradient ``∇f`` of a point scalar (piecewise linear), or ``N × ∇f``.
+
+    Parameters
+    ----------
+    f : str or array_like, shape (n_points,)
+    rotated : bool, default: False
+        ``N × ∇f`` (a divergence-free field along the level sets of ``f``).
+    name : str, optional
+        Default ``"gradient"`` or ``"rotated_gradient"``.
+
+    Returns
+    -------
+    pyvista.PolyData
+        Cell array ``name`` (pointwise, tangent to the cells; active vectors).
+
+    Examples
+    --------
+    >>> import numpy as np, pyvista as pv
+    >>> import fvfviz
+    >>> plane = pv.Plane(i_resolution=4, j_resolution=4).triangulate()
+    >>> g = plane.fvf_gradient(2.0 * plane.points[:, 0])["gradient"]
+    >>> bool(np.allclose(g, [2.0, 0.0, 0.0]))
+    True
+    """
+    mesh = _bridge.as_polydata(mesh)
+    if not isinstance(rotated, bool):
+        raise TypeError(f"rotated must be a bool, got {type(rotated).__name__}.")
+    name = _check_name(name if name is not None else
+                       ("rotated_gradient" if rotated else "gradient"))
+    fv = _bridge.point_array(mesh, f)
+    br = _bridge.bridge(mesh)
+    g = dec.gradient(br.tri, br.vertex_values(fv))
+    if rotated:
+        g = np.cross(dec.face_normals(br.tri), g)
+    out = _output(mesh, inplace)
+    _set_vectors(out, name, br, g)
+    return out
+
+
 def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                   name: str = "singularity_index", inplace: bool = False) -> pv.PolyData:
     """Singular points of a per-cell field and their indices (the discrete index of each
@@ -902,6 +945,7 @@ FILTERS: dict[str, Callable[..., Any]] = {
     "fvf_symmetrize": symmetrize,
     "fvf_self_map": self_map,
     "fvf_singularities": singularities,
+    "fvf_gradient": gradient,
 }
 
 

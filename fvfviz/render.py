@@ -223,8 +223,10 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                   cmap: str = "viridis", line_color: str = "white", line_width: float = 2.0,
                   window_size: tuple[int, int] = (800, 600), camera_position: Any = "iso",
                   title: str | None = None, off_screen: bool | None = None,
-                  plotter: pv.Plotter | None = None) -> pv.Plotter:
-    """A plotter holding the paper's style of figure; see :func:`plot_field`."""
+                  plotter: pv.Plotter | None = None,
+                  clim: tuple[float, float] | None = None) -> pv.Plotter:
+    """A plotter holding the paper's style of figure; see :func:`plot_field` (``clim``: the
+    colour range of the field's norm, e.g. shared between panels that are compared)."""
     mesh = _bridge.as_polydata(mesh)
     name = _field_name(mesh, field)
     values = _bridge.cell_vectors(mesh, field)
@@ -242,7 +244,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         hi = float(norm.max()) if norm.size else 1.0
         # a (nearly) constant norm (within 0.1%: round-off or sampling at centroids) would
         # stretch that noise over the whole colour map
-        clim = (0.0, hi or 1.0) if np.ptp(norm) <= 1e-3 * max(hi, 1e-300) else None
+        if clim is None and np.ptp(norm) <= 1e-3 * max(hi, 1e-300):
+            clim = (0.0, hi or 1.0)
         p.add_mesh(surf, scalars=f"{name} norm", cmap=cmap, show_scalar_bar=True, clim=clim,
                    scalar_bar_args={"title": f"{name} norm", "n_labels": 3, "fmt": "%.2g"},
                    smooth_shading=False)
@@ -401,7 +404,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
         if "field" in spec:
             field_plotter(mesh, spec["field"], plotter=p, n_seeds=spec.get("n_seeds", 120),
                           time=spec.get("time"), glyphs=spec.get("glyphs", False), cmap=cmap,
-                          camera_position=camera_position)
+                          camera_position=camera_position, clim=spec.get("clim"))
         else:
             surf = pv.PolyData(mesh.points, faces=mesh.faces)
             arr = spec["scalars"]

@@ -2,45 +2,82 @@
 Flowing a function along a vector field (paper Fig. 6)
 ======================================================
 
-The flow ``Φ^t`` of a field V acts on functions as ``f ∘ Φ^t = exp(t D_V) f`` (Lemma 2.5): no
-integration of trajectories, one matrix exponential of the N_f × N_f operator.
+The flow ``Φ^t`` of a field V acts on functions: ``f ∘ Φ^t`` (Lemma 2.5). The paper computes it as
+one matrix exponential ``exp(t D_V) f`` of the ``N_f × N_f`` operator. That is exact for a Killing
+field resolved by the eigenbasis (a rotation keeps every eigenspace), but for other fields the
+flowed function leaves the span of the eigenbasis, and on real meshes the exponential of a
+non-Killing field grows without bound (on cat-00 it leaves the range of ``f`` by 4% at
+``t = 0.01``). fvfviz's default, ``method="trace"``, is semi-Lagrangian: every vertex follows its
+exact flow line of the per-face field for time ``t`` and takes the interpolated value of ``f``
+there, so values only move.
 
-Claim checked: under the rotation about z on the unit sphere, the flow of f is f rotated by the
-angle t (t = π/4, π/2): < 5% L2 error against the rotated function's projection on the N_f = 144
-eigenfunctions (the flow itself), < 5% against the rotated function (flow plus truncation).
+Claims checked: (1) under the rotation about z on the unit sphere, the flow of a bump is the
+bump rotated by the angle t (t = π/4, π/2) within 5% in L2, for both methods; (2) for the
+non-Killing field ``∇z``, ``z ∘ Φ^t = tanh(t + atanh z)`` in closed form: the default is within
+1% for t up to 3 and stays inside ``[-1, 1]``; the spectral exponential's error at t = 3 is
+printed (about 13%: the flow compresses z towards the pole, beyond the eigenbasis).
 """
 
 # %%
+import warnings
+
 import numpy as np
 
 import fvfviz
-import fvfviz._bridge
-import fvfviz.core.cache
 from fvfviz import datasets
+from fvfviz.core import dec
+from fvfviz.core.mesh import validate_mesh
 
-mesh = datasets.sphere(5)  # 10k vertices: the flow error is O(h²) per unit time
+mesh = datasets.sphere(5)  # 10k vertices
 mesh.cell_data["V"] = np.cross([0.0, 0.0, 1.0], mesh.cell_centers().points)
 x = np.asarray(mesh.points)
 f = np.exp(-3 * np.sum((x - [1.0, 0.0, 0.3]) ** 2, axis=1))  # a bump
 mesh.point_data["f"] = f
 times = [np.pi / 4, np.pi / 2]
-out = mesh.fvf_flow("f", times, field="V", n_functions=144)  # 144: complete up to l = 11
-lb = fvfviz.core.cache.default_cache.lb(fvfviz._bridge.bridge(mesh).tri, 144)
+out = mesh.fvf_flow("f", times, field="V")
+spec = mesh.fvf_flow("f", times, field="V", method="spectral", n_functions=144, name="spectral")
 for k, t in enumerate(times):
     c, s = np.cos(t), np.sin(t)
     Rm = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
     expected = np.exp(-3 * np.sum((x @ Rm.T - [1.0, 0.0, 0.3]) ** 2, axis=1))  # f(R_t p)
-    projected = lb.reconstruct(lb.project(expected))
-    got = out[f"fvf_flow_{k}"]
-    e_flow = np.linalg.norm(got - projected) / np.linalg.norm(projected)
-    e_all = np.linalg.norm(got - expected) / np.linalg.norm(expected)
-    print(f"t = {t:.3f}: error vs projected {e_flow:.4f}, vs exact {e_all:.4f}")
-    assert e_flow < 0.05 and e_all < 0.05
+    e_trace = np.linalg.norm(out[f"fvf_flow_{k}"] - expected) / np.linalg.norm(expected)
+    e_spec = np.linalg.norm(spec[f"spectral_{k}"] - expected) / np.linalg.norm(expected)
+    print(f"rotation, t = {t:.3f}: L2 error trace {e_trace:.4f}, spectral {e_spec:.4f}")
+    assert e_trace < 0.05 and e_spec < 0.05
+
+# %%
+# A field that is not Killing: V = ∇z, whose flow moves z by dz/dt = 1 - z².
+grad = datasets.sphere(4)
+z = np.asarray(grad.points[:, 2])
+grad.point_data["z"] = z
+tri = validate_mesh(np.asarray(grad.points), grad.regular_faces)
+grad.cell_data["grad z"] = dec.gradient(tri, z)
+w = dec.vertex_areas(tri)
+for t in (1.0, 2.0, 3.0):
+    exact = np.tanh(t + np.arctanh(np.clip(z, -1 + 1e-15, 1 - 1e-15)))
+    tr = grad.fvf_flow("z", t, field="grad z")["fvf_flow"]
+    with warnings.catch_warnings():  # the spectral flow warns that it leaves the range
+        warnings.simplefilter("ignore", fvfviz.FlowAccuracyWarning)
+        sp = grad.fvf_flow("z", t, field="grad z", method="spectral")["fvf_flow"]
+    err = [np.sqrt((w * (v - exact) ** 2).sum() / (w * exact ** 2).sum()) for v in (tr, sp)]
+    print(f"grad z, t = {t}: L2 error trace {err[0]:.4f}, spectral {err[1]:.4f}; "
+          f"trace range [{tr.min():.4f}, {tr.max():.4f}]")
+    assert err[0] < 0.01 and -1 - 1e-12 <= tr.min() and tr.max() <= 1 + 1e-12
+# the bump under the flow of grad z: it slides south (f o Phi^t looks up-stream) and narrows
+gx = np.asarray(grad.points)
+grad.point_data["bump"] = np.exp(-3 * np.sum((gx - [1.0, 0.0, 0.3]) ** 2, axis=1))
+grad.point_data["trace t=0.8"] = grad.fvf_flow("bump", 0.8, field="grad z")["fvf_flow"]
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore", fvfviz.FlowAccuracyWarning)
+    grad.point_data["spectral t=0.8"] = grad.fvf_flow("bump", 0.8, field="grad z",
+                                                      method="spectral")["fvf_flow"]
 
 # %%
 fvfviz.plot_panels([
-    {"mesh": mesh, "field": "V", "title": "V"},
-    {"mesh": mesh, "scalars": "f", "title": "f"},
-    {"mesh": out, "scalars": "fvf_flow_0", "title": "t = pi/4", "clim": (0, 1)},
-    {"mesh": out, "scalars": "fvf_flow_1", "title": "t = pi/2", "clim": (0, 1)},
+    {"mesh": mesh, "field": "V", "title": "V (rotation)"},
+    {"mesh": mesh, "scalars": "f", "title": "f", "clim": (0, 1)},
+    {"mesh": out, "scalars": "fvf_flow_1", "title": "f o Phi^t, t = pi/2", "clim": (0, 1)},
+    {"mesh": grad, "field": "grad z", "title": "grad z (not Killing)"},
+    {"mesh": grad, "scalars": "trace t=0.8", "title": "f o Phi^0.8, trace", "clim": (0, 1)},
+    {"mesh": grad, "scalars": "spectral t=0.8", "title": "f o Phi^0.8, spectral", "clim": (0, 1)},
 ], fvfviz.figure_path("fig06_flow.png"), camera_position=[(3, -3, 1.5), (0, 0, 0), (0, 0, 1)])

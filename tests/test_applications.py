@@ -92,8 +92,9 @@ def test_transport_lion_cat_no_regression() -> None:
 def test_transport_map_quality_flags_a_torn_map() -> None:
     """The map distortion is < 2 for a smooth map and above the warning level for one that tears (10% of the
     vertices sent to random places), and the filter warns for the latter."""
-    import fvfviz  # noqa: F401  (registers the filters)
     import pyvista as pv
+
+    import fvfviz
 
     a = pv.Sphere(theta_resolution=30, phi_resolution=30)
     b = pv.Sphere(theta_resolution=24, phi_resolution=36)
@@ -219,8 +220,9 @@ def test_flow_stays_in_range_on_real_meshes(name) -> None:
 def test_flow_filter_warns_for_unstable_exponentials() -> None:
     """The filter's default stays in range silently; the spectral exponential of a non-Killing
     field on a bumpy mesh leaves it and warns; times are validated."""
-    import fvfviz
     import pyvista as pv
+
+    import fvfviz
 
     v, f = shapes.icosphere(4)
     rng = np.random.default_rng(3)

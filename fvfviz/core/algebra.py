@@ -61,8 +61,8 @@ __all__ = [
     "joint_design",
     "killing_baseline",
     "lie_bracket",
-    "self_map",
     "map_quality",
+    "self_map",
     "symmetrize",
     "transport",
 ]
@@ -282,7 +282,7 @@ def min_functions_for(n_fields: int) -> int:
     """The smallest ``N_f`` for which the AKVF commutator ``[D_V, Λ]`` determines ``N_D`` fields:
     its ``N_f (N_f - 1)`` off-diagonal entries must be at least ``2 N_D`` (with fewer, some
     non-zero field has residual 0 whatever the shape), and at least 6."""
-    return max(6, int(math.ceil(0.5 + math.sqrt(0.25 + 2 * n_fields))))
+    return max(6, math.ceil(0.5 + math.sqrt(0.25 + 2 * n_fields)))
 
 
 def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
@@ -319,7 +319,7 @@ def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
     Q, B = space.killing_energy(), space.operator_scale()
     eps = 1e-10 * max(float(np.trace(B)), np.finfo(float).tiny) / space.n_fields
     scale = float(np.trace(B)) / max(float(np.trace(space.gram)), np.finfo(float).tiny)
-    mu, vecs = sla.eigh(Q, B + eps * scale * space.gram)
+    _, vecs = sla.eigh(Q, B + eps * scale * space.gram)
     lam = space.lb.evals / max(float(space.lb.evals[-1]), np.finfo(float).tiny)
     res = np.empty(vecs.shape[1])
     for j in range(vecs.shape[1]):
@@ -571,6 +571,7 @@ def self_map(mesh: TriMesh, lb: LBBasis, *, reflection_normal: ArrayLike | None 
         n = _unit_or_point(reflection_normal, "reflection_normal")
         y = x - 2.0 * ((x - c) @ n)[:, None] * n
     else:
+        assert rotation_axis is not None  # exactly one of the two is given (checked above)
         k = _unit_or_point(rotation_axis, "rotation_axis")
         if isinstance(angle, bool) or not (isinstance(angle, (int, float, np.number))
                                            and math.isfinite(float(angle))):
@@ -596,7 +597,7 @@ def default_singularity_radius(space: FVFSpace) -> float:
     lam = float(space.basis.evals.max())
     e = space.mesh.edges
     h = float(np.linalg.norm(space.mesh.vertices[e[:, 0]] - space.mesh.vertices[e[:, 1]], axis=1).mean())
-    wavelength = 2 * math.pi / math.sqrt(lam) if lam > 0 else space.mesh.diagonal
+    wavelength = 2 * math.pi / math.sqrt(lam) if lam > 0 else space.mesh.bbox_diagonal
     return max(0.25 * wavelength, 3 * h)
 
 
