@@ -456,3 +456,27 @@ def test_design_and_self_map_bad_input(call, exc, match) -> None:
     s = _poly(*shapes.icosphere(2))
     with pytest.raises(exc, match=match):
         call(s)
+
+
+# --------------------------------------------------------------------------------------------
+# Reliability: scale invariance
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e6, 1e9])
+def test_results_are_scale_invariant(scale) -> None:
+    """A spheroid scaled by s (CAD in micrometres, geodata): the same residuals and the same
+    unit-L2 Killing field scaled by 1/s (a radius of 1e6 raised 'more zero eigenvalues than
+    components': the zero cutoff was absolute); the flow of f = x scales with it."""
+    v, f = shapes.ellipsoid(1.0, 0.6, nu=40, nz=21)
+    ref = _poly(v, f).fvf_akvf(1, n_functions=40, n_basis_fields=40)
+    out = _poly(v * scale, f).fvf_akvf(1, n_functions=40, n_basis_fields=40)
+    r0, r1 = ref.field_data["akvf_residuals"], out.field_data["akvf_residuals"]
+    assert np.allclose(r0, r1, rtol=1e-4, atol=1e-9)  # float32 tensor products
+    V0, V1 = np.asarray(ref["akvf_0"]), np.asarray(out["akvf_0"]) * scale
+    V1 = V1 * np.sign(np.sum(V0 * V1))  # the sign inside an eigenvector is a convention
+    # the operator tensor's products are float32 (float64 sums): agreement to ~1e-3
+    assert np.abs(V1 - V0).max() < 5e-3 * np.abs(V0).max()
+    ref["x"], out["x"] = ref.points[:, 0], out.points[:, 0]
+    a = ref.fvf_flow("x", 0.5, field=V0)["fvf_flow"]
+    b = out.fvf_flow("x", 0.5 * scale ** 2, field=V0 / scale)["fvf_flow"]  # |V| ~ 1/s
+    assert np.allclose(b / scale, a, atol=1e-9)

@@ -349,7 +349,7 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = 
     evals, evecs, solve = _eigenpairs_and_factor(L, W, int(n_functions), sigma=shift(mesh),
                                                  what="Laplace-Beltrami eigenpairs",
                                                  end_at_gap=end_at_gap)
-    evals = np.where(np.abs(evals) < 1e-10 * max(1.0, abs(evals[-1])), 0.0, evals)
+    evals = np.where(np.abs(evals) < 1e-10 * abs(evals[-1]), 0.0, evals)  # scale-invariant
     return LBBasis(_ro(evals), _ro(evecs), _ro(np.asarray(W.diagonal())), mesh.key,
                    solve if keep_factor else None)
 
@@ -856,7 +856,7 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         K, M1 = dec.hodge_laplacian_1form(mesh)
         evals, forms = smallest_eigenpairs(K, M1, n_fields, sigma=shift(mesh),
                                            what="Hodge 1-form eigenpairs")
-        tol = 1e-8 * max(1.0, abs(evals[-1]))
+        tol = 1e-8 * abs(evals[-1])  # relative: eigenvalues scale as 1/length²
         n_harm = int(np.sum(np.abs(evals) < tol))
         evals = np.where(np.abs(evals) < tol, 0.0, evals)
         fields = _fields_from_forms(mesh, forms)

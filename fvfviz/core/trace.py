@@ -24,6 +24,8 @@ from .mesh import TriMesh
 __all__ = ["Advected", "FlowLines", "advect_vertices", "even_faces", "seed_points", "trace"]
 
 FloatArray = NDArray[np.float64]
+#: Barycentric velocities below this fraction of the mesh's largest count as zero (relative, so
+#: tracing does not depend on the mesh's scale or the field's magnitude).
 _EPS = 1e-12
 #: Barycentric weights below this count as zero (the line passes through a vertex).
 _VERTEX_TOL = 1e-9
@@ -103,7 +105,7 @@ def _barycentric(mesh: TriMesh, face: int, q: FloatArray) -> FloatArray:
 
 
 def _leave_vertex(mesh: TriMesh, V: FloatArray, G: FloatArray, vertex: int, came_from: int,
-                  vf: tuple[NDArray[np.int64], ...]) -> tuple[int, FloatArray] | None:
+                  vf: tuple[NDArray[np.int64], ...], eps: float) -> tuple[int, FloatArray] | None:
     """The face around ``vertex`` that the field carries a line into, from the vertex."""
     for g in vf[vertex]:
         if g == came_from:
@@ -111,7 +113,7 @@ def _leave_vertex(mesh: TriMesh, V: FloatArray, G: FloatArray, vertex: int, came
         k = int(np.flatnonzero(mesh.faces[g] == vertex)[0])
         db = G[g] @ V[g]
         others = [j for j in range(3) if j != k]
-        if db[k] < -_EPS and all(db[j] >= -_EPS for j in others):
+        if db[k] < -eps and all(db[j] >= -eps for j in others):
             b = np.zeros(3)
             b[k] = 1.0
             return int(g), b
@@ -119,7 +121,7 @@ def _leave_vertex(mesh: TriMesh, V: FloatArray, G: FloatArray, vertex: int, came
 
 
 def _trace_one(mesh: TriMesh, V: FloatArray, G: FloatArray, face: int, bary: FloatArray,
-               t_total: float, max_segments: int, vf: tuple[NDArray[np.int64], ...]
+               t_total: float, max_segments: int, vf: tuple[NDArray[np.int64], ...], eps: float
                ) -> tuple[list[FloatArray], list[int], list[float]]:
     f = mesh.faces
     ef, fe = mesh.edge_faces, mesh.face_edges
@@ -135,7 +137,7 @@ def _trace_one(mesh: TriMesh, V: FloatArray, G: FloatArray, face: int, bary: Flo
             break
         db = G[face] @ v  # d(barycentric)/dt, sums to zero
         with np.errstate(divide="ignore", invalid="ignore"):
-            te = np.where(db < -_EPS, b / -db, np.inf)
+            te = np.where(db < -eps, b / -db, np.inf)
         k = int(np.argmin(te))
         dt = float(te[k])
         if not np.isfinite(dt):
@@ -155,7 +157,7 @@ def _trace_one(mesh: TriMesh, V: FloatArray, G: FloatArray, face: int, bary: Flo
         faces.append(face)
         times.append(t)
         if np.count_nonzero(b) == 1:  # exactly through a vertex
-            nxt_b = _leave_vertex(mesh, V, G, int(f[face][int(np.argmax(b))]), face, vf)
+            nxt_b = _leave_vertex(mesh, V, G, int(f[face][int(np.argmax(b))]), face, vf, eps)
             if nxt_b is None:
                 break
             face, b = nxt_b
@@ -172,7 +174,7 @@ def _trace_one(mesh: TriMesh, V: FloatArray, G: FloatArray, face: int, bary: Flo
             if w.size:
                 nb[j] = b[w[0]]
         opp = int(np.argmin(nb))  # the vertex of nxt off the shared edge has weight 0
-        if (G[nxt] @ V[nxt])[opp] <= _EPS:
+        if (G[nxt] @ V[nxt])[opp] <= eps:
             break  # the neighbour's field does not carry the line into it: sink/source edge
         face, b = nxt, nb
     return pts, faces, times
@@ -213,6 +215,7 @@ def trace(mesh: TriMesh, field: ArrayLike, seed_faces: ArrayLike, seed_bary: Arr
     signs = {"both": (1.0, -1.0), "forward": (1.0,), "backward": (-1.0,)}[direction]
     speed = np.linalg.norm(V, axis=1)
     vf = mesh.vertex_faces
+    eps = _EPS * max(float(np.abs(np.einsum("rjc,rc->rj", G, V)).max()), np.finfo(float).tiny)
     all_pts: list[FloatArray] = []
     all_faces: list[int] = []
     all_times: list[float] = []
@@ -221,7 +224,7 @@ def trace(mesh: TriMesh, field: ArrayLike, seed_faces: ArrayLike, seed_bary: Arr
     for s, (face, bary) in enumerate(zip(sf, sb, strict=True)):
         for sign in signs:
             pts, fcs, ts = _trace_one(mesh, sign * V, G, int(face), bary, float(time),
-                                       max_segments, vf)
+                                       max_segments, vf, eps)
             if len(pts) < 2:
                 continue
             all_pts.extend(pts)
@@ -252,7 +255,7 @@ class _Exits:
     slide_db: FloatArray
 
 
-def _vertex_exits(mesh: TriMesh, V: FloatArray, DB: FloatArray) -> _Exits:
+def _vertex_exits(mesh: TriMesh, V: FloatArray, DB: FloatArray, eps: float) -> _Exits:
     """Exit of every vertex (see :class:`_Exits`).
 
     A line leaves vertex ``k`` of face ``r`` into ``r`` when the barycentric velocity ``DB[r]``
@@ -268,7 +271,7 @@ def _vertex_exits(mesh: TriMesh, V: FloatArray, DB: FloatArray) -> _Exits:
     idx = np.arange(3 * m)
     db = DB[r]
     others = np.stack([db[idx, (k + 1) % 3], db[idx, (k + 2) % 3]], 1).min(axis=1)
-    ok = (db[idx, k] < -_EPS) & (others >= -_EPS)
+    ok = (db[idx, k] < -eps) & (others >= -eps)
     vert = f.ravel()
     order = np.lexsort((r, -np.where(ok, others, -np.inf), vert))
     best = order[np.r_[True, vert[order][1:] != vert[order][:-1]]]
@@ -298,7 +301,7 @@ def _vertex_exits(mesh: TriMesh, V: FloatArray, DB: FloatArray) -> _Exits:
     speed = np.einsum("ij,ij->i", vmean, d) / length  # along the edge, away from vertex K
     src = f[R, K]
     need = face[src] < 0
-    cand = np.flatnonzero(need & (speed > _EPS))
+    cand = np.flatnonzero(need & (speed / length > eps))
     if cand.size:
         order = np.lexsort((R[cand], -speed[cand], src[cand]))
         c = cand[order][np.r_[True, src[cand][order][1:] != src[cand][order][:-1]]]
@@ -382,7 +385,8 @@ def advect_vertices(mesh: TriMesh, field: ArrayLike, times: ArrayLike, *,
     if (ts < 0).any():
         V = -V
     DB = np.einsum("rjc,rc->rj", dec.hat_gradients(mesh), V)  # barycentric velocity per face
-    ex = _vertex_exits(mesh, V, DB)
+    eps = _EPS * max(float(np.abs(DB).max()), np.finfo(float).tiny)
+    ex = _vertex_exits(mesh, V, DB, eps)
     f, fe, ef = mesh.faces, mesh.face_edges, mesh.edge_faces
     n = mesh.n_vertices
     cap = int(max_crossings if max_crossings is not None else 50 * np.sqrt(mesh.n_faces) + 1000)
@@ -419,7 +423,7 @@ def advect_vertices(mesh: TriMesh, field: ArrayLike, times: ArrayLike, *,
             fc, b, r = face[moving], bary[moving], rem[moving]
             db = np.where(slide[moving, None], slide_db[moving], DB[fc])
             with np.errstate(divide="ignore", invalid="ignore"):
-                te = np.where(db < -_EPS, b / -db, np.inf)
+                te = np.where(db < -eps, b / -db, np.inf)
             k = np.argmin(te, axis=1)
             dt = te[np.arange(moving.size), k]
             stop = ~np.isfinite(dt)  # no way out: the field vanishes here
@@ -454,7 +458,7 @@ def advect_vertices(mesh: TriMesh, field: ArrayLike, times: ArrayLike, *,
                 gi, fi, bi, ni, ki = ge[inner], fe_[inner], be[inner], nxt[inner], ke[inner]
                 match = f[ni][:, :, None] == f[fi][:, None, :]  # (c, 3 in nxt, 3 in face)
                 opp = np.argmin(match.any(axis=2), axis=1)  # the vertex of nxt off the edge
-                enters = DB[ni, opp] > _EPS
+                enters = DB[ni, opp] > eps
                 face[gi[enters]] = ni[enters]
                 bary[gi[enters]] = np.einsum("cij,cj->ci", match[enters], bi[enters])
                 # the fields meet head on: slide along the edge
