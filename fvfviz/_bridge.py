@@ -183,7 +183,7 @@ def _check_connectivity(mesh: pv.PolyData) -> None:
             raise ValueError(
                 f"cell {cell} (a {what}) uses point id {int(conn[pos])}, but the mesh has "
                 f"{mesh.n_points} points (ids 0..{mesh.n_points - 1}); "
-                f"{int(bad.sum())} point ids are out of range. Fix the file's connectivity.")
+                f"{int(bad.sum())} point id(s) out of range in all. Fix the file's connectivity.")
 
 
 def _triangulate(mesh: pv.PolyData) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -297,8 +297,10 @@ def _merge_seams(pts: FloatArray, faces: NDArray[np.int64]
 def _checked(arr: NDArray, shape: tuple[int, ...], name: str, what: str, hint: str = ""
              ) -> FloatArray:
     """Numeric dtype, the expected shape and finite values, else a TypeError / ValueError."""
-    if arr.dtype == object or not np.issubdtype(arr.dtype, np.number):
-        raise TypeError(f"{name} must be numeric, got dtype {arr.dtype}.")
+    if arr.dtype == object or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise TypeError(f"{name} must be real numbers, got dtype {arr.dtype}"
+                        + (" (pass the real part explicitly, e.g. values.real)."
+                           if np.iscomplexobj(arr) else "."))
     if arr.shape != shape:
         raise ValueError(f"{name} must be {what}, shape {shape}, got {arr.shape}.{hint}")
     bad = ~np.isfinite(arr)

@@ -16,6 +16,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .core.eigen import EigenSolverError
+
 EXIT_BAD_INPUT = 2
 
 
@@ -233,7 +235,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     progress = _Progress(args.quiet)
     try:
         args.func(args, progress)
-    except (ValueError, TypeError, FileNotFoundError) as exc:
+    except (ValueError, TypeError, OSError, EigenSolverError) as exc:
         print(f"fvfviz {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return 0

@@ -41,6 +41,7 @@ from .core import dec
 from .core.cache import SpaceCache, default_cache
 from .core.eigen import LBBasis, max_basis_fields
 from .core.fvf import as_face_field, spectral_fvf
+from .core.maps import MAP_COVERAGE_WARN
 from .core.singularities import SINGULARITY_KINDS
 from .core.singularities import singularities as _core_singularities
 
@@ -504,9 +505,9 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     pyvista.PolyData
         A copy of ``target`` with cell array ``name`` (active vectors); for the spectral methods
         field data ``name + "_residual"`` (Lemma 2.4's relative residual on the low-frequency
-        block), ``name + "_map_distortion"`` and ``name + "_map_conditioning"`` (see
-        :class:`fvfviz.core.maps.MapQuality`). A :class:`TransportQualityWarning` is raised when
-        the map tears the shape.
+        block), ``name + "_map_distortion"``, ``name + "_map_conditioning"`` and
+        ``name + "_map_coverage"`` (see :class:`fvfviz.core.maps.MapQuality`). A
+        :class:`TransportQualityWarning` is raised when the map tears or collapses the shape.
 
     Examples
     --------
@@ -540,10 +541,17 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     out.field_data[f"{name}_residual"] = np.array([res.residual])
     out.field_data[f"{name}_map_distortion"] = np.array([res.quality.distortion])
     out.field_data[f"{name}_map_conditioning"] = np.array([res.quality.conditioning])
-    if not res.quality.ok:
+    out.field_data[f"{name}_map_coverage"] = np.array([res.quality.coverage])
+    q = res.quality
+    if q.coverage < MAP_COVERAGE_WARN:
+        warnings.warn(
+            f"the correspondence collapses the shape: it reaches only {q.coverage:.1%} of the "
+            "target's vertices; the transported field cannot be trusted.",
+            TransportQualityWarning, stacklevel=2)
+    elif not q.ok:
         warnings.warn(
             f"the correspondence tears the shape: pulled-back eigenfunctions have "
-            f"{res.quality.distortion:.1f}x the Dirichlet energy they have on the target (a "
+            f"{q.distortion:.1f}x the Dirichlet energy they have on the target (a "
             f"continuous near-isometric map gives about 1); the transported field cannot be "
             "trusted. Check the map's direction (one point of the target per point of mesh) and "
             "its continuity.", TransportQualityWarning, stacklevel=2)

@@ -151,8 +151,13 @@ def glyphs(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_glyphs:
     >>> arrows.n_points > 0
     True
     """
+    if isinstance(n_glyphs, bool) or not isinstance(n_glyphs, (int, np.integer)) or n_glyphs < 1:
+        raise ValueError(f"n_glyphs must be a positive int, got {n_glyphs!r}.")
+    if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float, np.number))
+                              or not (np.isfinite(scale) and scale > 0)):
+        raise ValueError(f"scale must be a finite number > 0 (or None for automatic), got {scale!r}.")
     br, V = _tangent_field(mesh, field)
-    n = int(min(max(int(n_glyphs), 1), br.tri.n_faces))
+    n = int(min(int(n_glyphs), br.tri.n_faces))
     faces = tr.even_faces(br.tri, n)
     centers = br.tri.vertices[br.tri.faces[faces]].mean(axis=1)
     vec = V[faces]

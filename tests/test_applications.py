@@ -113,6 +113,9 @@ def test_transport_map_quality_flags_a_torn_map() -> None:
     with pytest.warns(fvfviz.TransportQualityWarning, match="tears"):
         out = a.fvf_transport(b, "rot", correspondence=bad, n_functions=60)
     assert out.field_data["transported_map_distortion"][0] > maps.MAP_DISTORTION_WARN
+    with pytest.warns(fvfviz.TransportQualityWarning, match="collapses"):
+        out = a.fvf_transport(b, "rot", correspondence=np.zeros_like(corr), n_functions=60)
+    assert out.field_data["transported_map_coverage"][0] < 0.01
 
 
 def _torus_harmonic(mesh, which: str) -> np.ndarray:

@@ -56,6 +56,9 @@ FUNCTION_TRANSPORT_SMOOTHING = 0.01
 #: A map whose pulled-back eigenfunctions have a Rayleigh quotient this many times their
 #: eigenvalue (median over the first 20) is flagged as discontinuous (good maps: 0.9–1.6).
 MAP_DISTORTION_WARN = 4.0
+#: A map reaching fewer distinct target vertices than this fraction of the smaller mesh is
+#: flagged as collapsing the shape.
+MAP_COVERAGE_WARN = 0.05
 #: Tikhonov weight (relative to ``σ_max²``) of the literal operator fit (``method="operator"``).
 OPERATOR_FIT_REGULARIZATION = 1e-3
 
@@ -109,16 +112,21 @@ class MapQuality:
     conditioning : float
         Smallest over largest singular value of the functional map's leading block
         (``N_f/3``): near 1 for an isometry; near 0 when part of the target is not reached.
+    coverage : float
+        Distinct target vertices hit over ``min(n_source, n_target)``: near 1 for a bijection,
+        about 0.5 for lion → cat; near 0 for a map that collapses the shape (a constant map has
+        distortion 0, so this is what flags it).
     ok : bool
-        ``distortion <= MAP_DISTORTION_WARN``.
+        ``distortion <= MAP_DISTORTION_WARN`` and ``coverage >= MAP_COVERAGE_WARN``.
     """
 
     distortion: float
     conditioning: float
+    coverage: float = 1.0
 
     @property
     def ok(self) -> bool:
-        return self.distortion <= MAP_DISTORTION_WARN
+        return self.distortion <= MAP_DISTORTION_WARN and self.coverage >= MAP_COVERAGE_WARN
 
 
 def map_quality(source: TriMesh, lb_target: LBBasis, p2p: ArrayLike, *,
@@ -128,9 +136,10 @@ def map_quality(source: TriMesh, lb_target: LBBasis, p2p: ArrayLike, *,
     L = dec.cotan_laplacian(source)
     w = dec.vertex_areas(source)
     lam = lb_target.evals
+    coverage = np.unique(m).size / max(1, min(source.n_vertices, lb_target.evecs.shape[0]))
     idx = np.flatnonzero(lam > 1e-8 * max(float(lam[-1]), np.finfo(float).tiny))[:n_test]
     if idx.size == 0:
-        return MapQuality(math.nan, math.nan)
+        return MapQuality(math.nan, math.nan, coverage)
     F = lb_target.evecs[m][:, idx]
     F = F - (w @ F) / w.sum()
     ratios = np.einsum("ij,ij->j", F, L @ F) / np.maximum(np.einsum("i,ij,ij->j", w, F, F),
@@ -141,7 +150,7 @@ def map_quality(source: TriMesh, lb_target: LBBasis, p2p: ArrayLike, *,
         k = max(2, min(C.shape) // 3)
         s = np.linalg.svd(C[:k, :k], compute_uv=False)
         cond = float(s[-1] / s[0]) if s[0] > 0 else 0.0
-    return MapQuality(float(np.median(ratios)), cond)
+    return MapQuality(float(np.median(ratios)), cond, float(coverage))
 
 
 def hodge_potentials(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> tuple[FloatArray, FloatArray]:
