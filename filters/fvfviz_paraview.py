@@ -4,7 +4,8 @@ Load it in ParaView with Tools → Manage Plugins → Load New (this file), or `
 ns=globals())`` in pvpython/pvbatch. The filters appear under Filters → FVF:
 
 - **FVF AKVF**: approximately Killing vector fields (cell arrays ``akvf_0`` ...).
-- **FVF Flow**: flow a point array along a cell vector field for a time t (``fvf_flow``).
+- **FVF Flow**: flow a point array along a cell vector field for a time t (``fvf_flow``, by
+  characteristics).
 - **FVF Lie Bracket**: the bracket of two cell vector fields (``lie_bracket``).
 - **FVF Design**: a field from direction constraints at cells plus a Killing term (``design``).
 - **FVF Surface Streamlines**: exact flow lines of a cell vector field on the surface.
@@ -42,7 +43,7 @@ from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkPolyData
 from vtkmodules.vtkFiltersCore import vtkCleanPolyData, vtkTriangleFilter
 
 from fvfviz.core import algebra as al
-from fvfviz.core import dec, spectral_fvf, trace
+from fvfviz.core import dec, trace
 from fvfviz.core.cache import SpaceCache
 from fvfviz.core.mesh import TriMesh, validate_mesh
 
@@ -197,9 +198,10 @@ class FVFAKVF(_FVFBase):
         return 1
 
 
-@_fvf_filter("FVFFlow", "FVF Flow", n_basis_fields=False)
+@_fvf_filter("FVFFlow", "FVF Flow", n_functions=False, n_basis_fields=False)
 class FVFFlow(_FVFBase):
-    """Flow of a point scalar along a cell vector field: f ∘ Φ^t = exp(t D_V) f."""
+    """Flow of a point scalar along a cell vector field, f ∘ Φ^t: every point follows its exact
+    flow line and takes the interpolated value there (stable: values stay in range)."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -225,8 +227,8 @@ class FVFFlow(_FVFBase):
         fname, vname = _array_name(self, 0), _array_name(self, 1)
         f = np.asarray(dsa.WrapDataObject(surf).PointData[fname], dtype=np.float64)
         V = _vectors(surf, vname, mesh)
-        lb = _CACHE.lb(mesh, min(self._nf, mesh.n_vertices))
-        _add(surf, "fvf_flow", al.flow(lb, spectral_fvf(mesh, lb, V), f, self._t), cells=False)
+        vals, _ = al.flow_trace(mesh, V, f, self._t)
+        _add(surf, "fvf_flow", vals, cells=False)
         surf.GetPointData().SetActiveScalars("fvf_flow")
         vtkPolyData.GetData(outInfo).ShallowCopy(surf)
         return 1
