@@ -282,7 +282,7 @@ def _flow_times(t: Any) -> tuple[FloatArray, bool]:
 
 
 def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
-         field: ArrayLike | str | None = None, method: str = "trace", n_functions: int = 100,
+         field: ArrayLike | str | None = None, method: str = "auto", n_functions: int = 100,
          name: str = "fvf_flow", inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
     """Flow a function along a vector field: ``f ∘ Φ^t`` (Lemma 2.5).
 
@@ -295,17 +295,21 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
         times flow backwards.
     field : str or array_like, shape (n_cells, 3), optional
         Cell vectors (name or values); default: the active cell vectors.
-    method : {"trace", "spectral", "hat"}
-        ``"trace"`` (default): characteristics — every point follows its exact flow line of the
-        per-face field and takes the interpolated value of ``f`` there; stable for any field and
-        time (values stay in ``[min f, max f]``), accurate to ~0.3% on a 2.5k-vertex sphere at
-        ``t = 3`` for the flow of ``∇z``. ``"spectral"``: ``exp(t D_V) f`` with the dense
-        ``N_f × N_f`` operator (Eq. 12; f is first projected on the eigenbasis): exact for
-        Killing fields resolved by the basis, but it leaves the eigenbasis' span for other fields.
-        ``"hat"``: ``expm_multiply`` of the sparse hat-basis operator; unstable on real meshes
-        (eigenvalues with large positive real parts at tiny vertex areas). The two exponentials
-        warn (:class:`FlowAccuracyWarning`) when the result leaves the initial range by more than
-        5% of its width.
+    method : {"auto", "trace", "spectral", "hat"}
+        ``"trace"``: characteristics — every point follows its exact flow line of the per-face
+        field and takes the interpolated value of ``f`` there; stable for any field and time
+        (values stay in ``[min f, max f]``), accurate to ~0.3% on a 2.5k-vertex sphere at
+        ``t = 3`` for the flow of ``∇z``; its cost grows with the distance travelled.
+        ``"spectral"``: ``exp(t D_V) f`` with the dense ``N_f × N_f`` operator (Eq. 12; f is first
+        projected on the eigenbasis): exact for Killing fields resolved by the basis and
+        independent of ``t``, but for other fields the flowed function leaves the eigenbasis'
+        span. ``"auto"`` (default): ``"spectral"`` when the field is approximately Killing (its
+        operator's relative commutator with the Laplacian at most ``AKVF_RESIDUAL_WARN``) and the
+        result stays within 1% of the range of ``f``, else ``"trace"``. ``"hat"``:
+        ``expm_multiply`` of the sparse hat-basis operator; unstable on real meshes (eigenvalues
+        with large positive real parts at tiny vertex areas). ``"spectral"`` and ``"hat"`` warn
+        (:class:`FlowAccuracyWarning`) when the result leaves the initial range by more than 5%
+        of its width. The method used is stored in the field data ``name + "_method"``.
     n_functions : int, default: 100
         N_f for ``method="spectral"``.
     name : str, default: "fvf_flow"
@@ -326,29 +330,42 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     """
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
-    if method not in ("trace", "spectral", "hat"):
-        raise ValueError(f"method must be 'trace', 'spectral' or 'hat', got {method!r}.")
+    if method not in ("auto", "trace", "spectral", "hat"):
+        raise ValueError(f"method must be 'auto', 'trace', 'spectral' or 'hat', got {method!r}.")
     ts, scalar = _flow_times(t)
     fv = _bridge.point_array(mesh, f)
     br = _bridge.bridge(mesh)
     V = _face_field(br, mesh, field, "field")
     f0 = br.vertex_values(fv)
+    lo, hi = float(f0.min()), float(f0.max())
+    width = max(hi - lo, np.finfo(float).tiny)
+
+    def overshoot(v: FloatArray) -> float:
+        return float(np.max(np.maximum(v - hi, lo - v))) / width if np.isfinite(v).all() else np.inf
+
+    vals: FloatArray | None = None
+    if method == "auto":
+        lb = _lb(br, n_functions, cache)
+        D = spectral_fvf(br.tri, lb, V)
+        method = "trace"
+        if al.commutator_residual(lb, D) <= AKVF_RESIDUAL_WARN:
+            candidate = al.flow(lb, D, f0, ts)
+            if overshoot(candidate) <= 0.01:
+                method, vals = "spectral", candidate
     if method == "trace":
         vals, unfinished = al.flow_trace(br.tri, V, f0, ts)
         if unfinished:
             warnings.warn(f"{unfinished} flow lines hit the bound on face crossings before their "
                           "time was used up (a very long time for this field); their values are "
                           "where they stopped.", FlowAccuracyWarning, stacklevel=2)
-    else:
+    elif vals is None:  # an explicit "spectral" or "hat"
         if method == "spectral":
             lb = _lb(br, n_functions, cache)
             vals = al.flow(lb, spectral_fvf(br.tri, lb, V), f0, ts)
         else:
             vals = al.flow_hat(br.tri, V, f0, ts)
-        lo, hi = float(f0.min()), float(f0.max())
-        width = max(hi - lo, np.finfo(float).tiny)
-        over = float(np.max(np.maximum(vals - hi, lo - vals))) / width
-        if not np.isfinite(vals).all() or over > FLOW_RANGE_TOL:
+        over = overshoot(vals)
+        if over > FLOW_RANGE_TOL:
             warnings.warn(
                 f"the {method} flow leaves the range of f by {over:.3g} of its width (a flow only "
                 f"moves values); method='{method}' is not accurate for this field and time, use "
@@ -360,6 +377,7 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
         for k in range(ts.size):
             out.point_data[f"{name}_{k}"] = br.point_values(vals[k])
         out.field_data[f"{name}_times"] = ts
+    out.field_data[f"{name}_method"] = [method]
     return out
 
 

@@ -7,9 +7,10 @@ one matrix exponential ``exp(t D_V) f`` of the ``N_f × N_f`` operator. That is 
 field resolved by the eigenbasis (a rotation keeps every eigenspace), but for other fields the
 flowed function leaves the span of the eigenbasis, and on real meshes the exponential of a
 non-Killing field grows without bound (on cat-00 it leaves the range of ``f`` by 4% at
-``t = 0.01``). fvfviz's default, ``method="trace"``, is semi-Lagrangian: every vertex follows its
-exact flow line of the per-face field for time ``t`` and takes the interpolated value of ``f``
-there, so values only move.
+``t = 0.01``). ``method="trace"`` is semi-Lagrangian: every vertex follows its exact flow line of the per-face
+field for time ``t`` and takes the interpolated value of ``f`` there, so values only move.
+fvfviz's default (``method="auto"``) uses the exponential for approximately Killing fields (when
+it stays in range) and the characteristics otherwise.
 
 Claims checked: (1) under the rotation about z on the unit sphere, the flow of a bump is the
 bump rotated by the angle t (t = π/4, π/2) within 5% in L2, for both methods; (2) for the
@@ -34,7 +35,7 @@ x = np.asarray(mesh.points)
 f = np.exp(-3 * np.sum((x - [1.0, 0.0, 0.3]) ** 2, axis=1))  # a bump
 mesh.point_data["f"] = f
 times = [np.pi / 4, np.pi / 2]
-out = mesh.fvf_flow("f", times, field="V")
+out = mesh.fvf_flow("f", times, field="V", method="trace")
 spec = mesh.fvf_flow("f", times, field="V", method="spectral", n_functions=144, name="spectral")
 for k, t in enumerate(times):
     c, s = np.cos(t), np.sin(t)
@@ -55,7 +56,7 @@ grad.cell_data["grad z"] = dec.gradient(tri, z)
 w = dec.vertex_areas(tri)
 for t in (1.0, 2.0, 3.0):
     exact = np.tanh(t + np.arctanh(np.clip(z, -1 + 1e-15, 1 - 1e-15)))
-    tr = grad.fvf_flow("z", t, field="grad z")["fvf_flow"]
+    tr = grad.fvf_flow("z", t, field="grad z", method="trace")["fvf_flow"]
     with warnings.catch_warnings():  # the spectral flow warns that it leaves the range
         warnings.simplefilter("ignore", fvfviz.FlowAccuracyWarning)
         sp = grad.fvf_flow("z", t, field="grad z", method="spectral")["fvf_flow"]
@@ -66,7 +67,8 @@ for t in (1.0, 2.0, 3.0):
 # the bump under the flow of grad z: it slides south (f o Phi^t looks up-stream) and narrows
 gx = np.asarray(grad.points)
 grad.point_data["bump"] = np.exp(-3 * np.sum((gx - [1.0, 0.0, 0.3]) ** 2, axis=1))
-grad.point_data["trace t=0.8"] = grad.fvf_flow("bump", 0.8, field="grad z")["fvf_flow"]
+grad.point_data["trace t=0.8"] = grad.fvf_flow("bump", 0.8, field="grad z",
+                                                method="trace")["fvf_flow"]
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", fvfviz.FlowAccuracyWarning)
     grad.point_data["spectral t=0.8"] = grad.fvf_flow("bump", 0.8, field="grad z",

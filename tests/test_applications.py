@@ -483,3 +483,23 @@ def test_results_are_scale_invariant(scale) -> None:
     a = ref.fvf_flow("x", 0.5, field=V0)["fvf_flow"]
     b = out.fvf_flow("x", 0.5 * scale ** 2, field=V0 / scale)["fvf_flow"]  # |V| ~ 1/s
     assert np.allclose(b / scale, a, atol=1e-9)
+
+
+def test_flow_auto_picks_spectral_only_where_it_is_right() -> None:
+    """The default flow: a rotation of the sphere (Killing) with a smooth f uses the spectral
+    exponential (exact, cost independent of t); ∇z (not Killing) uses the characteristics; an
+    indicator f under the rotation would ring beyond the range with the spectral exponential
+    (Gibbs), so it falls back to the characteristics and stays in range."""
+    s = _poly(*shapes.icosphere(4))
+    m = _bridge.bridge(s).tri
+    s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    s.cell_data["grad z"] = dec.gradient(m, m.vertices[:, 2])
+    x = s.points[:, 0]
+    rot = s.fvf_flow(x, np.pi / 2, field="rot")
+    assert rot.field_data["fvf_flow_method"][0] == "spectral"
+    assert np.sqrt(np.mean((rot["fvf_flow"] + s.points[:, 1]) ** 2)) < 0.01
+    assert s.fvf_flow(x, 1.0, field="grad z").field_data["fvf_flow_method"][0] == "trace"
+    ind = (x > 0.3).astype(float)
+    out = s.fvf_flow(ind, 1.0, field="rot")
+    assert out.field_data["fvf_flow_method"][0] == "trace"
+    assert out["fvf_flow"].min() >= -1e-12 and out["fvf_flow"].max() <= 1.0 + 1e-12

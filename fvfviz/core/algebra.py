@@ -44,13 +44,14 @@ from .maps import (
 )
 from .mesh import TriMesh
 from .singularities import singularity_directions
-from .trace import advect_vertices
+from .trace import advect_vertices, crossing_time
 
 __all__ = [
     "FVFSpace",
     "SelfMap",
     "TransportResult",
     "akvf",
+    "commutator_residual",
     "covariant_derivative",
     "design",
     "differential_transport",
@@ -278,6 +279,16 @@ def _smallest_generalized(Q: FloatArray, G: FloatArray, n: int) -> tuple[FloatAr
     return np.maximum(mu[:n], 0.0), vecs
 
 
+def commutator_residual(lb: LBBasis, D: ArrayLike) -> float:
+    """``‖D Λ - Λ D‖_F / ‖D Λ‖_F`` for a spectral operator ``D`` (N_f × N_f), ``Λ`` the LB
+    eigenvalues over the largest: how far the field is from Killing (the residual of
+    :func:`akvf`; 0 for an exact Killing field resolved by the basis)."""
+    Dm = np.asarray(D, dtype=np.float64)
+    lam = lb.evals / max(float(lb.evals[-1]), np.finfo(float).tiny)
+    den = float(np.linalg.norm(Dm * lam[None, :]))
+    return float(np.linalg.norm(Dm * (lam[None, :] - lam[:, None])) / den) if den > 0 else 0.0
+
+
 def min_functions_for(n_fields: int) -> int:
     """The smallest ``N_f`` for which the AKVF commutator ``[D_V, Λ]`` determines ``N_D`` fields:
     its ``N_f (N_f - 1)`` off-diagonal entries must be at least ``2 N_D`` (with fewer, some
@@ -320,12 +331,8 @@ def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
     eps = 1e-10 * max(float(np.trace(B)), np.finfo(float).tiny) / space.n_fields
     scale = float(np.trace(B)) / max(float(np.trace(space.gram)), np.finfo(float).tiny)
     _, vecs = sla.eigh(Q, B + eps * scale * space.gram)
-    lam = space.lb.evals / max(float(space.lb.evals[-1]), np.finfo(float).tiny)
-    res = np.empty(vecs.shape[1])
-    for j in range(vecs.shape[1]):
-        D = space.operator(vecs[:, j])  # C a = vec(D ⊙ (λ_l - λ_k)), without C
-        res[j] = (np.linalg.norm(D * (lam[None, :] - lam[:, None]))
-                  / max(float(np.linalg.norm(D * lam[None, :])), 1e-300))
+    res = np.array([commutator_residual(space.lb, space.operator(vecs[:, j]))
+                    for j in range(vecs.shape[1])])
     order = np.argsort(res, kind="stable")[:n_fields]
     vecs = vecs[:, order]
     vecs = vecs / np.sqrt(np.einsum("ij,ik,kj->j", vecs, space.gram, vecs))[None, :]
@@ -406,15 +413,22 @@ def flow_hat(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | ArrayLike
     return out[0] if np.ndim(t) == 0 else out
 
 
-def flow_trace(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | ArrayLike
-               ) -> tuple[FloatArray, int]:
+#: Face crossings per step of :func:`flow_trace` beyond which a long flow is composed of steps.
+FLOW_STEP_CROSSINGS = 128
+
+
+def flow_trace(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | ArrayLike, *,
+               step_crossings: int = FLOW_STEP_CROSSINGS) -> tuple[FloatArray, int]:
     """``f ∘ Φ^t`` by characteristics: each vertex follows its exact flow line of the
     piecewise-constant field for time ``t`` (:func:`~fvfviz.core.trace.advect_vertices`) and
     takes the barycentric interpolation of ``f`` there (semi-Lagrangian).
 
     Stable for any field and time: every value is a convex combination of values of ``f``, so the
-    result stays in ``[min f, max f]``. First-order in the mesh size for smooth ``f``
-    (``O(h²)`` measured on spheres).
+    result stays in ``[min f, max f]``. Second order in the mesh size on spheres. A time longer
+    than ``step_crossings`` typical face crossings (:func:`~fvfviz.core.trace.crossing_time`) is
+    composed of equal steps ``Δt``: ``f ∘ Φ^t = P^S (f ∘ Φ^r)`` with ``P`` the sparse
+    interpolation matrix of one step, ``t = S Δt + r``, so the cost no longer grows with ``t``
+    (each step interpolates once more, which smooths ``f`` slightly).
 
     Parameters
     ----------
@@ -424,6 +438,8 @@ def flow_trace(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | ArrayLi
         Vertex values.
     t : float or sequence of float
         Any signs (negative times flow along ``-V``).
+    step_crossings : int
+        Crossings per step (see above).
 
     Returns
     -------
@@ -435,14 +451,29 @@ def flow_trace(mesh: TriMesh, field: ArrayLike, f: ArrayLike, t: float | ArrayLi
     ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
     if not np.isfinite(ts).all():
         raise ValueError("flow times must be finite.")
+    V = as_face_field(mesh, field)
+    dt = step_crossings * crossing_time(mesh, V)
     out = np.empty((ts.size, mesh.n_vertices))
     unfinished = 0
-    for sel in (ts >= 0, ts < 0):
-        idx = np.flatnonzero(sel)
-        if idx.size:
-            for i, adv in zip(idx, advect_vertices(mesh, field, ts[idx]), strict=True):
-                out[i] = adv.interpolate(mesh, fa)
-                unfinished = max(unfinished, adv.unfinished)
+    for sign in (1.0, -1.0):
+        idx = np.flatnonzero(ts >= 0 if sign > 0 else ts < 0)
+        if not idx.size:
+            continue
+        mag = np.abs(ts[idx])
+        steps = np.floor(mag / dt).astype(np.int64) if math.isfinite(dt) else np.zeros(idx.size, int)
+        rest = mag - steps * dt
+        advs = advect_vertices(mesh, sign * V, rest)
+        P = None
+        if steps.max() > 0:
+            one = advect_vertices(mesh, sign * V, [dt])[0]
+            unfinished = max(unfinished, one.unfinished)
+            P = one.matrix(mesh)
+        for i, k, adv in zip(idx, steps, advs, strict=True):
+            g = adv.interpolate(mesh, fa)
+            for _ in range(int(k)):
+                g = P @ g  # type: ignore[operator]
+            out[i] = g
+            unfinished = max(unfinished, adv.unfinished)
     return (out[0] if np.ndim(t) == 0 else out), unfinished
 
 

@@ -12,16 +12,19 @@ Seeds are spread evenly over the surface by farthest-point sampling of face cent
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from . import dec
 from .mesh import TriMesh
 
-__all__ = ["Advected", "FlowLines", "advect_vertices", "even_faces", "seed_points", "trace"]
+__all__ = ["Advected", "FlowLines", "advect_vertices", "crossing_time", "even_faces", "seed_points",
+           "trace"]
 
 FloatArray = NDArray[np.float64]
 #: Barycentric velocities below this fraction of the mesh's largest count as zero (relative, so
@@ -350,6 +353,14 @@ class Advected:
         fv = np.asarray(f, dtype=np.float64)
         return np.einsum("kj,kj->k", self.bary, fv[mesh.faces[self.faces]])
 
+    def matrix(self, mesh: TriMesh) -> sp.csr_matrix:
+        """The interpolation as a sparse ``(k, n)`` matrix (three barycentric weights a row):
+        ``matrix @ f == interpolate(f)``. Rows are convex weights, so powers stay in range."""
+        k = self.faces.size
+        return sp.csr_matrix((self.bary.ravel(), (np.repeat(np.arange(k), 3),
+                                                  mesh.faces[self.faces].ravel())),
+                             shape=(k, mesh.n_vertices))
+
 
 def advect_vertices(mesh: TriMesh, field: ArrayLike, times: ArrayLike, *,
                     max_crossings: int | None = None) -> list[Advected]:
@@ -471,3 +482,14 @@ def advect_vertices(mesh: TriMesh, field: ArrayLike, times: ArrayLike, *,
         elapsed = target
         out[ti] = Advected(face.copy(), bary.copy(), int(((crossings >= cap) & (rem > 0)).sum()))
     return [o for o in out if o is not None]
+
+
+def crossing_time(mesh: TriMesh, field: ArrayLike) -> float:
+    """Typical time a flow line takes to cross one face: the median of ``√(2 A_r) / |V_r|`` over
+    the faces where the field does not vanish (``inf`` for a zero field)."""
+    V, _ = dec.tangent_part(mesh, field)
+    speed = np.linalg.norm(V, axis=1)
+    moving = speed > 1e-12 * max(float(speed.max()), np.finfo(float).tiny)
+    if not moving.any():
+        return math.inf
+    return float(np.median(np.sqrt(2 * dec.face_areas(mesh)[moving]) / speed[moving]))
