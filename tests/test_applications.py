@@ -503,3 +503,40 @@ def test_flow_auto_picks_spectral_only_where_it_is_right() -> None:
     out = s.fvf_flow(ind, 1.0, field="rot")
     assert out.field_data["fvf_flow_method"][0] == "trace"
     assert out["fvf_flow"].min() >= -1e-12 and out["fvf_flow"].max() <= 1.0 + 1e-12
+
+
+# --------------------------------------------------------------------------------------------
+# Lossless fixes inside the filters
+
+
+def test_lossless_fixes_are_made_inside_filters_and_mapped_back() -> None:
+    """Two icospheres touching at one vertex (a pinch) and a duplicated face: every filter
+    works on the input as it is, warns naming the input's own cells and points, returns arrays
+    on the input's cells (the duplicate cell carries its twin's vector) and leaves the input
+    unchanged; the pinch is split into two closed components."""
+    import fvfviz
+
+    v, f = shapes.icosphere(2)
+    top = int(np.argmax(v[:, 2]))
+    v2 = v.copy()
+    v2[:, 2] = -v2[:, 2] + 2 * v[top, 2]  # mirrored: its lowest vertex meets the top one
+    f2 = f[:, [0, 2, 1]] + len(v)
+    bottom2 = len(v) + int(np.argmin(v2[:, 2]))
+    verts = np.vstack([v, v2])
+    faces = np.vstack([f, f2])
+    faces[faces == bottom2] = top  # glue: one shared point, two fans
+    verts = verts[np.r_[0:bottom2, bottom2 + 1:len(verts)]]
+    faces = np.where(faces > bottom2, faces - 1, faces)
+    faces = np.vstack([faces, faces[7]])  # an exact duplicate of cell 7
+    mesh = _poly(verts, faces)
+    before = mesh.copy(deep=True)
+    with pytest.warns(fvfviz.MeshFixWarning, match=rf"cells {len(faces) - 1}\b.*points {top}\b"):
+        out = mesh.fvf_gradient(mesh.points[:, 0])
+    g = np.asarray(out["gradient"])
+    assert g.shape == (mesh.n_cells, 3)
+    assert np.array_equal(g[-1], g[7])
+    assert mesh == before and "gradient" not in mesh.cell_data
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fvfviz.MeshFixWarning)
+        br = _bridge.bridge(mesh)
+    assert br.tri.n_components == 2 and br.tri.euler_characteristic == 4
