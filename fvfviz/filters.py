@@ -336,6 +336,16 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     fv = _bridge.point_array(mesh, f)
     br = _bridge.bridge(mesh)
     V = _face_field(br, mesh, field, "field")
+    # the flow of V for time t is the flow of V / s for time s t: work with a field of unit
+    # largest component (a field x 1e300 overflowed to NaN)
+    vmax = float(np.abs(V).max())
+    times = ts
+    if vmax > 0:
+        with np.errstate(over="ignore"):
+            V, times = V / vmax, ts * vmax
+        if not np.isfinite(times).all():
+            raise ValueError(f"t times the field's size overflows ({float(np.abs(ts).max()):.3g} x "
+                             f"{vmax:.3g}); rescale the field or the time.")
     f0 = br.vertex_values(fv)
     lo, hi = float(f0.min()), float(f0.max())
     width = max(hi - lo, np.finfo(float).tiny)
@@ -349,11 +359,11 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
         D = spectral_fvf(br.tri, lb, V)
         method = "trace"
         if al.commutator_residual(lb, D) <= AKVF_RESIDUAL_WARN:
-            candidate = al.flow(lb, D, f0, ts)
+            candidate = al.flow(lb, D, f0, times)
             if overshoot(candidate) <= 0.01:
                 method, vals = "spectral", candidate
     if method == "trace":
-        vals, unfinished = al.flow_trace(br.tri, V, f0, ts)
+        vals, unfinished = al.flow_trace(br.tri, V, f0, times)
         if unfinished:
             warnings.warn(f"{unfinished} flow lines hit the bound on face crossings before their "
                           "time was used up (a very long time for this field); their values are "
@@ -361,9 +371,9 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     elif vals is None:  # an explicit "spectral" or "hat"
         if method == "spectral":
             lb = _lb(br, n_functions, cache)
-            vals = al.flow(lb, spectral_fvf(br.tri, lb, V), f0, ts)
+            vals = al.flow(lb, spectral_fvf(br.tri, lb, V), f0, times)
         else:
-            vals = al.flow_hat(br.tri, V, f0, ts)
+            vals = al.flow_hat(br.tri, V, f0, times)
         over = overshoot(vals)
         if over > FLOW_RANGE_TOL:
             warnings.warn(

@@ -540,3 +540,17 @@ def test_lossless_fixes_are_made_inside_filters_and_mapped_back() -> None:
         warnings.simplefilter("ignore", fvfviz.MeshFixWarning)
         br = _bridge.bridge(mesh)
     assert br.tri.n_components == 2 and br.tri.euler_characteristic == 4
+
+
+def test_flow_of_a_huge_field_is_the_rescaled_flow() -> None:
+    """V x 1e300 for time t x 1e-300 is the flow of V for t (it overflowed to NaN); an overflowing
+    product t |V| is refused."""
+    s = _poly(*shapes.icosphere(3))
+    s.cell_data["r"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    x = s.points[:, 0]
+    for method in ("trace", "spectral"):
+        ref = s.fvf_flow(x, 1.0, field="r", method=method)["fvf_flow"]
+        big = s.fvf_flow(x, 1e-300, field=np.asarray(s["r"]) * 1e300, method=method)["fvf_flow"]
+        assert np.allclose(big, ref, atol=1e-12)
+    with pytest.raises(ValueError, match="overflows"):
+        s.fvf_flow(x, 1e300, field=np.asarray(s["r"]) * 1e300)
