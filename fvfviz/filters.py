@@ -73,6 +73,19 @@ _DEFAULT = object()
 AKVF_RESIDUAL_WARN = 0.05
 
 
+#: akvf_0 living on a connected piece with less than this fraction of the area is flagged.
+AKVF_SMALL_PIECE = 0.05
+
+
+def _support(br: _bridge.Bridge, V: FloatArray) -> tuple[int, float]:
+    """The connected component holding most of a field's L2 energy, and its share of the area."""
+    a = dec.face_areas(br.tri)
+    comp = br.tri.face_components
+    energy = np.bincount(comp, weights=a * np.einsum("ij,ij->i", V, V))
+    c = int(np.argmax(energy))
+    return c, float(a[comp == c].sum() / a.sum())
+
+
 class AKVFQualityWarning(UserWarning):
     """The best approximately Killing field is far from Killing: the shape has no near-symmetry
     (or the basis is too small)."""
@@ -214,8 +227,11 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
     -------
     pyvista.PolyData
         Cell arrays ``akvf_0 … akvf_{n_fields-1}`` (unit L2 norm over the surface), field data
-        ``akvf_residuals`` (relative commutator residual, or Killing energy for the baseline);
-        active vectors ``akvf_0``.
+        ``akvf_residuals`` (relative commutator residual, ascending, or Killing energy for the
+        baseline); for ``method="fvf"`` also ``akvf_component`` (the connected piece holding most
+        of each field's energy) and ``akvf_component_area`` (that piece's share of the area);
+        active vectors ``akvf_0``. An :class:`AKVFQualityWarning` says when the best field is
+        far from Killing, or lives on a piece with less than 5% of the area.
 
     Examples
     --------
@@ -245,6 +261,17 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
                 f"{AKVF_RESIDUAL_WARN}): the surface has no near-isometric flow, so akvf_0 is only "
                 "the least non-Killing field. Larger bases (n_functions, n_basis_fields) help "
                 "only if the residual falls with them.", AKVFQualityWarning, stacklevel=2)
+        support = [_support(br, V) for V in fields]
+        out.field_data["akvf_component"] = np.array([c for c, _ in support], dtype=np.int64)
+        out.field_data["akvf_component_area"] = np.array([a for _, a in support])
+        comp, area = support[0]
+        if br.tri.n_components > 1 and area < AKVF_SMALL_PIECE:
+            warnings.warn(
+                f"akvf_0 lives on a small piece: component {comp} of {br.tri.n_components}, "
+                f"{area:.2%} of the surface area (a small closed piece is as Killing as any). "
+                "Select the component you mean first (mesh.connectivity('largest') or "
+                "mesh.split_bodies()); akvf_component tells where each field lives.",
+                AKVFQualityWarning, stacklevel=2)
     elif method == "killing_energy":
         F, res = al.killing_baseline(br.tri, n_fields)
         fields = list(F)

@@ -554,3 +554,49 @@ def test_flow_of_a_huge_field_is_the_rescaled_flow() -> None:
         assert np.allclose(big, ref, atol=1e-12)
     with pytest.raises(ValueError, match="overflows"):
         s.fvf_flow(x, 1e300, field=np.asarray(s["r"]) * 1e300)
+
+
+def _two_pieces(v1, f1, v2, f2, offset):
+    return _poly(np.vstack([v1, v2 + offset]), np.vstack([f1, f2 + len(v1)]))
+
+
+def test_akvf_two_spheres_known_answer() -> None:
+    """Two unit spheres apart: exactly six Killing fields (three rotations each), then a gap;
+    the six fields span the six rotations (each of which lives on one piece), whatever mixing
+    the equal residuals allow."""
+    from fvfviz.core import metrics
+
+    v, f = shapes.icosphere(3)
+    mesh = _two_pieces(v, f, v, f, [3.0, 0.0, 0.0])
+    out = mesh.fvf_akvf(7, n_functions=80, n_basis_fields=80)
+    r = out.field_data["akvf_residuals"]
+    assert r[5] < 0.02 and r[6] > 10 * r[5]
+    tri = _bridge.bridge(mesh).tri
+    fields = np.stack([np.asarray(out[f"akvf_{k}"]) for k in range(6)])
+    c = tri.vertices[tri.faces].mean(axis=1)
+    piece = tri.face_components
+    for p, center in ((piece[0], np.zeros(3)), (piece[-1], np.array([3.0, 0.0, 0.0]))):
+        for axis in np.eye(3):
+            R = np.where((piece == p)[:, None], np.cross(axis, c - center), 0.0)
+            R = dec.tangent_part(tri, R)[0]
+            assert metrics.fit_residual(tri, fields, R) < 0.05
+
+
+def test_akvf_warns_when_the_best_field_lives_on_a_small_piece() -> None:
+    """A bumpy shape with no symmetry (residual ~0.07) and a small sphere (4.8% of the area)
+    of which only the ℓ = 1 harmonics are in the basis: its rotations look exactly Killing
+    (residual ~1e-9: they only permute three functions), the ogre's pathology; the filter says
+    that akvf_0 lives there and reports each field's piece."""
+    import fvfviz
+
+    v, f = shapes.icosphere(4)
+    rng = np.random.default_rng(5)
+    c = rng.standard_normal((12, 3))
+    bump = sum(0.25 * np.exp(-12.0 * np.sum((v - ci / np.linalg.norm(ci)) ** 2, 1)) for ci in c)
+    vs, fs = shapes.icosphere(3)
+    mesh = _two_pieces(v * (1 + bump)[:, None], f, 0.25 * vs, fs, [4.0, 0.0, 0.0])
+    with pytest.warns(fvfviz.AKVFQualityWarning, match="akvf_0 lives on a small piece"):
+        out = mesh.fvf_akvf(4)
+    small = _bridge.bridge(mesh).tri.face_components[-1]
+    assert out.field_data["akvf_component"][0] == small
+    assert out.field_data["akvf_component_area"][0] < 0.05
