@@ -126,7 +126,7 @@ def bridge(mesh: pv.PolyData) -> Bridge:
             f"the mesh mixes {n_polys} polygons with {mesh.n_cells - n_polys} vertex or line "
             "cells; keep only the surface: mesh.extract_surface().triangulate() or remove them "
             "with mesh.remove_cells(...).")
-    _check_connectivity(mesh)
+    check_connectivity(mesh)
     pts = np.asarray(mesh.points, dtype=np.float64)
     if not np.isfinite(pts).all():
         bad = np.flatnonzero(~np.isfinite(pts).all(axis=1))
@@ -136,7 +136,7 @@ def bridge(mesh: pv.PolyData) -> Bridge:
         faces = mesh.regular_faces.astype(np.int64)
         face_to_cell = np.arange(mesh.n_cells, dtype=np.int64)
     else:
-        faces, face_to_cell = _triangulate(mesh)
+        faces, face_to_cell = triangulate(mesh)
     tri_faces, vertices, point_to_vertex, vertex_to_point, fixes = _merge_seams(pts, faces)
     keep = fixes.kept_faces
     if fixes.split_points.size or fixes.twin.size:
@@ -145,9 +145,21 @@ def bridge(mesh: pv.PolyData) -> Bridge:
         tri = validate_mesh(vertices, tri_faces)
     except MeshValidationError as exc:
         raise ValueError(_in_user_numbering(exc, face_to_cell[keep], vertex_to_point)) from None
+    if tri.n_components > SOUP_MIN_PIECES and tri.n_faces < SOUP_FACES_PER_PIECE * tri.n_components:
+        raise ValueError(
+            f"the surface falls apart into {tri.n_components} pieces of "
+            f"{tri.n_faces / tri.n_components:.1f} faces on average: a triangle soup (neighbouring "
+            "triangles do not share their vertices). Merge nearby vertices first: "
+            "mesh.fvf_repair(merge_tolerance=1e-6) (a fraction of the bounding-box diagonal).")
     twin_cells = face_to_cell[fixes.dropped_faces]
     return Bridge(tri, point_to_vertex, vertex_to_point, face_to_cell[keep], mesh.n_points,
                   mesh.n_cells, twin_cells, fixes.twin)
+
+
+#: A mesh with more pieces than this, of fewer faces on average than ``SOUP_FACES_PER_PIECE``,
+#: is refused as a triangle soup before any eigen-solve.
+SOUP_MIN_PIECES = 100
+SOUP_FACES_PER_PIECE = 4
 
 
 class MeshFixWarning(UserWarning):
@@ -163,7 +175,7 @@ class _Fixes:
     split_points: NDArray[np.int64]   # input points split into several vertices (pinches)
 
 
-def _check_connectivity(mesh: pv.PolyData) -> None:
+def check_connectivity(mesh: pv.PolyData) -> None:
     """Every cell's point ids in ``0..n_points-1`` (VTK would read past the end or wrap)."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
 
@@ -186,7 +198,7 @@ def _check_connectivity(mesh: pv.PolyData) -> None:
                 f"{int(bad.sum())} point id(s) out of range in all. Fix the file's connectivity.")
 
 
-def _triangulate(mesh: pv.PolyData) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def triangulate(mesh: pv.PolyData) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Triangles of every polygon and strip, and the input cell each came from."""
     work = pv.PolyData()
     work.points = mesh.points

@@ -12,6 +12,7 @@ import logging
 import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -33,15 +34,25 @@ class _Progress:
             print(f"[{time.perf_counter() - self.t0:6.1f}s] {msg}", file=sys.stderr, flush=True)
 
 
-def _load(path: str) -> Any:
+def _load(path: str, args: argparse.Namespace | None = None) -> Any:
     from . import datasets
 
-    return datasets.load(path)
+    mesh = datasets.load(path)
+    if args is not None and getattr(args, "repair", None) is not None:
+        from .filters import repair
+
+        mesh = repair(mesh, merge_tolerance=args.repair)
+    return mesh
 
 
 def _add_mesh_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("mesh", help="mesh file (OBJ, PLY, OFF, STL, VTP, VTK, ...) or 'default' for "
                                 "the embedded vase")
+    p.add_argument("--repair", nargs="?", type=float, const=1e-9, default=None,
+                   metavar="TOL",
+                   help="repair the mesh first (fvf_repair: merge vertices closer than TOL x the "
+                        "bounding-box diagonal, default 1e-9; drop degenerate and non-manifold "
+                        "faces; orient)")
 
 
 def _add_basis_args(p: argparse.ArgumentParser) -> None:
@@ -82,7 +93,7 @@ def _save(mesh: Any, path: str, progress: _Progress) -> None:
 def cmd_akvf(args: argparse.Namespace, progress: _Progress) -> None:
     from .filters import akvf
 
-    mesh = _load(args.mesh)
+    mesh = _load(args.mesh, args)
     progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
     progress(f"computing {args.n} AKVF(s) (N_f={args.n_functions}, N_D={args.n_basis_fields}, "
              f"{args.basis} basis)")
@@ -101,7 +112,7 @@ def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
 
     from .filters import akvf, flow
 
-    mesh = _load(args.mesh)
+    mesh = _load(args.mesh, args)
     progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
     field = args.field
     if field is None:
@@ -129,7 +140,7 @@ def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
 
 
 def cmd_render(args: argparse.Namespace, progress: _Progress) -> None:
-    mesh = _load(args.mesh)
+    mesh = _load(args.mesh, args)
     field = args.field or mesh.active_vectors_name
     if not field or field not in mesh.cell_data:
         raise ValueError(f"{args.mesh} has no cell vectors {field!r}; name one with --field "
@@ -164,7 +175,7 @@ def cmd_demo(args: argparse.Namespace, progress: _Progress) -> None:
 def cmd_explore(args: argparse.Namespace, progress: _Progress) -> None:
     from .explore import run
 
-    mesh = _load(args.mesh)
+    mesh = _load(args.mesh, args)
     progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
     run(mesh, host=args.host, port=args.port)
 
@@ -225,6 +236,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, line: str | None = None) -> str:
+    """Warnings as one line, ``fvfviz: warning (Category): message`` (no source line)."""
+    return f"fvfviz: warning ({category.__name__}): {message}\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     if not os.environ.get("VTK_DEFAULT_OPENGL_WINDOW"):  # unset or empty (VTK crashes on "")
         os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
@@ -233,11 +250,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(name)s: %(message)s")
     progress = _Progress(args.quiet)
+    saved, warnings.formatwarning = warnings.formatwarning, _one_line_warning
     try:
         args.func(args, progress)
     except (ValueError, TypeError, OSError, EigenSolverError) as exc:
-        print(f"fvfviz {args.command}: error: {exc}", file=sys.stderr)
+        hint = " (on the command line: --repair)" if "fvf_repair" in str(exc) else ""
+        print(f"fvfviz {args.command}: error: {exc}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        warnings.formatwarning = saved
     return 0
 
 

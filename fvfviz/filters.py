@@ -268,7 +268,8 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
         if br.tri.n_components > 1 and area < AKVF_SMALL_PIECE:
             warnings.warn(
                 f"akvf_0 lives on a small piece: component {comp} of {br.tri.n_components}, "
-                f"{area:.2%} of the surface area (a small closed piece is as Killing as any). "
+                f"{area:.2%} of the surface area (a small piece that the eigenbasis resolves with "
+                "a few functions looks Killing). "
                 "Select the component you mean first (mesh.connectivity('largest') or "
                 "mesh.split_bodies()); akvf_component tells where each field lives.",
                 AKVFQualityWarning, stacklevel=2)
@@ -1037,6 +1038,10 @@ def _register_all() -> None:
 _register_all()
 
 
+#: Largest ``merge_tolerance`` of :func:`repair` (a fraction of the bounding-box diagonal).
+MAX_MERGE_TOLERANCE = 1e-2
+
+
 def repair(mesh: pv.PolyData, *, merge_tolerance: float = 1e-9, orient: bool = True,
            split_nonmanifold: bool = True) -> pv.PolyData:
     """Repair a surface for the FVF filters (see :mod:`fvfviz.core.repair` for the steps).
@@ -1067,13 +1072,20 @@ def repair(mesh: pv.PolyData, *, merge_tolerance: float = 1e-9, orient: bool = T
     n_polys = mesh.GetNumberOfPolys() + mesh.GetNumberOfStrips()
     if mesh.n_cells == 0 or n_polys == 0:
         raise ValueError("the mesh has no polygons to repair (a point cloud or a line set).")
-    work = pv.PolyData(mesh.points.copy(), faces=mesh.faces.copy())
-    work.cell_data["_fvf_cell"] = np.arange(mesh.n_cells, dtype=np.int64)
-    tri = work.triangulate() if not work.is_all_triangles else work
-    cell_of_tri = np.asarray(tri.cell_data["_fvf_cell"], dtype=np.int64)
-    v, f, rep = repair_mesh(np.asarray(tri.points, float), tri.regular_faces,
+    if isinstance(merge_tolerance, bool) or not isinstance(merge_tolerance, (int, float, np.number)):
+        raise TypeError(f"merge_tolerance must be a number, got {type(merge_tolerance).__name__}.")
+    if not 0 <= merge_tolerance <= MAX_MERGE_TOLERANCE:
+        raise ValueError(f"merge_tolerance is a fraction of the bounding-box diagonal, between 0 "
+                         f"and {MAX_MERGE_TOLERANCE:g} (larger merges distinct vertices and "
+                         f"collapses the surface); got {merge_tolerance!r}. Typical: 1e-9 to 1e-5.")
+    _bridge.check_connectivity(mesh)
+    faces, cell_of_tri = _bridge.triangulate(mesh)
+    v, f, rep = repair_mesh(np.asarray(mesh.points, float), faces,
                             merge_tolerance=merge_tolerance, orient=orient,
                             split_nonmanifold=split_nonmanifold)
+    if f.shape[0] == 0:
+        raise ValueError(f"repair removed every face ({rep.summary()}); the input has no valid "
+                         "surface at this merge_tolerance.")
     out = pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
     in_point = rep.vertex_to_input
     in_cell = cell_of_tri[rep.face_to_input]
