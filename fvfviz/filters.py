@@ -248,6 +248,16 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
     br = _bridge.bridge(mesh)
     out = _output(mesh, inplace)
     if method == "fvf":
+        nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
+        nd = min(_check_positive_int(n_basis_fields, "n_basis_fields"),
+                 max_basis_fields(br.tri, basis if basis in ("gradient", "hodge") else "gradient"))
+        if nf < al.min_functions_for(nd):  # checked before any eigen-solve
+            raise ValueError(
+                f"n_functions={n_functions} is too small for {nd} basis fields"
+                + (f" (the mesh has {br.tri.n_vertices} vertices)" if nf < n_functions else "")
+                + f": the commutator with the Laplacian has only N_f(N_f-1) = {nf * (nf - 1)} "
+                f"entries, so some field has residual 0 on any shape. Use n_functions >= "
+                f"{al.min_functions_for(nd)} or fewer basis fields (n_basis_fields).")
         space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
         if n_fields > space.n_fields:
             raise ValueError(f"n_fields={n_fields} exceeds the basis size {space.n_fields}; "

@@ -600,3 +600,50 @@ def test_akvf_warns_when_the_best_field_lives_on_a_small_piece() -> None:
     small = _bridge.bridge(mesh).tri.face_components[-1]
     assert out.field_data["akvf_component"][0] == small
     assert out.field_data["akvf_component_area"][0] < 0.05
+
+
+# --------------------------------------------------------------------------------------------
+# Reliability: connectivity, strips, the user's own numbering
+
+
+def test_face_indices_are_validated_in_the_users_numbering() -> None:
+    """A face with index -1 (VTK would wrap to the last point) or past the last point: a
+    ValueError naming the cell and the bad id, before anything runs."""
+    import pyvista as pv
+
+    pts = np.eye(3)
+    for bad in (-1, 7):
+        m = pv.PolyData(pts, faces=[3, 0, 1, 2, 3, 0, 2, bad])
+        with pytest.raises(ValueError, match=rf"cell 1 \(a polygon\) uses point id {bad}"):
+            m.fvf_gradient(m.points[:, 0])
+
+
+def test_triangle_strips_are_triangulated_and_mapped_back() -> None:
+    """sphere.strip() (and PLY scans stored as strips) failed with an internal error; the
+    filters triangulate strips and map results back to the strip cells."""
+    import pyvista as pv
+
+    s = pv.Sphere(theta_resolution=24, phi_resolution=24)
+    st = s.strip()
+    assert st.GetNumberOfStrips() > 0
+    g = st.fvf_gradient(st.points[:, 2])
+    assert g["gradient"].shape == (st.n_cells, 3) and np.isfinite(g["gradient"]).all()
+    out = st.fvf_akvf(1, n_functions=40, n_basis_fields=40)
+    assert out.field_data["akvf_residuals"][0] < 0.05  # still a sphere
+
+
+def test_errors_name_the_users_cells_and_points() -> None:
+    """Quads with one degenerate (collapsed) quad: the error names the input cell (not a
+    triangle of the triangulation); a non-manifold vertex is named by its input point after
+    merging seam duplicates (the 'first original: 27737' of beast was a triangle id)."""
+    import pyvista as pv
+
+    plane = pv.Plane(i_resolution=6, j_resolution=6)  # 36 quads
+    pts = np.asarray(plane.points).copy()
+    quads = plane.faces.reshape(-1, 5)[:, 1:].copy()
+    q = 20
+    pts[quads[q, 2]] = pts[quads[q, 1]] + 1e-17  # quad 20 has a zero-area triangle
+    pts[quads[q, 3]] = pts[quads[q, 0]] + 1e-17
+    mesh = pv.PolyData(pts, faces=np.hstack([np.full((36, 1), 4), quads]).ravel())
+    with pytest.raises(ValueError, match=rf"input cells, first: {q}\b"):
+        mesh.fvf_gradient(mesh.points[:, 0])

@@ -81,3 +81,32 @@ def test_read_off(tmp_path) -> None:
 def test_read_shared_formats(name) -> None:
     m = read_mesh(SHARED_MESHES / name)
     assert m.n_points > 0 and m.n_cells > 0
+
+
+@pytest.mark.parametrize("content, fragment", [
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 5\n", None),  # a face past the last vertex
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "point cloud"),  # no faces
+])
+def test_cli_bad_files_exit_2_with_one_line(tmp_path, capsys, content, fragment) -> None:
+    """Bad files end with exit code 2 and one 'fvfviz akvf: error: ...' line, no traceback."""
+    path = tmp_path / "bad.obj"
+    path.write_text(content)
+    rc = main(["-q", "akvf", str(path), "-o", str(tmp_path / "o.vtp")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and err[0].startswith("fvfviz akvf: error:"), err
+    assert "Traceback" not in err[0]
+    if fragment:
+        assert fragment in err[0]
+
+
+def test_cli_repair_option(tmp_path, capsys) -> None:
+    """A mesh that needs a lossy repair: refused with a hint at --repair, processed with it."""
+    v, f = datasets.sphere(2).points, datasets.sphere(2).regular_faces
+    extra = np.array([[0.0, 0.0, 3.0]])
+    faces = np.vstack([f, [[f[0, 0], f[0, 1], len(v)]]])  # a third face on edge (f0, f1)
+    m = pv.PolyData.from_regular_faces(np.vstack([v, extra]), faces)
+    m.save(tmp_path / "nm.vtp")
+    assert main(["-q", "akvf", str(tmp_path / "nm.vtp")]) == 2
+    assert "--repair" in capsys.readouterr().err
+    assert main(["-q", "akvf", str(tmp_path / "nm.vtp"), "--repair", "-o",
+                 str(tmp_path / "o.vtp")]) == 0

@@ -244,6 +244,48 @@ BAD = [
     (lambda m: fvfviz.akvf("mesh.obj"), TypeError, "must be a pyvista.PolyData"),
     (lambda m: m.fvf_akvf(1, cache="yes"), TypeError, "SpaceCache or None"),
     (lambda m: m.fvf_lie_bracket("rot_x", "rot_z", name=""), TypeError, "non-empty strings"),
+    # reliability battery (issue 20): no silent nonsense, no internal errors
+    (lambda m: m.fvf_flow("x", 1.0, field=np.asarray(m["rot_z"]) * 1j), TypeError, "real numbers"),
+    (lambda m: m.fvf_flow(m["x"] + 0j, 1.0, field="rot_z"), TypeError, "real numbers"),
+    (lambda m: m.fvf_flow("x", True, field="rot_z"), TypeError, "real numbers, got True"),
+    (lambda m: m.fvf_flow("x", "1.0", field="rot_z"), TypeError, "real numbers, got '1.0'"),
+    (lambda m: m.fvf_flow("x", [0.5, "1"], field="rot_z"), TypeError, "real numbers"),
+    (lambda m: m.fvf_flow("x", 1e300, field=np.asarray(m["rot_z"]) * 1e300), ValueError,
+     "overflows"),
+    (lambda m: m.fvf_flow("x", 1e12, field="rot_z", method="hat"), ValueError,
+     "too large for the hat-basis"),
+    (lambda m: m.fvf_flow("x", 1.0, field="rot_z", name=5), TypeError, "non-empty strings"),
+    (lambda m: m.fvf_glyphs("rot_z", n_glyphs=0), ValueError, "n_glyphs must be a positive int"),
+    (lambda m: m.fvf_glyphs("rot_z", scale=float("nan")), ValueError, "scale must be a finite"),
+    (lambda m: m.fvf_design(killing=float("nan")), ValueError, "killing must be a finite number"),
+    (lambda m: m.fvf_design(killing=-1.0), ValueError, "killing must be a finite number >= 0"),
+    (lambda m: m.fvf_design(directions=[(0, [1.0, 0, 0])], direction_weight=float("nan")),
+     ValueError, "direction_weight must be a finite number"),
+    (lambda m: m.fvf_design(directions=[(3, m.cell_normals[3])]), ValueError,
+     "along the face's normal"),
+    (lambda m: m.fvf_design(singularities=[(0, "spiral")]), ValueError,
+     "singularity kind must be one of"),
+    (lambda m: m.fvf_design(singularities=[((0.0, 1.0), "source")]), ValueError,
+     "a singularity's location must be a point id or a finite 3-D point"),
+    (lambda m: m.fvf_design(singularities=[(10**6, "source")]), ValueError,
+     "singularity at point 1000000: not a point of the surface"),
+    (lambda m: m.fvf_self_map(rotation_axis=[0, 0, 0]), ValueError, "rotation_axis is the zero"),
+    (lambda m: m.fvf_self_map(reflection_normal=[0.0, 0.0, 0.0]), ValueError,
+     "reflection_normal is the zero"),
+    (lambda m: m.fvf_self_map(), ValueError, "exactly one of reflection_normal or rotation_axis"),
+    (lambda m: m.fvf_repair(merge_tolerance=0.5), ValueError, "merge_tolerance is a fraction"),
+    (lambda m: m.fvf_repair(merge_tolerance="tiny"), TypeError, "merge_tolerance must be a number"),
+    (lambda m: m.fvf_transport(m, "rot_z", correspondence=np.zeros(m.n_points)), TypeError,
+     "integer point indices"),
+    (lambda m: m.fvf_transport(m, "rot_z", correspondence=np.full(m.n_points, m.n_points)),
+     ValueError, "indices outside"),
+    (lambda m: m.fvf_transport(m, "rot_z", correspondence=np.arange(m.n_points), method="x"),
+     ValueError, "'functional', 'operator' or 'differential'"),
+    (lambda m: m.fvf_akvf(1, n_functions=3), ValueError, "n_functions=3 is too small"),
+    (lambda m: m.fvf_akvf(1, inplace="no"), TypeError, "inplace must be a bool"),
+    (lambda m: m.fvf_singularities(None), ValueError, "no field given"),
+    (lambda m: m.fvf_gradient("x", rotated="yes"), TypeError, "rotated must be a bool"),
+    (lambda m: m.fvf_gradient("nope"), ValueError, "no point array named 'nope'"),
 ]
 
 
@@ -272,7 +314,7 @@ def test_tiny_meshes() -> None:
     reported as exactly Killing. Other filters still work there."""
     tet = polydata(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float),
                    np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
-    with pytest.raises(ValueError, match="n_functions=4 is too small"):
+    with pytest.raises(ValueError, match=r"too small for 6 basis fields \(the mesh has 4 vertices\)"):
         tet.fvf_akvf(1)
     tri = polydata(np.eye(3), np.array([[0, 1, 2]]))
     with pytest.raises(ValueError, match="too small"):
