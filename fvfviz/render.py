@@ -68,7 +68,8 @@ def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_se
     n_seeds : int, default: 100
         Seeds spread evenly over the surface (farthest-point sampling), unless ``seeds``.
     time : float, optional
-        Flow time per direction. Default: the time a line at the median speed needs to travel
+        Flow time per direction. Default: the time a line at the median speed (over the faces
+        where the field is above 1e-3 of its largest norm, where the seeds go too) needs to travel
         10% of the bounding-box diagonal.
     seeds : array_like, shape (k, 3), optional
         Seed points (snapped to the surface).
@@ -98,13 +99,17 @@ def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_se
         seeds = seed
     br, V = _tangent_field(mesh, field)
     speed = np.linalg.norm(V, axis=1)
+    # where the field lives: a field localized on a small piece is ~1e-18 elsewhere, which made
+    # the median speed tiny (flow times of 1e17) and put every seed where nothing moves
+    live = speed > 1e-3 * float(speed.max()) if speed.size and speed.max() > 0 else None
     if time is None:
-        med = float(np.median(speed[speed > 0])) if np.any(speed > 0) else 1.0
+        med = float(np.median(speed[live])) if live is not None else 1.0
         time = 0.1 * br.tri.bbox_diagonal / med
     if seeds is None:
         if isinstance(n_seeds, bool) or not isinstance(n_seeds, (int, np.integer)) or n_seeds < 1:
             raise ValueError(f"n_seeds must be a positive int, got {n_seeds!r}.")
-        faces = tr.even_faces(br.tri, int(n_seeds))
+        among = None if live is None or live.all() else np.flatnonzero(live)
+        faces = tr.even_faces(br.tri, int(n_seeds), among=among)
         bary = None
     else:
         faces, bary = tr.seed_points(br.tri, seeds)

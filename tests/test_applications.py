@@ -647,3 +647,18 @@ def test_errors_name_the_users_cells_and_points() -> None:
     mesh = pv.PolyData(pts, faces=np.hstack([np.full((36, 1), 4), quads]).ravel())
     with pytest.raises(ValueError, match=rf"input cells, first: {q}\b"):
         mesh.fvf_gradient(mesh.points[:, 0])
+
+
+def test_streamlines_of_a_field_on_a_small_piece() -> None:
+    """A field that lives on a small piece (zero elsewhere): the default time follows the speed
+    where the field is (it reached 1e17 with the median over all faces) and the seeds go there,
+    so lines are drawn."""
+    v, f = shapes.icosphere(3)
+    mesh = _two_pieces(v, f, 0.1 * v, f, [3.0, 0.0, 0.0])
+    c = np.asarray(mesh.cell_centers().points)
+    V = np.where((c[:, 0] > 2)[:, None], np.cross([0.0, 0.0, 1.0], c - [3.0, 0, 0]), 1e-18)
+    mesh.cell_data["v"] = dec.tangent_part(_bridge.bridge(mesh).tri, V)[0]
+    lines = mesh.fvf_streamlines("v", n_seeds=20)
+    assert lines.n_lines > 10
+    assert lines.field_data["time"][0] < 100
+    assert (lines.points[:, 0] > 2).all()

@@ -68,12 +68,14 @@ class FlowLines:
         return self.points[self.offsets[k]:self.offsets[k + 1]]
 
 
-def even_faces(mesh: TriMesh, n: int) -> NDArray[np.int64]:
-    """``n`` faces spread evenly over the surface: farthest-point sampling of the centroids,
-    starting from the face nearest to the area-weighted centroid (deterministic)."""
-    c = mesh.vertices[mesh.faces].mean(axis=1)
-    n = int(min(max(n, 1), mesh.n_faces))
-    a = dec.face_areas(mesh)
+def even_faces(mesh: TriMesh, n: int, *, among: ArrayLike | None = None) -> NDArray[np.int64]:
+    """``n`` faces spread evenly over the surface (or over the faces ``among``): farthest-point
+    sampling of the centroids, starting from the face nearest to the area-weighted centroid
+    (deterministic)."""
+    pool = np.arange(mesh.n_faces) if among is None else np.asarray(among, dtype=np.int64)
+    c = mesh.vertices[mesh.faces[pool]].mean(axis=1)
+    n = int(min(max(n, 1), pool.size))
+    a = dec.face_areas(mesh)[pool]
     center = (a[:, None] * c).sum(0) / a.sum()
     first = int(np.argmin(np.linalg.norm(c - center, axis=1)))
     chosen = [first]
@@ -82,7 +84,7 @@ def even_faces(mesh: TriMesh, n: int) -> NDArray[np.int64]:
         nxt = int(np.argmax(d))
         chosen.append(nxt)
         d = np.minimum(d, np.linalg.norm(c - c[nxt], axis=1))
-    return np.asarray(chosen, dtype=np.int64)
+    return pool[np.asarray(chosen, dtype=np.int64)]
 
 
 def seed_points(mesh: TriMesh, points: ArrayLike) -> tuple[NDArray[np.int64], FloatArray]:
