@@ -662,3 +662,26 @@ def test_streamlines_of_a_field_on_a_small_piece() -> None:
     assert lines.n_lines > 10
     assert lines.field_data["time"][0] < 100
     assert (lines.points[:, 0] > 2).all()
+
+
+def test_cache_computes_a_key_once_under_threads() -> None:
+    """Two threads asking for the same space: it is computed once (the other thread waits),
+    and both get the same object (the cache had no per-key lock: both computed it)."""
+    import threading
+
+    from fvfviz.core.cache import SpaceCache
+
+    cache = SpaceCache()
+    m = validate_mesh(*shapes.icosphere(3))
+    got: list[object] = []
+
+    def ask() -> None:
+        got.append(cache.get(m, n_functions=40, n_fields=40, kind="gradient"))
+
+    threads = [threading.Thread(target=ask) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert got[0] is got[1]
+    assert cache.builds == 2  # one LB basis and one space

@@ -39,8 +39,12 @@ class SpaceCache:
         self.maxsize = maxsize
         self._data: OrderedDict[tuple, object] = OrderedDict()
         self._lock = threading.Lock()
+        self._building: dict[tuple, threading.Lock] = {}
         self.hits = 0
         self.misses = 0
+        #: How many entries were computed (a key asked for by several threads at once is
+        #: computed once: the others wait for it).
+        self.builds = 0
 
     def _lookup(self, key: tuple) -> object | None:
         with self._lock:
@@ -51,11 +55,21 @@ class SpaceCache:
         self.misses += 1
         return None
 
+    def _key_lock(self, key: tuple) -> threading.Lock:
+        with self._lock:
+            return self._building.setdefault(key, threading.Lock())
+
+    def _peek(self, key: tuple) -> object | None:
+        with self._lock:
+            return self._data.get(key)
+
     def _store(self, key: tuple, value: object) -> None:
         with self._lock:
+            self.builds += 1
             self._data[key] = value
             while len(self._data) > self.maxsize:
                 self._data.popitem(last=False)
+            self._building.pop(key, None)
 
     def lb(self, mesh: TriMesh, n_functions: int, *,
            progress: Callable[[str], None] | None = None) -> LBBasis:
@@ -72,12 +86,16 @@ class SpaceCache:
         hit = self._lookup(key)
         if isinstance(hit, LBBasis):
             return hit
-        log.info("Laplace-Beltrami basis: %d vertices, N_f=%d", mesh.n_vertices, n_functions)
-        if progress is not None:
-            progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
-        lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True,
-                                  keep_factor=keep_factor)
-        self._store(key, lb.without_factor())
+        with self._key_lock(key):  # one thread computes a key; the others wait for it
+            hit = self._peek(key)
+            if isinstance(hit, LBBasis):
+                return hit
+            log.info("Laplace-Beltrami basis: %d vertices, N_f=%d", mesh.n_vertices, n_functions)
+            if progress is not None:
+                progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
+            lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True,
+                                      keep_factor=keep_factor)
+            self._store(key, lb.without_factor())
         return lb
 
     def get(self, mesh: TriMesh, *, n_functions: int, n_fields: int, kind: str,
@@ -91,6 +109,16 @@ class SpaceCache:
         hit = self._lookup(key)
         if isinstance(hit, FVFSpace):
             return hit
+        with self._key_lock(key):  # one thread computes a key; the others wait for it
+            hit = self._peek(key)
+            if isinstance(hit, FVFSpace):
+                return hit
+            return self._build_space(key, mesh, n_functions, n_fields, kind, progress,
+                                     chunk_progress)
+
+    def _build_space(self, key: tuple, mesh: TriMesh, n_functions: int, n_fields: int,
+                     kind: str, progress: Callable[[str], None] | None,
+                     chunk_progress: Callable[[int, int], None] | None) -> FVFSpace:
         lb = self._lb(mesh, n_functions, progress=progress, keep_factor=True)
         log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis", mesh.n_vertices,
                  n_functions, n_fields, kind)
