@@ -12,6 +12,7 @@ with VTK's tracer, which returns nothing for cell-data vectors.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -54,6 +55,10 @@ def _tangent_field(mesh: pv.PolyData, field: ArrayLike | str | None
     br = _bridge.bridge(poly)
     V, _ = dec.tangent_part(br.tri, br.face_vectors(_bridge.cell_vectors(poly, field)))
     return br, V
+
+
+#: Face crossings after which a streamline stops (bounds the cost of very long times).
+STREAMLINE_MAX_CROSSINGS = 2000
 
 
 def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_seeds: int = 100,
@@ -113,7 +118,12 @@ def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_se
         bary = None
     else:
         faces, bary = tr.seed_points(br.tri, seeds)
-    fl = tr.trace(br.tri, V, faces, bary, time=float(time), direction=direction)
+    fl = tr.trace(br.tri, V, faces, bary, time=float(time), direction=direction,
+                  max_segments=STREAMLINE_MAX_CROSSINGS)
+    if fl.truncated:
+        warnings.warn(f"{fl.truncated} flow lines stopped after {STREAMLINE_MAX_CROSSINGS} face "
+                      f"crossings before time {float(time):g} (a long time for this field); "
+                      "give a shorter time.", UserWarning, stacklevel=2)
     lines = np.concatenate([np.r_[b - a, np.arange(a, b)]
                             for a, b in zip(fl.offsets[:-1], fl.offsets[1:], strict=True)]) \
         if fl.n_lines else np.zeros(0, dtype=np.int64)

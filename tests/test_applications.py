@@ -407,8 +407,14 @@ def test_akvf_teapot_body_rotation_comes_first() -> None:
     A[2::3] = np.stack([P[:, 1], -P[:, 0], np.zeros(len(P))], 1)
     omega = np.linalg.lstsq(A, V[big].ravel(), rcond=None)[0]
     axis = omega / np.linalg.norm(omega)
-    up = np.argmax(np.ptp(c, axis=0) * 0 + [0, 1, 0])  # the teapot's y is its vertical axis
-    assert abs(axis[up]) > 0.95, axis
+    assert abs(axis[1]) > 0.95, axis  # the teapot's y is its vertical axis
+    # stable under the basis size (it swung 0.049 / 0.18 / 1.04 at N = 40 / 60 / 100)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mesh = read_mesh(SHARED_MESHES / "teapot.obj")
+        for n in (40, 60):
+            r = mesh.fvf_akvf(1, n_functions=n, n_basis_fields=n).field_data["akvf_residuals"]
+            assert r[0] < 0.02, (n, r)
 
 
 def fvfviz_core_cache():
@@ -685,3 +691,13 @@ def test_cache_computes_a_key_once_under_threads() -> None:
         t.join()
     assert got[0] is got[1]
     assert cache.builds == 2  # one LB basis and one space
+
+
+def test_streamlines_are_bounded_for_very_long_times() -> None:
+    """A rotation for time 1e4: lines stop at the crossing bound with a warning instead of
+    running for minutes."""
+    s = _poly(*shapes.icosphere(3))
+    s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    with pytest.warns(UserWarning, match="stopped after 2000 face crossings"):
+        lines = s.fvf_streamlines("rot", n_seeds=5, time=1e4)
+    assert lines.n_lines == 10 and lines.n_points <= 10 * 2001

@@ -51,6 +51,8 @@ class FlowLines:
         Signed flow time at each point (negative backwards).
     speeds : ndarray, shape (p,)
         ``|V|`` of the face each point lies in (pointwise).
+    truncated : int
+        Lines stopped by ``max_segments`` before their time was used up.
     """
 
     points: FloatArray
@@ -59,6 +61,7 @@ class FlowLines:
     faces: NDArray[np.int64]
     times: FloatArray
     speeds: FloatArray
+    truncated: int = 0
 
     @property
     def n_lines(self) -> int:
@@ -127,7 +130,7 @@ def _leave_vertex(mesh: TriMesh, V: FloatArray, G: FloatArray, vertex: int, came
 
 def _trace_one(mesh: TriMesh, V: FloatArray, G: FloatArray, face: int, bary: FloatArray,
                t_total: float, max_segments: int, vf: tuple[NDArray[np.int64], ...], eps: float
-               ) -> tuple[list[FloatArray], list[int], list[float]]:
+               ) -> tuple[list[FloatArray], list[int], list[float], bool]:
     f = mesh.faces
     ef, fe = mesh.edge_faces, mesh.face_edges
     x = mesh.vertices
@@ -182,7 +185,9 @@ def _trace_one(mesh: TriMesh, V: FloatArray, G: FloatArray, face: int, bary: Flo
         if (G[nxt] @ V[nxt])[opp] <= eps:
             break  # the neighbour's field does not carry the line into it: sink/source edge
         face, b = nxt, nb
-    return pts, faces, times
+    else:
+        return pts, faces, times, True  # the bound on crossings, not the time, ended it
+    return pts, faces, times, False
 
 
 def trace(mesh: TriMesh, field: ArrayLike, seed_faces: ArrayLike, seed_bary: ArrayLike | None = None,
@@ -226,10 +231,12 @@ def trace(mesh: TriMesh, field: ArrayLike, seed_faces: ArrayLike, seed_bary: Arr
     all_times: list[float] = []
     offsets = [0]
     seeds: list[int] = []
+    truncated = 0
     for s, (face, bary) in enumerate(zip(sf, sb, strict=True)):
         for sign in signs:
-            pts, fcs, ts = _trace_one(mesh, sign * V, G, int(face), bary, float(time),
-                                       max_segments, vf, eps)
+            pts, fcs, ts, cut = _trace_one(mesh, sign * V, G, int(face), bary, float(time),
+                                            max_segments, vf, eps)
+            truncated += cut
             if len(pts) < 2:
                 continue
             all_pts.extend(pts)
@@ -245,6 +252,7 @@ def trace(mesh: TriMesh, field: ArrayLike, seed_faces: ArrayLike, seed_bary: Arr
         faces=faces_arr,
         times=np.asarray(all_times, dtype=np.float64),
         speeds=speed[faces_arr] if faces_arr.size else np.zeros(0),
+        truncated=truncated,
     )
 
 
