@@ -310,6 +310,7 @@ def _flow_times(t: Any) -> tuple[FloatArray, bool]:
     items = [t] if scalar else list(t) if isinstance(t, (list, tuple, np.ndarray)) else None
     if items is None:
         raise TypeError(f"t must be a number or a sequence of numbers, got {type(t).__name__}.")
+    items = [x[()] if isinstance(x, np.ndarray) and x.ndim == 0 else x for x in items]
     for x in items:
         if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
             raise TypeError(f"flow times must be real numbers, got {x!r} ({type(x).__name__}).")
