@@ -31,6 +31,14 @@ def weighted_cos_and_ratio(mesh, V, truth) -> tuple[float, float]:
             float(np.sqrt((a * nv ** 2).sum() / (a * nt ** 2).sum())))
 
 
+def signed_cos(mesh, V, truth) -> float:
+    """The L2 cosine <V, truth> / (‖V‖ ‖truth‖): negative for a field of the wrong sign."""
+    a = dec.face_areas(mesh)
+    return float((a * np.einsum("ij,ij->i", V, truth)).sum()
+                 / np.sqrt((a * np.einsum("ij,ij->i", V, V)).sum()
+                           * (a * np.einsum("ij,ij->i", truth, truth)).sum()))
+
+
 def _pair(src_name: str, tgt_name: str, map_name: str):
     if not SHARED_MESHES.is_dir():
         pytest.skip("../shared/meshes is absent")
@@ -63,7 +71,8 @@ def _pullback_scores(m1, m2, p2p, nf, method="potentials"):
         for rot in (False, True):
             V1, truth = (np.cross(n1, gf), np.cross(n2, gg)) if rot else (gf, gg)
             res = al.transport(s1, s2, V1, p2p, method=method)
-            rows[name + (" rotated" if rot else "")] = weighted_cos_and_ratio(m2, res.field, truth)
+            rows[name + (" rotated" if rot else "")] = (
+                *weighted_cos_and_ratio(m2, res.field, truth), signed_cos(m2, res.field, truth))
     return rows, res
 
 
@@ -74,8 +83,8 @@ def test_transport_camel_poses_pullback() -> None:
     reaches only |cos| 0.8)."""
     m1, m2, p2p = _pair("camel-gallop-03.off", "camel-gallop-01.off", "camel-3_to_1")
     rows, res = _pullback_scores(m1, m2, p2p, 200)
-    for name, (c, ratio) in rows.items():
-        assert c >= 0.9 and 0.8 <= ratio <= 1.2, (name, c, ratio)
+    for name, (c, ratio, sc) in rows.items():
+        assert c >= 0.9 and 0.8 <= ratio <= 1.2 and sc >= 0.85, (name, c, ratio, sc)
     assert res.quality.ok and res.quality.distortion < 2.0
 
 
@@ -85,8 +94,8 @@ def test_transport_lion_cat_no_regression() -> None:
     norm within 25%."""
     m1, m2, p2p = _pair("lion-00.off", "cat-00.off", "lion2cat")
     rows, _ = _pullback_scores(m1, m2, p2p, 100)
-    for name, (c, ratio) in rows.items():
-        assert c >= 0.8 and 0.75 <= ratio <= 1.25, (name, c, ratio)
+    for name, (c, ratio, sc) in rows.items():
+        assert c >= 0.8 and 0.75 <= ratio <= 1.25 and sc >= 0.7, (name, c, ratio, sc)
 
 
 def test_transport_map_quality_flags_a_torn_map() -> None:
@@ -143,6 +152,7 @@ def test_transport_torus_remeshed_keeps_harmonic_part() -> None:
         res = al.transport(s1, s2, _torus_harmonic(m1, which), p2p)
         c, ratio = weighted_cos_and_ratio(m2, res.field, _torus_harmonic(m2, which))
         assert c > 0.95 and 0.9 < ratio < 1.1, (which, c, ratio)
+        assert signed_cos(m2, res.field, _torus_harmonic(m2, which)) > 0.95
 
 
 # --------------------------------------------------------------------------------------------
