@@ -143,16 +143,20 @@ class _Progress:
         return {"progress": self.step, "chunk_progress": self.chunk} if self.enabled else {}
 
 
-def _space(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str,
-           cache: Any, progress_bar: bool = False) -> al.FVFSpace:
+def _sizes(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str
+           ) -> tuple[int, int]:
+    """Validated ``(N_f, N_D)``, clamped to what the mesh supports."""
     nf = _check_positive_int(n_functions, "n_functions")
     nd = _check_positive_int(n_basis_fields, "n_basis_fields")
     if basis not in ("gradient", "hodge"):
         raise ValueError(f"basis must be 'gradient' or 'hodge', got {basis!r}.")
-    tri = br.tri
-    nf = min(nf, tri.n_vertices)
-    nd = min(nd, max_basis_fields(tri, basis))
-    return _cache(cache).get(tri, n_functions=nf, n_fields=nd, kind=basis,
+    return min(nf, br.tri.n_vertices), min(nd, max_basis_fields(br.tri, basis))
+
+
+def _space(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str,
+           cache: Any, progress_bar: bool = False) -> al.FVFSpace:
+    nf, nd = _sizes(br, n_functions, n_basis_fields, basis)
+    return _cache(cache).get(br.tri, n_functions=nf, n_fields=nd, kind=basis,
                              **_Progress(progress_bar).callbacks())
 
 
@@ -248,9 +252,7 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
     br = _bridge.bridge(mesh)
     out = _output(mesh, inplace)
     if method == "fvf":
-        nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
-        nd = min(_check_positive_int(n_basis_fields, "n_basis_fields"),
-                 max_basis_fields(br.tri, basis if basis in ("gradient", "hodge") else "gradient"))
+        nf, nd = _sizes(br, n_functions, n_basis_fields, basis)
         if nf < al.min_functions_for(nd):  # checked before any eigen-solve
             raise ValueError(
                 f"n_functions={n_functions} is too small for {nd} basis fields"

@@ -188,7 +188,7 @@ class FVFSpace:
         energy of :func:`akvf`, shape (N_D, N_D), computed once per space (from the operator
         tensor directly: ``Σ_kl T_ikl T_jkl (λ_l - λ_k)²``)."""
         if "killing" not in self._cache:
-            lam = self.lb.evals / max(float(self.lb.evals[-1]), np.finfo(float).tiny)
+            lam = _normalized_evals(self.lb)
             self._cache["killing"] = _ro(self._weighted_gram((lam[None, :] - lam[:, None]) ** 2))
         return self._cache["killing"]
 
@@ -196,7 +196,7 @@ class FVFSpace:
         """``EᵀE`` with ``E a = vec(D_a Λ)``, shape (N_D, N_D): the squared size against which
         :func:`akvf` measures the commutator (``Σ_kl T_ikl T_jkl λ_l²``)."""
         if "scale" not in self._cache:
-            lam = self.lb.evals / max(float(self.lb.evals[-1]), np.finfo(float).tiny)
+            lam = _normalized_evals(self.lb)
             self._cache["scale"] = _ro(self._weighted_gram(np.broadcast_to(
                 lam[None, :] ** 2, (self.n_functions, self.n_functions))))
         return self._cache["scale"]
@@ -264,7 +264,7 @@ def _commutator_stack(space: FVFSpace, M: FloatArray | None, sign: float) -> Flo
     """
     T = space.ops
     if M is None:
-        lam = space.lb.evals / max(float(space.lb.evals[-1]), np.finfo(float).tiny)
+        lam = _normalized_evals(space.lb)
         C = T * (lam[None, None, :] - sign * lam[None, :, None])
     else:
         k = space.product_block()
@@ -279,12 +279,17 @@ def _smallest_generalized(Q: FloatArray, G: FloatArray, n: int) -> tuple[FloatAr
     return np.maximum(mu[:n], 0.0), vecs
 
 
+def _normalized_evals(lb: LBBasis) -> FloatArray:
+    """``Λ``: the LB eigenvalues over the largest (dimensionless AKVF residuals)."""
+    return lb.evals / max(float(lb.evals[-1]), np.finfo(float).tiny)
+
+
 def commutator_residual(lb: LBBasis, D: ArrayLike) -> float:
     """``‖D Λ - Λ D‖_F / ‖D Λ‖_F`` for a spectral operator ``D`` (N_f × N_f), ``Λ`` the LB
     eigenvalues over the largest: how far the field is from Killing (the residual of
     :func:`akvf`; 0 for an exact Killing field resolved by the basis)."""
     Dm = np.asarray(D, dtype=np.float64)
-    lam = lb.evals / max(float(lb.evals[-1]), np.finfo(float).tiny)
+    lam = _normalized_evals(lb)
     den = float(np.linalg.norm(Dm * lam[None, :]))
     return float(np.linalg.norm(Dm * (lam[None, :] - lam[:, None])) / den) if den > 0 else 0.0
 
