@@ -234,10 +234,10 @@ class TransportResult:
     quality: MapQuality
 
 
-def _operator_residual(source: FVFSpace, target: FVFSpace, C: FloatArray, V1: FloatArray,
+def _operator_residual(source: FVFSpace, target: FVFSpace, C: FloatArray, D1: FloatArray,
                        V2: FloatArray) -> float:
     k = min(source.product_block(), target.product_block())
-    lhs = (spectral_fvf(source.mesh, source.lb, V1) @ C)[:k, :k]
+    lhs = (D1 @ C)[:k, :k]
     rhs = (C @ spectral_fvf(target.mesh, target.lb, V2))[:k, :k]
     n = float(np.linalg.norm(lhs))
     return float(np.linalg.norm(rhs - lhs) / n) if n > 0 else 0.0
@@ -300,7 +300,7 @@ def transport(source: FVFSpace, target: FVFSpace, field: ArrayLike, p2p: ArrayLi
     else:
         raise ValueError(f"method must be 'potentials' or 'operator', got {method!r}.")
     quality = map_quality(source.mesh, target.lb, m, fmap=C)
-    return TransportResult(V2, coeffs, _operator_residual(source, target, C, V1, V2), quality)
+    return TransportResult(V2, coeffs, _operator_residual(source, target, C, D1, V2), quality)
 
 
 def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p2p: ArrayLike
