@@ -483,7 +483,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             p.add_mesh(pv.PolyData(np.asarray(spec["points"], float)), color="red",
                        point_size=12, render_points_as_spheres=True)
         if "lines" in spec:
-            p.add_mesh(spec["lines"], color="black", line_width=2)
+            p.add_mesh(spec["lines"], color="black", line_width=3)
         p.camera.zoom(0.85)  # room for the colour bar at the right edge
         if spec.get("title"):
             p.add_text(spec["title"], font_size=14, font=TEXT_FONT)

@@ -60,7 +60,7 @@ assert errs["symmetric"] < errs["plain (sym)"] / 3
 assert errs["anti-symmetric"] < errs["plain (anti)"] / 3
 
 # %%
-cam = [(0.0, -3.0, 1.5), (0, 0, 0), (0, 0, 1)]
+cam = [(0.6, 1.2, -3.0), (0, 0, 0), (0, 1, 0)]  # from the front: spot is y-up, facing -z
 fvfviz.plot_panels([
     {"mesh": plain, "field": "design", "title": "constraints only", "points": centers[cells]},
     {"mesh": sym, "field": "design", "title": "+ symmetric", "points": centers[cells]},

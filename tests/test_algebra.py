@@ -368,3 +368,25 @@ def test_product_block_ends_at_an_eigenspace(sphere3) -> None:
         k, lam = S.product_block(), S.lb.evals
         assert lam[k] - lam[k - 1] > DEGENERATE_RTOL * lam[k], (nf, k)
     assert al.FVFSpace.build(sphere3, n_functions=25, n_fields=8).product_block() == 9
+
+
+def test_killing_baseline_on_real_scans() -> None:
+    """The bunny scan made CHOLMOD fail ("not positive definite") with the pointwise edge
+    curvature; with the ratio of integrated defect to area its Killing energy is positive
+    definite (smallest eigenvalue ~490 by a far-shifted eigsh), and the baseline runs quietly.
+    The cat's slivers make even that energy indefinite: the shift moves below the spectrum and
+    the user is told."""
+    import warnings
+
+    pytest.importorskip("pyvista")
+    from fvfviz import core_mesh, datasets
+
+    bunny = core_mesh(datasets.model("bunny")).tri
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", al.IndefiniteEnergyWarning)
+        F, E = al.killing_baseline(bunny, 2)
+    assert np.isfinite(F).all() and (E > 0).all() and E[0] <= E[1]
+    cat = core_mesh(datasets.model("cat-00")).tri
+    with pytest.warns(al.IndefiniteEnergyWarning, match="indefinite"):
+        F, E = al.killing_baseline(cat, 1)
+    assert np.isfinite(F).all()

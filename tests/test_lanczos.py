@@ -124,3 +124,34 @@ def test_floor_returns_only_pairs_above_it(floor: float, expect: int) -> None:
     assert np.allclose(theta, vals[:expect], rtol=0, atol=1e-10)
     if expect:
         assert np.allclose(np.abs(Y[:expect, :]), np.eye(expect), atol=1e-6)
+
+
+@pytest.mark.parametrize("backend", ["cholmod", "superlu"])
+def test_indefinite_matrix_is_refused_by_both_backends(backend, monkeypatch) -> None:
+    if backend == "superlu":
+        monkeypatch.setattr(lanczos, "_cholespy_solver", lambda K: None)
+    else:
+        pytest.importorskip("cholespy")
+    K = sp.diags([2.0, 1.0, -0.5, 3.0]).tocsc()
+    with pytest.raises(lanczos.NotPositiveDefinite, match="not positive definite"):
+        lanczos.factorize_spd(K)
+    solve, _ = lanczos.factorize_spd(sp.diags([2.0, 1.0, 0.5, 3.0]).tocsc())
+    np.testing.assert_allclose(solve(np.ones(4)), [0.5, 1.0, 2.0, 1 / 3])
+
+
+def test_inertia_and_shift_below_spectrum() -> None:
+    """Negative pivots count the negative eigenvalues (Sylvester), checked against eigvalsh on a
+    random sparse symmetric matrix; the shift found lies below the smallest eigenvalue."""
+    rng = np.random.default_rng(4)
+    R = sp.random(60, 60, density=0.1, random_state=rng)
+    A = (R + R.T + sp.diags(rng.uniform(-1, 4, 60))).tocsc()
+    M = sp.diags(rng.uniform(0.5, 2.0, 60)).tocsc()
+    lam = sla.eigh(A.toarray(), M.toarray(), eigvals_only=True)
+    for s in (-1.0, 0.0, 1.5):
+        expect = int(np.count_nonzero(lam < s))
+        assert lanczos.n_negative_pivots(lanczos._symmetric_lu(A - s * M)) == expect
+    sigma = lanczos.shift_below_spectrum(A, M, -0.01)
+    assert sigma < lam[0] and sigma >= 4 * min(lam[0], -0.01)  # stopped at the first good one
+    assert lanczos.shift_below_spectrum(A + 10 * M, M, -0.01) == -0.01  # already below
+    with pytest.raises(ValueError, match="negative"):
+        lanczos.shift_below_spectrum(A, M, 0.5)

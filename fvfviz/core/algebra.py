@@ -12,6 +12,7 @@ Sign conventions: ``D_V f = ⟨∇f, V⟩`` and ``[V, W] ↔ D_V D_W - D_W D_V``
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -22,7 +23,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from . import dec
+from . import dec, lanczos
 from .eigen import (
     DEGENERATE_RTOL,
     LBBasis,
@@ -48,6 +49,7 @@ from .trace import advect_vertices, crossing_time
 
 __all__ = [
     "FVFSpace",
+    "IndefiniteEnergyWarning",
     "SelfMap",
     "TransportResult",
     "akvf",
@@ -866,8 +868,15 @@ def killing_baseline(mesh: TriMesh, n_fields: int = 1) -> tuple[FloatArray, Floa
     """AKVFs of Ben-Chen et al. 2010: smallest eigen-1-forms of the Killing energy.
 
     ``E = d1ᵀ ⋆2 d1 + 2 M1 d0 ⋆0⁻¹ d0ᵀ M1 - 2 K̄``, with ``K̄ = (diag(κ) M1 + M1 diag(κ))/2``
-    and ``κ`` the per-edge average of the vertex Gaussian curvature (angle defect / vertex area),
-    against the Whitney mass ``M1`` (positive definite on any mesh, unlike the cotan ``⋆1``).
+    and ``κ`` the Gaussian curvature on each edge, ``(K_i + K_j) / (A_i + A_j)`` from the
+    integrated angle defects ``K`` and barycentric areas ``A`` of its two ends (the mean of the
+    two pointwise curvatures ``K_i / A_i`` instead reaches 10⁶–10⁷ at the sliver vertices of
+    real meshes and makes ``E`` strongly indefinite), against the Whitney mass ``M1`` (positive
+    definite on any mesh, unlike the cotan ``⋆1``).
+
+    The smooth energy is ≥ 0. Where the discrete one is not (badly shaped triangles), the
+    shift-invert shift is moved below its spectrum and an :class:`IndefiniteEnergyWarning`
+    says so: the negative-energy eigenforms are artifacts of the discretization.
 
     Returns
     -------
@@ -879,21 +888,33 @@ def killing_baseline(mesh: TriMesh, n_fields: int = 1) -> tuple[FloatArray, Floa
     M1 = dec.whitney_mass(mesh)
     D0, D1 = dec.d0(mesh), dec.d1(mesh)
     B = M1 @ D0
-    kappa_v = _gaussian_curvature(mesh)
+    area = dec.vertex_areas(mesh)
+    defect = _gaussian_curvature(mesh) * area
     e = mesh.edges
-    kappa = sp.diags(0.5 * (kappa_v[e[:, 0]] + kappa_v[e[:, 1]]))
-    E = D1.T @ dec.hodge2(mesh) @ D1 + 2 * (B @ sp.diags(1 / dec.vertex_areas(mesh)) @ B.T) \
+    kappa = sp.diags((defect[e[:, 0]] + defect[e[:, 1]]) / (area[e[:, 0]] + area[e[:, 1]]))
+    E = D1.T @ dec.hodge2(mesh) @ D1 + 2 * (B @ sp.diags(1 / area) @ B.T) \
         - (kappa @ M1 + M1 @ kappa)
     E = (0.5 * (E + E.T)).tocsr()
-    evals, forms = smallest_eigenpairs(E, M1, n_fields, sigma=shift(mesh),
+    sigma = lanczos.shift_below_spectrum(E, M1, shift(mesh))
+    evals, forms = smallest_eigenpairs(E, M1, n_fields, sigma=sigma,
                                        what="Killing-energy eigenpairs")
-    # the smooth energy is >= 0; the discrete curvature term can dip below by round-off-sized
-    # amounts (-8e-5 on an ellipsoid): report 0 there
+    # the discrete curvature term can dip below 0 by round-off-sized amounts (-8e-5 on an
+    # ellipsoid); well below, the energy itself is indefinite on this mesh
+    if evals[0] < 1e-3 * shift(mesh):  # the -4π/area scale of the first eigenvalues
+        warnings.warn(f"the discrete Killing energy is indefinite on this mesh (smallest "
+                      f"eigenvalue {evals[0]:.3g}, while 4π/area = {-shift(mesh):.3g}), from "
+                      "the curvature term at badly shaped triangles: the baseline's fields are "
+                      "artifacts there. Remesh the surface or use method='fvf'.",
+                      IndefiniteEnergyWarning, stacklevel=2)
     evals = np.maximum(evals, 0.0)
     fields = np.moveaxis(dec.whitney_sharp(mesh, forms), -1, 0)
     a = dec.face_areas(mesh)
     norms = np.sqrt(np.einsum("r,krc,krc->k", a, fields, fields))
     return fields / norms[:, None, None], evals
+
+
+class IndefiniteEnergyWarning(UserWarning):
+    """The discrete Killing energy of :func:`killing_baseline` has negative eigenvalues."""
 
 
 def _gaussian_curvature(mesh: TriMesh) -> FloatArray:

@@ -29,8 +29,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
-__all__ = ["LanczosNoConvergence", "basis_size", "factorize_spd",
-           "smallest_eigenpairs_diagonal_mass"]
+__all__ = ["LanczosNoConvergence", "NotPositiveDefinite", "basis_size", "factorize_spd",
+           "n_negative_pivots", "shift_below_spectrum", "smallest_eigenpairs_diagonal_mass"]
 
 log = logging.getLogger(__name__)
 FloatArray = NDArray[np.float64]
@@ -51,6 +51,10 @@ class LanczosNoConvergence(RuntimeError):
     """The block Lanczos iteration did not converge within its restart budget."""
 
 
+class NotPositiveDefinite(ValueError):
+    """A matrix factorized as symmetric positive definite is not."""
+
+
 def _cholespy_solver(K: sp.spmatrix) -> Solve | None:
     try:
         import cholespy
@@ -58,8 +62,11 @@ def _cholespy_solver(K: sp.spmatrix) -> Solve | None:
         return None
     Kc = sp.coo_matrix(K)
     n = Kc.shape[0]
-    fac = cholespy.CholeskySolverD(n, Kc.row.astype(np.int32), Kc.col.astype(np.int32),
-                                   Kc.data.astype(np.float64), cholespy.MatrixType.COO)
+    try:
+        fac = cholespy.CholeskySolverD(n, Kc.row.astype(np.int32), Kc.col.astype(np.int32),
+                                       Kc.data.astype(np.float64), cholespy.MatrixType.COO)
+    except ValueError as exc:  # "Matrix is not positive definite!"
+        raise NotPositiveDefinite(f"the matrix is not positive definite ({exc})") from exc
 
     def solve(B: FloatArray) -> FloatArray:
         B = np.ascontiguousarray(B, dtype=np.float64)
@@ -79,13 +86,55 @@ def factorize_spd(K: sp.spmatrix) -> tuple[Solve, str]:
         ``solve(B)`` for ``B`` of shape (n,) or (n, b) returns ``K⁻¹ B`` (same shape).
     backend : str
         ``"cholmod"`` (through ``cholespy``) or ``"superlu"``.
+
+    Raises
+    ------
+    NotPositiveDefinite
+        When ``K`` is not (numerically) positive definite.
     """
     solve = _cholespy_solver(K)
     if solve is not None:
         return solve, "cholmod"
-    lu = spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                   options={"SymmetricMode": True})
+    lu = _symmetric_lu(K)
+    if n_negative_pivots(lu):
+        raise NotPositiveDefinite("the matrix is not positive definite (a pivot <= 0)")
     return (lambda B: lu.solve(np.asarray(B, dtype=np.float64))), "superlu"
+
+
+def _symmetric_lu(K: sp.spmatrix) -> spla.SuperLU:
+    """SuperLU with a symmetric ordering and no pivoting: ``K = Pᵀ L D Lᵀ P`` in effect."""
+    return spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                     options={"SymmetricMode": True})
+
+
+def n_negative_pivots(lu: spla.SuperLU) -> int:
+    """Pivots ``<= 0`` of a :func:`_symmetric_lu` factorization: by Sylvester's law of inertia,
+    the number of eigenvalues of the symmetric ``K`` at or below 0 (when no pivot broke down)."""
+    return int(np.count_nonzero(lu.U.diagonal() <= 0))
+
+
+def shift_below_spectrum(A: sp.spmatrix, M: sp.spmatrix, sigma: float, *, factor: float = 4.0,
+                         max_tries: int = 40) -> float:
+    """A shift below every eigenvalue of the symmetric pencil ``(A, M)`` (``M`` positive
+    definite), starting from ``sigma < 0``: ``sigma`` itself when ``A - σM`` is positive definite,
+    otherwise ``sigma`` multiplied by ``factor`` until it is (counted by the inertia of a sparse
+    ``LDLᵀ`` factorization, so no eigenvalue is computed and nothing is printed by CHOLMOD).
+
+    Raises
+    ------
+    ValueError
+        When no such shift is found within ``max_tries`` steps (``|σ|`` grew ``factor**max_tries``).
+    """
+    if not sigma < 0:
+        raise ValueError(f"sigma must be negative, got {sigma}.")
+    A, M = sp.csc_matrix(A), sp.csc_matrix(M)
+    s = sigma
+    for _ in range(max_tries):
+        if n_negative_pivots(_symmetric_lu(A - s * M)) == 0:
+            return s
+        s *= factor
+    raise ValueError(f"no shift below the spectrum found down to {s:.3g}: the pencil is not "
+                     f"bounded below (is M positive definite?).")
 
 
 def _times(A: FloatArray, X: FloatArray) -> FloatArray:
