@@ -441,9 +441,10 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     lines; options ``n_seeds``, ``time``, ``glyphs``, ``lic``) or ``scalars`` (a point or cell
     array), plus optional ``title``, ``cmap``, ``clim``, ``camera_position`` (this panel's view,
     e.g. a ``[position, focal point, up]`` list; default ``camera_position``), ``points`` (an
-    (k, 3) array drawn as red dots) and ``lines`` (extra PolyData drawn in black). Panels fill
-    ``rows`` rows left to right (e.g. a front and a back row). Views are linked only when every
-    panel uses the shared camera. Anti-aliased (SSAA, unless a panel uses LIC), smooth shading.
+    (k, 3) array drawn as red dots), ``markers`` (a list of ``(points, colour)`` pairs) and
+    ``lines`` (extra PolyData drawn in black). Panels fill ``rows`` rows left to right (e.g. a
+    front and a back row). Views are linked only when every panel uses the shared camera.
+    Anti-aliased (SSAA, unless a panel uses LIC), smooth shading.
     """
     n = len(panels)
     if n == 0:
@@ -479,9 +480,12 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                        scalar_bar_args=_bar_args(label, p), smooth_shading=True,
                        split_sharp_edges=True)
             p.camera_position = camera
-        if "points" in spec:
-            p.add_mesh(pv.PolyData(np.asarray(spec["points"], float)), color="red",
-                       point_size=12, render_points_as_spheres=True)
+        markers = [(spec["points"], "red")] if "points" in spec else []
+        for pts, color in markers + list(spec.get("markers", ())):
+            pts = np.asarray(pts, float).reshape(-1, 3)
+            if len(pts):
+                p.add_mesh(pv.PolyData(pts), color=color, point_size=12,
+                           render_points_as_spheres=True)
         if "lines" in spec:
             p.add_mesh(spec["lines"], color="black", line_width=3)
         p.camera.zoom(0.85)  # room for the colour bar at the right edge
