@@ -9,13 +9,19 @@ designed from one direction constraint plus ``‖D_V S - S D_V‖`` terms for S1
 then S1 + S2 + S3. The paper's model is not available; a three-lobed surface of revolution,
 meshed so that its vertex set is exactly invariant under the three maps, stands in for it.
 
-Claim checked: each map added makes the field commute with it (relative commutator < 0.05,
-from above 0.2 without it), while the maps already present stay satisfied.
+Claims checked: each map added makes the field commute with it (relative commutator < 0.05,
+from above 0.2 without it), while the maps already present stay satisfied; and, independently of
+the operators, pointwise: ``V(S p) = dS V(p)`` to within 20% (RMS over faces, relative to the field's
+RMS norm; about 1% for the rotation, 10–12% for the reflections, which flip the triangulation's
+quad diagonals so a face's image is only the nearest face) for the imposed maps, while a map
+not imposed is broken by more than 50% (measured: 110–150%).
 """
 
 # %%
 import numpy as np
 import pyvista as pv
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
 import fvfviz
 from fvfviz.core import algebra as al
@@ -71,5 +77,54 @@ for k, d in enumerate(designs):
             assert table[d][m] > 0.2, (d, m)  # not imposed: broken by the generic constraint
 
 # %%
-fvfviz.plot_panels([{"mesh": outs[k], "field": "design", "title": k, "points": [p0]}
-                    for k in designs], fvfviz.figure_path("fig01_symmetries.png"))
+# The pointwise check, independent of the operators: a field commutes with an isometry S when
+# V(S p) = dS V(p) at every point. S maps the vertex set onto itself here; a face goes to the face
+# nearest to its image (exactly its image for the rotation, the other half of the same quad for
+# the reflections, which flip the quads' diagonals), and dS is the 3x3 matrix of S itself.
+def matrix(spec: dict) -> np.ndarray:
+    if "reflection" in spec:
+        n = np.asarray(spec["reflection"], float) / np.linalg.norm(spec["reflection"])
+        return np.eye(3) - 2 * np.outer(n, n)
+    return Rotation.from_rotvec(np.asarray(spec["rotation"], float) * spec["angle"]).as_matrix()
+
+
+centers = np.asarray(mesh.cell_centers().points)
+tree = cKDTree(centers)
+dS = {name: matrix(s) for name, s in (("S1", S1), ("S2", S2), ("S3", S3))}
+image = {name: tree.query(centers @ A.T)[1] for name, A in dS.items()}
+h = float(np.sqrt(mesh.area / mesh.n_cells))
+assert all(np.linalg.norm(centers[image[m]] - centers @ dS[m].T, axis=1).max() < h for m in dS)
+
+
+def pointwise(design: str, name: str) -> np.ndarray:
+    """|V(S p) - dS V(p)| per face, relative to the field's RMS norm."""
+    V = np.asarray(outs[design]["design"])
+    return np.linalg.norm(V[image[name]] - V @ dS[name].T, axis=1) / np.sqrt((V ** 2).sum(1).mean())
+
+
+err = {d: {m: pointwise(d, m) for m in dS} for d in designs}
+print("pointwise symmetry error, RMS over faces (rows: design, columns: map)")
+for d, row in err.items():
+    print(f"{d:>10}: " + "  ".join(f"{m}={np.sqrt((v ** 2).mean()):.3f}" for m, v in row.items()))
+for k, d in enumerate(designs):
+    for j, m in enumerate(dS):
+        rms = float(np.sqrt((err[d][m] ** 2).mean()))
+        assert rms < 0.2 if j <= k else rms > 0.5, (d, m, rms)
+
+# %%
+# Top row: the front; middle row: the back (camera on the other side); bottom row: the
+# pointwise error of the worst of the three maps, on one colour range (a comparison).
+worst = {d: np.max([err[d][m] for m in dS], axis=0) for d in designs}
+front = [(3.2, -2.2, 1.6), (0, 0, 0), (0, 0, 1)]
+back = [(-3.2, 2.2, 1.6), (0, 0, 0), (0, 0, 1)]
+top = float(max(np.percentile(w, 99) for w in worst.values()))
+for k in designs:
+    outs[k].cell_data["symmetry error"] = worst[k]  # relative to the RMS norm, per face
+fvfviz.plot_panels(
+    [{"mesh": outs[k], "field": "design", "title": f"{k} (front)", "points": [p0],
+      "camera_position": front} for k in designs]
+    + [{"mesh": outs[k], "field": "design", "title": f"{k} (back)", "points": [p0],
+        "camera_position": back} for k in designs]
+    + [{"mesh": outs[k], "scalars": "symmetry error", "title": f"{k}: max over S of V(Sp) - dS V(p)",
+        "camera_position": front, "clim": (0.0, top), "cmap": "magma"} for k in designs],
+    fvfviz.figure_path("fig01_symmetries.png"), rows=3)
