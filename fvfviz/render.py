@@ -258,21 +258,22 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         theme=pv.themes.DocumentTheme())
     if plotter is None and not lic:  # VTK's surface LIC draws into a corner under SSAA
         p.enable_anti_aliasing("ssaa")
+    norm = surf.cell_data[f"{name} norm"]
+    hi = float(norm.max()) if norm.size else 1.0
+    # a (nearly) constant norm (within 0.1%: round-off or sampling at centroids) would stretch
+    # that noise over the whole colour map
+    if clim is None and np.ptp(norm) <= 1e-3 * max(hi, 1e-300):
+        clim = (0.0, hi or 1.0)
+    elif clim is None and norm.size >= 100:
+        # a few outlier cells (slivers, scan holes) would set the range and darken the rest:
+        # clip at the 99.5th percentile when the maximum lies far above it
+        top = float(np.percentile(norm, CLIM_PERCENTILE))
+        if hi > CLIM_OUTLIER * top > 0:
+            clim = (float(norm.min()), top)
     if lic:
-        p.add_actor(lic_actor(surf, name, cmap=cmap))
+        actor = p.add_actor(lic_actor(surf, name, cmap=cmap, clim=clim))[0]
+        p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(f"{name} norm", p))
     else:
-        norm = surf.cell_data[f"{name} norm"]
-        hi = float(norm.max()) if norm.size else 1.0
-        # a (nearly) constant norm (within 0.1%: round-off or sampling at centroids) would
-        # stretch that noise over the whole colour map
-        if clim is None and np.ptp(norm) <= 1e-3 * max(hi, 1e-300):
-            clim = (0.0, hi or 1.0)
-        elif clim is None and norm.size >= 100:
-            # a few outlier cells (slivers, scan holes) would set the range and darken the rest:
-            # clip at the 99.5th percentile when the maximum lies far above it
-            top = float(np.percentile(norm, CLIM_PERCENTILE))
-            if hi > CLIM_OUTLIER * top > 0:
-                clim = (float(norm.min()), top)
         p.add_mesh(surf, scalars=f"{name} norm", cmap=cmap, show_scalar_bar=True, clim=clim,
                    scalar_bar_args=_bar_args(f"{name} norm", p), smooth_shading=True,
                    split_sharp_edges=True)

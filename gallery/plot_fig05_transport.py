@@ -8,7 +8,11 @@ field's Hodge potentials (``V1 = ∇u + N × ∇v + h``): u and v are transporte
 functional map, the harmonic part by the operator relation (see :mod:`fvfviz.core.maps`). The
 paper's literal least-squares fit of the target's basis operators (``method="operator"``) is
 ill-posed on real maps and returned fields 8–55× too large here; the pushed differential of the
-piecewise-affine map (``method="differential"``) is the paper's local, noisy baseline.
+piecewise-affine map (``method="differential"``) is the paper's local, noisy baseline. It is
+computed fairly: faces that the vertex-to-vertex map collapses (a corner pair on one target
+vertex, where the differential is singular) push nothing, so each target face receives the
+differential of source faces that truly land on it. As in the paper, the fields are drawn
+with line integral convolution (LIC).
 
 Shapes: two poses of the camel (``camel-gallop-03`` → ``camel-gallop-01``, different vertex lists)
 and their smooth correspondence, all shipped with fvfviz (``datasets.model``,
@@ -17,8 +21,9 @@ and their smooth correspondence, all shipped with fvfviz (``datasets.model``,
 Ground truth that needs no inverse map: pick a smooth g on N (here its coordinate y), pull it
 back exactly through the map (``f = g ∘ T``), transport ``N × ∇f``; the answer is ``N × ∇g``.
 
-Claims checked: the functional transport is within ``cos ≥ 0.9`` (L2 cosine) and 20% in L2 norm
-of the truth; the differential baseline is farther from it.
+Claims checked: the functional transport is within ``cos ≥ 0.9`` (L2 cosine; a sign error would
+give ≤ -0.9) and 20% in L2 norm of the truth; the fair differential baseline is farther from
+the truth both in direction (measured: cos 0.89 vs 0.95) and in norm (1.36× vs 0.98×).
 """
 
 # %%
@@ -60,7 +65,7 @@ print(f"{name}: functional cos {c2:.3f}, |V2|/|truth| {q2:.3f}; "
       f"differential cos {c3:.3f}, |V3|/|truth| {q3:.3f}; "
       f"map distortion {V2.field_data['transported_map_distortion'][0]:.2f}")
 assert c2 >= 0.9 and 0.8 <= q2 <= 1.2
-assert c2 > c3
+assert c2 > c3 and abs(np.log(q3)) > abs(np.log(q2))
 
 # %%
 clim = (0.0, float(np.percentile(np.linalg.norm(T, axis=1), 99)))  # one range: compared
@@ -69,17 +74,17 @@ clim = (0.0, float(np.percentile(np.linalg.norm(T, axis=1), 99)))  # one range: 
 def side(mesh):
     """The camels stand y-up, facing -z: seen from their left side (+x)."""
     c = np.asarray(mesh.center)
-    eye = c + np.array([2.2 * mesh.length, 0.0, 0.0])
+    eye = c + np.array([1.25 * mesh.length, 0.0, 0.0])
     return [tuple(eye), tuple(c), (0.0, 1.0, 0.0)]
 
 
 fvfviz.plot_panels([
-    {"mesh": Mv, "field": "V1", "title": "V1 = N x grad(g o T) on M", "clim": clim,
+    {"mesh": Mv, "field": "V1", "title": "V1 = N x grad(g o T) on M", "clim": clim, "lic": True,
      "camera_position": side(Mv)},
-    {"mesh": truth, "field": "truth", "title": "truth N x grad g on N", "clim": clim,
+    {"mesh": truth, "field": "truth", "title": "truth N x grad g on N", "clim": clim, "lic": True,
      "camera_position": side(N)},
-    {"mesh": V2, "field": "transported", "title": "functional (Lemma 2.4)", "clim": clim,
+    {"mesh": V2, "field": "transported", "title": "functional (Lemma 2.4)", "clim": clim, "lic": True,
      "camera_position": side(N)},
-    {"mesh": V3, "field": "transported", "title": "differential dT(V1)", "clim": clim,
+    {"mesh": V3, "field": "transported", "title": "differential dT(V1)", "clim": clim, "lic": True,
      "camera_position": side(N)},
-], fvfviz.figure_path("fig05_transport.png"))
+], fvfviz.figure_path("fig05_transport.png"), rows=2, panel_size=(1100, 760))

@@ -12,7 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from .images import REFERENCE, check_image
+
 GALLERY = Path(__file__).resolve().parents[1] / "gallery"
+#: gallery figures are compared at this width (block-averaged): 2400-3200 px PNGs would make the
+#: references megabytes each, and a change that matters is visible at 800 px
+GALLERY_WIDTH = 800
 SCRIPTS = sorted(GALLERY.glob("plot_*.py"))
 
 
@@ -36,3 +41,4 @@ def test_gallery_script(script: Path, tmp_path: Path) -> None:
     for png in pngs:
         img = iio.imread(png)
         assert img.ndim == 3 and float(np.asarray(img, float).std()) > 5.0, f"{png.name} is blank"
+        check_image(png, png.stem, max_width=GALLERY_WIDTH, reference=REFERENCE / "gallery")

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
 import pyvista as pv
@@ -14,25 +11,7 @@ from fvfviz import datasets
 from fvfviz.core import shapes, validate_mesh
 from fvfviz.core import trace as tr
 
-REFERENCE = Path(__file__).parent / "reference_images"
-#: pyvista.compare_images error above which an image counts as changed (pytest-pyvista's default)
-IMAGE_THRESHOLD = 500.0
-
-
-def check_image(png: Path, name: str) -> None:
-    """Compare a PNG with tests/reference_images/NAME.png; FVFVIZ_UPDATE_IMAGES=1 rewrites them."""
-    import shutil
-
-    import imageio.v3 as iio
-
-    ref = REFERENCE / f"{name}.png"
-    if os.environ.get("FVFVIZ_UPDATE_IMAGES") == "1":
-        REFERENCE.mkdir(exist_ok=True)
-        shutil.copyfile(png, ref)
-    assert ref.is_file(), f"missing reference image {ref}; run with FVFVIZ_UPDATE_IMAGES=1"
-    assert iio.imread(ref).shape == iio.imread(png).shape
-    err = pv.compare_images(str(ref), str(png))
-    assert err < IMAGE_THRESHOLD, f"{name}: image error {err:.1f} >= {IMAGE_THRESHOLD}"
+from .images import check_image
 
 
 @pytest.fixture(scope="module")

@@ -303,14 +303,19 @@ def transport(source: FVFSpace, target: FVFSpace, field: ArrayLike, p2p: ArrayLi
     return TransportResult(V2, coeffs, _operator_residual(source, target, C, D1, V2), quality)
 
 
-def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p2p: ArrayLike
-                           ) -> FloatArray:
+def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p2p: ArrayLike, *,
+                           min_area_ratio: float = 0.1) -> FloatArray:
     """Transport by the differential of the piecewise-affine map (the paper's Fig. 5 baseline).
 
     Each source face is mapped affinely onto the triangle spanned by the images of its
-    vertices; the pushed vector is assigned to the target face whose barycenter is nearest to
-    the image triangle's barycenter (averaging when several land on one face) and projected on
-    it. Target faces that receive nothing take the value of the nearest face that did.
+    vertices, and the pushed vector ``dT V`` is assigned to the target face whose barycenter is
+    nearest to the image triangle's barycenter (averaging when several land on one face), then
+    projected on it. A vertex-to-vertex map collapses some faces (two corners on one target
+    vertex: on the camel poses about a quarter of them), where ``dT`` is singular: faces whose
+    image area is below ``min_area_ratio`` times their own area (scaled by the ratio of the
+    two surfaces' areas) push nothing, so every target face gets the differential of faces that
+    truly correspond to it. Target faces that receive nothing take the value of the nearest
+    face that did.
 
     Returns
     -------
@@ -318,6 +323,8 @@ def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p
     """
     V = as_face_field(source, field)
     m = as_p2p(p2p, source.n_vertices, target.n_vertices)
+    if not min_area_ratio >= 0:
+        raise ValueError(f"min_area_ratio must be >= 0, got {min_area_ratio}.")
     fs = source.faces
     e1 = source.vertices[fs[:, 1:]] - source.vertices[fs[:, :1]]  # (m, 2, 3)
     G = np.einsum("rix,rjx->rij", e1, e1)
@@ -325,10 +332,16 @@ def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p
     img = target.vertices[m[fs]]  # (m, 3, 3)
     e2 = img[:, 1:] - img[:, :1]
     pushed = np.einsum("ri,rix->rx", coef, e2)
+    scale = dec.face_areas(target).sum() / dec.face_areas(source).sum()
+    img_area = 0.5 * np.linalg.norm(np.cross(e2[:, 0], e2[:, 1]), axis=1)
+    good = img_area > min_area_ratio * scale * dec.face_areas(source)
+    if not good.any():
+        raise ValueError("the map collapses every face (no image triangle has area); "
+                         "check the correspondence.")
     tb = target.vertices[target.faces].mean(axis=1)
-    _, near = cKDTree(tb).query(img.mean(axis=1))
+    _, near = cKDTree(tb).query(img[good].mean(axis=1))
     acc = np.zeros((target.n_faces, 3))
-    np.add.at(acc, near, pushed)
+    np.add.at(acc, near, pushed[good])
     cnt = np.bincount(near, minlength=target.n_faces)
     hit = cnt > 0
     acc[hit] /= cnt[hit, None]

@@ -1,0 +1,42 @@
+"""Image regression against cached references in tests/reference_images (pyvista's
+``compare_images``, the measure pytest-pyvista uses). ``FVFVIZ_UPDATE_IMAGES=1`` rewrites them."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+REFERENCE = Path(__file__).parent / "reference_images"
+#: pyvista.compare_images error above which an image counts as changed (pytest-pyvista's default)
+IMAGE_THRESHOLD = 500.0
+
+
+def _shrunk(img: np.ndarray, max_width: int | None) -> np.ndarray:
+    """RGB, block-averaged by the integer factor that brings the width to ``max_width`` or less."""
+    img = np.asarray(img)[..., :3].astype(np.float64)
+    if max_width is None or img.shape[1] <= max_width:
+        return img.astype(np.uint8)
+    k = -(-img.shape[1] // max_width)
+    h, w = img.shape[0] // k * k, img.shape[1] // k * k
+    return img[:h, :w].reshape(h // k, k, w // k, k, 3).mean(axis=(1, 3)).round().astype(np.uint8)
+
+
+def check_image(png: Path, name: str, *, max_width: int | None = None,
+                reference: Path = REFERENCE) -> None:
+    """Compare ``png`` (shrunk to ``max_width`` px, to keep the references small) with
+    ``reference / NAME.png``."""
+    import imageio.v3 as iio
+    import pyvista as pv
+
+    img = _shrunk(iio.imread(png), max_width)
+    ref = reference / f"{name}.png"
+    if os.environ.get("FVFVIZ_UPDATE_IMAGES") == "1":
+        ref.parent.mkdir(parents=True, exist_ok=True)
+        iio.imwrite(ref, img)
+    assert ref.is_file(), f"missing reference image {ref}; run with FVFVIZ_UPDATE_IMAGES=1"
+    expected = iio.imread(ref)[..., :3]
+    assert expected.shape == img.shape, f"{name}: size {img.shape} != reference {expected.shape}"
+    err = pv.compare_images(expected, img)
+    assert err < IMAGE_THRESHOLD, f"{name}: image error {err:.1f} >= {IMAGE_THRESHOLD}"
