@@ -8,8 +8,10 @@ singularity (the normalized gradient of the stereographic coordinate x/(1-z) on 
 whose only singularity is a dipole at the north pole): its jump from unit norm to zero at the
 singularity is hard to represent exactly, as the paper notes.
 
-Claim checked: the relative L2 reconstruction error falls as N_D grows (monotone over the sizes
-shown, and at least halved from the smallest to the largest).
+Claims checked against the analytic field: the relative L2 reconstruction error falls as N_D
+grows (at least halved from the smallest size to the largest), every reconstruction's indices
+sum to 2 (Poincaré–Hopf), and with enough basis operators the index-2 singularity itself is
+reconstructed: the indices within 0.35 of the pole sum to +2.
 """
 
 # %%
@@ -27,7 +29,7 @@ from fvfviz.core import algebra as al
 from fvfviz.core import dec, metrics, shapes
 
 mesh = datasets.sphere(4)
-mesh.points = mesh.points @ shapes.random_rotation(1).T @ shapes.random_rotation(1)  # generic
+mesh.points = mesh.points @ shapes.random_rotation(1).T  # no mesh vertex exactly at the pole
 tri = fvfviz.core_mesh(mesh).tri
 c = tri.vertices[tri.faces].mean(axis=1)
 c /= np.linalg.norm(c, axis=1, keepdims=True)
@@ -38,7 +40,7 @@ V /= np.linalg.norm(V, axis=1, keepdims=True)
 mesh.cell_data["V"] = V
 
 sizes = [10, 20, 40, 80, 160]
-space = al.FVFSpace.build(tri, n_functions=200, n_fields=max(sizes))
+space = al.FVFSpace.build(tri, n_functions=196, n_fields=max(sizes))  # l <= 13: ends at a gap
 errors = []
 for nd in sizes:
     sub = al.FVFSpace.from_bases(tri, space.lb, space.basis.truncate(nd))
@@ -47,8 +49,19 @@ for nd in sizes:
     mesh.cell_data[f"N_D = {nd}"] = rec
 print("N_D:", sizes)
 print("relative error:", np.round(errors, 4))
-assert all(b < a for a, b in itertools.pairwise(errors))
+assert all(b < a for a, b in itertools.pairwise(errors))  # nested bases: a sanity check
 assert errors[-1] < 0.5 * errors[0]
+
+# the singularity, a truth of the analytic field: index +2 at the pole, nothing elsewhere
+pole = np.array([0.0, 0.0, 1.0])
+index_near = {}
+for nd in sizes:
+    s = mesh.fvf_singularities(f"N_D = {nd}", name="index")
+    near = np.linalg.norm(np.asarray(s.points) - pole, axis=1) < 0.35
+    index_near[nd] = int(np.asarray(s["index"])[near].sum())
+    assert int(s.field_data["index_total"][0]) == 2  # Poincaré–Hopf on the sphere
+print("index within 0.35 of the pole:", index_near)
+assert index_near[sizes[-1]] == 2
 
 # %%
 fig, ax = plt.subplots(figsize=(4, 3))

@@ -6,9 +6,15 @@ A function is invariant under the flow of V exactly when ``D_V f = 0``; for an (
 Killing field the numerical kernel of ``D_V`` spans the functions that respect the symmetry.
 Projecting an indicator function on it symmetrizes it (Section 5.2).
 
-Claim checked: under the same flow (t = 2) the symmetrized function changes by less than 5%
-and at least 20 times less than the original indicator (which is not invariant at all). The
-remainder is the numerical kernel's tolerance: its vectors have ``‖D v‖ ≤ 0.02 σ_max``.
+Claims checked, against a truth that does not use the AKVF: the vase is a surface of revolution,
+so the symmetric part of f is its average over the circles about the axis (each ring of the
+mesh is such a circle, evenly sampled). Within the Laplace–Beltrami span the kernel of the exact
+rotation holds exactly the rotation-invariant eigenfunctions, so sym(f) must equal the
+projection of that ring average on the basis: relative L2 error < 25% (measured 0.18: the
+numerical kernel, ``‖D v‖ ≤ 0.02 σ_max``, keeps 12 vectors and misses the highest invariant
+modes), at least 4× closer than f itself (1.48; a random field's kernel would not give
+ring-invariant functions). And under the
+flow (t = 2) sym(f) changes by less than 5%, at least 20 times less than the original.
 """
 
 # %%
@@ -34,6 +40,19 @@ proj = sym.fvf_flow("f", 0.0, field="akvf_0")["fvf_flow"]  # f projected on the 
 change_f = np.linalg.norm(moved_f - proj) / np.linalg.norm(proj)
 print(f"relative change under the flow: symmetrized {change_sym:.4f}, original {change_f:.3f}")
 assert change_sym < 0.05 and change_f > 20 * change_sym
+
+# the truth: average f over each ring of the surface of revolution (axis: the rotated z axis)
+axis = shapes.random_rotation(8) @ np.array([0.0, 0.0, 1.0])
+height = np.round(np.asarray(mesh.points) @ axis, 9)
+rings, ring_of = np.unique(height, return_inverse=True)
+ring_mean = np.bincount(ring_of, weights=f) / np.bincount(ring_of)
+sym.point_data["ring mean"] = ring_mean[ring_of]
+truth = sym.fvf_flow("ring mean", 0.0, field="akvf_0")["fvf_flow"]  # on the same basis
+err_sym = np.linalg.norm(s - truth) / np.linalg.norm(truth)
+err_f = np.linalg.norm(proj - truth) / np.linalg.norm(truth)
+print(f"{rings.size} rings; relative error to the ring average: sym(f) {err_sym:.3f}, "
+      f"f {err_f:.3f}")
+assert err_sym < 0.25 and err_f > 4 * err_sym
 
 # %%
 fvfviz.plot_panels([
