@@ -485,7 +485,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
         for pts, color in markers + list(spec.get("markers", ())):
             pts = np.asarray(pts, float).reshape(-1, 3)
             if len(pts):
-                p.add_mesh(pv.PolyData(pts), color=color, point_size=12,
+                p.add_mesh(pv.PolyData(pts), color=color, point_size=18,
                            render_points_as_spheres=True)
         if "lines" in spec:
             p.add_mesh(spec["lines"], color="black", line_width=3)

@@ -6,11 +6,15 @@ A vector field V acts on a function f by the directional derivative ``D_V f = �
 The discrete operator ``D_V = W⁻¹ S`` (Eq. 10) is the per-face inner product averaged to the
 vertices (Eq. 11, ``D_V = P D^F_V``). Where V is orthogonal to ∇f the derivative vanishes.
 
-Claim checked: the sparse matrix ``D_V`` applied to f equals ``P ⟨∇f, V⟩`` to round-off, and it
-vanishes (to discretization error) where V ⟂ ∇f.
+Claims checked: the sparse matrix ``D_V`` applied to f equals ``P ⟨∇f, V⟩`` to round-off; on the
+sphere, for the rotation about z and ``f = x + z²/2``, ``D_V f = -y`` in closed form (within 1%);
+on the real model spot (bottom row), Lemma 4.3 (summation by parts) holds to round-off, and at
+the marked point, where V ⟂ ∇f, ``D_V f`` is below a tenth of its median size.
 """
 
 # %%
+import warnings
+
 import numpy as np
 
 import fvfviz
@@ -36,13 +40,57 @@ print(f"relative L2 error against -y: {err:.4f}")
 assert err < 0.01
 
 # %%
+# On a real model (spot, shipped, CC0): V its first AKVF, f a height function. Lemma 4.3,
+# summation by parts against the vertex divergence, holds exactly on any closed mesh:
+# Σ w (D_V f) = -Σ w f div(V) with fvfviz's sign of div (see fvfviz.core.dec.divergence).
+with warnings.catch_warnings():  # spot has no exact Killing field: its AKVF is approximate
+    warnings.simplefilter("ignore", fvfviz.AKVFQualityWarning)
+    spot = datasets.model("spot").fvf_akvf(1)
+st = fvfviz.core_mesh(spot).tri
+Vs = np.asarray(spot["akvf_0"])
+fs = st.vertices[:, 1] + 0.3 * np.sin(4 * st.vertices[:, 2])
+Ds = fvf_operator(st.vertices, st.faces, Vs)
+Dfs = Ds @ fs
+w = dec.vertex_areas(st)
+lhs, rhs = float(w @ Dfs), float(-(w * fs) @ dec.divergence(st, Vs))
+scale = float(w @ np.abs(Dfs))
+print(f"spot, Lemma 4.3: sum w D_V f = {lhs:.3e}, -sum w f div V = {rhs:.3e} "
+      f"(scale {scale:.3e})")
+assert abs(lhs - rhs) < 1e-12 * scale
+# the marked point: a vertex where V is orthogonal to grad f on every face around it (among
+# vertices on the camera's side with a strong field and gradient): D_V f nearly vanishes there
+gs = dec.gradient(st, fs)
+cos_f = np.abs(np.einsum("ij,ij->i", Vs, gs)) / (np.linalg.norm(Vs, axis=1)
+                                                 * np.linalg.norm(gs, axis=1))
+worst = np.zeros(st.n_vertices)
+np.maximum.at(worst, st.faces.ravel(), np.repeat(cos_f, 3))
+strong = np.abs(face_to_vertex_operator(st) @ (np.linalg.norm(Vs, axis=1)
+                                               * np.linalg.norm(gs, axis=1)))
+view = np.array([0.6, 0.3, 0.75])  # the camera's side of spot (see the figure below)
+ok = (strong > np.percentile(strong, 50)) & ((st.vertices - st.vertices.mean(0)) @ view > 0.3)
+mark = int(np.flatnonzero(ok)[np.argmin(worst[ok])])
+print(f"marked vertex: |cos(V, grad f)| <= {worst[mark]:.3f} on its faces, |D_V f| there "
+      f"{abs(Dfs[mark]):.2e} vs median {np.median(np.abs(Dfs)):.2e}")
+assert abs(Dfs[mark]) < 0.1 * np.median(np.abs(Dfs))
+
 mesh.cell_data["V"] = V
 mesh.cell_data["grad f"] = grad
 mesh.point_data["f"] = f
 mesh.point_data["D_V f"] = Df
+spot.point_data["f"] = fs
+spot.cell_data["grad f"] = gs
+spot.point_data["D_V f"] = Dfs
+lim = float(np.percentile(np.abs(Dfs), 99))  # symmetric range: the sign of D_V f matters
+cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * view),
+       tuple(spot.center), (0, 1, 0)]
 fvfviz.plot_panels([
     {"mesh": mesh, "field": "V", "title": "V", "n_seeds": 60},
     {"mesh": mesh, "scalars": "f", "title": "f"},
     {"mesh": mesh, "field": "grad f", "title": "grad f", "n_seeds": 60},
     {"mesh": mesh, "scalars": "D_V f", "title": "D_V f = <grad f, V>", "cmap": "coolwarm"},
-], fvfviz.figure_path("fig02_directional_derivative.png"))
+] + [dict(spec, mesh=spot, camera_position=cam, points=[st.vertices[mark]]) for spec in (
+    {"field": "akvf_0", "title": "spot: V (AKVF)", "n_seeds": 80},
+    {"scalars": "f", "title": "f"},
+    {"field": "grad f", "title": "grad f", "n_seeds": 80},
+    {"scalars": "D_V f", "title": "D_V f", "cmap": "coolwarm", "clim": (-lim, lim)})],
+    fvfviz.figure_path("fig02_directional_derivative.png"), rows=2)

@@ -16,7 +16,9 @@ Claims checked: (1) under the rotation about z on the unit sphere, the flow of a
 bump rotated by the angle t (t = π/4, π/2) within 5% in L2, for both methods; (2) for the
 non-Killing field ``∇z``, ``z ∘ Φ^t = tanh(t + atanh z)`` in closed form: the default is within
 1% for t up to 3 and stays inside ``[-1, 1]``; the spectral exponential's error at t = 3 is
-printed (about 13%: the flow compresses z towards the pole, beyond the eigenbasis).
+printed (about 13%: the flow compresses z towards the pole, beyond the eigenbasis); (3) on the
+real model spot, along its AKVF, the flowed bump takes only values of f (a flow moves values,
+it creates none) while it really moves (relative change > 30%).
 """
 
 # %%
@@ -75,11 +77,43 @@ with warnings.catch_warnings():
                                                       method="spectral")["fvf_flow"]
 
 # %%
+# A real model: spot (shipped, CC0) flowed along its first AKVF (only approximately Killing: spot
+# has no symmetry that moves points). Whatever the field, f o Phi^t takes values of f only.
+with warnings.catch_warnings():  # spot has no exact Killing field: its AKVF is approximate
+    warnings.simplefilter("ignore", fvfviz.AKVFQualityWarning)
+    spot = datasets.model("spot").fvf_akvf(1)
+sx = np.asarray(spot.points)
+speed = np.linalg.norm(spot["akvf_0"], axis=1)
+centre = np.asarray(spot.cell_centers().points)[np.argmax(speed)]  # where the field moves most
+spot.point_data["bump"] = np.exp(-((sx - centre) ** 2).sum(1) / 0.05)
+t1 = float(0.2 * spot.length / speed.max())  # the bump travels about its own width, then twice
+spot_times = [t1, 2 * t1]
+flowed = spot.fvf_flow("bump", spot_times, field="akvf_0", name="flowed")
+lo, hi = float(spot["bump"].min()), float(spot["bump"].max())
+for k, t in enumerate(spot_times):
+    g = np.asarray(flowed[f"flowed_{k}"])
+    moved = np.linalg.norm(g - spot["bump"]) / np.linalg.norm(spot["bump"])
+    print(f"spot, t = {t}: range [{g.min():.4f}, {g.max():.4f}] within [{lo:.4f}, {hi:.4f}]; "
+          f"relative change {moved:.2f}; method {flowed.field_data['flowed_method'][0]}")
+    assert lo - 1e-9 <= g.min() and g.max() <= hi + 1e-9 and moved > 0.3
+spot_cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * np.array([0.6, 0.3, 0.75])),
+            tuple(spot.center), (0, 1, 0)]
+
+# %%
 fvfviz.plot_panels([
     {"mesh": mesh, "field": "V", "title": "V (rotation)"},
     {"mesh": mesh, "scalars": "f", "title": "f", "clim": (0, 1)},
+    {"mesh": out, "scalars": "fvf_flow_0", "title": "f o Phi^t, t = pi/4", "clim": (0, 1)},
     {"mesh": out, "scalars": "fvf_flow_1", "title": "f o Phi^t, t = pi/2", "clim": (0, 1)},
     {"mesh": grad, "field": "grad z", "title": "grad z (not Killing)"},
+    {"mesh": grad, "scalars": "bump", "title": "f", "clim": (0, 1)},
     {"mesh": grad, "scalars": "trace t=0.8", "title": "f o Phi^0.8, trace", "clim": (0, 1)},
     {"mesh": grad, "scalars": "spectral t=0.8", "title": "f o Phi^0.8, spectral", "clim": (0, 1)},
-], fvfviz.figure_path("fig06_flow.png"), camera_position=[(3, -3, 1.5), (0, 0, 0), (0, 0, 1)])
+    {"mesh": spot, "field": "akvf_0", "title": "spot: AKVF", "camera_position": spot_cam},
+    {"mesh": spot, "scalars": "bump", "title": "f", "clim": (0, 1), "camera_position": spot_cam},
+    {"mesh": flowed, "scalars": "flowed_0", "title": f"f o Phi^t, t = {t1:.2f}", "clim": (0, 1),
+     "camera_position": spot_cam},
+    {"mesh": flowed, "scalars": "flowed_1", "title": f"f o Phi^t, t = {2 * t1:.2f}", "clim": (0, 1),
+     "camera_position": spot_cam},
+], fvfviz.figure_path("fig06_flow.png"), camera_position=[(3, -3, 1.5), (0, 0, 0), (0, 0, 1)],
+   rows=3)
