@@ -390,3 +390,30 @@ def test_killing_baseline_on_real_scans() -> None:
     with pytest.warns(al.IndefiniteEnergyWarning, match="indefinite"):
         F, E = al.killing_baseline(cat, 1)
     assert np.isfinite(F).all()
+
+
+def test_differential_transport_ignores_faces_the_map_collapses() -> None:
+    """Identity map on a sphere, except that a tenth of the vertices go to a neighbour (as a
+    vertex-to-vertex map between different meshes does): the faces it collapses have a singular
+    differential and must push nothing. Truth: scrambling the field on exactly those faces
+    leaves the result unchanged (it changes with ``min_area_ratio=0``), and the rotation is
+    still carried to itself."""
+    m = validate_mesh(*shapes.icosphere(4))
+    rng = np.random.default_rng(2)
+    p2p = np.arange(m.n_vertices)
+    e = m.edges[rng.choice(len(m.edges), m.n_vertices // 10, replace=False)]
+    p2p[e[:, 0]] = e[:, 1]
+    f = p2p[m.faces]
+    collapsed = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
+    assert collapsed.sum() > 100
+    V = rotation_field(m, [0.3, -0.4, 0.87])
+    W = V.copy()
+    W[collapsed] = 1e3 * rng.standard_normal((collapsed.sum(), 3))
+    W = dec.tangent_part(m, W)[0]  # scrambled, but tangent
+    fair = al.differential_transport(m, m, V, p2p)
+    np.testing.assert_array_equal(al.differential_transport(m, m, W, p2p), fair)
+    naive = al.differential_transport(m, m, W, p2p, min_area_ratio=0.0)
+    assert np.abs(naive - fair).max() > 1.0
+    assert cos(m, fair, V) > 0.9
+    with pytest.raises(ValueError, match="min_area_ratio"):
+        al.differential_transport(m, m, V, p2p, min_area_ratio=-1.0)
