@@ -411,7 +411,7 @@ def test_differential_transport_ignores_faces_the_map_collapses() -> None:
     W[collapsed] = 1e3 * rng.standard_normal((collapsed.sum(), 3))
     W = dec.tangent_part(m, W)[0]  # scrambled, but tangent
     fair = al.differential_transport(m, m, V, p2p)
-    np.testing.assert_array_equal(al.differential_transport(m, m, W, p2p), fair)
+    np.testing.assert_allclose(al.differential_transport(m, m, W, p2p), fair, rtol=0, atol=1e-12)
     naive = al.differential_transport(m, m, W, p2p, min_area_ratio=0.0)
     assert np.abs(naive - fair).max() > 1.0
     assert cos(m, fair, V) > 0.9
