@@ -5,12 +5,12 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.fvfviz-installed
 FIGURE_DIR ?= figures
 
-.PHONY: setup demo test lint docs bench clean
+.PHONY: setup demo test test-core lint docs bench clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[gallery,dev]"
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	@touch $(STAMP)
 
 setup: $(STAMP)
@@ -23,6 +23,12 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest
 
+## fvfviz.core's tests with numpy and scipy alone, as under ParaView's own Python (a venv of its own).
+test-core:
+	@test -x .venv-core/bin/python || $(PYTHON) -m venv .venv-core
+	.venv-core/bin/python -m pip install --quiet "numpy>=1.24,<3" "scipy>=1.10,<2" "pytest>=8,<10" "hypothesis>=6.100,<7"
+	.venv-core/bin/python -m pytest -q -p no:cacheprovider
+
 lint: $(STAMP)
 	$(BIN)/ruff check fvfviz tests gallery benchmarks filters docs
 	$(BIN)/mypy
@@ -31,7 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py --meshes sphere5 sphere6 sphere7 torus200k --real
 
 clean:
-	rm -rf $(VENV) build dist *.egg-info $(FIGURE_DIR)
+	rm -rf $(VENV) .venv-core build dist *.egg-info $(FIGURE_DIR)
 
 ## The documentation site (gallery scripts are executed), warnings as errors.
 docs: $(STAMP)

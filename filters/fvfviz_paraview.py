@@ -30,10 +30,31 @@ from pathlib import Path
 if not hasattr(inspect, "getargspec"):  # ParaView 5.11's decorators call it (gone in 3.11)
     inspect.getargspec = inspect.getfullargspec  # type: ignore[attr-defined]
 
+
+def _import_fvfviz() -> None:
+    """Make ``fvfviz`` importable in ParaView's own Python without putting any other package on
+    ``sys.path`` (a venv's numpy would clash with ParaView's): the package is loaded from this
+    file's location, inside an installed fvfviz (``fvfviz/paraview_plugin/``) or beside a
+    source checkout's ``fvfviz/`` (``filters/``)."""
+    import importlib.util
+
+    here = Path(__file__).resolve().parent
+    for pkg in (here.parent, here.parent / "fvfviz"):
+        if pkg.name == "fvfviz" and (pkg / "core" / "__init__.py").is_file():
+            spec = importlib.util.spec_from_file_location(
+                "fvfviz", pkg / "__init__.py", submodule_search_locations=[str(pkg)])
+            assert spec is not None and spec.loader is not None
+            module = importlib.util.module_from_spec(spec)
+            sys.modules["fvfviz"] = module
+            spec.loader.exec_module(module)
+            return
+    raise ImportError(f"fvfviz not found: install it, or keep this plugin in its place ({here}).")
+
+
 try:
     import fvfviz.core  # noqa: F401
-except ImportError:  # running from a source checkout: filters/ sits beside fvfviz/
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+except ImportError:
+    _import_fvfviz()
 
 import numpy as np
 from vtkmodules.numpy_interface import dataset_adapter as dsa

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ._extras import MissingExtraError
 from .core.eigen import EigenSolverError
 
 EXIT_BAD_INPUT = 2
@@ -174,9 +175,28 @@ def cmd_demo(args: argparse.Namespace, progress: _Progress) -> None:
     progress(f"wrote {out_dir / 'demo.vtp'} (arrays: {', '.join(out.array_names)})")
 
 
-def cmd_explore(args: argparse.Namespace, progress: _Progress) -> None:
-    from .explore import run
+def plugin_path() -> Path:
+    """The ParaView plugin file: shipped in the wheel as ``fvfviz.paraview_plugin``, or in a
+    source checkout's ``filters/``."""
+    import importlib.util
 
+    spec = importlib.util.find_spec("fvfviz.paraview_plugin")
+    if spec is not None and spec.origin:
+        return Path(spec.origin).with_name("fvfviz_paraview.py")
+    return Path(__file__).resolve().parents[1] / "filters" / "fvfviz_paraview.py"
+
+
+def cmd_plugin(args: argparse.Namespace, progress: _Progress) -> None:
+    path = plugin_path()
+    if not path.is_file():
+        raise OSError(f"the ParaView plugin is missing from this install (looked at {path}).")
+    print(path)
+
+
+def cmd_explore(args: argparse.Namespace, progress: _Progress) -> None:
+    from .explore import require_trame, run
+
+    require_trame()  # before any work
     mesh = _load(args.mesh, args)
     progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
     run(mesh, host=args.host, port=args.port)
@@ -186,16 +206,28 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fvfviz",
         description="Tangent vector fields on triangle meshes as operators (Azencot et al. 2013).")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"fvfviz {__version__}")
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress messages")
     parser.add_argument("--verbose", "-v", action="store_true", help="log library details")
+    # the same two options after the subcommand (SUPPRESS: absent there, the main one counts)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--quiet", "-q", action="store_true", default=argparse.SUPPRESS,
+                        help="no progress messages")
+    common.add_argument("--verbose", "-v", action="store_true", default=argparse.SUPPRESS,
+                        help="log library details")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("demo", help="compute and render fields on the embedded default mesh",
+    def add(name: str, **kw: Any) -> argparse.ArgumentParser:
+        return sub.add_parser(name, parents=[common], **kw)
+
+    p = add("demo", help="compute and render fields on the embedded default mesh",
                        description="AKVFs on the embedded vase; writes demo_akvf.png and demo.vtp.")
     p.add_argument("--output-dir", default="figures", help="where to write (default: figures)")
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("akvf", help="approximately Killing vector fields",
+    p = add("akvf", help="approximately Killing vector fields",
                        description="Compute AKVFs (cell arrays akvf_0 ...) and save/render them.")
     _add_mesh_arg(p)
     p.add_argument("-n", type=int, default=1, help="number of fields (default: 1)")
@@ -207,7 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render_args(p)
     p.set_defaults(func=cmd_akvf)
 
-    p = sub.add_parser("flow", help="flow a function along a vector field",
+    p = add("flow", help="flow a function along a vector field",
                        description="f ∘ Φ^t = exp(t D_V) f for one or more times.")
     _add_mesh_arg(p)
     p.add_argument("--function", default="x",
@@ -220,7 +252,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gif", metavar="PATH", help="write an animation over the times (.gif or .mp4)")
     p.set_defaults(func=cmd_flow)
 
-    p = sub.add_parser("render", help="render a cell vector field to PNG",
+    p = add("render", help="render a cell vector field to PNG",
                        description="The paper's figure style: |V| colour plus flow lines.")
     _add_mesh_arg(p)
     p.add_argument("--field", help="cell vector array (default: the active vectors)")
@@ -228,7 +260,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render_args(p)
     p.set_defaults(func=cmd_render)
 
-    p = sub.add_parser("explore", help="interactive browser explorer (trame)",
+    p = add("plugin", help="print the path of the ParaView plugin (load it in "
+                       "ParaView: Tools > Manage Plugins > Load New)")
+    p.set_defaults(func=cmd_plugin)
+
+    p = add("explore", help="interactive browser explorer (trame)",
                        description="Serve a web app: compute AKVFs, switch views, flow a function.")
     p.add_argument("mesh", nargs="?", default="default",
                    help="mesh file, or 'default' for the embedded vase (default)")
@@ -255,7 +291,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     saved, warnings.formatwarning = warnings.formatwarning, _one_line_warning
     try:
         args.func(args, progress)
-    except (ValueError, TypeError, OSError, EigenSolverError) as exc:
+    except (ValueError, TypeError, OSError, EigenSolverError, MissingExtraError) as exc:
         hint = " (on the command line: --repair)" if "fvf_repair" in str(exc) else ""
         print(f"fvfviz {args.command}: error: {exc}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT

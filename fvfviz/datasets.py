@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from .core import shapes
 
 __all__ = ["MODELS", "correspondence", "default_mesh", "ellipsoid", "load", "model",
-           "pymeshlab_sample", "shared_meshes", "sphere", "torus", "vase"]
+           "shared_meshes", "sphere", "torus", "vase"]
 
 _DATA = Path(__file__).resolve().parent / "data"
 
@@ -107,19 +107,6 @@ def load(path: str) -> pv.PolyData:
     if name in MODELS and not Path(path).exists():
         return model(name)
     return read_mesh(path)
-
-
-def pymeshlab_sample(name: str = "bunny10k_textured.obj") -> Path:
-    """Path of a mesh shipped in the pymeshlab wheel (``bunny.obj``, ``bunny10k_textured.obj``,
-    ``cow.obj``, ``airplane.obj``, ``bone.ply``, ...)."""
-    import pymeshlab
-
-    folder = Path(pymeshlab.__file__).parent / "tests" / "sample_meshes"
-    p = folder / name
-    if not p.is_file():
-        have = sorted(x.name for x in folder.glob("*.*")) if folder.is_dir() else []
-        raise FileNotFoundError(f"pymeshlab ships no sample mesh {name!r}; it has {have}.")
-    return p
 
 
 def shared_meshes() -> Path | None:

@@ -90,8 +90,18 @@ class Explorer:
             p.camera_position = cam
 
 
+def require_trame() -> None:
+    """Raise :class:`fvfviz._extras.MissingExtraError` (naming ``fvfviz[explore]``) unless the
+    trame stack is installed."""
+    from ._extras import require
+
+    for module in ("trame", "trame_vuetify", "trame_vtk", "trame_pyvista"):
+        require(module, "explore", "the explorer")
+
+
 def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
     """Create the trame server and its UI around an :class:`Explorer`."""
+    require_trame()
     from trame.app import get_server
     from trame.ui.vuetify3 import SinglePageWithDrawerLayout
     from trame.widgets import vuetify3 as v3

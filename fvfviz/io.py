@@ -35,7 +35,8 @@ def read_off(path: str | os.PathLike) -> pv.PolyData:
 
 
 def read_mesh(path: str | os.PathLike) -> pv.PolyData:
-    """Read a surface mesh as PolyData: OBJ, PLY, STL, VTP, VTK, OFF and what meshio reads.
+    """Read a surface mesh as PolyData: OBJ, PLY, STL, VTP, VTK, OFF (and, with the
+    ``[mesh]`` extra, what meshio reads).
 
     The result is returned as stored (seam duplicates and polygons are handled by the filters).
 

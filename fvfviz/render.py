@@ -381,6 +381,10 @@ def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], 
     ts = [float(t) for t in times]
     if not ts:
         raise ValueError("times must hold at least one time.")
+    if Path(path).suffix.lower() == ".mp4":  # checked before the work
+        from ._extras import require
+
+        require("imageio_ffmpeg", "video", "MP4 output")
     mesh = _bridge.as_polydata(mesh)
     out = flow(mesh, f, ts, field=field, n_functions=n_functions, method=method, name="_frame")
     vals = np.stack([out.point_data[f"_frame_{k}"] for k in range(len(ts))])
@@ -395,8 +399,8 @@ def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], 
     label = p.add_text("t = 0", font_size=12, font=TEXT_FONT)
     for k in tqdm(range(len(ts)), disable=not progress, desc="flow frames"):
         surf.point_data["f"] = vals[k]
+        label.SetText(2, f"t = {ts[k]:.3g}")  # before the render: this frame's time
         p.render()  # screenshot() alone does not re-render a changed dataset
-        label.SetText(2, f"t = {ts[k]:.3g}")
         frames.append(np.asarray(p.screenshot(return_img=True)))
     p.close()
     path = Path(path)

@@ -138,7 +138,7 @@ def test_scaling_and_rigid_motion(s, seed) -> None:
 
 
 def test_bit_identical_runs() -> None:
-    import pyvista as pv
+    pv = pytest.importorskip("pyvista")
 
     v, f = shapes.vase(nu=32, nz=21)
     mesh = pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
