@@ -34,7 +34,7 @@ import pyvista as pv
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from . import _bridge
+from . import _accessors, _bridge
 from ._bridge import Bridge as CoreMesh
 from ._bridge import MeshFixWarning
 from .core import algebra as al
@@ -1046,26 +1046,12 @@ FILTERS: dict[str, Callable[..., Any]] = {
 }
 
 
-def _make_accessor(func: Callable[..., Any]) -> type:
-    class _Accessor:
-        __doc__ = func.__doc__
-
-        def __init__(self, mesh: pv.PolyData) -> None:
-            self._mesh = mesh
-
-        def __call__(self, *args: Any, **kwargs: Any) -> Any:
-            return func(self._mesh, *args, **kwargs)
-
-    _Accessor.__name__ = _Accessor.__qualname__ = f"{func.__name__}_accessor"
-    return _Accessor
-
-
 def _register_all() -> None:
     # Registered once, when this module is first imported (directly or through PyVista's
     # entry points). Do not call pv.registered_accessors() here: it resolves pending entry
     # points, re-entering this import.
     for acc_name, func in FILTERS.items():
-        pv.register_dataset_accessor(acc_name, pv.PolyData)(_make_accessor(func))
+        _accessors.register(acc_name, func)
 
 
 _register_all()
@@ -1135,4 +1121,4 @@ def repair(mesh: pv.PolyData, *, merge_tolerance: float = 1e-9, orient: bool = T
 
 
 FILTERS["fvf_repair"] = repair
-pv.register_dataset_accessor("fvf_repair", pv.PolyData)(_make_accessor(repair))
+_accessors.register("fvf_repair", repair)

@@ -21,7 +21,7 @@ import numpy as np
 import pyvista as pv
 from numpy.typing import ArrayLike, NDArray
 
-from . import _bridge
+from . import _accessors, _bridge
 from .core import dec
 from .core import trace as tr
 
@@ -424,10 +424,8 @@ def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], 
     return path.parent
 
 
-for _name, _func in (("fvf_streamlines", streamlines), ("fvf_glyphs", glyphs)):
-    from .filters import _make_accessor
-
-    pv.register_dataset_accessor(_name, pv.PolyData)(_make_accessor(_func))
+_accessors.register("fvf_streamlines", streamlines)
+_accessors.register("fvf_glyphs", glyphs)
 
 
 def figure_path(name: str) -> Path:

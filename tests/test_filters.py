@@ -339,3 +339,30 @@ def test_copy_semantics_of_deepcopy(sphere) -> None:
     m = copy.deepcopy(sphere)
     m.fvf_akvf(1)
     assert "akvf_0" not in m.cell_data
+
+
+def test_accessors_show_the_filters_signature_and_work_on_unstructured_grids(tmp_path) -> None:
+    """help()/IDEs see the real parameters (not *args, **kwargs); pv.read of a volume-mesh file
+    gives an UnstructuredGrid, whose surface the filters use; inplace=True is refused there."""
+    import inspect
+
+    from fvfviz import datasets, filters, render
+
+    m = datasets.vase()
+    for acc, func in (("fvf_akvf", filters.akvf), ("fvf_flow", filters.flow),
+                      ("fvf_streamlines", render.streamlines), ("fvf_repair", filters.repair)):
+        bound = getattr(m, acc)
+        want = list(inspect.signature(func).parameters)[1:]
+        assert list(inspect.signature(bound).parameters) == want, acc
+        assert bound.__doc__ == func.__doc__
+    path = tmp_path / "vase.vtu"
+    m.cast_to_unstructured_grid().save(path)
+    grid = pv.read(path)
+    assert isinstance(grid, pv.UnstructuredGrid)
+    out = grid.fvf_akvf(1)
+    ref = m.fvf_akvf(1)
+    assert isinstance(out, pv.PolyData) and out.n_cells == m.n_cells
+    np.testing.assert_allclose(out.field_data["akvf_residuals"], ref.field_data["akvf_residuals"],
+                               rtol=1e-8)
+    with pytest.raises(ValueError, match="inplace=True needs a PolyData"):
+        grid.fvf_akvf(1, inplace=True)
