@@ -123,7 +123,7 @@ def case(method: str, spec: str, k: int) -> dict:
         lb = space.lb
         from fvfviz.core import dec
 
-        L, M = dec.cotan_laplacian(space.mesh), dec.mass_matrix(space.mesh)
+        L, M = dec.cotan_laplacian(space.mesh), dec.hodge0(space.mesh)
         out["residual"] = residual(L, M, lb.evals, lb.evecs)
     elif method == "fvfviz_lb":
         from fvfviz.core import dec, laplacian_eigenbasis, validate_mesh
@@ -132,12 +132,12 @@ def case(method: str, spec: str, k: int) -> dict:
         lb = laplacian_eigenbasis(m, k)
         out["seconds"] = time.perf_counter() - t0
         out["backend"] = _backend()
-        out["residual"] = residual(dec.cotan_laplacian(m), dec.mass_matrix(m), lb.evals, lb.evecs)
+        out["residual"] = residual(dec.cotan_laplacian(m), dec.hodge0(m), lb.evals, lb.evecs)
     elif method == "scipy_eigsh":
         from fvfviz.core import dec, validate_mesh
 
         m = validate_mesh(v, f)
-        L, M = dec.cotan_laplacian(m).tocsc(), dec.mass_matrix(m).tocsc()
+        L, M = dec.cotan_laplacian(m).tocsc(), dec.hodge0(m).tocsc()
         t0 = time.perf_counter()
         ev, vec = spla.eigsh(L, k=k, M=M, sigma=-0.01, which="LM")
         out["seconds"] = time.perf_counter() - t0
@@ -147,7 +147,7 @@ def case(method: str, spec: str, k: int) -> dict:
         from fvfviz.core.lanczos import _cholespy_solver
 
         m = validate_mesh(v, f)
-        L, M = dec.cotan_laplacian(m).tocsc(), dec.mass_matrix(m).tocsc()
+        L, M = dec.cotan_laplacian(m).tocsc(), dec.hodge0(m).tocsc()
         t0 = time.perf_counter()
         solve = _cholespy_solver(L + 0.01 * M)
         if solve is None:

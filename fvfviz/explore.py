@@ -17,7 +17,9 @@ import pyvista as pv
 
 from . import _bridge, datasets
 from .filters import AKVFQualityWarning, akvf, flow
-from .render import _glyphs, _streamlines, lic_actor
+from .render import glyphs as render_glyphs
+from .render import lic_actor
+from .render import streamlines as render_streamlines
 
 __all__ = ["Explorer", "build_app"]
 
@@ -81,9 +83,9 @@ class Explorer:
                 p.add_mesh(out, scalars=norm, cmap="viridis",
                            scalar_bar_args={"title": f"{name} norm"})
                 if self.mode == "streamlines":
-                    p.add_mesh(_streamlines(out, name, n_seeds=120), color="white", line_width=2)
+                    p.add_mesh(render_streamlines(out, name, n_seeds=120), color="white", line_width=2)
                 elif self.mode == "glyphs":
-                    p.add_mesh(_glyphs(out, name, n_glyphs=300), color="black")
+                    p.add_mesh(render_glyphs(out, name, n_glyphs=300), color="black")
         if cam is None:
             p.camera_position = "iso"
         else:

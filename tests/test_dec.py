@@ -137,7 +137,7 @@ def test_lb_eigenvalues_reappear_in_hodge_spectrum(sphere3, mass1) -> None:
 
     m = sphere3
     K, M1 = dec.hodge_laplacian_1form(m, mass1=mass1)
-    evals, evecs = sla.eigh(dec.cotan_laplacian(m).toarray(), dec.mass_matrix(m).toarray())
+    evals, evecs = sla.eigh(dec.cotan_laplacian(m).toarray(), dec.hodge0(m).toarray())
     x = dec.d0(m) @ evecs[:, 1:10]
     r = K @ x - (M1 @ x) * evals[1:10]
     assert np.abs(r).max() < 1e-11 * np.abs(K @ x).max()

@@ -65,7 +65,7 @@ def test_no_missed_multiple_eigenvalues() -> None:
     import scipy.linalg as sla
 
     m = validate_mesh(*shapes.icosphere(4))
-    ref = sla.eigh(dec.cotan_laplacian(m).toarray(), dec.mass_matrix(m).toarray(),
+    ref = sla.eigh(dec.cotan_laplacian(m).toarray(), dec.hodge0(m).toarray(),
                    eigvals_only=True)
     for k in (49, 64):
         assert np.abs(laplacian_eigenbasis(m, k).evals - ref[:k]).max() < 1e-9
@@ -79,7 +79,7 @@ def test_split_eigenspace_warns(sphere3) -> None:
 
 
 def test_dense_and_sparse_paths_agree(sphere3) -> None:
-    L, W = dec.cotan_laplacian(sphere3), dec.mass_matrix(sphere3)
+    L, W = dec.cotan_laplacian(sphere3), dec.hodge0(sphere3)
     ev_s, _ = smallest_eigenpairs(L, W, 9, sigma=-0.01)
     import scipy.linalg as sla
 
@@ -102,14 +102,14 @@ def test_bad_requests(sphere3) -> None:
         laplacian_eigenbasis(sphere3, 5.0)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="kind"):
         vector_field_basis(sphere3, 4, kind="nope")
-    L, W = dec.cotan_laplacian(sphere3), dec.mass_matrix(sphere3)
+    L, W = dec.cotan_laplacian(sphere3), dec.hodge0(sphere3)
     with pytest.raises(ValueError, match="sigma must be negative"):
         smallest_eigenpairs(L, W, 5, sigma=0.0)
 
 
 def test_inaccurate_eigenpairs_raise(sphere3) -> None:
     # M indefinite: the residual check must refuse the answer rather than return garbage
-    L, W = dec.cotan_laplacian(sphere3), dec.mass_matrix(sphere3)
+    L, W = dec.cotan_laplacian(sphere3), dec.hodge0(sphere3)
     bad = W.copy().tolil()
     bad[0, 0] = -1.0
     with pytest.raises((EigenSolverError, Exception)):
@@ -145,7 +145,7 @@ def test_harmonic_forms_reuse_the_lb_factor(torus_mesh, monkeypatch) -> None:
     lb = laplacian_eigenbasis(torus_mesh, 40, keep_factor=True)
     assert lb.shifted_solve is not None
     # the kept solver is (L - σW)⁻¹
-    L, W = dec.cotan_laplacian(torus_mesh), dec.mass_matrix(torus_mesh)
+    L, W = dec.cotan_laplacian(torus_mesh), dec.hodge0(torus_mesh)
     b = np.random.default_rng(0).standard_normal((torus_mesh.n_vertices, 2))
     x = lb.shifted_solve(b)
     assert np.abs((L - eigen.shift(torus_mesh) * W) @ x - b).max() < 1e-10 * np.abs(b).max()

@@ -16,7 +16,7 @@ def bumpy4():
     v, f = shapes.icosphere(4)
     v = v * (1 + 0.1 * np.sin(3 * v[:, 0]) * np.cos(2 * v[:, 1]))[:, None]
     m = validate_mesh(v, f)
-    L, W = dec.cotan_laplacian(m), dec.mass_matrix(m)
+    L, W = dec.cotan_laplacian(m), dec.hodge0(m)
     ref_vals, ref_vecs = sla.eigh(L.toarray(), W.toarray())
     return L, W.diagonal(), ref_vals, ref_vecs
 
@@ -100,7 +100,7 @@ def test_many_components_null_space() -> None:
     vs = np.vstack([v + np.array([3.0 * i, 0, 0]) for i in range(20)])
     fs = np.vstack([f + i * len(v) for i in range(20)])
     m = validate_mesh(vs, fs)
-    L, W = dec.cotan_laplacian(m), dec.mass_matrix(m)
+    L, W = dec.cotan_laplacian(m), dec.hodge0(m)
     ev, _ = smallest_eigenpairs(L, W, 25, sigma=-1.0)
     assert np.abs(ev[:20]).max() < 1e-10 and ev[20] > 1.0
     ref = sla.eigh(L.toarray(), W.toarray(), eigvals_only=True)[:25]

@@ -28,8 +28,7 @@ from .eigen import (
     DEGENERATE_RTOL,
     LBBasis,
     VectorFieldBasis,
-    _canonical_signs,
-    _ro,
+    canonical_signs,
     laplacian_eigenbasis,
     shift,
     smallest_eigenpairs,
@@ -43,7 +42,7 @@ from .maps import (
     map_quality,
     transport,
 )
-from .mesh import TriMesh
+from .mesh import TriMesh, readonly
 from .singularities import singularity_directions
 from .trace import advect_vertices, crossing_time
 
@@ -129,7 +128,7 @@ class FVFSpace:
             raise ValueError("the bases were computed on a different mesh.")
         ops = operator_basis(mesh, lb, basis, dtype=dtype, progress=progress)
         gram = basis.gram(dec.face_areas(mesh))
-        return cls(mesh, lb, basis, _ro(ops), _ro(gram))
+        return cls(mesh, lb, basis, readonly(ops), readonly(gram))
 
     @property
     def n_functions(self) -> int:
@@ -182,7 +181,7 @@ class FVFSpace:
     def _design_matrix(self, k: int, n: int) -> FloatArray:
         key = f"A{k},{n}"
         if key not in self._cache:
-            self._cache[key] = _ro(self.ops[:n, :k, :k].reshape(n, -1).T.copy())
+            self._cache[key] = readonly(self.ops[:n, :k, :k].reshape(n, -1).T.copy())
         return self._cache[key]
 
     def killing_energy(self) -> FloatArray:
@@ -191,7 +190,7 @@ class FVFSpace:
         tensor directly: ``Σ_kl T_ikl T_jkl (λ_l - λ_k)²``)."""
         if "killing" not in self._cache:
             lam = _normalized_evals(self.lb)
-            self._cache["killing"] = _ro(self._weighted_gram((lam[None, :] - lam[:, None]) ** 2))
+            self._cache["killing"] = readonly(self._weighted_gram((lam[None, :] - lam[:, None]) ** 2))
         return self._cache["killing"]
 
     def operator_scale(self) -> FloatArray:
@@ -199,7 +198,7 @@ class FVFSpace:
         :func:`akvf` measures the commutator (``Σ_kl T_ikl T_jkl λ_l²``)."""
         if "scale" not in self._cache:
             lam = _normalized_evals(self.lb)
-            self._cache["scale"] = _ro(self._weighted_gram(np.broadcast_to(
+            self._cache["scale"] = readonly(self._weighted_gram(np.broadcast_to(
                 lam[None, :] ** 2, (self.n_functions, self.n_functions))))
         return self._cache["scale"]
 
@@ -277,7 +276,7 @@ def _commutator_stack(space: FVFSpace, M: FloatArray | None, sign: float) -> Flo
 def _smallest_generalized(Q: FloatArray, G: FloatArray, n: int) -> tuple[FloatArray, FloatArray]:
     """The n smallest eigenpairs of ``Q a = μ G a`` (G positive definite), canonical signs."""
     mu, vecs = sla.eigh(0.5 * (Q + Q.T), 0.5 * (G + G.T))
-    vecs = _canonical_signs(vecs[:, :n])
+    vecs = canonical_signs(vecs[:, :n])
     return np.maximum(mu[:n], 0.0), vecs
 
 
@@ -343,7 +342,7 @@ def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
     order = np.argsort(res, kind="stable")[:n_fields]
     vecs = vecs[:, order]
     vecs = vecs / np.sqrt(np.einsum("ij,ik,kj->j", vecs, space.gram, vecs))[None, :]
-    return _canonical_signs(vecs).T, res[order]
+    return canonical_signs(vecs).T, res[order]
 
 
 def lie_bracket(space: FVFSpace, a: ArrayLike, b: ArrayLike, *, block: int | None = None
@@ -621,7 +620,7 @@ def self_map(mesh: TriMesh, lb: LBBasis, *, reflection_normal: ArrayLike | None 
     h = float(np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1).mean())
     C = fmap_from_p2p(lb, lb, p2p)
     ortho = float(np.linalg.norm(C.T @ C - np.eye(lb.size)) / math.sqrt(lb.size))
-    return SelfMap(_ro(p2p.astype(np.int64)), _ro(C), float(dist.mean() / h), ortho)
+    return SelfMap(readonly(p2p.astype(np.int64)), readonly(C), float(dist.mean() / h), ortho)
 
 
 # --------------------------------------------------------------------------------------------

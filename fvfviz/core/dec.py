@@ -46,7 +46,6 @@ __all__ = [
     "hodge1",
     "hodge2",
     "hodge_laplacian_1form",
-    "mass_matrix",
     "rotate_field",
     "rotated_stiffness",
     "tangent_part",
@@ -148,7 +147,8 @@ def d1(mesh: TriMesh) -> sp.csr_matrix:
 
 
 def hodge0(mesh: TriMesh) -> sp.dia_matrix:
-    """``⋆0`` = diagonal of barycentric vertex areas, ``(n, n)``, integrated."""
+    """``⋆0`` = the lumped (barycentric) mass matrix ``W``: diagonal of vertex areas, ``(n, n)``,
+    integrated."""
     return sp.diags(vertex_areas(mesh))
 
 
@@ -160,11 +160,6 @@ def hodge1(mesh: TriMesh) -> sp.dia_matrix:
 def hodge2(mesh: TriMesh) -> sp.dia_matrix:
     """``⋆2`` = diagonal of inverse face areas ``1/A_r``, ``(m, m)``."""
     return sp.diags(1.0 / face_areas(mesh))
-
-
-def mass_matrix(mesh: TriMesh) -> sp.dia_matrix:
-    """Lumped (barycentric) mass matrix ``W``, ``(n, n)``; the same as :func:`hodge0`."""
-    return hodge0(mesh)
 
 
 def cotan_laplacian(mesh: TriMesh) -> sp.csr_matrix:

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from scipy.sparse.csgraph import minimum_spanning_tree
 
 from . import dec, lanczos
-from .mesh import TriMesh
+from .mesh import TriMesh, readonly
 
 __all__ = [
     "EigenSolverError",
@@ -46,6 +46,7 @@ __all__ = [
     "LBBasis",
     "SplitEigenspaceWarning",
     "VectorFieldBasis",
+    "canonical_signs",
     "harmonic_forms",
     "laplacian_eigenbasis",
     "max_basis_fields",
@@ -74,13 +75,7 @@ class SplitEigenspaceWarning(UserWarning):
 DEGENERATE_RTOL = 1e-4
 
 
-def _ro(a: NDArray) -> NDArray:
-    a = np.ascontiguousarray(a)
-    a.setflags(write=False)
-    return a
-
-
-def _canonical_signs(vecs: FloatArray) -> FloatArray:
+def canonical_signs(vecs: FloatArray) -> FloatArray:
     """Flip each column so that its entry of largest magnitude is positive (first on ties)."""
     idx = np.argmax(np.abs(vecs), axis=0)
     s = np.sign(vecs[idx, np.arange(vecs.shape[1])])
@@ -207,7 +202,7 @@ def _eigenpairs_and_factor(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: flo
                 stacklevel=3)
     evals, evecs = evals[:k], evecs[:, :k]
     # M-orthonormalize (eigsh returns M-orthonormal vectors up to round-off; dense eigh exactly)
-    evecs = _canonical_signs(evecs)
+    evecs = canonical_signs(evecs)
     rel = _relative_residuals(A, M.diagonal() if diagonal else M, evals, evecs, sigma)
     if not np.all(np.isfinite(rel)) or rel.max() > RESIDUAL_TOL:
         raise EigenSolverError(
@@ -293,7 +288,7 @@ class LBBasis:
         """The first ``k`` eigenpairs."""
         if not 1 <= k <= self.size:
             raise ValueError(f"cannot truncate a basis of {self.size} functions to {k}.")
-        return LBBasis(_ro(self.evals[:k]), _ro(self.evecs[:, :k]), self.mass, self.mesh_key,
+        return LBBasis(readonly(self.evals[:k]), readonly(self.evecs[:, :k]), self.mass, self.mesh_key,
                        self.shifted_solve)
 
     def without_factor(self) -> LBBasis:
@@ -308,7 +303,7 @@ class LBBasis:
     @classmethod
     def load(cls, path: str | Path) -> LBBasis:
         with np.load(path) as z:
-            return cls(_ro(z["evals"]), _ro(z["evecs"]), _ro(z["mass"]), str(z["mesh_key"]))
+            return cls(readonly(z["evals"]), readonly(z["evecs"]), readonly(z["mass"]), str(z["mesh_key"]))
 
 
 def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = False,
@@ -345,12 +340,12 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = 
     if not isinstance(n_functions, (int, np.integer)) or isinstance(n_functions, bool):
         raise TypeError(f"n_functions must be an int, got {type(n_functions).__name__}.")
     L = dec.cotan_laplacian(mesh)
-    W = dec.mass_matrix(mesh)
+    W = dec.hodge0(mesh)
     evals, evecs, solve = _eigenpairs_and_factor(L, W, int(n_functions), sigma=shift(mesh),
                                                  what="Laplace-Beltrami eigenpairs",
                                                  end_at_gap=end_at_gap)
     evals = np.where(np.abs(evals) < 1e-10 * abs(evals[-1]), 0.0, evals)  # scale-invariant
-    return LBBasis(_ro(evals), _ro(evecs), _ro(np.asarray(W.diagonal())), mesh.key,
+    return LBBasis(readonly(evals), readonly(evecs), readonly(np.asarray(W.diagonal())), mesh.key,
                    solve if keep_factor else None)
 
 
@@ -494,7 +489,7 @@ def harmonic_forms(mesh: TriMesh, *, lb: LBBasis | None = None) -> FloatArray:
         alpha = _solve_grounded(mesh, L, rhs)
     h = c - D0 @ alpha
     # M1-orthonormalize (Cholesky of the Gram matrix keeps the generator order)
-    return _canonical_signs(_orthonormalize(h.T, h.T @ (M1 @ h)).T)
+    return canonical_signs(_orthonormalize(h.T, h.T @ (M1 @ h)).T)
 
 
 @dataclass(frozen=True, eq=False)
@@ -647,7 +642,7 @@ class VectorFieldBasis:
         if self.stored is not None:
             return self.stored
         assert self.recipe is not None
-        return _ro(self.recipe.build())
+        return readonly(self.recipe.build())
 
     @property
     def size(self) -> int:
@@ -690,13 +685,13 @@ class VectorFieldBasis:
     def truncate(self, k: int) -> VectorFieldBasis:
         if not 1 <= k <= self.size:
             raise ValueError(f"cannot truncate a basis of {self.size} fields to {k}.")
-        src = None if self.sources is None else _ro(self.sources[:k])
-        rot = None if self.rotated is None else _ro(self.rotated[:k])
+        src = None if self.sources is None else readonly(self.sources[:k])
+        rot = None if self.rotated is None else readonly(self.rotated[:k])
         if self.recipe is not None:
-            return VectorFieldBasis(None, _ro(self.evals[:k]), self.kind, min(self.n_harmonic, k),
+            return VectorFieldBasis(None, readonly(self.evals[:k]), self.kind, min(self.n_harmonic, k),
                                     self.mesh_key, src, rot, self.sources_key,
                                     self.recipe.truncate(k))
-        return VectorFieldBasis(_ro(self.fields[:k]), _ro(self.evals[:k]), self.kind,
+        return VectorFieldBasis(readonly(self.fields[:k]), readonly(self.evals[:k]), self.kind,
                                 min(self.n_harmonic, k), self.mesh_key, src, rot,
                                 self.sources_key)
 
@@ -712,10 +707,10 @@ class VectorFieldBasis:
     @classmethod
     def load(cls, path: str | Path) -> VectorFieldBasis:
         with np.load(path) as z:
-            src = _ro(z["sources"]) if "sources" in z else None
-            rot = _ro(z["rotated"]) if "rotated" in z else None
+            src = readonly(z["sources"]) if "sources" in z else None
+            rot = readonly(z["rotated"]) if "rotated" in z else None
             key = str(z["sources_key"]) if "sources_key" in z else ""
-            return cls(_ro(z["fields"]), _ro(z["evals"]), str(z["kind"]), int(z["n_harmonic"]),
+            return cls(readonly(z["fields"]), readonly(z["evals"]), str(z["kind"]), int(z["n_harmonic"]),
                        str(z["mesh_key"]), src, rot, key)
 
 
@@ -771,7 +766,7 @@ def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
             lb = laplacian_eigenbasis(mesh, c + k)
         phi, lam = lb.evecs[:, c:c + k], lb.evals[c:c + k]
         return phi, lam, phi, lam, lb.evecs
-    L, W = dec.cotan_laplacian(mesh), dec.mass_matrix(mesh)
+    L, W = dec.cotan_laplacian(mesh), dec.hodge0(mesh)
     interior = np.ones(mesh.n_vertices, dtype=bool)
     interior[mesh.edges[mesh.boundary_edges].ravel()] = False
     n_closed = int((mesh.boundary_counts == 0).sum())
@@ -860,7 +855,7 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
         n_harm = int(np.sum(np.abs(evals) < tol))
         evals = np.where(np.abs(evals) < tol, 0.0, evals)
         fields = _fields_from_forms(mesh, forms)
-        return VectorFieldBasis(_ro(fields), _ro(evals), "hodge", n_harm, mesh.key)
+        return VectorFieldBasis(readonly(fields), readonly(evals), "hodge", n_harm, mesh.key)
     if kind != "gradient":
         raise ValueError(f"kind must be 'gradient' or 'hodge', got {kind!r}.")
     n_h = min(nb, n_fields)
@@ -904,6 +899,6 @@ def vector_field_basis(mesh: TriMesh, n_fields: int, *, kind: str = "gradient",
                 sources[rs[j]] = c + j
                 rotated[rs[j]] = True
             sources_key = columns_key(origin, np.unique(sources[sources >= 0]))
-    recipe = GradientRecipe(mesh, _ro(harmonic), phi, lam, gs, psi, mu, rs, n_fields)
-    return VectorFieldBasis(None, _ro(evals), "gradient", n_h, mesh.key, _ro(sources),
-                            _ro(rotated), sources_key, recipe)
+    recipe = GradientRecipe(mesh, readonly(harmonic), phi, lam, gs, psi, mu, rs, n_fields)
+    return VectorFieldBasis(None, readonly(evals), "gradient", n_h, mesh.key, readonly(sources),
+                            readonly(rotated), sources_key, recipe)

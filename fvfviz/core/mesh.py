@@ -35,7 +35,8 @@ IntArray = NDArray[np.int64]
 DEGENERATE_AREA_RTOL = 1e-14
 
 
-def _readonly(a: NDArray) -> NDArray:
+def readonly(a: NDArray) -> NDArray:
+    """A contiguous, read-only view or copy of ``a`` (cached results must not be modified)."""
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
     return a
@@ -144,20 +145,20 @@ class TriMesh:
         fe = self.face_edges.ravel()
         col = (self.face_edge_signs.ravel() < 0).astype(np.int64)
         out[fe, col] = np.repeat(np.arange(self.n_faces), 3)
-        return _readonly(out)
+        return readonly(out)
 
     @cached_property
     def vertex_faces(self) -> tuple[IntArray, ...]:
         """The faces around each vertex: ``vertex_faces[i]`` lists the faces that use vertex i."""
         order = np.argsort(self.faces.ravel(), kind="stable")
         counts = np.bincount(self.faces.ravel(), minlength=self.n_vertices)
-        return tuple(_readonly(a.astype(np.int64))
+        return tuple(readonly(a.astype(np.int64))
                      for a in np.split(order // 3, np.cumsum(counts)[:-1]))
 
     @cached_property
     def boundary_edges(self) -> IntArray:
         """Indices of edges with a single adjacent face."""
-        return _readonly(np.flatnonzero((self.edge_faces < 0).any(axis=1)).astype(np.int64))
+        return readonly(np.flatnonzero((self.edge_faces < 0).any(axis=1)).astype(np.int64))
 
     @cached_property
     def boundary_loops(self) -> tuple[IntArray, ...]:
@@ -182,7 +183,7 @@ class TriMesh:
                 loop.append(v)
                 seen.add(v)
                 v = nxt[v]
-            loops.append(_readonly(np.asarray(loop, dtype=np.int64)))
+            loops.append(readonly(np.asarray(loop, dtype=np.int64)))
         return tuple(loops)
 
     @cached_property
@@ -194,14 +195,14 @@ class TriMesh:
         m = self.n_faces
         adj = sp.coo_matrix((np.ones(a.size), (a, b)), shape=(m, m))
         _, labels = connected_components(adj, directed=False)
-        return _readonly(labels.astype(np.int64))
+        return readonly(labels.astype(np.int64))
 
     @cached_property
     def vertex_components(self) -> IntArray:
         """``(n,)`` connected-component label of every vertex (same labels as the faces)."""
         out = np.empty(self.n_vertices, dtype=np.int64)
         out[self.faces.ravel()] = np.repeat(self.face_components, 3)
-        return _readonly(out)
+        return readonly(out)
 
     @property
     def n_components(self) -> int:
@@ -215,7 +216,7 @@ class TriMesh:
         nf = np.bincount(self.face_components, minlength=c)
         edge_comp = self.face_components[self.edge_faces.max(axis=1)]
         ne = np.bincount(edge_comp, minlength=c)
-        return _readonly((nv - ne + nf).astype(np.int64))
+        return readonly((nv - ne + nf).astype(np.int64))
 
     @property
     def euler_characteristic(self) -> int:
@@ -225,13 +226,13 @@ class TriMesh:
     def boundary_counts(self) -> IntArray:
         """``(n_components,)`` number of boundary loops of each component."""
         labels = [int(self.vertex_components[loop[0]]) for loop in self.boundary_loops]
-        return _readonly(np.bincount(np.asarray(labels, dtype=np.int64),
+        return readonly(np.bincount(np.asarray(labels, dtype=np.int64),
                                      minlength=self.n_components).astype(np.int64))
 
     @cached_property
     def genera(self) -> IntArray:
         """``(n_components,)`` genus of each component: (2 - chi - b) / 2."""
-        return _readonly(((2 - self.euler_characteristics - self.boundary_counts) // 2)
+        return readonly(((2 - self.euler_characteristics - self.boundary_counts) // 2)
                          .astype(np.int64))
 
     @property
@@ -413,8 +414,8 @@ def validate_mesh(vertices: ArrayLike, faces: ArrayLike) -> TriMesh:
             "are undefined. Remove degenerate faces (mesh.fvf_repair()).", "faces", rows)
     edges, face_edges, signs = _edge_structure(f)
     _check_manifold_vertices(f, v.shape[0])
-    return TriMesh(vertices=_readonly(v), faces=_readonly(f),
-                   _edge_data=(_readonly(edges), _readonly(face_edges), _readonly(signs)))
+    return TriMesh(vertices=readonly(v), faces=readonly(f),
+                   _edge_data=(readonly(edges), readonly(face_edges), readonly(signs)))
 
 
 def corner_fans(f: IntArray, n: int,
