@@ -85,9 +85,31 @@ def _render(mesh: Any, field: str, png: str, args: argparse.Namespace, progress:
                time=args.time, window_size=tuple(args.window_size))
 
 
+#: the output file types each command writes: option -> allowed suffixes
+_OUTPUT_SUFFIXES: dict[str, dict[str, tuple[str, ...]]] = {"render": {"output": (".png",)},
+                    "akvf": {"output": (".vtp",), "png": (".png",)},
+                    "flow": {"output": (".vtp",), "gif": (".gif", ".mp4")}}
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse bad output paths before any work (a wrong suffix, an MP4 without its extra)."""
+    for option, suffixes in _OUTPUT_SUFFIXES.get(args.command, {}).items():
+        path = getattr(args, option, None)
+        if not path:
+            continue
+        flag = "-o" if option == "output" else f"--{option}"
+        suffix = Path(path).suffix.lower()
+        if suffix not in suffixes:
+            what = {".vtp": "a .vtp file (it keeps every array)"}.get(suffixes[0],
+                                                                      " or ".join(suffixes))
+            raise ValueError(f"{flag} must name {what}, got {path!r}.")
+        if suffix == ".mp4":
+            from ._extras import require
+
+            require("imageio_ffmpeg", "video", "MP4 output")
+
+
 def _save(mesh: Any, path: str, progress: _Progress) -> None:
-    if Path(path).suffix.lower() != ".vtp":
-        raise ValueError(f"-o must name a .vtp file (it keeps every array), got {path!r}.")
     progress(f"writing {path}")
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     mesh.save(path)
@@ -106,8 +128,11 @@ def cmd_akvf(args: argparse.Namespace, progress: _Progress) -> None:
     progress(f"residuals: {res}")
     if args.output:
         _save(out, args.output, progress)
-    if args.png:
-        _render(out, "akvf_0", args.png, args, progress)
+    if args.png:  # akvf_0 to the path given, akvf_k to <stem>_k.png
+        png = Path(args.png)
+        for k in range(len(out.field_data["akvf_residuals"])):
+            _render(out, f"akvf_{k}", str(png if k == 0 else png.with_name(
+                f"{png.stem}_{k}{png.suffix}")), args, progress)
 
 
 def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
@@ -235,7 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="this paper (fvf) or the Ben-Chen et al. 2010 baseline")
     _add_basis_args(p)
     p.add_argument("-o", "--output", help="write the mesh with the fields (.vtp)")
-    p.add_argument("--png", help="render akvf_0 to this PNG")
+    p.add_argument("--png", help="render the fields to PNGs: akvf_0 to this path, akvf_k to "
+                                 "<stem>_k.png")
     _add_render_args(p)
     p.set_defaults(func=cmd_akvf)
 
@@ -290,6 +316,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     progress = _Progress(args.quiet)
     saved, warnings.formatwarning = warnings.formatwarning, _one_line_warning
     try:
+        check_outputs(args)
         args.func(args, progress)
     except (ValueError, TypeError, OSError, EigenSolverError, MissingExtraError) as exc:
         hint = " (on the command line: --repair)" if "fvf_repair" in str(exc) else ""

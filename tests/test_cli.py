@@ -30,6 +30,7 @@ def test_akvf_command(tmp_path, capsys) -> None:
     assert rc == 0
     out = pv.read(tmp_path / "o.vtp")
     assert "akvf_1" in out.cell_data and (tmp_path / "o.png").stat().st_size > 1000
+    assert (tmp_path / "o_1.png").stat().st_size > 1000  # every field rendered
     assert "residuals" in capsys.readouterr().err
 
 
@@ -51,12 +52,25 @@ def test_flow_and_render_commands(tmp_path) -> None:
     (["render", "default", "--field", "nope", "-o", "x.png"], "no cell vectors 'nope'"),
     (["akvf", "default", "-n", "0"], "at least 1"),
     (["akvf", "default", "-o", "out.obj"], ".vtp"),
+    (["akvf", "default", "--png", "out.jpg"], ".png"),
+    (["flow", "default", "--gif", "out.avi"], ".gif or .mp4"),
 ])
 def test_bad_input_one_line_exit_2(argv, fragment, capsys, tmp_path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err[-1:]) == 1 and fragment in err[-1] and err[-1].startswith("fvfviz ")
+
+
+def test_outputs_are_checked_before_any_work(tmp_path, monkeypatch) -> None:
+    """A wrong -o is refused at once: the mesh is never even read."""
+    import fvfviz.datasets
+
+    def boom(*a, **k):
+        raise AssertionError("the mesh was read before the arguments were checked")
+
+    monkeypatch.setattr(fvfviz.datasets, "load", boom)
+    assert main(["akvf", "default", "-o", str(tmp_path / "out.ply")]) == 2
 
 
 def test_demo(tmp_path) -> None:
