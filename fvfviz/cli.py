@@ -145,7 +145,7 @@ def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
     field = args.field
     if field is None:
         progress("no --field: flowing along the first AKVF")
-        mesh = akvf(mesh, 1, n_functions=args.n_functions)
+        mesh = akvf(mesh, 1, n_functions=args.n_functions, progress_bar=not args.quiet)
         field = "akvf_0"
     if args.function in ("x", "y", "z"):
         fname = f"coord_{args.function}"

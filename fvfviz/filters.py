@@ -135,7 +135,7 @@ class _Progress:
         from tqdm.auto import tqdm
 
         if self._bar is None:
-            self._bar = tqdm(total=total, desc="fvfviz: operator tensor", unit="faces",
+            self._bar = tqdm(total=total, desc="fvfviz: operator tensor", unit="vertices",
                              file=sys.stderr)
         self._bar.update(done - self._bar.n)
         if done >= total:
