@@ -332,7 +332,6 @@ def test_design_prescribes_singularities_of_stated_index() -> None:
     """Fig. 7's spheroid, four points: every combination's prescribed index is the index inside
     a disk around the point (radius 1.5x the imposed winding circle), and the total is 2. Zeros
     alone give winding 0 there (the issue's failure), so the test fails without the winding."""
-    import fvfviz
     from fvfviz import datasets
 
     ell = datasets.ellipsoid(1.0, 0.7)
@@ -345,8 +344,10 @@ def test_design_prescribes_singularities_of_stated_index() -> None:
             int(s.field_data["singularity_index_total"][0])
 
     kw = {"n_functions": 80, "n_basis_fields": 80}
-    space = fvfviz.core.cache.default_cache.get(_bridge.bridge(ell).tri, n_functions=80,
-                                                 n_fields=80, kind="gradient")
+    from fvfviz.core.cache import default_cache
+
+    space = default_cache.get(_bridge.bridge(ell).tri, n_functions=80, n_fields=80,
+                              kind="gradient")
     radius = 1.5 * al.default_singularity_radius(space)
     for kinds in (("source", "sink", "vortex", "saddle"), ("source", "source", "saddle", "saddle"),
                   ("vortex", "clockwise vortex", "sink", "sink")):

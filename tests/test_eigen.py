@@ -247,3 +247,20 @@ def test_lazy_gradient_basis_matches_its_fields(shape) -> None:
     assert np.abs(gram - ref).max() < 1e-12 and np.abs(gram - np.eye(20)).max() < 1e-9
     t = vb.truncate(7)
     assert t.recipe is not None and np.allclose(t.fields, F[:7], atol=0, rtol=0)
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_basis_at_faces_equals_the_built_fields(closed: bool) -> None:
+    """Design constraints read the basis on a few faces: the lazy evaluation must equal the
+    built N_D x m x 3 array there (gradients, rotated gradients, harmonic fields), without
+    building it."""
+    from fvfviz.core.eigen import vector_field_basis
+
+    v, f = shapes.torus(24, 12) if closed else shapes.vase(nu=24, nz=13)
+    m = validate_mesh(v, f)
+    basis = vector_field_basis(m, 30)
+    faces = np.array([0, 7, 7, m.n_faces - 1, m.n_faces // 2])
+    lazy = basis.at_faces(faces)
+    assert "fields" not in basis.__dict__  # not built
+    np.testing.assert_allclose(lazy, basis.fields[:, faces], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(basis.at_faces(faces), lazy, rtol=0, atol=1e-12)  # built too

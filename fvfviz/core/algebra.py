@@ -670,7 +670,6 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
                 raise ValueError(f"singularity at vertex {vtx}: vertices are 0..{mesh.n_vertices - 1}.")
             sing_dirs += singularity_directions(mesh, vtx, kind, radius=radius)
         zeros = [*zeros, *(int(v) for v, _ in singularities)]
-    psi = space.basis.fields
     rows: list[FloatArray] = []
     rhs: list[FloatArray] = []
     inhom = False
@@ -678,6 +677,7 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
     # field values are per unit L2 norm ~ 1/sqrt(area); scale rows to be O(1)
     s = math.sqrt(area)
     normals = dec.face_normals(mesh)
+    pointwise: list[tuple[int, float, FloatArray]] = []  # (face, weight, wanted vector)
     for face, vec in directions:
         face = int(face)
         if not 0 <= face < mesh.n_faces:
@@ -690,13 +690,10 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
         if np.linalg.norm(t) <= 1e-6 * np.linalg.norm(v):
             raise ValueError(f"the direction at face {face} is along the face's normal "
                              f"{np.round(n, 4).tolist()}: it has no tangential part to prescribe.")
-        rows.append(direction_weight * s * psi[:, face, :].T)
-        rhs.append(direction_weight * t)
+        pointwise.append((face, direction_weight, t))
         inhom = inhom or bool(np.any(t != 0))
     if singularities:
-        for face, v in sing_dirs:
-            rows.append(singularity_weight * s * psi[:, face, :].T)
-            rhs.append(singularity_weight * v)
+        pointwise += [(int(face), singularity_weight, v) for face, v in sing_dirs]
         inhom = True
     if zeros:
         vf = mesh.vertex_faces
@@ -704,9 +701,13 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
             vtx = int(vtx)
             if not 0 <= vtx < mesh.n_vertices:
                 raise ValueError(f"zero constraint at vertex {vtx}: vertices are 0..{mesh.n_vertices - 1}.")
-            for face in vf[vtx]:
-                rows.append(zero_weight * s * psi[:, face, :].T)
-                rhs.append(np.zeros(3))
+            pointwise += [(int(face), zero_weight, np.zeros(3)) for face in vf[vtx]]
+    if pointwise:
+        # the basis fields on the constrained faces only (a lazy basis never builds N_D x m x 3)
+        psi = space.basis.at_faces(np.array([face for face, _, _ in pointwise]))
+        for k, (_, wgt, want) in enumerate(pointwise):
+            rows.append(wgt * s * psi[:, k, :].T)
+            rhs.append(wgt * want)
     if killing:
         rows.append(killing * _commutator_stack(space, None, 1.0))
     for S, wgt in symmetries:

@@ -551,6 +551,25 @@ class GradientRecipe:
             V += np.tensordot(a[:n_h], self.harmonic, axes=1)
         return V
 
+    def at_faces(self, faces: NDArray) -> FloatArray:
+        """All fields on the given faces only, shape (N_D, len(faces), 3), pointwise: the
+        ``N_D × m × 3`` array is not built."""
+        faces = np.asarray(faces, dtype=np.int64)
+        out = np.zeros((self.n_fields, faces.size, 3))
+        n_h = self.harmonic.shape[0]
+        out[:n_h] = self.harmonic[:, faces]
+        hat = dec.hat_gradients(self.mesh, faces)  # (k, 3, 3)
+        corners = self.mesh.faces[faces]  # (k, 3)
+        normals = dec.face_normals(self.mesh)[faces]
+        for funcs, vals, slots, rotate in ((self.phi, self.lam, self.g_slots, False),
+                                           (self.psi, self.mu, self.r_slots, True)):
+            j = np.flatnonzero(slots >= 0)
+            if j.size:
+                g = np.einsum("kcx,kcj->jkx", hat, funcs[:, j][corners])
+                g /= np.sqrt(vals[j])[:, None, None]
+                out[slots[j]] = np.cross(normals[None], g) if rotate else g
+        return out
+
     def inner(self, W: FloatArray) -> FloatArray:
         """``Σ_r ⟨ψ_i, W_r⟩`` for an integrated per-face field ``W`` (m, 3): shape (N_D,)."""
         w = np.asarray(W, dtype=np.float64).ravel()
@@ -647,6 +666,14 @@ class VectorFieldBasis:
     @property
     def size(self) -> int:
         return int(self.evals.shape[0])
+
+    def at_faces(self, faces: NDArray) -> FloatArray:
+        """Every field on the given faces only, shape (N_D, len(faces), 3), pointwise (without
+        building the ``N_D × m × 3`` array of a lazy basis)."""
+        faces = np.asarray(faces, dtype=np.int64)
+        if self.recipe is not None and "fields" not in self.__dict__:
+            return self.recipe.at_faces(faces)
+        return self.fields[:, faces]
 
     def fields_at(self, idx: NDArray) -> FloatArray:
         """The fields ``idx`` only, shape (len(idx), m, 3) (without building the others)."""
