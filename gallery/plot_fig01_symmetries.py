@@ -64,17 +64,21 @@ def commutator(design: str, name: str) -> float:
     return float(np.linalg.norm((D @ S - S @ D)[:k, :k]) / np.linalg.norm((D @ S)[:k, :k]))
 
 
-table = {d: {m: commutator(d, m) for m in maps} for d in designs}
-print("relative commutators (rows: design, columns: map)")
-for d, row in table.items():
-    print(f"{d:>10}: " + "  ".join(f"{m}={v:.3f}" for m, v in row.items()))
+def check(table: dict, title: str, imposed_below: float, free_above: float) -> None:
+    """Print a design x map table; the maps imposed on a design (the first k + 1) must be below
+    ``imposed_below``, the others above ``free_above``."""
+    print(f"{title} (rows: design, columns: map)")
+    for d, row in table.items():
+        print(f"{d:>10}: " + "  ".join(f"{m}={v:.3f}" for m, v in row.items()))
+    for k, (d, row) in enumerate(table.items()):
+        for j, (m, v) in enumerate(row.items()):
+            assert v < imposed_below if j <= k else v > free_above, (d, m, v)
 
-for k, d in enumerate(designs):
-    for j, m in enumerate(maps):
-        if j <= k:
-            assert table[d][m] < 0.05, (d, m)  # imposed: satisfied
-        else:
-            assert table[d][m] > 0.2, (d, m)  # not imposed: broken by the generic constraint
+
+# imposed: satisfied; not imposed: broken by the generic direction constraint
+check({d: {m: commutator(d, m) for m in maps} for d in designs}, "relative commutators",
+      0.05, 0.2)
+
 
 # %%
 # The pointwise check, independent of the operators: a field commutes with an isometry S when
@@ -103,13 +107,8 @@ def pointwise(design: str, name: str) -> np.ndarray:
 
 
 err = {d: {m: pointwise(d, m) for m in dS} for d in designs}
-print("pointwise symmetry error, RMS over faces (rows: design, columns: map)")
-for d, row in err.items():
-    print(f"{d:>10}: " + "  ".join(f"{m}={np.sqrt((v ** 2).mean()):.3f}" for m, v in row.items()))
-for k, d in enumerate(designs):
-    for j, m in enumerate(dS):
-        rms = float(np.sqrt((err[d][m] ** 2).mean()))
-        assert rms < 0.2 if j <= k else rms > 0.5, (d, m, rms)
+check({d: {m: float(np.sqrt((v ** 2).mean())) for m, v in row.items()} for d, row in err.items()},
+      "pointwise symmetry error, RMS over faces", 0.2, 0.5)
 
 # %%
 # Top row: the front; middle row: the back (camera on the other side); bottom row: the
