@@ -219,9 +219,10 @@ def cmd_plugin(args: argparse.Namespace, progress: _Progress) -> None:
 
 
 def cmd_explore(args: argparse.Namespace, progress: _Progress) -> None:
-    from .explore import require_trame, run
+    from .explore import check_port, require_trame, run
 
     require_trame()  # before any work
+    check_port(args.host, args.port)
     mesh = _load(args.mesh, args)
     progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
     run(mesh, host=args.host, port=args.port)

@@ -176,8 +176,24 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
     return server, ex
 
 
+def check_port(host: str, port: int) -> None:
+    """Raise ``OSError`` with the fix when ``host:port`` cannot be served on (in use, or not an
+    address of this machine); port 0 (any free port) always passes."""
+    import socket
+
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((host, port))
+        except OSError as exc:
+            raise OSError(f"cannot serve on {host}:{port} ({exc.strerror or exc}): choose another "
+                          f"port with --port, or stop what uses it.") from None
+
+
 def run(mesh: pv.PolyData, *, host: str = "127.0.0.1", port: int = 8080) -> None:
     """Start the explorer and block; prints the address it serves on."""
+    check_port(host, port)  # before the URL is printed
     server, _ = build_app(mesh)
     print(f"fvfviz explorer: http://{host}:{port}/", flush=True)
     server.start(host=host, port=port, open_browser=False, show_connection_info=False)

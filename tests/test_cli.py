@@ -138,3 +138,16 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path, capsys, monkeypatch) -> None:
     err = capsys.readouterr().err
     assert err.strip().splitlines()[-1] == "fvfviz akvf: interrupted" and "Traceback" not in err
     assert not out.exists()
+
+
+def test_explore_on_a_busy_port_is_one_line(capsys) -> None:
+    import socket
+
+    pytest.importorskip("trame")
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        assert main(["explore", "default", "--port", str(port)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"127.0.0.1:{port}" in err[0] and "--port" in err[0]
