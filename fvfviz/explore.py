@@ -69,12 +69,16 @@ class Explorer:
         p = self.plotter
         cam = None if reset_camera else p.camera_position
         p.clear()
-        if self.result is None:
-            p.add_mesh(self.mesh, color="lightgray")
+        if self.result is None:  # shaded, with a hint of what to do
+            p.add_mesh(self.mesh, color="lightgray", smooth_shading=True, split_sharp_edges=True)
+            p.add_text("Compute finds the approximately Killing fields of this mesh",
+                       font_size=10, color="dimgray")
         else:
             out, name = self.result, self.field
             if self.mode == "lic":
-                p.add_actor(lic_actor(out, name))
+                actor = lic_actor(out, name)
+                p.add_actor(actor)
+                p.add_scalar_bar(title=f"{name} norm", mapper=actor.GetMapper())  # type: ignore[call-arg]
             elif self.mode == "flow":
                 shown = flow(out, "fvf_bump", self.time, field=name, n_functions=self.n_functions)
                 p.add_mesh(shown, scalars="fvf_flow", cmap="viridis", clim=(0.0, 1.0))

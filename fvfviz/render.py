@@ -271,7 +271,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         if hi > CLIM_OUTLIER * top > 0:
             clim = (float(norm.min()), top)
     if lic:
-        actor = p.add_actor(lic_actor(surf, name, cmap=cmap, clim=clim))[0]
+        actor = lic_actor(surf, name, cmap=cmap, clim=clim)
+        p.add_actor(actor)
         p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(f"{name} norm", p))
     else:
         p.add_mesh(surf, scalars=f"{name} norm", cmap=cmap, show_scalar_bar=True, clim=clim,
