@@ -118,3 +118,28 @@ def test_missing_extra_is_one_line(monkeypatch) -> None:
     with pytest.raises(MissingExtraError, match=r'pip install "fvfviz\[explore\]"'):
         build_app(fvfviz.datasets.vase())
     assert cli.main(["explore", "--port", "0"]) == cli.EXIT_BAD_INPUT
+
+
+def test_the_filter_registry_agrees_everywhere() -> None:
+    """A filter lives in six places (its function, FILTERS, fvfviz's lazy names, __all__, the
+    pyproject entry points, the API docs): they must list the same filters."""
+    import re
+
+    from fvfviz import filters, render
+
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+
+    accessors = {**filters.FILTERS, "fvf_streamlines": render.streamlines,
+                 "fvf_glyphs": render.glyphs}
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    entry = project["project"]["entry-points"]["pyvista.accessors"]
+    assert set(entry) == set(accessors)
+    for name, func in accessors.items():
+        assert entry[name] == func.__module__, name
+        assert name == f"fvf_{func.__name__}", name
+        assert func.__name__ in fvfviz.__all__ and getattr(fvfviz, func.__name__) is func, name
+    api = (ROOT / "docs" / "api.rst").read_text()
+    documented = set(re.findall(r"\w+", " ".join(re.findall(r":members:([^\n]*(?:\n {13}[^\n]*)*)",
+                                                               api))))
+    missing = {f.__name__ for f in accessors.values()} - documented
+    assert not missing, f"not in docs/api.rst: {sorted(missing)}"
