@@ -246,7 +246,14 @@ class FVFFlow(_FVFBase):
     def RequestData(self, request, inInfo, outInfo):
         surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
         fname, vname = _array_name(self, 0), _array_name(self, 1)
-        f = np.asarray(dsa.WrapDataObject(surf).PointData[fname], dtype=np.float64)
+        arr = dsa.WrapDataObject(surf).PointData[fname]
+        if arr is None or isinstance(arr, dsa.VTKNoneArray):
+            raise ValueError(f"Function: no point array named {fname!r} (the function to flow is "
+                             "point data).")
+        f = np.asarray(arr, dtype=np.float64)
+        if f.shape != (mesh.n_vertices,):
+            raise ValueError(f"Function: {fname!r} must be a point array with one component, "
+                             f"got shape {f.shape}; pick a scalar array (or one component).")
         V = _vectors(surf, vname, mesh)
         vals, _ = al.flow_trace(mesh, V, f, self._t)
         _add(surf, "fvf_flow", vals, cells=False)
@@ -339,8 +346,17 @@ class FVFStreamlines(_FVFBase):
         self._seeds = int(n)
         self.Modified()
 
-    @smproperty.doublevector(name="Time", label="Time", default_values=0.0)
+    @smproperty.xml("""
+<DoubleVectorProperty name="Time" label="Time" command="SetTime" number_of_elements="1"
+    default_values="0">
+  <DoubleRangeDomain name="range" min="0"/>
+  <Documentation>Flow time of each line, in both directions. 0 (the default) is automatic: the
+  time in which a point at the median speed travels 10% of the bounding-box diagonal.
+  </Documentation>
+</DoubleVectorProperty>""")
     def SetTime(self, t):
+        if not float(t) >= 0:
+            raise ValueError(f"Time must be >= 0 (0: automatic), got {t}.")
         self._time = float(t)
         self.Modified()
 
