@@ -124,26 +124,34 @@ class _Progress:
         if not isinstance(enabled, bool):
             raise TypeError(f"progress_bar must be a bool, got {type(enabled).__name__}.")
         self.enabled = enabled
-        self._bar: Any = None
+        self._bars: dict[str, Any] = {}
 
     def step(self, message: str) -> None:
         from tqdm.auto import tqdm
 
         tqdm.write(f"fvfviz: {message}", file=sys.stderr)
 
-    def chunk(self, done: int, total: int) -> None:
+    def _advance(self, desc: str, unit: str, done: int, total: int) -> None:
         from tqdm.auto import tqdm
 
-        if self._bar is None:
-            self._bar = tqdm(total=total, desc="fvfviz: operator tensor", unit="vertices",
-                             file=sys.stderr)
-        self._bar.update(done - self._bar.n)
+        bar = self._bars.get(desc)
+        if bar is None:
+            bar = self._bars[desc] = tqdm(total=total, desc=f"fvfviz: {desc}", unit=unit,
+                                          file=sys.stderr)
+        bar.update(done - bar.n)
         if done >= total:
-            self._bar.close()
-            self._bar = None
+            bar.close()
+            del self._bars[desc]
+
+    def chunk(self, done: int, total: int) -> None:
+        self._advance("operator tensor", "vertices", done, total)
+
+    def pairs(self, done: int, total: int) -> None:
+        self._advance("LB eigenpairs", "pairs", done, total)
 
     def callbacks(self) -> dict[str, Any]:
-        return {"progress": self.step, "chunk_progress": self.chunk} if self.enabled else {}
+        return ({"progress": self.step, "chunk_progress": self.chunk,
+                 "eigen_progress": self.pairs} if self.enabled else {})
 
 
 def _sizes(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str

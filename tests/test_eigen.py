@@ -264,3 +264,20 @@ def test_basis_at_faces_equals_the_built_fields(closed: bool) -> None:
     assert "fields" not in basis.__dict__  # not built
     np.testing.assert_allclose(lazy, basis.fields[:, faces], rtol=0, atol=1e-12)
     np.testing.assert_allclose(basis.at_faces(faces), lazy, rtol=0, atol=1e-12)  # built too
+
+
+def test_eigen_solve_reports_progress() -> None:
+    """progress(converged, wanted): non-decreasing, ending complete, on the block Lanczos path
+    (a 10k-vertex sphere) and once on the dense path (a small one)."""
+    from fvfviz.core.eigen import DENSE_LIMIT, laplacian_eigenbasis
+
+    for sub, lanczos_path in ((5, True), (1, False)):
+        m = validate_mesh(*shapes.icosphere(sub))
+        assert (m.n_vertices > DENSE_LIMIT) == lanczos_path
+        calls: list[tuple[int, int]] = []
+        lb = laplacian_eigenbasis(m, 30, progress=lambda d, t, c=calls: c.append((d, t)))
+        assert calls and calls[-1][0] == calls[-1][1] >= lb.size
+        done = [d for d, _ in calls]
+        assert done == sorted(done) and len({t for _, t in calls}) == 1
+        if not lanczos_path:
+            assert len(calls) == 1  # dense: once, at the end

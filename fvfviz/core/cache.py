@@ -72,14 +72,18 @@ class SpaceCache:
             self._building.pop(key, None)
 
     def lb(self, mesh: TriMesh, n_functions: int, *,
-           progress: Callable[[str], None] | None = None) -> LBBasis:
+           progress: Callable[[str], None] | None = None,
+           eigen_progress: Callable[[int, int], None] | None = None) -> LBBasis:
         """Laplace–Beltrami eigenpairs (built on a miss): the first ``n_functions``, or fewer so
         that the basis ends at a spectral gap (see ``end_at_gap`` of
-        :func:`~fvfviz.core.eigen.laplacian_eigenbasis`)."""
-        return self._lb(mesh, n_functions, progress=progress, keep_factor=False)
+        :func:`~fvfviz.core.eigen.laplacian_eigenbasis`). ``eigen_progress(converged, wanted)``
+        follows the eigen-solve."""
+        return self._lb(mesh, n_functions, progress=progress, keep_factor=False,
+                        eigen_progress=eigen_progress)
 
     def _lb(self, mesh: TriMesh, n_functions: int, *, progress: Callable[[str], None] | None,
-            keep_factor: bool) -> LBBasis:
+            keep_factor: bool, eigen_progress: Callable[[int, int], None] | None = None
+            ) -> LBBasis:
         """:meth:`lb`; on a miss with ``keep_factor`` the basis returned keeps its
         :attr:`~fvfviz.core.eigen.LBBasis.shifted_solve` (the cache stores it without)."""
         key = ("lb", mesh.key, int(n_functions))
@@ -94,17 +98,19 @@ class SpaceCache:
             if progress is not None:
                 progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
             lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True,
-                                      keep_factor=keep_factor)
+                                      keep_factor=keep_factor, progress=eigen_progress)
             self._store(key, lb.without_factor())
         return lb
 
     def get(self, mesh: TriMesh, *, n_functions: int, n_fields: int, kind: str,
             progress: Callable[[str], None] | None = None,
-            chunk_progress: Callable[[int, int], None] | None = None) -> FVFSpace:
+            chunk_progress: Callable[[int, int], None] | None = None,
+            eigen_progress: Callable[[int, int], None] | None = None) -> FVFSpace:
         """The space for these parameters (built on a miss, reusing a cached LB basis).
 
-        ``progress(step)`` is called before each long step and ``chunk_progress(done, total)``
-        during the operator-tensor assembly (both optional: no output by default)."""
+        ``progress(step)`` is called before each long step, ``eigen_progress(converged,
+        wanted)`` during the Laplace–Beltrami eigen-solve and ``chunk_progress(done, total)``
+        during the operator-tensor assembly (all optional: no output by default)."""
         key = ("space", mesh.key, int(n_functions), int(n_fields), kind)
         hit = self._lookup(key)
         if isinstance(hit, FVFSpace):
@@ -114,12 +120,14 @@ class SpaceCache:
             if isinstance(hit, FVFSpace):
                 return hit
             return self._build_space(key, mesh, n_functions, n_fields, kind, progress,
-                                     chunk_progress)
+                                     chunk_progress, eigen_progress)
 
     def _build_space(self, key: tuple, mesh: TriMesh, n_functions: int, n_fields: int,
                      kind: str, progress: Callable[[str], None] | None,
-                     chunk_progress: Callable[[int, int], None] | None) -> FVFSpace:
-        lb = self._lb(mesh, n_functions, progress=progress, keep_factor=True)
+                     chunk_progress: Callable[[int, int], None] | None,
+                     eigen_progress: Callable[[int, int], None] | None) -> FVFSpace:
+        lb = self._lb(mesh, n_functions, progress=progress, keep_factor=True,
+                      eigen_progress=eigen_progress)
         log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis", mesh.n_vertices,
                  n_functions, n_fields, kind)
         if progress is not None:

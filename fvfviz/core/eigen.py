@@ -101,7 +101,8 @@ def _is_diagonal(M: sp.spmatrix) -> bool:
 
 
 def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
-                        what: str = "eigenpairs", end_at_gap: bool = False
+                        what: str = "eigenpairs", end_at_gap: bool = False,
+                        progress: lanczos.Progress | None = None
                         ) -> tuple[FloatArray, FloatArray]:
     """The ``k`` smallest eigenpairs of the symmetric pencil ``A x = λ M x``.
 
@@ -123,6 +124,9 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
     end_at_gap : bool
         Return fewer than ``k`` pairs (down to ``k/2``) rather than cut a degenerate eigenspace.
         Otherwise such a cut raises a :class:`SplitEigenspaceWarning`.
+    progress : callable, optional
+        ``progress(converged, wanted)`` as the pairs converge (block Lanczos: after each
+        restart; dense and ARPACK solves: once, at the end).
 
     Returns
     -------
@@ -136,12 +140,12 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
         :data:`RESIDUAL_TOL`. There is no silent fallback to another method.
     """
     evals, evecs, _ = _eigenpairs_and_factor(A, M, k, sigma=sigma, what=what,
-                                             end_at_gap=end_at_gap)
+                                             end_at_gap=end_at_gap, progress=progress)
     return evals, evecs
 
 
 def _eigenpairs_and_factor(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float, what: str,
-                           end_at_gap: bool
+                           end_at_gap: bool, progress: lanczos.Progress | None = None
                            ) -> tuple[FloatArray, FloatArray, lanczos.Solve | None]:
     """:func:`smallest_eigenpairs`, and the solver of ``A - σM`` it factorized (None when the
     problem was small enough for dense ``eigh``)."""
@@ -164,7 +168,7 @@ def _eigenpairs_and_factor(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: flo
         solve, backend = lanczos.factorize_spd(sp.csc_matrix(A) - sigma * sp.diags(M.diagonal()))
         try:
             evals, evecs, info = lanczos.smallest_eigenpairs_diagonal_mass(
-                A, M.diagonal(), kk, sigma=sigma, k_accurate=k, solve=solve)
+                A, M.diagonal(), kk, sigma=sigma, k_accurate=k, solve=solve, progress=progress)
         except lanczos.LanczosNoConvergence as exc:
             raise EigenSolverError(f"the eigensolver did not converge for {k} {what} (size {n}): "
                                    f"{exc}. Try fewer {what} or repair the mesh.") from exc
@@ -183,6 +187,9 @@ def _eigenpairs_and_factor(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: flo
                 f"{len(exc.eigenvalues)} converged. Try fewer {what} or repair the mesh.") from exc
         order = np.argsort(evals)
         evals, evecs = evals[order], evecs[:, order]
+    if progress is not None and not (diagonal and solve is not None):
+        progress(kk, kk)  # dense and ARPACK solves report once; block Lanczos along the way
+
     def split(j: int) -> bool:
         lo, hi = evals[j - 1], evals[j]
         return bool(hi - lo <= DEGENERATE_RTOL * max(abs(hi), abs(lo), 1e-300))
@@ -307,7 +314,8 @@ class LBBasis:
 
 
 def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = False,
-                         keep_factor: bool = False) -> LBBasis:
+                         keep_factor: bool = False,
+                         progress: lanczos.Progress | None = None) -> LBBasis:
     """The first ``n_functions`` Laplace–Beltrami eigenpairs (Neumann on boundaries).
 
     Deterministic: a fixed starting vector and canonical signs (the entry of largest magnitude of
@@ -327,6 +335,8 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = 
         Keep the solver of the shifted problem in :attr:`LBBasis.shifted_solve` (for
         :func:`vector_field_basis` / :func:`harmonic_forms` right after; drop it with
         :meth:`LBBasis.without_factor` once done). Small problems solved densely have none.
+    progress : callable, optional
+        ``progress(converged, wanted)``, see :func:`smallest_eigenpairs`.
 
     Returns
     -------
@@ -343,7 +353,7 @@ def laplacian_eigenbasis(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = 
     W = dec.hodge0(mesh)
     evals, evecs, solve = _eigenpairs_and_factor(L, W, int(n_functions), sigma=shift(mesh),
                                                  what="Laplace-Beltrami eigenpairs",
-                                                 end_at_gap=end_at_gap)
+                                                 end_at_gap=end_at_gap, progress=progress)
     evals = np.where(np.abs(evals) < 1e-10 * abs(evals[-1]), 0.0, evals)  # scale-invariant
     return LBBasis(readonly(evals), readonly(evecs), readonly(np.asarray(W.diagonal())), mesh.key,
                    solve if keep_factor else None)

@@ -35,6 +35,8 @@ __all__ = ["LanczosNoConvergence", "NotPositiveDefinite", "basis_size", "factori
 log = logging.getLogger(__name__)
 FloatArray = NDArray[np.float64]
 Solve = Callable[[FloatArray], FloatArray]
+#: ``progress(done, total)``: called as work advances (here: converged eigenpairs)
+Progress = Callable[[int, int], None]
 
 #: Right-hand sides per block solve (CHOLMOD: 1.65 ms per vector at 40k vertices in blocks of
 #: 16 against 3.8 ms one at a time; wider blocks gain little and cost orthogonalization).
@@ -214,8 +216,8 @@ def _largest_cluster(theta: FloatArray, rtol: float = 1e-8) -> int:
 
 
 def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int, tol: float,
-                   max_restarts: int, seed: int, floor: float | None = None
-                   ) -> tuple[FloatArray, FloatArray, int]:
+                   max_restarts: int, seed: int, floor: float | None = None,
+                   progress: Progress | None = None) -> tuple[FloatArray, FloatArray, int]:
     """The ``k`` largest eigenpairs of the symmetric operator ``apply`` (on (n, b) blocks).
 
     The first ``k_accurate`` converge to ``tol``, the others (a buffer whose eigenvalues are only
@@ -227,6 +229,8 @@ def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int,
     ``BUFFER_TOL``, and returns just the pairs above the floor (possibly none). Lanczos
     converges the largest eigenvalues first, so a converged pair below the floor means none
     lies above it beyond those found (ARPACK's criterion too).
+
+    ``progress(converged, k)`` is called after each restart cycle and at the end.
     """
     b = block
     m = basis_size(k, block)
@@ -273,6 +277,8 @@ def _block_lanczos(apply: Solve, n: int, k: int, *, k_accurate: int, block: int,
             lo, s, p = s, p, p + b
         log.debug("block Lanczos cycle %d: basis %d, %d of %d converged, %d applications",
                   cycle, p, n_conv, k, applied)
+        if progress is not None:
+            progress(min(n_conv, k), k)
         if n_conv >= k:
             j = min(k, theta.size)
             _rotate_basis(Q, p, S[:, :j])
@@ -292,7 +298,8 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
                                       k_accurate: int | None = None,
                                       block: int = BLOCK, tol: float = TOL,
                                       max_restarts: int = 200, seed: int = 20130701,
-                                      solve: Solve | None = None
+                                      solve: Solve | None = None,
+                                      progress: Progress | None = None
                                       ) -> tuple[FloatArray, FloatArray, dict[str, object]]:
     """The ``k`` smallest eigenpairs of ``A x = λ diag(d) x`` by shift-invert block Lanczos.
 
@@ -312,6 +319,8 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
     solve : callable, optional
         A solver of ``A - σ diag(d)`` (as from :func:`factorize_spd`) if one is at hand; else
         it is factorized here.
+    progress : callable, optional
+        ``progress(converged, k)`` after each restart cycle of the main iteration.
 
     Returns
     -------
@@ -342,7 +351,8 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
 
     k_acc = k if k_accurate is None else k_accurate
     theta, Y, applied = _block_lanczos(apply, A.shape[0], k, block=block, tol=tol,
-                                       k_accurate=k_acc, max_restarts=max_restarts, seed=seed)
+                                       k_accurate=k_acc, max_restarts=max_restarts, seed=seed,
+                                       progress=progress)
     # A block Krylov space holds at most `block` vectors of one eigenspace (more only through
     # round-off). When a cluster that large shows up, search the orthogonal complement of what
     # was found for further copies until none lies in the wanted range.
