@@ -68,6 +68,16 @@ def _add_basis_args(p: argparse.ArgumentParser) -> None:
                         "(fast, default) or 1-form Hodge eigenfields (the paper's)")
 
 
+def _add_cache_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cache-dir", metavar="DIR", default=os.environ.get("FVFVIZ_CACHE_DIR"),
+                   help="keep the Laplace-Beltrami bases in DIR across runs (default: "
+                        "$FVFVIZ_CACHE_DIR, else none)")
+
+
+def _cache_kw(args: argparse.Namespace) -> dict[str, Any]:
+    return {"cache": args.cache_dir} if getattr(args, "cache_dir", None) else {}
+
+
 def _add_render_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=int, default=150, help="number of flow lines (default: 150)")
     p.add_argument("--time", type=float, default=None,
@@ -123,7 +133,8 @@ def cmd_akvf(args: argparse.Namespace, progress: _Progress) -> None:
     progress(f"computing {args.n} AKVF(s) (N_f={args.n_functions}, N_D={args.n_basis_fields}, "
              f"{args.basis} basis)")
     out = akvf(mesh, args.n, n_functions=args.n_functions, n_basis_fields=args.n_basis_fields,
-               basis=args.basis, method=args.method, progress_bar=not args.quiet)
+               basis=args.basis, method=args.method, progress_bar=not args.quiet,
+               **_cache_kw(args))
     res = ", ".join(f"{r:.3g}" for r in out.field_data["akvf_residuals"])
     progress(f"residuals: {res}")
     if args.output:
@@ -145,7 +156,8 @@ def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
     field = args.field
     if field is None:
         progress("no --field: flowing along the first AKVF")
-        mesh = akvf(mesh, 1, n_functions=args.n_functions, progress_bar=not args.quiet)
+        mesh = akvf(mesh, 1, n_functions=args.n_functions, progress_bar=not args.quiet,
+                    **_cache_kw(args))
         field = "akvf_0"
     if args.function in ("x", "y", "z"):
         fname = f"coord_{args.function}"
@@ -156,7 +168,7 @@ def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
     times = args.time
     progress(f"flowing {fname} along {field} for t = {', '.join(map(str, times))}")
     out = flow(mesh, fname, times if len(times) > 1 else times[0], field=field,
-               n_functions=args.n_functions, method=args.method)
+               n_functions=args.n_functions, method=args.method, **_cache_kw(args))
     if args.output:
         _save(out, args.output, progress)
     if args.gif:
@@ -260,6 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", choices=("fvf", "killing_energy"), default="fvf",
                    help="this paper (fvf) or the Ben-Chen et al. 2010 baseline")
     _add_basis_args(p)
+    _add_cache_arg(p)
     p.add_argument("-o", "--output", help="write the mesh with the fields (.vtp)")
     p.add_argument("--png", help="render the fields to PNGs: akvf_0 to this path, akvf_k to "
                                  "<stem>_k.png")
@@ -273,8 +286,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="point array to flow, or x, y, z for a coordinate (default: x)")
     p.add_argument("--field", help="cell vector array (default: compute the first AKVF)")
     p.add_argument("--time", type=float, nargs="+", default=[1.0], help="flow time(s)")
-    p.add_argument("--method", choices=("spectral", "hat"), default="spectral")
+    p.add_argument("--method", choices=("auto", "trace", "spectral", "hat"), default="auto",
+                   help="auto (default: the exponential for near-Killing fields when it stays in "
+                        "range, else characteristics), trace, spectral or hat")
     p.add_argument("--n-functions", type=int, default=100, metavar="N_F")
+    _add_cache_arg(p)
     p.add_argument("-o", "--output", help="write the mesh with the flowed function(s) (.vtp)")
     p.add_argument("--gif", metavar="PATH", help="write an animation over the times (.gif or .mp4)")
     p.set_defaults(func=cmd_flow)

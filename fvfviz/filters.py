@@ -17,16 +17,19 @@ Conventions (the public contract)
   (N_D) basis fields, clamped to what the mesh supports; the sizes used are stored in the field
   data ``fvf_n_functions`` and ``fvf_n_basis_fields``.
 - Bases are cached (:data:`fvfviz.core.cache.default_cache`, keyed by geometry and sizes):
-  a second call on the same mesh reuses them. Pass ``cache=None`` to recompute.
+  a second call on the same mesh reuses them. Pass ``cache=None`` to recompute, or a directory
+  (``cache="~/.cache/fvfviz"``) to keep the Laplace–Beltrami bases on disk across sessions.
 - ``progress_bar=True`` (filters that build bases) reports the long steps on stderr.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -98,14 +101,25 @@ class AKVFQualityWarning(UserWarning):
 # shared plumbing
 
 
+#: One cache per directory given as ``cache=`` (the bases in memory too, for the session).
+_DIRECTORY_CACHES: dict[Path, SpaceCache] = {}
+
+
 def _cache(cache: Any) -> SpaceCache:
+    """``cache=`` of the filters: the default (in memory), None (no caching), a SpaceCache, or a
+    directory (str or path) where the Laplace–Beltrami bases are kept across sessions."""
     if cache is _DEFAULT:
         return default_cache
     if cache is None:
         return SpaceCache(maxsize=0)
+    if isinstance(cache, (str, os.PathLike)):
+        where = Path(cache).expanduser().resolve()
+        if where not in _DIRECTORY_CACHES:
+            _DIRECTORY_CACHES[where] = SpaceCache(directory=where)
+        return _DIRECTORY_CACHES[where]
     if not isinstance(cache, SpaceCache):
-        raise TypeError(f"cache must be a fvfviz.core.cache.SpaceCache or None, got "
-                        f"{type(cache).__name__}.")
+        raise TypeError(f"cache must be a fvfviz.core.cache.SpaceCache, a directory or None, "
+                        f"got {type(cache).__name__}.")
     return cache
 
 
@@ -234,7 +248,8 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
         ``"fvf"``: this paper. ``"killing_energy"``: the Ben-Chen et al. 2010 baseline (smallest
         eigen-1-forms of the Killing energy; ``n_functions``/``n_basis_fields`` are unused).
     inplace : bool, default: False
-    cache : SpaceCache or None
+    cache : SpaceCache, directory or None
+        Where bases are kept (default: in memory, shared); a directory keeps them on disk.
     progress_bar : bool, default: False
         Report the long steps (eigen-solves, operator tensor) on stderr.
 

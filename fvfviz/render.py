@@ -356,7 +356,7 @@ def plot_field(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
 
 def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], path: str | os.PathLike,
                  *, field: ArrayLike | str | None = None, n_functions: int = 100,
-                 method: str = "spectral", cmap: str = "viridis",
+                 method: str = "auto", cmap: str = "viridis",
                  window_size: tuple[int, int] = (600, 450), fps: int = 10,
                  camera_position: Any = "iso", progress: bool = True) -> Path:
     """Write the flow ``f ∘ Φ^t`` for each ``t`` in ``times`` as a GIF or MP4 (or PNG frames).

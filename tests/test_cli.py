@@ -151,3 +151,17 @@ def test_explore_on_a_busy_port_is_one_line(capsys) -> None:
         assert main(["explore", "default", "--port", str(port)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"127.0.0.1:{port}" in err[0] and "--port" in err[0]
+
+
+def test_cache_dir_keeps_bases_across_runs(tmp_path, capsys) -> None:
+    mesh = tmp_path / "m.vtp"
+    datasets.ellipsoid(nu=32, nz=17).save(mesh)
+    cache = tmp_path / "bases"
+    assert main(["akvf", str(mesh), "--cache-dir", str(cache)]) == 0
+    assert len(list(cache.glob("lb_*.npz"))) == 1
+    capsys.readouterr()
+    from fvfviz import filters
+
+    filters._DIRECTORY_CACHES.clear()  # as in a new process
+    assert main(["akvf", str(mesh), "--cache-dir", str(cache)]) == 0
+    assert f"from {cache}" in capsys.readouterr().err

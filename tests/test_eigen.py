@@ -281,3 +281,40 @@ def test_eigen_solve_reports_progress() -> None:
         assert done == sorted(done) and len({t for _, t in calls}) == 1
         if not lanczos_path:
             assert len(calls) == 1  # dense: once, at the end
+
+
+def test_bases_on_disk(tmp_path, monkeypatch) -> None:
+    """A SpaceCache with a directory keeps the LB basis across caches (a new session reads it,
+    bit for bit, without solving); another mesh or N_f is another file; a damaged file is
+    reported and recomputed; writes are atomic (no temporary file is left behind)."""
+    import fvfviz.core.cache as cache_mod
+
+    solves: list[int] = []
+    real = cache_mod.laplacian_eigenbasis
+
+    def counting(mesh, n, **kw):
+        solves.append(n)
+        return real(mesh, n, **kw)
+
+    monkeypatch.setattr(cache_mod, "laplacian_eigenbasis", counting)
+    m = validate_mesh(*shapes.icosphere(3))
+    first = SpaceCache(directory=tmp_path).lb(m, 25)
+    again = SpaceCache(directory=tmp_path).lb(m, 25)  # a new session: read from disk
+    assert solves == [25]
+    np.testing.assert_array_equal(again.evecs, first.evecs)
+    np.testing.assert_array_equal(again.evals, first.evals)
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert files == [f"lb_{m.key}_nf25.npz"]  # nothing temporary left
+    SpaceCache(directory=tmp_path).lb(m, 16)
+    m2 = validate_mesh(m.vertices * 1.5, m.faces)
+    SpaceCache(directory=tmp_path).lb(m2, 25)
+    assert solves == [25, 16, 25] and len(list(tmp_path.iterdir())) == 3
+    (tmp_path / files[0]).write_bytes(b"not an npz file")
+    with pytest.warns(UserWarning, match="ignoring the cached basis"):
+        fixed = SpaceCache(directory=tmp_path).lb(m, 25)
+    np.testing.assert_array_equal(fixed.evecs, first.evecs)
+    assert solves == [25, 16, 25, 25]
+    SpaceCache(directory=tmp_path).lb(m, 25)  # rewritten whole: read again without a solve
+    assert solves == [25, 16, 25, 25]
+    with pytest.raises(ValueError, match="cache directory"):
+        SpaceCache(directory=tmp_path / files[0] / "sub")  # a file is in the way

@@ -1,17 +1,27 @@
-"""A small LRU cache of :class:`~fvfviz.core.algebra.FVFSpace` objects.
+"""A small LRU cache of :class:`~fvfviz.core.algebra.FVFSpace` objects, optionally backed by
+a directory that keeps the Laplace–Beltrami bases across sessions.
 
 Keys are the mesh's geometry hash (:attr:`TriMesh.key`) and the basis parameters, and the cached
 objects are immutable, so an entry can never go stale: a changed mesh is a different key. The
 filters use :data:`default_cache` unless given another one (or ``cache=None`` to disable).
 Spaces built here assemble their operator tensor with float32 products (float64 accumulation).
+
+On disk (``SpaceCache(directory=...)``) each basis is one ``.npz`` file named by the mesh key
+and ``N_f``, written to a temporary file and renamed into place (atomic: concurrent writers and
+a crash leave either no file or a whole one); a file that does not load or does not match its
+mesh is reported with a warning and recomputed.
 """
 
 from __future__ import annotations
 
 import logging
+import os
+import tempfile
 import threading
+import warnings
 from collections import OrderedDict
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -31,12 +41,22 @@ class SpaceCache:
     ----------
     maxsize : int
         Number of spaces kept (each holds ``N_D·N_f²`` operator entries plus the bases).
+    directory : str or path-like, optional
+        Keep the Laplace–Beltrami bases there too (created if missing), so a later session or
+        another process reuses them instead of solving again.
     """
 
-    def __init__(self, maxsize: int = 8) -> None:
+    def __init__(self, maxsize: int = 8, *, directory: str | os.PathLike | None = None) -> None:
         if maxsize < 0:
             raise ValueError(f"maxsize must be >= 0, got {maxsize}.")
         self.maxsize = maxsize
+        self.directory = None if directory is None else Path(directory).expanduser()
+        if self.directory is not None:
+            try:
+                self.directory.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise ValueError(f"cannot use {str(self.directory)!r} as a cache directory: "
+                                 f"{exc.strerror or exc}.") from exc
         self._data: OrderedDict[tuple, object] = OrderedDict()
         self._lock = threading.Lock()
         self._building: dict[tuple, threading.Lock] = {}
@@ -94,13 +114,57 @@ class SpaceCache:
             hit = self._peek(key)
             if isinstance(hit, LBBasis):
                 return hit
-            log.info("Laplace-Beltrami basis: %d vertices, N_f=%d", mesh.n_vertices, n_functions)
-            if progress is not None:
-                progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
-            lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True,
-                                      keep_factor=keep_factor, progress=eigen_progress)
+            lb = self._read_lb(mesh, int(n_functions))
+            if lb is None:
+                log.info("Laplace-Beltrami basis: %d vertices, N_f=%d", mesh.n_vertices,
+                         n_functions)
+                if progress is not None:
+                    progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
+                lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True,
+                                          keep_factor=keep_factor, progress=eigen_progress)
+                self._write_lb(mesh, int(n_functions), lb)
+            elif progress is not None:
+                progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions}) from {self.directory}")
             self._store(key, lb.without_factor())
         return lb
+
+    def _lb_path(self, mesh: TriMesh, n_functions: int) -> Path | None:
+        return None if self.directory is None else (
+            self.directory / f"lb_{mesh.key}_nf{n_functions}.npz")
+
+    def _read_lb(self, mesh: TriMesh, n_functions: int) -> LBBasis | None:
+        """The basis stored for this mesh and ``N_f``; None if absent or unusable (warned)."""
+        path = self._lb_path(mesh, n_functions)
+        if path is None or not path.is_file():
+            return None
+        try:
+            lb = LBBasis.load(path)
+            if lb.mesh_key != mesh.key:
+                raise ValueError(f"it belongs to another mesh ({lb.mesh_key[:12]}...)")
+            if lb.evecs.shape != (mesh.n_vertices, lb.size) or not 1 <= lb.size <= n_functions:
+                raise ValueError(f"its eigenvectors have shape {lb.evecs.shape}")
+            if not (np.isfinite(lb.evals).all() and np.isfinite(lb.evecs).all()):
+                raise ValueError("it holds NaN or infinite values")
+        except Exception as exc:  # any damage: recompute, and say so
+            warnings.warn(f"ignoring the cached basis {path} ({exc}); recomputing it.",
+                          stacklevel=4)
+            return None
+        log.info("Laplace-Beltrami basis: read %s", path)
+        return lb
+
+    def _write_lb(self, mesh: TriMesh, n_functions: int, lb: LBBasis) -> None:
+        path = self._lb_path(mesh, n_functions)
+        if path is None:
+            return
+        # a private temporary file renamed into place: readers never see a partial file
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                lb.without_factor().save(fh)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
 
     def get(self, mesh: TriMesh, *, n_functions: int, n_fields: int, kind: str,
             progress: Callable[[str], None] | None = None,

@@ -28,7 +28,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import scipy.linalg as sla
@@ -302,8 +302,9 @@ class LBBasis:
         """The same eigenpairs without :attr:`shifted_solve` (so its memory can be freed)."""
         return self if self.shifted_solve is None else replace(self, shifted_solve=None)
 
-    def save(self, path: str | Path) -> None:
-        """Write to a ``.npz`` file (arrays ``evals``, ``evecs``, ``mass``, ``mesh_key``)."""
+    def save(self, path: str | Path | BinaryIO) -> None:
+        """Write to a ``.npz`` file or an open binary file (arrays ``evals``, ``evecs``,
+        ``mass``, ``mesh_key``)."""
         np.savez(path, evals=self.evals, evecs=self.evecs, mass=self.mass,
                  mesh_key=np.asarray(self.mesh_key))
 
