@@ -242,7 +242,7 @@ BAD = [
      "one target point index per source point"),
     (lambda m: m.fvf_symmetrize("x", field="rot_z", tol=2.0), ValueError, "tol must be in"),
     (lambda m: fvfviz.akvf("mesh.obj"), TypeError, "must be a pyvista.PolyData"),
-    (lambda m: m.fvf_akvf(1, cache=3), TypeError, "a SpaceCache, a directory or None"),
+    (lambda m: m.fvf_akvf(1, cache=3), TypeError, "SpaceCache, a directory or None"),
     (lambda m: m.fvf_lie_bracket("rot_x", "rot_z", name=""), TypeError, "non-empty strings"),
     # reliability battery (issue 20): no silent nonsense, no internal errors
     (lambda m: m.fvf_flow("x", 1.0, field=np.asarray(m["rot_z"]) * 1j), TypeError, "real numbers"),
