@@ -24,6 +24,7 @@ Debian's ParaView 5.11 on Python 3.11 needs ``inspect.getargspec``: put this fol
 from __future__ import annotations
 
 import inspect
+import os
 import sys
 from pathlib import Path
 
@@ -79,7 +80,8 @@ except ImportError:  # pragma: no cover - plain VTK
 
     smdomain = smhint = smproperty = smproxy = _NoOp()
 
-_CACHE = SpaceCache(maxsize=4)  # bases are reused while the mesh is unchanged
+# bases are reused while the mesh is unchanged; with $FVFVIZ_CACHE_DIR, across sessions too
+_CACHE = SpaceCache(maxsize=4, directory=os.environ.get("FVFVIZ_CACHE_DIR") or None)
 
 
 def _surface(pd: vtkPolyData) -> tuple[vtkPolyData, TriMesh]:

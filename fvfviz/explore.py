@@ -9,6 +9,7 @@ the page, so it works headless. Binds to 127.0.0.1 unless told otherwise.
 from __future__ import annotations
 
 import logging
+import os
 import warnings
 from typing import Any
 
@@ -52,8 +53,11 @@ class Explorer:
     def compute(self) -> None:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", AKVFQualityWarning)
+            kw: dict[str, Any] = {}
+            if os.environ.get("FVFVIZ_CACHE_DIR"):  # bases across sessions, if set
+                kw["cache"] = os.environ["FVFVIZ_CACHE_DIR"]
             self.result = akvf(self.mesh, self.n_fields, n_functions=self.n_functions,
-                               n_basis_fields=self.n_basis_fields)
+                               n_basis_fields=self.n_basis_fields, **kw)
         res = self.result.field_data["akvf_residuals"]
         self.status = "residuals " + ", ".join(f"{r:.3g}" for r in res)
         if caught:
