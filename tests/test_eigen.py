@@ -318,3 +318,18 @@ def test_bases_on_disk(tmp_path, monkeypatch) -> None:
     assert solves == [25, 16, 25, 25]
     with pytest.raises(ValueError, match="cache directory"):
         SpaceCache(directory=tmp_path / files[0] / "sub")  # a file is in the way
+
+
+def test_bases_on_a_full_disk_still_compute(tmp_path, monkeypatch) -> None:
+    import errno
+
+    import fvfviz.core.cache as cache_mod
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(cache_mod.tempfile, "mkstemp", full)
+    m = validate_mesh(*shapes.icosphere(3))
+    with pytest.warns(UserWarning, match="could not keep the basis"):
+        lb = SpaceCache(directory=tmp_path).lb(m, 9)
+    assert lb.size == 9 and not list(tmp_path.iterdir())

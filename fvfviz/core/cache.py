@@ -157,14 +157,18 @@ class SpaceCache:
         if path is None:
             return
         # a private temporary file renamed into place: readers never see a partial file
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
+        tmp: str | None = None
         try:
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
             with os.fdopen(fd, "wb") as fh:
                 lb.without_factor().save(fh)
             os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        except OSError as exc:  # a full or read-only disk costs the reuse, not the result
+            warnings.warn(f"could not keep the basis in {path.parent} ({exc.strerror or exc}).",
+                          stacklevel=4)
+        finally:
+            if tmp is not None and Path(tmp).exists():
+                Path(tmp).unlink()
 
     def get(self, mesh: TriMesh, *, n_functions: int, n_fields: int, kind: str,
             progress: Callable[[str], None] | None = None,
