@@ -7,11 +7,15 @@ doctests must still run: the modules that need the PyVista layer are then not co
 from __future__ import annotations
 
 import importlib.util
+from pathlib import Path
 
-#: test modules and package modules that import pyvista (directly or through fvfviz's filters)
+HERE = Path(__file__).parent
+#: the package modules that need no pyvista: the core (fvfviz/core/) and these
+PURE = {"_extras.py"}
+#: test modules and package modules that import pyvista (directly or through fvfviz's filters):
+#: every module of the PyVista layer (all of fvfviz/ outside core/, but PURE), and these tests
 NEEDS_PYVISTA = [
-    *(f"fvfviz/{m}.py" for m in ("__init__", "_bridge", "cli", "datasets", "explore", "filters",
-                                 "io", "render")),
+    *(f"fvfviz/{p.name}" for p in sorted((HERE / "fvfviz").glob("*.py")) if p.name not in PURE),
     "fvfviz/data/make.py",
     "tests/test_applications.py",
     "tests/test_cli.py",
