@@ -115,6 +115,9 @@ def akvfs(mesh):
     return ours, base, any(w.category is IndefiniteEnergyWarning for w in caught)
 
 
+# a few flow lines that circle close to a singular point reach the tracer's step bound: they are
+# drawn as far as they got
+warnings.filterwarnings("ignore", message=r".*flow lines stopped after", category=UserWarning)
 models = {"vase": datasets.vase(), "spot": datasets.model("spot"),
           "bunny": datasets.model("bunny"), "cat": datasets.model("cat-00")}
 rows, panels = {}, {"fvf": [], "base": []}

@@ -147,6 +147,9 @@ def side(mesh) -> list:
     return [tuple(c + 1.6 * mesh.length * np.array([0.9, 0.25, 0.45])), tuple(c), (0, 1, 0)]
 
 
+# a few flow lines that circle close to a singular point reach the tracer's step bound: they are
+# drawn as far as they got
+warnings.filterwarnings("ignore", message=r".*flow lines stopped after", category=UserWarning)
 panels = []
 for k in range(2):  # top row M1, bottom row M2
     for label, outs in designs.items():
