@@ -48,9 +48,17 @@ def _load(path: str, args: argparse.Namespace | None = None) -> Any:
     return mesh
 
 
-def _add_mesh_arg(p: argparse.ArgumentParser) -> None:
+def _add_field_outputs(p: argparse.ArgumentParser, field: str) -> None:
+    p.add_argument("-o", "--output", help=f"write the mesh with {field} (.vtp)")
+    p.add_argument("--png", help=f"render {field} to this PNG")
+    _add_render_args(p)
+
+
+def _add_mesh_arg(p: argparse.ArgumentParser, *, repair: bool = True) -> None:
     p.add_argument("mesh", help="mesh file (OBJ, PLY, OFF, STL, VTP, VTK, ...) or 'default' for "
                                 "the embedded vase")
+    if not repair:
+        return
     p.add_argument("--repair", nargs="?", type=float, const=1e-9, default=None,
                    metavar="TOL",
                    help="repair the mesh first (fvf_repair: merge vertices closer than TOL x the "
@@ -96,9 +104,13 @@ def _render(mesh: Any, field: str, png: str, args: argparse.Namespace, progress:
 
 
 #: the output file types each command writes: option -> allowed suffixes
-_OUTPUT_SUFFIXES: dict[str, dict[str, tuple[str, ...]]] = {"render": {"output": (".png",)},
-                    "akvf": {"output": (".vtp",), "png": (".png",)},
-                    "flow": {"output": (".vtp",), "gif": (".gif", ".mp4")}}
+_OUTPUT_SUFFIXES: dict[str, dict[str, tuple[str, ...]]] = {
+    "render": {"output": (".png",)},
+    "akvf": {"output": (".vtp",), "png": (".png",)},
+    "flow": {"output": (".vtp",), "gif": (".gif", ".mp4")},
+    **{cmd: {"output": (".vtp",), "png": (".png",)} for cmd in ("bracket", "design", "transport")},
+    "repair": {"output": (".vtp",)},
+}
 
 
 def check_outputs(args: argparse.Namespace) -> None:
@@ -177,6 +189,72 @@ def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
         progress(f"animating to {args.gif}")
         animate_flow(mesh, fname, times, args.gif, field=field, n_functions=args.n_functions,
                      method=args.method, progress=not args.quiet)
+
+
+def _write(out: Any, args: argparse.Namespace, field: str, progress: _Progress) -> None:
+    """-o (the mesh with every array) and --png (the new field) of a subcommand."""
+    if args.output:
+        _save(out, args.output, progress)
+    if getattr(args, "png", None):
+        _render(out, field, args.png, args, progress)
+
+
+def cmd_repair(args: argparse.Namespace, progress: _Progress) -> None:
+    from .filters import repair
+
+    mesh = _load(args.mesh)
+    progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
+    out = repair(mesh, merge_tolerance=args.merge_tolerance)
+    progress(f"repaired: {out.n_points} points, {out.n_cells} cells")
+    _save(out, args.output, progress)
+
+
+def cmd_bracket(args: argparse.Namespace, progress: _Progress) -> None:
+    from .filters import lie_bracket
+
+    mesh = _load(args.mesh, args)
+    progress(f"[{args.a}, {args.b}] (N_f={args.n_functions}, N_D={args.n_basis_fields})")
+    out = lie_bracket(mesh, args.a, args.b, n_functions=args.n_functions,
+                      n_basis_fields=args.n_basis_fields, basis=args.basis,
+                      progress_bar=not args.quiet, **_cache_kw(args))
+    _write(out, args, "lie_bracket", progress)
+
+
+def cmd_design(args: argparse.Namespace, progress: _Progress) -> None:
+    from .filters import design
+
+    if not (args.direction or args.zero or args.singularity):
+        raise ValueError("give at least one constraint: --direction CELL X Y Z, --zero POINT or "
+                         "--singularity POINT KIND.")
+    mesh = _load(args.mesh, args)
+    directions = [(int(c), (float(x), float(y), float(z))) for c, x, y, z in args.direction]
+    singular = [(int(v), kind) for v, kind in args.singularity]
+    progress(f"designing with {len(directions)} direction(s), {len(args.zero)} zero(s), "
+             f"{len(singular)} singularit{'y' if len(singular) == 1 else 'ies'}, "
+             f"Killing weight {args.killing}")
+    out = design(mesh, directions=directions, zeros=[int(v) for v in args.zero],
+                 singularities=singular, killing=args.killing, n_functions=args.n_functions,
+                 n_basis_fields=args.n_basis_fields, basis=args.basis,
+                 progress_bar=not args.quiet, **_cache_kw(args))
+    _write(out, args, "design", progress)
+
+
+def cmd_transport(args: argparse.Namespace, progress: _Progress) -> None:
+    import numpy as np
+
+    from .filters import transport
+
+    source, target = _load(args.mesh, args), _load(args.target, args)
+    try:
+        corr = np.loadtxt(args.correspondence, dtype=np.int64, ndmin=1)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"--correspondence {args.correspondence!r}: {exc} (a text file, line i "
+                         f"the 0-based target point of source point i).") from exc
+    progress(f"transporting {args.field} from {args.mesh} to {args.target} ({args.method})")
+    out = transport(source, target, args.field, correspondence=corr, method=args.method,
+                    n_functions=args.n_functions, n_basis_fields=args.n_basis_fields,
+                    basis=args.basis, progress_bar=not args.quiet, **_cache_kw(args))
+    _write(out, args, "transported", progress)
 
 
 def cmd_render(args: argparse.Namespace, progress: _Progress) -> None:
@@ -294,6 +372,58 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="write the mesh with the flowed function(s) (.vtp)")
     p.add_argument("--gif", metavar="PATH", help="write an animation over the times (.gif or .mp4)")
     p.set_defaults(func=cmd_flow)
+
+    p = add("repair", help="repair a mesh (fvf_repair) and write it",
+            description="Merge close vertices, drop degenerate and non-manifold faces, orient.")
+    _add_mesh_arg(p, repair=False)
+    p.add_argument("--merge-tolerance", type=float, default=1e-9, metavar="TOL",
+                   help="merge vertices closer than TOL x the bounding-box diagonal")
+    p.add_argument("-o", "--output", required=True, help="the repaired mesh (.vtp)")
+    p.set_defaults(func=cmd_repair)
+
+    p = add("bracket", help="Lie bracket [A, B] of two cell vector fields",
+            description="The commutator D_A D_B - D_B D_A as a field (cell array lie_bracket).")
+    _add_mesh_arg(p)
+    p.add_argument("a", help="cell vector array A")
+    p.add_argument("b", help="cell vector array B")
+    _add_basis_args(p)
+    _add_cache_arg(p)
+    _add_field_outputs(p, "lie_bracket")
+    p.set_defaults(func=cmd_bracket)
+
+    p = add("design", help="design a field from constraints",
+            description="One least-squares solve for directions, zeros, singularities and a "
+                        "Killing term (cell array design).")
+    _add_mesh_arg(p)
+    p.add_argument("--direction", nargs=4, action="append", default=[],
+                   metavar=("CELL", "X", "Y", "Z"), help="the field at cell CELL (repeatable)")
+    p.add_argument("--zero", action="append", default=[], metavar="POINT",
+                   help="the field vanishes around point POINT (repeatable)")
+    p.add_argument("--singularity", nargs=2, action="append", default=[],
+                   metavar=("POINT", "KIND"),
+                   help="a singularity at point POINT: source, sink, vortex, 'clockwise vortex' "
+                        "or saddle (repeatable)")
+    p.add_argument("--killing", type=float, default=0.1,
+                   help="weight of the Killing term (default: 0.1)")
+    _add_basis_args(p)
+    _add_cache_arg(p)
+    _add_field_outputs(p, "design")
+    p.set_defaults(func=cmd_design)
+
+    p = add("transport", help="transport a field to another mesh through a correspondence",
+            description="Lemma 2.4 through the functional map of a point-to-point map "
+                        "(cell array transported on the target).")
+    _add_mesh_arg(p)
+    p.add_argument("target", help="the target mesh file (or a shipped model name)")
+    p.add_argument("--field", required=True, help="cell vector array of the source to transport")
+    p.add_argument("--correspondence", required=True, metavar="FILE",
+                   help="text file: line i holds the 0-based target point of source point i")
+    p.add_argument("--method", choices=("functional", "operator", "differential"),
+                   default="functional")
+    _add_basis_args(p)
+    _add_cache_arg(p)
+    _add_field_outputs(p, "transported")
+    p.set_defaults(func=cmd_transport)
 
     p = add("render", help="render a cell vector field to PNG",
                        description="The paper's figure style: |V| colour plus flow lines.")

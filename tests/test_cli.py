@@ -165,3 +165,56 @@ def test_cache_dir_keeps_bases_across_runs(tmp_path, capsys) -> None:
     filters._DIRECTORY_CACHES.clear()  # as in a new process
     assert main(["akvf", str(mesh), "--cache-dir", str(cache)]) == 0
     assert f"from {cache}" in capsys.readouterr().err
+
+
+def _cos(V: np.ndarray, W: np.ndarray) -> float:
+    return float(np.sum(V * W) / (np.linalg.norm(V) * np.linalg.norm(W)))
+
+
+def test_field_subcommands_against_closed_forms(tmp_path) -> None:
+    """bracket: [R_x, R_y] is a rotation about z; design: zeros at the poles plus the Killing
+    term give the rotation about the axis; transport to a rotated, remeshed sphere carries the
+    rotation about k to the rotation about Qk; repair drops a duplicated face."""
+    from scipy.spatial import cKDTree
+
+    from fvfviz.core import shapes
+
+    s = datasets.sphere(3)
+    c = np.asarray(s.cell_centers().points)
+    s.cell_data["rx"] = np.cross([1.0, 0, 0], c)
+    s.cell_data["ry"] = np.cross([0, 1.0, 0], c)
+    s.save(tmp_path / "s.vtp")
+    assert main(["-q", "bracket", str(tmp_path / "s.vtp"), "rx", "ry", "-o",
+                 str(tmp_path / "b.vtp"), "--n-functions", "49", "--n-basis-fields", "40"]) == 0
+    b = pv.read(tmp_path / "b.vtp")["lie_bracket"]
+    assert abs(_cos(b, np.cross([0, 0, 1.0], c))) > 0.95
+
+    top, bottom = int(np.argmax(s.points[:, 2])), int(np.argmin(s.points[:, 2]))
+    assert main(["-q", "design", str(tmp_path / "s.vtp"), "--zero", str(top), "--zero",
+                 str(bottom), "--killing", "1", "-o", str(tmp_path / "d.vtp")]) == 0
+    d = pv.read(tmp_path / "d.vtp")["design"]
+    assert abs(_cos(d, np.cross([0, 0, 1.0], c))) > 0.95
+
+    Q = shapes.random_rotation(7)
+    t = datasets.ellipsoid(1.0, 1.0, nu=48, nz=30)
+    t.points = np.asarray(t.points) @ Q.T
+    t.save(tmp_path / "t.vtp")
+    np.savetxt(tmp_path / "corr.txt", cKDTree(t.points).query(np.asarray(s.points) @ Q.T)[1],
+               fmt="%d")
+    k = np.array([0.3, -0.4, 0.87])
+    s.cell_data["rk"] = np.cross(k, c)
+    s.save(tmp_path / "s.vtp")
+    assert main(["-q", "transport", str(tmp_path / "s.vtp"), str(tmp_path / "t.vtp"), "--field",
+                 "rk", "--correspondence", str(tmp_path / "corr.txt"), "-o",
+                 str(tmp_path / "x.vtp"), "--n-functions", "60", "--n-basis-fields", "60"]) == 0
+    x = pv.read(tmp_path / "x.vtp")
+    want = np.cross(Q @ k, np.asarray(x.cell_centers().points))
+    assert _cos(x["transported"], want) > 0.9
+
+    faces = s.regular_faces
+    dup = pv.PolyData(s.points, faces=np.hstack([np.full((len(faces) + 1, 1), 3),
+                                                 np.vstack([faces, faces[:1]])]).ravel())
+    dup.save(tmp_path / "dup.vtp")
+    assert main(["-q", "repair", str(tmp_path / "dup.vtp"), "-o", str(tmp_path / "r.vtp")]) == 0
+    assert pv.read(tmp_path / "r.vtp").n_cells == len(faces)
+    assert main(["-q", "design", str(tmp_path / "s.vtp")]) == 2  # no constraint: one line
