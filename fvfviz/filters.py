@@ -16,7 +16,7 @@ Conventions (the public contract)
 - Spectral sizes: ``n_functions`` (N_f) Laplace–Beltrami eigenfunctions and ``n_basis_fields``
   (N_D) basis fields, clamped to what the mesh supports; the sizes used are stored in the field
   data ``fvf_n_functions`` and ``fvf_n_basis_fields``.
-- Bases are cached (:data:`fvfviz.core.cache.default_cache`, keyed by geometry and sizes):
+- Bases are cached (:data:`default_cache`, keyed by geometry and sizes):
   a second call on the same mesh reuses them. Pass ``cache=None`` to recompute, or a directory
   (``cache="~/.cache/fvfviz"``) to keep the Laplace–Beltrami bases on disk across sessions.
 - ``progress_bar=True`` (filters that build bases) reports the long steps on stderr.
@@ -42,7 +42,7 @@ from ._bridge import Bridge as CoreMesh
 from ._bridge import MeshFixWarning
 from .core import algebra as al
 from .core import dec
-from .core.cache import SpaceCache, default_cache
+from .core.cache import SpaceCache
 from .core.eigen import LBBasis, max_basis_fields
 from .core.fvf import as_face_field, spectral_fvf
 from .core.maps import MAP_COVERAGE_WARN
@@ -101,6 +101,9 @@ class AKVFQualityWarning(UserWarning):
 # shared plumbing
 
 
+#: The cache the filters share by default: in memory, for this process (the filter layer owns
+#: it; fvfviz.core holds no global state).
+default_cache = SpaceCache()
 #: One cache per directory given as ``cache=`` (the bases in memory too, for the session).
 _DIRECTORY_CACHES: dict[Path, SpaceCache] = {}
 

@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 import fvfviz
 from fvfviz.core import algebra as al
 from fvfviz.core import shapes
-from fvfviz.core.cache import default_cache
+from fvfviz.filters import default_cache
 
 t = np.linspace(0, np.pi, 41)  # symmetric profile: z -> -z maps vertices to vertices
 v, f = shapes.revolution(np.sin(t), -0.7 * np.cos(t), nu=60)

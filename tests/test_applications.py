@@ -344,7 +344,7 @@ def test_design_prescribes_singularities_of_stated_index() -> None:
             int(s.field_data["singularity_index_total"][0])
 
     kw = {"n_functions": 80, "n_basis_fields": 80}
-    from fvfviz.core.cache import default_cache
+    from fvfviz.filters import default_cache
 
     space = default_cache.get(_bridge.bridge(ell).tri, n_functions=80, n_fields=80,
                               kind="gradient")
@@ -429,7 +429,7 @@ def test_akvf_teapot_body_rotation_comes_first() -> None:
 
 
 def fvfviz_core_cache():
-    from fvfviz.core.cache import default_cache
+    from fvfviz.filters import default_cache
 
     return default_cache
 

@@ -3,7 +3,8 @@ a directory that keeps the Laplace–Beltrami bases across sessions.
 
 Keys are the mesh's geometry hash (:attr:`TriMesh.key`) and the basis parameters, and the cached
 objects are immutable, so an entry can never go stale: a changed mesh is a different key. The
-filters use :data:`default_cache` unless given another one (or ``cache=None`` to disable).
+PyVista filters share one in memory (:data:`fvfviz.filters.default_cache`) unless given another
+one (or ``cache=None`` to disable).
 Spaces built here assemble their operator tensor with float32 products (float64 accumulation).
 
 On disk (``SpaceCache(directory=...)``) each basis is one ``.npz`` file named by the mesh key
@@ -29,7 +30,7 @@ from .algebra import FVFSpace
 from .eigen import LBBasis, laplacian_eigenbasis, vector_field_basis
 from .mesh import TriMesh
 
-__all__ = ["SpaceCache", "default_cache"]
+__all__ = ["SpaceCache"]
 
 log = logging.getLogger(__name__)
 
@@ -216,6 +217,3 @@ class SpaceCache:
     def __len__(self) -> int:
         return len(self._data)
 
-
-#: The cache the PyVista filters share by default.
-default_cache = SpaceCache()
