@@ -7,6 +7,9 @@ ns=globals())`` in pvpython/pvbatch. The filters appear under Filters → FVF:
 - **FVF Flow**: flow a point array along a cell vector field for a time t (``fvf_flow``, by
   characteristics).
 - **FVF Lie Bracket**: the bracket of two cell vector fields (``lie_bracket``).
+- **FVF Covariant Derivative**: ∇_A B of two cell vector fields (``covariant_derivative``).
+- **FVF Symmetrize**: a point array projected on the kernel of a field's operator
+  (``symmetrized``: the part invariant under the field's flow).
 - **FVF Design**: a field from direction constraints at cells plus a Killing term (``design``).
 - **FVF Surface Streamlines**: exact flow lines of a cell vector field on the surface.
 
@@ -285,6 +288,79 @@ class FVFLieBracket(_FVFBase):
         b = space.coefficients(_vectors(surf, _array_name(self, 1), mesh))
         c, _ = al.lie_bracket(space, a, b)
         _add(surf, "lie_bracket", space.field(c), cells=True)
+        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        return 1
+
+
+@_fvf_filter("FVFCovariantDerivative", "FVF Covariant Derivative")
+class FVFCovariantDerivative(_FVFBase):
+    """The covariant derivative ∇_A B of two cell vector fields (Koszul formula, Eq. 7)."""
+
+    @smproperty.xml(_VECTORS_XML.format(name="SelectFieldA", label="Field A", idx=0,
+                                        doc="The direction A of differentiation (cell vectors)."))
+    def SetFieldA(self, *args):
+        pass
+
+    @smproperty.xml(_VECTORS_XML.format(name="SelectFieldB", label="Field B", idx=1,
+                                        doc="The field B that is differentiated (cell vectors)."))
+    def SetFieldB(self, *args):
+        pass
+
+    def RequestData(self, request, inInfo, outInfo):
+        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
+        space = self._space(mesh)
+        a = space.coefficients(_vectors(surf, _array_name(self, 0), mesh))
+        b = space.coefficients(_vectors(surf, _array_name(self, 1), mesh))
+        _add(surf, "covariant_derivative", space.field(al.covariant_derivative(space, a, b)),
+             cells=True)
+        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        return 1
+
+
+@_fvf_filter("FVFSymmetrize", "FVF Symmetrize", n_basis_fields=True)
+class FVFSymmetrize(_FVFBase):
+    """A point function projected on the numerical kernel of a field's operator D_V: the part
+    of it that the field's flow leaves unchanged (Section 5.2, Fig. 10)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._tol = 0.02
+
+    @smproperty.xml(_SCALARS_XML.format(name="SelectFunction", label="Function", idx=0,
+                                        doc="Point scalar array to symmetrize."))
+    def SetFunctionArray(self, *args):
+        pass
+
+    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=1,
+                                        doc="Cell vector field (e.g. an AKVF) whose flow "
+                                            "defines the symmetry."))
+    def SetFieldArray(self, *args):
+        pass
+
+    @smproperty.xml("""
+<DoubleVectorProperty name="Tolerance" label="Kernel Tolerance" command="SetTolerance"
+    number_of_elements="1" default_values="0.02">
+  <DoubleRangeDomain name="range" min="0" max="1"/>
+  <Documentation>Singular values of D_V below this fraction of the largest span the kernel.
+  </Documentation>
+</DoubleVectorProperty>""")
+    def SetTolerance(self, tol):
+        if not 0 <= float(tol) <= 1:
+            raise ValueError(f"Tolerance must be in [0, 1], got {tol}.")
+        self._tol = float(tol)
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):
+        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
+        fname = _array_name(self, 0)
+        arr = dsa.WrapDataObject(surf).PointData[fname]
+        if arr is None or isinstance(arr, dsa.VTKNoneArray) or np.shape(arr) != (mesh.n_vertices,):
+            raise ValueError(f"Function: {fname!r} must be a point array with one component.")
+        space = self._space(mesh)
+        D = space.operator(space.coefficients(_vectors(surf, _array_name(self, 1), mesh)))
+        f_sym, _ = al.symmetrize(space.lb, D, np.asarray(arr, dtype=np.float64), tol=self._tol)
+        _add(surf, "symmetrized", f_sym, cells=False)
+        surf.GetPointData().SetActiveScalars("symmetrized")
         vtkPolyData.GetData(outInfo).ShallowCopy(surf)
         return 1
 

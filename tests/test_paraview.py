@@ -43,6 +43,17 @@ br.FieldA = ["CELLS", "akvf_0"]
 br.FieldB = ["CELLS", "akvf_1"]
 br.UpdatePipeline()
 assert sm.Fetch(br).GetCellData().GetArray("lie_bracket") is not None
+cd = FVFCovariantDerivative(Input=a)
+cd.FieldA = ["CELLS", "akvf_0"]
+cd.FieldB = ["CELLS", "akvf_1"]
+cd.UpdatePipeline()
+assert sm.Fetch(cd).GetCellData().GetArray("covariant_derivative") is not None
+sy = FVFSymmetrize(Input=c)
+sy.Function = ["POINTS", "x"]
+sy.VectorField = ["CELLS", "akvf_0"]
+sy.KernelTolerance = 0.05
+sy.UpdatePipeline()
+assert sm.Fetch(sy).GetPointData().GetArray("symmetrized") is not None
 de = FVFDesign(Input=s)
 de.ConstraintCells = "10"
 de.ConstraintDirections = "0 0 1"
@@ -118,3 +129,41 @@ def test_plugin_in_plain_vtk() -> None:
     lines.SetNumberOfSeeds(10)
     lines.Update()
     assert pv.wrap(lines.GetOutputDataObject(0)).n_lines > 0
+
+
+def test_plugin_covariant_derivative_and_symmetrize() -> None:
+    """Truths on the sphere: for the rotation R about z, ∇_R R is the centripetal acceleration
+    -(x, y, 0) projected on the tangent plane; symmetrizing f = x + z under R gives z (the part
+    the rotation leaves unchanged)."""
+    import pyvista as pv
+    from vtkmodules.vtkCommonDataModel import vtkDataObject
+
+    mod = _load_plugin()
+    s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    c = np.asarray(s.cell_centers().points)
+    s.cell_data["R"] = np.cross([0.0, 0.0, 1.0], c)
+    s.point_data["f"] = s.points[:, 0] + s.points[:, 2]
+    cd = mod.FVFCovariantDerivative()
+    cd.SetNumberOfFunctions(64)
+    cd.SetNumberOfBasisFields(60)
+    cd.SetInputDataObject(s)
+    cd.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
+    cd.SetInputArrayToProcess(1, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
+    cd.Update()
+    out = pv.wrap(cd.GetOutputDataObject(0))
+    n = c / np.linalg.norm(c, axis=1, keepdims=True)
+    inward = -c * [1.0, 1.0, 0.0]
+    want = inward - np.einsum("ij,ij->i", inward, n)[:, None] * n  # its tangential part
+    got = np.asarray(out["covariant_derivative"])
+    cosv = np.sum(got * want) / (np.linalg.norm(got) * np.linalg.norm(want))
+    assert cosv > 0.9, cosv
+    sym = mod.FVFSymmetrize()
+    sym.SetNumberOfFunctions(49)
+    sym.SetInputDataObject(s)
+    sym.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "f")
+    sym.SetInputArrayToProcess(1, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
+    sym.Update()
+    res = pv.wrap(sym.GetOutputDataObject(0))  # the merged surface: compare on its own points
+    g = np.asarray(res["symmetrized"])
+    z = np.asarray(res.points[:, 2])
+    assert np.linalg.norm(g - z) < 0.05 * np.linalg.norm(z)
