@@ -534,21 +534,26 @@ class GradientRecipe:
         j = np.flatnonzero(slots >= 0)
         return funcs[:, j] / np.sqrt(vals[j]), slots[j]
 
-    def build(self, idx: NDArray | None = None) -> FloatArray:
-        """The fields ``idx`` (default all), shape (len(idx), m, 3), pointwise."""
+    def build(self, idx: NDArray | None = None, *, faces: NDArray | None = None
+              ) -> FloatArray:
+        """The fields ``idx`` (default all) on the faces ``faces`` (default all), shape
+        (len(idx), len(faces), 3), pointwise."""
         idx = np.arange(self.n_fields) if idx is None else np.asarray(idx, dtype=np.int64)
         pos = np.full(self.n_fields + 1, -1, dtype=np.int64)  # pos[-1] = -1 for unused slots
         pos[idx] = np.arange(idx.size)
-        out = np.empty((idx.size, self.mesh.n_faces, 3))
+        fs = None if faces is None else np.asarray(faces, dtype=np.int64)
+        out = np.empty((idx.size, self.mesh.n_faces if fs is None else fs.size, 3))
         n_h = self.harmonic.shape[0]
         h = idx[idx < n_h]
-        out[pos[h]] = self.harmonic[h]
+        out[pos[h]] = self.harmonic[h] if fs is None else self.harmonic[h[:, None], fs]
         gs, rs = pos[self.g_slots], pos[self.r_slots]
         if self.psi is self.phi:
-            _fill_unit_gradients(self.mesh, out, self.phi, self.lam, gs, rs)
+            _fill_unit_gradients(self.mesh, out, self.phi, self.lam, gs, rs, faces=fs)
         else:
-            _fill_unit_gradients(self.mesh, out, self.phi, self.lam, gs, np.full_like(gs, -1))
-            _fill_unit_gradients(self.mesh, out, self.psi, self.mu, np.full_like(rs, -1), rs)
+            _fill_unit_gradients(self.mesh, out, self.phi, self.lam, gs, np.full_like(gs, -1),
+                                 faces=fs)
+            _fill_unit_gradients(self.mesh, out, self.psi, self.mu, np.full_like(rs, -1), rs,
+                                 faces=fs)
         return out
 
     def combine(self, a: FloatArray) -> FloatArray:
@@ -561,25 +566,6 @@ class GradientRecipe:
         if n_h:
             V += np.tensordot(a[:n_h], self.harmonic, axes=1)
         return V
-
-    def at_faces(self, faces: NDArray) -> FloatArray:
-        """All fields on the given faces only, shape (N_D, len(faces), 3), pointwise: the
-        ``N_D × m × 3`` array is not built."""
-        faces = np.asarray(faces, dtype=np.int64)
-        out = np.zeros((self.n_fields, faces.size, 3))
-        n_h = self.harmonic.shape[0]
-        out[:n_h] = self.harmonic[:, faces]
-        hat = dec.hat_gradients(self.mesh, faces)  # (k, 3, 3)
-        corners = self.mesh.faces[faces]  # (k, 3)
-        normals = dec.face_normals(self.mesh)[faces]
-        for funcs, vals, slots, rotate in ((self.phi, self.lam, self.g_slots, False),
-                                           (self.psi, self.mu, self.r_slots, True)):
-            j = np.flatnonzero(slots >= 0)
-            if j.size:
-                g = np.einsum("kcx,kcj->jkx", hat, funcs[:, j][corners])
-                g /= np.sqrt(vals[j])[:, None, None]
-                out[slots[j]] = np.cross(normals[None], g) if rotate else g
-        return out
 
     def inner(self, W: FloatArray) -> FloatArray:
         """``Σ_r ⟨ψ_i, W_r⟩`` for an integrated per-face field ``W`` (m, 3): shape (N_D,)."""
@@ -683,7 +669,7 @@ class VectorFieldBasis:
         building the ``N_D × m × 3`` array of a lazy basis)."""
         faces = np.asarray(faces, dtype=np.int64)
         if self.recipe is not None and "fields" not in self.__dict__:
-            return self.recipe.at_faces(faces)
+            return self.recipe.build(faces=faces)
         return self.fields[:, faces]
 
     def fields_at(self, idx: NDArray) -> FloatArray:
@@ -835,15 +821,18 @@ def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
 
 
 def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, funcs: FloatArray, lam: FloatArray,
-                         slots: NDArray, rot_slots: NDArray, *, batch: int = 16) -> None:
+                         slots: NDArray, rot_slots: NDArray, *, faces: NDArray | None = None,
+                         batch: int = 16) -> None:
     """Write ``∇f_j/√λ_j`` into ``out[slots[j]]`` and ``N × ∇f_j/√λ_j`` into ``out[rot_slots[j]]``
-    (a slot of -1 skips that field), a batch at a time; each gradient is computed once."""
+    (a slot of -1 skips that field), a batch at a time; each gradient is computed once. With
+    ``faces``, only on those faces (``out`` then has ``len(faces)`` rows per field)."""
     use = np.flatnonzero((slots >= 0) | (rot_slots >= 0))
-    n = dec.face_normals(mesh)
-    hat = dec.hat_gradients(mesh)
+    n = dec.face_normals(mesh) if faces is None else dec.face_normals(mesh)[faces]
+    hat = dec.hat_gradients(mesh, faces)
+    corners = mesh.faces if faces is None else mesh.faces[faces]
     for s in range(0, use.size, batch):
         idx = use[s:s + batch]
-        g = np.matmul(hat.transpose(0, 2, 1), funcs[:, idx][mesh.faces]).transpose(2, 0, 1)
+        g = np.matmul(hat.transpose(0, 2, 1), funcs[:, idx][corners]).transpose(2, 0, 1)
         g = g / np.sqrt(lam[idx])[:, None, None]  # (b, m, 3)
         keep = slots[idx] >= 0
         out[slots[idx][keep]] = g[keep]
