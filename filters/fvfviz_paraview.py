@@ -162,6 +162,16 @@ class _FVFBase(VTKPythonAlgorithmBase):
         info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkPolyData")
         return 1
 
+    def _two_fields(self, inInfo, outInfo, name: str, compute) -> int:
+        """Output cell array ``name`` = the field of ``compute(space, a, b)`` (coefficients), for
+        the cell vector arrays selected as input arrays 0 and 1 (coefficients ``a``, ``b``)."""
+        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
+        space = self._space(mesh)
+        a, b = (space.coefficients(_vectors(surf, _array_name(self, k), mesh)) for k in (0, 1))
+        _add(surf, name, space.field(compute(space, a, b)), cells=True)
+        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        return 1
+
 
 def _with_int_property(cls, name: str, label: str, attr: str, default: int, lo: int, hi: int):
     """Add an integer property setting ``self.<attr>``. ParaView reads properties from the
@@ -282,14 +292,8 @@ class FVFLieBracket(_FVFBase):
         pass
 
     def RequestData(self, request, inInfo, outInfo):
-        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
-        space = self._space(mesh)
-        a = space.coefficients(_vectors(surf, _array_name(self, 0), mesh))
-        b = space.coefficients(_vectors(surf, _array_name(self, 1), mesh))
-        c, _ = al.lie_bracket(space, a, b)
-        _add(surf, "lie_bracket", space.field(c), cells=True)
-        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
-        return 1
+        return self._two_fields(inInfo, outInfo, "lie_bracket",
+                                lambda space, a, b: al.lie_bracket(space, a, b)[0])
 
 
 @_fvf_filter("FVFCovariantDerivative", "FVF Covariant Derivative")
@@ -307,14 +311,7 @@ class FVFCovariantDerivative(_FVFBase):
         pass
 
     def RequestData(self, request, inInfo, outInfo):
-        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
-        space = self._space(mesh)
-        a = space.coefficients(_vectors(surf, _array_name(self, 0), mesh))
-        b = space.coefficients(_vectors(surf, _array_name(self, 1), mesh))
-        _add(surf, "covariant_derivative", space.field(al.covariant_derivative(space, a, b)),
-             cells=True)
-        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
-        return 1
+        return self._two_fields(inInfo, outInfo, "covariant_derivative", al.covariant_derivative)
 
 
 @_fvf_filter("FVFSymmetrize", "FVF Symmetrize", n_basis_fields=True)
