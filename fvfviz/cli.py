@@ -86,6 +86,12 @@ def _cache_kw(args: argparse.Namespace) -> dict[str, Any]:
     return {"cache": args.cache_dir} if getattr(args, "cache_dir", None) else {}
 
 
+def _space_kw(args: argparse.Namespace) -> dict[str, Any]:
+    """The filter options of ``_add_basis_args`` and ``_add_cache_arg``, plus progress bars."""
+    return {"n_functions": args.n_functions, "n_basis_fields": args.n_basis_fields,
+            "basis": args.basis, "progress_bar": not args.quiet, **_cache_kw(args)}
+
+
 def _add_render_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=int, default=150, help="number of flow lines (default: 150)")
     p.add_argument("--time", type=float, default=None,
@@ -144,9 +150,7 @@ def cmd_akvf(args: argparse.Namespace, progress: _Progress) -> None:
     progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
     progress(f"computing {args.n} AKVF(s) (N_f={args.n_functions}, N_D={args.n_basis_fields}, "
              f"{args.basis} basis)")
-    out = akvf(mesh, args.n, n_functions=args.n_functions, n_basis_fields=args.n_basis_fields,
-               basis=args.basis, method=args.method, progress_bar=not args.quiet,
-               **_cache_kw(args))
+    out = akvf(mesh, args.n, method=args.method, **_space_kw(args))
     res = ", ".join(f"{r:.3g}" for r in out.field_data["akvf_residuals"])
     progress(f"residuals: {res}")
     if args.output:
@@ -214,9 +218,7 @@ def cmd_bracket(args: argparse.Namespace, progress: _Progress) -> None:
 
     mesh = _load(args.mesh, args)
     progress(f"[{args.a}, {args.b}] (N_f={args.n_functions}, N_D={args.n_basis_fields})")
-    out = lie_bracket(mesh, args.a, args.b, n_functions=args.n_functions,
-                      n_basis_fields=args.n_basis_fields, basis=args.basis,
-                      progress_bar=not args.quiet, **_cache_kw(args))
+    out = lie_bracket(mesh, args.a, args.b, **_space_kw(args))
     _write(out, args, "lie_bracket", progress)
 
 
@@ -233,9 +235,7 @@ def cmd_design(args: argparse.Namespace, progress: _Progress) -> None:
              f"{len(singular)} singularit{'y' if len(singular) == 1 else 'ies'}, "
              f"Killing weight {args.killing}")
     out = design(mesh, directions=directions, zeros=[int(v) for v in args.zero],
-                 singularities=singular, killing=args.killing, n_functions=args.n_functions,
-                 n_basis_fields=args.n_basis_fields, basis=args.basis,
-                 progress_bar=not args.quiet, **_cache_kw(args))
+                 singularities=singular, killing=args.killing, **_space_kw(args))
     _write(out, args, "design", progress)
 
 
@@ -252,8 +252,7 @@ def cmd_transport(args: argparse.Namespace, progress: _Progress) -> None:
                          f"the 0-based target point of source point i).") from exc
     progress(f"transporting {args.field} from {args.mesh} to {args.target} ({args.method})")
     out = transport(source, target, args.field, correspondence=corr, method=args.method,
-                    n_functions=args.n_functions, n_basis_fields=args.n_basis_fields,
-                    basis=args.basis, progress_bar=not args.quiet, **_cache_kw(args))
+                    **_space_kw(args))
     _write(out, args, "transported", progress)
 
 
