@@ -73,22 +73,22 @@ class Distortion:
 
     def distance(self, fa: int, wa: np.ndarray, fb: int, wb: np.ndarray) -> float:
         """Exact distance between two points inside faces: each becomes a vertex of its face
-        (split in three), then one MMP propagation from the first stops at the second."""
+        (split in three), then one MMP propagation from the first stops at the second. In one
+        (flat) face the distance is the straight segment."""
         v, f = self.tri.vertices, self.tri.faces
         wa, wb = (np.clip(w, 1e-6, None) / np.clip(w, 1e-6, None).sum() for w in (wa, wb))
-        pts = np.vstack([v, wa @ v[f[fa]], wb @ v[f[fb]]])
+        pa, pb = wa @ v[f[fa]], wb @ v[f[fb]]
+        if fa == fb:
+            return float(np.linalg.norm(pa - pb))
         n = len(v)
         keep = np.ones(len(f), bool)
         keep[[fa, fb]] = False
         new = [f[keep]]
-        if fa == fb:  # both in one face: split it at the first point, the second's part too
-            i, j, k = f[fa]
-            new.append(np.array([[i, j, n], [j, k, n], [k, i, n]]))
-            return float(np.linalg.norm(pts[n] - pts[n + 1]))
         for face, c in ((fa, n), (fb, n + 1)):
             i, j, k = f[face]
             new.append(np.array([[i, j, c], [j, k, c], [k, i, c]]))
-        solver = geodesic.PyGeodesicAlgorithmExact(pts, np.vstack(new).astype(np.int32))
+        solver = geodesic.PyGeodesicAlgorithmExact(np.vstack([v, pa, pb]),
+                                                   np.vstack(new).astype(np.int32))
         return float(solver.geodesicDistance(n, n + 1)[0])
 
     def time(self, V: np.ndarray) -> float:

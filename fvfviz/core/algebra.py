@@ -895,14 +895,15 @@ def killing_baseline(mesh: TriMesh, n_fields: int = 1) -> tuple[FloatArray, Floa
     E = D1.T @ dec.hodge2(mesh) @ D1 + 2 * (B @ sp.diags(1 / area) @ B.T) \
         - (kappa @ M1 + M1 @ kappa)
     E = (0.5 * (E + E.T)).tocsr()
-    sigma = lanczos.shift_below_spectrum(E, M1, shift(mesh))
+    s0 = shift(mesh)  # -4π/area: the scale of the first eigenvalues
+    sigma = lanczos.shift_below_spectrum(E, M1, s0)
     evals, forms = smallest_eigenpairs(E, M1, n_fields, sigma=sigma,
                                        what="Killing-energy eigenpairs")
     # the discrete curvature term can dip below 0 by round-off-sized amounts (-8e-5 on an
     # ellipsoid); well below, the energy itself is indefinite on this mesh
-    if evals[0] < 1e-3 * shift(mesh):  # the -4π/area scale of the first eigenvalues
+    if evals[0] < 1e-3 * s0:
         warnings.warn(f"the discrete Killing energy is indefinite on this mesh (smallest "
-                      f"eigenvalue {evals[0]:.3g}, while 4π/area = {-shift(mesh):.3g}), from "
+                      f"eigenvalue {evals[0]:.3g}, while 4π/area = {-s0:.3g}), from "
                       "the curvature term at badly shaped triangles: the baseline's fields are "
                       "artifacts there. Remesh the surface or use method='fvf'.",
                       IndefiniteEnergyWarning, stacklevel=2)
