@@ -40,5 +40,9 @@ clean:
 	rm -rf $(VENV) .venv-core build dist *.egg-info $(FIGURE_DIR)
 
 ## The documentation site (gallery scripts are executed), warnings as errors.
+MATHJAX := docs/_build/mathjax/node_modules/mathjax/es5/tex-svg.js
+
 docs: $(STAMP)
+	@test -f $(MATHJAX) || ! command -v npm >/dev/null || \
+	  npm install --silent --no-audit --no-fund --prefix docs/_build/mathjax mathjax@3 >/dev/null
 	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html

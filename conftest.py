@@ -11,7 +11,7 @@ from pathlib import Path
 
 HERE = Path(__file__).parent
 #: the package modules that need no pyvista: the core (fvfviz/core/) and these
-PURE = {"_extras.py"}
+PURE = {"_extras.py", "_progress.py"}
 #: test modules and package modules that import pyvista (directly or through fvfviz's filters):
 #: every module of the PyVista layer (all of fvfviz/ outside core/, but PURE), and these tests
 NEEDS_PYVISTA = [

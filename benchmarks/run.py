@@ -98,7 +98,7 @@ def case(method: str, spec: str, k: int) -> dict:
         import fvfviz  # noqa: F401  (registers the filters)
         from fvfviz.core.cache import SpaceCache
 
-        mesh = pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
+        mesh = pv.PolyData.from_regular_faces(v, f)
         cache = SpaceCache()
         t0 = time.perf_counter()
         mesh.fvf_akvf(1, n_functions=k, n_basis_fields=k, cache=cache)
@@ -108,17 +108,17 @@ def case(method: str, spec: str, k: int) -> dict:
         out["second_call_seconds"] = time.perf_counter() - t1
         out["akvf_residual"] = float(res.field_data["akvf_residuals"][0])
         # operations on an existing space
-        from fvfviz.core import algebra as al
-        from fvfviz.core import spectral_fvf
+        from fvfviz import core as fc
+        from fvfviz.core import spectral_operator
 
-        space = next(iter(s for s in cache._data.values() if isinstance(s, al.FVFSpace)))
-        a, b = np.eye(space.n_fields)[0], np.eye(space.n_fields)[1]
+        space = next(iter(s for s in cache._data.values() if isinstance(s, fc.FVFSpace)))
+        a, b = np.eye(space.n_basis_fields)[0], np.eye(space.n_basis_fields)[1]
         t2 = time.perf_counter()
-        al.lie_bracket(space, a, b)
+        fc.lie_bracket(space, a, b)
         out["lie_bracket_seconds"] = time.perf_counter() - t2
         V = space.field(a)
         t3 = time.perf_counter()
-        al.flow(space.lb, spectral_fvf(space.mesh, space.lb, V), v[:, 0], 1.0)
+        fc.flow(space.lb, spectral_operator(space.mesh, space.lb, V), v[:, 0], 1.0)
         out["flow_seconds"] = time.perf_counter() - t3
         lb = space.lb
         from fvfviz.core import dec

@@ -41,12 +41,23 @@ napoleon_numpy_docstring = True
 napoleon_use_rtype = False
 napoleon_use_ivar = True
 autodoc_typehints = "description"
+# keep the aliases' names in signatures instead of expanding ArrayLike's long union
+autodoc_type_aliases = {"ArrayLike": "ArrayLike", "NDArray": "NDArray", "FloatArray": "FloatArray"}
 autodoc_member_order = "bysource"
 autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": False}
 autosummary_generate = False
 exclude_patterns = ["_build", "auto_gallery/*.ipynb", "auto_gallery/*.py.md5"]
 html_theme = "alabaster"
 html_static_path: list[str] = []
+# Math is rendered by a copy of MathJax served with the pages (``make docs`` fetches it from the
+# npm registry once), so the built site reads offline; without it, the CDN copy is used.
+MATHJAX = HERE / "_build" / "mathjax" / "node_modules" / "mathjax" / "es5" / "tex-svg.js"
+if MATHJAX.is_file():
+    _static = HERE / "_build" / "mathjax_static"
+    _static.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(MATHJAX, _static / "tex-svg.js")
+    html_static_path = [str(_static)]
+    mathjax_path = "tex-svg.js"
 suppress_warnings = ["config.cache"]
 nitpicky = False
 
@@ -64,4 +75,6 @@ sphinx_gallery_conf = {
     "reset_modules": (),
     # the last expression of a block is not echoed (a screenshot call returns its image)
     "capture_repr": (),
+    # the per-example timings are not written into docs/ (they changed the tree on every build)
+    "write_computation_times": False,
 }

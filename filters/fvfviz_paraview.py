@@ -67,7 +67,7 @@ from vtkmodules.util.vtkAlgorithm import VTKPythonAlgorithmBase
 from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkPolyData
 from vtkmodules.vtkFiltersCore import vtkCleanPolyData, vtkTriangleFilter
 
-from fvfviz.core import algebra as al
+from fvfviz import core as fc
 from fvfviz.core import dec, trace
 from fvfviz.core.cache import SpaceCache
 from fvfviz.core.mesh import TriMesh, validate_mesh
@@ -154,9 +154,9 @@ class _FVFBase(VTKPythonAlgorithmBase):
         super().__init__(nInputPorts=1, nOutputPorts=1, outputType="vtkPolyData")
         self._nf, self._nd = 100, 100
 
-    def _space(self, mesh: TriMesh) -> al.FVFSpace:
+    def _space(self, mesh: TriMesh) -> fc.FVFSpace:
         nf = min(self._nf, mesh.n_vertices)
-        return _CACHE.get(mesh, n_functions=nf, n_fields=self._nd, kind="gradient")
+        return _CACHE.get(mesh, n_functions=nf, n_basis_fields=self._nd, basis="gradient")
 
     def FillInputPortInformation(self, port, info):
         info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkPolyData")
@@ -225,7 +225,7 @@ class FVFAKVF(_FVFBase):
     def RequestData(self, request, inInfo, outInfo):
         surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
         space = self._space(mesh)
-        coeffs, res = al.akvf(space, min(self._n, space.n_fields))
+        coeffs, res = fc.akvf(space, min(self._n, space.n_basis_fields))
         for k, c in enumerate(coeffs):
             _add(surf, f"akvf_{k}", space.field(c), cells=True)
         surf.GetCellData().SetActiveVectors("akvf_0")
@@ -270,7 +270,7 @@ class FVFFlow(_FVFBase):
             raise ValueError(f"Function: {fname!r} must be a point array with one component, "
                              f"got shape {f.shape}; pick a scalar array (or one component).")
         V = _vectors(surf, vname, mesh)
-        vals, _ = al.flow_trace(mesh, V, f, self._t)
+        vals, _ = fc.flow_trace(mesh, V, f, self._t)
         _add(surf, "fvf_flow", vals, cells=False)
         surf.GetPointData().SetActiveScalars("fvf_flow")
         vtkPolyData.GetData(outInfo).ShallowCopy(surf)
@@ -293,7 +293,7 @@ class FVFLieBracket(_FVFBase):
 
     def RequestData(self, request, inInfo, outInfo):
         return self._two_fields(inInfo, outInfo, "lie_bracket",
-                                lambda space, a, b: al.lie_bracket(space, a, b)[0])
+                                lambda space, a, b: fc.lie_bracket(space, a, b)[0])
 
 
 @_fvf_filter("FVFCovariantDerivative", "FVF Covariant Derivative")
@@ -311,7 +311,7 @@ class FVFCovariantDerivative(_FVFBase):
         pass
 
     def RequestData(self, request, inInfo, outInfo):
-        return self._two_fields(inInfo, outInfo, "covariant_derivative", al.covariant_derivative)
+        return self._two_fields(inInfo, outInfo, "covariant_derivative", fc.covariant_derivative)
 
 
 @_fvf_filter("FVFSymmetrize", "FVF Symmetrize", n_basis_fields=True)
@@ -355,7 +355,7 @@ class FVFSymmetrize(_FVFBase):
             raise ValueError(f"Function: {fname!r} must be a point array with one component.")
         space = self._space(mesh)
         D = space.operator(space.coefficients(_vectors(surf, _array_name(self, 1), mesh)))
-        f_sym, _ = al.symmetrize(space.lb, D, np.asarray(arr, dtype=np.float64), tol=self._tol)
+        f_sym, _ = fc.symmetrize(space.lb, D, np.asarray(arr, dtype=np.float64), tol=self._tol)
         _add(surf, "symmetrized", f_sym, cells=False)
         surf.GetPointData().SetActiveScalars("symmetrized")
         vtkPolyData.GetData(outInfo).ShallowCopy(surf)
@@ -395,7 +395,7 @@ class FVFDesign(_FVFBase):
             raise ValueError("give one x y z direction per constraint cell.")
         dirs = np.asarray(self._dirs).reshape(-1, 3)
         space = self._space(mesh)
-        coeffs, _ = al.design(space, directions=list(zip(self._cells, dirs, strict=True)),
+        coeffs, _ = fc.design(space, directions=list(zip(self._cells, dirs, strict=True)),
                               killing=self._killing)
         _add(surf, "design", space.field(coeffs), cells=True)
         vtkPolyData.GetData(outInfo).ShallowCopy(surf)

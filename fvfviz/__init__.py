@@ -20,6 +20,8 @@ _LAZY: dict[str, str] = {
                  "gradient", "joint_design", "lie_bracket", "repair", "self_map",
                  "singularities", "symmetrize", "transport")
 } | {
+    name: ".meshing" for name in ("reconstruct", "remesh", "sample")
+} | {
     name: ".render"
     for name in ("animate_flow", "field_plotter", "figure_path", "glyphs", "lic_actor",
                  "plot_field", "plot_panels", "streamlines")
@@ -29,7 +31,7 @@ __all__ = ["__version__", "core", *sorted(_LAZY)]
 
 
 #: Submodules loaded on first attribute access (they import pyvista).
-_SUBMODULES = ("cli", "datasets", "explore", "filters", "io", "render")
+_SUBMODULES = ("cli", "datasets", "explore", "filters", "io", "meshing", "render")
 
 
 def __dir__() -> list[str]:

@@ -10,10 +10,13 @@ from typing import Any
 
 import pyvista as pv
 
-__all__ = ["TARGETS", "register"]
+__all__ = ["REGISTERED", "TARGETS", "register"]
 
 #: dataset types the ``fvf_*`` accessors are registered on
 TARGETS: tuple[type, ...] = (pv.PolyData, pv.UnstructuredGrid)
+#: every accessor registered so far, ``{"fvf_akvf": filters.akvf, ...}`` (the single list the
+#: entry points, ``fvfviz.__all__`` and the API docs are checked against)
+REGISTERED: dict[str, Callable[..., Any]] = {}
 
 
 def accessor_class(func: Callable[..., Any], accessor: str) -> type:
@@ -42,8 +45,12 @@ def accessor_class(func: Callable[..., Any], accessor: str) -> type:
                            "__qualname__": name, "__module__": func.__module__})
 
 
-def register(name: str, func: Callable[..., Any]) -> None:
-    """Register ``func`` as the accessor ``name`` on every dataset type in :data:`TARGETS`."""
+def register(func: Callable[..., Any]) -> Callable[..., Any]:
+    """Register ``func`` as the accessor ``fvf_<its name>`` on every dataset type in
+    :data:`TARGETS` (usable as a decorator; returns ``func``)."""
+    name = f"fvf_{func.__name__}"
+    REGISTERED[name] = func
     cls = accessor_class(func, name)
     for target in TARGETS:
         pv.register_dataset_accessor(name, target)(cls)
+    return func

@@ -54,16 +54,34 @@ class Bridge:
 
     # -- input → core -------------------------------------------------------------------------
     def vertex_values(self, values: NDArray) -> FloatArray:
-        """Input point values ``(n_points, ...)`` → vertex values ``(n, ...)``."""
+        """Input point values ``(n_points, ...)`` → vertex values ``(n, ...)``.
+
+        Parameters
+        ----------
+        values : array_like, shape (n_points, ...)
+            Values at the input's points.
+        """
         return np.asarray(values, dtype=np.float64)[self.vertex_to_point]
 
     def face_vectors(self, values: NDArray) -> FloatArray:
-        """Input cell vectors ``(n_cells, 3)`` → per-triangle vectors ``(m, 3)``."""
+        """Input cell vectors ``(n_cells, 3)`` → per-triangle vectors ``(m, 3)``.
+
+        Parameters
+        ----------
+        values : array_like, shape (n_cells, 3)
+            Vectors on the input's cells.
+        """
         return np.asarray(values, dtype=np.float64)[self.face_to_cell]
 
     # -- core → input -------------------------------------------------------------------------
     def point_values(self, values: NDArray) -> FloatArray:
-        """Vertex values ``(n, ...)`` → input point values (NaN at unused points)."""
+        """Vertex values ``(n, ...)`` → input point values (NaN at unused points).
+
+        Parameters
+        ----------
+        values : array_like, shape (n, ...)
+            Values at the core mesh's vertices.
+        """
         v = np.asarray(values, dtype=np.float64)
         out = np.full((self.n_points, *v.shape[1:]), np.nan)
         used = self.point_to_vertex >= 0
@@ -72,7 +90,13 @@ class Bridge:
 
     def cell_vectors(self, values: NDArray) -> FloatArray:
         """Per-triangle vectors ``(m, 3)`` → input cell vectors (area-weighted mean over a cell's
-        triangles; a dropped duplicate takes its twin's)."""
+        triangles; a dropped duplicate takes its twin's).
+
+        Parameters
+        ----------
+        values : array_like, shape (m, 3)
+            Vectors on the core mesh's triangles.
+        """
         v = np.asarray(values, dtype=np.float64)
         if (self.tri.n_faces == self.n_cells and not self.twin_cells.size
                 and np.all(self.face_to_cell == np.arange(self.n_cells))):
@@ -85,6 +109,12 @@ class Bridge:
         np.add.at(out, cells, a[faces].reshape(shape) * v[faces])
         wsum = np.bincount(cells, weights=a[faces], minlength=self.n_cells)
         return out / wsum.reshape(shape)
+
+
+def polydata(points: ArrayLike, faces: ArrayLike) -> pv.PolyData:
+    """A triangle PolyData from points (n, 3) and triangles (m, 3)."""
+    f: Any = np.asarray(faces, dtype=np.int64)
+    return pv.PolyData.from_regular_faces(np.asarray(points, dtype=np.float64), f)
 
 
 def as_polydata(mesh: Any, *, name: str = "mesh") -> pv.PolyData:
@@ -118,9 +148,12 @@ def bridge(mesh: pv.PolyData) -> Bridge:
         raise ValueError("the mesh is empty: it has no points or no cells.")
     n_polys = mesh.GetNumberOfPolys() + mesh.GetNumberOfStrips()
     if n_polys == 0:
-        kind = "a line set" if mesh.n_lines else "a point cloud"
-        raise ValueError(f"the mesh is {kind} with no polygons; vector fields need a surface. "
-                         "Reconstruct one first (e.g. PyVista's delaunay_2d or reconstruct_surface).")
+        if mesh.n_lines:
+            raise ValueError("the mesh is a line set with no polygons; vector fields need a "
+                             "surface.")
+        raise ValueError("the mesh is a point cloud with no polygons; vector fields need a "
+                         "surface: reconstruct one first with mesh.fvf_reconstruct() (on the "
+                         "command line: fvfviz reconstruct).")
     if n_polys != mesh.n_cells:
         raise ValueError(
             f"the mesh mixes {n_polys} polygons with {mesh.n_cells - n_polys} vertex or line "

@@ -11,30 +11,18 @@ import argparse
 import logging
 import os
 import sys
-import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from ._extras import MissingExtraError
-from .core.eigen import EigenSolverError
+from ._progress import Progress
+from .core import EigenSolverError
 
 EXIT_BAD_INPUT = 2
 #: Exit status after Ctrl-C (128 + SIGINT, as shells report it).
 EXIT_INTERRUPTED = 130
-
-
-class _Progress:
-    """Step messages with elapsed times, on stderr (silenced by --quiet)."""
-
-    def __init__(self, quiet: bool) -> None:
-        self.quiet = quiet
-        self.t0 = time.perf_counter()
-
-    def __call__(self, msg: str) -> None:
-        if not self.quiet:
-            print(f"[{time.perf_counter() - self.t0:6.1f}s] {msg}", file=sys.stderr, flush=True)
 
 
 def _load(path: str, args: argparse.Namespace | None = None) -> Any:
@@ -101,7 +89,7 @@ def _add_render_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--window-size", type=int, nargs=2, default=(800, 600), metavar=("W", "H"))
 
 
-def _render(mesh: Any, field: str, png: str, args: argparse.Namespace, progress: _Progress) -> None:
+def _render(mesh: Any, field: str, png: str, args: argparse.Namespace, progress: Progress) -> None:
     from .render import plot_field
 
     progress(f"rendering {field} to {png}")
@@ -115,7 +103,7 @@ _OUTPUT_SUFFIXES: dict[str, dict[str, tuple[str, ...]]] = {
     "akvf": {"output": (".vtp",), "png": (".png",)},
     "flow": {"output": (".vtp",), "gif": (".gif", ".mp4")},
     **{cmd: {"output": (".vtp",), "png": (".png",)} for cmd in ("bracket", "design", "transport")},
-    "repair": {"output": (".vtp",)},
+    **{cmd: {"output": (".vtp",)} for cmd in ("repair", "remesh", "reconstruct")},
 }
 
 
@@ -137,13 +125,13 @@ def check_outputs(args: argparse.Namespace) -> None:
             require("imageio_ffmpeg", "video", "MP4 output")
 
 
-def _save(mesh: Any, path: str, progress: _Progress) -> None:
+def _save(mesh: Any, path: str, progress: Progress) -> None:
     progress(f"writing {path}")
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     mesh.save(path)
 
 
-def cmd_akvf(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_akvf(args: argparse.Namespace, progress: Progress) -> None:
     from .filters import akvf
 
     mesh = _load(args.mesh, args)
@@ -162,7 +150,7 @@ def cmd_akvf(args: argparse.Namespace, progress: _Progress) -> None:
                 f"{png.stem}_{k}{png.suffix}")), args, progress)
 
 
-def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_flow(args: argparse.Namespace, progress: Progress) -> None:
     import numpy as np
 
     from .filters import akvf, flow
@@ -195,7 +183,7 @@ def cmd_flow(args: argparse.Namespace, progress: _Progress) -> None:
                      method=args.method, progress=not args.quiet)
 
 
-def _write(out: Any, args: argparse.Namespace, field: str, progress: _Progress) -> None:
+def _write(out: Any, args: argparse.Namespace, field: str, progress: Progress) -> None:
     """-o (the mesh with every array) and --png (the new field) of a subcommand."""
     if args.output:
         _save(out, args.output, progress)
@@ -203,17 +191,40 @@ def _write(out: Any, args: argparse.Namespace, field: str, progress: _Progress) 
         _render(out, field, args.png, args, progress)
 
 
-def cmd_repair(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_repair(args: argparse.Namespace, progress: Progress) -> None:
     from .filters import repair
 
     mesh = _load(args.mesh)
     progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
-    out = repair(mesh, merge_tolerance=args.merge_tolerance)
-    progress(f"repaired: {out.n_points} points, {out.n_cells} cells")
+    out = repair(mesh, merge_tolerance=args.merge_tolerance, fill_holes=args.fill_holes)
+    progress(f"repaired: {out.n_points} points, {out.n_cells} cells "
+             f"({out.field_data['fvf_repair_summary'][0]})")
     _save(out, args.output, progress)
 
 
-def cmd_bracket(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_remesh(args: argparse.Namespace, progress: Progress) -> None:
+    from .meshing import remesh
+
+    mesh = _load(args.mesh, args)
+    progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
+    out = remesh(mesh, edge_length=args.edge_length, iterations=args.iterations)
+    progress(f"remeshed: {out.n_points} points, {out.n_cells} cells, mean edge length "
+             f"{out.field_data['fvf_remesh_edge_length'][0]:.4g}")
+    _save(out, args.output, progress)
+
+
+def cmd_reconstruct(args: argparse.Namespace, progress: Progress) -> None:
+    from .io import read_points
+    from .meshing import reconstruct
+
+    cloud = read_points(args.mesh)
+    progress(f"read {args.mesh}: {cloud.n_points} points")
+    out = reconstruct(cloud, method=args.method, depth=args.depth)
+    progress(f"reconstructed: {out.n_points} points, {out.n_cells} cells")
+    _save(out, args.output, progress)
+
+
+def cmd_bracket(args: argparse.Namespace, progress: Progress) -> None:
     from .filters import lie_bracket
 
     mesh = _load(args.mesh, args)
@@ -222,7 +233,7 @@ def cmd_bracket(args: argparse.Namespace, progress: _Progress) -> None:
     _write(out, args, "lie_bracket", progress)
 
 
-def cmd_design(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_design(args: argparse.Namespace, progress: Progress) -> None:
     from .filters import design
 
     if not (args.direction or args.zero or args.singularity):
@@ -239,7 +250,7 @@ def cmd_design(args: argparse.Namespace, progress: _Progress) -> None:
     _write(out, args, "design", progress)
 
 
-def cmd_transport(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_transport(args: argparse.Namespace, progress: Progress) -> None:
     import numpy as np
 
     from .filters import transport
@@ -256,7 +267,7 @@ def cmd_transport(args: argparse.Namespace, progress: _Progress) -> None:
     _write(out, args, "transported", progress)
 
 
-def cmd_render(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_render(args: argparse.Namespace, progress: Progress) -> None:
     mesh = _load(args.mesh, args)
     field = args.field or mesh.active_vectors_name
     if not field or field not in mesh.cell_data:
@@ -265,7 +276,7 @@ def cmd_render(args: argparse.Namespace, progress: _Progress) -> None:
     _render(mesh, field, args.output, args, progress)
 
 
-def cmd_demo(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_demo(args: argparse.Namespace, progress: Progress) -> None:
     import numpy as np
 
     from . import datasets
@@ -300,14 +311,14 @@ def plugin_path() -> Path:
     return Path(__file__).resolve().parents[1] / "filters" / "fvfviz_paraview.py"
 
 
-def cmd_plugin(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_plugin(args: argparse.Namespace, progress: Progress) -> None:
     path = plugin_path()
     if not path.is_file():
         raise OSError(f"the ParaView plugin is missing from this install (looked at {path}).")
     print(path)
 
 
-def cmd_explore(args: argparse.Namespace, progress: _Progress) -> None:
+def cmd_explore(args: argparse.Namespace, progress: Progress) -> None:
     from .explore import check_port, require_trame, run
 
     require_trame()  # before any work
@@ -377,8 +388,27 @@ def build_parser() -> argparse.ArgumentParser:
     _add_mesh_arg(p, repair=False)
     p.add_argument("--merge-tolerance", type=float, default=1e-9, metavar="TOL",
                    help="merge vertices closer than TOL x the bounding-box diagonal")
+    p.add_argument("--fill-holes", type=int, default=0, metavar="EDGES",
+                   help="also fill holes of at most EDGES boundary edges (the [mesh] extra)")
     p.add_argument("-o", "--output", required=True, help="the repaired mesh (.vtp)")
     p.set_defaults(func=cmd_repair)
+
+    p = add("remesh", help="isotropic remeshing to a target edge length (the [mesh] extra)",
+            description="PyMeshLab's isotropic remeshing; the input's arrays are carried over.")
+    _add_mesh_arg(p)
+    p.add_argument("--edge-length", type=float, default=None, metavar="H",
+                   help="target edge length in the mesh's units (default: its mean edge length)")
+    p.add_argument("--iterations", type=int, default=10)
+    p.add_argument("-o", "--output", required=True, help="the remeshed surface (.vtp)")
+    p.set_defaults(func=cmd_remesh)
+
+    p = add("reconstruct", help="a surface through a point cloud (the [mesh] extra)",
+            description="Screened Poisson or ball-pivoting reconstruction of a scan's points.")
+    p.add_argument("mesh", help="a point cloud or mesh file (PLY, VTP, OBJ, ...); faces ignored")
+    p.add_argument("--method", choices=("poisson", "ball_pivoting"), default="poisson")
+    p.add_argument("--depth", type=int, default=8, help="Poisson octree depth (default: 8)")
+    p.add_argument("-o", "--output", required=True, help="the surface (.vtp)")
+    p.set_defaults(func=cmd_reconstruct)
 
     p = add("bracket", help="Lie bracket [A, B] of two cell vector fields",
             description="The commutator D_A D_B - D_B D_A as a field (cell array lie_bracket).")
@@ -459,7 +489,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(name)s: %(message)s")
-    progress = _Progress(args.quiet)
+    progress = Progress(not args.quiet)
     saved, warnings.formatwarning = warnings.formatwarning, _one_line_warning
     try:
         check_outputs(args)

@@ -9,6 +9,7 @@ import numpy as np
 import pyvista as pv
 from numpy.typing import NDArray
 
+from . import _bridge
 from .core import shapes
 
 __all__ = ["MODELS", "correspondence", "default_mesh", "ellipsoid", "load", "model",
@@ -29,26 +30,55 @@ _MAPS = {("camel-gallop-03", "camel-gallop-01"), ("lion-00", "cat-00")}
 
 
 def _poly(v: NDArray[np.float64], f: NDArray[np.int64]) -> pv.PolyData:
-    return pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
+    return _bridge.polydata(v, f)
 
 
 def sphere(subdivisions: int = 4, radius: float = 1.0) -> pv.PolyData:
-    """Icosphere (``10·4^s + 2`` vertices): three Killing fields."""
+    """Icosphere (``10·4^s + 2`` vertices): three Killing fields.
+
+    Parameters
+    ----------
+    subdivisions : int, default: 4
+        Icosphere level (``10·4^k + 2`` points).
+    radius : float, default: 1.0
+    """
     return _poly(*shapes.icosphere(subdivisions, radius=radius))
 
 
 def torus(nu: int = 96, nv: int = 48, R: float = 1.0, r: float = 0.4) -> pv.PolyData:
-    """Torus of revolution about z (genus 1): one Killing field, two harmonic fields."""
+    """Torus of revolution about z (genus 1): one Killing field, two harmonic fields.
+
+    Parameters
+    ----------
+    nu, nv : int
+        Points around the big and the small circle.
+    R, r : float
+        The two radii.
+    """
     return _poly(*shapes.torus(nu, nv, R=R, r=r))
 
 
 def ellipsoid(a: float = 1.0, c: float = 0.6, nu: int = 64, nz: int = 33) -> pv.PolyData:
-    """Spheroid about z: one Killing field."""
+    """Spheroid about z: one Killing field.
+
+    Parameters
+    ----------
+    a, c : float
+        Semi-axes (equatorial, polar).
+    nu, nz : int
+        Points around and along the axis.
+    """
     return _poly(*shapes.ellipsoid(a, c, nu=nu, nz=nz))
 
 
 def vase(nu: int = 64, nz: int = 41) -> pv.PolyData:
-    """A closed surface of revolution with a varying profile: one Killing field."""
+    """A closed surface of revolution with a varying profile: one Killing field.
+
+    Parameters
+    ----------
+    nu, nz : int
+        Points around and along the axis.
+    """
     return _poly(*shapes.vase(nu=nu, nz=nz))
 
 
@@ -72,6 +102,11 @@ def model(name: str) -> pv.PolyData:
     ``fvfviz/data/SOURCES.md``. Some models carry the defects of their sources (the camel's
     pose 1 has non-manifold edges); the filters repair those losslessly, with a warning.
 
+    Parameters
+    ----------
+    name : str
+        One of :data:`MODELS`.
+
     Raises
     ------
     ValueError
@@ -89,6 +124,11 @@ def correspondence(source: str, target: str) -> NDArray[np.int64]:
     ``("lion-00", "cat-00")`` (different shapes; it reaches about half of the cat).
     Pass it to ``fvf_transport(..., correspondence=...)`` or as a coupling of
     :func:`fvfviz.joint_design`.
+
+    Parameters
+    ----------
+    source, target : str
+        Model names (:data:`MODELS`).
     """
     if (source, target) not in _MAPS:
         raise ValueError(f"no shipped correspondence from {source!r} to {target!r}; available: "
@@ -98,7 +138,13 @@ def correspondence(source: str, target: str) -> NDArray[np.int64]:
 
 def load(path: str) -> pv.PolyData:
     """A mesh by file name; a shipped model by name (:data:`MODELS`, when no such file exists);
-    or the embedded :func:`default_mesh` for ``"default"`` (or ``""``)."""
+    or the embedded :func:`default_mesh` for ``"default"`` (or ``""``).
+
+    Parameters
+    ----------
+    path : str
+        A file, a model name, or ``"default"``.
+    """
     from .io import read_mesh
 
     name = path.strip()

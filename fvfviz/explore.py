@@ -40,6 +40,12 @@ class Explorer:
         self.load(mesh)
 
     def load(self, mesh: pv.PolyData) -> None:
+        """Show a new mesh (its previous results are dropped).
+
+        Parameters
+        ----------
+        mesh : pyvista.PolyData
+        """
         mesh = _bridge.as_polydata(mesh)
         _bridge.bridge(mesh)  # validate now: a clear error before any computation
         self.mesh = mesh.copy(deep=True)  # the bump array below must not land on the caller's mesh
@@ -51,6 +57,7 @@ class Explorer:
         self.redraw(reset_camera=True)
 
     def compute(self) -> None:
+        """Compute the AKVFs of the current mesh with the current sizes."""
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", AKVFQualityWarning)
             kw: dict[str, Any] = {}
@@ -70,6 +77,13 @@ class Explorer:
         return f"akvf_{self.field_index}"
 
     def redraw(self, *, reset_camera: bool = False) -> None:
+        """Draw the current field in the current style.
+
+        Parameters
+        ----------
+        reset_camera : bool, default: False
+            Also fit the camera to the mesh.
+        """
         p = self.plotter
         cam = None if reset_camera else p.camera_position
         p.clear()
@@ -110,7 +124,15 @@ def require_trame() -> None:
 
 
 def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
-    """Create the trame server and its UI around an :class:`Explorer`."""
+    """Create the trame server and its UI around an :class:`Explorer`.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        The surface to explore.
+    server : trame server, optional
+        Default: a new one.
+    """
     require_trame()
     from trame.app import get_server
     from trame.ui.vuetify3 import SinglePageWithDrawerLayout

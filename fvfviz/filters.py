@@ -26,9 +26,8 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -38,13 +37,13 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from . import _accessors, _bridge
+from . import core as fc
 from ._bridge import Bridge as CoreMesh
 from ._bridge import MeshFixWarning
-from .core import algebra as al
-from .core import dec
+from ._progress import Progress
+from .core import LBBasis, dec, max_basis_fields
 from .core.cache import SpaceCache
-from .core.eigen import LBBasis, max_basis_fields
-from .core.fvf import as_face_field, spectral_fvf
+from .core.fvf import as_face_field, spectral_operator
 from .core.maps import MAP_COVERAGE_WARN
 from .core.singularities import SINGULARITY_KINDS
 from .core.singularities import singularities as _core_singularities
@@ -71,7 +70,17 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-_DEFAULT = object()
+
+
+class _DefaultCache:
+    """The ``cache=`` default: :data:`default_cache` (a named sentinel, so signatures read
+    ``cache=default_cache`` in help and the docs)."""
+
+    def __repr__(self) -> str:
+        return "default_cache"
+
+
+_DEFAULT: Any = _DefaultCache()
 
 #: Relative commutator residual of the first AKVF above which the result is flagged. Measured at
 #: N_f = N_D = 100: surfaces of revolution and spheres 0.002-0.009 (teapot's body 0.009), shapes
@@ -134,43 +143,6 @@ def _check_positive_int(value: Any, name: str) -> int:
     return int(value)
 
 
-class _Progress:
-    """tqdm progress for the long steps (eigen-solves, tensor assembly); silent when disabled."""
-
-    def __init__(self, enabled: bool) -> None:
-        if not isinstance(enabled, bool):
-            raise TypeError(f"progress_bar must be a bool, got {type(enabled).__name__}.")
-        self.enabled = enabled
-        self._bars: dict[str, Any] = {}
-
-    def step(self, message: str) -> None:
-        from tqdm.auto import tqdm
-
-        tqdm.write(f"fvfviz: {message}", file=sys.stderr)
-
-    def _advance(self, desc: str, unit: str, done: int, total: int) -> None:
-        from tqdm.auto import tqdm
-
-        bar = self._bars.get(desc)
-        if bar is None:
-            bar = self._bars[desc] = tqdm(total=total, desc=f"fvfviz: {desc}", unit=unit,
-                                          file=sys.stderr)
-        bar.update(done - bar.n)
-        if done >= total:
-            bar.close()
-            del self._bars[desc]
-
-    def chunk(self, done: int, total: int) -> None:
-        self._advance("operator tensor", "vertices", done, total)
-
-    def pairs(self, done: int, total: int) -> None:
-        self._advance("LB eigenpairs", "pairs", done, total)
-
-    def callbacks(self) -> dict[str, Any]:
-        return ({"progress": self.step, "chunk_progress": self.chunk,
-                 "eigen_progress": self.pairs} if self.enabled else {})
-
-
 def _sizes(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str
            ) -> tuple[int, int]:
     """Validated ``(N_f, N_D)``, clamped to what the mesh supports."""
@@ -182,10 +154,10 @@ def _sizes(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str
 
 
 def _space(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str,
-           cache: Any, progress_bar: bool = False) -> al.FVFSpace:
+           cache: Any, progress_bar: bool = False) -> fc.FVFSpace:
     nf, nd = _sizes(br, n_functions, n_basis_fields, basis)
-    return _cache(cache).get(br.tri, n_functions=nf, n_fields=nd, kind=basis,
-                             **_Progress(progress_bar).callbacks())
+    return _cache(cache).get(br.tri, n_functions=nf, n_basis_fields=nd, basis=basis,
+                             **Progress(progress_bar).callbacks())
 
 
 def _lb(br: _bridge.Bridge, n_functions: int, cache: Any) -> LBBasis:
@@ -201,9 +173,9 @@ def _output(mesh: pv.PolyData, inplace: bool) -> pv.PolyData:
     return mesh if inplace else mesh.copy(deep=True)
 
 
-def _record_sizes(out: pv.PolyData, space: al.FVFSpace) -> None:
+def _record_sizes(out: pv.PolyData, space: fc.FVFSpace) -> None:
     out.field_data["fvf_n_functions"] = np.array([space.n_functions])
-    out.field_data["fvf_n_basis_fields"] = np.array([space.n_fields])
+    out.field_data["fvf_n_basis_fields"] = np.array([space.n_basis_fields])
 
 
 def _face_field(br: _bridge.Bridge, mesh: pv.PolyData, field: ArrayLike | str | None,
@@ -282,18 +254,18 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
     out = _output(mesh, inplace)
     if method == "fvf":
         nf, nd = _sizes(br, n_functions, n_basis_fields, basis)
-        if nf < al.min_functions_for(nd):  # checked before any eigen-solve
+        if nf < fc.min_functions_for(nd):  # checked before any eigen-solve
             raise ValueError(
                 f"n_functions={n_functions} is too small for {nd} basis fields"
                 + (f" (the mesh has {br.tri.n_vertices} vertices)" if nf < n_functions else "")
                 + f": the commutator with the Laplacian has only N_f(N_f-1) = {nf * (nf - 1)} "
                 f"entries, so some field has residual 0 on any shape. Use n_functions >= "
-                f"{al.min_functions_for(nd)} or fewer basis fields (n_basis_fields).")
+                f"{fc.min_functions_for(nd)} or fewer basis fields (n_basis_fields).")
         space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
-        if n_fields > space.n_fields:
-            raise ValueError(f"n_fields={n_fields} exceeds the basis size {space.n_fields}; "
+        if n_fields > space.n_basis_fields:
+            raise ValueError(f"n_fields={n_fields} exceeds the basis size {space.n_basis_fields}; "
                              "raise n_basis_fields.")
-        coeffs, res = al.akvf(space, n_fields)
+        coeffs, res = fc.akvf(space, n_fields)
         fields = [space.field(c) for c in coeffs]
         _record_sizes(out, space)
         if res[0] > AKVF_RESIDUAL_WARN:
@@ -315,7 +287,7 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
                 "mesh.split_bodies()); akvf_component tells where each field lives.",
                 AKVFQualityWarning, stacklevel=2)
     elif method == "killing_energy":
-        F, res = al.killing_baseline(br.tri, n_fields)
+        F, res = fc.killing_baseline(br.tri, n_fields)
         fields = list(F)
     else:
         raise ValueError(f"method must be 'fvf' or 'killing_energy', got {method!r}.")
@@ -358,6 +330,8 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
 
     Parameters
     ----------
+    mesh : pyvista.PolyData
+        A surface.
     f : str or array_like, shape (n_points,)
         Point scalar (name or values).
     t : float or sequence of float
@@ -385,6 +359,10 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     name : str, default: "fvf_flow"
         For a scalar ``t`` one point array ``name``; for a sequence, ``name_0, name_1, …`` plus the
         field data ``name_times``.
+    inplace : bool, default: False
+        Add the arrays to ``mesh`` itself instead of a copy.
+    cache : SpaceCache, directory or None
+        Where bases are kept (default: in memory, shared); a directory keeps them on disk.
 
     Examples
     --------
@@ -426,14 +404,14 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     vals: FloatArray | None = None
     if method == "auto":
         lb = _lb(br, n_functions, cache)
-        D = spectral_fvf(br.tri, lb, V)
+        D = spectral_operator(br.tri, lb, V)
         method = "trace"
-        if al.commutator_residual(lb, D) <= AKVF_RESIDUAL_WARN:
-            candidate = al.flow(lb, D, f0, times)
+        if fc.commutator_residual(lb, D) <= AKVF_RESIDUAL_WARN:
+            candidate = fc.flow(lb, D, f0, times)
             if overshoot(candidate) <= 0.01:
                 method, vals = "spectral", candidate
     if method == "trace":
-        vals, unfinished = al.flow_trace(br.tri, V, f0, times)
+        vals, unfinished = fc.flow_trace(br.tri, V, f0, times)
         if unfinished:
             warnings.warn(f"{unfinished} flow lines hit the bound on face crossings before their "
                           "time was used up (a very long time for this field); their values are "
@@ -441,9 +419,9 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     elif vals is None:  # an explicit "spectral" or "hat"
         if method == "spectral":
             lb = _lb(br, n_functions, cache)
-            vals = al.flow(lb, spectral_fvf(br.tri, lb, V), f0, times)
+            vals = fc.flow(lb, spectral_operator(br.tri, lb, V), f0, times)
         else:
-            vals = al.flow_hat(br.tri, V, f0, times)
+            vals = fc.flow_hat(br.tri, V, f0, times)
         over = overshoot(vals)
         if over > FLOW_RANGE_TOL:
             warnings.warn(
@@ -463,7 +441,7 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
 
 def _pair(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, n_functions: int,
           n_basis_fields: int, basis: str, cache: Any, progress_bar: bool
-          ) -> tuple[_bridge.Bridge, al.FVFSpace, FloatArray, FloatArray]:
+          ) -> tuple[_bridge.Bridge, fc.FVFSpace, FloatArray, FloatArray]:
     br = _bridge.bridge(mesh)
     Va, Vb = _face_field(br, mesh, a, "a"), _face_field(br, mesh, b, "b")
     space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
@@ -477,6 +455,25 @@ def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
     """The Lie bracket ``[V_a, V_b]`` from ``D_a D_b - D_b D_a`` (paper Eq. 5).
 
     Both fields are first projected on the N_D basis fields.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A surface (polygons are triangulated, seam duplicates merged).
+    a, b : str or array_like, shape (n_cells, 3)
+        The fields ``V_a`` and ``V_b`` (cell array names or values).
+    n_functions, n_basis_fields : int, default: 100
+        N_f and N_D.
+    basis : {"gradient", "hodge"}
+        Vector-field basis (see :func:`fvfviz.core.vector_field_basis`).
+    name : str, default: "lie_bracket"
+        Name of the output cell array.
+    inplace : bool, default: False
+        Add the arrays to ``mesh`` itself instead of a copy.
+    cache : SpaceCache, directory or None
+        Where bases are kept (default: in memory, shared); a directory keeps them on disk.
+    progress_bar : bool, default: False
+        Report the long steps on stderr.
 
     Returns
     -------
@@ -502,7 +499,7 @@ def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
     _check_name(name)
     br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache,
                               progress_bar)
-    coeffs, res = al.lie_bracket(space, ca, cb)
+    coeffs, res = fc.lie_bracket(space, ca, cb)
     out = _output(mesh, inplace)
     _set_vectors(out, name, br, space.field(coeffs))
     out.field_data[f"{name}_residual"] = np.array([res])
@@ -518,6 +515,25 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
     """The covariant derivative ``∇_{V_a} V_b`` through the Koszul formula (paper Eq. 7).
 
     See :func:`fvfviz.core.algebra.covariant_derivative` for the discretization.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A surface (polygons are triangulated, seam duplicates merged).
+    a, b : str or array_like, shape (n_cells, 3)
+        The fields ``V_a`` and ``V_b`` (cell array names or values).
+    n_functions, n_basis_fields : int, default: 100
+        N_f and N_D.
+    basis : {"gradient", "hodge"}
+        Vector-field basis (see :func:`fvfviz.core.vector_field_basis`).
+    name : str, default: "covariant_derivative"
+        Name of the output cell array.
+    inplace : bool, default: False
+        Add the array to ``mesh`` itself instead of a copy.
+    cache : SpaceCache, directory or None
+        Where bases are kept (default: in memory, shared); a directory keeps them on disk.
+    progress_bar : bool, default: False
+        Report the long steps on stderr.
 
     Returns
     -------
@@ -544,7 +560,7 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
     br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache,
                               progress_bar)
     out = _output(mesh, inplace)
-    _set_vectors(out, name, br, space.field(al.covariant_derivative(space, ca, cb)))
+    _set_vectors(out, name, br, space.field(fc.covariant_derivative(space, ca, cb)))
     _record_sizes(out, space)
     return out
 
@@ -580,6 +596,8 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
 
     Parameters
     ----------
+    mesh : pyvista.PolyData
+        The source surface, holding the field.
     target : pyvista.PolyData
         Any connectivity.
     field : str or array_like, shape (n_cells, 3), optional
@@ -597,6 +615,16 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     n_functions : int, default: 200
         N_f on both meshes: the transported potentials live in this many eigenfunctions (a
         camel's coordinate functions need about 200 for a 0.9 cosine).
+    n_basis_fields : int, default: 100
+        N_D on both meshes.
+    basis : {"gradient", "hodge"}
+        Vector-field basis (see :func:`fvfviz.core.vector_field_basis`).
+    name : str, default: "transported"
+        Name of the output cell array on the target.
+    cache : SpaceCache, directory or None
+        Where bases are kept (default: in memory, shared); a directory keeps them on disk.
+    progress_bar : bool, default: False
+        Report the long steps on stderr.
 
     Returns
     -------
@@ -630,11 +658,11 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     p2p = _vertex_p2p(src, tgt, correspondence)
     out = target.copy(deep=True)
     if method == "differential":
-        _set_vectors(out, name, tgt, al.differential_transport(src.tri, tgt.tri, V, p2p))
+        _set_vectors(out, name, tgt, fc.differential_transport(src.tri, tgt.tri, V, p2p))
         return out
     s1 = _space(src, n_functions, n_basis_fields, basis, cache, progress_bar)
     s2 = _space(tgt, n_functions, n_basis_fields, basis, cache, progress_bar)
-    res = al.transport(s1, s2, V, p2p, method="potentials" if method == "functional" else "operator")
+    res = fc.transport(s1, s2, V, p2p, method="potentials" if method == "functional" else "operator")
     _set_vectors(out, name, tgt, res.field)
     out.field_data[f"{name}_residual"] = np.array([res.residual])
     out.field_data[f"{name}_map_distortion"] = np.array([res.quality.distortion])
@@ -656,16 +684,16 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     return out
 
 
-def _self_map_of(br: _bridge.Bridge, space: al.FVFSpace, spec: Any) -> FloatArray:
+def _self_map_of(br: _bridge.Bridge, space: fc.FVFSpace, spec: Any) -> FloatArray:
     """A symmetry spec → functional map (N_f × N_f)."""
-    if isinstance(spec, al.SelfMap):
+    if isinstance(spec, fc.SelfMap):
         return spec.fmap
     if isinstance(spec, dict):
         unknown = set(spec) - {"reflection", "rotation", "angle", "center"}
         if unknown or ("reflection" in spec) == ("rotation" in spec):
             raise ValueError("a symmetry must be {'reflection': normal} or {'rotation': axis, "
                              f"'angle': radians}}, optionally with 'center'; got keys {sorted(spec)}.")
-        sm = al.self_map(br.tri, space.lb, reflection_normal=spec.get("reflection"),
+        sm = fc.self_map(br.tri, space.lb, reflection_normal=spec.get("reflection"),
                          rotation_axis=spec.get("rotation"), angle=spec.get("angle", math.pi),
                          center=spec.get("center"))
         return sm.fmap
@@ -686,7 +714,7 @@ def _weighted(items: Sequence[Any]) -> list[tuple[Any, float]]:
     return out
 
 
-def _design_kwargs(br: _bridge.Bridge, space: al.FVFSpace, *, directions: Sequence = (),
+def _design_kwargs(br: _bridge.Bridge, space: fc.FVFSpace, *, directions: Sequence = (),
                    zeros: Sequence = (), killing: float = 0.0, symmetries: Sequence = (),
                    antisymmetries: Sequence = (), singularities: Sequence = (),
                    direction_weight: float = 1.0, zero_weight: float = 1.0,
@@ -760,6 +788,8 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
 
     Parameters
     ----------
+    mesh : pyvista.PolyData
+        A surface.
     directions : sequence of (location, vector)
         ``location`` is a cell id or a 3-D point (the nearest face is used); ``vector`` is the
         wanted field there (projected on the face).
@@ -778,10 +808,22 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
     symmetries, antisymmetries : sequence
         ``‖D_V S ∓ S D_V‖`` terms. Each item is a spec ``{"reflection": normal}`` or
         ``{"rotation": axis, "angle": radians}`` (optional ``"center"``), a
-        :class:`fvfviz.core.algebra.SelfMap`, or an N_f × N_f functional map; or ``(item, weight)``.
+        :class:`fvfviz.core.SelfMap`, or an N_f × N_f functional map; or ``(item, weight)``.
     direction_weight, zero_weight, singularity_weight : float
     singularity_radius : float, optional
         World units.
+    n_functions, n_basis_fields : int, default: 100
+        N_f and N_D.
+    basis : {"gradient", "hodge"}
+        Vector-field basis (see :func:`fvfviz.core.vector_field_basis`).
+    name : str, default: "design"
+        Name of the output cell array.
+    inplace : bool, default: False
+        Add the arrays to ``mesh`` itself instead of a copy.
+    cache : SpaceCache, directory or None
+        Where bases are kept (default: in memory, shared); a directory keeps them on disk.
+    progress_bar : bool, default: False
+        Report the long steps on stderr.
 
     Returns
     -------
@@ -809,7 +851,7 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
                         singularities=singularities, direction_weight=direction_weight,
                         zero_weight=zero_weight, singularity_weight=singularity_weight,
                         singularity_radius=singularity_radius)
-    coeffs, res = al.design(space, **kw)
+    coeffs, res = fc.design(space, **kw)
     out = _output(mesh, inplace)
     _set_vectors(out, name, br, space.field(coeffs))
     out.field_data[f"{name}_residual"] = np.array([res])
@@ -832,6 +874,16 @@ def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
     couplings : sequence of (i, j, correspondence_ij, weight)
         ``correspondence_ij`` maps each point of mesh ``i`` to a point of mesh ``j``; the
         coupling term is ``‖D_i C - C D_j‖`` with ``C`` its functional map.
+    n_functions, n_basis_fields : int, default: 100
+        N_f and N_D on every mesh.
+    basis : {"gradient", "hodge"}
+        Vector-field basis (see :func:`fvfviz.core.vector_field_basis`).
+    name : str, default: "design"
+        Name of the output cell array on each mesh.
+    cache : SpaceCache, directory or None
+        Where bases are kept (default: in memory, shared); a directory keeps them on disk.
+    progress_bar : bool, default: False
+        Report the long steps on stderr.
 
     Returns
     -------
@@ -862,9 +914,9 @@ def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
     core_couplings = []
     for i, j, corr, w in couplings:
         p2p = _vertex_p2p(brs[i], brs[j], corr, name=f"coupling ({i}, {j}) correspondence")
-        C = al.fmap_from_p2p(spaces[i].lb, spaces[j].lb, p2p)  # coefficients on j -> on i
+        C = fc.fmap_from_p2p(spaces[i].lb, spaces[j].lb, p2p)  # coefficients on j -> on i
         core_couplings.append((j, i, C, float(w)))
-    coeffs, _ = al.joint_design(spaces, cons, core_couplings)
+    coeffs, _ = fc.joint_design(spaces, cons, core_couplings)
     outs = []
     for m, b, s, c in zip(polys, brs, spaces, coeffs, strict=True):
         o = m.copy(deep=True)
@@ -881,6 +933,25 @@ def symmetrize(mesh: pv.PolyData, f: ArrayLike | str, *, field: ArrayLike | str 
 
     With ``V`` an (approximate) Killing field, the kernel holds the functions invariant under its
     flow, so the result is ``f`` averaged along the flow lines.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A surface.
+    f : str or array_like, shape (n_points,)
+        The function (point array name or values).
+    field : str or array_like, shape (n_cells, 3), optional
+        The field ``V`` (default: the active cell vectors).
+    tol : float, default: 0.02
+        Singular values of ``D_V`` below ``tol`` times the largest span the kernel.
+    n_functions : int, default: 100
+        N_f.
+    name : str, default: "symmetrized"
+        Name of the output point array.
+    inplace : bool, default: False
+        Add the arrays to ``mesh`` itself instead of a copy.
+    cache : SpaceCache, directory or None
+        Where bases are kept (default: in memory, shared).
 
     Returns
     -------
@@ -909,7 +980,7 @@ def symmetrize(mesh: pv.PolyData, f: ArrayLike | str, *, field: ArrayLike | str 
     br = _bridge.bridge(mesh)
     V = _face_field(br, mesh, field, "field")
     lb = _lb(br, n_functions, cache)
-    vals, k = al.symmetrize(lb, spectral_fvf(br.tri, lb, V), br.vertex_values(fv), tol=tol)
+    vals, k = fc.symmetrize(lb, spectral_operator(br.tri, lb, V), br.vertex_values(fv), tol=tol)
     out = _output(mesh, inplace)
     out.point_data[name] = br.point_values(vals)
     out.field_data[f"{name}_kernel_dim"] = np.array([k])
@@ -921,6 +992,27 @@ def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
              center: ArrayLike | None = None, n_functions: int = 100, name: str = "self_map",
              inplace: bool = False, cache: Any = _DEFAULT) -> pv.PolyData:
     """A user-given reflection or rotation as a point map, with its quality.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A surface.
+    reflection_normal : array_like, shape (3,), optional
+        Normal of the mirror plane (through ``center``).
+    rotation_axis : array_like, shape (3,), optional
+        Axis of the rotation (through ``center``); give exactly one of the two.
+    angle : float, default: π
+        Rotation angle in radians.
+    center : array_like, shape (3,), optional
+        A point of the plane or axis (default: the area-weighted centroid).
+    n_functions : int, default: 100
+        N_f of the functional map.
+    name : str, default: "self_map"
+        Name of the output point array.
+    inplace : bool, default: False
+        Add the arrays to ``mesh`` itself instead of a copy.
+    cache : SpaceCache, directory or None
+        Where bases are kept (default: in memory, shared).
 
     Returns
     -------
@@ -941,7 +1033,7 @@ def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
     mesh = _bridge.as_polydata(mesh)
     _check_name(name)
     br = _bridge.bridge(mesh)
-    sm = al.self_map(br.tri, _lb(br, n_functions, cache), reflection_normal=reflection_normal,
+    sm = fc.self_map(br.tri, _lb(br, n_functions, cache), reflection_normal=reflection_normal,
                      rotation_axis=rotation_axis, angle=angle, center=center)
     out = _output(mesh, inplace)
     pts = np.full(br.n_points, -1, dtype=np.int64)
@@ -962,6 +1054,11 @@ def core_mesh(mesh: pv.PolyData) -> CoreMesh:
     ``vertex_values``/``face_vectors`` (the input's point values / cell vectors to the core's
     vertices / triangles) and ``point_values``/``cell_vectors`` (back).
 
+    Parameters
+    ----------
+    mesh : pyvista.PolyData or UnstructuredGrid
+        A surface (its surface is used).
+
     Raises
     ------
     ValueError, TypeError
@@ -976,11 +1073,15 @@ def gradient(mesh: pv.PolyData, f: ArrayLike | str, *, rotated: bool = False,
 
     Parameters
     ----------
+    mesh : pyvista.PolyData
+        A surface.
     f : str or array_like, shape (n_points,)
     rotated : bool, default: False
         ``N × ∇f`` (a divergence-free field along the level sets of ``f``).
     name : str, optional
         Default ``"gradient"`` or ``"rotated_gradient"``.
+    inplace : bool, default: False
+        Add the array to ``mesh`` itself instead of a copy.
 
     Returns
     -------
@@ -1019,8 +1120,14 @@ def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
 
     Parameters
     ----------
+    mesh : pyvista.PolyData
+        A surface.
     field : str or array_like, shape (n_cells, 3), optional
         Cell vectors (name or values); default: the active cell vectors.
+    name : str, default: "singularities"
+        Prefix of the output arrays.
+    inplace : bool, default: False
+        Add the arrays to ``mesh`` itself instead of a copy.
 
     Returns
     -------
@@ -1058,26 +1165,13 @@ def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
 # --------------------------------------------------------------------------------------------
 # accessor registration: mesh.fvf_<name>(...)
 
-FILTERS: dict[str, Callable[..., Any]] = {
-    "fvf_akvf": akvf,
-    "fvf_flow": flow,
-    "fvf_lie_bracket": lie_bracket,
-    "fvf_covariant_derivative": covariant_derivative,
-    "fvf_transport": transport,
-    "fvf_design": design,
-    "fvf_symmetrize": symmetrize,
-    "fvf_self_map": self_map,
-    "fvf_singularities": singularities,
-    "fvf_gradient": gradient,
-}
-
-
 def _register_all() -> None:
     # Registered once, when this module is first imported (directly or through PyVista's
     # entry points). Do not call pv.registered_accessors() here: it resolves pending entry
     # points, re-entering this import.
-    for acc_name, func in FILTERS.items():
-        _accessors.register(acc_name, func)
+    for func in (akvf, flow, lie_bracket, covariant_derivative, transport, design, symmetrize,
+                 self_map, singularities, gradient):
+        _accessors.register(func)
 
 
 _register_all()
@@ -1088,12 +1182,26 @@ MAX_MERGE_TOLERANCE = 1e-2
 
 
 def repair(mesh: pv.PolyData, *, merge_tolerance: float = 1e-9, orient: bool = True,
-           split_nonmanifold: bool = True) -> pv.PolyData:
+           split_nonmanifold: bool = True, fill_holes: int = 0) -> pv.PolyData:
     """Repair a surface for the FVF filters (see :mod:`fvfviz.core.repair` for the steps).
 
     Merges close vertices, removes degenerate, duplicated and non-manifold-edge faces, orients
     faces consistently, splits non-manifold vertices and drops unused points. The input's point
     and cell arrays are carried over.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData or UnstructuredGrid
+    merge_tolerance : float, default: 1e-9
+        Merge vertices closer than this fraction of the bounding-box diagonal.
+    orient : bool, default: True
+        Orient the faces of each component consistently.
+    split_nonmanifold : bool, default: True
+        Split vertices whose faces form several fans (bow-ties).
+    fill_holes : int, default: 0
+        Also fill every hole bounded by at most this many edges, with triangles refined to the
+        mean edge length (PyMeshLab, the ``[mesh]`` extra); 0 fills none. New points and cells
+        get NaN (float arrays) or -1 (integer arrays) in the carried-over arrays.
 
     Returns
     -------
@@ -1131,20 +1239,44 @@ def repair(mesh: pv.PolyData, *, merge_tolerance: float = 1e-9, orient: bool = T
     if f.shape[0] == 0:
         raise ValueError(f"repair removed every face ({rep.summary()}); the input has no valid "
                          "surface at this merge_tolerance.")
-    out = pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
     in_point = rep.vertex_to_input
     in_cell = cell_of_tri[rep.face_to_input]
-    for k, arr in mesh.point_data.items():
-        out.point_data[k] = np.asarray(arr)[in_point]
-    for k, arr in mesh.cell_data.items():
-        out.cell_data[k] = np.asarray(arr)[in_cell]
+    summary = rep.summary()
+    counts = rep.counts()
+    if not isinstance(fill_holes, (int, np.integer)) or isinstance(fill_holes, bool):
+        raise TypeError(f"fill_holes must be an int (edges), got {type(fill_holes).__name__}.")
+    if fill_holes:
+        from .meshing import close_holes
+
+        v2, f2, counts["filled_holes"] = close_holes(v, f, int(fill_holes))
+        if not (np.array_equal(v2[:len(v)], v) and np.array_equal(f2[:len(f)], f)):
+            raise RuntimeError("hole filling renumbered the mesh; please report this.")
+        in_point = np.concatenate([in_point, np.full(len(v2) - len(v), -1)])
+        in_cell = np.concatenate([in_cell, np.full(len(f2) - len(f), -1)])
+        v, f = v2, f2
+        summary += f"; filled {counts['filled_holes']} hole(s)"
+    out = _bridge.polydata(v, f)
+    for data, target, index in ((mesh.point_data, out.point_data, in_point),
+                                (mesh.cell_data, out.cell_data, in_cell)):
+        for k, arr in data.items():
+            target[k] = _take_or_missing(np.asarray(arr), index)
     out.point_data["fvf_input_point"] = in_point
     out.cell_data["fvf_input_cell"] = in_cell
-    for k, n in rep.counts().items():
+    for k, n in counts.items():
         out.field_data[f"fvf_repair_{k}"] = np.array([n])
-    out.field_data["fvf_repair_summary"] = [rep.summary()]
+    out.field_data["fvf_repair_summary"] = [summary]
     return out
 
 
-FILTERS["fvf_repair"] = repair
-_accessors.register("fvf_repair", repair)
+def _take_or_missing(values: NDArray, index: NDArray) -> NDArray:
+    """``values[index]``, with NaN (float), -1 (integer) or the zero value where ``index < 0``."""
+    out = values[np.maximum(index, 0)]
+    gone = index < 0
+    if gone.any():
+        out = out.astype(np.float64) if np.issubdtype(out.dtype, np.floating) else out.copy()
+        out[gone] = np.nan if np.issubdtype(out.dtype, np.floating) else (
+            -1 if np.issubdtype(out.dtype, np.signedinteger) else 0)
+    return out
+
+
+_accessors.register(repair)

@@ -8,12 +8,17 @@ from pathlib import Path
 import numpy as np
 import pyvista as pv
 
-__all__ = ["read_mesh", "read_off"]
+__all__ = ["read_mesh", "read_off", "read_points"]
 
 
 def read_off(path: str | os.PathLike) -> pv.PolyData:
     """Read an ASCII OFF file: polygons of any size; colours after the indices and comments are
-    ignored."""
+    ignored.
+
+    Parameters
+    ----------
+    path : str or path-like
+    """
     lines = [ln.split("#", 1)[0].split() for ln in Path(path).read_text().splitlines()]
     lines = [ln for ln in lines if ln]
     if not lines or not lines[0][0].upper().endswith("OFF"):
@@ -34,19 +39,8 @@ def read_off(path: str | os.PathLike) -> pv.PolyData:
     return pv.PolyData(verts, faces=np.asarray(cells, dtype=np.int64))
 
 
-def read_mesh(path: str | os.PathLike) -> pv.PolyData:
-    """Read a surface mesh as PolyData: OBJ, PLY, STL, VTP, VTK, OFF (and, with the
-    ``[mesh]`` extra, what meshio reads).
-
-    The result is returned as stored (seam duplicates and polygons are handled by the filters).
-
-    Raises
-    ------
-    FileNotFoundError
-        If the file does not exist.
-    ValueError
-        If the format is unknown or the file holds no surface.
-    """
+def _read(path: str | os.PathLike) -> pv.PolyData:
+    """Any file PyVista reads (and OFF) as PolyData, cells or not."""
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"no such mesh file: {p}")
@@ -60,6 +54,53 @@ def read_mesh(path: str | os.PathLike) -> pv.PolyData:
         data = data.combine().extract_surface(algorithm=None)
     if not isinstance(data, pv.PolyData):
         data = data.extract_surface(algorithm=None)
-    if data.n_cells == 0:
-        raise ValueError(f"{p}: the file holds no cells.")
     return data
+
+
+def read_mesh(path: str | os.PathLike) -> pv.PolyData:
+    """Read a surface mesh as PolyData: OBJ, PLY, STL, VTP, VTK, OFF (and, with the
+    ``[mesh]`` extra, what meshio reads).
+
+    The result is returned as stored (seam duplicates and polygons are handled by the filters).
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ValueError
+        If the format is unknown or the file holds no surface.
+    """
+    data = _read(path)
+    if data.n_cells == 0:
+        hint = (" It is a point cloud: make a surface with fvf_reconstruct (fvfviz reconstruct)."
+                if data.n_points else "")
+        raise ValueError(f"{path}: the file holds no cells.{hint}")
+    return data
+
+
+def read_points(path: str | os.PathLike) -> pv.PolyData:
+    """Read the points of a scan (a point cloud, or a mesh whose faces are then ignored) with
+    their point arrays (e.g. ``Normals``).
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ValueError
+        If the format is unknown or the file holds no points.
+    """
+    data = _read(path)
+    if data.n_points == 0:
+        raise ValueError(f"{path}: the file holds no points.")
+    cloud = pv.PolyData(np.asarray(data.points, dtype=np.float64))
+    for name, arr in data.point_data.items():
+        cloud.point_data[name] = arr
+    return cloud

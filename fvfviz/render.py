@@ -68,6 +68,8 @@ def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_se
 
     Parameters
     ----------
+    mesh : pyvista.PolyData
+        A surface.
     field : str or array_like, shape (n_cells, 3), optional
         Cell vectors; default the active cell vectors.
     n_seeds : int, default: 100
@@ -144,6 +146,10 @@ def glyphs(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_glyphs:
 
     Parameters
     ----------
+    mesh : pyvista.PolyData
+        A surface.
+    field : str or array_like, shape (n_cells, 3), optional
+        Cell vectors; default the active cell vectors.
     n_glyphs : int, default: 300
         Number of arrows (cells chosen by farthest-point sampling).
     scale : float, optional
@@ -206,12 +212,28 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     """A surface line-integral-convolution actor (``vtkSurfaceLICMapper``) coloured by ``|V|``.
 
     Deterministic: the noise texture comes from ``seed``.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A surface.
+    field : str or array_like, shape (n_cells, 3), optional
+        Default: the active cell vectors.
+    seed : int, default: 1
+        Seed of the noise texture.
+    steps : int, default: 40
+        Integration steps of the convolution.
+    step_size : float, default: 0.4
+        Step length, in noise-texture pixels.
+    cmap : str, default: "viridis"
+        Colour map of ``|V|``.
+    clim : sequence of float, optional
+        Colour range (default: an outlier-robust range of ``|V|``).
     """
     from vtkmodules.vtkRenderingLICOpenGL2 import vtkSurfaceLICMapper
 
     br, V = _tangent_field(mesh, field)
-    surf = pv.PolyData(br.tri.vertices, faces=np.hstack(
-        [np.full((br.tri.n_faces, 1), 3), br.tri.faces]).ravel())
+    surf = _bridge.polydata(br.tri.vertices, br.tri.faces)
     pv_vec = _point_vectors(br, V)
     surf.point_data["lic_vectors"] = pv_vec
     norm = np.linalg.norm(pv_vec, axis=1)
@@ -246,7 +268,39 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                   plotter: pv.Plotter | None = None,
                   clim: tuple[float, float] | None = None) -> pv.Plotter:
     """A plotter holding the paper's style of figure; see :func:`plot_field` (``clim``: the
-    colour range of the field's norm, e.g. shared between panels that are compared)."""
+    colour range of the field's norm, e.g. shared between panels that are compared).
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A surface.
+    field : str or array_like, shape (n_cells, 3), optional
+        Default: the active cell vectors.
+    streamlines, glyphs, lic : bool
+        Layers to draw (LIC replaces the flat colour map).
+    n_seeds : int, default: 150
+        Flow lines (see :func:`streamlines`).
+    time : float, optional
+        Flow time of the lines (default: see :func:`streamlines`).
+    n_glyphs : int, default: 300
+        Arrows (see :func:`glyphs`).
+    cmap : str, default: "viridis"
+        Colour map of ``|V|``.
+    line_color : str, default: "white"
+    line_width : float, default: 2.0
+    window_size : tuple of int, default: (800, 600)
+    camera_position : str or list, default: "iso"
+        A PyVista camera position.
+    title : str, optional
+        Text at the top of the window.
+    off_screen : bool, optional
+        Render without a window (PyVista's default when None).
+    plotter : pyvista.Plotter, optional
+        Draw into this plotter (e.g. a subplot) instead of a new one.
+    clim : sequence of float, optional
+        The colour range of the field's norm, e.g. shared between panels that are compared
+        (default: an outlier-robust range of this field).
+    """
     mesh = _bridge.as_polydata(mesh)
     name = _field_name(mesh, field)
     values = _bridge.cell_vectors(mesh, field)
@@ -363,6 +417,23 @@ def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], 
 
     Parameters
     ----------
+    mesh : pyvista.PolyData
+        A surface.
+    f : str or array_like, shape (n_points,)
+        The function to flow.
+    times : sequence of float
+        One frame per time.
+    field : str or array_like, shape (n_cells, 3), optional
+        Default: the active cell vectors.
+    n_functions : int, default: 100
+        N_f (spectral method).
+    method : {"auto", "trace", "spectral", "hat"}
+        See :func:`fvfviz.flow`.
+    cmap : str, default: "viridis"
+    window_size : tuple of int, default: (600, 450)
+    fps : int, default: 10
+        Frames per second.
+    camera_position : str or list, default: "iso"
     path : path
         ``.gif`` or ``.mp4`` (H.264 through imageio-ffmpeg) for an animation; any other suffix
         writes numbered PNG frames ``stem_000.png, ...`` next to it.
@@ -425,12 +496,18 @@ def animate_flow(mesh: pv.PolyData, f: ArrayLike | str, times: Sequence[float], 
     return path.parent
 
 
-_accessors.register("fvf_streamlines", streamlines)
-_accessors.register("fvf_glyphs", glyphs)
+_accessors.register(streamlines)
+_accessors.register(glyphs)
 
 
 def figure_path(name: str) -> Path:
-    """Where a figure named ``name`` goes: ``$FVFVIZ_FIGURE_DIR/name`` (default ``./figures``)."""
+    """Where a figure named ``name`` goes: ``$FVFVIZ_FIGURE_DIR/name`` (default ``./figures``).
+
+    Parameters
+    ----------
+    name : str
+        File name, e.g. ``"fig04.png"``.
+    """
     folder = Path(os.environ.get("FVFVIZ_FIGURE_DIR", "figures"))
     folder.mkdir(parents=True, exist_ok=True)
     return folder / name
@@ -449,6 +526,21 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     ``lines`` (extra PolyData drawn in black). Panels fill ``rows`` rows left to right (e.g. a
     front and a back row). Views are linked only when every panel uses the shared camera.
     Anti-aliased (SSAA, unless a panel uses LIC), smooth shading.
+
+    Parameters
+    ----------
+    panels : sequence of dict
+        The panels, as described above.
+    path : path
+        The PNG to write.
+    panel_size : tuple of int, default: (800, 720)
+        Pixels per panel.
+    camera_position : str or list, default: "iso"
+        The view of panels that give none.
+    link_views : bool, default: True
+        Link the cameras (when every panel has the same view).
+    rows : int, default: 1
+        Number of rows.
     """
     n = len(panels)
     if n == 0:

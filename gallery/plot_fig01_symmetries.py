@@ -24,7 +24,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 import fvfviz
-from fvfviz.core import algebra as al
+from fvfviz import core as fc
 from fvfviz.core import shapes
 from fvfviz.filters import default_cache
 
@@ -32,7 +32,7 @@ t = np.linspace(0, np.pi, 41)  # symmetric profile: z -> -z maps vertices to ver
 v, f = shapes.revolution(np.sin(t), -0.7 * np.cos(t), nu=60)
 theta = np.arctan2(v[:, 1], v[:, 0])
 v[:, :2] *= (1 + 0.25 * np.cos(3 * theta))[:, None]  # three lobes
-mesh = pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
+mesh = pv.PolyData.from_regular_faces(v, f)
 
 S1 = {"rotation": [0, 0, 1], "angle": 2 * np.pi / 3, "center": [0, 0, 0]}
 S2 = {"reflection": [0, 1, 0], "center": [0, 0, 0]}
@@ -47,9 +47,9 @@ outs = {k: mesh.fvf_design(directions=direction, killing=0.05, symmetries=sym)
 # Measure how well each designed field commutes with each map.
 br = fvfviz.core_mesh(mesh)
 space = default_cache.get(br.tri, n_functions=int(outs["S1"].field_data["fvf_n_functions"][0]),
-                          n_fields=int(outs["S1"].field_data["fvf_n_basis_fields"][0]),
-                          kind="gradient")
-maps = {name: al.self_map(br.tri, space.lb, reflection_normal=s.get("reflection"),
+                          n_basis_fields=int(outs["S1"].field_data["fvf_n_basis_fields"][0]),
+                          basis="gradient")
+maps = {name: fc.self_map(br.tri, space.lb, reflection_normal=s.get("reflection"),
                           rotation_axis=s.get("rotation"), angle=s.get("angle", np.pi),
                           center=s["center"]).fmap for name, s in (("S1", S1), ("S2", S2),
                                                                   ("S3", S3))}

@@ -19,7 +19,7 @@ import numpy as np
 
 import fvfviz
 from fvfviz import datasets
-from fvfviz.core import dec, face_to_vertex_operator, fvf_operator
+from fvfviz.core import dec, face_to_vertex_operator, hat_operator
 
 mesh = datasets.sphere(4)
 tri = fvfviz.core_mesh(mesh).tri
@@ -27,7 +27,7 @@ c = mesh.cell_centers().points
 V = dec.tangent_part(tri, np.cross([0.0, 0.0, 1.0], c))[0]  # rotation about z
 f = np.asarray(mesh.points[:, 0] + 0.5 * mesh.points[:, 2] ** 2)  # a smooth function
 grad = dec.gradient(tri, f)
-D = fvf_operator(tri.vertices, tri.faces, V)
+D = hat_operator(tri, V)
 Df = D @ f
 expected = face_to_vertex_operator(tri) @ np.einsum("ij,ij->i", grad, V)
 print("max |D_V f - P<grad f, V>| =", np.abs(Df - expected).max())
@@ -49,7 +49,7 @@ with warnings.catch_warnings():  # spot has no exact Killing field: its AKVF is 
 st = fvfviz.core_mesh(spot).tri
 Vs = np.asarray(spot["akvf_0"])
 fs = st.vertices[:, 1] + 0.3 * np.sin(4 * st.vertices[:, 2])
-Ds = fvf_operator(st.vertices, st.faces, Vs)
+Ds = hat_operator(st, Vs)
 Dfs = Ds @ fs
 w = dec.vertex_areas(st)
 lhs, rhs = float(w @ Dfs), float(-(w * fs) @ dec.divergence(st, Vs))

@@ -24,8 +24,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import fvfviz
+from fvfviz import core as fc
 from fvfviz import datasets
-from fvfviz.core import algebra as al
 from fvfviz.core import dec, metrics, shapes
 
 mesh = datasets.sphere(4)
@@ -39,11 +39,14 @@ V = dec.tangent_part(tri, g)[0]
 V /= np.linalg.norm(V, axis=1, keepdims=True)
 mesh.cell_data["V"] = V
 
-sizes = [10, 20, 40, 80, 160]
-space = al.FVFSpace.build(tri, n_functions=196, n_fields=max(sizes))  # l <= 13: ends at a gap
+# basis sizes that end at eigenspaces (the gradients and rotated gradients of the spherical
+# harmonics of degree <= 1, 2, 3, 5, 8), so each truncated basis is fixed by the shape alone and
+# not by which vectors of a degenerate eigenspace a solver returns
+sizes = [6, 16, 30, 70, 160]
+space = fc.FVFSpace.build(tri, n_functions=196, n_basis_fields=max(sizes))  # l <= 13: ends at a gap
 errors = []
 for nd in sizes:
-    sub = al.FVFSpace.from_bases(tri, space.lb, space.basis.truncate(nd))
+    sub = fc.FVFSpace.from_bases(tri, space.lb, space.basis.truncate(nd))
     rec = sub.field(sub.coefficients(V))
     errors.append(metrics.l2_norm(tri, rec - V) / metrics.l2_norm(tri, V))
     mesh.cell_data[f"N_D = {nd}"] = rec
@@ -75,5 +78,5 @@ fig.savefig(fvfviz.figure_path("fig08_reconstruction_error.png"), dpi=100)
 cam = [(0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0)]  # look at the north pole
 fvfviz.plot_panels([{"mesh": mesh, "field": "V", "title": "V (index 2 at the pole)"}]
                    + [{"mesh": mesh, "field": f"N_D = {n}", "title": f"N_D = {n}"}
-                      for n in (10, 40, 160)],
+                      for n in (16, 30, 160)],
                    fvfviz.figure_path("fig08_reconstruction.png"), camera_position=cam)

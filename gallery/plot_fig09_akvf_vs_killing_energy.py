@@ -44,8 +44,8 @@ import pygeodesic.geodesic as geodesic
 
 import fvfviz
 from fvfviz import datasets
+from fvfviz.core import IndefiniteEnergyWarning
 from fvfviz.core import trace as tr
-from fvfviz.core.algebra import IndefiniteEnergyWarning
 
 N_PAIRS = 12
 

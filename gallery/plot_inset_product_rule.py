@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import fvfviz
-from fvfviz.core import dec, fvf_operator_mesh, shapes, validate_mesh
+from fvfviz.core import dec, hat_operator, shapes, validate_mesh
 
 hs, errs = [], []
 for level in range(1, 7):
@@ -30,7 +30,7 @@ for level in range(1, 7):
     f, g = x[:, 0] + x[:, 2] ** 2, np.sin(2 * x[:, 1]) + x[:, 0] * x[:, 2]
     c = x[m.faces].mean(axis=1)
     V = dec.tangent_part(m, np.cross([0.3, 1.0, 0.2], c) + np.array([1.0, 0.0, 0.5]))[0]
-    D = fvf_operator_mesh(m, V)
+    D = hat_operator(m, V)
     e = D @ (f * g) - (g * (D @ f) + f * (D @ g))
     errs.append(float(np.sqrt(np.sum(dec.vertex_areas(m) * e ** 2))))
     hs.append(float(np.linalg.norm(x[m.edges[:, 0]] - x[m.edges[:, 1]], axis=1).mean()))

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fvfviz.core import algebra as al
-from fvfviz.core import dec, shapes, spectral_fvf, validate_mesh
+from fvfviz import core as fc
+from fvfviz.core import dec, shapes, spectral_operator, validate_mesh
 from fvfviz.core.mesh import TriMesh
 
 from .conftest import rotation_field
@@ -35,12 +35,12 @@ def rotated_sphere(request):
     R = shapes.random_rotation(10 + request.param)
     v, f = shapes.icosphere(4)
     m = validate_mesh(v @ R.T, f)
-    return m, al.FVFSpace.build(m, n_functions=100, n_fields=100)
+    return m, fc.FVFSpace.build(m, n_functions=100, n_basis_fields=100)
 
 
 def test_sphere_akvf_spans_rotations(rotated_sphere) -> None:
     m, S = rotated_sphere
-    coeffs, res = al.akvf(S, 4)
+    coeffs, res = fc.akvf(S, 4)
     fields = np.stack([S.field(c) for c in coeffs[:3]])
     for axis in np.eye(3):
         assert fit_residual(m, fields, rotation_field(m, axis)) < 0.05
@@ -53,11 +53,11 @@ def test_killing_energy_and_residuals(rotated_sphere) -> None:
     """The cached AKVF energy is ``CᵀC`` of the explicit commutator stack, and the residuals
     (from ``D_a`` alone) equal ``‖C a‖ / ‖D_a Λ‖`` to round-off; a second call reuses it."""
     _, S = rotated_sphere
-    C = al._commutator_stack(S, None, 1.0)
+    C = S.commutator_columns()
     E = S.killing_energy()
     assert np.abs(E - C.T @ C).max() < 1e-12 * np.abs(E).max()
     assert S.killing_energy() is E
-    coeffs, res = al.akvf(S, 5)
+    coeffs, res = fc.akvf(S, 5)
     lam = S.lb.evals / S.lb.evals[-1]
     for a, r in zip(coeffs, res, strict=True):
         ref = np.linalg.norm(C @ a) / np.linalg.norm(S.operator(a) * lam[None, :])
@@ -69,7 +69,7 @@ def test_sphere_bracket_of_rotations(rotated_sphere) -> None:
     m, S = rotated_sphere
     X = [rotation_field(m, e) for e in np.eye(3)]
     a = [S.coefficients(V) for V in X]
-    c, _ = al.lie_bracket(S, a[0], a[1])
+    c, _ = fc.lie_bracket(S, a[0], a[1])
     B = S.field(c)
     assert l2(m, B + X[2]) < 0.10 * l2(m, X[2])
     assert cos(m, B, X[2]) < -0.99
@@ -78,12 +78,12 @@ def test_sphere_bracket_of_rotations(rotated_sphere) -> None:
 def test_sphere_flow_rotates_function(rotated_sphere) -> None:
     m, S = rotated_sphere
     x, y = m.vertices[:, 0], m.vertices[:, 1]
-    D = spectral_fvf(m, S.lb, rotation_field(m, [0, 0, 1]))
+    D = spectral_operator(m, S.lb, rotation_field(m, [0, 0, 1]))
     w = dec.vertex_areas(m)
-    ft = al.flow(S.lb, D, x, np.pi / 2)
+    ft = fc.flow(S.lb, D, x, np.pi / 2)
     assert np.sqrt(np.sum(w * (ft + y) ** 2) / np.sum(w * y ** 2)) < 0.05
     # a list of times: one row per time; t = 0 is the projection of f itself
-    seq = al.flow(S.lb, D, x, [0.0, np.pi])
+    seq = fc.flow(S.lb, D, x, [0.0, np.pi])
     assert seq.shape == (2, m.n_vertices)
     assert np.sqrt(np.sum(w * (seq[1] + x) ** 2) / np.sum(w * x ** 2)) < 0.05
 
@@ -93,7 +93,7 @@ def test_hat_flow_agrees_for_smooth_function(sphere4) -> None:
     V = rotation_field(m, [0, 0, 1])
     x, y = m.vertices[:, 0], m.vertices[:, 1]
     w = dec.vertex_areas(m)
-    ft = al.flow_hat(m, V, x, np.pi / 2)
+    ft = fc.flow_hat(m, V, x, np.pi / 2)
     assert np.sqrt(np.sum(w * (ft + y) ** 2) / np.sum(w * y ** 2)) < 0.05
 
 
@@ -103,13 +103,13 @@ def test_sphere_covariant_derivative(rotated_sphere) -> None:
     m, S = rotated_sphere
     X = [rotation_field(m, e) for e in np.eye(3)]
     a = [S.coefficients(V) for V in X]
-    N = S.field(al.covariant_derivative(S, a[0], a[1]))
+    N = S.field(fc.covariant_derivative(S, a[0], a[1]))
     p = m.vertices[m.faces].mean(axis=1)
     p /= np.linalg.norm(p, axis=1, keepdims=True)
     ref = dec.tangent_part(m, p[:, 1:2] * (np.array([1.0, 0, 0]) - p[:, :1] * p))[0]
     assert l2(m, N - ref) < 0.10 * l2(m, ref)
     # metric compatibility: ∇_X X = 0 is false on the sphere but ∇_X X ⟂ X for Killing X
-    n2 = S.field(al.covariant_derivative(S, a[2], a[2]))
+    n2 = S.field(fc.covariant_derivative(S, a[2], a[2]))
     assert abs(cos(m, n2, X[2])) < 0.05
 
 
@@ -118,7 +118,7 @@ def test_plane_covariant_derivative() -> None:
     Y = J∇(sin πx sin πy) (a rotated Dirichlet gradient):
     ∇_X Y = π³ sin πx (cos πx cos πy, sin πx sin πy)."""
     m = validate_mesh(*shapes.grid(40, 40))
-    S = al.FVFSpace.build(m, n_functions=120, n_fields=120)
+    S = fc.FVFSpace.build(m, n_functions=120, n_basis_fields=120)
     x, y = m.vertices[m.faces].mean(axis=1)[:, :2].T
     z = 0 * x
     pi = np.pi
@@ -126,7 +126,7 @@ def test_plane_covariant_derivative() -> None:
     Y = pi * np.stack([-np.sin(pi * x) * np.cos(pi * y), np.cos(pi * x) * np.sin(pi * y), z], 1)
     ref = pi ** 3 * np.sin(pi * x)[:, None] * np.stack(
         [np.cos(pi * x) * np.cos(pi * y), np.sin(pi * x) * np.sin(pi * y), z], 1)
-    N = S.field(al.covariant_derivative(S, S.coefficients(X), S.coefficients(Y)))
+    N = S.field(fc.covariant_derivative(S, S.coefficients(X), S.coefficients(Y)))
     assert l2(m, N - ref) < 0.10 * l2(m, ref)
 
 
@@ -137,7 +137,7 @@ def test_gradient_basis_complete_with_boundary() -> None:
     errs = []
     for n in (20, 40):
         m = validate_mesh(*shapes.grid(n, n))
-        S = al.FVFSpace.build(m, n_functions=60, n_fields=60)
+        S = fc.FVFSpace.build(m, n_functions=60, n_basis_fields=60)
         x, y = m.vertices[m.faces].mean(axis=1)[:, :2].T
         V = np.stack([-np.pi * np.sin(np.pi * x) * np.cos(np.pi * y),
                       np.pi * np.cos(np.pi * x) * np.sin(np.pi * y), 0 * x], 1)
@@ -152,8 +152,8 @@ def test_revolution_first_akvf_is_axis_rotation(shape) -> None:
     v, f = {"ellipsoid": shapes.ellipsoid, "vase": shapes.vase,
             "torus": lambda: shapes.torus(64, 32)}[shape]()
     m = validate_mesh(v @ R.T, f)
-    S = al.FVFSpace.build(m)
-    coeffs, res = al.akvf(S, 2)
+    S = fc.FVFSpace.build(m)
+    coeffs, res = fc.akvf(S, 2)
     assert abs(cos(m, S.field(coeffs[0]), rotation_field(m, R[:, 2]))) > 0.97
     assert res[1] > 5 * res[0]
 
@@ -164,11 +164,11 @@ def test_bumpy_shape_has_no_killing_field() -> None:
     v, f = shapes.icosphere(3)
     centers = np.random.default_rng(1).standard_normal((6, 3))
     bump = sum(0.3 * np.exp(-4.0 * np.sum((v - c / np.linalg.norm(c)) ** 2, 1)) for c in centers)
-    S_b = al.FVFSpace.build(validate_mesh(v * (1 + bump)[:, None], f), n_functions=60,
-                            n_fields=60)
-    S_e = al.FVFSpace.build(validate_mesh(*shapes.ellipsoid(nu=48, nz=25)), n_functions=60,
-                            n_fields=60)
-    assert al.akvf(S_b, 1)[1][0] > 3 * al.akvf(S_e, 1)[1][0]
+    S_b = fc.FVFSpace.build(validate_mesh(v * (1 + bump)[:, None], f), n_functions=60,
+                            n_basis_fields=60)
+    S_e = fc.FVFSpace.build(validate_mesh(*shapes.ellipsoid(nu=48, nz=25)), n_functions=60,
+                            n_basis_fields=60)
+    assert fc.akvf(S_b, 1)[1][0] > 3 * fc.akvf(S_e, 1)[1][0]
 
 
 def torus_fields(m: TriMesh, R: float = 1.0, r: float = 0.4):
@@ -185,12 +185,12 @@ def test_torus_commuting_fields_paper_fig3() -> None:
     """|[V1, V2]| / |[V1, s V2]| is 1.1% at 96×48 and 0.63% at 128×64 (it is the O(h) error of
     representing the smooth fields), so the 1% target is checked at 128×64."""
     m = validate_mesh(*shapes.torus(128, 64))
-    S = al.FVFSpace.build(m, n_functions=150, n_fields=150)
+    S = fc.FVFSpace.build(m, n_functions=150, n_basis_fields=150)
     V1, V2, u = torus_fields(m)
     s = 1.0 + 0.5 * np.cos(u)
     a1, a2, a3 = S.coefficients(V1), S.coefficients(V2), S.coefficients(s[:, None] * V2)
-    b12 = S.field(al.lie_bracket(S, a1, a2)[0])
-    b13 = S.field(al.lie_bracket(S, a1, a3)[0])
+    b12 = S.field(fc.lie_bracket(S, a1, a2)[0])
+    b13 = S.field(fc.lie_bracket(S, a1, a3)[0])
     assert l2(m, b12) <= 0.01 * l2(m, b13)
     # [V1, s V2] = V1(s) V2 = -0.5 sin(u) V2: parallel to V2
     ref = (-0.5 * np.sin(u))[:, None] * V2
@@ -210,10 +210,10 @@ def test_truncation_trap_sphere() -> None:
     X = [rotation_field(m, e) for e in np.eye(3)]
     full, default = {}, {}
     for nf in (13, 16, 25, 49):
-        S = al.FVFSpace.build(m, n_functions=nf, n_fields=30)
+        S = fc.FVFSpace.build(m, n_functions=nf, n_basis_fields=30)
         a0, a1 = S.coefficients(X[0]), S.coefficients(X[1])
         for store, blk in ((full, nf), (default, None)):
-            c, _ = al.lie_bracket(S, a0, a1, block=blk)
+            c, _ = fc.lie_bracket(S, a0, a1, block=blk)
             store[nf] = l2(m, S.field(c) + X[2]) / l2(m, X[2])
     assert full[13] > 10 * full[16] and full[13] > 0.3
     assert full[49] > full[16]
@@ -226,8 +226,8 @@ def test_transport_between_different_connectivity() -> None:
     m1 = validate_mesh(*shapes.icosphere(4))
     v2, f2 = shapes.ellipsoid(1.0, 1.0, nu=64, nz=40)
     m2 = validate_mesh(v2 @ Q.T, f2)
-    S1 = al.FVFSpace.build(m1, n_functions=60, n_fields=60)
-    S2 = al.FVFSpace.build(m2, n_functions=60, n_fields=60)
+    S1 = fc.FVFSpace.build(m1, n_functions=60, n_basis_fields=60)
+    S2 = fc.FVFSpace.build(m2, n_functions=60, n_basis_fields=60)
     from scipy.spatial import cKDTree
 
     _, p2p = cKDTree(m2.vertices).query(m1.vertices @ Q.T)
@@ -235,19 +235,19 @@ def test_transport_between_different_connectivity() -> None:
     a1 = S1.coefficients(rotation_field(m1, k))
     expected = rotation_field(m2, Q @ k)
     for method in ("potentials", "operator"):
-        res = al.transport(S1, S2, S1.field(a1), p2p, method=method)
+        res = fc.transport(S1, S2, S1.field(a1), p2p, method=method)
         assert cos(m2, res.field, expected) > 0.95, method
         assert cos(m2, S2.field(res.coeffs), expected) > 0.95, method
-    V3 = al.differential_transport(m1, m2, rotation_field(m1, k), p2p)
+    V3 = fc.differential_transport(m1, m2, rotation_field(m1, k), p2p)
     assert cos(m2, V3, expected) > 0.9
 
 
 def test_design_zeros_and_killing_gives_rotation(sphere4) -> None:
     m = sphere4
-    S = al.FVFSpace.build(m, n_functions=49, n_fields=60)
+    S = fc.FVFSpace.build(m, n_functions=49, n_basis_fields=60)
     top = int(np.argmax(m.vertices[:, 2]))
     bottom = int(np.argmin(m.vertices[:, 2]))
-    a, _ = al.design(S, zeros=[top, bottom], killing=1.0)
+    a, _ = fc.design(S, zeros=[top, bottom], killing=1.0)
     assert abs(cos(m, S.field(a), rotation_field(m, [0, 0, 1]))) > 0.97
 
 
@@ -255,11 +255,11 @@ def test_design_direction_constraint(sphere4) -> None:
     """One direction v at a point p plus the Killing term: the least-norm Killing field with
     V(p) = v is the rotation about p × v (any rotation about k has V(p) = k × p)."""
     m = sphere4
-    S = al.FVFSpace.build(m, n_functions=49, n_fields=60)
+    S = fc.FVFSpace.build(m, n_functions=49, n_basis_fields=60)
     face = 100
     p = m.vertices[m.faces[face]].mean(axis=0)
     target = rotation_field(m, [0, 0, 1])[face] * 2.0
-    a, _ = al.design(S, directions=[(face, target)], killing=1.0)
+    a, _ = fc.design(S, directions=[(face, target)], killing=1.0)
     V = S.field(a)
     assert np.dot(V[face], target) / (np.linalg.norm(V[face]) * np.linalg.norm(target)) > 0.99
     assert abs(cos(m, V, rotation_field(m, np.cross(p, target)))) > 0.97
@@ -268,12 +268,12 @@ def test_design_direction_constraint(sphere4) -> None:
 def test_design_symmetric_and_antisymmetric(sphere4) -> None:
     """Reflection x → -x: X_x is symmetric, X_y and X_z anti-symmetric."""
     m = sphere4
-    S = al.FVFSpace.build(m, n_functions=49, n_fields=60)
-    sm = al.self_map(m, S.lb, reflection_normal=[1, 0, 0], center=[0, 0, 0])
+    S = fc.FVFSpace.build(m, n_functions=49, n_basis_fields=60)
+    sm = fc.self_map(m, S.lb, reflection_normal=[1, 0, 0], center=[0, 0, 0])
     assert sm.mean_distance < 0.05 and sm.orthogonality_error < 0.05
-    a, _ = al.design(S, killing=1.0, symmetries=[(sm.fmap, 1.0)])
+    a, _ = fc.design(S, killing=1.0, symmetries=[(sm.fmap, 1.0)])
     assert fit_residual(m, rotation_field(m, [1, 0, 0])[None], S.field(a)) < 0.1
-    a, _ = al.design(S, killing=1.0, antisymmetries=[(sm.fmap, 1.0)])
+    a, _ = fc.design(S, killing=1.0, antisymmetries=[(sm.fmap, 1.0)])
     F = np.stack([rotation_field(m, [0, 1, 0]), rotation_field(m, [0, 0, 1])])
     assert fit_residual(m, F, S.field(a)) < 0.1
 
@@ -283,13 +283,13 @@ def test_joint_design_agrees_across_shapes_paper_fig12() -> None:
     fields disagree (~57°); coupled by the functional map they agree within a few degrees."""
     m1 = validate_mesh(*shapes.icosphere(4))
     m2 = validate_mesh(*shapes.ellipsoid(1.0, 1.0, nu=64, nz=40))
-    S1 = al.FVFSpace.build(m1, n_functions=49, n_fields=60)
-    S2 = al.FVFSpace.build(m2, n_functions=49, n_fields=60)
+    S1 = fc.FVFSpace.build(m1, n_functions=49, n_basis_fields=60)
+    S2 = fc.FVFSpace.build(m2, n_functions=49, n_basis_fields=60)
     from scipy.spatial import cKDTree
 
     _, p2p_21 = cKDTree(m1.vertices).query(m2.vertices)
     _, p2p_12 = cKDTree(m2.vertices).query(m1.vertices)
-    C12 = al.fmap_from_p2p(S2.lb, S1.lb, p2p_21)  # coefficients on 1 -> on 2
+    C12 = fc.fmap_from_p2p(S2.lb, S1.lb, p2p_21)  # coefficients on 1 -> on 2
     rng = np.random.default_rng(0)
     R1, R2 = rotation_field(m1, [1, 1, 0]), rotation_field(m2, [0, 1, 1])
     c1 = {"directions": [(i, R1[i]) for i in rng.choice(m1.n_faces, 4, replace=False)],
@@ -298,13 +298,13 @@ def test_joint_design_agrees_across_shapes_paper_fig12() -> None:
           "killing": 1.0}
 
     def mean_angle(a1, a2) -> float:
-        V = al.transport(S1, S2, S1.field(a1), p2p_12).field
+        V = fc.transport(S1, S2, S1.field(a1), p2p_12).field
         W = S2.field(a2)
         c = np.einsum("ij,ij->i", V, W) / np.linalg.norm(V, axis=1) / np.linalg.norm(W, axis=1)
         return float(np.degrees(np.arccos(np.clip(c, -1, 1))).mean())
 
-    separate = mean_angle(al.design(S1, **c1)[0], al.design(S2, **c2)[0])
-    (b1, b2), _ = al.joint_design([S1, S2], [c1, c2], [(0, 1, C12, 1.0)])
+    separate = mean_angle(fc.design(S1, **c1)[0], fc.design(S2, **c2)[0])
+    (b1, b2), _ = fc.joint_design([S1, S2], [c1, c2], [(0, 1, C12, 1.0)])
     joint = mean_angle(b1, b2)
     assert separate > 30 and joint < 10 and joint < separate / 5
 
@@ -313,61 +313,61 @@ def test_symmetrize_is_flow_invariant() -> None:
     R = shapes.random_rotation(2)
     v, f = shapes.ellipsoid(nu=64, nz=33)
     m = validate_mesh(v @ R.T, f)
-    S = al.FVFSpace.build(m)
-    a = al.akvf(S, 1)[0][0]
+    S = fc.FVFSpace.build(m)
+    a = fc.akvf(S, 1)[0][0]
     D = S.operator(a)
     f0 = (m.vertices @ R[:, 0] > 0.3).astype(float)  # an off-axis indicator
-    fs, k = al.symmetrize(S.lb, D, f0)
+    fs, k = fc.symmetrize(S.lb, D, f0)
     assert 2 <= k < S.n_functions // 2
     w = dec.vertex_areas(m)
     for t in (0.5, 2.0):
-        moved = al.flow(S.lb, D, fs, t)
+        moved = fc.flow(S.lb, D, fs, t)
         assert np.sqrt(np.sum(w * (moved - fs) ** 2) / np.sum(w * fs ** 2)) < 0.02
     # the original indicator is not invariant
-    moved = al.flow(S.lb, D, f0, 2.0)
+    moved = fc.flow(S.lb, D, f0, 2.0)
     proj = S.lb.reconstruct(S.lb.project(f0))
     assert np.sqrt(np.sum(w * (moved - proj) ** 2) / np.sum(w * proj ** 2)) > 0.3
 
 
 def test_killing_baseline_sphere_and_ellipsoid() -> None:
     m = validate_mesh(*shapes.icosphere(3))
-    F, E = al.killing_baseline(m, 4)
+    F, E = fc.killing_baseline(m, 4)
     for axis in np.eye(3):
         assert fit_residual(m, F[:3], rotation_field(m, axis)) < 0.05
     assert E[3] > 10 * abs(E[:3]).max()
     v, f = shapes.ellipsoid(nu=48, nz=25)
     me = validate_mesh(v, f)
-    Fe, _ = al.killing_baseline(me, 1)
+    Fe, _ = fc.killing_baseline(me, 1)
     assert abs(cos(me, Fe[0], rotation_field(me, [0, 0, 1]))) > 0.97
 
 
 def test_bad_arguments(sphere3) -> None:
-    S = al.FVFSpace.build(sphere3, n_functions=16, n_fields=10)
+    S = fc.FVFSpace.build(sphere3, n_functions=16, n_basis_fields=10)
     with pytest.raises(ValueError, match="coefficients"):
         S.operator(np.zeros(3))
     with pytest.raises(ValueError, match=r"1\.\.10"):
-        al.akvf(S, 11)
+        fc.akvf(S, 11)
     with pytest.raises(ValueError, match="no constraints"):
-        al.design(S)
+        fc.design(S)
     with pytest.raises(ValueError, match="one target vertex index per source vertex"):
-        al.fmap_from_p2p(S.lb, S.lb, np.zeros(3, int))
+        fc.fmap_from_p2p(S.lb, S.lb, np.zeros(3, int))
     with pytest.raises(ValueError, match="exactly one"):
-        al.self_map(sphere3, S.lb)
+        fc.self_map(sphere3, S.lb)
     with pytest.raises(ValueError, match=r"\(16, 16\)"):
-        al.design(S, symmetries=[(np.eye(3), 1.0)])
+        fc.design(S, symmetries=[(np.eye(3), 1.0)])
 
 
 @pytest.mark.filterwarnings("ignore::fvfviz.core.SplitEigenspaceWarning")
 def test_product_block_ends_at_an_eigenspace(sphere3) -> None:
     """The default product block never cuts an eigenspace, even when [N_f/4, N_f/3] lies inside
     one (N_f = 25 on an icosphere: 6..8 are inside the five ℓ = 2 harmonics, indices 4..8)."""
-    from fvfviz.core.eigen import DEGENERATE_RTOL
+    from fvfviz.core.eigsolve import DEGENERATE_RTOL
 
     for nf in (16, 25, 36, 49):
-        S = al.FVFSpace.build(sphere3, n_functions=nf, n_fields=8)
+        S = fc.FVFSpace.build(sphere3, n_functions=nf, n_basis_fields=8)
         k, lam = S.product_block(), S.lb.evals
         assert lam[k] - lam[k - 1] > DEGENERATE_RTOL * lam[k], (nf, k)
-    assert al.FVFSpace.build(sphere3, n_functions=25, n_fields=8).product_block() == 9
+    assert fc.FVFSpace.build(sphere3, n_functions=25, n_basis_fields=8).product_block() == 9
 
 
 def test_killing_baseline_on_real_scans() -> None:
@@ -383,12 +383,12 @@ def test_killing_baseline_on_real_scans() -> None:
 
     bunny = core_mesh(datasets.model("bunny")).tri
     with warnings.catch_warnings():
-        warnings.simplefilter("error", al.IndefiniteEnergyWarning)
-        F, E = al.killing_baseline(bunny, 2)
+        warnings.simplefilter("error", fc.IndefiniteEnergyWarning)
+        F, E = fc.killing_baseline(bunny, 2)
     assert np.isfinite(F).all() and (E > 0).all() and E[0] <= E[1]
     cat = core_mesh(datasets.model("cat-00")).tri
-    with pytest.warns(al.IndefiniteEnergyWarning, match="indefinite"):
-        F, E = al.killing_baseline(cat, 1)
+    with pytest.warns(fc.IndefiniteEnergyWarning, match="indefinite"):
+        F, E = fc.killing_baseline(cat, 1)
     assert np.isfinite(F).all()
 
 
@@ -410,10 +410,44 @@ def test_differential_transport_ignores_faces_the_map_collapses() -> None:
     W = V.copy()
     W[collapsed] = 1e3 * rng.standard_normal((collapsed.sum(), 3))
     W = dec.tangent_part(m, W)[0]  # scrambled, but tangent
-    fair = al.differential_transport(m, m, V, p2p)
-    np.testing.assert_allclose(al.differential_transport(m, m, W, p2p), fair, rtol=0, atol=1e-12)
-    naive = al.differential_transport(m, m, W, p2p, min_area_ratio=0.0)
+    fair = fc.differential_transport(m, m, V, p2p)
+    np.testing.assert_allclose(fc.differential_transport(m, m, W, p2p), fair, rtol=0, atol=1e-12)
+    naive = fc.differential_transport(m, m, W, p2p, min_area_ratio=0.0)
     assert np.abs(naive - fair).max() > 1.0
     assert cos(m, fair, V) > 0.9
     with pytest.raises(ValueError, match="min_area_ratio"):
-        al.differential_transport(m, m, V, p2p, min_area_ratio=-1.0)
+        fc.differential_transport(m, m, V, p2p, min_area_ratio=-1.0)
+
+
+def test_degenerate_killing_space_comes_in_a_canonical_basis() -> None:
+    """The sphere's three rotations tie in residual, so which basis of their span an eigensolver
+    returns depends on round-off. akvf returns one fixed by the span and the mesh's placement:
+    two computations that differ in basis size and precision give the same three fields (cos >
+    0.999, where the raw eigenvectors agree only to cos 0.4-0.9), each unit and orthogonal."""
+    v, f = shapes.icosphere(4)
+    m = validate_mesh(v @ shapes.random_rotation(4).T, f)
+    A = dec.face_areas(m)
+    fields = []
+    for nd, dtype in ((80, np.float32), (100, np.float64)):
+        S = fc.FVFSpace.build(m, n_functions=100, n_basis_fields=nd, dtype=dtype)
+        a, r = fc.akvf(S, 4)
+        assert r[2] - r[0] < 1e-3 * r[0] < r[3] - r[2]  # three tied, the fourth apart
+        assert np.allclose(a @ S.gram @ a.T, np.eye(4), atol=1e-8)
+        fields.append(np.stack([S.field(x) for x in a]))
+    F, G = fields
+    cos = np.einsum("r,krc,krc->k", A, F, G)  # unit fields: the cosines
+    assert np.all(cos > 0.999), cos
+
+
+def test_the_cache_and_build_give_the_same_space() -> None:
+    """One construction path: a space from SpaceCache.get (what the filters use) equals the one
+    FVFSpace.build gives for the same parameters, to the last bit, on a mesh where the requested
+    N_f cuts an eigenspace (both end at the same gap) and with harmonic fields (torus)."""
+    from fvfviz.core.cache import SpaceCache
+
+    m = validate_mesh(*shapes.torus(32, 16))
+    a = fc.FVFSpace.build(m, n_functions=28, n_basis_fields=24)
+    b = SpaceCache().get(m, n_functions=28, n_basis_fields=24, basis="gradient")
+    assert a.n_functions == b.n_functions == 27  # 28 cuts a pair of eigenvalues of the torus
+    assert np.array_equal(a.lb.evecs, b.lb.evecs) and np.array_equal(a.ops, b.ops)
+    assert np.array_equal(a.gram, b.gram)

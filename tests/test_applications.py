@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from fvfviz import _bridge
-from fvfviz.core import algebra as al
+from fvfviz import core as fc
 from fvfviz.core import dec, maps, shapes, validate_mesh
 from fvfviz.io import read_mesh
 
@@ -51,7 +51,7 @@ def _pair(src_name: str, tgt_name: str, map_name: str):
     return src.tri, tgt.tri, p2p
 
 
-def _smooth_functions(space: al.FVFSpace) -> dict[str, np.ndarray]:
+def _smooth_functions(space: fc.FVFSpace) -> dict[str, np.ndarray]:
     """Coordinates, low eigenfunctions and products of them, on the target."""
     x = space.mesh.vertices
     x = (x - x.mean(0)) / np.abs(x - x.mean(0)).max()
@@ -62,15 +62,15 @@ def _smooth_functions(space: al.FVFSpace) -> dict[str, np.ndarray]:
 
 
 def _pullback_scores(m1, m2, p2p, nf, method="potentials"):
-    s1 = al.FVFSpace.build(m1, n_functions=nf, n_fields=100)
-    s2 = al.FVFSpace.build(m2, n_functions=nf, n_fields=100)
+    s1 = fc.FVFSpace.build(m1, n_functions=nf, n_basis_fields=100)
+    s2 = fc.FVFSpace.build(m2, n_functions=nf, n_basis_fields=100)
     n1, n2 = dec.face_normals(m1), dec.face_normals(m2)
     rows = {}
     for name, g in _smooth_functions(s2).items():
         gf, gg = dec.gradient(m1, g[p2p]), dec.gradient(m2, g)
         for rot in (False, True):
             V1, truth = (np.cross(n1, gf), np.cross(n2, gg)) if rot else (gf, gg)
-            res = al.transport(s1, s2, V1, p2p, method=method)
+            res = fc.transport(s1, s2, V1, p2p, method=method)
             rows[name + (" rotated" if rot else "")] = (
                 *weighted_cos_and_ratio(m2, res.field, truth), signed_cos(m2, res.field, truth))
     return rows, res
@@ -146,10 +146,10 @@ def test_transport_torus_remeshed_keeps_harmonic_part() -> None:
     from scipy.spatial import cKDTree
 
     p2p = cKDTree(m2.vertices).query(m1.vertices)[1]
-    s1 = al.FVFSpace.build(m1, n_functions=60, n_fields=60)
-    s2 = al.FVFSpace.build(m2, n_functions=60, n_fields=60)
+    s1 = fc.FVFSpace.build(m1, n_functions=60, n_basis_fields=60)
+    s2 = fc.FVFSpace.build(m2, n_functions=60, n_basis_fields=60)
     for which in ("theta", "phi"):
-        res = al.transport(s1, s2, _torus_harmonic(m1, which), p2p)
+        res = fc.transport(s1, s2, _torus_harmonic(m1, which), p2p)
         c, ratio = weighted_cos_and_ratio(m2, res.field, _torus_harmonic(m2, which))
         assert c > 0.95 and 0.9 < ratio < 1.1, (which, c, ratio)
         assert signed_cos(m2, res.field, _torus_harmonic(m2, which)) > 0.95
@@ -163,7 +163,7 @@ def _sphere_grad_z_error(sub: int, t: float) -> tuple[float, float]:
     m = validate_mesh(*shapes.icosphere(sub))
     z = m.vertices[:, 2]
     exact = np.tanh(t + np.arctanh(np.clip(z, -1 + 1e-15, 1 - 1e-15)))
-    val, unfinished = al.flow_trace(m, dec.gradient(m, z), z, t)
+    val, unfinished = fc.flow_trace(m, dec.gradient(m, z), z, t)
     assert unfinished == 0
     w = dec.vertex_areas(m)
     return (float(np.sqrt((w * (val - exact) ** 2).sum() / (w * exact ** 2).sum())),
@@ -192,10 +192,10 @@ def test_flow_trace_rotation_moves_values_by_the_angle(sphere4) -> None:
     x, y = sphere4.vertices[:, 0], sphere4.vertices[:, 1]
     V = rotation_field(sphere4, [0.0, 0.0, 1.0])
     for theta in (np.pi / 2, np.pi):
-        val, _ = al.flow_trace(sphere4, V, x, theta)
+        val, _ = fc.flow_trace(sphere4, V, x, theta)
         exact = x * np.cos(theta) - y * np.sin(theta)
         assert np.sqrt(np.mean((val - exact) ** 2)) < 0.02
-    back, _ = al.flow_trace(sphere4, V, x, -np.pi / 2)  # backwards: +y
+    back, _ = fc.flow_trace(sphere4, V, x, -np.pi / 2)  # backwards: +y
     assert np.sqrt(np.mean((back - y) ** 2)) < 0.02
 
 
@@ -221,12 +221,12 @@ def test_flow_stays_in_range_on_real_meshes(name) -> None:
     V = dec.tangent_part(m, np.tile([1.0, 0.3, 0.2], (m.n_faces, 1)))[0]
     f = m.vertices[:, 0]
     ts = [0.01 * size, 0.1 * size, size, 3 * size]
-    vals, unfinished = al.flow_trace(m, V, f, ts)
+    vals, unfinished = fc.flow_trace(m, V, f, ts)
     assert unfinished == 0
     width = np.ptp(f)
     assert vals.max() <= f.max() + 1e-12 * width and vals.min() >= f.min() - 1e-12 * width
     assert np.ptp(vals[-1]) < width  # values moved (towards the sinks)
-    again, _ = al.flow_trace(m, V, f, ts)
+    again, _ = fc.flow_trace(m, V, f, ts)
     assert np.array_equal(vals, again)
 
 
@@ -346,9 +346,9 @@ def test_design_prescribes_singularities_of_stated_index() -> None:
     kw = {"n_functions": 80, "n_basis_fields": 80}
     from fvfviz.filters import default_cache
 
-    space = default_cache.get(_bridge.bridge(ell).tri, n_functions=80, n_fields=80,
-                              kind="gradient")
-    radius = 1.5 * al.default_singularity_radius(space)
+    space = default_cache.get(_bridge.bridge(ell).tri, n_functions=80, n_basis_fields=80,
+                              basis="gradient")
+    radius = 1.5 * fc.default_singularity_radius(space)
     for kinds in (("source", "sink", "vortex", "saddle"), ("source", "source", "saddle", "saddle"),
                   ("vortex", "clockwise vortex", "sink", "sink")):
         out = ell.fvf_design(singularities=list(zip(list(pts), kinds, strict=True)), **kw)
@@ -383,7 +383,7 @@ def test_akvf_warning_separates_symmetric_from_generic_shapes() -> None:
             warnings.simplefilter("error", fvfviz.AKVFQualityWarning)
             out = mesh.fvf_akvf(3)
         r = out.field_data["akvf_residuals"]
-        assert r[0] < 0.02 and np.all(np.diff(r) >= 0)
+        assert r[0] < 0.02 and _ascending(r)
     v, f = shapes.icosphere(4)
     rng = np.random.default_rng(5)
     c = rng.standard_normal((12, 3))
@@ -391,7 +391,15 @@ def test_akvf_warning_separates_symmetric_from_generic_shapes() -> None:
     with pytest.warns(fvfviz.AKVFQualityWarning, match="no near-isometric flow"):
         out = _poly(v * (1 + bump)[:, None], f).fvf_akvf(3)
     r = out.field_data["akvf_residuals"]
-    assert r[0] > 0.05 and np.all(np.diff(r) >= 0)
+    assert r[0] > 0.05 and _ascending(r)
+
+
+def _ascending(r) -> bool:
+    """Residuals ascend, up to ties (equal to AKVF_DEGENERATE_RTOL), which come in the canonical
+    order of their span's basis."""
+    from fvfviz.core.algebra import AKVF_DEGENERATE_RTOL
+
+    return bool(np.all(np.diff(r) >= -AKVF_DEGENERATE_RTOL * np.asarray(r)[1:]))
 
 
 def test_akvf_teapot_body_rotation_comes_first() -> None:
@@ -403,7 +411,7 @@ def test_akvf_teapot_body_rotation_comes_first() -> None:
         warnings.simplefilter("ignore")
         out = read_mesh(SHARED_MESHES / "teapot.obj").fvf_akvf(4)
     r = out.field_data["akvf_residuals"]
-    assert r[0] < 0.02 and np.all(np.diff(r) >= 0)
+    assert r[0] < 0.02 and _ascending(r)
     # the body's axis: the direction the field's rotation is about (least-squares axis)
     c = np.asarray(out.cell_centers().points)
     V = np.asarray(out["akvf_0"])
@@ -453,7 +461,7 @@ def test_symmetrize_with_a_zero_field_keeps_the_function() -> None:
 def test_killing_baseline_energies_are_non_negative() -> None:
     """The Killing energy is >= 0; its discrete eigenvalues on an ellipsoid dipped to -8e-5."""
     m = validate_mesh(*shapes.ellipsoid(1.0, 0.6, nu=48, nz=25))
-    _, e = al.killing_baseline(m, 4)
+    _, e = fc.killing_baseline(m, 4)
     assert (e >= 0).all() and e[0] < 0.1 * e[1]  # the rotation about the axis, separated
 
 
@@ -693,7 +701,7 @@ def test_cache_computes_a_key_once_under_threads() -> None:
     got: list[object] = []
 
     def ask() -> None:
-        got.append(cache.get(m, n_functions=40, n_fields=40, kind="gradient"))
+        got.append(cache.get(m, n_functions=40, n_basis_fields=40, basis="gradient"))
 
     threads = [threading.Thread(target=ask) for _ in range(2)]
     for t in threads:

@@ -218,3 +218,34 @@ def test_field_subcommands_against_closed_forms(tmp_path) -> None:
     assert main(["-q", "repair", str(tmp_path / "dup.vtp"), "-o", str(tmp_path / "r.vtp")]) == 0
     assert pv.read(tmp_path / "r.vtp").n_cells == len(faces)
     assert main(["-q", "design", str(tmp_path / "s.vtp")]) == 2  # no constraint: one line
+
+
+def test_meshing_subcommands(tmp_path, capsys) -> None:
+    """remesh, reconstruct and repair --fill-holes: a sphere remeshed to h keeps its radius; a
+    cloud of points on it becomes a closed surface; a holed sphere is closed again."""
+    pytest.importorskip("pymeshlab")
+    from fvfviz.core import validate_mesh
+
+    sphere = datasets.sphere(3)
+    sphere.save(tmp_path / "s.vtp")
+    assert main(["-q", "remesh", str(tmp_path / "s.vtp"), "--edge-length", "0.1", "-o",
+                 str(tmp_path / "r.vtp")]) == 0
+    r = pv.read(tmp_path / "r.vtp")
+    assert abs(r.field_data["fvf_remesh_edge_length"][0] / 0.1 - 1) < 0.15
+    assert np.abs(np.linalg.norm(r.points, axis=1) - 1).max() < 0.01
+    p = np.random.default_rng(1).standard_normal((2000, 3))
+    pv.PolyData(p / np.linalg.norm(p, axis=1, keepdims=True)).save(tmp_path / "cloud.ply")
+    assert main(["-q", "akvf", str(tmp_path / "cloud.ply")]) == 2  # no faces: the hint
+    assert "fvfviz reconstruct" in capsys.readouterr().err
+    assert main(["-q", "reconstruct", str(tmp_path / "cloud.ply"), "--depth", "6", "-o",
+                 str(tmp_path / "c.vtp")]) == 0
+    c = pv.read(tmp_path / "c.vtp")
+    assert validate_mesh(np.asarray(c.points, float), c.regular_faces).is_closed
+    keep = sphere.cell_centers().points[:, 2] < 0.9  # a hole around the north pole
+    holed = pv.PolyData.from_regular_faces(sphere.points, sphere.regular_faces[keep]).clean()
+    holed.save(tmp_path / "h.vtp")
+    assert main(["-q", "repair", str(tmp_path / "h.vtp"), "--fill-holes", "100", "-o",
+                 str(tmp_path / "f.vtp")]) == 0
+    f = pv.read(tmp_path / "f.vtp")
+    assert validate_mesh(np.asarray(f.points, float), f.regular_faces).is_closed
+    assert main(["-q", "remesh", str(tmp_path / "s.vtp"), "-o", str(tmp_path / "r.ply")]) == 2

@@ -10,8 +10,7 @@ import pytest
 
 import fvfviz
 from fvfviz import datasets
-from fvfviz.core import validate_mesh
-from fvfviz.core.eigen import laplacian_eigenbasis
+from fvfviz.core import laplacian_eigenbasis, validate_mesh
 from fvfviz.core.maps import map_quality
 
 from .conftest import SHARED_MESHES

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fvfviz.core import dec, shapes, validate_mesh
-from fvfviz.core.eigen import smallest_eigenpairs
+from fvfviz.core import dec, shapes, smallest_eigenpairs, validate_mesh
 
 from .conftest import random_tangent_field
 

@@ -10,15 +10,16 @@ from fvfviz.core import (
     LBBasis,
     VectorFieldBasis,
     dec,
-    eigen,
+    eigsolve,
+    harmonic,
     harmonic_forms,
     laplacian_eigenbasis,
     shapes,
+    smallest_eigenpairs,
     validate_mesh,
     vector_field_basis,
 )
 from fvfviz.core.cache import SpaceCache
-from fvfviz.core.eigen import smallest_eigenpairs
 
 
 def test_sphere_eigenvalues_and_multiplicities(sphere4) -> None:
@@ -100,8 +101,8 @@ def test_bad_requests(sphere3) -> None:
         laplacian_eigenbasis(sphere3, 0)
     with pytest.raises(TypeError, match="int"):
         laplacian_eigenbasis(sphere3, 5.0)  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="kind"):
-        vector_field_basis(sphere3, 4, kind="nope")
+    with pytest.raises(ValueError, match="basis"):
+        vector_field_basis(sphere3, 4, basis="nope")
     L, W = dec.cotan_laplacian(sphere3), dec.hodge0(sphere3)
     with pytest.raises(ValueError, match="sigma must be negative"):
         smallest_eigenpairs(L, W, 5, sigma=0.0)
@@ -148,15 +149,15 @@ def test_harmonic_forms_reuse_the_lb_factor(torus_mesh, monkeypatch) -> None:
     L, W = dec.cotan_laplacian(torus_mesh), dec.hodge0(torus_mesh)
     b = np.random.default_rng(0).standard_normal((torus_mesh.n_vertices, 2))
     x = lb.shifted_solve(b)
-    assert np.abs((L - eigen.shift(torus_mesh) * W) @ x - b).max() < 1e-10 * np.abs(b).max()
+    assert np.abs((L - eigsolve.shift(torus_mesh) * W) @ x - b).max() < 1e-10 * np.abs(b).max()
     M1 = dec.whitney_mass(torus_mesh)
     direct = harmonic_forms(torus_mesh)
     reused = harmonic_forms(torus_mesh, lb=lb)
     assert np.abs(dec.d0(torus_mesh).T @ (M1 @ reused)).max() < 1e-12
     assert np.abs(dec.d1(torus_mesh) @ reused).max() < 1e-12
     assert np.abs(reused - direct).max() < 1e-9
-    monkeypatch.setattr(eigen, "POISSON_MAXITER", 0)
-    assert eigen._solve_poisson_reusing(L, dec.d0(torus_mesh).T @ (M1 @ direct), lb) is None
+    monkeypatch.setattr(harmonic, "POISSON_MAXITER", 0)
+    assert harmonic._solve_poisson_reusing(L, dec.d0(torus_mesh).T @ (M1 @ direct), lb) is None
     assert np.abs(harmonic_forms(torus_mesh, lb=lb) - direct).max() < 1e-9
 
 
@@ -170,7 +171,7 @@ def test_factor_is_dropped(torus_mesh) -> None:
     assert bare.shifted_solve is None and bare.without_factor() is bare
     assert np.array_equal(bare.evecs, lb.evecs) and bare.mesh_key == lb.mesh_key
     cache = SpaceCache()
-    space = cache.get(torus_mesh, n_functions=12, n_fields=10, kind="gradient")
+    space = cache.get(torus_mesh, n_functions=12, n_basis_fields=10, basis="gradient")
     assert space.lb.shifted_solve is None
     assert cache.lb(torus_mesh, 12).shifted_solve is None
 
@@ -200,7 +201,7 @@ def test_harmonic_forms_genus2_and_annulus() -> None:
 
 @pytest.mark.parametrize("kind", ["gradient", "hodge"])
 def test_vector_field_basis_torus(torus_mesh, kind) -> None:
-    vb = vector_field_basis(torus_mesh, 10, kind=kind)
+    vb = vector_field_basis(torus_mesh, 10, basis=kind)
     assert vb.size == 10 and vb.n_harmonic == 2
     assert np.all(vb.evals[:2] == 0) and np.all(np.diff(vb.evals) >= -1e-9)
     n = dec.face_normals(torus_mesh)
@@ -208,14 +209,14 @@ def test_vector_field_basis_torus(torus_mesh, kind) -> None:
 
 
 def test_gradient_basis_orthonormal_closed(torus_mesh) -> None:
-    vb = vector_field_basis(torus_mesh, 12, kind="gradient")
+    vb = vector_field_basis(torus_mesh, 12, basis="gradient")
     assert np.abs(vb.gram(dec.face_areas(torus_mesh)) - np.eye(12)).max() < 1e-9
 
 
 def test_bases_agree_on_sphere(sphere3) -> None:
     """Same eigenvalues on the exact part; the spans of the first 6 fields nearly coincide."""
-    g = vector_field_basis(sphere3, 6, kind="gradient")
-    h = vector_field_basis(sphere3, 6, kind="hodge")
+    g = vector_field_basis(sphere3, 6, basis="gradient")
+    h = vector_field_basis(sphere3, 6, basis="hodge")
     assert np.allclose(g.evals, 2.0, rtol=1e-4) and np.allclose(h.evals, 2.0, rtol=0.01)
     a = np.repeat(dec.face_areas(sphere3), 3)
     Q = (g.fields.reshape(6, -1) * a) @ h.fields.reshape(6, -1).T
@@ -239,14 +240,15 @@ def test_lazy_gradient_basis_matches_its_fields(shape) -> None:
     V = np.random.default_rng(4).standard_normal((m.n_faces, 3))
     A = dec.face_areas(m)
     combo, inner, gram = vb.combine(a), vb.inner(V, A), vb.gram(A)
-    assert np.allclose(vb.fields_at(np.array([3, 1])), vb.fields[[3, 1]], atol=0, rtol=0)
     F = vb.fields
+    # the same products in batches of another size: equal to the last bits of BLAS (1e-15)
+    assert np.abs(vb.fields_at(np.array([3, 1])) - F[[3, 1]]).max() < 1e-13 * np.abs(F).max()
     assert np.abs(combo - np.tensordot(a, F, 1)).max() < 1e-12 * np.abs(combo).max()
     assert np.abs(inner - np.einsum("kri,ri->k", F, A[:, None] * V)).max() < 1e-12 * np.abs(inner).max()
     ref = np.einsum("irx,jrx,r->ij", F, F, A)
     assert np.abs(gram - ref).max() < 1e-12 and np.abs(gram - np.eye(20)).max() < 1e-9
     t = vb.truncate(7)
-    assert t.recipe is not None and np.allclose(t.fields, F[:7], atol=0, rtol=0)
+    assert t.recipe is not None and np.abs(t.fields - F[:7]).max() < 1e-13 * np.abs(F).max()
 
 
 @pytest.mark.parametrize("closed", [True, False])
@@ -254,7 +256,7 @@ def test_basis_at_faces_equals_the_built_fields(closed: bool) -> None:
     """Design constraints read the basis on a few faces: the lazy evaluation must equal the
     built N_D x m x 3 array there (gradients, rotated gradients, harmonic fields), without
     building it."""
-    from fvfviz.core.eigen import vector_field_basis
+    from fvfviz.core import vector_field_basis
 
     v, f = shapes.torus(24, 12) if closed else shapes.vase(nu=24, nz=13)
     m = validate_mesh(v, f)
@@ -269,7 +271,8 @@ def test_basis_at_faces_equals_the_built_fields(closed: bool) -> None:
 def test_eigen_solve_reports_progress() -> None:
     """progress(converged, wanted): non-decreasing, ending complete, on the block Lanczos path
     (a 10k-vertex sphere) and once on the dense path (a small one)."""
-    from fvfviz.core.eigen import DENSE_LIMIT, laplacian_eigenbasis
+    from fvfviz.core import laplacian_eigenbasis
+    from fvfviz.core.eigsolve import DENSE_LIMIT
 
     for sub, lanczos_path in ((5, True), (1, False)):
         m = validate_mesh(*shapes.icosphere(sub))

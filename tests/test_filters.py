@@ -14,7 +14,7 @@ from fvfviz.core.cache import SpaceCache
 
 
 def polydata(v: np.ndarray, f: np.ndarray) -> pv.PolyData:
-    return pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
+    return pv.PolyData.from_regular_faces(v, f)
 
 
 @pytest.fixture(scope="module")

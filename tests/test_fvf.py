@@ -10,15 +10,14 @@ import pytest
 from fvfviz.core import (
     NonTangentFieldWarning,
     dec,
-    face_derivative_operator,
+    face_operator,
     field_from_operator,
-    fvf_operator,
-    fvf_operator_mesh,
+    hat_operator,
     laplacian_eigenbasis,
-    operator_basis,
     shapes,
-    spectral_fvf,
     spectral_operator,
+    spectral_operators,
+    to_spectral,
     validate_mesh,
     vector_field_basis,
 )
@@ -27,12 +26,12 @@ from .conftest import random_tangent_field, rotation_field
 
 
 def test_rows_sum_to_zero(bumpy_mesh) -> None:
-    D = fvf_operator_mesh(bumpy_mesh, random_tangent_field(bumpy_mesh))
+    D = hat_operator(bumpy_mesh, random_tangent_field(bumpy_mesh))
     assert np.abs(D @ np.ones(bumpy_mesh.n_vertices)).max() < 1e-13 * abs(D).max()
 
 
 def test_matches_hat_basis_formula(bumpy_mesh) -> None:
-    """D_V = W⁻¹ S with S_ij = (1/6)⟨N×E_j, V⟩ assembled edge by edge (DESIGN.md §2)."""
+    """D_V = W⁻¹ S with S_ij = (1/6)⟨N×E_j, V⟩ assembled edge by edge (the cotan-formula form of Eq. 10)."""
     m = bumpy_mesh
     V = random_tangent_field(m, 1)
     N = dec.face_normals(m)
@@ -46,7 +45,7 @@ def test_matches_hat_basis_formula(bumpy_mesh) -> None:
                 if i != j:
                     S[f[r, i], f[r, j]] += s
     S -= np.diag(S.sum(axis=1))
-    D = fvf_operator_mesh(m, V).toarray()
+    D = hat_operator(m, V).toarray()
     assert np.abs(D - S / dec.vertex_areas(m)[:, None]).max() < 1e-12 * np.abs(D).max()
 
 
@@ -57,7 +56,7 @@ def test_sphere_rotation_derivative_of_x_is_minus_y() -> None:
     errs = []
     for s in (3, 4, 5):
         m = validate_mesh(*shapes.icosphere(s))
-        D = fvf_operator(m.vertices, m.faces, rotation_field(m, [0, 0, 1]))
+        D = hat_operator(m, rotation_field(m, [0, 0, 1]))
         w = dec.vertex_areas(m)
         x, y, z = m.vertices.T
         e = D @ x + y
@@ -71,7 +70,7 @@ def test_lemma_4_1_face_operator_determines_field(bumpy_mesh) -> None:
     """D^F_V determines V: recover V face by face from its two independent entries."""
     m = bumpy_mesh
     V = random_tangent_field(m, 2)
-    DF = face_derivative_operator(m, V)
+    DF = face_operator(m, V)
     g = dec.hat_gradients(m)
     vals = np.asarray(DF[np.repeat(np.arange(m.n_faces), 3), m.faces.ravel()]).reshape(-1, 3)
     # V lies in span(∇γ_1, ∇γ_2); solve the 2x2 Gram system per face
@@ -82,7 +81,7 @@ def test_lemma_4_1_face_operator_determines_field(bumpy_mesh) -> None:
     assert np.abs(V_rec - V).max() < 1e-10 * np.abs(V).max()
     V2 = V.copy()
     V2[7] *= 1.5
-    assert abs(face_derivative_operator(m, V2) - DF).max() > 1e-3
+    assert abs(face_operator(m, V2) - DF).max() > 1e-3
 
 
 def test_lemma_4_2_metric_invariance(bumpy_mesh) -> None:
@@ -97,10 +96,10 @@ def test_lemma_4_2_metric_invariance(bumpy_mesh) -> None:
     G = np.einsum("rix,rjx->rij", e1, e1)
     coef = np.linalg.solve(G, np.einsum("rix,rx->ri", e1, V1)[..., None])[..., 0]
     V2 = np.einsum("ri,rix->rx", coef, e2)
-    D1, D2 = face_derivative_operator(m1, V1), face_derivative_operator(m2, V2)
+    D1, D2 = face_operator(m1, V1), face_operator(m2, V2)
     assert abs(D1 - D2).max() < 1e-10 * abs(D1).max()
     # ...while D_V = P D^F is not invariant (P depends on the areas)
-    assert abs(fvf_operator_mesh(m1, V1) - fvf_operator_mesh(m2, V2)).max() > 1e-3
+    assert abs(hat_operator(m1, V1) - hat_operator(m2, V2)).max() > 1e-3
 
 
 @pytest.mark.parametrize("name", ["bumpy_mesh", "disk_mesh", "torus_mesh"])
@@ -110,9 +109,9 @@ def test_lemma_4_3_integration_by_parts(name, request) -> None:
     V = random_tangent_field(m, 4)
     f = np.random.default_rng(5).standard_normal(m.n_vertices)
     w = dec.vertex_areas(m)
-    lhs = np.sum(w * (fvf_operator_mesh(m, V) @ f))
+    lhs = np.sum(w * (hat_operator(m, V) @ f))
     rhs = -np.sum(w * f * dec.divergence(m, V))
-    scale = np.sum(np.abs(w * (fvf_operator_mesh(m, V) @ f)))
+    scale = np.sum(np.abs(w * (hat_operator(m, V) @ f)))
     assert abs(lhs - rhs) < 1e-12 * scale
 
 
@@ -125,7 +124,7 @@ def test_product_rule_error_converges() -> None:
         f, g = x[:, 0] + x[:, 2] ** 2, np.sin(2 * x[:, 1]) + x[:, 0] * x[:, 2]
         c = m.vertices[m.faces].mean(axis=1)
         V = dec.tangent_part(m, np.cross([0.3, 1.0, 0.2], c) + np.array([1.0, 0.0, 0.5]))[0]
-        D = fvf_operator_mesh(m, V)
+        D = hat_operator(m, V)
         e = D @ (f * g) - (g * (D @ f) + f * (D @ g))
         w = dec.vertex_areas(m)
         errs.append(np.sqrt(np.sum(w * e ** 2)))
@@ -139,29 +138,29 @@ def test_non_tangent_field_warns_and_projects(sphere3) -> None:
     V = rotation_field(sphere3, [0, 0, 1])
     Vn = V + 0.3 * np.abs(V).max() * dec.face_normals(sphere3)
     with pytest.warns(NonTangentFieldWarning, match="not tangent"):
-        D = fvf_operator(sphere3.vertices, sphere3.faces, Vn)
-    assert abs(D - fvf_operator_mesh(sphere3, V)).max() < 1e-12
+        D = hat_operator(sphere3, Vn)
+    assert abs(D - hat_operator(sphere3, V)).max() < 1e-12
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        fvf_operator_mesh(sphere3, V)
+        hat_operator(sphere3, V)
         # a smooth field sampled at centroids is O(h) off the faces: projected without a warning
         c = sphere3.vertices[sphere3.faces].mean(axis=1)
-        fvf_operator_mesh(sphere3, np.cross([0.0, 0.0, 1.0], c))
+        hat_operator(sphere3, np.cross([0.0, 0.0, 1.0], c))
 
 
 def test_field_shape_errors(sphere3) -> None:
     with pytest.raises(ValueError, match="per-vertex field"):
-        fvf_operator_mesh(sphere3, np.zeros((sphere3.n_vertices, 3)))
+        hat_operator(sphere3, np.zeros((sphere3.n_vertices, 3)))
     with pytest.raises(ValueError, match="NaN"):
-        fvf_operator_mesh(sphere3, np.full((sphere3.n_faces, 3), np.nan))
+        hat_operator(sphere3, np.full((sphere3.n_faces, 3), np.nan))
 
 
 def test_spectral_operator_paths_agree(bumpy_mesh) -> None:
     m = bumpy_mesh
     lb = laplacian_eigenbasis(m, 20)
     V = random_tangent_field(m, 6)
-    a = spectral_operator(lb, fvf_operator_mesh(m, V))
-    b = spectral_fvf(m, lb, V)
+    a = to_spectral(lb, hat_operator(m, V))
+    b = spectral_operator(m, lb, V)
     assert np.abs(a - b).max() < 1e-11 * np.abs(a).max()
 
 
@@ -169,7 +168,7 @@ def test_spectral_rotation_is_antisymmetric_on_sphere(sphere4) -> None:
     """A Killing field's operator is skew-adjoint: D^LB nearly anti-symmetric, and block diagonal
     on complete eigenspaces (it commutes with Δ)."""
     lb = laplacian_eigenbasis(sphere4, 16)
-    D = spectral_fvf(sphere4, lb, rotation_field(sphere4, [0.2, -0.5, 1.0]))
+    D = spectral_operator(sphere4, lb, rotation_field(sphere4, [0.2, -0.5, 1.0]))
     assert np.abs(D + D.T).max() < 0.01 * np.abs(D).max()
     off = D.copy()
     for a, b in [(0, 1), (1, 4), (4, 9), (9, 16)]:
@@ -181,7 +180,7 @@ def test_field_from_operator_recovers_combination(torus_mesh) -> None:
     m = torus_mesh
     lb = laplacian_eigenbasis(m, 40)
     vb = vector_field_basis(m, 12, lb=lb)
-    T = operator_basis(m, lb, vb)
+    T = spectral_operators(m, lb, vb)
     a = np.random.default_rng(8).standard_normal(12)
     coeffs, field, rel = field_from_operator(np.tensordot(a, T, 1), T, vb)
     assert np.allclose(coeffs, a, atol=1e-9) and rel < 1e-10
@@ -191,9 +190,9 @@ def test_field_from_operator_recovers_combination(torus_mesh) -> None:
 def test_operator_basis_chunking_is_exact(bumpy_mesh) -> None:
     lb = laplacian_eigenbasis(bumpy_mesh, 10)
     vb = vector_field_basis(bumpy_mesh, 12, lb=lb)
-    full = operator_basis(bumpy_mesh, lb, vb)
+    full = spectral_operators(bumpy_mesh, lb, vb)
     # chunks of 37 vertices (and a last, shorter one) change nothing but round-off
-    assert np.allclose(operator_basis(bumpy_mesh, lb, vb, chunk_vertices=37), full, atol=1e-13,
+    assert np.allclose(spectral_operators(bumpy_mesh, lb, vb, chunk_vertices=37), full, atol=1e-13,
                        rtol=0)
     # the face-by-face formula of Eq. 12, summed directly
     grad = np.einsum("rjx,rjl->rxl", dec.hat_gradients(bumpy_mesh), lb.evecs[bumpy_mesh.faces])
@@ -201,9 +200,9 @@ def test_operator_basis_chunking_is_exact(bumpy_mesh) -> None:
     direct = np.einsum("rk,irx,rxl->ikl", abar, vb.fields, grad)
     assert np.allclose(full, direct, atol=1e-13 * np.abs(direct).max(), rtol=0)
     # few fields take the face-by-face path
-    few = operator_basis(bumpy_mesh, lb, vb.fields[:3])
+    few = spectral_operators(bumpy_mesh, lb, vb.fields[:3])
     assert np.allclose(few, direct[:3], atol=1e-13 * np.abs(direct).max(), rtol=0)
-    single = operator_basis(bumpy_mesh, lb, vb, dtype=np.float32)
+    single = spectral_operators(bumpy_mesh, lb, vb, dtype=np.float32)
     assert np.abs(single - full).max() < 1e-5 * np.abs(full).max()
 
 
@@ -213,7 +212,7 @@ def test_matches_pyfm_orientation_op(bumpy_mesh) -> None:
     V = random_tangent_field(m, 9)
     ref = geometry.get_orientation_op(V, m.vertices, m.faces, dec.face_normals(m),
                                       dec.vertex_areas(m), rotated=True)
-    D = fvf_operator_mesh(m, V)
+    D = hat_operator(m, V)
     assert abs(D - ref).max() < 1e-12 * abs(D).max()
 
 
@@ -238,10 +237,10 @@ def test_ring_products_match_face_sum(shape) -> None:
     assert (bool(parts.funcs), parts.face is not None) == kinds
     ref = _operator_basis_by_faces(m, lb, vb.fields)
     scale = np.abs(ref).max()
-    assert np.abs(operator_basis(m, lb, vb) - ref).max() < 1e-13 * scale
-    assert np.abs(operator_basis(m, lb, vb, chunk_vertices=37) - ref).max() < 1e-13 * scale
-    assert np.abs(operator_basis(m, lb, vb, dtype=np.float32) - ref).max() < 1e-5 * scale
-    assert np.abs(operator_basis(m, lb, np.asarray(vb.fields)) - ref).max() < 1e-13 * scale
+    assert np.abs(spectral_operators(m, lb, vb) - ref).max() < 1e-13 * scale
+    assert np.abs(spectral_operators(m, lb, vb, chunk_vertices=37) - ref).max() < 1e-13 * scale
+    assert np.abs(spectral_operators(m, lb, vb, dtype=np.float32) - ref).max() < 1e-5 * scale
+    assert np.abs(spectral_operators(m, lb, np.asarray(vb.fields)) - ref).max() < 1e-13 * scale
     # another LB basis (a flipped column): the recorded sources do not apply (the fields are
     # taken as gradients of the recipe's functions instead) and the result is still exact
     evecs = lb.evecs.copy()
@@ -249,7 +248,7 @@ def test_ring_products_match_face_sum(shape) -> None:
     other = LBBasis(lb.evals, evecs, lb.mass, lb.mesh_key)
     assert _lb_sources(vb, other) is None and _basis_parts(vb, other).lb is None
     direct = _operator_basis_by_faces(m, other, vb.fields)
-    assert np.abs(operator_basis(m, other, vb) - direct).max() < 1e-13 * scale
+    assert np.abs(spectral_operators(m, other, vb) - direct).max() < 1e-13 * scale
 
 
 def test_sources_survive_truncate_and_save(tmp_path, bumpy_mesh) -> None:

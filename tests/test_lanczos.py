@@ -94,7 +94,7 @@ def test_bad_input_and_no_convergence(bumpy4) -> None:
 
 def test_many_components_null_space() -> None:
     """20 separate spheres: the 20-dimensional null space and the next eigenvalue, found whole."""
-    from fvfviz.core.eigen import smallest_eigenpairs
+    from fvfviz.core import smallest_eigenpairs
 
     v, f = shapes.icosphere(2)
     vs = np.vstack([v + np.array([3.0 * i, 0, 0]) for i in range(20)])

@@ -121,16 +121,16 @@ def test_missing_extra_is_one_line(monkeypatch) -> None:
 
 
 def test_the_filter_registry_agrees_everywhere() -> None:
-    """A filter lives in six places (its function, FILTERS, fvfviz's lazy names, __all__, the
-    pyproject entry points, the API docs): they must list the same filters."""
+    """A filter is registered where it is defined (``_accessors.register``); fvfviz's lazy names,
+    the pyproject entry points and the API docs must list the same filters."""
     import re
 
-    from fvfviz import filters, render
+    from fvfviz import _accessors, filters, meshing, render  # noqa: F401  (they register)
 
     tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
 
-    accessors = {**filters.FILTERS, "fvf_streamlines": render.streamlines,
-                 "fvf_glyphs": render.glyphs}
+    accessors = dict(_accessors.REGISTERED)
+    assert {"fvf_akvf", "fvf_streamlines", "fvf_remesh"} <= set(accessors)
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())
     entry = project["project"]["entry-points"]["pyvista.accessors"]
     assert set(entry) == set(accessors)

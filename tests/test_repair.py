@@ -103,7 +103,7 @@ def test_random_duplicated_faces(rows) -> None:
 @given(st.integers(0, 2**31 - 1))
 def test_permutations_are_equivariant(seed) -> None:
     """Permuting vertices and faces permutes every result (eigenvalues are unchanged)."""
-    from fvfviz.core import algebra as al
+    from fvfviz import core as fc
     from fvfviz.core import dec
 
     v, f = shapes.ellipsoid(nu=24, nz=13)
@@ -115,10 +115,10 @@ def test_permutations_are_equivariant(seed) -> None:
     assert np.allclose(laplacian_eigenbasis(m1, 10).evals, laplacian_eigenbasis(m2, 10).evals,
                        rtol=1e-9, atol=1e-9)
     assert np.allclose(dec.vertex_areas(m2), dec.vertex_areas(m1)[pv_])
-    s1 = al.FVFSpace.build(m1, n_functions=25, n_fields=20)
-    s2 = al.FVFSpace.build(m2, n_functions=25, n_fields=20)
-    a1, r1 = al.akvf(s1, 1)
-    a2, r2 = al.akvf(s2, 1)
+    s1 = fc.FVFSpace.build(m1, n_functions=25, n_basis_fields=20)
+    s2 = fc.FVFSpace.build(m2, n_functions=25, n_basis_fields=20)
+    a1, r1 = fc.akvf(s1, 1)
+    a2, r2 = fc.akvf(s2, 1)
     V1, V2 = s1.field(a1[0]), s2.field(a2[0])
     assert np.isclose(r1[0], r2[0], rtol=1e-6)
     # the same field up to sign, on permuted faces
@@ -141,7 +141,7 @@ def test_bit_identical_runs() -> None:
     pv = pytest.importorskip("pyvista")
 
     v, f = shapes.vase(nu=32, nz=21)
-    mesh = pv.PolyData(v, faces=np.hstack([np.full((len(f), 1), 3), f]).ravel())
+    mesh = pv.PolyData.from_regular_faces(v, f)
     a = mesh.fvf_akvf(2, cache=None)
     b = mesh.fvf_akvf(2, cache=None)
     assert np.array_equal(a["akvf_0"], b["akvf_0"]) and np.array_equal(a["akvf_1"], b["akvf_1"])
@@ -165,3 +165,22 @@ def test_repair_cuts_sheets_touching_along_an_edge() -> None:
     assert rep.nonmanifold_edge_faces == 0 and rep.split_vertices == 2 and len(f2) == 8
     m = validate_mesh(v2, f2)
     assert m.n_components == 2 and list(m.euler_characteristics) == [2, 2] and m.is_closed
+
+
+def test_merge_finds_close_pairs_across_any_grid_cell() -> None:
+    """Two copies of a vertex 0.4 tolerance apart are merged wherever they lie; snapping to a
+    grid of the tolerance's size would keep them apart when a cell boundary falls between
+    them (here at x = 0.5 tol, between 0.3 and 0.7 tol)."""
+    diag = np.sqrt(2.0)  # of the unit square below
+    tol = 1e-3
+    h = tol * diag
+    v = np.array([[0, 0, 0], [1, 0, 0], [0.3 * h, 1, 0],  # triangle 1
+                  [0.7 * h, 1, 0], [1, 0, 0], [1, 1, 0]], float)  # triangle 2, copies of 1 and 2
+    f = np.array([[0, 1, 2], [4, 5, 3]])
+    v2, f2, rep = repair_mesh(v, f, merge_tolerance=tol)
+    assert rep.merged_vertices == 2 and v2.shape[0] == 4
+    assert np.array_equal(v2, v[[0, 1, 2, 5]])  # first copies kept, in order of appearance
+    assert validate_mesh(v2, f2).n_edges == 5  # the two triangles share an edge
+    # beyond the tolerance nothing merges
+    _, _, rep = repair_mesh(v, f, merge_tolerance=0.3 * tol)
+    assert rep.merged_vertices == 1  # only the exact copy of vertex 1

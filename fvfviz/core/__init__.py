@@ -1,10 +1,58 @@
-"""The numerical core of fvfviz: numpy and scipy only (no pyvista, no vtk).
+"""The numerical core of fvfviz: numpy and scipy only (no pyvista, no vtk), so ParaView's own
+Python can run it.
 
-Meshes (:mod:`.mesh`), discrete exterior calculus (:mod:`.dec`), eigenbases (:mod:`.eigen`),
-functional vector field operators (:mod:`.fvf`) and synthetic shapes (:mod:`.shapes`).
+The modules, bottom-up (each imports only those above it):
+
+- :mod:`.mesh` — the validated triangle mesh :class:`TriMesh`; :mod:`.repair`, :mod:`.shapes`.
+- :mod:`.dec` — geometry and discrete exterior calculus (``d0``, ``d1``, Hodge stars, gradients).
+- :mod:`.eigsolve` (with :mod:`.lanczos`) — the smallest eigenpairs of a symmetric pencil.
+- :mod:`.lb_basis` — Laplace–Beltrami eigenfunctions; :mod:`.harmonic` — harmonic 1-forms;
+  :mod:`.field_basis` — bases of tangent vector fields (gradient or Hodge).
+- :mod:`.fvf` — the operators of a field: ``D_V`` on hat functions (:func:`hat_operator`),
+  ``D^F_V`` per face (:func:`face_operator`), ``D^LB_V`` in the eigenbasis
+  (:func:`spectral_operator`, and :func:`spectral_operators` for a whole basis).
+- :mod:`.space` — :class:`FVFSpace`: one mesh's bases and basis operators.
+- :mod:`.algebra` (Killing fields, brackets, covariant derivative, symmetrization),
+  :mod:`.flows`, :mod:`.maps` (functional maps, transport, self-maps), :mod:`.field_design`,
+  :mod:`.singularities`, :mod:`.trace` (flow lines), :mod:`.baselines` ([BCBSG10]).
+- :mod:`.cache` — :class:`SpaceCache`; :mod:`.metrics` — comparisons of fields.
+
+A new operator goes in :mod:`.fvf`, a new basis beside :mod:`.field_basis`, a new application in
+a module of its own above :mod:`.space`.
 """
 
-from . import dec, eigen, fvf, mesh, metrics, shapes
+from . import (
+    algebra,
+    baselines,
+    cache,
+    dec,
+    eigsolve,
+    field_basis,
+    field_design,
+    flows,
+    fvf,
+    harmonic,
+    lanczos,
+    lb_basis,
+    maps,
+    mesh,
+    metrics,
+    repair,
+    shapes,
+    singularities,
+    space,
+    trace,
+)
+from .algebra import (
+    akvf,
+    commutator_residual,
+    covariant_derivative,
+    lie_bracket,
+    min_functions_for,
+    symmetrize,
+)
+from .baselines import IndefiniteEnergyWarning, killing_baseline
+from .cache import SpaceCache
 from .dec import (
     cotan_laplacian,
     d0,
@@ -22,63 +70,113 @@ from .dec import (
     whitney_mass,
     whitney_sharp,
 )
-from .eigen import (
-    EigenSolverError,
-    LBBasis,
-    SplitEigenspaceWarning,
-    VectorFieldBasis,
-    harmonic_forms,
-    laplacian_eigenbasis,
-    vector_field_basis,
-)
+from .eigsolve import EigenSolverError, SplitEigenspaceWarning, smallest_eigenpairs
+from .field_basis import VectorFieldBasis, max_basis_fields, vector_field_basis
+from .field_design import default_singularity_radius, design, joint_design
+from .flows import flow, flow_hat, flow_trace
 from .fvf import (
     NonTangentFieldWarning,
-    face_derivative_operator,
+    as_face_field,
+    face_operator,
     face_to_vertex_operator,
     field_from_operator,
-    fvf_operator,
-    fvf_operator_mesh,
-    operator_basis,
-    spectral_fvf,
+    hat_operator,
     spectral_operator,
+    spectral_operators,
+    to_spectral,
 )
-from .mesh import TriMesh, validate_mesh
+from .harmonic import harmonic_forms
+from .lb_basis import LBBasis, laplacian_eigenbasis
+from .maps import (
+    SelfMap,
+    TransportResult,
+    differential_transport,
+    fmap_from_p2p,
+    map_quality,
+    self_map,
+    transport,
+)
+from .mesh import MeshValidationError, TriMesh, validate_mesh
+from .repair import RepairReport, repair_mesh
+from .space import FVFSpace
 
 __all__ = [
     "EigenSolverError",
+    "FVFSpace",
+    "IndefiniteEnergyWarning",
     "LBBasis",
+    "MeshValidationError",
     "NonTangentFieldWarning",
+    "RepairReport",
+    "SelfMap",
+    "SpaceCache",
     "SplitEigenspaceWarning",
+    "TransportResult",
     "TriMesh",
     "VectorFieldBasis",
+    "akvf",
+    "algebra",
+    "as_face_field",
+    "baselines",
+    "cache",
+    "commutator_residual",
     "cotan_laplacian",
+    "covariant_derivative",
     "d0",
     "d1",
     "dec",
+    "default_singularity_radius",
+    "design",
+    "differential_transport",
     "divergence",
-    "eigen",
+    "eigsolve",
     "face_areas",
-    "face_derivative_operator",
     "face_normals",
+    "face_operator",
     "face_to_vertex_operator",
+    "field_basis",
+    "field_design",
     "field_from_operator",
     "flat",
+    "flow",
+    "flow_hat",
+    "flow_trace",
+    "flows",
+    "fmap_from_p2p",
     "fvf",
-    "fvf_operator",
-    "fvf_operator_mesh",
     "gradient",
+    "harmonic",
     "harmonic_forms",
+    "hat_operator",
     "hodge0",
     "hodge1",
     "hodge2",
     "hodge_laplacian_1form",
+    "joint_design",
+    "killing_baseline",
+    "lanczos",
     "laplacian_eigenbasis",
+    "lb_basis",
+    "lie_bracket",
+    "map_quality",
+    "maps",
+    "max_basis_fields",
     "mesh",
     "metrics",
-    "operator_basis",
+    "min_functions_for",
+    "repair",
+    "repair_mesh",
+    "self_map",
     "shapes",
-    "spectral_fvf",
+    "singularities",
+    "smallest_eigenpairs",
+    "space",
     "spectral_operator",
+    "spectral_operators",
+    "symmetrize",
+    "to_spectral",
+    "trace",
+    "transport",
     "validate_mesh",
     "vector_field_basis",
     "vertex_areas",

@@ -1,11 +1,10 @@
-"""A small LRU cache of :class:`~fvfviz.core.algebra.FVFSpace` objects, optionally backed by
+"""A small LRU cache of :class:`~fvfviz.core.space.FVFSpace` objects, optionally backed by
 a directory that keeps the Laplace–Beltrami bases across sessions.
 
 Keys are the mesh's geometry hash (:attr:`TriMesh.key`) and the basis parameters, and the cached
 objects are immutable, so an entry can never go stale: a changed mesh is a different key. The
 PyVista filters share one in memory (:data:`fvfviz.filters.default_cache`) unless given another
 one (or ``cache=None`` to disable).
-Spaces built here assemble their operator tensor with float32 products (float64 accumulation).
 
 On disk (``SpaceCache(directory=...)``) each basis is one ``.npz`` file named by the mesh key
 and ``N_f``, written to a temporary file and renamed into place (atomic: concurrent writers and
@@ -26,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .algebra import FVFSpace
-from .eigen import LBBasis, laplacian_eigenbasis, vector_field_basis
+from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh
+from .space import FVFSpace
 
 __all__ = ["SpaceCache"]
 
@@ -97,8 +96,19 @@ class SpaceCache:
            eigen_progress: Callable[[int, int], None] | None = None) -> LBBasis:
         """Laplace–Beltrami eigenpairs (built on a miss): the first ``n_functions``, or fewer so
         that the basis ends at a spectral gap (see ``end_at_gap`` of
-        :func:`~fvfviz.core.eigen.laplacian_eigenbasis`). ``eigen_progress(converged, wanted)``
-        follows the eigen-solve."""
+        :func:`~fvfviz.core.lb_basis.laplacian_eigenbasis`). ``eigen_progress(converged, wanted)``
+        follows the eigen-solve.
+
+        Parameters
+        ----------
+        mesh : TriMesh
+        n_functions : int
+            ``N_f``.
+        progress : callable, optional
+            ``progress(step)`` before the eigen-solve.
+        eigen_progress : callable, optional
+            ``eigen_progress(converged, wanted)`` during it.
+        """
         return self._lb(mesh, n_functions, progress=progress, keep_factor=False,
                         eigen_progress=eigen_progress)
 
@@ -106,7 +116,7 @@ class SpaceCache:
             keep_factor: bool, eigen_progress: Callable[[int, int], None] | None = None
             ) -> LBBasis:
         """:meth:`lb`; on a miss with ``keep_factor`` the basis returned keeps its
-        :attr:`~fvfviz.core.eigen.LBBasis.shifted_solve` (the cache stores it without)."""
+        :attr:`~fvfviz.core.lb_basis.LBBasis.shifted_solve` (the cache stores it without)."""
         key = ("lb", mesh.key, int(n_functions))
         hit = self._lookup(key)
         if isinstance(hit, LBBasis):
@@ -171,16 +181,30 @@ class SpaceCache:
             if tmp is not None and Path(tmp).exists():
                 Path(tmp).unlink()
 
-    def get(self, mesh: TriMesh, *, n_functions: int, n_fields: int, kind: str,
+    def get(self, mesh: TriMesh, *, n_functions: int, n_basis_fields: int, basis: str,
             progress: Callable[[str], None] | None = None,
             chunk_progress: Callable[[int, int], None] | None = None,
             eigen_progress: Callable[[int, int], None] | None = None) -> FVFSpace:
-        """The space for these parameters (built on a miss, reusing a cached LB basis).
+        """The space :meth:`FVFSpace.build` gives for these parameters (built on a miss,
+        reusing a cached LB basis).
 
         ``progress(step)`` is called before each long step, ``eigen_progress(converged,
         wanted)`` during the Laplace–Beltrami eigen-solve and ``chunk_progress(done, total)``
-        during the operator-tensor assembly (all optional: no output by default)."""
-        key = ("space", mesh.key, int(n_functions), int(n_fields), kind)
+        during the operator-tensor assembly (all optional: no output by default).
+
+        Parameters
+        ----------
+        mesh : TriMesh
+        n_functions : int
+            ``N_f`` (the basis may end earlier, at a spectral gap).
+        n_basis_fields : int
+            ``N_D``.
+        basis : {"gradient", "hodge"}
+            The vector-field basis.
+        progress, chunk_progress, eigen_progress : callable, optional
+            As in :meth:`FVFSpace.build`.
+        """
+        key = ("space", mesh.key, int(n_functions), int(n_basis_fields), basis)
         hit = self._lookup(key)
         if isinstance(hit, FVFSpace):
             return hit
@@ -188,29 +212,25 @@ class SpaceCache:
             hit = self._peek(key)
             if isinstance(hit, FVFSpace):
                 return hit
-            return self._build_space(key, mesh, n_functions, n_fields, kind, progress,
+            return self._build_space(key, mesh, n_functions, n_basis_fields, basis, progress,
                                      chunk_progress, eigen_progress)
 
-    def _build_space(self, key: tuple, mesh: TriMesh, n_functions: int, n_fields: int,
-                     kind: str, progress: Callable[[str], None] | None,
+    def _build_space(self, key: tuple, mesh: TriMesh, n_functions: int, n_basis_fields: int,
+                     basis: str, progress: Callable[[str], None] | None,
                      chunk_progress: Callable[[int, int], None] | None,
                      eigen_progress: Callable[[int, int], None] | None) -> FVFSpace:
         lb = self._lb(mesh, n_functions, progress=progress, keep_factor=True,
                       eigen_progress=eigen_progress)
         log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis", mesh.n_vertices,
-                 n_functions, n_fields, kind)
-        if progress is not None:
-            progress(f"{kind} vector-field basis (N_D={n_fields})")
-        vb = vector_field_basis(mesh, int(n_fields), kind=kind, lb=lb)
-        lb = lb.without_factor()  # the factor is freed here, before the operator tensor
-        if progress is not None:
-            progress("operator tensor")
-        # float32 products, float64 accumulation: ~3x faster, errors ~1e-6 (see operator_basis)
-        space = FVFSpace.from_bases(mesh, lb, vb, dtype=np.float32, progress=chunk_progress)
+                 lb.size, n_basis_fields, basis)
+        space = FVFSpace.build(mesh, n_functions=n_functions, n_basis_fields=n_basis_fields,
+                               basis=basis, lb=lb, progress=progress,
+                               chunk_progress=chunk_progress)
         self._store(key, space)
         return space
 
     def clear(self) -> None:
+        """Drop every space and basis kept in memory (files on disk stay)."""
         with self._lock:
             self._data.clear()
 

@@ -1,6 +1,6 @@
 """Geometry and discrete exterior calculus on a :class:`~fvfviz.core.mesh.TriMesh`.
 
-Discretization (DESIGN.md §2): functions are piecewise linear (values at vertices, hat basis
+Discretization: functions are piecewise linear (values at vertices, hat basis
 ``γ_i``), tangent vector fields are piecewise constant (one world-space 3-vector per face), and
 1-forms live on oriented edges (low → high vertex index) with Whitney interpolation.
 
@@ -23,6 +23,8 @@ is the space of harmonic fields tangent to the boundary, of dimension ``2g + b -
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
@@ -30,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from .mesh import TriMesh
 
 __all__ = [
+    "angle_defects",
     "cotan_laplacian",
     "cotan_weights",
     "d0",
@@ -39,6 +42,7 @@ __all__ = [
     "face_normals",
     "face_stiffness",
     "flat",
+    "gaussian_curvature",
     "gradient",
     "gradient_matrix",
     "hat_gradients",
@@ -69,18 +73,33 @@ def _face_cross(mesh: TriMesh) -> FloatArray:
 
 
 def face_areas(mesh: TriMesh) -> FloatArray:
-    """Triangle areas ``A_r``, shape ``(m,)``, integrated."""
+    """Triangle areas ``A_r``, shape ``(m,)``, integrated.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
     return 0.5 * np.linalg.norm(_face_cross(mesh), axis=1)
 
 
 def face_normals(mesh: TriMesh) -> FloatArray:
-    """Unit outward normals ``N_r`` (right-hand rule on the face order), shape ``(m, 3)``."""
+    """Unit outward normals ``N_r`` (right-hand rule on the face order), shape ``(m, 3)``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
     c = _face_cross(mesh)
     return c / np.linalg.norm(c, axis=1, keepdims=True)
 
 
 def vertex_areas(mesh: TriMesh) -> FloatArray:
-    """Barycentric vertex areas ``w_i = Σ_{r∋i} A_r/3``, shape ``(n,)``, integrated."""
+    """Barycentric vertex areas ``w_i = Σ_{r∋i} A_r/3``, shape ``(n,)``, integrated.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
     a = np.repeat(face_areas(mesh) / 3.0, 3)
     return np.bincount(mesh.faces.ravel(), weights=a, minlength=mesh.n_vertices).astype(np.float64)
 
@@ -92,6 +111,12 @@ def hat_gradients(mesh: TriMesh, faces: slice | NDArray | None = None) -> FloatA
     counter-clockwise edge opposite local vertex ``j``. The three gradients of a face sum to zero.
     ``faces`` restricts the computation to a slice or an index array of faces (for chunked
     assembly).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    faces : slice or array of int, optional
+        Only these faces (default all).
     """
     return _hat_frame(mesh, faces)[0]
 
@@ -112,6 +137,10 @@ def cotan_weights(mesh: TriMesh) -> FloatArray:
     """Per-edge cotan weights ``(cot α + cot β)/2`` (one term on boundary edges), shape ``(e,)``.
 
     Negative where the opposite angles sum to more than π (non-Delaunay edges).
+
+    Parameters
+    ----------
+    mesh : TriMesh
     """
     x0, x1, x2 = _corners(mesh)
     corners = (x0, x1, x2)
@@ -127,7 +156,12 @@ def cotan_weights(mesh: TriMesh) -> FloatArray:
 
 
 def d0(mesh: TriMesh) -> sp.csr_matrix:
-    """Exterior derivative on 0-forms, ``(e, n)``: ``(d0 f)_{ij} = f_j - f_i`` for edge ``i < j``."""
+    """Exterior derivative on 0-forms, ``(e, n)``: ``(d0 f)_{ij} = f_j - f_i`` for edge ``i < j``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
     e = mesh.edges
     ne = mesh.n_edges
     rows = np.repeat(np.arange(ne), 2)
@@ -139,6 +173,10 @@ def d1(mesh: TriMesh) -> sp.csr_matrix:
     """Exterior derivative on 1-forms, ``(m, e)``: circulation around each face (CCW).
 
     ``d1 @ d0`` is exactly the zero matrix (integer entries, no round-off).
+
+    Parameters
+    ----------
+    mesh : TriMesh
     """
     m = mesh.n_faces
     return sp.csr_matrix((mesh.face_edge_signs.ravel().astype(np.float64),
@@ -148,17 +186,32 @@ def d1(mesh: TriMesh) -> sp.csr_matrix:
 
 def hodge0(mesh: TriMesh) -> sp.dia_matrix:
     """``⋆0`` = the lumped (barycentric) mass matrix ``W``: diagonal of vertex areas, ``(n, n)``,
-    integrated."""
+    integrated.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
     return sp.diags(vertex_areas(mesh))
 
 
 def hodge1(mesh: TriMesh) -> sp.dia_matrix:
-    """Diagonal ``⋆1`` = cotan weights, ``(e, e)``. Indefinite on meshes with non-Delaunay edges."""
+    """Diagonal ``⋆1`` = cotan weights, ``(e, e)``. Indefinite on meshes with non-Delaunay edges.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
     return sp.diags(cotan_weights(mesh))
 
 
 def hodge2(mesh: TriMesh) -> sp.dia_matrix:
-    """``⋆2`` = diagonal of inverse face areas ``1/A_r``, ``(m, m)``."""
+    """``⋆2`` = diagonal of inverse face areas ``1/A_r``, ``(m, m)``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
     return sp.diags(1.0 / face_areas(mesh))
 
 
@@ -167,6 +220,10 @@ def cotan_laplacian(mesh: TriMesh) -> sp.csr_matrix:
 
     ``L_ij = -(cot α + cot β)/2`` for an edge ``ij``, rows sum to zero. Integrated; the pointwise
     Laplace–Beltrami is ``-W⁻¹ L``. It equals ``Σ_r A_r ∇γ_i·∇γ_j`` exactly (P1 Galerkin).
+
+    Parameters
+    ----------
+    mesh : TriMesh
     """
     D = d0(mesh)
     return (D.T @ hodge1(mesh) @ D).tocsr()
@@ -182,6 +239,14 @@ def face_stiffness(mesh: TriMesh, faces: slice | NDArray | None = None, *,
 
     For piecewise-linear ``f, g`` the integral ``∫_r ⟨∇f, ∇g⟩`` (resp. ``⟨∇f, N × ∇g⟩``) is
     ``f_rᵀ S_r g_r`` with ``f_r`` the corner values. ``faces`` as in :func:`hat_gradients`.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    faces : slice or array of int, optional
+        Only these faces (default all).
+    rotate : bool, default: False
+        The rotated form ``⟨∇γ_i, N × ∇γ_j⟩`` instead.
     """
     if rotate:
         m = mesh.n_faces if faces is None else mesh.faces[faces].shape[0]
@@ -196,6 +261,10 @@ def rotated_stiffness(mesh: TriMesh) -> sp.csr_matrix:
 
     ``fᵀ K g = ∫ ⟨∇f, N × ∇g⟩``. The two faces of an interior edge cancel exactly (Stokes; the
     face forms are ``±1/2``), so only boundary edges are stored: on a closed mesh ``K = 0``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
     """
     S = face_stiffness(mesh, rotate=True)
     f = mesh.faces
@@ -209,7 +278,14 @@ def rotated_stiffness(mesh: TriMesh) -> sp.csr_matrix:
 
 def gradient_matrix(mesh: TriMesh, *, rotate: bool = False) -> sp.csr_matrix:
     """Per-face gradient operator, ``(3m, n)``; row ``3r + c`` is component ``c`` on face ``r``.
-    With ``rotate``, the rotated gradient ``N × ∇f`` instead."""
+    With ``rotate``, the rotated gradient ``N × ∇f`` instead.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    rotate : bool, default: False
+        ``N × ∇`` instead of ``∇``.
+    """
     g, normals, _ = _hat_frame(mesh, None)  # g: (m, 3 local, 3 comp)
     if rotate:
         g = np.cross(normals[:, None, :], g)
@@ -224,6 +300,7 @@ def gradient(mesh: TriMesh, f: ArrayLike) -> FloatArray:
 
     Parameters
     ----------
+    mesh : TriMesh
     f : array_like, shape (n,) or (n, k)
         Vertex values.
 
@@ -251,6 +328,12 @@ def divergence(mesh: TriMesh, field: ArrayLike) -> FloatArray:
 
     With this sign Lemma 4.3 reads ``Σ w (D_V f) = -Σ w f div(V)``. A stack of fields
     ``(k, m, 3)`` gives ``(k, n)``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    field : array_like, shape (m, 3)
+        Per-face vectors (pointwise).
     """
     V = np.asarray(field, dtype=np.float64)
     g = hat_gradients(mesh)
@@ -265,12 +348,25 @@ def divergence(mesh: TriMesh, field: ArrayLike) -> FloatArray:
 
 
 def rotate_field(mesh: TriMesh, field: ArrayLike) -> FloatArray:
-    """Rotate a per-face field by +90° in each face: ``N_r × V_r``, shape ``(m, 3)``."""
+    """Rotate a per-face field by +90° in each face: ``N_r × V_r``, shape ``(m, 3)``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    field : array_like, shape (m, 3)
+        Per-face vectors (pointwise).
+    """
     return np.cross(face_normals(mesh), np.asarray(field, dtype=np.float64))
 
 
 def tangent_part(mesh: TriMesh, field: ArrayLike) -> tuple[FloatArray, float]:
     """Project a per-face field onto the face planes.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    field : array_like, shape (m, 3)
+        Per-face vectors.
 
     Returns
     -------
@@ -292,6 +388,10 @@ def whitney_mass(mesh: TriMesh) -> sp.csr_matrix:
     ``(M1)_{ab} = ∫ W_a · W_b`` with ``W_{ij} = λ_i ∇λ_j - λ_j ∇λ_i``. Unlike the diagonal cotan
     ``⋆1`` it stays positive definite on meshes with obtuse angles; ``d0ᵀ M1 d0`` equals the
     cotan Laplacian exactly. Integrated.
+
+    Parameters
+    ----------
+    mesh : TriMesh
     """
     g = hat_gradients(mesh)  # (m, 3, 3): grad lambda_k
     a = face_areas(mesh)
@@ -321,6 +421,7 @@ def hodge_laplacian_1form(mesh: TriMesh, *, mass1: str = "whitney"
 
     Parameters
     ----------
+    mesh : TriMesh
     mass1 : {"whitney", "diagonal"}
         ``"whitney"`` (default) uses the Galerkin Whitney mass, positive definite on any mesh;
         ``"diagonal"`` uses the cotan ``⋆1`` of Fisher et al. 2007 (the paper's choice), which is
@@ -361,6 +462,10 @@ def whitney_sharp_matrix(mesh: TriMesh) -> sp.csr_matrix:
     """Sparse ``(3m, e)`` map from a 1-form to its Whitney field at face barycenters.
 
     ``V_r = (1/3) Σ_{edges ij of r} ω_ij (∇λ_j - ∇λ_i)``; row ``3r + c`` holds component ``c``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
     """
     g = hat_gradients(mesh)  # (m, 3, 3)
     m = mesh.n_faces
@@ -378,6 +483,7 @@ def whitney_sharp(mesh: TriMesh, omega: ArrayLike) -> FloatArray:
 
     Parameters
     ----------
+    mesh : TriMesh
     omega : array_like, shape (e,) or (e, k)
 
     Returns
@@ -395,6 +501,12 @@ def flat(mesh: TriMesh, field: ArrayLike) -> FloatArray:
     Returns shape ``(e,)``; integrated along edges. ``whitney_sharp(flat(V)) == V`` exactly for a
     field that is the restriction of one constant vector in the plane of a flat mesh, and face by
     face for a single-face mesh.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    field : array_like, shape (m, 3)
+        Per-face vectors (pointwise).
     """
     V = np.asarray(field, dtype=np.float64)
     e = mesh.edges
@@ -407,3 +519,36 @@ def flat(mesh: TriMesh, field: ArrayLike) -> FloatArray:
         acc[ok] += np.einsum("ij,ij->i", V[ef[ok, col]], vec[ok])
         cnt[ok] += 1
     return acc / cnt
+
+
+def angle_defects(mesh: TriMesh) -> FloatArray:
+    """Integrated Gaussian curvature per vertex, shape (n,): ``2π - Σ angles`` (``π - Σ angles``
+    at boundary vertices). On a closed mesh they sum to ``2π χ`` (Gauss–Bonnet, exactly).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
+    v, f = mesh.vertices, mesh.faces
+    ang = np.empty(f.shape)
+    for k in range(3):
+        u = v[f[:, (k + 1) % 3]] - v[f[:, k]]
+        w = v[f[:, (k + 2) % 3]] - v[f[:, k]]
+        cosv = np.einsum("ij,ij->i", u, w) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
+        ang[:, k] = np.arccos(np.clip(cosv, -1, 1))
+    total = np.bincount(f.ravel(), weights=ang.ravel(), minlength=mesh.n_vertices)
+    full = np.full(mesh.n_vertices, 2 * math.pi)
+    if mesh.boundary_edges.size:
+        full[np.unique(mesh.edges[mesh.boundary_edges])] = math.pi
+    return full - total
+
+
+def gaussian_curvature(mesh: TriMesh) -> FloatArray:
+    """Pointwise Gaussian curvature per vertex, shape (n,): :func:`angle_defects` over the
+    barycentric vertex areas.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
+    return angle_defects(mesh) / vertex_areas(mesh)

@@ -27,20 +27,20 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from . import dec
-from .eigen import LBBasis, VectorFieldBasis, columns_key
-from .mesh import TriMesh, validate_mesh
+from .field_basis import VectorFieldBasis, columns_key
+from .lb_basis import LBBasis
+from .mesh import TriMesh
 
 __all__ = [
     "NonTangentFieldWarning",
     "as_face_field",
-    "face_derivative_operator",
+    "face_operator",
     "face_to_vertex_operator",
     "field_from_operator",
-    "fvf_operator",
-    "fvf_operator_mesh",
-    "operator_basis",
-    "spectral_fvf",
+    "hat_operator",
     "spectral_operator",
+    "spectral_operators",
+    "to_spectral",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -55,7 +55,7 @@ TANGENT_RTOL = 0.1
 #: fixed cost that a small mesh does not win back (10k vertices: 1.4 s at 80 MiB, 1.8 s at 320).
 CHUNK_BYTES = (80 * 2**20, 320 * 2**20)
 CHUNKS = 80
-#: Below this many fields :func:`operator_basis` sums face by face instead of per vertex, in
+#: Below this many fields :func:`spectral_operators` sums face by face instead of per vertex, in
 #: chunks of CHUNK_FACES faces (measured best: larger chunks leave the cache).
 FEW_FIELDS = 8
 CHUNK_FACES = 512
@@ -69,6 +69,14 @@ class NonTangentFieldWarning(UserWarning):
 
 def as_face_field(mesh: TriMesh, field: ArrayLike, *, name: str = "field") -> FloatArray:
     """Validate a per-face field and return its tangential part, shape ``(m, 3)``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    field : array_like, shape (m, 3)
+        Per-face vectors.
+    name : str, default: "field"
+        Used in error messages.
 
     Raises
     ------
@@ -97,10 +105,16 @@ def as_face_field(mesh: TriMesh, field: ArrayLike, *, name: str = "field") -> Fl
     return Vt
 
 
-def face_derivative_operator(mesh: TriMesh, field: ArrayLike) -> sp.csr_matrix:
+def face_operator(mesh: TriMesh, field: ArrayLike) -> sp.csr_matrix:
     """``D^F_V`` of Eq. 11, shape ``(m, n)``: per-face directional derivative, pointwise.
 
     ``(D^F_V f)_r = ⟨∇f, V_r⟩`` on face ``r``. By Lemma 4.1 it determines ``V`` uniquely.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    field : array_like, shape (m, 3)
+        Per-face tangent vectors (pointwise).
     """
     V = as_face_field(mesh, field)
     g = dec.hat_gradients(mesh)
@@ -112,7 +126,12 @@ def face_derivative_operator(mesh: TriMesh, field: ArrayLike) -> sp.csr_matrix:
 
 
 def face_to_vertex_operator(mesh: TriMesh) -> sp.csr_matrix:
-    """``P`` of Eq. 11, shape ``(n, m)``: ``P_{ir} = A_r / (3 w_i)``; rows sum to one."""
+    """``P`` of Eq. 11, shape ``(n, m)``: ``P_{ir} = A_r / (3 w_i)``; rows sum to one.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
     a = dec.face_areas(mesh)
     w = dec.vertex_areas(mesh)
     f = mesh.faces
@@ -121,18 +140,13 @@ def face_to_vertex_operator(mesh: TriMesh) -> sp.csr_matrix:
                          shape=(mesh.n_vertices, mesh.n_faces))
 
 
-def fvf_operator_mesh(mesh: TriMesh, field: ArrayLike) -> sp.csr_matrix:
-    """``D_V = W⁻¹ S = P D^F_V`` (Eq. 10) on a validated mesh; see :func:`fvf_operator`."""
-    return (face_to_vertex_operator(mesh) @ face_derivative_operator(mesh, field)).tocsr()
-
-
-def fvf_operator(vertices: ArrayLike, faces: ArrayLike, field: ArrayLike) -> sp.csr_matrix:
-    """The functional vector field ``D_V = W⁻¹ S`` of paper Eq. 10 on hat functions.
+def hat_operator(mesh: TriMesh, field: ArrayLike) -> sp.csr_matrix:
+    """``D_V = W⁻¹ S = P D^F_V`` of paper Eq. 10: the functional vector field on hat functions.
 
     Parameters
     ----------
-    vertices : array_like, shape (n, 3)
-    faces : array_like, shape (m, 3)
+    mesh : TriMesh
+        E.g. ``validate_mesh(vertices, faces)``.
     field : array_like, shape (m, 3)
         Per-face tangent vectors (world coordinates, pointwise).
 
@@ -140,38 +154,52 @@ def fvf_operator(vertices: ArrayLike, faces: ArrayLike, field: ArrayLike) -> sp.
     -------
     scipy.sparse.csr_matrix, shape (n, n)
         Maps vertex values ``f`` to vertex values of ``⟨∇f, V⟩`` (averaged to vertices with
-        barycentric weights). Non-zero only on the diagonal and on edges; rows sum to zero.
+        barycentric weights, pointwise). Non-zero only on the diagonal and on edges; rows sum to
+        zero.
 
     Examples
     --------
     Rotation about z on a sphere: ``D_V x = -y``.
 
     >>> import numpy as np
-    >>> from fvfviz.core import fvf_operator, shapes
-    >>> v, f = shapes.icosphere(3)
-    >>> c = v[f].mean(axis=1)
-    >>> V = np.cross([0.0, 0.0, 1.0], c)
-    >>> D = fvf_operator(v, f, V)
-    >>> err = np.abs(D @ v[:, 0] + v[:, 1]).max()
+    >>> from fvfviz.core import hat_operator, shapes, validate_mesh
+    >>> mesh = validate_mesh(*shapes.icosphere(3))
+    >>> c = mesh.vertices[mesh.faces].mean(axis=1)
+    >>> D = hat_operator(mesh, np.cross([0.0, 0.0, 1.0], c))
+    >>> err = np.abs(D @ mesh.vertices[:, 0] + mesh.vertices[:, 1]).max()
     >>> bool(err < 0.05)
     True
     """
-    return fvf_operator_mesh(validate_mesh(vertices, faces), field)
+    return (face_to_vertex_operator(mesh) @ face_operator(mesh, field)).tocsr()
 
 
-def spectral_operator(lb: LBBasis, D: sp.spmatrix | NDArray) -> FloatArray:
-    """Any ``|X| × |X|`` operator in the eigenbasis: ``B⁺ D B = Bᵀ W D B``, shape (N_f, N_f)."""
+def to_spectral(lb: LBBasis, D: sp.spmatrix | NDArray) -> FloatArray:
+    """Any ``|X| × |X|`` operator in the eigenbasis: ``B⁺ D B = Bᵀ W D B``, shape (N_f, N_f).
+
+    Parameters
+    ----------
+    lb : LBBasis
+    D : sparse or ndarray, shape (n, n)
+    """
     B = lb.evecs
     return B.T @ (lb.mass[:, None] * (D @ B))
 
 
-def spectral_fvf(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> FloatArray:
+def spectral_operator(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> FloatArray:
     """``D^LB_V`` of Eq. 12 for one field, shape ``(N_f, N_f)``, without forming ``D_V``.
 
-    Equal to ``spectral_operator(lb, fvf_operator_mesh(mesh, field))`` to round-off.
+    Equal to ``to_spectral(lb, hat_operator(mesh, field))`` to round-off.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    lb : LBBasis
+        The ``N_f`` eigenfunctions.
+    field : array_like, shape (m, 3)
+        Per-face tangent vectors (pointwise).
     """
     V = as_face_field(mesh, field)
-    return operator_basis(mesh, lb, V[None])[0]
+    return spectral_operators(mesh, lb, V[None])[0]
 
 
 def _vertex_chunks(mesh: TriMesh, size: int
@@ -196,8 +224,8 @@ def _vertex_chunks(mesh: TriMesh, size: int
 
 
 def _operator_basis_by_faces(mesh: TriMesh, lb: LBBasis, psi: FloatArray) -> FloatArray:
-    """:func:`operator_basis` summed face by face in float64: for a few fields (e.g. one, in
-    :func:`spectral_fvf`) the per-vertex gathers cost more than they save."""
+    """:func:`spectral_operators` summed face by face in float64: for a few fields (e.g. one, in
+    :func:`spectral_operator`) the per-vertex gathers cost more than they save."""
     nd, nf = psi.shape[0], lb.size
     out = np.zeros((nf, nd * nf))
     a3 = dec.face_areas(mesh) / 3.0
@@ -210,9 +238,9 @@ def _operator_basis_by_faces(mesh: TriMesh, lb: LBBasis, psi: FloatArray) -> Flo
     return np.ascontiguousarray(out.reshape(nf, nd, nf).transpose(1, 0, 2))
 
 
-def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray, *,
-                   dtype: type = np.float64, chunk_vertices: int | None = None,
-                   progress: Callable[[int, int], None] | None = None) -> FloatArray:
+def spectral_operators(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray, *,
+                       dtype: type = np.float64, chunk_vertices: int | None = None,
+                       progress: Callable[[int, int], None] | None = None) -> FloatArray:
     """The basis operators ``D^LB_{ψ_i}`` for many fields at once, shape ``(N_D, N_f, N_f)``.
 
     ``T[i, k, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_l, ψ_i⟩_r`` (Eq. 12 with Eq. 10–11). Since
@@ -226,13 +254,16 @@ def operator_basis(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArra
     Fewer than :data:`FEW_FIELDS` fields are summed face by face, in float64.
 
     The fields of a gradient basis are not read at all but taken as the functions they are
-    gradients of (:class:`~fvfviz.core.eigen.GradientRecipe`); those built from ``lb`` itself
+    gradients of (:class:`~fvfviz.core.field_basis.GradientRecipe`); those built from ``lb`` itself
     (``ψ_i = ∇φ_m/√λ_m`` or ``N × ∇φ_m/√λ_m``, see :attr:`VectorFieldBasis.sources`) have a
     ``P_v[m, l]`` symmetric (resp. antisymmetric) in ``(m, l)``, so only one of each pair goes
     through the wide product — a quarter fewer operations.
 
     Parameters
     ----------
+    mesh : TriMesh
+    lb : LBBasis
+        The ``N_f`` eigenfunctions.
     fields : VectorFieldBasis or ndarray, shape (N_D, m, 3)
         Tangent per-face fields (not re-projected).
     dtype : numpy float type
@@ -361,7 +392,7 @@ def _matmul_into(X: NDArray, start: int, left: NDArray, right: NDArray) -> None:
 def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
                    chunk_vertices: int | None, progress: Callable[[int, int], None] | None
                    ) -> FloatArray:
-    """:func:`operator_basis` from per-vertex ring forms, shape ``(N_D, N_f, N_f)``.
+    """:func:`spectral_operators` from per-vertex ring forms, shape ``(N_D, N_f, N_f)``.
 
     On a face ``r`` the integrands are forms of the corner values:
     ``(A_r/3) ⟨∇a, ∇b⟩_r = aᵀ S_r b`` (the face's cotan stiffness over 3),
@@ -477,7 +508,7 @@ def field_from_operator(D: NDArray, basis_ops: NDArray, basis: VectorFieldBasis 
     D : ndarray, shape (N_f, N_f)
         An operator in the LB basis (e.g. a commutator).
     basis_ops : ndarray, shape (N_D, N_f, N_f)
-        From :func:`operator_basis`.
+        From :func:`spectral_operators`.
     basis : VectorFieldBasis, optional
         If given, the field ``Σ a_i ψ_i`` is returned too.
 

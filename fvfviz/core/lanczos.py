@@ -1,6 +1,6 @@
 """Thick-restart block Lanczos for the smallest eigenpairs of ``A x = λ D x`` with diagonal ``D``.
 
-This is the fast eigen path of :func:`fvfviz.core.eigen.smallest_eigenpairs` (DESIGN.md §7). It
+This is the fast eigen path of :func:`fvfviz.core.eigsolve.smallest_eigenpairs`. It
 runs Lanczos on the symmetric operator ``C = D^½ (A - σD)⁻¹ D^½``, whose largest eigenvalues
 ``θ = 1 / (λ - σ)`` belong to the smallest ``λ``:
 
@@ -82,6 +82,11 @@ def _cholespy_solver(K: sp.spmatrix) -> Solve | None:
 def factorize_spd(K: sp.spmatrix) -> tuple[Solve, str]:
     """A solver for the symmetric positive definite ``K`` (shape (n, n)).
 
+    Parameters
+    ----------
+    K : sparse, shape (n, n)
+        Symmetric positive definite.
+
     Returns
     -------
     solve : callable
@@ -111,7 +116,13 @@ def _symmetric_lu(K: sp.spmatrix) -> spla.SuperLU:
 
 def n_negative_pivots(lu: spla.SuperLU) -> int:
     """Pivots ``<= 0`` of a :func:`_symmetric_lu` factorization: by Sylvester's law of inertia,
-    the number of eigenvalues of the symmetric ``K`` at or below 0 (when no pivot broke down)."""
+    the number of eigenvalues of the symmetric ``K`` at or below 0 (when no pivot broke down).
+
+    Parameters
+    ----------
+    lu : scipy.sparse.linalg.SuperLU
+        An LU factor of a symmetric matrix.
+    """
     return int(np.count_nonzero(lu.U.diagonal() <= 0))
 
 
@@ -121,6 +132,16 @@ def shift_below_spectrum(A: sp.spmatrix, M: sp.spmatrix, sigma: float, *, factor
     definite), starting from ``sigma < 0``: ``sigma`` itself when ``A - σM`` is positive definite,
     otherwise ``sigma`` multiplied by ``factor`` until it is (counted by the inertia of a sparse
     ``LDLᵀ`` factorization, so no eigenvalue is computed and nothing is printed by CHOLMOD).
+
+    Parameters
+    ----------
+    A, M : sparse, shape (n, n)
+        The symmetric pencil (``M`` positive definite).
+    sigma : float
+        The first shift tried (negative).
+    factor : float, default: 4.0
+        Each retry multiplies the shift by this.
+    max_tries : int, default: 40
 
     Raises
     ------
@@ -199,7 +220,15 @@ def _new_block(Q: FloatArray, W: FloatArray, rng: np.random.Generator, scale: fl
 
 
 def basis_size(k: int, block: int = BLOCK) -> int:
-    """Lanczos basis size at a restart for ``k`` wanted pairs (plus one more block is stored)."""
+    """Lanczos basis size at a restart for ``k`` wanted pairs (plus one more block is stored).
+
+    Parameters
+    ----------
+    k : int
+        Wanted eigenpairs.
+    block : int, default: 16
+        Block size.
+    """
     return block * math.ceil(max(2 * k + 2 * block, k + 4 * block) / block)
 
 
@@ -305,6 +334,14 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
 
     Parameters
     ----------
+    block : int
+        Block size of the Lanczos iteration.
+    tol : float
+        Relative residual the first ``k_accurate`` pairs converge to.
+    max_restarts : int
+        Bound on the restart cycles.
+    seed : int
+        Seed of the starting block.
     A : sparse, shape (n, n)
         Symmetric positive semi-definite.
     d : ndarray, shape (n,)

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg as sla
@@ -30,21 +29,21 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from . import dec
-from .eigen import LBBasis
-from .fvf import as_face_field, spectral_fvf
-from .mesh import TriMesh
-
-if TYPE_CHECKING:  # algebra imports this module
-    from .algebra import FVFSpace
+from .fvf import as_face_field, spectral_operator
+from .lb_basis import LBBasis
+from .mesh import TriMesh, readonly
+from .space import FVFSpace
 
 __all__ = [
     "MapQuality",
+    "SelfMap",
     "TransportResult",
     "differential_transport",
     "fmap_from_p2p",
     "hodge_potentials",
     "map_quality",
     "potential_field",
+    "self_map",
     "transport",
     "transport_function",
 ]
@@ -131,7 +130,20 @@ class MapQuality:
 
 def map_quality(source: TriMesh, lb_target: LBBasis, p2p: ArrayLike, *,
                 fmap: ArrayLike | None = None, n_test: int = 20) -> MapQuality:
-    """Measure a vertex map ``T: source → target`` (see :class:`MapQuality`)."""
+    """Measure a vertex map ``T: source → target`` (see :class:`MapQuality`).
+
+    Parameters
+    ----------
+    source : TriMesh
+    lb_target : LBBasis
+        Eigenpairs of the target.
+    p2p : array_like of int, shape (n_source,)
+        Vertex map from source to target.
+    fmap : array_like, optional
+        Its functional map, if already computed.
+    n_test : int, default: 20
+        Eigenfunctions used for the distortion.
+    """
     m = as_p2p(p2p, source.n_vertices, lb_target.evecs.shape[0])
     L = dec.cotan_laplacian(source)
     w = dec.vertex_areas(source)
@@ -158,6 +170,8 @@ def hodge_potentials(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> tuple[Floa
 
     Parameters
     ----------
+    mesh : TriMesh
+    lb : LBBasis
     field : array_like, shape (m, 3)
         Per-face field (pointwise).
 
@@ -183,7 +197,15 @@ def hodge_potentials(mesh: TriMesh, lb: LBBasis, field: ArrayLike) -> tuple[Floa
 
 
 def potential_field(mesh: TriMesh, lb: LBBasis, u: ArrayLike, v: ArrayLike) -> FloatArray:
-    """``∇u + N × ∇v`` per face, shape (m, 3), for coefficients ``u, v`` on ``lb``."""
+    """``∇u + N × ∇v`` per face, shape (m, 3), for coefficients ``u, v`` on ``lb``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    lb : LBBasis
+    u, v : array_like, shape (N_f,)
+        Spectral coefficients of the two potentials.
+    """
     Phi = lb.evecs
     return (dec.gradient(mesh, Phi @ np.asarray(u, float))
             + np.cross(dec.face_normals(mesh), dec.gradient(mesh, Phi @ np.asarray(v, float))))
@@ -199,6 +221,8 @@ def transport_function(fmap: ArrayLike, coeffs: ArrayLike, lam_target: ArrayLike
 
     Parameters
     ----------
+    smoothing : float
+        Weight of the smoothness penalty (:data:`FUNCTION_TRANSPORT_SMOOTHING`).
     fmap : ndarray, shape (N_f(M), N_f(N))
         :func:`fmap_from_p2p` (target coefficients → source coefficients).
     coeffs : ndarray, shape (N_f(M),)
@@ -238,7 +262,7 @@ def _operator_residual(source: FVFSpace, target: FVFSpace, C: FloatArray, D1: Fl
                        V2: FloatArray) -> float:
     k = min(source.product_block(), target.product_block())
     lhs = (D1 @ C)[:k, :k]
-    rhs = (C @ spectral_fvf(target.mesh, target.lb, V2))[:k, :k]
+    rhs = (C @ spectral_operator(target.mesh, target.lb, V2))[:k, :k]
     n = float(np.linalg.norm(lhs))
     return float(np.linalg.norm(rhs - lhs) / n) if n > 0 else 0.0
 
@@ -264,6 +288,7 @@ def transport(source: FVFSpace, target: FVFSpace, field: ArrayLike, p2p: ArrayLi
 
     Parameters
     ----------
+    source, target : FVFSpace
     field : array_like, shape (m_M, 3)
         Per-face field on the source (pointwise; projected on the faces).
     p2p : array_like of int, shape (n_M,)
@@ -279,7 +304,7 @@ def transport(source: FVFSpace, target: FVFSpace, field: ArrayLike, p2p: ArrayLi
     V1 = as_face_field(source.mesh, field)
     m = as_p2p(p2p, source.mesh.n_vertices, target.mesh.n_vertices)
     C = fmap_from_p2p(source.lb, target.lb, m)
-    D1 = spectral_fvf(source.mesh, source.lb, V1)
+    D1 = spectral_operator(source.mesh, source.lb, V1)
     if method == "potentials":
         u, v = hodge_potentials(source.mesh, source.lb, V1)
         lam = target.lb.evals
@@ -289,12 +314,12 @@ def transport(source: FVFSpace, target: FVFSpace, field: ArrayLike, p2p: ArrayLi
         if nh:
             rest = V1 - potential_field(source.mesh, source.lb, u, v)
             harm = np.arange(nh)
-            bh = _fit_operators(source, target, C, spectral_fvf(source.mesh, source.lb, rest), harm)
+            bh = _fit_operators(source, target, C, spectral_operator(source.mesh, source.lb, rest), harm)
             V2 = V2 + target.basis.fields_at(harm).transpose(1, 2, 0) @ bh
         coeffs = target.coefficients(V2)
     elif method == "operator":
         n_low = target.n_low_fields(min(source.product_block(), target.product_block()))
-        coeffs = np.zeros(target.n_fields)
+        coeffs = np.zeros(target.n_basis_fields)
         coeffs[:n_low] = _fit_operators(source, target, C, D1, np.arange(n_low))
         V2 = target.field(coeffs)
     else:
@@ -316,6 +341,17 @@ def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p
     two surfaces' areas) push nothing, so every target face gets the differential of faces that
     truly correspond to it. Target faces that receive nothing take the value of the nearest
     face that did.
+
+    Parameters
+    ----------
+    source, target : TriMesh
+    field : array_like, shape (m_M, 3)
+        Per-face field on the source (pointwise).
+    p2p : array_like of int, shape (n_M,)
+        Vertex map from source to target.
+    min_area_ratio : float, default: 0.1
+        Faces whose image has less than this fraction of their area (collapsed by the map)
+        push nothing.
 
     Returns
     -------
@@ -349,3 +385,91 @@ def differential_transport(source: TriMesh, target: TriMesh, field: ArrayLike, p
         _, nn = cKDTree(tb[hit]).query(tb[~hit])
         acc[~hit] = acc[hit][nn]
     return dec.tangent_part(target, acc)[0]
+
+
+# --------------------------------------------------------------------------------------------
+# Self-maps (symmetries)
+
+
+@dataclass(frozen=True)
+class SelfMap:
+    """A symmetry of a mesh as a vertex map, its functional map and its quality.
+
+    Attributes
+    ----------
+    p2p : ndarray, shape (n,)
+        ``p2p[i]``: the vertex nearest to the image of vertex ``i``.
+    fmap : ndarray, shape (N_f, N_f)
+        Functional map (pull-back) on spectral coefficients.
+    mean_distance : float
+        Mean distance from each image point to its matched vertex, in mean edge lengths
+        (0 for an exact symmetry of the mesh, ≲ 0.5 for a good one).
+    orthogonality_error : float
+        ``‖CᵀC - I‖_F / √N_f`` (0 for an isometry represented exactly in the basis).
+    """
+
+    p2p: NDArray[np.int64]
+    fmap: FloatArray
+    mean_distance: float
+    orthogonality_error: float
+
+
+def _unit_or_point(value: ArrayLike, name: str, *, unit: bool = True) -> FloatArray:
+    """A finite 3-vector (normalized when ``unit``), else a clear error."""
+    try:
+        v = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a 3-vector of numbers, got {value!r}.") from None
+    if v.shape != (3,) or not np.isfinite(v).all():
+        raise ValueError(f"{name} must be a finite 3-vector, got {value!r}.")
+    if unit:
+        n = float(np.linalg.norm(v))
+        if n == 0:
+            raise ValueError(f"{name} is the zero vector; give a direction, e.g. [0, 0, 1].")
+        v = v / n
+    return v
+
+
+def self_map(mesh: TriMesh, lb: LBBasis, *, reflection_normal: ArrayLike | None = None,
+             rotation_axis: ArrayLike | None = None, angle: float = math.pi,
+             center: ArrayLike | None = None) -> SelfMap:
+    """Functional map of a user-given reflection (plane) or rotation (axis, angle).
+
+    Exactly one of ``reflection_normal`` (the plane's normal) or ``rotation_axis`` must be given;
+    both pass through ``center`` (default: the area-weighted centroid). Vertices are matched to
+    their mapped positions by nearest neighbour.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    lb : LBBasis
+        Eigenpairs for the functional map.
+    reflection_normal : array_like, shape (3,), optional
+    rotation_axis : array_like, shape (3,), optional
+    angle : float, default: π
+    center : array_like, shape (3,), optional
+    """
+    if (reflection_normal is None) == (rotation_axis is None):
+        raise ValueError("give exactly one of reflection_normal or rotation_axis.")
+    x = mesh.vertices
+    w = dec.vertex_areas(mesh)
+    c = (w[:, None] * x).sum(0) / w.sum()
+    if center is not None:
+        c = _unit_or_point(center, "center", unit=False)
+    if reflection_normal is not None:
+        n = _unit_or_point(reflection_normal, "reflection_normal")
+        y = x - 2.0 * ((x - c) @ n)[:, None] * n
+    else:
+        assert rotation_axis is not None  # exactly one of the two is given (checked above)
+        k = _unit_or_point(rotation_axis, "rotation_axis")
+        if isinstance(angle, bool) or not (isinstance(angle, (int, float, np.number))
+                                           and math.isfinite(float(angle))):
+            raise ValueError(f"angle must be a finite number of radians, got {angle!r}.")
+        R = sla.expm(angle * np.cross(np.eye(3), k))
+        y = (x - c) @ R.T + c
+    dist, p2p = cKDTree(x).query(y)
+    e = mesh.edges
+    h = float(np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1).mean())
+    C = fmap_from_p2p(lb, lb, p2p)
+    ortho = float(np.linalg.norm(C.T @ C - np.eye(lb.size)) / math.sqrt(lb.size))
+    return SelfMap(readonly(p2p.astype(np.int64)), readonly(C), float(dist.mean() / h), ortho)

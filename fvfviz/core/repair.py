@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.spatial import cKDTree
 
 from .mesh import DEGENERATE_AREA_RTOL, corner_fans, edge_keys
 
@@ -55,11 +56,13 @@ class RepairReport:
         return any(self.counts().values())
 
     def counts(self) -> dict[str, int]:
+        """How many items each step changed, by step name (a new dict)."""
         return {k: int(getattr(self, k)) for k in (
             "merged_vertices", "degenerate_faces", "duplicate_faces", "nonmanifold_edge_faces",
             "flipped_faces", "split_vertices", "unreferenced_vertices")}
 
     def summary(self) -> str:
+        """One line naming the steps that changed something (``"no changes"`` otherwise)."""
         parts = [f"{v} {k.replace('_', ' ')}" for k, v in self.counts().items() if v]
         return "no changes" if not parts else ", ".join(parts)
 
@@ -217,16 +220,20 @@ def repair_mesh(vertices: ArrayLike, faces: ArrayLike, *, merge_tolerance: float
         raise ValueError("faces index vertices that do not exist; fix the indices first.")
     n0 = v.shape[0]
     face_ids = np.arange(f.shape[0], dtype=np.int64)
-    # 1. merge close vertices (grid snapping at the tolerance, then exact unique)
+    # 1. merge close vertices: every pair closer than the tolerance (a KD-tree query), joined
+    # transitively; each group keeps its first vertex, groups in order of first appearance (a
+    # clean mesh keeps its numbering)
     diag = float(np.linalg.norm(v.max(0) - v.min(0))) if n0 else 0.0
     tol = merge_tolerance * diag
-    key = np.round(v / tol).astype(np.int64) if tol > 0 else v
-    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    # keep the groups in order of first appearance (a clean mesh keeps its numbering)
+    pairs = cKDTree(v).query_pairs(tol, output_type="ndarray") if n0 else np.zeros((0, 2), int)
+    graph = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n0, n0))
+    n_groups, label = connected_components(graph, directed=False)
+    first = np.full(n_groups, n0, dtype=np.int64)
+    np.minimum.at(first, label, np.arange(n0))
     appear = np.argsort(first, kind="stable")
     rank = np.empty_like(appear)
-    rank[appear] = np.arange(appear.size)
-    inv, first = rank[inv.reshape(-1)], first[appear]
+    rank[appear] = np.arange(n_groups)
+    inv, first = rank[label], first[appear]
     merged = n0 - first.size
     vm = v[first]
     fm = inv[f]

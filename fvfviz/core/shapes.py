@@ -15,7 +15,13 @@ Mesh = tuple[NDArray[np.float64], NDArray[np.int64]]
 
 
 def icosphere(subdivisions: int = 3, *, radius: float = 1.0) -> Mesh:
-    """Subdivided icosahedron projected on a sphere: ``10·4^s + 2`` vertices."""
+    """Subdivided icosahedron projected on a sphere: ``10·4^s + 2`` vertices.
+
+    Parameters
+    ----------
+    subdivisions : int, default: 3
+    radius : float, default: 1.0
+    """
     if subdivisions < 0:
         raise ValueError(f"subdivisions must be >= 0, got {subdivisions}.")
     t = (1.0 + 5.0 ** 0.5) / 2.0
@@ -44,7 +50,14 @@ def icosphere(subdivisions: int = 3, *, radius: float = 1.0) -> Mesh:
 
 
 def grid(nx: int = 10, ny: int = 10, *, size: tuple[float, float] = (1.0, 1.0)) -> Mesh:
-    """A flat rectangle ``[0, sx] × [0, sy]`` in the z = 0 plane, split into right triangles."""
+    """A flat rectangle ``[0, sx] × [0, sy]`` in the z = 0 plane, split into right triangles.
+
+    Parameters
+    ----------
+    nx, ny : int
+        Points along x and y.
+    size : tuple of float
+    """
     xs, ys = np.linspace(0, size[0], nx + 1), np.linspace(0, size[1], ny + 1)
     X, Y = np.meshgrid(xs, ys, indexing="xy")
     v = np.stack([X.ravel(), Y.ravel(), np.zeros(X.size)], axis=1)
@@ -68,7 +81,14 @@ def _periodic_quads(nu: int, nv: int, *, close_v: bool) -> NDArray[np.int64]:
 
 
 def torus(nu: int = 48, nv: int = 24, *, R: float = 1.0, r: float = 0.4) -> Mesh:
-    """Torus of revolution about z: major radius ``R``, minor ``r``; u toroidal, v poloidal."""
+    """Torus of revolution about z: major radius ``R``, minor ``r``; u toroidal, v poloidal.
+
+    Parameters
+    ----------
+    nu, nv : int
+        Points around the big and the small circle.
+    R, r : float
+    """
     u = np.linspace(0, 2 * np.pi, nu, endpoint=False)
     w = np.linspace(0, 2 * np.pi, nv, endpoint=False)
     U, Wg = np.meshgrid(u, w, indexing="xy")
@@ -89,6 +109,13 @@ def revolution(profile_r: NDArray[np.float64], profile_z: NDArray[np.float64], n
     """Closed surface of revolution about z from a profile ``(r(t), z(t))`` with r = 0 at both ends.
 
     The profile's interior points become rings of ``nu`` vertices; the two end points poles.
+
+    Parameters
+    ----------
+    profile_r, profile_z : ndarray, shape (k,)
+        The profile curve (radius, height), from pole to pole.
+    nu : int, default: 64
+        Points around the axis.
     """
     r = np.asarray(profile_r, dtype=np.float64)
     z = np.asarray(profile_z, dtype=np.float64)
@@ -110,13 +137,27 @@ def revolution(profile_r: NDArray[np.float64], profile_z: NDArray[np.float64], n
 
 
 def ellipsoid(a: float = 1.0, c: float = 0.6, *, nu: int = 64, nz: int = 33) -> Mesh:
-    """Spheroid x²/a² + y²/a² + z²/c² = 1 (a surface of revolution about z)."""
+    """Spheroid x²/a² + y²/a² + z²/c² = 1 (a surface of revolution about z).
+
+    Parameters
+    ----------
+    a, c : float
+        Semi-axes (equatorial, polar).
+    nu, nz : int
+        Points around and along the axis.
+    """
     t = np.linspace(0, np.pi, nz)
     return revolution(a * np.sin(t), -c * np.cos(t), nu)
 
 
 def vase(*, nu: int = 64, nz: int = 41) -> Mesh:
-    """A closed vase-like surface of revolution about z with a varying profile."""
+    """A closed vase-like surface of revolution about z with a varying profile.
+
+    Parameters
+    ----------
+    nu, nz : int
+        Points around and along the axis.
+    """
     t = np.linspace(0, np.pi, nz)
     z = -np.cos(t) * 1.2
     r = np.sin(t) * (0.55 + 0.25 * np.sin(2.5 * t + 0.3))
@@ -124,7 +165,12 @@ def vase(*, nu: int = 64, nz: int = 41) -> Mesh:
 
 
 def random_rotation(seed: int) -> NDArray[np.float64]:
-    """A deterministic random rotation matrix (3, 3), det = +1."""
+    """A deterministic random rotation matrix (3, 3), det = +1.
+
+    Parameters
+    ----------
+    seed : int
+    """
     q, rr = np.linalg.qr(np.random.default_rng(seed).standard_normal((3, 3)))
     q = q * np.sign(np.diag(rr))
     if np.linalg.det(q) < 0:

@@ -81,6 +81,7 @@ def singularities(mesh: TriMesh, field: ArrayLike) -> Singularities:
 
     Parameters
     ----------
+    mesh : TriMesh
     field : array_like, shape (m, 3)
         Per-face field (pointwise; projected on the faces). Faces where it vanishes (below 1e-12
         of its largest norm) count with the direction of their first edge.
@@ -139,6 +140,17 @@ def singularity_directions(mesh: TriMesh, vertex: int, kind: str, *, radius: flo
     ``radius`` (world units): a smooth field that follows it there has the singularity's index
     inside the circle. Choose ``radius`` at the scale the basis resolves (a few mean edge lengths
     times ``√(|F| / N_D)``).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    vertex : int
+    kind : str
+        One of :data:`SINGULARITY_KINDS`.
+    radius : float
+        Geodesic-ish radius of the ring of faces.
+    n_faces : int, default: 12
+        Faces on the ring.
 
     Returns
     -------

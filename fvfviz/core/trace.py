@@ -68,13 +68,29 @@ class FlowLines:
         return int(self.offsets.size - 1)
 
     def line(self, k: int) -> FloatArray:
+        """The points of line ``k`` in order, shape (p, 3).
+
+        Parameters
+        ----------
+        k : int
+            Line index, ``0..n_lines-1``.
+        """
         return self.points[self.offsets[k]:self.offsets[k + 1]]
 
 
 def even_faces(mesh: TriMesh, n: int, *, among: ArrayLike | None = None) -> NDArray[np.int64]:
     """``n`` faces spread evenly over the surface (or over the faces ``among``): farthest-point
     sampling of the centroids, starting from the face nearest to the area-weighted centroid
-    (deterministic)."""
+    (deterministic).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    n : int
+        How many faces.
+    among : array_like of int, optional
+        Choose among these faces only.
+    """
     pool = np.arange(mesh.n_faces) if among is None else np.asarray(among, dtype=np.int64)
     c = mesh.vertices[mesh.faces[pool]].mean(axis=1)
     n = int(min(max(n, 1), pool.size))
@@ -92,7 +108,13 @@ def even_faces(mesh: TriMesh, n: int, *, among: ArrayLike | None = None) -> NDAr
 
 def seed_points(mesh: TriMesh, points: ArrayLike) -> tuple[NDArray[np.int64], FloatArray]:
     """Snap 3-D points to the surface: the nearest face (by centroid) and the point's projection
-    into it (clamped inside). Returns ``(faces (k,), barycentric (k, 3))``."""
+    into it (clamped inside). Returns ``(faces (k,), barycentric (k, 3))``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    points : array_like, shape (k, 3)
+    """
     p = np.asarray(points, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3 or not np.isfinite(p).all():
         raise ValueError(f"seed points must be a finite (k, 3) array, got shape {p.shape}.")
@@ -196,6 +218,7 @@ def trace(mesh: TriMesh, field: ArrayLike, seed_faces: ArrayLike, seed_bary: Arr
 
     Parameters
     ----------
+    mesh : TriMesh
     field : array_like, shape (m, 3)
         Per-face vectors (projected on the faces).
     seed_faces : array_like of int, shape (k,)
@@ -359,13 +382,25 @@ class Advected:
     unfinished: int
 
     def interpolate(self, mesh: TriMesh, f: ArrayLike) -> FloatArray:
-        """Values of the piecewise-linear vertex function ``f`` (n,) at the points, shape (k,)."""
+        """Values of the piecewise-linear vertex function ``f`` (n,) at the points, shape (k,).
+
+        Parameters
+        ----------
+        mesh : TriMesh
+        f : array_like, shape (n,)
+            Vertex values.
+        """
         fv = np.asarray(f, dtype=np.float64)
         return np.einsum("kj,kj->k", self.bary, fv[mesh.faces[self.faces]])
 
     def matrix(self, mesh: TriMesh) -> sp.csr_matrix:
         """The interpolation as a sparse ``(k, n)`` matrix (three barycentric weights a row):
-        ``matrix @ f == interpolate(f)``. Rows are convex weights, so powers stay in range."""
+        ``matrix @ f == interpolate(f)``. Rows are convex weights, so powers stay in range.
+
+        Parameters
+        ----------
+        mesh : TriMesh
+        """
         k = self.faces.size
         return sp.csr_matrix((self.bary.ravel(), (np.repeat(np.arange(k), 3),
                                                   mesh.faces[self.faces].ravel())),
@@ -385,6 +420,7 @@ def advect_vertices(mesh: TriMesh, field: ArrayLike, times: ArrayLike, *,
 
     Parameters
     ----------
+    mesh : TriMesh
     field : array_like, shape (m, 3)
         Per-face vectors (projected on the faces).
     times : array_like, shape (T,)
@@ -496,7 +532,13 @@ def advect_vertices(mesh: TriMesh, field: ArrayLike, times: ArrayLike, *,
 
 def crossing_time(mesh: TriMesh, field: ArrayLike) -> float:
     """Typical time a flow line takes to cross one face: the median of ``√(2 A_r) / |V_r|`` over
-    the faces where the field does not vanish (``inf`` for a zero field)."""
+    the faces where the field does not vanish (``inf`` for a zero field).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    field : array_like, shape (m, 3)
+    """
     V, _ = dec.tangent_part(mesh, field)
     speed = np.linalg.norm(V, axis=1)
     moving = speed > 1e-12 * max(float(speed.max()), np.finfo(float).tiny)

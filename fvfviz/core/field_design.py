@@ -1,0 +1,251 @@
+"""Field design as one stacked least-squares problem (paper Sections 5.1 and 5.3): direction,
+zero and singularity constraints, Killing, symmetry and anti-symmetry terms, on one shape or on
+several shapes coupled by functional maps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.typing import ArrayLike, NDArray
+
+from . import dec
+from .eigsolve import canonical_signs
+from .singularities import singularity_directions
+from .space import FVFSpace
+
+__all__ = ["default_singularity_radius", "design", "joint_design"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _smallest_generalized(Q: FloatArray, G: FloatArray, n: int) -> tuple[FloatArray, FloatArray]:
+    """The n smallest eigenpairs of ``Q a = μ G a`` (G positive definite), canonical signs."""
+    mu, vecs = sla.eigh(0.5 * (Q + Q.T), 0.5 * (G + G.T))
+    vecs = canonical_signs(vecs[:, :n])
+    return np.maximum(mu[:n], 0.0), vecs
+
+
+def default_singularity_radius(space: FVFSpace) -> float:
+    """Radius at which :func:`design` imposes a prescribed singularity's winding: a quarter of
+    the shortest wavelength ``2π / √λ`` among the basis fields (smaller circles are not resolved by
+    the basis), at least three mean edge lengths.
+
+    Parameters
+    ----------
+    space : FVFSpace
+    """
+    lam = float(space.basis.evals.max())
+    e = space.mesh.edges
+    h = float(np.linalg.norm(space.mesh.vertices[e[:, 0]] - space.mesh.vertices[e[:, 1]], axis=1).mean())
+    wavelength = 2 * math.pi / math.sqrt(lam) if lam > 0 else space.mesh.bbox_diagonal
+    return max(0.25 * wavelength, 3 * h)
+
+
+def _check_weight(value: float, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__}.")
+    w = float(value)
+    if not (math.isfinite(w) and w >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}.")
+    return w
+
+
+def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
+                     zeros: Sequence[int] = (), killing: float = 0.0,
+                     symmetries: Sequence[tuple[FloatArray, float]] = (),
+                     antisymmetries: Sequence[tuple[FloatArray, float]] = (),
+                     singularities: Sequence[tuple[int, str]] = (),
+                     direction_weight: float = 1.0, zero_weight: float = 1.0,
+                     singularity_weight: float = 1.0, singularity_radius: float | None = None
+                     ) -> tuple[list[FloatArray], list[FloatArray], bool]:
+    mesh = space.mesh
+    killing = _check_weight(killing, "killing")
+    direction_weight = _check_weight(direction_weight, "direction_weight")
+    zero_weight = _check_weight(zero_weight, "zero_weight")
+    singularity_weight = _check_weight(singularity_weight, "singularity_weight")
+    if singularities:
+        radius = (default_singularity_radius(space) if singularity_radius is None
+                  else _check_weight(singularity_radius, "singularity_radius"))
+        sing_dirs: list[tuple[int, FloatArray]] = []
+        for vtx, kind in singularities:
+            vtx = int(vtx)
+            if not 0 <= vtx < mesh.n_vertices:
+                raise ValueError(f"singularity at vertex {vtx}: vertices are 0..{mesh.n_vertices - 1}.")
+            sing_dirs += singularity_directions(mesh, vtx, kind, radius=radius)
+        zeros = [*zeros, *(int(v) for v, _ in singularities)]
+    rows: list[FloatArray] = []
+    rhs: list[FloatArray] = []
+    inhom = False
+    area = float(dec.face_areas(mesh).sum())
+    # field values are per unit L2 norm ~ 1/sqrt(area); scale rows to be O(1)
+    s = math.sqrt(area)
+    normals = dec.face_normals(mesh)
+    pointwise: list[tuple[int, float, FloatArray]] = []  # (face, weight, wanted vector)
+    for face, vec in directions:
+        face = int(face)
+        if not 0 <= face < mesh.n_faces:
+            raise ValueError(f"direction constraint at face {face}: faces are 0..{mesh.n_faces - 1}.")
+        v = np.asarray(vec, dtype=np.float64)
+        if v.shape != (3,) or not np.isfinite(v).all():
+            raise ValueError(f"direction at face {face} must be a finite 3-vector, got {v!r}.")
+        n = normals[face]
+        t = v - np.dot(v, n) * n  # the tangential part
+        if np.linalg.norm(t) <= 1e-6 * np.linalg.norm(v):
+            raise ValueError(f"the direction at face {face} is along the face's normal "
+                             f"{np.round(n, 4).tolist()}: it has no tangential part to prescribe.")
+        pointwise.append((face, direction_weight, t))
+        inhom = inhom or bool(np.any(t != 0))
+    if singularities:
+        pointwise += [(int(face), singularity_weight, v) for face, v in sing_dirs]
+        inhom = True
+    if zeros:
+        vf = mesh.vertex_faces
+        for vtx in zeros:
+            vtx = int(vtx)
+            if not 0 <= vtx < mesh.n_vertices:
+                raise ValueError(f"zero constraint at vertex {vtx}: vertices are 0..{mesh.n_vertices - 1}.")
+            pointwise += [(int(face), zero_weight, np.zeros(3)) for face in vf[vtx]]
+    if pointwise:
+        # the basis fields on the constrained faces only (a lazy basis never builds N_D x m x 3)
+        psi = space.basis.at_faces(np.array([face for face, _, _ in pointwise]))
+        for k, (_, wgt, want) in enumerate(pointwise):
+            rows.append(wgt * s * psi[:, k, :].T)
+            rhs.append(wgt * want)
+    if killing:
+        rows.append(killing * space.commutator_columns())
+    for S, wgt in symmetries:
+        rows.append(_check_weight(wgt, "a symmetry's weight")
+                    * space.commutator_columns(_check_fmap(space, S)))
+    for S, wgt in antisymmetries:
+        rows.append(_check_weight(wgt, "an antisymmetry's weight")
+                    * space.commutator_columns(_check_fmap(space, S), sign=-1.0))
+    rhs.extend(np.zeros(r.shape[0]) for r in rows[len(rhs):])
+    return rows, rhs, inhom
+
+
+def _check_fmap(space: FVFSpace, S: ArrayLike) -> FloatArray:
+    Sm = np.asarray(S, dtype=np.float64)
+    k = space.n_functions
+    if Sm.shape != (k, k):
+        raise ValueError(f"a self-map's functional map must be ({k}, {k}) (N_f × N_f), got {Sm.shape}.")
+    return Sm
+
+
+def _solve_stacked(rows: list[FloatArray], rhs: list[FloatArray], gram: FloatArray, inhom: bool,
+                   ) -> tuple[FloatArray, float]:
+    if not rows:
+        raise ValueError("no constraints given: pass directions, zeros, killing or symmetries.")
+    A = np.concatenate(rows, axis=0)
+    b = np.concatenate(rhs)
+    if inhom:
+        x, *_ = np.linalg.lstsq(A, b, rcond=None)
+    else:
+        # homogeneous: the unit-L2 field with the smallest residual
+        _, vecs = _smallest_generalized(A.T @ A, gram, 1)
+        x = vecs[:, 0]
+    nb = float(np.linalg.norm(b)) or float(np.linalg.norm(A @ x)) or 1.0
+    return np.asarray(x, dtype=np.float64), float(np.linalg.norm(A @ x - b) / nb)
+
+
+def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
+           zeros: Sequence[int] = (), killing: float = 0.0,
+           symmetries: Sequence[tuple[ArrayLike, float]] = (),
+           antisymmetries: Sequence[tuple[ArrayLike, float]] = (),
+           singularities: Sequence[tuple[int, str]] = (),
+           direction_weight: float = 1.0, zero_weight: float = 1.0,
+           singularity_weight: float = 1.0, singularity_radius: float | None = None
+           ) -> tuple[FloatArray, float]:
+    """Design a field by one stacked least-squares solve ``W a = c`` (paper Section 5.1).
+
+    Parameters
+    ----------
+    space : FVFSpace
+    singularity_radius : float, optional
+        Radius of the ring of model directions around each singularity.
+    directions : sequence of (face, vector)
+        ``V(face) = vector`` (world coordinates; projected on the face).
+    zeros : sequence of int
+        Vertices where the field vanishes (singularities): ``V = 0`` on every face around them.
+    killing : float
+        Weight of ``‖D_V Λ - Λ D_V‖`` (Λ normalized by its largest eigenvalue).
+    symmetries, antisymmetries : sequence of (fmap, weight)
+        ``‖D_V S ∓ S D_V‖`` for functional maps ``S`` of self-maps (``N_f × N_f``).
+    singularities : sequence of (vertex, kind)
+        A singularity of index +1 (``"source"``, ``"sink"``, ``"vortex"``,
+        ``"clockwise vortex"``) or -1 (``"saddle"``) at a vertex: a zero there plus the model
+        field's directions on faces around it at ``singularity_radius`` (default
+        :func:`default_singularity_radius`); see
+        :func:`~fvfviz.core.singularities.singularity_directions`.
+    direction_weight, zero_weight, singularity_weight : float
+
+    Returns
+    -------
+    coeffs : ndarray, shape (N_D,)
+        If every constraint is homogeneous the unit-L2 field with the smallest residual.
+    relative_residual : float
+    """
+    rows, rhs, inhom = _constraint_rows(
+        space, directions=directions, zeros=zeros, killing=killing,
+        symmetries=[(np.asarray(S, float), w) for S, w in symmetries],
+        antisymmetries=[(np.asarray(S, float), w) for S, w in antisymmetries],
+        singularities=singularities, direction_weight=direction_weight, zero_weight=zero_weight,
+        singularity_weight=singularity_weight, singularity_radius=singularity_radius)
+    return _solve_stacked(rows, rhs, space.gram, inhom)
+
+
+def joint_design(spaces: Sequence[FVFSpace], constraints: Sequence[dict],
+                 couplings: Sequence[tuple[int, int, ArrayLike, float]]
+                 ) -> tuple[list[FloatArray], float]:
+    """Design fields on several shapes at once (paper Section 5.3, Fig. 12).
+
+    Parameters
+    ----------
+    spaces : sequence of FVFSpace
+    constraints : sequence of dict
+        Keyword arguments of :func:`design` for each space (may be empty dicts).
+    couplings : sequence of (i, j, fmap_ij, weight)
+        ``‖D_j C - C D_i‖`` with ``C = fmap_ij`` mapping coefficients on shape i to shape j
+        (``N_f(j) × N_f(i)``, e.g. ``fmap_from_p2p(lb_j, lb_i, p2p_ji)``).
+
+    Returns
+    -------
+    coeffs : list of ndarray
+        One coefficient vector per space.
+    relative_residual : float
+    """
+    if len(constraints) != len(spaces):
+        raise ValueError("give one constraints dict per space.")
+    sizes = [s.n_basis_fields for s in spaces]
+    offs = np.concatenate([[0], np.cumsum(sizes)])
+    total = int(offs[-1])
+    rows: list[FloatArray] = []
+    rhs: list[FloatArray] = []
+    inhom = False
+    for k, (sp_k, cons) in enumerate(zip(spaces, constraints, strict=True)):
+        r, b, ih = _constraint_rows(sp_k, **cons)
+        inhom = inhom or ih
+        for rr, bb in zip(r, b, strict=True):
+            full = np.zeros((rr.shape[0], total))
+            full[:, offs[k]:offs[k + 1]] = rr
+            rows.append(full)
+            rhs.append(bb)
+    for i, j, C, wgt in couplings:
+        Cm = np.asarray(C, dtype=np.float64)
+        si, sj = spaces[i], spaces[j]
+        if Cm.shape != (sj.n_functions, si.n_functions):
+            raise ValueError(f"coupling ({i}, {j}) needs a ({sj.n_functions}, {si.n_functions}) "
+                             f"functional map, got {Cm.shape}.")
+        Aj = np.einsum("dkl,lm->dkm", sj.ops, Cm).reshape(sj.n_basis_fields, -1).T
+        Ai = np.einsum("kl,dlm->dkm", Cm, si.ops).reshape(si.n_basis_fields, -1).T
+        full = np.zeros((Aj.shape[0], total))
+        full[:, offs[j]:offs[j + 1]] = wgt * Aj
+        full[:, offs[i]:offs[i + 1]] = -wgt * Ai
+        rows.append(full)
+        rhs.append(np.zeros(Aj.shape[0]))
+    gram = sla.block_diag(*[s.gram for s in spaces])
+    x, res = _solve_stacked(rows, rhs, gram, inhom)
+    return [x[offs[k]:offs[k + 1]] for k in range(len(spaces))], res
