@@ -1,40 +1,74 @@
-"""Progress on stderr for the long steps, shared by the filters (``progress_bar=True``) and the
-CLI: one line per step with the time since the start, and tqdm bars for the eigen-solve (in
-eigenpairs) and the operator tensor (in vertices)."""
+"""Progress for the long steps, shared by the filters (``progress_bar=``), the CLI and the
+explorer: one line per step with the time since the start, and bars for the eigen-solve (in
+eigenpairs) and the operator tensor (in vertices), as tqdm bars on stderr or as lines sent to a
+callable (the explorer shows them in the page)."""
 
 from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 
 class Progress:
-    """Step messages and progress bars on stderr; silent when ``enabled`` is False.
+    """Step messages and progress bars; silent when ``enabled`` is False.
 
     Parameters
     ----------
     enabled : bool
         Report at all (``progress_bar=`` of the filters, ``not --quiet`` in the CLI).
+    sink : callable, optional
+        ``sink(line)`` receives every message and bar update as one line of text instead of
+        stderr (e.g. ``"LB eigenpairs: 40/116 pairs"``).
     """
 
-    def __init__(self, enabled: bool) -> None:
+    def __init__(self, enabled: bool, *, sink: Callable[[str], None] | None = None) -> None:
         if not isinstance(enabled, bool):
             raise TypeError(f"progress_bar must be a bool, got {type(enabled).__name__}.")
         self.enabled = enabled
+        self.sink = sink
         self.t0 = time.perf_counter()
         self._bars: dict[str, Any] = {}
 
+    @classmethod
+    def of(cls, progress_bar: bool | Callable[[str], None]) -> Progress:
+        """The reporter for a filter's ``progress_bar=``: a bool (tqdm bars on stderr or
+        nothing) or a callable receiving the lines.
+
+        Parameters
+        ----------
+        progress_bar : bool or callable
+        """
+        if callable(progress_bar):
+            return cls(True, sink=progress_bar)
+        if not isinstance(progress_bar, bool):
+            raise TypeError(f"progress_bar must be a bool or a callable taking one line of "
+                            f"text, got {type(progress_bar).__name__}.")
+        return cls(progress_bar)
+
     def __call__(self, message: str) -> None:
-        """One line, ``[  12.3s] message``."""
+        """One line, ``[  12.3s] message``.
+
+        Parameters
+        ----------
+        message : str
+        """
         if not self.enabled:
+            return
+        line = f"[{time.perf_counter() - self.t0:6.1f}s] {message}"
+        if self.sink is not None:
+            self.sink(line)
             return
         from tqdm.auto import tqdm
 
-        tqdm.write(f"[{time.perf_counter() - self.t0:6.1f}s] {message}", file=sys.stderr)
+        tqdm.write(line, file=sys.stderr)
 
     def _advance(self, desc: str, unit: str, done: int, total: int) -> None:
         if not self.enabled:
+            return
+        if self.sink is not None:
+            self.sink(f"{desc}: {done}/{total} {unit}")
             return
         from tqdm.auto import tqdm
 
@@ -48,11 +82,21 @@ class Progress:
             del self._bars[desc]
 
     def chunk(self, done: int, total: int) -> None:
-        """The operator tensor, ``done`` of ``total`` vertices."""
+        """The operator tensor, ``done`` of ``total`` vertices.
+
+        Parameters
+        ----------
+        done, total : int
+        """
         self._advance("operator tensor", "vertices", done, total)
 
     def pairs(self, done: int, total: int) -> None:
-        """The Laplace–Beltrami eigen-solve, ``done`` of ``total`` eigenpairs converged."""
+        """The Laplace–Beltrami eigen-solve, ``done`` of ``total`` eigenpairs converged.
+
+        Parameters
+        ----------
+        done, total : int
+        """
         self._advance("LB eigenpairs", "pairs", done, total)
 
     def callbacks(self) -> dict[str, Any]:

@@ -1,23 +1,30 @@
 """``fvfviz explore MESH``: a browser explorer for functional vector fields (trame).
 
-Pick the number of fields and the basis sizes, compute AKVFs, switch between colour-by-norm,
-streamlines, glyphs and LIC, slide the flow time t to watch a function flow along the selected
-field, and load another mesh. The view is rendered on the server (offscreen VTK) and streamed to
-the page, so it works headless. Binds to 127.0.0.1 unless told otherwise.
+Pick the number of fields and the basis sizes, compute AKVFs (off the event loop, with progress
+in the page), switch between colour-by-norm, streamlines, glyphs and LIC, play or slide the flow
+time t to watch a function flow along the selected field, upload another mesh, reset the camera,
+and download a screenshot or the result as ``.vtp``. The view is rendered on the server
+(offscreen VTK) and streamed to the page, so it works headless. Binds to 127.0.0.1 unless told
+otherwise.
 """
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import os
+import tempfile
 import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyvista as pv
 
-from . import _bridge, datasets
+from . import _bridge
+from .core import EigenSolverError
 from .filters import AKVFQualityWarning, akvf, flow
+from .io import read_mesh
 from .render import glyphs as render_glyphs
 from .render import lic_actor
 from .render import streamlines as render_streamlines
@@ -26,10 +33,21 @@ __all__ = ["Explorer", "build_app"]
 
 log = logging.getLogger(__name__)
 MODES = ["norm", "streamlines", "glyphs", "lic", "flow"]
+#: File types the upload accepts (what :func:`fvfviz.io.read_mesh` reads).
+UPLOAD_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".vtp", ".vtk")
+#: Flow playback: time step per frame and the end of the slider.
+PLAY_STEP, TIME_MAX = 0.1, 10.0
 
 
 class Explorer:
-    """The state and the scene of the explorer (independent of the web layer, for tests)."""
+    """The state and the scene of the explorer (independent of the web layer, for tests).
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        The surface to show first.
+    window_size : tuple of int, default: (800, 600)
+    """
 
     def __init__(self, mesh: pv.PolyData, *, window_size: tuple[int, int] = (800, 600)) -> None:
         self.plotter = pv.Plotter(off_screen=True, window_size=list(window_size),
@@ -37,6 +55,9 @@ class Explorer:
         self.n_fields, self.n_functions, self.n_basis_fields = 2, 60, 60
         self.field_index, self.mode, self.time = 0, "streamlines", 0.0
         self.status = ""
+        self.progress_text = ""
+        self.shown: pv.PolyData | None = None
+        self._props: list[Any] = []
         self.load(mesh)
 
     def load(self, mesh: pv.PolyData) -> None:
@@ -56,25 +77,68 @@ class Explorer:
         self.status = f"{self.mesh.n_points} points, {self.mesh.n_cells} cells"
         self.redraw(reset_camera=True)
 
-    def compute(self) -> None:
-        """Compute the AKVFs of the current mesh with the current sizes."""
+    def load_bytes(self, name: str, content: bytes) -> None:
+        """Show a mesh uploaded as a file's bytes.
+
+        Parameters
+        ----------
+        name : str
+            The file's name (its suffix tells the format, one of :data:`UPLOAD_SUFFIXES`).
+        content : bytes
+        """
+        suffix = Path(name).suffix.lower()
+        if suffix not in UPLOAD_SUFFIXES:
+            raise ValueError(f"cannot read {name!r}: upload one of {', '.join(UPLOAD_SUFFIXES)}.")
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / f"upload{suffix}"
+            path.write_bytes(content)
+            self.load(read_mesh(path))
+        self.status = f"{name}: {self.status}"
+
+    def compute(self, *, redraw: bool = True) -> None:
+        """Compute the AKVFs of the current mesh with the current sizes; progress lines go to
+        :attr:`progress_text` (safe to run in a worker thread with ``redraw=False``, then
+        :meth:`redraw` in the thread that renders).
+
+        Parameters
+        ----------
+        redraw : bool, default: True
+            Draw the result right away.
+        """
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", AKVFQualityWarning)
             kw: dict[str, Any] = {}
             if os.environ.get("FVFVIZ_CACHE_DIR"):  # bases across sessions, if set
                 kw["cache"] = os.environ["FVFVIZ_CACHE_DIR"]
             self.result = akvf(self.mesh, self.n_fields, n_functions=self.n_functions,
-                               n_basis_fields=self.n_basis_fields, **kw)
+                               n_basis_fields=self.n_basis_fields,
+                               progress_bar=self._report, **kw)
         res = self.result.field_data["akvf_residuals"]
         self.status = "residuals " + ", ".join(f"{r:.3g}" for r in res)
         if caught:
             self.status += " (no near-Killing field: see the warning)"
         self.field_index = min(self.field_index, self.n_fields - 1)
-        self.redraw()
+        self.progress_text = ""
+        if redraw:
+            self.redraw()
+
+    def _report(self, line: str) -> None:
+        self.progress_text = line
 
     @property
     def field(self) -> str:
+        """The name of the field shown, ``akvf_<field_index>``."""
         return f"akvf_{self.field_index}"
+
+    def _clear(self) -> None:
+        """Remove what :meth:`redraw` drew. (``Plotter.clear`` would also reset the renderer,
+        after which VTK's surface LIC draws blank or in tiles.)"""
+        p = self.plotter
+        for prop in self._props:
+            p.remove_actor(prop, render=False)
+        self._props.clear()
+        for title in list(p.scalar_bars.keys()):
+            p.remove_scalar_bar(title, render=False)
 
     def redraw(self, *, reset_camera: bool = False) -> None:
         """Draw the current field in the current style.
@@ -86,32 +150,58 @@ class Explorer:
         """
         p = self.plotter
         cam = None if reset_camera else p.camera_position
-        p.clear()
+        self._clear()
+        add = self._props.append
+        self.shown = None
         if self.result is None:  # shaded, with a hint of what to do
-            p.add_mesh(self.mesh, color="lightgray", smooth_shading=True, split_sharp_edges=True)
-            p.add_text("Compute finds the approximately Killing fields of this mesh",
-                       font_size=10, color="dimgray")
+            add(p.add_mesh(self.mesh, color="lightgray", smooth_shading=True,
+                           split_sharp_edges=True))
+            add(p.add_text("Compute finds the approximately Killing fields of this mesh",
+                           font_size=10, color="dimgray"))
         else:
             out, name = self.result, self.field
+            self.shown = out
             if self.mode == "lic":
                 actor = lic_actor(out, name)
-                p.add_actor(actor)
+                add(p.add_actor(actor)[0])
                 p.add_scalar_bar(title=f"{name} norm", mapper=actor.GetMapper())  # type: ignore[call-arg]
             elif self.mode == "flow":
-                shown = flow(out, "fvf_bump", self.time, field=name, n_functions=self.n_functions)
-                p.add_mesh(shown, scalars="fvf_flow", cmap="viridis", clim=(0.0, 1.0))
+                self.shown = flow(out, "fvf_bump", self.time, field=name,
+                                  n_functions=self.n_functions)
+                add(p.add_mesh(self.shown, scalars="fvf_flow", cmap="viridis", clim=(0.0, 1.0)))
             else:
                 norm = np.linalg.norm(out[name], axis=1)
-                p.add_mesh(out, scalars=norm, cmap="viridis",
-                           scalar_bar_args={"title": f"{name} norm"})
+                add(p.add_mesh(out, scalars=norm, cmap="viridis",
+                               scalar_bar_args={"title": f"{name} norm"}))
                 if self.mode == "streamlines":
-                    p.add_mesh(render_streamlines(out, name, n_seeds=120), color="white", line_width=2)
+                    add(p.add_mesh(render_streamlines(out, name, n_seeds=120), color="white",
+                                   line_width=2))
                 elif self.mode == "glyphs":
-                    p.add_mesh(render_glyphs(out, name, n_glyphs=300), color="black")
+                    add(p.add_mesh(render_glyphs(out, name, n_glyphs=300), color="black"))
         if cam is None:
             p.camera_position = "iso"
         else:
             p.camera_position = cam
+
+    def reset_camera(self) -> None:
+        """Fit the camera to the mesh, in the isometric view."""
+        self.plotter.camera_position = "iso"
+        self.plotter.reset_camera()  # type: ignore[call-arg]
+
+    def screenshot_png(self) -> bytes:
+        """The current view as PNG bytes."""
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "view.png"
+            self.plotter.screenshot(str(path))
+            return path.read_bytes()
+
+    def export_vtp(self) -> bytes:
+        """What is shown (the mesh with the fields, or the flowed function) as ``.vtp`` bytes."""
+        data = self.shown if self.shown is not None else self.mesh
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "result.vtp"
+            data.save(path)
+            return path.read_bytes()
 
 
 def require_trame() -> None:
@@ -121,6 +211,18 @@ def require_trame() -> None:
 
     for module in ("trame", "trame_vuetify", "trame_vtk", "trame_pyvista"):
         require(module, "explore", "the explorer")
+
+
+def _uploaded(value: Any) -> tuple[str, bytes] | None:
+    """(name, bytes) of the file a VFileInput delivered (a dict, or a list of one)."""
+    if isinstance(value, list):
+        value = value[0] if value else None
+    if not isinstance(value, dict) or "content" not in value:
+        return None
+    content = value["content"]
+    if isinstance(content, list):  # large files arrive in chunks
+        content = b"".join(content)
+    return str(value.get("name", "upload")), bytes(content)
 
 
 def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
@@ -134,7 +236,7 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
         Default: a new one.
     """
     require_trame()
-    from trame.app import get_server
+    from trame.app import asynchronous, get_server
     from trame.ui.vuetify3 import SinglePageWithDrawerLayout
     from trame.widgets import vuetify3 as v3
     from trame_pyvista import plotter_ui
@@ -144,59 +246,135 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
     ex = Explorer(mesh)
     state.update({"n_fields": ex.n_fields, "n_functions": ex.n_functions,
                   "n_basis_fields": ex.n_basis_fields, "mode": ex.mode, "field_index": 0,
-                  "time": 0.0, "mesh_path": "", "status": ex.status, "busy": False,
-                  "trame__title": "fvfviz explorer"})
+                  "time": 0.0, "status": ex.status, "busy": False, "progress_text": "",
+                  "playing": False, "upload": None, "trame__title": "fvfviz explorer"})
 
     def refresh() -> None:
         state.status = ex.status
+        state.field_index = ex.field_index  # a clamped index shows the index used
         ctrl.view_update()
 
+    async def compute_in_background() -> None:
+        loop = asyncio.get_running_loop()
+        job = loop.run_in_executor(None, lambda: ex.compute(redraw=False))
+        while not job.done():  # the page stays live; progress arrives every quarter second
+            await asyncio.sleep(0.25)
+            with state:
+                state.progress_text = ex.progress_text
+        try:
+            job.result()
+        except (ValueError, TypeError, EigenSolverError) as exc:
+            ex.status = f"error: {exc}"
+        ex.redraw()
+        with state:
+            state.busy = False
+            state.progress_text = ""
+            refresh()
+
     def on_compute() -> None:
-        state.busy = True
+        if state.busy:
+            return
         try:
             ex.n_fields = int(state.n_fields)
             ex.n_functions = int(state.n_functions)
             ex.n_basis_fields = int(state.n_basis_fields)
-            ex.compute()
-        except (ValueError, TypeError) as exc:
-            ex.status = f"error: {exc}"
-        state.busy = False
-        refresh()
+        except (ValueError, TypeError):
+            ex.status = "error: the sizes must be whole numbers"
+            refresh()
+            return
+        state.busy = True
+        state.progress_text = "starting"
+        asynchronous.create_task(compute_in_background())
 
-    def on_load() -> None:
+    async def play() -> None:
+        while state.playing and float(state.time) < TIME_MAX:
+            with state:
+                state.time = round(min(TIME_MAX, float(state.time) + PLAY_STEP), 6)
+            await asyncio.sleep(0.05)
+        with state:
+            state.playing = False
+
+    def on_play() -> None:
+        if state.playing:
+            state.playing = False
+            return
+        if ex.result is None:
+            ex.status = "compute the fields first: the flow follows the selected field"
+            refresh()
+            return
+        state.mode = "flow"
+        if float(state.time) >= TIME_MAX:
+            state.time = 0.0
+        state.playing = True
+        asynchronous.create_task(play())
+
+    def on_reset_camera() -> None:
+        ex.reset_camera()
+        ctrl.view_update()
+
+    @state.change("upload")
+    def on_upload(upload: Any, **_: Any) -> None:
+        got = _uploaded(upload)
+        if got is None:
+            return
+        state.playing = False
         try:
-            ex.load(datasets.load(str(state.mesh_path)))
-        except (ValueError, TypeError, FileNotFoundError) as exc:
+            ex.load_bytes(*got)
+        except (ValueError, TypeError, OSError) as exc:
             ex.status = f"error: {exc}"
         refresh()
 
     @state.change("mode", "field_index", "time")
     def on_view_change(mode: str, field_index: Any, time: Any, **_: Any) -> None:
         ex.mode, ex.time = mode, float(time)
-        ex.field_index = min(int(field_index), ex.n_fields - 1)
+        try:
+            ex.field_index = max(0, min(int(field_index), ex.n_fields - 1))
+        except (ValueError, TypeError):
+            pass  # a half-typed number: keep the field shown
         ex.redraw()
         refresh()
 
+    @ctrl.trigger("fvf_export_png")
+    def export_png() -> bytes:
+        return ex.screenshot_png()
+
+    @ctrl.trigger("fvf_export_vtp")
+    def export_vtp() -> bytes:
+        return ex.export_vtp()
+
     ctrl.compute = on_compute
-    ctrl.load = on_load
+    ctrl.play = on_play
+    ctrl.reset_camera = on_reset_camera
     with SinglePageWithDrawerLayout(server) as layout:
         layout.title.set_text("fvfviz explorer")
         with layout.drawer:
             v3.VTextField(v_model=("n_fields",), label="number of fields", type="number",
                           id="n_fields")
             v3.VTextField(v_model=("n_functions",), label="N_f (eigenfunctions)",
-                          type="number")
+                          type="number", id="n_functions")
             v3.VTextField(v_model=("n_basis_fields",), label="N_D (basis fields)",
-                          type="number")
+                          type="number", id="n_basis_fields")
             v3.VBtn("compute AKVFs", click=ctrl.compute, id="compute", loading=("busy",),
                     block=True)
+            v3.VProgressLinear(indeterminate=True, v_show=("busy",), id="busy_bar")
+            v3.VAlert(text=("progress_text",), v_show=("busy",), density="compact",
+                      id="progress", type="info")
             v3.VSelect(v_model=("mode",), items=("modes", MODES), label="view", id="mode")
             v3.VTextField(v_model=("field_index",), label="field index", type="number",
                           id="field_index")
-            v3.VSlider(v_model=("time",), min=0.0, max=10.0, step=0.1, label="flow time t",
-                       id="time", thumb_label=True)
-            v3.VTextField(v_model=("mesh_path",), label="mesh file (or 'default')")
-            v3.VBtn("load mesh", click=ctrl.load, block=True)
+            v3.VSlider(v_model=("time",), min=0.0, max=TIME_MAX, step=PLAY_STEP,
+                       label="flow time t", id="time", thumb_label=True)
+            v3.VBtn(text=("playing ? 'pause' : 'play the flow'",), click=ctrl.play, id="play",
+                    block=True)
+            v3.VFileInput(v_model=("upload",), label="upload a mesh",
+                          accept=",".join(UPLOAD_SUFFIXES), id="upload", show_size=True)
+            v3.VBtn("reset camera", click=ctrl.reset_camera, id="reset_camera", block=True)
+            v3.VBtn("screenshot (.png)", id="export_png", block=True,
+                    click="utils.download('fvfviz.png', trigger('fvf_export_png'), "
+                          "'image/png')")
+            v3.VBtn("result (.vtp)", id="export_vtp", block=True,
+                    click="utils.download('fvfviz_result.vtp', trigger('fvf_export_vtp'), "
+                          "'application/octet-stream')")
             v3.VAlert(text=("status",), density="compact", id="status")
         with layout.content:
             with v3.VContainer(fluid=True, classes="pa-0 fill-height"):
@@ -208,7 +386,13 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
 
 def check_port(host: str, port: int) -> None:
     """Raise ``OSError`` with the fix when ``host:port`` cannot be served on (in use, or not an
-    address of this machine); port 0 (any free port) always passes."""
+    address of this machine); port 0 (any free port) always passes.
+
+    Parameters
+    ----------
+    host : str
+    port : int
+    """
     import socket
 
     if port == 0:
@@ -222,7 +406,14 @@ def check_port(host: str, port: int) -> None:
 
 
 def run(mesh: pv.PolyData, *, host: str = "127.0.0.1", port: int = 8080) -> None:
-    """Start the explorer and block; prints the address it serves on."""
+    """Start the explorer and block; prints the address it serves on.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+    host : str, default: "127.0.0.1"
+    port : int, default: 8080
+    """
     check_port(host, port)  # before the URL is printed
     server, _ = build_app(mesh)
     print(f"fvfviz explorer: http://{host}:{port}/", flush=True)

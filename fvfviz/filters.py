@@ -27,9 +27,9 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 import pyvista as pv
@@ -70,6 +70,9 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+#: ``progress_bar=`` of the filters: bars on stderr (True), nothing (False) or a callable
+#: receiving each progress line.
+ProgressBar: TypeAlias = "bool | Callable[[str], None]"
 
 
 class _DefaultCache:
@@ -154,10 +157,10 @@ def _sizes(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str
 
 
 def _space(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str,
-           cache: Any, progress_bar: bool = False) -> fc.FVFSpace:
+           cache: Any, progress_bar: ProgressBar = False) -> fc.FVFSpace:
     nf, nd = _sizes(br, n_functions, n_basis_fields, basis)
     return _cache(cache).get(br.tri, n_functions=nf, n_basis_fields=nd, basis=basis,
-                             **Progress(progress_bar).callbacks())
+                             **Progress.of(progress_bar).callbacks())
 
 
 def _lb(br: _bridge.Bridge, n_functions: int, cache: Any) -> LBBasis:
@@ -202,7 +205,7 @@ def _check_name(name: Any) -> str:
 
 def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
          n_basis_fields: int = 100, basis: str = "gradient", method: str = "fvf",
-         inplace: bool = False, cache: Any = _DEFAULT, progress_bar: bool = False
+         inplace: bool = False, cache: Any = _DEFAULT, progress_bar: ProgressBar = False
          ) -> pv.PolyData:
     """Approximately Killing vector fields (paper Section 5.2).
 
@@ -225,8 +228,9 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
     inplace : bool, default: False
     cache : SpaceCache, directory or None
         Where bases are kept (default: in memory, shared); a directory keeps them on disk.
-    progress_bar : bool, default: False
-        Report the long steps (eigen-solves, operator tensor) on stderr.
+    progress_bar : bool or callable, default: False
+        Report the long steps (eigen-solves, operator tensor): True for bars on stderr, or a
+        callable receiving each progress line.
 
     Returns
     -------
@@ -440,7 +444,7 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
 
 
 def _pair(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, n_functions: int,
-          n_basis_fields: int, basis: str, cache: Any, progress_bar: bool
+          n_basis_fields: int, basis: str, cache: Any, progress_bar: ProgressBar
           ) -> tuple[_bridge.Bridge, fc.FVFSpace, FloatArray, FloatArray]:
     br = _bridge.bridge(mesh)
     Va, Vb = _face_field(br, mesh, a, "a"), _face_field(br, mesh, b, "b")
@@ -451,7 +455,7 @@ def _pair(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, n_functions
 def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
                 n_functions: int = 100, n_basis_fields: int = 100, basis: str = "gradient",
                 name: str = "lie_bracket", inplace: bool = False, cache: Any = _DEFAULT,
-                progress_bar: bool = False) -> pv.PolyData:
+                progress_bar: ProgressBar = False) -> pv.PolyData:
     """The Lie bracket ``[V_a, V_b]`` from ``D_a D_b - D_b D_a`` (paper Eq. 5).
 
     Both fields are first projected on the N_D basis fields.
@@ -472,8 +476,9 @@ def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
         Add the arrays to ``mesh`` itself instead of a copy.
     cache : SpaceCache, directory or None
         Where bases are kept (default: in memory, shared); a directory keeps them on disk.
-    progress_bar : bool, default: False
-        Report the long steps on stderr.
+    progress_bar : bool or callable, default: False
+        Report the long steps: True for bars on stderr, or a callable receiving each progress
+        line.
 
     Returns
     -------
@@ -511,7 +516,7 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
                          n_functions: int = 100, n_basis_fields: int = 100,
                          basis: str = "gradient", name: str = "covariant_derivative",
                          inplace: bool = False, cache: Any = _DEFAULT,
-                         progress_bar: bool = False) -> pv.PolyData:
+                         progress_bar: ProgressBar = False) -> pv.PolyData:
     """The covariant derivative ``∇_{V_a} V_b`` through the Koszul formula (paper Eq. 7).
 
     See :func:`fvfviz.core.algebra.covariant_derivative` for the discretization.
@@ -532,8 +537,9 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
         Add the array to ``mesh`` itself instead of a copy.
     cache : SpaceCache, directory or None
         Where bases are kept (default: in memory, shared); a directory keeps them on disk.
-    progress_bar : bool, default: False
-        Report the long steps on stderr.
+    progress_bar : bool or callable, default: False
+        Report the long steps: True for bars on stderr, or a callable receiving each progress
+        line.
 
     Returns
     -------
@@ -591,7 +597,7 @@ class TransportQualityWarning(UserWarning):
 def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | None = None, *,
               correspondence: ArrayLike, method: str = "functional", n_functions: int = 200,
               n_basis_fields: int = 100, basis: str = "gradient", name: str = "transported",
-              cache: Any = _DEFAULT, progress_bar: bool = False) -> pv.PolyData:
+              cache: Any = _DEFAULT, progress_bar: ProgressBar = False) -> pv.PolyData:
     """Push a field to another mesh through a map (paper Lemma 2.4, Fig. 5).
 
     Parameters
@@ -623,8 +629,9 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
         Name of the output cell array on the target.
     cache : SpaceCache, directory or None
         Where bases are kept (default: in memory, shared); a directory keeps them on disk.
-    progress_bar : bool, default: False
-        Report the long steps on stderr.
+    progress_bar : bool or callable, default: False
+        Report the long steps: True for bars on stderr, or a callable receiving each progress
+        line.
 
     Returns
     -------
@@ -782,7 +789,7 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
            zero_weight: float = 1.0, singularity_weight: float = 1.0,
            singularity_radius: float | None = None, n_functions: int = 100,
            n_basis_fields: int = 100, basis: str = "gradient", name: str = "design",
-           inplace: bool = False, cache: Any = _DEFAULT, progress_bar: bool = False
+           inplace: bool = False, cache: Any = _DEFAULT, progress_bar: ProgressBar = False
            ) -> pv.PolyData:
     """Design a vector field with any mix of constraints in one least-squares solve (Section 5).
 
@@ -822,8 +829,9 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
         Add the arrays to ``mesh`` itself instead of a copy.
     cache : SpaceCache, directory or None
         Where bases are kept (default: in memory, shared); a directory keeps them on disk.
-    progress_bar : bool, default: False
-        Report the long steps on stderr.
+    progress_bar : bool or callable, default: False
+        Report the long steps: True for bars on stderr, or a callable receiving each progress
+        line.
 
     Returns
     -------
@@ -862,7 +870,7 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
 def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
                  couplings: Sequence[tuple[int, int, ArrayLike, float]], *,
                  n_functions: int = 100, n_basis_fields: int = 100, basis: str = "gradient",
-                 name: str = "design", cache: Any = _DEFAULT, progress_bar: bool = False
+                 name: str = "design", cache: Any = _DEFAULT, progress_bar: ProgressBar = False
                  ) -> list[pv.PolyData]:
     """Design fields on several meshes at once, coupled by maps (paper Section 5.3, Fig. 12).
 
@@ -882,8 +890,9 @@ def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
         Name of the output cell array on each mesh.
     cache : SpaceCache, directory or None
         Where bases are kept (default: in memory, shared); a directory keeps them on disk.
-    progress_bar : bool, default: False
-        Report the long steps on stderr.
+    progress_bar : bool or callable, default: False
+        Report the long steps: True for bars on stderr, or a callable receiving each progress
+        line.
 
     Returns
     -------

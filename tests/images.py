@@ -40,3 +40,27 @@ def check_image(png: Path, name: str, *, max_width: int | None = None,
     assert expected.shape == img.shape, f"{name}: size {img.shape} != reference {expected.shape}"
     err = pv.compare_images(expected, img)
     assert err < IMAGE_THRESHOLD, f"{name}: image error {err:.1f} >= {IMAGE_THRESHOLD}"
+
+
+#: A LIC image: at least this fraction of the surface's pixels differ from their 3x3 mean by
+#: more than LIC_STREAK_LEVEL of that mean (streaks everywhere, also where the colour map is
+#: dark). Measured on the vase: a real LIC 0.87 offscreen and 0.80 streamed to Chromium; the
+#: tiled LIC of a reused render window 0.55; a colour map with flow lines or glyphs <= 0.17.
+LIC_STREAK_FRACTION = 0.7
+LIC_STREAK_LEVEL = 0.05
+
+
+def lic_texture(img: np.ndarray) -> tuple[float, float]:
+    """(fraction of the image the surface covers, fraction of its pixels in streaks) for an
+    RGB(A) image of a surface on a white background; see :data:`LIC_STREAK_FRACTION`."""
+    from scipy import ndimage
+
+    a = np.asarray(img)[..., :3].astype(np.float64)
+    lum = a.mean(axis=2)
+    surface = (a.std(axis=2) > 10) | (lum < 200)
+    surface = ndimage.binary_erosion(surface, iterations=3)  # not the silhouette's edge
+    if surface.sum() < 100:
+        return float(surface.mean()), 0.0
+    mean = ndimage.uniform_filter(lum, 3)
+    streak = np.abs(lum - mean) > LIC_STREAK_LEVEL * np.maximum(mean, 10.0)
+    return float(surface.mean()), float(streak[surface].mean())

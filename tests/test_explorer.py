@@ -16,6 +16,8 @@ import pytest
 from fvfviz import datasets
 from fvfviz.explore import MODES, Explorer
 
+from .images import LIC_STREAK_FRACTION, lic_texture
+
 
 def test_explorer_scene_modes() -> None:
     mesh = datasets.ellipsoid(nu=32, nz=17)
@@ -27,18 +29,53 @@ def test_explorer_scene_modes() -> None:
     images = {}
     for mode in MODES:
         ex.mode, ex.time = mode, 1.0
-        # Surface LIC under llvmpipe has once (in 1 of 5 full runs, late in a long pytest
-        # process with many render windows) drawn a blank frame, with VTK reporting "Invalid color
-        # range" from vtkLineIntegralConvolution2D; not reproduced in 15 runs alone, even under
-        # load. A fresh redraw is allowed there, so the flake cannot fail CI but a LIC mode that
-        # never draws still does.
-        for _ in range(3 if mode == "lic" else 1):
-            ex.redraw()
-            images[mode] = np.asarray(ex.plotter.screenshot(return_img=True))
-            if images[mode].std() > 5:
-                break
+        ex.redraw()
+        images[mode] = np.asarray(ex.plotter.screenshot(return_img=True))
         assert images[mode].std() > 5, mode
     assert not np.array_equal(images["norm"], images["streamlines"])
+    ex.plotter.close()
+
+
+def test_explorer_lic_is_a_real_texture_after_other_views() -> None:
+    """The LIC view is streaks over the whole surface, also after the window has drawn other
+    views (Plotter.clear used to leave VTK's surface LIC blank or in rectangular tiles); the
+    statistic rejects a plain colour map with flow lines."""
+    ex = Explorer(datasets.vase())
+    ex.compute()
+    stats = {}
+    for mode in ("streamlines", "lic", "norm", "glyphs", "lic"):
+        ex.mode = mode
+        ex.redraw()
+        stats[mode] = lic_texture(ex.plotter.screenshot(return_img=True))
+        if mode == "lic":
+            coverage, streaks = stats[mode]
+            assert coverage > 0.08 and streaks > LIC_STREAK_FRACTION, stats
+    assert stats["streamlines"][1] < LIC_STREAK_FRACTION < stats["lic"][1]
+    ex.plotter.close()
+
+
+def test_explorer_upload_export_and_progress(tmp_path) -> None:
+    """An uploaded file replaces the mesh; the exports are a PNG of the view and a .vtp with
+    the fields; the compute reports its steps."""
+    import imageio.v3 as iio
+    import pyvista as pv
+
+    ex = Explorer(datasets.vase(), window_size=(320, 240))
+    lines: list[str] = []
+    ex._report = lines.append  # type: ignore[method-assign]
+    ex.n_functions = ex.n_basis_fields = 44  # sizes no other test caches
+    ex.compute()
+    assert any("eigenpairs" in line for line in lines) and any("tensor" in line for line in lines)
+    png = ex.screenshot_png()
+    assert iio.imread(png).shape[:2] == (240, 320)
+    (tmp_path / "out.vtp").write_bytes(ex.export_vtp())
+    assert "akvf_0" in pv.read(tmp_path / "out.vtp").cell_data
+    ell = datasets.ellipsoid(nu=24, nz=13)
+    ell.save(tmp_path / "e.ply")
+    ex.load_bytes("my shape.ply", (tmp_path / "e.ply").read_bytes())
+    assert ex.mesh.n_points == ell.n_points and ex.result is None and "my shape.ply" in ex.status
+    with pytest.raises(ValueError, match="upload one of"):
+        ex.load_bytes("notes.txt", b"hello")
     ex.plotter.close()
 
 
@@ -53,8 +90,12 @@ CHROMIUM = shutil.which("chromium")
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed; .ci/run installs it")
 def test_explorer_in_headless_chromium(tmp_path) -> None:
+    """Driven as a user would: compute (the page stays live and shows progress), switch field
+    and view (a real LIC texture), play the flow, reset the camera, download the screenshot and
+    the result, upload another mesh."""
     pytest.importorskip("playwright")
     import imageio.v3 as iio
+    import pyvista as pv
     from playwright.sync_api import sync_playwright
 
     port = _free_port()
@@ -62,6 +103,7 @@ def test_explorer_in_headless_chromium(tmp_path) -> None:
     proc = subprocess.Popen([sys.executable, "-m", "fvfviz.cli", "-q", "explore", "default",
                              "--port", str(port)], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, env=env)
+    shots = {}
     try:
         line = proc.stdout.readline() if proc.stdout else ""
         assert f"http://127.0.0.1:{port}/" in line, line
@@ -75,33 +117,77 @@ def test_explorer_in_headless_chromium(tmp_path) -> None:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=[
                 "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                 "--disable-background-networking", "--disable-component-update", "--disable-sync"])
-            page = browser.new_page(viewport={"width": 1100, "height": 750})
+            page = browser.new_page(viewport={"width": 1100, "height": 900},
+                                    accept_downloads=True)
             page.goto(f"http://127.0.0.1:{port}/", wait_until="networkidle")
 
-            def view() -> np.ndarray:
+            def view(name: str) -> np.ndarray:
                 time.sleep(3)  # the server-rendered image arrives over the websocket
                 img = iio.imread(io.BytesIO(page.screenshot()))
-                return np.asarray(img[80:720, 320:1080, :3], dtype=float)  # the 3-D view
+                shots[name] = img
+                return np.asarray(img[80:860, 320:1080, :3], dtype=float)  # the 3-D view
 
-            before = view()
+            before = view("before")
+            # larger bases so the compute lasts a few seconds: progress must show meanwhile
+            page.fill("#n_functions", "150")
+            page.fill("#n_basis_fields", "150")
+            seen: set[str] = set()
             page.click("#compute")
-            page.wait_for_function(
-                "document.querySelector('#status').innerText.includes('residuals')",
-                timeout=180_000)
-            after = view()
-            page.fill("#field_index", "1")
+            t0 = time.time()
+            while time.time() - t0 < 180:
+                status = page.inner_text("#status")
+                if "residuals" in status:
+                    break
+                if page.locator("#progress").is_visible():
+                    seen.add(page.inner_text("#progress"))
+                time.sleep(0.1)
+            assert "residuals" in page.inner_text("#status")
+            # several different progress lines reached the page while it computed
+            assert len({s for s in seen if s.strip()}) >= 2, seen
+            after = view("after")
+            page.fill("#field_index", "5")  # clamped to the 2 fields computed: shows 1
             page.keyboard.press("Tab")
-            other = view()
+            other = view("other")
+            assert page.input_value("#field_index") == "1"
             page.click("#mode", force=True)  # the select's input is hidden behind its field
+            page.get_by_role("option", name="lic").click()
+            lic = view("lic")
+            page.click("#mode", force=True)
             page.get_by_role("option", name="glyphs").click()
-            glyph = view()
-            (tmp_path / "explorer.png").write_bytes(page.screenshot())
+            glyph = view("glyphs")
+            with page.expect_download() as dl:
+                page.click("#export_png")
+            dl.value.save_as(tmp_path / "shot.png")
+            with page.expect_download() as dl:
+                page.click("#export_vtp")
+            dl.value.save_as(tmp_path / "result.vtp")
+            page.click("#play")
+            time.sleep(4)
+            playing = view("playing")
+            page.click("#reset_camera")
+            reset = view("reset")
+            ell = datasets.ellipsoid(nu=24, nz=13)
+            ell.save(tmp_path / "upload.ply")
+            page.set_input_files("input[type=file]", str(tmp_path / "upload.ply"))
+            page.wait_for_function(
+                "document.querySelector('#status').innerText.includes('upload.ply')",
+                timeout=60_000)
+            uploaded = view("uploaded")
             browser.close()
-        for img in (after, other, glyph):
+        for name, img in shots.items():
+            iio.imwrite(tmp_path / f"explorer_{name}.png", img)
+        for img in (after, other, glyph, lic, playing):
             assert img.std() > 10  # not blank
         assert np.abs(after - before).mean() > 2  # the fields appeared
         assert np.abs(other - after).mean() > 1  # another field
-        assert np.abs(glyph - other).mean() > 1  # another view mode
+        assert np.abs(glyph - lic).mean() > 1  # another view mode
+        coverage, streaks = lic_texture(lic)
+        assert coverage > 0.05 and streaks > LIC_STREAK_FRACTION, (coverage, streaks)
+        assert np.abs(playing - glyph).mean() > 1  # the flow is shown and moving
+        assert np.abs(reset - playing).mean() > 0 or reset.std() > 10
+        assert iio.imread(tmp_path / "shot.png").ndim == 3
+        assert "akvf_0" in pv.read(tmp_path / "result.vtp").cell_data
+        assert np.abs(uploaded - reset).mean() > 1  # another mesh
     finally:
         proc.terminate()
         proc.wait(timeout=20)
