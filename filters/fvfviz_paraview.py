@@ -1,24 +1,30 @@
 """ParaView / VTK pipeline plugin: functional vector fields (fvfviz.core only).
 
-Load it in ParaView with Tools → Manage Plugins → Load New (this file), or ``LoadPlugin(path,
-ns=globals())`` in pvpython/pvbatch. The filters appear under Filters → FVF:
+Load it in ParaView with Tools → Manage Plugins → Load New (the path ``fvfviz plugin`` prints), or
+``LoadPlugin(path, ns=globals())`` in pvpython/pvbatch. The filters appear under Filters → FVF:
 
-- **FVF AKVF**: approximately Killing vector fields (cell arrays ``akvf_0`` ...).
-- **FVF Flow**: flow a point array along a cell vector field for a time t (``fvf_flow``, by
-  characteristics).
+- **FVF AKVF**: approximately Killing vector fields (cell arrays ``akvf_0`` ...), by this
+  paper's method or the Killing-energy baseline; residuals in field data.
+- **FVF Flow**: flow a point array along a cell vector field for a time t, or for the animation's
+  time (``fvf_flow``, by characteristics: values stay in range).
 - **FVF Lie Bracket**: the bracket of two cell vector fields (``lie_bracket``).
 - **FVF Covariant Derivative**: ∇_A B of two cell vector fields (``covariant_derivative``).
 - **FVF Symmetrize**: a point array projected on the kernel of a field's operator
   (``symmetrized``: the part invariant under the field's flow).
-- **FVF Design**: a field from direction constraints at cells plus a Killing term (``design``).
+- **FVF Design**: a field from direction constraints at cells, zeros at points and a Killing
+  term (``design``).
+- **FVF Self Map**: a reflection or rotation as a point map (``self_map``) and its quality.
+- **FVF Repair**: merge close points, drop bad faces, orient, split pinch points.
 - **FVF Surface Streamlines**: exact flow lines of a cell vector field on the surface.
 
-Each filter works on the triangulated surface of its input with coincident points merged (the
-output is that surface, carrying the input's arrays). The same classes work in plain VTK
-pipelines: ``alg = FVFAKVF(); alg.SetInputDataObject(polydata); alg.Update()``.
+Every filter takes any dataset (its outer surface is used) and returns its input's own points and
+cells with the result arrays added (polygons are triangulated and coincident points merged only
+inside; results are mapped back), reports progress (``UpdateProgress``) and raises a ValueError
+naming the problem. The same classes work in plain VTK pipelines:
+``alg = FVFAKVF(); alg.SetInputDataObject(polydata); alg.Update()``.
 
 Only ``fvfviz.core`` (numpy + scipy) is used, so ParaView's own Python runs it. The fvfviz
-source tree next to this file is put on ``sys.path`` if ``fvfviz`` is not importable.
+package around (or beside) this file is imported if ``fvfviz`` is not importable.
 
 Debian's ParaView 5.11 on Python 3.11 needs ``inspect.getargspec``: put this folder on
 ``PYTHONPATH`` so that its ``sitecustomize.py`` restores it (see the docs).
@@ -62,15 +68,18 @@ except ImportError:
 
 import numpy as np
 from vtkmodules.numpy_interface import dataset_adapter as dsa
-from vtkmodules.util.numpy_support import vtk_to_numpy
+from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.util.vtkAlgorithm import VTKPythonAlgorithmBase
-from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkPolyData
-from vtkmodules.vtkFiltersCore import vtkCleanPolyData, vtkTriangleFilter
+from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkDataSet, vtkPolyData
+from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline as _SDDP
+from vtkmodules.vtkFiltersCore import vtkTriangleFilter
+from vtkmodules.vtkFiltersGeometry import vtkDataSetSurfaceFilter
 
 from fvfviz import core as fc
 from fvfviz.core import dec, trace
 from fvfviz.core.cache import SpaceCache
-from fvfviz.core.mesh import TriMesh, validate_mesh
+from fvfviz.core.mesh import TriMesh
+from fvfviz.core.surface import Surface, surface_from_triangles
 
 try:  # inside ParaView: proxy decorators; in plain VTK they are no-ops
     from paraview.util.vtkAlgorithm import smdomain, smhint, smproperty, smproxy
@@ -87,33 +96,84 @@ except ImportError:  # pragma: no cover - plain VTK
 _CACHE = SpaceCache(maxsize=4, directory=os.environ.get("FVFVIZ_CACHE_DIR") or None)
 
 
-def _surface(pd: vtkPolyData) -> tuple[vtkPolyData, TriMesh]:
-    """Triangulate and merge coincident points; returns the surface and its validated mesh."""
+def _as_polydata(data: vtkDataObject) -> vtkPolyData:
+    """The input itself when it is a vtkPolyData, else the outer surface of the dataset."""
+    if isinstance(data, vtkPolyData):
+        return data
+    if not isinstance(data, vtkDataSet):
+        raise ValueError(f"the input must be a dataset with a surface, got {type(data).__name__}.")
+    f = vtkDataSetSurfaceFilter()
+    f.SetInputData(data)
+    f.PassThroughPointIdsOn()
+    f.PassThroughCellIdsOn()
+    f.Update()
+    out = vtkPolyData()
+    out.ShallowCopy(f.GetOutput())
+    return out
+
+
+def _triangles(poly: vtkPolyData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points, triangles of the polygons and strips, and the cell of ``poly`` each came from."""
+    n_polys = poly.GetNumberOfPolys() + poly.GetNumberOfStrips()
+    if poly.GetNumberOfPoints() == 0 or n_polys == 0:
+        raise ValueError("the input has no polygons: vector fields need a surface (a point "
+                         "cloud needs a surface reconstruction first, e.g. fvfviz reconstruct).")
+    work = vtkPolyData()
+    work.SetPoints(poly.GetPoints())
+    work.SetPolys(poly.GetPolys())
+    work.SetStrips(poly.GetStrips())
+    first = poly.GetNumberOfVerts() + poly.GetNumberOfLines()  # VTK orders verts, lines, polys
+    ids = numpy_to_vtk(np.arange(first, first + n_polys, dtype=np.int64), deep=True)
+    ids.SetName("fvf_cell")
+    work.GetCellData().AddArray(ids)
     tri = vtkTriangleFilter()
-    tri.SetInputData(pd)
-    tri.PassLinesOff()
-    tri.PassVertsOff()
-    clean = vtkCleanPolyData()
-    clean.SetInputConnection(tri.GetOutputPort())
-    clean.PointMergingOn()
-    clean.SetTolerance(0.0)
-    clean.Update()
-    surf = vtkPolyData()
-    surf.ShallowCopy(clean.GetOutput())
-    w = dsa.WrapDataObject(surf)
-    # after the triangle filter every cell is a triangle (VTK >= 9.0 connectivity array)
-    polys = vtk_to_numpy(surf.GetPolys().GetConnectivityArray()).reshape(-1, 3)
-    return surf, validate_mesh(np.asarray(w.Points, dtype=np.float64), polys.astype(np.int64))
+    tri.SetInputData(work)
+    tri.Update()
+    t = tri.GetOutput()
+    faces = vtk_to_numpy(t.GetPolys().GetConnectivityArray()).reshape(-1, 3).astype(np.int64)
+    cells = vtk_to_numpy(t.GetCellData().GetArray("fvf_cell")).astype(np.int64)
+    pts = np.asarray(dsa.WrapDataObject(poly).Points, dtype=np.float64)
+    if not np.isfinite(pts).all():
+        raise ValueError("some points have NaN or inf coordinates; remove or fix them.")
+    return pts, faces, cells
 
 
-def _vectors(surf: vtkPolyData, name: str, mesh: TriMesh) -> np.ndarray:
-    arr = dsa.WrapDataObject(surf).CellData[name]
+def _surface(data: vtkDataObject) -> tuple[vtkPolyData, Surface]:
+    """The output (a shallow copy of the input's surface: its own points and cells) and the
+    core's surface of it, with the maps between the two numberings."""
+    poly = _as_polydata(data)
+    pts, faces, cells = _triangles(poly)
+    surface, fixed = surface_from_triangles(pts, faces, cells, n_cells=poly.GetNumberOfCells())
+    if fixed:
+        import warnings
+
+        warnings.warn(fixed, stacklevel=2)
+    out = vtkPolyData()
+    out.ShallowCopy(poly)
+    return out, surface
+
+
+def _vectors(out: vtkPolyData, name: str, surface: Surface) -> np.ndarray:
+    """The cell vector array ``name`` of the output, per triangle of the core mesh, tangent."""
+    arr = dsa.WrapDataObject(out).CellData[name]
     if arr is None or isinstance(arr, dsa.VTKNoneArray):
         raise ValueError(f"no cell array named {name!r}: vector fields are cell data.")
     v = np.asarray(arr, dtype=np.float64)
-    if v.shape != (mesh.n_faces, 3):
+    if v.shape != (surface.n_cells, 3):
         raise ValueError(f"cell array {name!r} must have 3 components, got shape {v.shape}.")
-    return dec.tangent_part(mesh, v)[0]
+    return dec.tangent_part(surface.tri, surface.face_vectors(v))[0]
+
+
+def _function(out: vtkPolyData, name: str, surface: Surface, what: str) -> np.ndarray:
+    """The point scalar array ``name`` at the core mesh's vertices."""
+    arr = dsa.WrapDataObject(out).PointData[name]
+    if arr is None or isinstance(arr, dsa.VTKNoneArray):
+        raise ValueError(f"{what}: no point array named {name!r} (functions are point data).")
+    f = np.asarray(arr, dtype=np.float64)
+    if f.shape != (surface.n_points,):
+        raise ValueError(f"{what}: {name!r} must be a point array with one component, got shape "
+                         f"{f.shape}; pick a scalar array (or one component).")
+    return surface.vertex_values(f)
 
 
 def _array_name(alg: VTKPythonAlgorithmBase, idx: int) -> str:
@@ -123,11 +183,18 @@ def _array_name(alg: VTKPythonAlgorithmBase, idx: int) -> str:
     return info.Get(vtkDataObject.FIELD_NAME())
 
 
-def _add(surf: vtkPolyData, name: str, values: np.ndarray, *, cells: bool) -> None:
-    w = dsa.WrapDataObject(surf)
+def _add(out: vtkPolyData, name: str, values: np.ndarray, *, cells: bool,
+         surface: Surface | None = None) -> None:
+    """Add an array to the output; with ``surface``, ``values`` are per triangle (cells) or per
+    vertex (points) of the core mesh and are put on the output's own cells or points."""
+    if surface is not None:
+        values = surface.cell_vectors(values) if cells else surface.point_values(values)
+    w = dsa.WrapDataObject(out)
     (w.CellData if cells else w.PointData).append(np.ascontiguousarray(values), name)
     if cells and values.ndim == 2:
-        surf.GetCellData().SetActiveVectors(name)
+        out.GetCellData().SetActiveVectors(name)
+    elif not cells and values.ndim == 1:
+        out.GetPointData().SetActiveScalars(name)
 
 
 _VECTORS_XML = """
@@ -149,31 +216,57 @@ _SCALARS_XML = """
 </StringVectorProperty>"""
 
 
+_ENUM_XML = """
+<IntVectorProperty name="{name}" label="{label}" command="{command}" number_of_elements="1"
+    default_values="0">
+  <EnumerationDomain name="enum">{entries}</EnumerationDomain>
+  <Documentation>{doc}</Documentation>
+</IntVectorProperty>"""
+
+
+def _enum_xml(name: str, label: str, command: str, values: list[str], doc: str) -> str:
+    entries = "".join(f'<Entry value="{i}" text="{v}"/>' for i, v in enumerate(values))
+    return _ENUM_XML.format(name=name, label=label, command=command, entries=entries, doc=doc)
+
+
 class _FVFBase(VTKPythonAlgorithmBase):
-    def __init__(self) -> None:
-        super().__init__(nInputPorts=1, nOutputPorts=1, outputType="vtkPolyData")
+    """Shared plumbing: any dataset in (its surface is used), vtkPolyData out (the input's own
+    points and cells, or its outer surface), bases from the cache, progress reported."""
+
+    def __init__(self, n_inputs: int = 1) -> None:
+        super().__init__(nInputPorts=n_inputs, nOutputPorts=1, outputType="vtkPolyData")
         self._nf, self._nd = 100, 100
+        self._basis = "gradient"
 
     def _space(self, mesh: TriMesh) -> fc.FVFSpace:
+        """The FVF space of the current sizes, with the eigen-solve and the operator tensor
+        reported through ``UpdateProgress`` (0.05-0.6 and 0.6-0.9)."""
         nf = min(self._nf, mesh.n_vertices)
-        return _CACHE.get(mesh, n_functions=nf, n_basis_fields=self._nd, basis="gradient")
+        nd = min(self._nd, fc.max_basis_fields(mesh, self._basis))
+        self.UpdateProgress(0.05)
+        return _CACHE.get(
+            mesh, n_functions=nf, n_basis_fields=nd, basis=self._basis,
+            eigen_progress=lambda done, total: self.UpdateProgress(0.05 + 0.55 * done / total),
+            chunk_progress=lambda done, total: self.UpdateProgress(0.6 + 0.3 * done / total))
 
     def FillInputPortInformation(self, port, info):
-        info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkPolyData")
+        info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkDataSet")
         return 1
 
     def _two_fields(self, inInfo, outInfo, name: str, compute) -> int:
         """Output cell array ``name`` = the field of ``compute(space, a, b)`` (coefficients), for
         the cell vector arrays selected as input arrays 0 and 1 (coefficients ``a``, ``b``)."""
-        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
-        space = self._space(mesh)
-        a, b = (space.coefficients(_vectors(surf, _array_name(self, k), mesh)) for k in (0, 1))
-        _add(surf, name, space.field(compute(space, a, b)), cells=True)
-        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
+        space = self._space(surface.tri)
+        a, b = (space.coefficients(_vectors(out, _array_name(self, k), surface)) for k in (0, 1))
+        _add(out, name, space.field(compute(space, a, b)), cells=True, surface=surface)
+        vtkPolyData.GetData(outInfo).ShallowCopy(out)
+        self.UpdateProgress(1.0)
         return 1
 
 
-def _with_int_property(cls, name: str, label: str, attr: str, default: int, lo: int, hi: int):
+def _with_int_property(cls, name: str, label: str, attr: str, default: int, lo: int, hi: int,
+                       doc: str):
     """Add an integer property setting ``self.<attr>``. ParaView reads properties from the
     class's own ``__dict__`` only, and takes the command from the setter's name, so the setter is
     named ``Set<name>`` before it is decorated and injected (not inherited)."""
@@ -183,24 +276,46 @@ def _with_int_property(cls, name: str, label: str, attr: str, default: int, lo: 
         self.Modified()
 
     setter.__name__ = setter.__qualname__ = f"Set{name}"
-    setter = smdomain.intrange(min=lo, max=hi)(setter)
-    setter = smproperty.intvector(name=name, label=label, default_values=default)(setter)
+    setter = smproperty.xml(f"""
+<IntVectorProperty name="{name}" label="{label}" command="Set{name}" number_of_elements="1"
+    default_values="{default}">
+  <IntRangeDomain name="range" min="{lo}" max="{hi}"/>
+  <Documentation>{doc}</Documentation>
+</IntVectorProperty>""")(setter)
     setattr(cls, f"Set{name}", setter)
     return cls
 
 
+def _with_basis_property(cls):
+    def setter(self, i):
+        self._basis = ("gradient", "hodge")[int(i)]
+        self.Modified()
+
+    setter.__name__ = setter.__qualname__ = "SetBasis"
+    setter = smproperty.xml(_enum_xml(
+        "Basis", "Vector Field Basis", "SetBasis", ["gradient", "hodge"],
+        "gradient: gradients and rotated gradients of Laplace-Beltrami eigenfunctions plus the "
+        "harmonic fields (fast); hodge: eigenfields of the 1-form Hodge Laplacian (the "
+        "paper's)."))(setter)
+    cls.SetBasis = setter
+    return cls
+
+
 def _fvf_filter(name: str, label: str, *, n_functions: bool = True,
-                n_basis_fields: bool = True):
-    """The decorators every FVF filter shares: proxy, menu, one vtkPolyData input, N_f / N_D."""
+                n_basis_fields: bool = True, data_types: tuple[str, ...] = ("vtkDataSet",)):
+    """The decorators every FVF filter shares: proxy, menu, one dataset input, N_f / N_D."""
 
     def deco(cls):
         if n_basis_fields:
-            cls = _with_int_property(cls, "NumberOfBasisFields", "Number Of Basis Fields", "_nd",
-                                     100, 2, 500)
+            cls = _with_int_property(
+                cls, "NumberOfBasisFields", "Number Of Basis Fields", "_nd", 100, 2, 500,
+                "How many basis vector fields represent a field (the paper's N_D).")
+            cls = _with_basis_property(cls)
         if n_functions:
-            cls = _with_int_property(cls, "NumberOfFunctions", "Number Of Functions", "_nf",
-                                     100, 4, 500)
-        cls = smdomain.datatype(dataTypes=["vtkPolyData"], composite_data_supported=False)(cls)
+            cls = _with_int_property(
+                cls, "NumberOfFunctions", "Number Of Functions", "_nf", 100, 4, 500,
+                "How many Laplace-Beltrami eigenfunctions the operators act on (N_f).")
+        cls = smdomain.datatype(dataTypes=list(data_types), composite_data_supported=False)(cls)
         cls = smproperty.input(name="Input", port_index=0)(cls)
         cls = smhint.xml('<ShowInMenu category="FVF"/>')(cls)
         return smproxy.filter(name=name, label=label)(cls)
@@ -215,33 +330,54 @@ class FVFAKVF(_FVFBase):
     def __init__(self) -> None:
         super().__init__()
         self._n = 1
+        self._method = "fvf"
 
-    @smproperty.intvector(name="NumberOfFields", label="Number Of Fields", default_values=1)
-    @smdomain.intrange(min=1, max=20)
+    @smproperty.xml("""
+<IntVectorProperty name="NumberOfFields" label="Number Of Fields" command="SetNumberOfFields"
+    number_of_elements="1" default_values="1">
+  <IntRangeDomain name="range" min="1" max="20"/>
+  <Documentation>How many fields, in order of their Killing residual.</Documentation>
+</IntVectorProperty>""")
     def SetNumberOfFields(self, n):
         self._n = int(n)
         self.Modified()
 
+    @smproperty.xml(_enum_xml(
+        "Method", "Method", "SetMethod", ["fvf", "killing_energy"],
+        "fvf: the operators that commute best with the Laplacian (this paper); killing_energy: "
+        "the smallest eigen-1-forms of the discrete Killing energy (Ben-Chen et al. 2010)."))
+    def SetMethod(self, i):
+        self._method = ("fvf", "killing_energy")[int(i)]
+        self.Modified()
+
     def RequestData(self, request, inInfo, outInfo):
-        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
-        space = self._space(mesh)
-        coeffs, res = fc.akvf(space, min(self._n, space.n_basis_fields))
-        for k, c in enumerate(coeffs):
-            _add(surf, f"akvf_{k}", space.field(c), cells=True)
-        surf.GetCellData().SetActiveVectors("akvf_0")
-        dsa.WrapDataObject(surf).FieldData.append(np.asarray(res), "akvf_residuals")
-        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
+        mesh = surface.tri
+        if self._method == "killing_energy":
+            self.UpdateProgress(0.1)
+            fields, res = fc.killing_baseline(mesh, self._n)
+        else:
+            space = self._space(mesh)
+            coeffs, res = fc.akvf(space, min(self._n, space.n_basis_fields))
+            fields = np.stack([space.field(c) for c in coeffs])
+        for k, V in enumerate(fields):
+            _add(out, f"akvf_{k}", V, cells=True, surface=surface)
+        out.GetCellData().SetActiveVectors("akvf_0")
+        dsa.WrapDataObject(out).FieldData.append(np.asarray(res), "akvf_residuals")
+        vtkPolyData.GetData(outInfo).ShallowCopy(out)
+        self.UpdateProgress(1.0)
         return 1
 
 
 @_fvf_filter("FVFFlow", "FVF Flow", n_functions=False, n_basis_fields=False)
 class FVFFlow(_FVFBase):
     """Flow of a point scalar along a cell vector field, f ∘ Φ^t: every point follows its exact
-    flow line and takes the interpolated value there (stable: values stay in range)."""
+    flow line and takes the interpolated value there (stable: values stay in range). With Use
+    Animation Time, t is the animation's time (from 0 to End Time)."""
 
     def __init__(self) -> None:
         super().__init__()
-        self._t = 1.0
+        self._t, self._animate, self._t_end = 1.0, 0, 5.0
 
     @smproperty.xml(_SCALARS_XML.format(name="SelectFunction", label="Function", idx=0,
                                         doc="Point scalar array to flow."))
@@ -253,27 +389,67 @@ class FVFFlow(_FVFBase):
     def SetFieldArray(self, *args):
         pass
 
-    @smproperty.doublevector(name="Time", label="Time", default_values=1.0)
+    @smproperty.xml("""
+<DoubleVectorProperty name="Time" label="Time" command="SetTime" number_of_elements="1"
+    default_values="1.0">
+  <Documentation>Flow time t (negative: backwards), when the animation time is not used.
+  </Documentation>
+</DoubleVectorProperty>""")
     def SetTime(self, t):
         self._t = float(t)
         self.Modified()
 
+    @smproperty.xml("""
+<IntVectorProperty name="UseAnimationTime" label="Use Animation Time" command="SetUseAnimationTime"
+    number_of_elements="1" default_values="0">
+  <BooleanDomain name="bool"/>
+  <Documentation>Flow for the animation's current time (the filter then offers times from 0 to
+  End Time to the animation), instead of Time.</Documentation>
+</IntVectorProperty>""")
+    def SetUseAnimationTime(self, on):
+        self._animate = int(on)
+        self.Modified()
+
+    @smproperty.xml("""
+<DoubleVectorProperty name="EndTime" label="End Time" command="SetEndTime" number_of_elements="1"
+    default_values="5.0">
+  <DoubleRangeDomain name="range" min="0"/>
+  <Documentation>The last time offered to the animation (with Use Animation Time).</Documentation>
+</DoubleVectorProperty>""")
+    def SetEndTime(self, t):
+        if not float(t) > 0:
+            raise ValueError(f"End Time must be > 0, got {t}.")
+        self._t_end = float(t)
+        self.Modified()
+
+    def RequestInformation(self, request, inInfo, outInfo):
+        info = outInfo.GetInformationObject(0)
+        if self._animate:
+            steps = np.linspace(0.0, self._t_end, 51)
+            info.Set(_SDDP.TIME_STEPS(), steps, steps.size)
+            info.Set(_SDDP.TIME_RANGE(), [0.0, self._t_end], 2)
+        else:
+            info.Remove(_SDDP.TIME_STEPS())
+            info.Remove(_SDDP.TIME_RANGE())
+        return 1
+
     def RequestData(self, request, inInfo, outInfo):
-        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
-        fname, vname = _array_name(self, 0), _array_name(self, 1)
-        arr = dsa.WrapDataObject(surf).PointData[fname]
-        if arr is None or isinstance(arr, dsa.VTKNoneArray):
-            raise ValueError(f"Function: no point array named {fname!r} (the function to flow is "
-                             "point data).")
-        f = np.asarray(arr, dtype=np.float64)
-        if f.shape != (mesh.n_vertices,):
-            raise ValueError(f"Function: {fname!r} must be a point array with one component, "
-                             f"got shape {f.shape}; pick a scalar array (or one component).")
-        V = _vectors(surf, vname, mesh)
-        vals, _ = fc.flow_trace(mesh, V, f, self._t)
-        _add(surf, "fvf_flow", vals, cells=False)
-        surf.GetPointData().SetActiveScalars("fvf_flow")
-        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
+        f = _function(out, _array_name(self, 0), surface, "Function")
+        V = _vectors(out, _array_name(self, 1), surface)
+        t = self._t
+        info = outInfo.GetInformationObject(0)
+        if self._animate and info.Has(_SDDP.UPDATE_TIME_STEP()):
+            t = float(info.Get(_SDDP.UPDATE_TIME_STEP()))
+        self.UpdateProgress(0.1)
+        vals, _ = fc.flow_trace(surface.tri, V, f, t)
+        _add(out, "fvf_flow", vals, cells=False, surface=surface)
+        dsa.WrapDataObject(out).FieldData.append(np.array([t]), "fvf_flow_time")
+        result = vtkPolyData.GetData(outInfo)
+        result.ShallowCopy(out)
+        if self._animate:
+            result.GetInformation().Set(vtkDataObject.DATA_TIME_STEP(), t)
+        self.UpdateProgress(1.0)
         return 1
 
 
@@ -314,7 +490,7 @@ class FVFCovariantDerivative(_FVFBase):
         return self._two_fields(inInfo, outInfo, "covariant_derivative", fc.covariant_derivative)
 
 
-@_fvf_filter("FVFSymmetrize", "FVF Symmetrize", n_basis_fields=True)
+@_fvf_filter("FVFSymmetrize", "FVF Symmetrize")
 class FVFSymmetrize(_FVFBase):
     """A point function projected on the numerical kernel of a field's operator D_V: the part
     of it that the field's flow leaves unchanged (Section 5.2, Fig. 10)."""
@@ -348,57 +524,232 @@ class FVFSymmetrize(_FVFBase):
         self.Modified()
 
     def RequestData(self, request, inInfo, outInfo):
-        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
-        fname = _array_name(self, 0)
-        arr = dsa.WrapDataObject(surf).PointData[fname]
-        if arr is None or isinstance(arr, dsa.VTKNoneArray) or np.shape(arr) != (mesh.n_vertices,):
-            raise ValueError(f"Function: {fname!r} must be a point array with one component.")
-        space = self._space(mesh)
-        D = space.operator(space.coefficients(_vectors(surf, _array_name(self, 1), mesh)))
-        f_sym, _ = fc.symmetrize(space.lb, D, np.asarray(arr, dtype=np.float64), tol=self._tol)
-        _add(surf, "symmetrized", f_sym, cells=False)
-        surf.GetPointData().SetActiveScalars("symmetrized")
-        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
+        f = _function(out, _array_name(self, 0), surface, "Function")
+        space = self._space(surface.tri)
+        D = space.operator(space.coefficients(_vectors(out, _array_name(self, 1), surface)))
+        f_sym, _ = fc.symmetrize(space.lb, D, f, tol=self._tol)
+        _add(out, "symmetrized", f_sym, cells=False, surface=surface)
+        vtkPolyData.GetData(outInfo).ShallowCopy(out)
+        self.UpdateProgress(1.0)
         return 1
+
+
+def _ids(text: str | None, what: str) -> list[int]:
+    if text is None:  # ParaView passes an empty string property as None
+        return []
+    try:
+        return [int(c) for c in str(text).replace(",", " ").split()]
+    except ValueError:
+        raise ValueError(f"{what}: give whole numbers separated by spaces, got {text!r}.") from None
 
 
 @_fvf_filter("FVFDesign", "FVF Design")
 class FVFDesign(_FVFBase):
-    """A field from direction constraints (cell ids and vectors) plus a Killing term."""
+    """A field from direction constraints at cells, zeros at points, and a Killing term."""
 
     def __init__(self) -> None:
         super().__init__()
         self._cells: list[int] = [0]
         self._dirs: list[float] = [1.0, 0.0, 0.0]
+        self._zeros: list[int] = []
         self._killing = 1.0
 
-    @smproperty.stringvector(name="ConstraintCells", label="Constraint Cells",
-                             default_values="0")
+    @smproperty.xml("""
+<StringVectorProperty name="ConstraintCells" label="Constraint Cells"
+    command="SetConstraintCells" number_of_elements="1" default_values="0">
+  <Documentation>Cell ids (separated by spaces) where the field's direction is prescribed.
+  </Documentation>
+</StringVectorProperty>""")
     def SetConstraintCells(self, text):
-        self._cells = [int(c) for c in str(text).split()]
+        self._cells = _ids(text, "Constraint Cells")
         self.Modified()
 
-    @smproperty.stringvector(name="ConstraintDirections", label="Constraint Directions",
-                             default_values="1 0 0")
+    @smproperty.xml("""
+<StringVectorProperty name="ConstraintDirections" label="Constraint Directions"
+    command="SetConstraintDirections" number_of_elements="1" default_values="1 0 0">
+  <Documentation>One x y z direction per constraint cell (projected on the cell).
+  </Documentation>
+</StringVectorProperty>""")
     def SetConstraintDirections(self, text):
-        self._dirs = [float(x) for x in str(text).split()]
+        try:
+            self._dirs = [float(x) for x in str(text or "").replace(",", " ").split()]
+        except ValueError:
+            raise ValueError(f"Constraint Directions: give numbers, got {text!r}.") from None
         self.Modified()
 
-    @smproperty.doublevector(name="KillingWeight", label="Killing Weight", default_values=1.0)
+    @smproperty.xml("""
+<StringVectorProperty name="ZeroPoints" label="Zero Points" command="SetZeroPoints"
+    number_of_elements="1" default_values="">
+  <Documentation>Point ids (separated by spaces) where the field vanishes.</Documentation>
+</StringVectorProperty>""")
+    def SetZeroPoints(self, text):
+        self._zeros = _ids(text, "Zero Points")
+        self.Modified()
+
+    @smproperty.xml("""
+<DoubleVectorProperty name="KillingWeight" label="Killing Weight" command="SetKillingWeight"
+    number_of_elements="1" default_values="1.0">
+  <DoubleRangeDomain name="range" min="0"/>
+  <Documentation>Weight of the term that makes the field nearly Killing (0: none).
+  </Documentation>
+</DoubleVectorProperty>""")
     def SetKillingWeight(self, w):
         self._killing = float(w)
         self.Modified()
 
     def RequestData(self, request, inInfo, outInfo):
-        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
+        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
         if len(self._dirs) != 3 * len(self._cells):
-            raise ValueError("give one x y z direction per constraint cell.")
+            raise ValueError(f"give one x y z direction per constraint cell: {len(self._cells)} "
+                             f"cells, {len(self._dirs)} numbers.")
+        faces_of = {int(c): np.flatnonzero(surface.face_to_cell == c) for c in self._cells}
+        missing = [c for c, f in faces_of.items() if f.size == 0]
+        if missing:
+            raise ValueError(f"Constraint Cells {missing} are not polygons of the input "
+                             f"(cells are 0..{surface.n_cells - 1}).")
         dirs = np.asarray(self._dirs).reshape(-1, 3)
-        space = self._space(mesh)
-        coeffs, _ = fc.design(space, directions=list(zip(self._cells, dirs, strict=True)),
-                              killing=self._killing)
-        _add(surf, "design", space.field(coeffs), cells=True)
-        vtkPolyData.GetData(outInfo).ShallowCopy(surf)
+        zeros = []
+        for p in self._zeros:
+            if not 0 <= p < surface.n_points or surface.point_to_vertex[p] < 0:
+                raise ValueError(f"Zero Points: point {p} is not a vertex of the surface.")
+            zeros.append(int(surface.point_to_vertex[p]))
+        space = self._space(surface.tri)
+        coeffs, _ = fc.design(space, directions=[(int(faces_of[int(c)][0]), d)
+                                                 for c, d in zip(self._cells, dirs, strict=True)],
+                              zeros=zeros, killing=self._killing)
+        _add(out, "design", space.field(coeffs), cells=True, surface=surface)
+        vtkPolyData.GetData(outInfo).ShallowCopy(out)
+        self.UpdateProgress(1.0)
+        return 1
+
+
+@_fvf_filter("FVFSelfMap", "FVF Self Map", n_basis_fields=False)
+class FVFSelfMap(_FVFBase):
+    """A reflection or rotation of the surface as a point map (point array self_map: the point
+    each point's image lands on), with its quality in field data."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._kind, self._vec, self._angle = "reflection", [1.0, 0.0, 0.0], 180.0
+
+    @smproperty.xml(_enum_xml("Kind", "Kind", "SetKind", ["reflection", "rotation"],
+                              "reflection: mirror in the plane with normal Direction; rotation: "
+                              "about the axis Direction by Angle."))
+    def SetKind(self, i):
+        self._kind = ("reflection", "rotation")[int(i)]
+        self.Modified()
+
+    @smproperty.doublevector(name="Direction", label="Direction",
+                             default_values=[1.0, 0.0, 0.0])
+    def SetDirection(self, x, y, z):
+        self._vec = [float(x), float(y), float(z)]
+        self.Modified()
+
+    @smproperty.doublevector(name="Angle", label="Angle", default_values=180.0)
+    def SetAngle(self, a):
+        self._angle = float(a)
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):
+        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
+        mesh = surface.tri
+        lb = _CACHE.lb(mesh, min(self._nf, mesh.n_vertices))
+        kw = ({"reflection_normal": self._vec} if self._kind == "reflection" else
+              {"rotation_axis": self._vec, "angle": np.radians(self._angle)})
+        sm_ = fc.self_map(mesh, lb, **kw)
+        target = surface.vertex_to_point[sm_.p2p]  # the image's vertex, in the input's points
+        mapped = np.full(surface.n_points, -1, dtype=np.int64)
+        used = surface.point_to_vertex >= 0
+        mapped[used] = target[surface.point_to_vertex[used]]
+        _add(out, "self_map", mapped, cells=False)
+        fd = dsa.WrapDataObject(out).FieldData
+        fd.append(np.array([sm_.mean_distance]), "self_map_mean_distance")
+        fd.append(np.array([sm_.orthogonality_error]), "self_map_orthogonality_error")
+        vtkPolyData.GetData(outInfo).ShallowCopy(out)
+        self.UpdateProgress(1.0)
+        return 1
+
+
+@_fvf_filter("FVFRepair", "FVF Repair", n_functions=False, n_basis_fields=False)
+class FVFRepair(_FVFBase):
+    """Repair a surface for the FVF filters: merge close points, drop degenerate, duplicate and
+    non-manifold-edge faces, orient, split pinch points. The output has new points and cells;
+    fvf_input_point / fvf_input_cell say where each came from, and the input's arrays follow."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._tol, self._orient, self._split = 1e-9, 1, 1
+
+    @smproperty.xml("""
+<DoubleVectorProperty name="MergeTolerance" label="Merge Tolerance" command="SetMergeTolerance"
+    number_of_elements="1" default_values="1e-9">
+  <DoubleRangeDomain name="range" min="0" max="0.01"/>
+  <Documentation>Merge points closer than this fraction of the bounding-box diagonal.
+  </Documentation>
+</DoubleVectorProperty>""")
+    def SetMergeTolerance(self, t):
+        if not 0 <= float(t) <= 0.01:
+            raise ValueError(f"Merge Tolerance is a fraction of the bounding-box diagonal in "
+                             f"[0, 0.01], got {t}.")
+        self._tol = float(t)
+        self.Modified()
+
+    @smproperty.xml("""
+<IntVectorProperty name="Orient" label="Orient" command="SetOrient" number_of_elements="1"
+    default_values="1">
+  <BooleanDomain name="bool"/>
+  <Documentation>Orient the faces of each piece consistently.</Documentation>
+</IntVectorProperty>""")
+    def SetOrient(self, on):
+        self._orient = int(on)
+        self.Modified()
+
+    @smproperty.xml("""
+<IntVectorProperty name="SplitNonmanifold" label="Split Pinch Points" command="SetSplitNonmanifold"
+    number_of_elements="1" default_values="1">
+  <BooleanDomain name="bool"/>
+  <Documentation>Split points where separate fans of faces meet.</Documentation>
+</IntVectorProperty>""")
+    def SetSplitNonmanifold(self, on):
+        self._split = int(on)
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):
+        from vtkmodules.vtkCommonCore import vtkPoints, vtkStringArray
+        from vtkmodules.vtkCommonDataModel import vtkCellArray
+
+        poly = _as_polydata(vtkDataObject.GetData(inInfo[0]))
+        pts, faces, cells = _triangles(poly)
+        v, f, rep = fc.repair_mesh(pts, faces, merge_tolerance=self._tol,
+                                   orient=bool(self._orient), split_nonmanifold=bool(self._split))
+        if f.shape[0] == 0:
+            raise ValueError(f"repair removed every face ({rep.summary()}).")
+        out = vtkPolyData()
+        points = vtkPoints()
+        points.SetData(numpy_to_vtk(np.ascontiguousarray(v), deep=True))
+        out.SetPoints(points)
+        polys = vtkCellArray()
+        offsets = numpy_to_vtk(np.arange(0, 3 * f.shape[0] + 1, 3, dtype=np.int64), deep=True)
+        conn = numpy_to_vtk(np.ascontiguousarray(f.ravel(), dtype=np.int64), deep=True)
+        polys.SetData(offsets, conn)
+        out.SetPolys(polys)
+        src = dsa.WrapDataObject(poly)
+        in_point, in_cell = rep.vertex_to_input, cells[rep.face_to_input]
+        for data, index, on_cells in ((src.PointData, in_point, False),
+                                      (src.CellData, in_cell, True)):
+            for name in data.keys():
+                arr = data[name]
+                if isinstance(arr, dsa.VTKNoneArray):  # string arrays are not carried over
+                    continue
+                _add(out, name, np.asarray(arr)[index], cells=on_cells)
+        _add(out, "fvf_input_point", in_point, cells=False)
+        _add(out, "fvf_input_cell", in_cell, cells=True)
+        summary = vtkStringArray()
+        summary.SetName("fvf_repair_summary")
+        summary.InsertNextValue(rep.summary())
+        out.GetFieldData().AddArray(summary)
+        vtkPolyData.GetData(outInfo).ShallowCopy(out)
         return 1
 
 
@@ -415,8 +766,12 @@ class FVFStreamlines(_FVFBase):
     def SetFieldArray(self, *args):
         pass
 
-    @smproperty.intvector(name="NumberOfSeeds", label="Number Of Seeds", default_values=100)
-    @smdomain.intrange(min=1, max=5000)
+    @smproperty.xml("""
+<IntVectorProperty name="NumberOfSeeds" label="Number Of Seeds" command="SetNumberOfSeeds"
+    number_of_elements="1" default_values="100">
+  <IntRangeDomain name="range" min="1" max="5000"/>
+  <Documentation>Lines, seeded evenly over the surface.</Documentation>
+</IntVectorProperty>""")
     def SetNumberOfSeeds(self, n):
         self._seeds = int(n)
         self.Modified()
@@ -439,20 +794,20 @@ class FVFStreamlines(_FVFBase):
         from vtkmodules.vtkCommonCore import vtkPoints
         from vtkmodules.vtkCommonDataModel import vtkCellArray
 
-        surf, mesh = _surface(vtkPolyData.GetData(inInfo[0]))
-        V = _vectors(surf, _array_name(self, 0), mesh)
+        surf, surface = _surface(vtkDataObject.GetData(inInfo[0]))
+        mesh = surface.tri
+        V = _vectors(surf, _array_name(self, 0), surface)
         speed = np.linalg.norm(V, axis=1)
+        if not (speed > 0).any():
+            raise ValueError("the vector field is zero everywhere: there are no lines to trace.")
         t = self._time or 0.1 * mesh.bbox_diagonal / float(np.median(speed[speed > 0]))
         fl = trace.trace(mesh, V, trace.even_faces(mesh, self._seeds), time=t)
         out = vtkPolyData()
         pts = vtkPoints()
-        for p in fl.points:
-            pts.InsertNextPoint(*p)
+        pts.SetData(numpy_to_vtk(np.ascontiguousarray(fl.points, dtype=np.float64), deep=True))
         lines = vtkCellArray()
-        for a, b in zip(fl.offsets[:-1], fl.offsets[1:], strict=True):
-            lines.InsertNextCell(int(b - a))
-            for i in range(int(a), int(b)):
-                lines.InsertCellPoint(i)
+        lines.SetData(numpy_to_vtk(np.asarray(fl.offsets, dtype=np.int64), deep=True),
+                      numpy_to_vtk(np.arange(len(fl.points), dtype=np.int64), deep=True))
         out.SetPoints(pts)
         out.SetLines(lines)
         _add(out, "speed", fl.speeds, cells=False)

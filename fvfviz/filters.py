@@ -38,7 +38,6 @@ from scipy.spatial import cKDTree
 
 from . import _accessors, _bridge
 from . import core as fc
-from ._bridge import Bridge as CoreMesh
 from ._bridge import MeshFixWarning
 from ._progress import Progress
 from .core import LBBasis, dec, max_basis_fields
@@ -47,6 +46,7 @@ from .core.fvf import as_face_field, spectral_operator
 from .core.maps import MAP_COVERAGE_WARN
 from .core.singularities import SINGULARITY_KINDS
 from .core.singularities import singularities as _core_singularities
+from .core.surface import Surface as CoreMesh
 
 __all__ = [
     "AKVFQualityWarning",
@@ -95,7 +95,7 @@ AKVF_RESIDUAL_WARN = 0.05
 AKVF_SMALL_PIECE = 0.05
 
 
-def _support(br: _bridge.Bridge, V: FloatArray) -> tuple[int, float]:
+def _support(br: CoreMesh, V: FloatArray) -> tuple[int, float]:
     """The connected component holding most of a field's L2 energy, and its share of the area."""
     a = dec.face_areas(br.tri)
     comp = br.tri.face_components
@@ -146,7 +146,7 @@ def _check_positive_int(value: Any, name: str) -> int:
     return int(value)
 
 
-def _sizes(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str
+def _sizes(br: CoreMesh, n_functions: int, n_basis_fields: int, basis: str
            ) -> tuple[int, int]:
     """Validated ``(N_f, N_D)``, clamped to what the mesh supports."""
     nf = _check_positive_int(n_functions, "n_functions")
@@ -156,14 +156,14 @@ def _sizes(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str
     return min(nf, br.tri.n_vertices), min(nd, max_basis_fields(br.tri, basis))
 
 
-def _space(br: _bridge.Bridge, n_functions: int, n_basis_fields: int, basis: str,
+def _space(br: CoreMesh, n_functions: int, n_basis_fields: int, basis: str,
            cache: Any, progress_bar: ProgressBar = False) -> fc.FVFSpace:
     nf, nd = _sizes(br, n_functions, n_basis_fields, basis)
     return _cache(cache).get(br.tri, n_functions=nf, n_basis_fields=nd, basis=basis,
                              **Progress.of(progress_bar).callbacks())
 
 
-def _lb(br: _bridge.Bridge, n_functions: int, cache: Any) -> LBBasis:
+def _lb(br: CoreMesh, n_functions: int, cache: Any) -> LBBasis:
     """The cached LB eigenbasis (N_f clamped to the vertex count) for filters that need no
     vector-field basis."""
     nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
@@ -181,13 +181,13 @@ def _record_sizes(out: pv.PolyData, space: fc.FVFSpace) -> None:
     out.field_data["fvf_n_basis_fields"] = np.array([space.n_basis_fields])
 
 
-def _face_field(br: _bridge.Bridge, mesh: pv.PolyData, field: ArrayLike | str | None,
+def _face_field(br: CoreMesh, mesh: pv.PolyData, field: ArrayLike | str | None,
                 name: str) -> FloatArray:
     return as_face_field(br.tri, br.face_vectors(_bridge.cell_vectors(mesh, field, name=name)),
                          name=name)
 
 
-def _set_vectors(out: pv.PolyData, name: str, br: _bridge.Bridge, face_vectors: FloatArray
+def _set_vectors(out: pv.PolyData, name: str, br: CoreMesh, face_vectors: FloatArray
                  ) -> None:
     out.cell_data[name] = br.cell_vectors(face_vectors)
     out.set_active_vectors(name, preference="cell")
@@ -445,7 +445,7 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
 
 def _pair(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, n_functions: int,
           n_basis_fields: int, basis: str, cache: Any, progress_bar: ProgressBar
-          ) -> tuple[_bridge.Bridge, fc.FVFSpace, FloatArray, FloatArray]:
+          ) -> tuple[CoreMesh, fc.FVFSpace, FloatArray, FloatArray]:
     br = _bridge.bridge(mesh)
     Va, Vb = _face_field(br, mesh, a, "a"), _face_field(br, mesh, b, "b")
     space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
@@ -571,7 +571,7 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
     return out
 
 
-def _vertex_p2p(src: _bridge.Bridge, tgt: _bridge.Bridge, correspondence: ArrayLike,
+def _vertex_p2p(src: CoreMesh, tgt: CoreMesh, correspondence: ArrayLike,
                 name: str = "correspondence") -> NDArray[np.int64]:
     """Point map (source points → target points) → vertex map of the validated meshes."""
     c = np.asarray(correspondence)
@@ -691,7 +691,7 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     return out
 
 
-def _self_map_of(br: _bridge.Bridge, space: fc.FVFSpace, spec: Any) -> FloatArray:
+def _self_map_of(br: CoreMesh, space: fc.FVFSpace, spec: Any) -> FloatArray:
     """A symmetry spec → functional map (N_f × N_f)."""
     if isinstance(spec, fc.SelfMap):
         return spec.fmap
@@ -721,7 +721,7 @@ def _weighted(items: Sequence[Any]) -> list[tuple[Any, float]]:
     return out
 
 
-def _design_kwargs(br: _bridge.Bridge, space: fc.FVFSpace, *, directions: Sequence = (),
+def _design_kwargs(br: CoreMesh, space: fc.FVFSpace, *, directions: Sequence = (),
                    zeros: Sequence = (), killing: float = 0.0, symmetries: Sequence = (),
                    antisymmetries: Sequence = (), singularities: Sequence = (),
                    direction_weight: float = 1.0, zero_weight: float = 1.0,

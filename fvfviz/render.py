@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _accessors, _bridge
 from .core import dec
 from .core import trace as tr
+from .core.surface import Surface
 
 __all__ = [
     "animate_flow",
@@ -49,7 +50,7 @@ def _field_name(mesh: pv.PolyData, field: ArrayLike | str | None) -> str:
 
 
 def _tangent_field(mesh: pv.PolyData, field: ArrayLike | str | None
-                   ) -> tuple[_bridge.Bridge, FloatArray]:
+                   ) -> tuple[Surface, FloatArray]:
     """The validated surface of ``mesh`` and the field's per-triangle tangential part."""
     poly = _bridge.as_polydata(mesh)
     br = _bridge.bridge(poly)
@@ -197,7 +198,7 @@ def glyphs(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_glyphs:
 _streamlines, _glyphs = streamlines, glyphs  # for functions whose options shadow the names
 
 
-def _point_vectors(br: _bridge.Bridge, V: FloatArray) -> FloatArray:
+def _point_vectors(br: Surface, V: FloatArray) -> FloatArray:
     """Area-weighted average of per-face vectors at each vertex (for LIC)."""
     a = dec.face_areas(br.tri)
     acc = np.zeros((br.tri.n_vertices, 3))

@@ -64,6 +64,29 @@ st.VectorField = ["CELLS", "akvf_0"]
 st.NumberOfSeeds = 30
 st.UpdatePipeline()
 assert sm.Fetch(st).GetNumberOfLines() > 0
+assert d.GetNumberOfPoints() == sm.Fetch(s).GetNumberOfPoints()  # the input's own points
+sm_ = FVFSelfMap(Input=s)
+sm_.Direction = [0.0, 0.0, 1.0]
+sm_.NumberOfFunctions = 36
+sm_.UpdatePipeline()
+assert sm.Fetch(sm_).GetPointData().GetArray("self_map") is not None
+rp = FVFRepair(Input=s)
+rp.UpdatePipeline()
+assert sm.Fetch(rp).GetNumberOfCells() == sm.Fetch(s).GetNumberOfCells()
+fa = FVFFlow(Input=c)
+fa.Function = ["POINTS", "x"]
+fa.VectorField = ["CELLS", "akvf_0"]
+fa.UseAnimationTime = 1
+fa.EndTime = 2.0
+fa.UpdatePipeline(1.5)
+assert abs(sm.Fetch(fa).GetFieldData().GetArray("fvf_flow_time").GetValue(0) - 1.5) < 1e-9
+from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline as sddp
+info = fa.GetClientSideObject().GetOutputInformation(0)  # the times offered to the animation
+assert info.Get(sddp.TIME_RANGE(), 1) == 2.0, info.Get(sddp.TIME_RANGE(), 1)
+kb = FVFAKVF(Input=s)
+kb.Method = "killing_energy"
+kb.UpdatePipeline()
+assert sm.Fetch(kb).GetCellData().GetArray("akvf_0") is not None
 v = GetActiveViewOrCreate("RenderView")
 v.ViewSize = [400, 300]
 disp = Show(a, v)
@@ -167,3 +190,132 @@ def test_plugin_covariant_derivative_and_symmetrize() -> None:
     g = np.asarray(res["symmetrized"])
     z = np.asarray(res.points[:, 2])
     assert np.linalg.norm(g - z) < 0.05 * np.linalg.norm(z)
+
+
+def _seamed_vase():
+    """The vase with a seam: the faces on one side use duplicates of the seam's points (as a
+    texture seam does), so its points outnumber the surface's vertices."""
+    import pyvista as pv
+
+    from fvfviz import datasets
+
+    vase = datasets.vase()
+    pts, faces = np.asarray(vase.points), vase.regular_faces.copy()
+    side = vase.cell_centers().points[:, 1] > 0  # faces with y > 0
+    seam = np.unique(faces[side])
+    dup = {int(p): pts.shape[0] + k for k, p in enumerate(seam)}
+    faces[side] = np.vectorize(dup.get)(faces[side])
+    return pv.PolyData.from_regular_faces(np.vstack([pts, pts[seam]]), faces)
+
+
+def test_plugin_results_on_the_input_points_and_cells_of_any_dataset() -> None:
+    """A seamed vase (duplicate points): the output keeps its points and cells and the AKVF on
+    them is the rotation about the axis (its Killing field); an UnstructuredGrid input gives its
+    surface; progress reaches 1 through several steps."""
+    import pyvista as pv
+
+    mod = _load_plugin()
+    mesh = _seamed_vase()
+    alg = mod.FVFAKVF()
+    alg.SetNumberOfFunctions(60)
+    alg.SetNumberOfBasisFields(60)
+    seen: list[float] = []
+    alg.AddObserver("ProgressEvent", lambda o, e: seen.append(o.GetProgress()))
+    alg.SetInputDataObject(mesh)
+    alg.Update()
+    out = pv.wrap(alg.GetOutputDataObject(0))
+    assert (out.n_points, out.n_cells) == (mesh.n_points, mesh.n_cells)
+    V = np.asarray(out["akvf_0"])
+    c = np.asarray(mesh.cell_centers().points)
+    K = np.cross([0.0, 0.0, 1.0], c)
+    cos = np.einsum("ij,ij->i", V, K) / (np.linalg.norm(V, axis=1) * np.linalg.norm(K, axis=1))
+    assert np.abs(cos).mean() > 0.99
+    assert seen[-1] == 1.0 and len(set(seen)) >= 3 and seen == sorted(seen), seen
+    grid = pv.Sphere(theta_resolution=24, phi_resolution=24).cast_to_unstructured_grid()
+    alg2 = mod.FVFAKVF()
+    alg2.SetNumberOfFunctions(36)
+    alg2.SetNumberOfBasisFields(30)
+    alg2.SetInputDataObject(grid)
+    alg2.Update()
+    surf = pv.wrap(alg2.GetOutputDataObject(0))
+    assert isinstance(surf, pv.PolyData) and "akvf_0" in surf.cell_data
+
+
+def test_plugin_flow_follows_the_animation_time() -> None:
+    """On the unit sphere the flow of f = x along the rotation about z for t = π/2 is -y (to the
+    discretization, 0.05); with Use Animation Time the filter offers times 0..End Time and
+    flows for the time asked of the pipeline, the same as Time = that value."""
+    import pyvista as pv
+    from vtkmodules.vtkCommonDataModel import vtkDataObject
+    from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline as sddp
+
+    mod = _load_plugin()
+    s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    s.cell_data["R"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    s.point_data["x"] = s.points[:, 0] / 0.5
+    fl = mod.FVFFlow()
+    fl.SetInputDataObject(s)
+    fl.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "x")
+    fl.SetInputArrayToProcess(1, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
+    fl.SetUseAnimationTime(1)
+    fl.SetEndTime(4.0)
+    fl.UpdateInformation()
+    info = fl.GetOutputInformation(0)
+    steps = [info.Get(sddp.TIME_STEPS(), i) for i in range(info.Length(sddp.TIME_STEPS()))]
+    assert steps[0] == 0.0 and steps[-1] == 4.0
+    fl.UpdateTimeStep(np.pi / 2)
+    out = pv.wrap(fl.GetOutputDataObject(0))
+    assert abs(out.field_data["fvf_flow_time"][0] - np.pi / 2) < 1e-12
+    got = np.asarray(out["fvf_flow"])
+    assert np.abs(got + s.points[:, 1] / 0.5).max() < 0.05
+    fixed = mod.FVFFlow()
+    fixed.SetInputDataObject(s)
+    fixed.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "x")
+    fixed.SetInputArrayToProcess(1, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
+    fixed.SetTime(np.pi / 2)
+    fixed.Update()
+    assert np.allclose(pv.wrap(fixed.GetOutputDataObject(0))["fvf_flow"], got)
+
+
+def test_plugin_self_map_repair_and_design_zeros() -> None:
+    """Self Map of the mirror z = 0 on a sphere sends each point to the point at its mirror
+    image; Repair of a triangle soup (no shared vertices) gives the closed sphere (χ = 2);
+    Design with a zero point makes the field vanish there."""
+    import pyvista as pv
+
+    from fvfviz.core import validate_mesh
+
+    mod = _load_plugin()
+    s = pv.Sphere(theta_resolution=30, phi_resolution=30)
+    sm = mod.FVFSelfMap()
+    sm.SetNumberOfFunctions(36)
+    sm.SetDirection(0.0, 0.0, 1.0)
+    sm.SetInputDataObject(s)
+    sm.Update()
+    out = pv.wrap(sm.GetOutputDataObject(0))
+    p = np.asarray(s.points)
+    img = p * [1.0, 1.0, -1.0]
+    assert np.linalg.norm(p[out["self_map"]] - img, axis=1).max() < 1e-6
+    assert out.field_data["self_map_mean_distance"][0] < 0.01
+    f = s.regular_faces
+    soup = pv.PolyData.from_regular_faces(p[f].reshape(-1, 3), np.arange(f.size).reshape(-1, 3))
+    rp = mod.FVFRepair()
+    rp.SetMergeTolerance(1e-6)
+    rp.SetInputDataObject(soup)
+    rp.Update()
+    rep = pv.wrap(rp.GetOutputDataObject(0))
+    tri = validate_mesh(np.asarray(rep.points, float), rep.regular_faces)
+    assert tri.is_closed and tri.n_vertices - tri.n_edges + tri.n_faces == 2
+    assert rep.n_points == s.n_points and "fvf_input_point" in rep.point_data
+    de = mod.FVFDesign()
+    de.SetNumberOfFunctions(49)
+    de.SetNumberOfBasisFields(40)
+    de.SetConstraintCells("10")
+    de.SetConstraintDirections("0 0 1")
+    de.SetZeroPoints("200")
+    de.SetInputDataObject(s)
+    de.Update()
+    D = np.asarray(pv.wrap(de.GetOutputDataObject(0))["design"])
+    around = np.flatnonzero((f == 200).any(axis=1))
+    norm = np.linalg.norm(D, axis=1)
+    assert norm[around].max() < 0.2 * np.median(norm)

@@ -3,7 +3,8 @@ Python can run it.
 
 The modules, bottom-up (each imports only those above it):
 
-- :mod:`.mesh` — the validated triangle mesh :class:`TriMesh`; :mod:`.repair`, :mod:`.shapes`.
+- :mod:`.mesh` — the validated triangle mesh :class:`TriMesh`; :mod:`.surface` (an input's
+  triangles made into one, with the maps back), :mod:`.repair`, :mod:`.shapes`.
 - :mod:`.dec` — geometry and discrete exterior calculus (``d0``, ``d1``, Hodge stars, gradients).
 - :mod:`.eigsolve` (with :mod:`.lanczos`) — the smallest eigenpairs of a symmetric pencil.
 - :mod:`.lb_basis` — Laplace–Beltrami eigenfunctions; :mod:`.harmonic` — harmonic 1-forms;
@@ -41,6 +42,7 @@ from . import (
     shapes,
     singularities,
     space,
+    surface,
     trace,
 )
 from .algebra import (
@@ -99,6 +101,7 @@ from .maps import (
 from .mesh import MeshValidationError, TriMesh, validate_mesh
 from .repair import RepairReport, repair_mesh
 from .space import FVFSpace
+from .surface import Surface, surface_from_triangles
 
 __all__ = [
     "EigenSolverError",
@@ -110,6 +113,7 @@ __all__ = [
     "RepairReport",
     "SelfMap",
     "SpaceCache",
+    "Surface",
     "SplitEigenspaceWarning",
     "TransportResult",
     "TriMesh",
@@ -171,6 +175,8 @@ __all__ = [
     "singularities",
     "smallest_eigenpairs",
     "space",
+    "surface",
+    "surface_from_triangles",
     "spectral_operator",
     "spectral_operators",
     "symmetrize",
