@@ -102,7 +102,11 @@ _OUTPUT_SUFFIXES: dict[str, dict[str, tuple[str, ...]]] = {
     "render": {"output": (".png",)},
     "akvf": {"output": (".vtp",), "png": (".png",)},
     "flow": {"output": (".vtp",), "gif": (".gif", ".mp4")},
-    **{cmd: {"output": (".vtp",), "png": (".png",)} for cmd in ("bracket", "design", "transport")},
+    **{cmd: {"output": (".vtp",), "png": (".png",)}
+       for cmd in ("bracket", "design", "transport", "covariant", "gradient")},
+    "symmetrize": {"output": (".vtp",)},
+    "self-map": {"output": (".vtp",)},
+    "singularities": {"output": (".vtp",)},
     **{cmd: {"output": (".vtp",)} for cmd in ("repair", "remesh", "reconstruct")},
 }
 
@@ -231,6 +235,59 @@ def cmd_bracket(args: argparse.Namespace, progress: Progress) -> None:
     progress(f"[{args.a}, {args.b}] (N_f={args.n_functions}, N_D={args.n_basis_fields})")
     out = lie_bracket(mesh, args.a, args.b, **_space_kw(args))
     _write(out, args, "lie_bracket", progress)
+
+
+def cmd_covariant(args: argparse.Namespace, progress: Progress) -> None:
+    from .filters import covariant_derivative
+
+    mesh = _load(args.mesh, args)
+    progress(f"covariant derivative of {args.b} along {args.a}")
+    out = covariant_derivative(mesh, args.a, args.b, **_space_kw(args))
+    _write(out, args, "covariant_derivative", progress)
+
+
+def cmd_symmetrize(args: argparse.Namespace, progress: Progress) -> None:
+    from .filters import symmetrize
+
+    mesh = _load(args.mesh, args)
+    progress(f"symmetrizing {args.f} under the flow of {args.field}")
+    out = symmetrize(mesh, args.f, field=args.field, tol=args.tol, n_functions=args.n_functions,
+                     **_cache_kw(args))
+    progress(f"kernel dimension {int(out.field_data['symmetrized_kernel_dim'][0])}")
+    _save(out, args.output, progress)
+
+
+def cmd_self_map(args: argparse.Namespace, progress: Progress) -> None:
+    from .filters import self_map
+
+    mesh = _load(args.mesh, args)
+    kw: dict[str, Any] = ({"reflection_normal": args.reflection} if args.reflection is not None
+                          else {"rotation_axis": args.rotation, "angle": args.angle})
+    out = self_map(mesh, **kw, center=args.center, n_functions=args.n_functions,
+                   **_cache_kw(args))
+    progress(f"mean distance {out.field_data['self_map_mean_distance'][0]:.3g} edge lengths, "
+             f"orthogonality error {out.field_data['self_map_orthogonality_error'][0]:.3g}")
+    _save(out, args.output, progress)
+
+
+def cmd_singularities(args: argparse.Namespace, progress: Progress) -> None:
+    from .filters import singularities
+
+    mesh = _load(args.mesh, args)
+    out = singularities(mesh, args.field)
+    pts = out.field_data["singularity_index_points"]
+    progress(f"{len(pts)} singular point(s), indices sum to "
+             f"{int(out.field_data['singularity_index_total'][0])}")
+    if args.output:
+        _save(out, args.output, progress)
+
+
+def cmd_gradient(args: argparse.Namespace, progress: Progress) -> None:
+    from .filters import gradient
+
+    mesh = _load(args.mesh, args)
+    out = gradient(mesh, args.f, rotated=args.rotated)
+    _write(out, args, "rotated_gradient" if args.rotated else "gradient", progress)
 
 
 def cmd_design(args: argparse.Namespace, progress: Progress) -> None:
@@ -419,6 +476,62 @@ def build_parser() -> argparse.ArgumentParser:
     _add_cache_arg(p)
     _add_field_outputs(p, "lie_bracket")
     p.set_defaults(func=cmd_bracket)
+
+    p = add("covariant", help="covariant derivative of cell vector field B along A",
+            description="The Koszul formula (paper Eq. 7): cell array covariant_derivative.")
+    _add_mesh_arg(p)
+    p.add_argument("a", help="cell vector array A (the direction)")
+    p.add_argument("b", help="cell vector array B (the field differentiated)")
+    _add_basis_args(p)
+    _add_cache_arg(p)
+    _add_field_outputs(p, "covariant_derivative")
+    p.set_defaults(func=cmd_covariant)
+
+    p = add("symmetrize", help="project a point function on the kernel of a field's operator",
+            description="The part of F that the field's flow leaves unchanged (paper Fig. 10): "
+                        "point array symmetrized.")
+    _add_mesh_arg(p)
+    p.add_argument("f", help="point scalar array F")
+    p.add_argument("--field", required=True, help="cell vector array (e.g. an AKVF)")
+    p.add_argument("--tol", type=float, default=0.02,
+                   help="relative singular-value threshold of the kernel (default: 0.02)")
+    p.add_argument("--n-functions", type=int, default=100, metavar="N_F")
+    _add_cache_arg(p)
+    p.add_argument("-o", "--output", required=True, help="the mesh with symmetrized (.vtp)")
+    p.set_defaults(func=cmd_symmetrize)
+
+    p = add("self-map", help="a reflection or rotation as a point map, with its quality",
+            description="Point array self_map: the point each point's image lands on.")
+    _add_mesh_arg(p)
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--reflection", type=float, nargs=3, metavar=("NX", "NY", "NZ"),
+                       help="normal of the mirror plane")
+    which.add_argument("--rotation", type=float, nargs=3, metavar=("AX", "AY", "AZ"),
+                       help="rotation axis")
+    p.add_argument("--angle", type=float, default=3.141592653589793,
+                   help="rotation angle in radians (default: pi)")
+    p.add_argument("--center", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
+                   help="a point of the plane or axis (default: the centroid)")
+    p.add_argument("--n-functions", type=int, default=100, metavar="N_F")
+    _add_cache_arg(p)
+    p.add_argument("-o", "--output", required=True, help="the mesh with self_map (.vtp)")
+    p.set_defaults(func=cmd_self_map)
+
+    p = add("singularities", help="singular points of a cell vector field and their indices",
+            description="Point array singularity_index; on a closed surface the indices sum to "
+                        "the Euler characteristic.")
+    _add_mesh_arg(p)
+    p.add_argument("--field", default=None, help="cell vector array (default: the active one)")
+    p.add_argument("-o", "--output", help="the mesh with singularity_index (.vtp)")
+    p.set_defaults(func=cmd_singularities)
+
+    p = add("gradient", help="the gradient (or rotated gradient) of a point scalar",
+            description="Cell array gradient (or rotated_gradient, N x grad f).")
+    _add_mesh_arg(p)
+    p.add_argument("f", help="point scalar array")
+    p.add_argument("--rotated", action="store_true", help="N x grad f instead")
+    _add_field_outputs(p, "gradient")
+    p.set_defaults(func=cmd_gradient)
 
     p = add("design", help="design a field from constraints",
             description="One least-squares solve for directions, zeros, singularities and a "

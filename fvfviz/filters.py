@@ -1133,8 +1133,8 @@ def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         A surface.
     field : str or array_like, shape (n_cells, 3), optional
         Cell vectors (name or values); default: the active cell vectors.
-    name : str, default: "singularities"
-        Prefix of the output arrays.
+    name : str, default: "singularity_index"
+        Name of the output point array (and prefix of the field data).
     inplace : bool, default: False
         Add the arrays to ``mesh`` itself instead of a copy.
 

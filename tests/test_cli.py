@@ -249,3 +249,42 @@ def test_meshing_subcommands(tmp_path, capsys) -> None:
     f = pv.read(tmp_path / "f.vtp")
     assert validate_mesh(np.asarray(f.points, float), f.regular_faces).is_closed
     assert main(["-q", "remesh", str(tmp_path / "s.vtp"), "-o", str(tmp_path / "r.ply")]) == 2
+
+
+def test_field_subcommands_covariant_symmetrize_self_map_singularities_gradient(tmp_path) -> None:
+    """Closed forms on a sphere: ∇_R R of the rotation R about z points to the axis; f = x + z
+    symmetrized under R is z; the mirror z = 0 maps each point to its mirror image; R has two
+    singular points of index +1 (sum 2 = χ); the gradient of z is the tangent part of ẑ."""
+    s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    c = np.asarray(s.cell_centers().points)
+    s.cell_data["R"] = np.cross([0.0, 0.0, 1.0], c)
+    s.point_data["f"] = s.points[:, 0] + s.points[:, 2]
+    s.point_data["z"] = s.points[:, 2]
+    s.save(tmp_path / "s.vtp")
+    n = c / np.linalg.norm(c, axis=1, keepdims=True)
+
+    def tangent(w):
+        return w - np.einsum("ij,ij->i", w, n)[:, None] * n
+
+    args = ["--n-functions", "64", "--n-basis-fields", "60"]
+    assert main(["-q", "covariant", str(tmp_path / "s.vtp"), "R", "R", *args, "-o",
+                 str(tmp_path / "c.vtp")]) == 0
+    assert _cos(pv.read(tmp_path / "c.vtp")["covariant_derivative"],
+                tangent(-c * [1.0, 1.0, 0.0])) > 0.9
+    assert main(["-q", "symmetrize", str(tmp_path / "s.vtp"), "f", "--field", "R",
+                 "--n-functions", "49", "-o", str(tmp_path / "y.vtp")]) == 0
+    g = pv.read(tmp_path / "y.vtp")["symmetrized"]
+    assert np.linalg.norm(g - s.points[:, 2]) < 0.05 * np.linalg.norm(s.points[:, 2])
+    assert main(["-q", "self-map", str(tmp_path / "s.vtp"), "--reflection", "0", "0", "1",
+                 "--center", "0", "0", "0", "--n-functions", "36", "-o",
+                 str(tmp_path / "m.vtp")]) == 0
+    m = pv.read(tmp_path / "m.vtp")["self_map"]
+    assert np.abs(s.points[m] - s.points * [1.0, 1.0, -1.0]).max() < 1e-6
+    assert main(["-q", "singularities", str(tmp_path / "s.vtp"), "--field", "R", "-o",
+                 str(tmp_path / "i.vtp")]) == 0
+    i = pv.read(tmp_path / "i.vtp")
+    assert int(i.field_data["singularity_index_total"][0]) == 2
+    assert sorted(i["singularity_index"][i["singularity_index"] != 0]) == [1, 1]
+    assert main(["-q", "gradient", str(tmp_path / "s.vtp"), "z", "-o",
+                 str(tmp_path / "g.vtp")]) == 0
+    assert _cos(pv.read(tmp_path / "g.vtp")["gradient"], tangent(np.tile([0.0, 0, 1], (len(c), 1)))) > 0.99
