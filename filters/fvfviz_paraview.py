@@ -301,23 +301,50 @@ def _with_basis_property(cls):
     return cls
 
 
+def _original(obj):
+    """The object under ParaView's decorator wrappers (they wrap classes too)."""
+    while hasattr(obj, "_pv_original_func"):
+        obj = obj._pv_original_func
+    return obj
+
+
+def _in_definition_order(cls):
+    """Show the properties in the order they are defined (the filter's own first, then the basis
+    sizes): ParaView sorts the properties of methods by name, but keeps those of the class in
+    order, so each method's property moves to the class."""
+    klass = _original(cls)
+    xmls = list(klass.__dict__.get("_pvsm_property_xmls", []))
+    for value in list(klass.__dict__.values()):
+        for f in {id(value): value, id(_original(value)): _original(value)}.values():
+            if not isinstance(f, type) and "_pvsm_property_xmls" in getattr(f, "__dict__", {}):
+                if f is _original(value):
+                    xmls += f.__dict__["_pvsm_property_xmls"]
+                del f.__dict__["_pvsm_property_xmls"]
+    klass._pvsm_property_xmls = xmls
+    return cls
+
+
 def _fvf_filter(name: str, label: str, *, n_functions: bool = True,
-                n_basis_fields: bool = True, data_types: tuple[str, ...] = ("vtkDataSet",)):
+                n_basis_fields: bool = True, data_types: tuple[str, ...] = ("vtkDataSet",),
+                keep_input_visible: bool = False):
     """The decorators every FVF filter shares: proxy, menu, one dataset input, N_f / N_D."""
 
     def deco(cls):
+        if n_functions:
+            cls = _with_int_property(
+                cls, "NumberOfFunctions", "Number Of Functions", "_nf", 100, 4, 500,
+                "How many Laplace-Beltrami eigenfunctions the operators act on (N_f).")
         if n_basis_fields:
             cls = _with_int_property(
                 cls, "NumberOfBasisFields", "Number Of Basis Fields", "_nd", 100, 2, 500,
                 "How many basis vector fields represent a field (the paper's N_D).")
             cls = _with_basis_property(cls)
-        if n_functions:
-            cls = _with_int_property(
-                cls, "NumberOfFunctions", "Number Of Functions", "_nf", 100, 4, 500,
-                "How many Laplace-Beltrami eigenfunctions the operators act on (N_f).")
         cls = smdomain.datatype(dataTypes=list(data_types), composite_data_supported=False)(cls)
         cls = smproperty.input(name="Input", port_index=0)(cls)
+        cls = _in_definition_order(cls)
         cls = smhint.xml('<ShowInMenu category="FVF"/>')(cls)
+        if keep_input_visible:  # lines drawn on the surface: Apply must not hide the surface
+            cls = smhint.xml('<Visibility replace_input="0"/>')(cls)
         return smproxy.filter(name=name, label=label)(cls)
 
     return deco
@@ -753,7 +780,8 @@ class FVFRepair(_FVFBase):
         return 1
 
 
-@_fvf_filter("FVFStreamlines", "FVF Surface Streamlines", n_functions=False, n_basis_fields=False)
+@_fvf_filter("FVFStreamlines", "FVF Surface Streamlines", n_functions=False, n_basis_fields=False,
+             keep_input_visible=True)
 class FVFStreamlines(_FVFBase):
     """Exact flow lines of a cell vector field on the surface, for a fixed time."""
 
