@@ -14,6 +14,10 @@ Load it in ParaView with Tools → Manage Plugins → Load New (the path ``fvfvi
 - **FVF Design**: a field from direction constraints at cells, zeros at points and a Killing
   term (``design``).
 - **FVF Self Map**: a reflection or rotation as a point map (``self_map``) and its quality.
+- **FVF Transport**: a field pushed to a second input (Target) through a correspondence (a
+  point array of Target point ids), by Lemma 2.4 or by the map's differential.
+- **FVF Gradient**: ∇f or N × ∇f of a point array (``gradient`` / ``rotated_gradient``).
+- **FVF Singularities**: singular points and indices of a field (``singularity_index``).
 - **FVF Repair**: merge close points, drop bad faces, orient, split pinch points.
 - **FVF Surface Streamlines**: exact flow lines of a cell vector field on the surface.
 
@@ -326,8 +330,9 @@ def _in_definition_order(cls):
 
 def _fvf_filter(name: str, label: str, *, n_functions: bool = True,
                 n_basis_fields: bool = True, data_types: tuple[str, ...] = ("vtkDataSet",),
-                keep_input_visible: bool = False):
-    """The decorators every FVF filter shares: proxy, menu, one dataset input, N_f / N_D."""
+                keep_input_visible: bool = False, second_input: str | None = None):
+    """The decorators every FVF filter shares: proxy, menu, a dataset input (and a second one
+    named ``second_input``), N_f / N_D."""
 
     def deco(cls):
         if n_functions:
@@ -339,6 +344,10 @@ def _fvf_filter(name: str, label: str, *, n_functions: bool = True,
                 cls, "NumberOfBasisFields", "Number Of Basis Fields", "_nd", 100, 2, 500,
                 "How many basis vector fields represent a field (the paper's N_D).")
             cls = _with_basis_property(cls)
+        if second_input is not None:
+            cls = smdomain.datatype(dataTypes=list(data_types),
+                                    composite_data_supported=False)(cls)
+            cls = smproperty.input(name=second_input, port_index=1)(cls)
         cls = smdomain.datatype(dataTypes=list(data_types), composite_data_supported=False)(cls)
         cls = smproperty.input(name="Input", port_index=0)(cls)
         cls = _in_definition_order(cls)
@@ -776,6 +785,130 @@ class FVFRepair(_FVFBase):
         summary.SetName("fvf_repair_summary")
         summary.InsertNextValue(rep.summary())
         out.GetFieldData().AddArray(summary)
+        vtkPolyData.GetData(outInfo).ShallowCopy(out)
+        return 1
+
+
+@_fvf_filter("FVFTransport", "FVF Transport", second_input="Target")
+class FVFTransport(_FVFBase):
+    """Push a cell vector field from the input to the Target mesh through a point-to-point
+    correspondence (Lemma 2.4, by the field's Hodge potentials; or the map's differential)."""
+
+    def __init__(self) -> None:
+        super().__init__(n_inputs=2)
+        self._nf = 200
+        self._method = "functional"
+
+    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=0,
+                                        doc="Cell vector field of the input to transport."))
+    def SetFieldArray(self, *args):
+        pass
+
+    @smproperty.xml(_SCALARS_XML.format(name="SelectCorrespondence", label="Correspondence",
+                                        idx=1, doc="Point array of the input: for each point, "
+                                        "the id of the Target point it maps to."))
+    def SetCorrespondenceArray(self, *args):
+        pass
+
+    @smproperty.xml(_enum_xml(
+        "Method", "Method", "SetMethod", ["functional", "operator", "differential"],
+        "functional: Lemma 2.4 through the field's Hodge potentials, moved by the functional "
+        "map; operator: the paper's literal fit of the target's operators (ill-posed on real "
+        "maps); differential: the map's piecewise-affine differential (the baseline)."))
+    def SetMethod(self, i):
+        self._method = ("functional", "operator", "differential")[int(i)]
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):
+        src_out, src = _surface(vtkDataObject.GetData(inInfo[0]))
+        tgt_out, tgt = _surface(vtkDataObject.GetData(inInfo[1]))
+        V = _vectors(src_out, _array_name(self, 0), src)
+        name = _array_name(self, 1)
+        arr = dsa.WrapDataObject(src_out).PointData[name]
+        if arr is None or isinstance(arr, dsa.VTKNoneArray) or np.shape(arr) != (src.n_points,):
+            raise ValueError(f"Correspondence: {name!r} must be a point array of the input with "
+                             "one Target point id per point.")
+        ids = np.asarray(arr)
+        if not np.allclose(ids, np.round(ids)) or ids.min() < 0 or ids.max() >= tgt.n_points:
+            raise ValueError(f"Correspondence: {name!r} must hold Target point ids "
+                             f"0..{tgt.n_points - 1}.")
+        p2p = tgt.point_to_vertex[np.round(ids).astype(np.int64)[src.vertex_to_point]]
+        if (p2p < 0).any():
+            raise ValueError("Correspondence: some points map to Target points no face uses.")
+        if self._method == "differential":
+            W = fc.differential_transport(src.tri, tgt.tri, V, p2p)
+        else:
+            nd = min(self._nd, fc.max_basis_fields(src.tri, self._basis),
+                     fc.max_basis_fields(tgt.tri, self._basis))
+            spaces = [_CACHE.get(m.tri, n_functions=min(self._nf, m.tri.n_vertices),
+                                 n_basis_fields=nd, basis=self._basis) for m in (src, tgt)]
+            self.UpdateProgress(0.8)
+            res = fc.transport(*spaces, V, p2p, method="potentials"
+                               if self._method == "functional" else "operator")
+            W = res.field
+            fd = dsa.WrapDataObject(tgt_out).FieldData
+            fd.append(np.array([res.quality.distortion]), "transported_map_distortion")
+            fd.append(np.array([res.quality.coverage]), "transported_map_coverage")
+        _add(tgt_out, "transported", W, cells=True, surface=tgt)
+        vtkPolyData.GetData(outInfo).ShallowCopy(tgt_out)
+        self.UpdateProgress(1.0)
+        return 1
+
+
+@_fvf_filter("FVFGradient", "FVF Gradient", n_functions=False, n_basis_fields=False)
+class FVFGradient(_FVFBase):
+    """The gradient of a point scalar as cell vectors (gradient), or N × ∇f (rotated_gradient:
+    along the level sets)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._rotated = 0
+
+    @smproperty.xml(_SCALARS_XML.format(name="SelectFunction", label="Function", idx=0,
+                                        doc="Point scalar array."))
+    def SetFunctionArray(self, *args):
+        pass
+
+    @smproperty.xml("""
+<IntVectorProperty name="Rotated" label="Rotated (N x grad f)" command="SetRotated"
+    number_of_elements="1" default_values="0">
+  <BooleanDomain name="bool"/>
+  <Documentation>The rotated gradient N × ∇f, tangent to the level sets.</Documentation>
+</IntVectorProperty>""")
+    def SetRotated(self, on):
+        self._rotated = int(on)
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):
+        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
+        g = dec.gradient(surface.tri, _function(out, _array_name(self, 0), surface, "Function"))
+        if self._rotated:
+            g = dec.rotate_field(surface.tri, g)
+        _add(out, "rotated_gradient" if self._rotated else "gradient", g, cells=True,
+             surface=surface)
+        vtkPolyData.GetData(outInfo).ShallowCopy(out)
+        return 1
+
+
+@_fvf_filter("FVFSingularities", "FVF Singularities", n_functions=False, n_basis_fields=False)
+class FVFSingularities(_FVFBase):
+    """Singular points of a cell vector field and their indices (point array
+    singularity_index; on a closed surface they sum to the Euler characteristic)."""
+
+    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=0,
+                                        doc="Cell vector field."))
+    def SetFieldArray(self, *args):
+        pass
+
+    def RequestData(self, request, inInfo, outInfo):
+        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
+        res = fc.singularities.singularities(surface.tri, _vectors(out, _array_name(self, 0),
+                                                                   surface))
+        idx = np.zeros(surface.n_points, dtype=np.int64)
+        used = surface.point_to_vertex >= 0
+        idx[used] = res.index[surface.point_to_vertex[used]]
+        _add(out, "singularity_index", idx, cells=False)
+        dsa.WrapDataObject(out).FieldData.append(np.array([res.total]), "singularity_index_total")
         vtkPolyData.GetData(outInfo).ShallowCopy(out)
         return 1
 

@@ -83,6 +83,20 @@ assert abs(sm.Fetch(fa).GetFieldData().GetArray("fvf_flow_time").GetValue(0) - 1
 from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline as sddp
 info = fa.GetClientSideObject().GetOutputInformation(0)  # the times offered to the animation
 assert info.Get(sddp.TIME_RANGE(), 1) == 2.0, info.Get(sddp.TIME_RANGE(), 1)
+g = FVFGradient(Input=c)
+g.Function = ["POINTS", "x"]
+ci = GenerateIds(Input=g)  # each point to itself: the identity correspondence
+ci.PointIdsArrayName = "corr"
+tr = FVFTransport(Input=ci, Target=s)
+tr.VectorField = ["CELLS", "gradient"]
+tr.Correspondence = ["POINTS", "corr"]
+tr.Method = "differential"
+tr.UpdatePipeline()
+assert sm.Fetch(tr).GetCellData().GetArray("transported") is not None
+sg = FVFSingularities(Input=a)
+sg.VectorField = ["CELLS", "akvf_0"]
+sg.UpdatePipeline()
+assert sm.Fetch(sg).GetFieldData().GetArray("singularity_index_total").GetValue(0) == 2
 kb = FVFAKVF(Input=s)
 kb.Method = "killing_energy"
 kb.UpdatePipeline()
@@ -319,3 +333,59 @@ def test_plugin_self_map_repair_and_design_zeros() -> None:
     around = np.flatnonzero((f == 200).any(axis=1))
     norm = np.linalg.norm(D, axis=1)
     assert norm[around].max() < 0.2 * np.median(norm)
+
+
+def test_plugin_transport_gradient_and_singularities() -> None:
+    """Transport to a rotated copy whose points are renumbered (an exact isometry): the result is
+    the rotated field on the copy's own cells (differential: to round-off of the face normals;
+    functional: cos > 0.95 with the truncated bases). Gradient of z is the tangent part of ẑ;
+    the rotation about z has two singular points, indices summing to 2."""
+    import pyvista as pv
+    from vtkmodules.vtkCommonDataModel import vtkDataObject
+
+    from fvfviz.core import shapes
+
+    mod = _load_plugin()
+    s = pv.Sphere(theta_resolution=30, phi_resolution=30)
+    p, f = np.asarray(s.points), s.regular_faces
+    s.point_data["z"] = p[:, 2]
+    R = shapes.random_rotation(3)
+    perm = np.random.default_rng(0).permutation(len(p))  # target point k = source point perm[k]
+    inv = np.argsort(perm)
+    tgt = pv.PolyData.from_regular_faces(p[perm] @ R.T, inv[f])
+    gr = mod.FVFGradient()
+    gr.SetInputDataObject(s)
+    gr.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "z")
+    gr.Update()
+    src = pv.wrap(gr.GetOutputDataObject(0))
+    G = np.asarray(src["gradient"])
+    c = np.asarray(s.cell_centers().points)
+    n = c / np.linalg.norm(c, axis=1, keepdims=True)
+    ez = np.tile([0.0, 0.0, 1.0], (len(c), 1))
+    want = ez - np.einsum("ij,ij->i", ez, n)[:, None] * n
+    assert np.sum(G * want) / (np.linalg.norm(G) * np.linalg.norm(want)) > 0.99
+    src.point_data["corr"] = inv.astype(float)  # source point i goes to target point inv[i]
+    for method, floor in ((2, 0.999), (0, 0.95)):  # differential, functional
+        tr = mod.FVFTransport()
+        tr.SetMethod(method)
+        tr.SetNumberOfFunctions(64)
+        tr.SetNumberOfBasisFields(60)
+        tr.SetInputDataObject(0, src)
+        tr.SetInputDataObject(1, tgt)
+        tr.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "gradient")
+        tr.SetInputArrayToProcess(1, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "corr")
+        tr.Update()
+        out = pv.wrap(tr.GetOutputDataObject(0))
+        assert (out.n_points, out.n_cells) == (tgt.n_points, tgt.n_cells)
+        W = np.asarray(out["transported"])
+        exp = G @ R.T  # cell k of the target is cell k of the source, rotated
+        cos = np.sum(W * exp) / (np.linalg.norm(W) * np.linalg.norm(exp))
+        assert cos > floor, (method, cos)
+    s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], c)
+    sg = mod.FVFSingularities()
+    sg.SetInputDataObject(s)
+    sg.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "rot")
+    sg.Update()
+    o = pv.wrap(sg.GetOutputDataObject(0))
+    assert int(o.field_data["singularity_index_total"][0]) == 2
+    assert sorted(o["singularity_index"][o["singularity_index"] != 0]) == [1, 1]
