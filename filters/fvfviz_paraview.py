@@ -244,14 +244,23 @@ class _FVFBase(VTKPythonAlgorithmBase):
 
     def _space(self, mesh: TriMesh) -> fc.FVFSpace:
         """The FVF space of the current sizes, with the eigen-solve and the operator tensor
-        reported through ``UpdateProgress`` (0.05-0.6 and 0.6-0.9)."""
+        reported through ``UpdateProgress`` (LB 0.05-0.45, basis 0.45-0.6, tensor 0.6-0.9)."""
         nf = min(self._nf, mesh.n_vertices)
         nd = min(self._nd, fc.max_basis_fields(mesh, self._basis))
-        self.UpdateProgress(0.05)
-        return _CACHE.get(
-            mesh, n_functions=nf, n_basis_fields=nd, basis=self._basis,
-            eigen_progress=lambda done, total: self.UpdateProgress(0.05 + 0.55 * done / total),
-            chunk_progress=lambda done, total: self.UpdateProgress(0.6 + 0.3 * done / total))
+        last = [0.05]
+        self.UpdateProgress(last[0])
+
+        def report(lo: float, width: float):
+            def update(done: int, total: int) -> None:
+                x = lo + width * done / max(total, 1)
+                if x > last[0]:  # several solves in one step never move the bar back
+                    last[0] = x
+                    self.UpdateProgress(x)
+            return update
+
+        return _CACHE.get(mesh, n_functions=nf, n_basis_fields=nd, basis=self._basis,
+                          eigen_progress=report(0.05, 0.4), basis_progress=report(0.45, 0.15),
+                          chunk_progress=report(0.6, 0.3))
 
     def FillInputPortInformation(self, port, info):
         info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkDataSet")

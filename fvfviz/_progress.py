@@ -99,7 +99,16 @@ class Progress:
         """
         self._advance("LB eigenpairs", "pairs", done, total)
 
+    def basis_pairs(self, done: int, total: int) -> None:
+        """The vector-field basis' eigen-solves, ``done`` of ``total`` eigenpairs converged.
+
+        Parameters
+        ----------
+        done, total : int
+        """
+        self._advance("basis eigenpairs", "pairs", done, total)
+
     def callbacks(self) -> dict[str, Any]:
         """The progress keywords of :meth:`fvfviz.core.SpaceCache.get` (none when disabled)."""
-        return ({"progress": self, "chunk_progress": self.chunk,
-                 "eigen_progress": self.pairs} if self.enabled else {})
+        return ({"progress": self, "chunk_progress": self.chunk, "eigen_progress": self.pairs,
+                 "basis_progress": self.basis_pairs} if self.enabled else {})

@@ -336,3 +336,37 @@ def test_bases_on_a_full_disk_still_compute(tmp_path, monkeypatch) -> None:
     with pytest.warns(UserWarning, match="could not keep the basis"):
         lb = SpaceCache(directory=tmp_path).lb(m, 9)
     assert lb.size == 9 and not list(tmp_path.iterdir())
+
+
+def test_second_session_on_a_boundary_mesh_skips_every_eigen_solve(tmp_path, monkeypatch) -> None:
+    """A mesh with boundary needs Dirichlet eigenpairs for its basis besides the LB ones: both
+    are kept on disk, so a new session builds the same space without any eigen-solve (the
+    solvers are made to fail); a damaged Dirichlet file is reported and recomputed; the basis
+    solve reports its progress."""
+    import fvfviz.core.cache as cache_mod
+    import fvfviz.core.field_basis as fb
+
+    m = validate_mesh(*shapes.grid(20, 20))
+    seen: list[tuple[int, int]] = []
+    first = SpaceCache(directory=tmp_path).get(m, n_functions=40, n_basis_fields=30,
+                                               basis="gradient",
+                                               basis_progress=lambda d, t: seen.append((d, t)))
+    assert seen and seen[-1][0] == seen[-1][1]  # the Dirichlet solve reported to the end
+    assert any(p.name.startswith("dirichlet_") for p in tmp_path.iterdir())
+
+    def no_solve(*a, **k):
+        raise AssertionError("an eigen-solve in the second session")
+
+    monkeypatch.setattr(cache_mod, "laplacian_eigenbasis", no_solve)
+    monkeypatch.setattr(cache_mod, "dirichlet_eigenpairs", no_solve)
+    monkeypatch.setattr(fb, "smallest_eigenpairs", no_solve)
+    again = SpaceCache(directory=tmp_path).get(m, n_functions=40, n_basis_fields=30,
+                                               basis="gradient")
+    np.testing.assert_array_equal(again.ops, first.ops)
+    monkeypatch.undo()
+    dfile = next(p for p in tmp_path.iterdir() if p.name.startswith("dirichlet_"))
+    dfile.write_bytes(b"damaged")
+    with pytest.warns(UserWarning, match="ignoring the cached dirichlet"):
+        fixed = SpaceCache(directory=tmp_path).get(m, n_functions=40, n_basis_fields=30,
+                                                   basis="gradient")
+    np.testing.assert_allclose(fixed.ops, first.ops, atol=1e-8 * np.abs(first.ops).max())

@@ -22,9 +22,11 @@ import warnings
 from collections import OrderedDict
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from .field_basis import dirichlet_eigenpairs
 from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh
 from .space import FVFSpace
@@ -165,26 +167,14 @@ class SpaceCache:
 
     def _write_lb(self, mesh: TriMesh, n_functions: int, lb: LBBasis) -> None:
         path = self._lb_path(mesh, n_functions)
-        if path is None:
-            return
-        # a private temporary file renamed into place: readers never see a partial file
-        tmp: str | None = None
-        try:
-            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
-            with os.fdopen(fd, "wb") as fh:
-                lb.without_factor().save(fh)
-            os.replace(tmp, path)
-        except OSError as exc:  # a full or read-only disk costs the reuse, not the result
-            warnings.warn(f"could not keep the basis in {path.parent} ({exc.strerror or exc}).",
-                          stacklevel=4)
-        finally:
-            if tmp is not None and Path(tmp).exists():
-                Path(tmp).unlink()
+        if path is not None:
+            self._atomic_write(path, lb.without_factor().save)
 
     def get(self, mesh: TriMesh, *, n_functions: int, n_basis_fields: int, basis: str,
             progress: Callable[[str], None] | None = None,
             chunk_progress: Callable[[int, int], None] | None = None,
-            eigen_progress: Callable[[int, int], None] | None = None) -> FVFSpace:
+            eigen_progress: Callable[[int, int], None] | None = None,
+            basis_progress: Callable[[int, int], None] | None = None) -> FVFSpace:
         """The space :meth:`FVFSpace.build` gives for these parameters (built on a miss,
         reusing a cached LB basis).
 
@@ -201,7 +191,7 @@ class SpaceCache:
             ``N_D``.
         basis : {"gradient", "hodge"}
             The vector-field basis.
-        progress, chunk_progress, eigen_progress : callable, optional
+        progress, chunk_progress, eigen_progress, basis_progress : callable, optional
             As in :meth:`FVFSpace.build`.
         """
         key = ("space", mesh.key, int(n_functions), int(n_basis_fields), basis)
@@ -213,21 +203,103 @@ class SpaceCache:
             if isinstance(hit, FVFSpace):
                 return hit
             return self._build_space(key, mesh, n_functions, n_basis_fields, basis, progress,
-                                     chunk_progress, eigen_progress)
+                                     chunk_progress, eigen_progress, basis_progress)
 
     def _build_space(self, key: tuple, mesh: TriMesh, n_functions: int, n_basis_fields: int,
                      basis: str, progress: Callable[[str], None] | None,
                      chunk_progress: Callable[[int, int], None] | None,
-                     eigen_progress: Callable[[int, int], None] | None) -> FVFSpace:
+                     eigen_progress: Callable[[int, int], None] | None,
+                     basis_progress: Callable[[int, int], None] | None) -> FVFSpace:
         lb = self._lb(mesh, n_functions, progress=progress, keep_factor=True,
                       eigen_progress=eigen_progress)
         log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis", mesh.n_vertices,
                  lb.size, n_basis_fields, basis)
-        space = FVFSpace.build(mesh, n_functions=n_functions, n_basis_fields=n_basis_fields,
-                               basis=basis, lb=lb, progress=progress,
-                               chunk_progress=chunk_progress)
+        space = FVFSpace.build(
+            mesh, n_functions=n_functions, n_basis_fields=n_basis_fields, basis=basis, lb=lb,
+            progress=progress, chunk_progress=chunk_progress, basis_progress=basis_progress,
+            dirichlet=lambda k: self.dirichlet(mesh, k, progress=basis_progress))
         self._store(key, space)
         return space
+
+    def dirichlet(self, mesh: TriMesh, k: int, *,
+                  progress: Callable[[int, int], None] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` smallest Dirichlet eigenpairs of a mesh with boundary
+        (:func:`~fvfviz.core.field_basis.dirichlet_eigenpairs`), kept like the
+        Laplace–Beltrami bases: the largest set computed per mesh, in memory and on disk.
+
+        Parameters
+        ----------
+        mesh : TriMesh
+        k : int
+        progress : callable, optional
+            ``progress(converged, wanted)`` during a solve.
+
+        Returns
+        -------
+        evals : ndarray, shape (k,)
+        evecs : ndarray, shape (n_interior, k)
+        """
+        key = ("dirichlet", mesh.key)
+        with self._key_lock(key):
+            have = self._peek(key)
+            if not (isinstance(have, tuple) and have[0].shape[0] >= k):
+                have = self._read_arrays(mesh, "dirichlet")
+                if have is None or have[0].shape[0] < k:
+                    log.info("Dirichlet eigenpairs: %d vertices, k=%d", mesh.n_vertices, k)
+                    have = dirichlet_eigenpairs(mesh, k, progress=progress)
+                    self._write_arrays(mesh, "dirichlet", have)
+                self._store(key, have)
+        evals, evecs = have
+        return evals[:k], evecs[:, :k]
+
+    def _arrays_path(self, mesh: TriMesh, what: str) -> Path | None:
+        return None if self.directory is None else self.directory / f"{what}_{mesh.key}.npz"
+
+    def _read_arrays(self, mesh: TriMesh, what: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """Stored (evals, evecs) of ``what`` for this mesh; None if absent or unusable
+        (warned)."""
+        path = self._arrays_path(mesh, what)
+        if path is None or not path.is_file():
+            return None
+        try:
+            with np.load(path) as z:
+                if str(z["mesh_key"]) != mesh.key:
+                    raise ValueError("it belongs to another mesh")
+                evals, evecs = np.array(z["evals"]), np.array(z["evecs"])
+            if evecs.ndim != 2 or evecs.shape[1] != evals.shape[0] or evecs.shape[0] > mesh.n_vertices:
+                raise ValueError(f"its eigenvectors have shape {evecs.shape}")
+            if not (np.isfinite(evals).all() and np.isfinite(evecs).all()):
+                raise ValueError("it holds NaN or infinite values")
+        except Exception as exc:  # any damage: recompute, and say so
+            warnings.warn(f"ignoring the cached {what} eigenpairs {path} ({exc}); recomputing "
+                          "them.", stacklevel=4)
+            return None
+        log.info("%s eigenpairs: read %s", what, path)
+        return evals, evecs
+
+    def _write_arrays(self, mesh: TriMesh, what: str, pairs: tuple[np.ndarray, np.ndarray]
+                      ) -> None:
+        path = self._arrays_path(mesh, what)
+        if path is not None:
+            self._atomic_write(path, lambda fh: np.savez(fh, evals=pairs[0], evecs=pairs[1],
+                                                         mesh_key=np.asarray(mesh.key)))
+
+    def _atomic_write(self, path: Path, write: Callable[[Any], None]) -> None:
+        """``write(fh)`` into a private temporary file renamed into place: readers never see a
+        partial file; a full or read-only disk costs the reuse, not the result (a warning)."""
+        tmp: str | None = None
+        try:
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
+            with os.fdopen(fd, "wb") as fh:
+                write(fh)
+            os.replace(tmp, path)
+        except OSError as exc:
+            warnings.warn(f"could not keep the basis {path.name} in {path.parent} "
+                          f"({exc.strerror or exc}).", stacklevel=5)
+        finally:
+            if tmp is not None and Path(tmp).exists():
+                Path(tmp).unlink()
 
     def clear(self) -> None:
         """Drop every space and basis kept in memory (files on disk stay)."""

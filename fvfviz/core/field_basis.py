@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -45,7 +46,9 @@ __all__ = [
     "GradientRecipe",
     "VectorFieldBasis",
     "columns_key",
+    "dirichlet_eigenpairs",
     "fields_from_forms",
+    "interior_vertices",
     "max_basis_fields",
     "vector_field_basis",
 ]
@@ -424,17 +427,68 @@ def max_basis_fields(mesh: TriMesh, basis: str = "gradient") -> int:
     return mesh.betti1 + (mesh.n_vertices - c) + n_dir
 
 
+#: ``dirichlet(k) -> (μ, ψ)``: the k smallest Dirichlet eigenpairs (see
+#: :func:`dirichlet_eigenpairs`), e.g. from a cache.
+DirichletSolver = Callable[[int], tuple[FloatArray, FloatArray]]
+#: ``progress(converged, wanted)`` of an eigen-solve.
+EigenProgress = Callable[[int, int], None]
+
+
 def _nonzero_eigenpairs(mesh: TriMesh, A: sp.spmatrix, M: sp.spmatrix, k: int, n_zero: int,
-                        what: str) -> tuple[FloatArray, FloatArray]:
+                        what: str, progress: EigenProgress | None = None
+                        ) -> tuple[FloatArray, FloatArray]:
     """The k smallest eigenpairs after the n_zero zero ones."""
     k_all = min(A.shape[0], k + n_zero)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SplitEigenspaceWarning)
-        evals, evecs = smallest_eigenpairs(A, M, k_all, sigma=shift(mesh), what=what)
+        evals, evecs = smallest_eigenpairs(A, M, k_all, sigma=shift(mesh), what=what,
+                                           progress=progress)
     return evals[n_zero:], evecs[:, n_zero:]
 
 
-def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
+def interior_vertices(mesh: TriMesh) -> NDArray[np.bool_]:
+    """Mask of the vertices not on the boundary, shape (n,).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    """
+    interior = np.ones(mesh.n_vertices, dtype=bool)
+    interior[mesh.edges[mesh.boundary_edges].ravel()] = False
+    return interior
+
+
+def dirichlet_eigenpairs(mesh: TriMesh, k: int, *, progress: EigenProgress | None = None
+                         ) -> tuple[FloatArray, FloatArray]:
+    """The ``k`` smallest non-zero eigenpairs of the Laplacian with zero boundary values (the
+    functions whose rotated gradients are the basis fields on components with boundary).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    k : int
+        At most the number of interior vertices minus the closed components (whose constant
+        functions are the zero eigenpairs skipped).
+    progress : callable, optional
+        ``progress(converged, wanted)`` during the eigen-solve.
+
+    Returns
+    -------
+    evals : ndarray, shape (k,), ascending
+    evecs : ndarray, shape (n_interior, k)
+        Values at the interior vertices (:func:`interior_vertices`), ``W``-orthonormal there.
+    """
+    interior = interior_vertices(mesh)
+    n_closed = int((mesh.boundary_counts == 0).sum())
+    L, W = dec.cotan_laplacian(mesh), dec.hodge0(mesh)
+    LI = L.tocsr()[interior][:, interior]
+    WI = W.tocsr()[interior][:, interior]
+    return _nonzero_eigenpairs(mesh, LI, WI, k, n_closed, "Dirichlet eigenpairs", progress)
+
+
+def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None, *,
+                    dirichlet: DirichletSolver | None = None,
+                    progress: EigenProgress | None = None
                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
     """Eigenfunctions for the gradient basis: Neumann ``(φ, λ)`` for the gradients and
     ``(ψ, μ)`` for the rotated gradients (Dirichlet on components with boundary, ψ = φ on closed
@@ -444,15 +498,15 @@ def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
     if mesh.is_closed:
         k = (n + 1) // 2
         if lb is None or lb.size < c + k or lb.mesh_key != mesh.key:
-            lb = laplacian_eigenbasis(mesh, c + k)
+            lb = laplacian_eigenbasis(mesh, c + k, progress=progress)
         phi, lam = lb.evecs[:, c:c + k], lb.evals[c:c + k]
         return phi, lam, phi, lam, lb.evecs
     L, W = dec.cotan_laplacian(mesh), dec.hodge0(mesh)
-    interior = np.ones(mesh.n_vertices, dtype=bool)
-    interior[mesh.edges[mesh.boundary_edges].ravel()] = False
+    interior = interior_vertices(mesh)
     n_closed = int((mesh.boundary_counts == 0).sum())
-    LI = L.tocsr()[interior][:, interior]
-    WI = W.tocsr()[interior][:, interior]
+    if dirichlet is None:
+        def dirichlet(kk: int) -> tuple[FloatArray, FloatArray]:
+            return dirichlet_eigenpairs(mesh, kk, progress=progress)
     n_neu = mesh.n_vertices - c
     n_dir = int(interior.sum()) - n_closed
     k = min(n, max(n_neu, n_dir), (n + 1) // 2 + 16)
@@ -463,9 +517,8 @@ def _gradient_pairs(mesh: TriMesh, n: int, lb: LBBasis | None
             ln, phi = lb.evals[c:c + kn], lb.evecs[:, c:c + kn]  # the Neumann problem is LB's
             origin = lb.evecs
         else:
-            ln, phi = _nonzero_eigenpairs(mesh, L, W, kn, c, "Neumann eigenpairs")
-        ld, psi_i = (_nonzero_eigenpairs(mesh, LI, WI, kd, n_closed, "Dirichlet eigenpairs")
-                     if kd else (np.zeros(0), np.zeros((int(interior.sum()), 0))))
+            ln, phi = _nonzero_eigenpairs(mesh, L, W, kn, c, "Neumann eigenpairs", progress)
+        ld, psi_i = dirichlet(kd) if kd else (np.zeros(0), np.zeros((int(interior.sum()), 0)))
         merged = np.sort(np.concatenate([ln, ld]))[:n]
         # enough when neither list was used up (or it holds all there is)
         if ((kn == n_neu or np.sum(ln <= merged[-1]) < kn)
@@ -503,7 +556,8 @@ def _fill_unit_gradients(mesh: TriMesh, out: FloatArray, funcs: FloatArray, lam:
 
 
 def vector_field_basis(mesh: TriMesh, n_basis_fields: int, *, basis: str = "gradient",
-                       lb: LBBasis | None = None) -> VectorFieldBasis:
+                       lb: LBBasis | None = None, dirichlet: DirichletSolver | None = None,
+                       progress: EigenProgress | None = None) -> VectorFieldBasis:
     """The first ``n_basis_fields`` basis fields ``ψ_i`` (``N_D``), ordered by Hodge eigenvalue.
 
     Parameters
@@ -518,6 +572,12 @@ def vector_field_basis(mesh: TriMesh, n_basis_fields: int, *, basis: str = "grad
     lb : LBBasis, optional
         For ``basis="gradient"``: reuse these eigenfunctions if there are enough of them, and
         their :attr:`~LBBasis.shifted_solve` (if kept) for the harmonic fields.
+    dirichlet : callable, optional
+        ``dirichlet(k)`` giving the k smallest Dirichlet eigenpairs as
+        :func:`dirichlet_eigenpairs` does (e.g. from a cache); default: solve.
+    progress : callable, optional
+        ``progress(converged, wanted)`` during the basis' eigen-solves (Hodge 1-forms, or the
+        Neumann and Dirichlet problems of a mesh with boundary).
 
     Returns
     -------
@@ -534,7 +594,7 @@ def vector_field_basis(mesh: TriMesh, n_basis_fields: int, *, basis: str = "grad
             raise ValueError(f"n_basis_fields={n_basis_fields} exceeds the number of edges ({mesh.n_edges}).")
         K, M1 = dec.hodge_laplacian_1form(mesh)
         evals, forms = smallest_eigenpairs(K, M1, n_basis_fields, sigma=shift(mesh),
-                                           what="Hodge 1-form eigenpairs")
+                                           what="Hodge 1-form eigenpairs", progress=progress)
         tol = 1e-8 * abs(evals[-1])  # relative: eigenvalues scale as 1/length²
         n_harm = int(np.sum(np.abs(evals) < tol))
         evals = np.where(np.abs(evals) < tol, 0.0, evals)
@@ -564,7 +624,8 @@ def vector_field_basis(mesh: TriMesh, n_basis_fields: int, *, basis: str = "grad
     lam = mu = np.zeros(0)
     gs = rs = none
     if n_rest:
-        phi, lam, psi, mu, origin = _gradient_pairs(mesh, n_rest, lb)
+        phi, lam, psi, mu, origin = _gradient_pairs(mesh, n_rest, lb, dirichlet=dirichlet,
+                                                    progress=progress)
         # merge by eigenvalue, gradients first on ties; exactly n_rest fields
         order = np.argsort(np.concatenate([lam, mu]), kind="stable")[:n_rest]
         slot = np.full(lam.size + mu.size, -1)

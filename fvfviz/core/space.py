@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import dec
 from .eigsolve import DEGENERATE_RTOL
-from .field_basis import VectorFieldBasis, vector_field_basis
+from .field_basis import DirichletSolver, VectorFieldBasis, vector_field_basis
 from .fvf import as_face_field, spectral_operators
 from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh, readonly
@@ -55,7 +55,9 @@ class FVFSpace:
               basis: str = "gradient", dtype: type = np.float32, end_at_gap: bool = True,
               lb: LBBasis | None = None, progress: Callable[[str], None] | None = None,
               eigen_progress: Callable[[int, int], None] | None = None,
-              chunk_progress: Callable[[int, int], None] | None = None) -> FVFSpace:
+              basis_progress: Callable[[int, int], None] | None = None,
+              chunk_progress: Callable[[int, int], None] | None = None,
+              dirichlet: DirichletSolver | None = None) -> FVFSpace:
         """Compute the bases and the operator tensor: the one construction path of a space
         (:class:`~fvfviz.core.cache.SpaceCache` and the filters build through it, so the same
         parameters give the same space).
@@ -84,8 +86,14 @@ class FVFSpace:
             ``progress(step)`` before each long step (a sentence naming it).
         eigen_progress : callable, optional
             ``eigen_progress(converged, wanted)`` during the Laplace–Beltrami eigen-solve.
+        basis_progress : callable, optional
+            ``basis_progress(converged, wanted)`` during the vector-field basis' eigen-solves
+            (Hodge 1-forms, or the Dirichlet problem of a mesh with boundary).
         chunk_progress : callable, optional
             ``chunk_progress(done_vertices, total_vertices)`` during the operator tensor.
+        dirichlet : callable, optional
+            The Dirichlet eigenpairs, as in :func:`~fvfviz.core.field_basis.vector_field_basis`
+            (:class:`~fvfviz.core.cache.SpaceCache` passes its stored ones).
 
         Returns
         -------
@@ -99,7 +107,8 @@ class FVFSpace:
                                       progress=eigen_progress)
         if progress is not None:
             progress(f"{basis} vector-field basis (N_D={n_basis_fields})")
-        vb = vector_field_basis(mesh, n_basis_fields, basis=basis, lb=lb)
+        vb = vector_field_basis(mesh, n_basis_fields, basis=basis, lb=lb, dirichlet=dirichlet,
+                                progress=basis_progress)
         lb = lb.without_factor()  # the factor is freed here, before the operator tensor
         if progress is not None:
             progress("operator tensor")
