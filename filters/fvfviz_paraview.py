@@ -414,7 +414,7 @@ class FVFAKVF(_FVFBase):
         return 1
 
 
-@_fvf_filter("FVFFlow", "FVF Flow", n_functions=False, n_basis_fields=False)
+@_fvf_filter("FVFFlow", "FVF Flow")
 class FVFFlow(_FVFBase):
     """Flow of a point scalar along a cell vector field, f ∘ Φ^t: every point follows its exact
     flow line and takes the interpolated value there (stable: values stay in range). With Use
@@ -423,6 +423,7 @@ class FVFFlow(_FVFBase):
     def __init__(self) -> None:
         super().__init__()
         self._t, self._animate, self._t_end = 1.0, 0, 5.0
+        self._method = "trace"
 
     @smproperty.xml(_SCALARS_XML.format(name="SelectFunction", label="Function", idx=0,
                                         doc="Point scalar array to flow."))
@@ -467,6 +468,15 @@ class FVFFlow(_FVFBase):
         self._t_end = float(t)
         self.Modified()
 
+    @smproperty.xml(_enum_xml(
+        "Method", "Method", "SetMethod", ["trace", "spectral"],
+        "trace: every point follows its exact flow line (stable for any field, values stay in "
+        "range); spectral: exp(t D_V) f in the Laplace-Beltrami basis (exact for Killing fields "
+        "resolved by the basis; other fields leave the basis' span)."))
+    def SetMethod(self, i):
+        self._method = ("trace", "spectral")[int(i)]
+        self.Modified()
+
     def RequestInformation(self, request, inInfo, outInfo):
         info = outInfo.GetInformationObject(0)
         if self._animate:
@@ -487,7 +497,11 @@ class FVFFlow(_FVFBase):
         if self._animate and info.Has(_SDDP.UPDATE_TIME_STEP()):
             t = float(info.Get(_SDDP.UPDATE_TIME_STEP()))
         self.UpdateProgress(0.1)
-        vals, _ = fc.flow_trace(surface.tri, V, f, t)
+        if self._method == "spectral":
+            space = self._space(surface.tri)
+            vals = fc.flow(space.lb, space.operator(space.coefficients(V)), f, t)
+        else:
+            vals, _ = fc.flow_trace(surface.tri, V, f, t)
         _add(out, "fvf_flow", vals, cells=False, surface=surface)
         dsa.WrapDataObject(out).FieldData.append(np.array([t]), "fvf_flow_time")
         result = vtkPolyData.GetData(outInfo)
@@ -923,13 +937,20 @@ class FVFSingularities(_FVFBase):
 
 
 @_fvf_filter("FVFStreamlines", "FVF Surface Streamlines", n_functions=False, n_basis_fields=False,
-             keep_input_visible=True)
+             keep_input_visible=True, second_input="Seeds")
 class FVFStreamlines(_FVFBase):
-    """Exact flow lines of a cell vector field on the surface, for a fixed time."""
+    """Exact flow lines of a cell vector field on the surface, for a fixed time; seeded evenly,
+    or at the points of an optional Seeds input (snapped to the surface)."""
 
     def __init__(self) -> None:
-        super().__init__()
+        super().__init__(n_inputs=2)
         self._seeds, self._time = 100, 0.0
+
+    def FillInputPortInformation(self, port, info):
+        info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkDataSet")
+        if port == 1:
+            info.Set(self.INPUT_IS_OPTIONAL(), 1)
+        return 1
 
     @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=0,
                                         doc="Cell vector field to trace."))
@@ -940,7 +961,8 @@ class FVFStreamlines(_FVFBase):
 <IntVectorProperty name="NumberOfSeeds" label="Number Of Seeds" command="SetNumberOfSeeds"
     number_of_elements="1" default_values="100">
   <IntRangeDomain name="range" min="1" max="5000"/>
-  <Documentation>Lines, seeded evenly over the surface.</Documentation>
+  <Documentation>Lines, seeded evenly over the surface (unless a Seeds input is given).
+  </Documentation>
 </IntVectorProperty>""")
     def SetNumberOfSeeds(self, n):
         self._seeds = int(n)
@@ -971,7 +993,14 @@ class FVFStreamlines(_FVFBase):
         if not (speed > 0).any():
             raise ValueError("the vector field is zero everywhere: there are no lines to trace.")
         t = self._time or 0.1 * mesh.bbox_diagonal / float(np.median(speed[speed > 0]))
-        fl = trace.trace(mesh, V, trace.even_faces(mesh, self._seeds), time=t)
+        seeds = (vtkDataSet.GetData(inInfo[1]) if len(inInfo) > 1
+                 and inInfo[1].GetNumberOfInformationObjects() else None)
+        if seeds is not None and seeds.GetNumberOfPoints():
+            at = np.asarray(dsa.WrapDataObject(seeds).Points, dtype=np.float64)
+            faces, bary = trace.seed_points(mesh, at)
+            fl = trace.trace(mesh, V, faces, bary, time=t)
+        else:
+            fl = trace.trace(mesh, V, trace.even_faces(mesh, self._seeds), time=t)
         out = vtkPolyData()
         pts = vtkPoints()
         pts.SetData(numpy_to_vtk(np.ascontiguousarray(fl.points, dtype=np.float64), deep=True))

@@ -389,3 +389,36 @@ def test_plugin_transport_gradient_and_singularities() -> None:
     o = pv.wrap(sg.GetOutputDataObject(0))
     assert int(o.field_data["singularity_index_total"][0]) == 2
     assert sorted(o["singularity_index"][o["singularity_index"] != 0]) == [1, 1]
+
+
+def test_plugin_streamlines_from_seeds_and_spectral_flow() -> None:
+    """Surface Streamlines from a Seeds input start at those points (snapped to the surface);
+    the spectral flow of x along the rotation about z for t = π/2 is -y, like the trace one."""
+    import pyvista as pv
+    from vtkmodules.vtkCommonDataModel import vtkDataObject
+
+    mod = _load_plugin()
+    s = pv.Sphere(theta_resolution=40, phi_resolution=40)
+    s.cell_data["R"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    s.point_data["x"] = s.points[:, 0] / 0.5
+    seeds = pv.PolyData(np.array([[0.5, 0.0, 0.0], [0.0, 0.0, 0.5], [0.3, 0.3, 0.2]]))
+    st = mod.FVFStreamlines()
+    st.SetInputDataObject(0, s)
+    st.SetInputDataObject(1, seeds)
+    st.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
+    st.Update()
+    lines = pv.wrap(st.GetOutputDataObject(0))
+    assert lines.n_lines == 6  # both directions from each of the 3 seeds
+    d = np.linalg.norm(np.asarray(lines.points)[:, None] - seeds.points[None], axis=2).min(axis=0)
+    assert d.max() < 0.05  # every seed is on a line
+    fl = mod.FVFFlow()
+    fl.SetMethod(1)
+    fl.SetNumberOfFunctions(49)
+    fl.SetNumberOfBasisFields(40)
+    fl.SetInputDataObject(s)
+    fl.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "x")
+    fl.SetInputArrayToProcess(1, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
+    fl.SetTime(np.pi / 2)
+    fl.Update()
+    got = np.asarray(pv.wrap(fl.GetOutputDataObject(0))["fvf_flow"])
+    assert np.abs(got + s.points[:, 1] / 0.5).max() < 0.05
