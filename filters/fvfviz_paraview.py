@@ -324,9 +324,17 @@ def _original(obj):
 def _in_definition_order(cls):
     """Show the properties in the order they are defined (the filter's own first, then the basis
     sizes): ParaView sorts the properties of methods by name, but keeps those of the class in
-    order, so each method's property moves to the class."""
+    order, so each method's property moves to the class. The class docstring becomes the
+    filter's documentation."""
+    from xml.sax.saxutils import escape, quoteattr
+
     klass = _original(cls)
     xmls = list(klass.__dict__.get("_pvsm_property_xmls", []))
+    doc = " ".join((klass.__doc__ or "").split())
+    if doc:  # the filter's description (ParaView's help and the menu's tooltip)
+        short = doc.split(". ")[0].rstrip(".") + "."
+        xmls.insert(0, f"<Documentation short_help={quoteattr(short)} "
+                       f"long_help={quoteattr(short)}>{escape(doc)}</Documentation>")
     for value in list(klass.__dict__.values()):
         for f in {id(value): value, id(_original(value)): _original(value)}.values():
             if not isinstance(f, type) and "_pvsm_property_xmls" in getattr(f, "__dict__", {}):

@@ -24,6 +24,7 @@ a.NumberOfFields = 3
 a.NumberOfFunctions = 49
 a.NumberOfBasisFields = 40
 a.UpdatePipeline()
+assert "Killing" in a.SMProxy.GetDocumentation().GetShortHelp()  # the filter's description
 d = sm.Fetch(a)
 names = [d.GetCellData().GetArrayName(i) for i in range(d.GetCellData().GetNumberOfArrays())]
 assert {{"akvf_0", "akvf_1", "akvf_2"}} <= set(names), names
