@@ -451,3 +451,13 @@ def test_the_cache_and_build_give_the_same_space() -> None:
     assert a.n_functions == b.n_functions == 27  # 28 cuts a pair of eigenvalues of the torus
     assert np.array_equal(a.lb.evecs, b.lb.evecs) and np.array_equal(a.ops, b.ops)
     assert np.array_equal(a.gram, b.gram)
+
+
+def test_akvf_residuals_are_the_commutator_residuals() -> None:
+    """akvf reports r(V) from the quadratic forms (O(N_D^3)); it must equal the residual of the
+    field's own operator, commutator_residual (formed entry by entry), to round-off."""
+    m = validate_mesh(*shapes.ellipsoid(nu=32, nz=17))
+    S = fc.FVFSpace.build(m, n_functions=40, n_basis_fields=30, dtype=np.float64)
+    coeffs, res = fc.akvf(S, 8)
+    direct = [fc.commutator_residual(S.lb, S.operator(a)) for a in coeffs]
+    np.testing.assert_allclose(res, direct, rtol=1e-9)

@@ -109,8 +109,7 @@ def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
     eps = 1e-10 * max(float(np.trace(B)), np.finfo(float).tiny) / space.n_basis_fields
     scale = float(np.trace(B)) / max(float(np.trace(space.gram)), np.finfo(float).tiny)
     _, vecs = sla.eigh(Q, B + eps * scale * space.gram)
-    res = np.array([commutator_residual(space.lb, space.operator(vecs[:, j]))
-                    for j in range(vecs.shape[1])])
+    res = _residuals(Q, B, vecs)
     order = np.argsort(res, kind="stable")
     vecs, res = vecs[:, order], res[order]
     vecs = canonical_signs(vecs / np.sqrt(np.einsum("ij,ik,kj->j", vecs, space.gram, vecs)))
@@ -123,10 +122,18 @@ def akvf(space: FVFSpace, n_fields: int = 1) -> tuple[FloatArray, FloatArray]:
             end += 1
         if end - start > 1:
             vecs[:, start:end] = _canonical_span(space, vecs[:, start:end])
-            res[start:end] = [commutator_residual(space.lb, space.operator(vecs[:, j]))
-                              for j in range(start, end)]
+            res[start:end] = _residuals(Q, B, vecs[:, start:end])
         start = end
     return vecs[:, :n_fields].T, res[:n_fields]
+
+
+def _residuals(Q: FloatArray, B: FloatArray, vecs: FloatArray) -> FloatArray:
+    """:func:`commutator_residual` of the fields ``vecs`` (N_D, k) from the quadratic forms
+    ``Q`` = :meth:`FVFSpace.killing_energy` and ``B`` = :meth:`FVFSpace.operator_scale`:
+    ``r² = aᵀQa / aᵀBa`` (the same sums, in O(N_D² k) instead of forming each operator)."""
+    num = np.einsum("ij,ij->j", vecs, Q @ vecs)
+    den = np.einsum("ij,ij->j", vecs, B @ vecs)
+    return np.sqrt(np.maximum(num, 0.0) / np.where(den > 0, den, np.inf))
 
 
 #: AKVFs whose residuals agree to this relative tolerance span one (numerically) degenerate

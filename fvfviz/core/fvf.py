@@ -472,23 +472,25 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
         acc += np.matmul(B[v0:v1].T.astype(dtype), X, out=prod)
         if progress is not None:
             progress(v1, mesh.n_vertices)
+    del X_buf, prod  # the chunk buffers are not needed for the assembly below
     T = np.empty((parts.n, nf, nf))
     k = 0
     for (src, order, rs), bl in zip(bundles, blocks, strict=True):
-        Up = np.zeros((len(rs), nf, src.size, nf))  # columns in `order`
-        for j0, j1 in bl:
-            a = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, len(rs), j1 - j0, nf - j0)
-            Up[:, :, j0:j1, j0:] = a.transpose(1, 0, 2, 3)
-            k += 1
-            for g_, rotated in enumerate(rs):
-                mirror = Up[g_, :, :j0, j0:j1].transpose(0, 2, 1)
-                Up[g_, :, j0:j1, :j0] = -mirror if rotated else mirror
-        for g_, rotated in enumerate(rs):
-            U = np.empty((nf, src.size, nf))
-            U[:, :, order] = Up[g_]
+        inv = np.empty(nf, dtype=np.int64)
+        inv[order] = np.arange(nf)  # column l of T is column inv[l] of U (columns in `order`)
+        for g_, rotated in enumerate(rs):  # one group at a time: one (N_f, |s|, N_f) buffer
+            U = np.zeros((nf, src.size, nf))
+            for b, (j0, j1) in enumerate(bl):
+                a = acc[:, offsets[k + b]:offsets[k + b + 1]].reshape(nf, len(rs), j1 - j0,
+                                                                       nf - j0)
+                U[:, j0:j1, j0:] = a[:, g_]
+                mirror = U[:, :j0, j0:j1].transpose(0, 2, 1)
+                U[:, j0:j1, :j0] = -mirror if rotated else mirror
             mine = np.flatnonzero(rot_lb == rotated)
             j = np.searchsorted(src, cols_lb[mine])
-            T[slots_lb[mine]] = U[:, j, :].transpose(1, 0, 2) * scale_lb[mine, None, None]
+            for slot, jj, sc in zip(slots_lb[mine], j, scale_lb[mine], strict=True):
+                np.multiply(U[:, jj, inv], sc, out=T[slot])
+        k += len(bl)
     for slots, _, _ in parts.funcs:
         T[slots] = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, -1, nf).transpose(1, 0, 2)
         k += 1
