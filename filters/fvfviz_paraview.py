@@ -613,14 +613,19 @@ def _ids(text: str | None, what: str) -> list[int]:
 
 @_fvf_filter("FVFDesign", "FVF Design")
 class FVFDesign(_FVFBase):
-    """A field from direction constraints at cells, zeros at points, and a Killing term."""
+    """A field from direction constraints at cells, zeros and singularities at points, a Killing
+    term and a symmetry (or anti-symmetry) under a reflection or rotation."""
 
     def __init__(self) -> None:
         super().__init__()
         self._cells: list[int] = [0]
         self._dirs: list[float] = [1.0, 0.0, 0.0]
         self._zeros: list[int] = []
+        self._sing_points: list[int] = []
+        self._sing_kinds: list[str] = []
         self._killing = 1.0
+        self._sym = "none"
+        self._sym_vec, self._sym_angle, self._sym_weight = [1.0, 0.0, 0.0], 180.0, 1.0
 
     @smproperty.xml("""
 <StringVectorProperty name="ConstraintCells" label="Constraint Cells"
@@ -655,6 +660,57 @@ class FVFDesign(_FVFBase):
         self.Modified()
 
     @smproperty.xml("""
+<StringVectorProperty name="SingularityPoints" label="Singularity Points"
+    command="SetSingularityPoints" number_of_elements="1" default_values="">
+  <Documentation>Point ids (separated by spaces) where the field has a prescribed singularity.
+  </Documentation>
+</StringVectorProperty>""")
+    def SetSingularityPoints(self, text):
+        self._sing_points = _ids(text, "Singularity Points")
+        self.Modified()
+
+    @smproperty.xml("""
+<StringVectorProperty name="SingularityKinds" label="Singularity Kinds"
+    command="SetSingularityKinds" number_of_elements="1" default_values="">
+  <Documentation>One kind per singularity point: source, sink, vortex, clockwise_vortex (index
+  +1) or saddle (index -1).</Documentation>
+</StringVectorProperty>""")
+    def SetSingularityKinds(self, text):
+        self._sing_kinds = [k.replace("_", " ") for k in str(text or "").replace(",", " ").split()]
+        self.Modified()
+
+    @smproperty.xml(_enum_xml(
+        "Symmetry", "Symmetry", "SetSymmetry",
+        ["none", "symmetric under reflection", "symmetric under rotation",
+         "anti-symmetric under reflection", "anti-symmetric under rotation"],
+        "A term making the field commute (symmetric) or anti-commute with a self-map of the "
+        "surface: the reflection in the plane with normal Symmetry Direction, or the rotation "
+        "about that axis by Symmetry Angle (both through the centroid)."))
+    def SetSymmetry(self, i):
+        self._sym = ("none", "sym reflection", "sym rotation", "anti reflection",
+                     "anti rotation")[int(i)]
+        self.Modified()
+
+    @smproperty.doublevector(name="SymmetryDirection", label="Symmetry Direction",
+                             default_values=[1.0, 0.0, 0.0])
+    def SetSymmetryDirection(self, x, y, z):
+        self._sym_vec = [float(x), float(y), float(z)]
+        self.Modified()
+
+    @smproperty.doublevector(name="SymmetryAngle", label="Symmetry Angle",
+                             default_values=180.0)
+    def SetSymmetryAngle(self, a):
+        self._sym_angle = float(a)
+        self.Modified()
+
+    @smproperty.doublevector(name="SymmetryWeight", label="Symmetry Weight", default_values=1.0)
+    def SetSymmetryWeight(self, w):
+        if not float(w) >= 0:
+            raise ValueError(f"Symmetry Weight must be >= 0, got {w}.")
+        self._sym_weight = float(w)
+        self.Modified()
+
+    @smproperty.xml("""
 <DoubleVectorProperty name="KillingWeight" label="Killing Weight" command="SetKillingWeight"
     number_of_elements="1" default_values="1.0">
   <DoubleRangeDomain name="range" min="0"/>
@@ -681,10 +737,25 @@ class FVFDesign(_FVFBase):
             if not 0 <= p < surface.n_points or surface.point_to_vertex[p] < 0:
                 raise ValueError(f"Zero Points: point {p} is not a vertex of the surface.")
             zeros.append(int(surface.point_to_vertex[p]))
+        if len(self._sing_kinds) != len(self._sing_points):
+            raise ValueError(f"give one Singularity Kind per Singularity Point: "
+                             f"{len(self._sing_points)} points, {len(self._sing_kinds)} kinds.")
+        sings = []
+        for p, kind in zip(self._sing_points, self._sing_kinds, strict=True):
+            if not 0 <= p < surface.n_points or surface.point_to_vertex[p] < 0:
+                raise ValueError(f"Singularity Points: point {p} is not a vertex of the surface.")
+            sings.append((int(surface.point_to_vertex[p]), kind))
         space = self._space(surface.tri)
+        sym: dict = {}
+        if self._sym != "none":
+            kind, how = self._sym.split()
+            kw = ({"reflection_normal": self._sym_vec} if how == "reflection" else
+                  {"rotation_axis": self._sym_vec, "angle": np.radians(self._sym_angle)})
+            fmap = fc.self_map(surface.tri, space.lb, **kw).fmap
+            sym = {"symmetries" if kind == "sym" else "antisymmetries": [(fmap, self._sym_weight)]}
         coeffs, _ = fc.design(space, directions=[(int(faces_of[int(c)][0]), d)
                                                  for c, d in zip(self._cells, dirs, strict=True)],
-                              zeros=zeros, killing=self._killing)
+                              zeros=zeros, singularities=sings, killing=self._killing, **sym)
         _add(out, "design", space.field(coeffs), cells=True, surface=surface)
         vtkPolyData.GetData(outInfo).ShallowCopy(out)
         self.UpdateProgress(1.0)

@@ -423,3 +423,60 @@ def test_plugin_streamlines_from_seeds_and_spectral_flow() -> None:
     fl.Update()
     got = np.asarray(pv.wrap(fl.GetOutputDataObject(0))["fvf_flow"])
     assert np.abs(got + s.points[:, 1] / 0.5).max() < 0.05
+
+
+def test_plugin_design_singularity_and_symmetry() -> None:
+    """Design with a source at a point is the PyVista filter's design (validated against index
+    truths in test_applications), and its indices sum to χ = 2; with a symmetry under the mirror
+    z = 0 the field satisfies V(S p) = dS V(p) (RMS error below 0.2 of |V|), which the same
+    design without the term does not (above 0.5)."""
+    import pyvista as pv
+    from scipy.spatial import cKDTree
+    from vtkmodules.vtkCommonDataModel import vtkDataObject
+
+    mod = _load_plugin()
+    s = pv.Sphere(theta_resolution=32, phi_resolution=32)
+    p = np.asarray(s.points)
+    top = int(np.argmax(p[:, 0] + 0.3 * p[:, 2]))  # an interior point, not a pole
+    de = mod.FVFDesign()
+    de.SetNumberOfFunctions(64)
+    de.SetNumberOfBasisFields(60)
+    de.SetConstraintCells("")
+    de.SetConstraintDirections("")
+    de.SetSingularityPoints(str(top))
+    de.SetSingularityKinds("source")
+    de.SetKillingWeight(0.0)
+    de.SetInputDataObject(s)
+    de.Update()
+    out = pv.wrap(de.GetOutputDataObject(0))
+    sg = mod.FVFSingularities()
+    sg.SetInputDataObject(out)
+    sg.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "design")
+    sg.Update()
+    idx = pv.wrap(sg.GetOutputDataObject(0))
+    assert int(idx.field_data["singularity_index_total"][0]) == 2
+    import fvfviz  # noqa: F401  (the filters)
+
+    ref = s.fvf_design(singularities=[(top, "source")], n_functions=64, n_basis_fields=60)
+    W, V0 = np.asarray(ref["design"]), np.asarray(out["design"])
+    assert np.sum(W * V0) / (np.linalg.norm(W) * np.linalg.norm(V0)) > 0.999
+
+    c = np.asarray(s.cell_centers().points)
+    mirror = cKDTree(c).query(c * [1.0, 1.0, -1.0])[1]
+    cell = int(np.argmax(c[:, 2] + 0.5 * c[:, 0]))  # off the mirror plane
+
+    def symmetry_error(symmetry: int) -> float:
+        d = mod.FVFDesign()
+        d.SetNumberOfFunctions(64)
+        d.SetNumberOfBasisFields(60)
+        d.SetConstraintCells(str(cell))
+        d.SetConstraintDirections("0 1 0.2")
+        d.SetKillingWeight(0.0)
+        d.SetSymmetry(symmetry)
+        d.SetSymmetryDirection(0.0, 0.0, 1.0)
+        d.SetInputDataObject(s)
+        d.Update()
+        V = np.asarray(pv.wrap(d.GetOutputDataObject(0))["design"])
+        return float(np.linalg.norm(V[mirror] - V * [1.0, 1.0, -1.0]) / np.linalg.norm(V))
+
+    assert symmetry_error(1) < 0.2 < 0.5 < symmetry_error(0)
