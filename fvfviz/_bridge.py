@@ -1,11 +1,9 @@
 """PyVista ↔ core: turn a PolyData into a validated TriMesh and map results back.
 
-The user's mesh is never modified. Texture-seam duplicates (points with identical coordinates)
-are merged, polygons are triangulated, unused points are dropped; the maps kept here put every
-result back on the input's own points and cells:
-
-- point values of a dropped (unreferenced) point are NaN;
-- a cell split into several triangles gets the area-weighted mean of their vectors.
+The user's mesh is never modified. Here polygons and strips are triangulated (with VTK) and the
+input checked; the merging of seam duplicates, the lossless fixes and the maps that put every
+result back on the input's own points and cells are :mod:`fvfviz.core.surface` (shared with the
+ParaView plugin).
 """
 
 from __future__ import annotations
