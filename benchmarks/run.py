@@ -6,8 +6,9 @@ in the same run, so the table reports ratios on this machine, not absolute claim
     python benchmarks/run.py                 # 10k and 41k vertices, N_f = N_D = 200, 2 runs each
     python benchmarks/run.py --meshes sphere5 sphere6 sphere7 torus200k   # up to 205k vertices
     python benchmarks/run.py --real          # also the shared real meshes (if ../shared exists)
+    python benchmarks/run.py --meshes sphere6 --k 100 200 300 400 --name nsweep  # an N sweep
 
-Writes ``benchmarks/results/latest.json`` and ``latest.md``.
+Writes ``benchmarks/results/<name>.json``, ``.md`` and ``.csv`` (default name ``latest``).
 """
 
 from __future__ import annotations
@@ -213,6 +214,17 @@ def exponent(rows: list[dict], method: str) -> float | None:
     return float(np.polyfit(x, y, 1)[0])
 
 
+def exponent_in_k(rows: list[dict], method: str) -> float | None:
+    """Least-squares slope of log(time) against log(N) over one mesh's N sweep."""
+    import numpy as np
+
+    pts = [(r["k"], r[method]["seconds"]) for r in rows if "seconds" in r[method]]
+    if len(pts) < 2:
+        return None
+    x, y = np.log(np.array(pts, dtype=float)).T
+    return float(np.polyfit(x, y, 1)[0])
+
+
 def run_subprocess(method: str, spec: str, k: int, timeout: float) -> dict:
     cmd = [sys.executable, __file__, "--case", method, spec, str(k)]
     try:
@@ -240,13 +252,15 @@ def markdown(rows: list[dict], info: dict) -> str:
              f"median of {info['repeat']} run(s) (the lower middle of an even count; "
              f"{info['large_repeat']} above 100k vertices and on the real meshes), each in its own "
              "process.", "",
-             "| mesh | n | fvfviz AKVF (total) | 2nd call (cached) | fvfviz LB only | scipy eigsh | "
+             "| mesh | n | N | fvfviz AKVF (total) | 2nd call (cached) | fvfviz LB only | scipy eigsh | "
              "eigsh + CHOLMOD | pyFM spectrum | robust-laplacian + eigsh | AKVF / eigsh | "
              "LB / eigsh | peak MiB (AKVF) | LB residual (fvfviz / eigsh) | bracket, flow (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def s(x: dict, key: str = "seconds") -> str:
-        return x.get("error", f"{x[key]:.2f} s") if key in x or "error" in x else "-"
+        if "error" in x:
+            return str(x["error"])
+        return f"{x[key]:.2f} s" if key in x else "-"
 
     def ratio(a: dict, b: dict) -> str:
         return f"{a['seconds'] / b['seconds']:.2f}" if "seconds" in a and "seconds" in b else "-"
@@ -256,12 +270,22 @@ def markdown(rows: list[dict], info: dict) -> str:
         res = f"{lb.get('residual', float('nan')):.1e} / {e.get('residual', float('nan')):.1e}"
         ops = (f"{f['lie_bracket_seconds']:.2f}, {f['flow_seconds']:.2f}"
                if "flow_seconds" in f else "-")
-        lines.append(f"| {r['mesh']} | {f.get('n', e.get('n', '-'))} | {s(f)} | "
+        lines.append(f"| {r['mesh']} | {f.get('n', e.get('n', '-'))} | {r.get('k', '-')} | {s(f)} | "
                      f"{s(f, 'second_call_seconds')} | {s(lb)} | {s(e)} | {s(r['eigsh_cholmod'])} | "
                      f"{s(r['pyfm'])} | {s(r['robust_laplacian'])} | {ratio(f, e)} | "
                      f"{ratio(lb, e)} | {f.get('peak_mib', 0):.0f} | {res} | {ops} |")
-    fits = [(name, exponent(rows, key)) for name, key in
-            (("fvfviz AKVF", "fvfviz_akvf"), ("fvfviz LB", "fvfviz_lb"), ("scipy eigsh", "scipy_eigsh"))]
+    for mesh in dict.fromkeys(r["mesh"] for r in rows):
+        sweep = [r for r in rows if r["mesh"] == mesh]
+        in_n = [(name, exponent_in_k(sweep, key)) for name, key in
+                (("fvfviz AKVF", "fvfviz_akvf"), ("scipy eigsh", "scipy_eigsh"),
+                 ("eigsh + CHOLMOD", "eigsh_cholmod"))]
+        in_n = [(n, e) for n, e in in_n if e is not None]
+        if in_n:
+            lines += ["", f"Fitted time exponent in N on {mesh}: "
+                      + ", ".join(f"{n} {e:.2f}" for n, e in in_n) + "."]
+    fits = [] if len({r.get("k") for r in rows}) > 1 else [  # in n: at one N only
+        (name, exponent(rows, key)) for name, key in
+        (("fvfviz AKVF", "fvfviz_akvf"), ("fvfviz LB", "fvfviz_lb"), ("scipy eigsh", "scipy_eigsh"))]
     fits = [(n, e) for n, e in fits if e is not None]
     if fits:
         lines += ["", "Fitted time exponent in n (synthetic meshes): "
@@ -290,7 +314,9 @@ def main() -> None:
     ap.add_argument("--case", nargs=3, metavar=("METHOD", "MESH", "K"), help=argparse.SUPPRESS)
     ap.add_argument("--meshes", nargs="+", default=["sphere5", "sphere6"], choices=sorted(SYNTHETIC),
                     help="synthetic meshes (sphere5/6/7: 10k/41k/164k vertices, torus200k: 205k)")
-    ap.add_argument("--k", type=int, default=200, help="N_f = N_D = k eigenpairs (default 200)")
+    ap.add_argument("--k", type=int, nargs="+", default=[200],
+                    help="N_f = N_D = k eigenpairs; several values give an N sweep (default 200)")
+    ap.add_argument("--name", default="latest", help="results file name (default: latest)")
     ap.add_argument("--real", action="store_true", help="also the shared real meshes")
     ap.add_argument("--timeout", type=float, default=900.0)
     ap.add_argument("--repeat", type=int, default=2, help="runs per case; the median is reported")
@@ -305,28 +331,32 @@ def main() -> None:
     specs = list(args.meshes)
     if args.real and SHARED.is_dir():
         specs += ["spot.obj", "stanford-bunny.obj", "cat-00.off"]
-    info = machine() | {"date": time.strftime("%Y-%m-%d"), "k": args.k, "repeat": args.repeat,
+    info = machine() | {"date": time.strftime("%Y-%m-%d"),
+                        "k": ", ".join(map(str, args.k)), "repeat": args.repeat,
                         "large_repeat": args.large_repeat}
     rows = []
     for spec in specs:
-        row = {"mesh": spec}
-        for method in METHODS:
-            if method not in args.methods:
-                row[method] = {"error": "not run"}
-                continue
-            runs = []
-            for _ in range(args.repeat if spec in SYNTHETIC and spec not in LARGE
-                           else args.large_repeat):
-                runs.append(run_subprocess(method, spec, args.k, args.timeout))
-                print(f"{spec:>20} {method:>18}: {runs[-1]}", file=sys.stderr, flush=True)
-            row[method] = median_of(runs)
-        rows.append(row)
+        for k in args.k:
+            row: dict = {"mesh": spec, "k": k}
+            for method in METHODS:
+                if method not in args.methods:
+                    row[method] = {"error": "not run"}
+                    continue
+                runs = []
+                for _ in range(args.repeat if spec in SYNTHETIC and spec not in LARGE
+                               else args.large_repeat):
+                    runs.append(run_subprocess(method, spec, k, args.timeout))
+                    print(f"{spec:>20} {k:>4} {method:>18}: {runs[-1]}", file=sys.stderr,
+                          flush=True)
+                row[method] = median_of(runs)
+            rows.append(row)
     outdir = HERE / "results"
     outdir.mkdir(exist_ok=True)
-    (outdir / "latest.json").write_text(json.dumps({"machine": info, "rows": rows}, indent=2))
+    (outdir / f"{args.name}.json").write_text(json.dumps({"machine": info, "rows": rows},
+                                                         indent=2))
     md = markdown(rows, info)
-    (outdir / "latest.md").write_text(md)
-    (outdir / "latest.csv").write_text(csv_table(md))
+    (outdir / f"{args.name}.md").write_text(md)
+    (outdir / f"{args.name}.csv").write_text(csv_table(md))
     print(md)
 
 
