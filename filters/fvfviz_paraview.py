@@ -72,14 +72,14 @@ except ImportError:
 
 import numpy as np
 from vtkmodules.numpy_interface import dataset_adapter as dsa
-from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
+from vtkmodules.util.numpy_support import numpy_to_vtk
 from vtkmodules.util.vtkAlgorithm import VTKPythonAlgorithmBase
 from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkDataSet, vtkPolyData
 from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline as _SDDP
-from vtkmodules.vtkFiltersCore import vtkTriangleFilter
 from vtkmodules.vtkFiltersGeometry import vtkDataSetSurfaceFilter
 
 from fvfviz import core as fc
+from fvfviz._vtk import triangulate
 from fvfviz.core import dec, trace
 from fvfviz.core.cache import SpaceCache
 from fvfviz.core.mesh import TriMesh
@@ -118,24 +118,10 @@ def _as_polydata(data: vtkDataObject) -> vtkPolyData:
 
 def _triangles(poly: vtkPolyData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points, triangles of the polygons and strips, and the cell of ``poly`` each came from."""
-    n_polys = poly.GetNumberOfPolys() + poly.GetNumberOfStrips()
-    if poly.GetNumberOfPoints() == 0 or n_polys == 0:
+    if poly.GetNumberOfPoints() == 0 or poly.GetNumberOfPolys() + poly.GetNumberOfStrips() == 0:
         raise ValueError("the input has no polygons: vector fields need a surface (a point "
                          "cloud needs a surface reconstruction first, e.g. fvfviz reconstruct).")
-    work = vtkPolyData()
-    work.SetPoints(poly.GetPoints())
-    work.SetPolys(poly.GetPolys())
-    work.SetStrips(poly.GetStrips())
-    first = poly.GetNumberOfVerts() + poly.GetNumberOfLines()  # VTK orders verts, lines, polys
-    ids = numpy_to_vtk(np.arange(first, first + n_polys, dtype=np.int64), deep=True)
-    ids.SetName("fvf_cell")
-    work.GetCellData().AddArray(ids)
-    tri = vtkTriangleFilter()
-    tri.SetInputData(work)
-    tri.Update()
-    t = tri.GetOutput()
-    faces = vtk_to_numpy(t.GetPolys().GetConnectivityArray()).reshape(-1, 3).astype(np.int64)
-    cells = vtk_to_numpy(t.GetCellData().GetArray("fvf_cell")).astype(np.int64)
+    faces, cells = triangulate(poly)
     pts = np.asarray(dsa.WrapDataObject(poly).Points, dtype=np.float64)
     if not np.isfinite(pts).all():
         raise ValueError("some points have NaN or inf coordinates; remove or fix them.")

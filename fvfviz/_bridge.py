@@ -15,6 +15,7 @@ import numpy as np
 import pyvista as pv
 from numpy.typing import ArrayLike, NDArray
 
+from ._vtk import triangulate
 from .core.surface import Surface, surface_from_triangles
 
 FloatArray = NDArray[np.float64]
@@ -111,21 +112,6 @@ def check_connectivity(mesh: pv.PolyData) -> None:
                 f"cell {cell} (a {what}) uses point id {int(conn[pos])}, but the mesh has "
                 f"{mesh.n_points} points (ids 0..{mesh.n_points - 1}); "
                 f"{int(bad.sum())} point id(s) out of range in all. Fix the file's connectivity.")
-
-
-def triangulate(mesh: pv.PolyData) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Triangles of every polygon and strip, and the input cell each came from."""
-    work = pv.PolyData()
-    work.points = mesh.points
-    work.SetPolys(mesh.GetPolys())
-    work.SetStrips(mesh.GetStrips())
-    work.cell_data["_fvf_cell"] = np.arange(mesh.n_cells, dtype=np.int64)
-    tri = work.triangulate()
-    if tri.n_cells and not tri.is_all_triangles:
-        raise ValueError("some polygons could not be triangulated (fewer than three distinct "
-                         "points); remove them (mesh.fvf_repair()).")
-    return (tri.regular_faces.astype(np.int64) if tri.n_cells else np.zeros((0, 3), np.int64),
-            np.asarray(tri.cell_data["_fvf_cell"], dtype=np.int64))
 
 
 def _checked(arr: NDArray, shape: tuple[int, ...], name: str, what: str, hint: str = ""

@@ -40,6 +40,7 @@ from . import _accessors, _bridge
 from . import core as fc
 from ._bridge import MeshFixWarning
 from ._progress import Progress
+from ._vtk import triangulate
 from .core import LBBasis, dec, max_basis_fields
 from .core.cache import SpaceCache
 from .core.fvf import as_face_field, spectral_operator
@@ -1241,7 +1242,7 @@ def repair(mesh: pv.PolyData, *, merge_tolerance: float = 1e-9, orient: bool = T
                          f"and {MAX_MERGE_TOLERANCE:g} (larger merges distinct vertices and "
                          f"collapses the surface); got {merge_tolerance!r}. Typical: 1e-9 to 1e-5.")
     _bridge.check_connectivity(mesh)
-    faces, cell_of_tri = _bridge.triangulate(mesh)
+    faces, cell_of_tri = triangulate(mesh)
     v, f, rep = repair_mesh(np.asarray(mesh.points, float), faces,
                             merge_tolerance=merge_tolerance, orient=orient,
                             split_nonmanifold=split_nonmanifold)

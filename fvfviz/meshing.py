@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _accessors, _bridge
 from ._bridge import MeshFixWarning
 from ._extras import require
+from ._vtk import triangulate
 
 __all__ = ["close_holes", "reconstruct", "remesh", "sample"]
 
@@ -41,7 +42,7 @@ def _triangles(mesh: pv.DataSet, what: str) -> tuple[FloatArray, NDArray[np.int6
     if poly.n_points == 0 or poly.GetNumberOfPolys() + poly.GetNumberOfStrips() == 0:
         raise ValueError(f"{what} needs a surface with polygons; this has none (a point cloud: "
                          "use fvf_reconstruct first).")
-    faces, _ = _bridge.triangulate(poly)
+    faces, _ = triangulate(poly)
     return np.asarray(poly.points, dtype=np.float64), faces
 
 

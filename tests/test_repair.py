@@ -184,3 +184,20 @@ def test_merge_finds_close_pairs_across_any_grid_cell() -> None:
     # beyond the tolerance nothing merges
     _, _, rep = repair_mesh(v, f, merge_tolerance=0.3 * tol)
     assert rep.merged_vertices == 1  # only the exact copy of vertex 1
+
+
+def test_repair_of_a_mesh_with_vertex_cells_keeps_their_numbering() -> None:
+    """Vertex and line cells come first in a PolyData: repair ignores them and names each
+    triangle's input cell in the mesh's own numbering (it used to fail on the cell count)."""
+    pv = pytest.importorskip("pyvista")
+    import fvfviz  # noqa: F401  (the filters)
+
+    s = pv.Sphere(theta_resolution=8, phi_resolution=8)
+    s.cell_data["id"] = np.arange(s.n_cells, dtype=float)
+    m = s.copy()
+    m.verts = np.array([1, 0])  # one vertex cell, numbered 0 before the polygons
+    m.cell_data["id"] = np.concatenate([[-1.0], np.arange(s.n_cells, dtype=float)])
+    out = m.fvf_repair()
+    assert out.n_cells == s.n_cells
+    np.testing.assert_array_equal(out["fvf_input_cell"], np.arange(1, s.n_cells + 1))
+    np.testing.assert_array_equal(out["id"], np.arange(s.n_cells))
