@@ -23,6 +23,7 @@ from . import _accessors, _bridge
 from ._bridge import MeshFixWarning
 from ._extras import require
 from ._vtk import triangulate
+from .core.trace import barycentric
 
 __all__ = ["close_holes", "reconstruct", "remesh", "sample"]
 
@@ -324,7 +325,7 @@ def sample(mesh: pv.DataSet, source: pv.DataSet, *, arrays: list[str] | None = N
     sv = np.asarray(src.points, dtype=np.float64)
     if point_names and target.n_points:
         cells, closest = src.find_closest_cell(np.asarray(target.points), return_closest_point=True)
-        w = _barycentric(sv[sf[cells]], np.asarray(closest, dtype=np.float64))
+        w = barycentric(sv[sf[cells]], closest)
         for a in point_names:
             vals = np.asarray(src.point_data[a])
             if not np.issubdtype(vals.dtype, np.number):
@@ -343,24 +344,6 @@ def sample(mesh: pv.DataSet, source: pv.DataSet, *, arrays: list[str] | None = N
                 got = got - np.einsum("ij,ij->i", got, normals)[:, None] * normals
             target.cell_data[a] = got
     return target
-
-
-def _barycentric(tri: FloatArray, q: FloatArray) -> FloatArray:
-    """Barycentric coordinates (n, 3) of points ``q`` (n, 3) in triangles ``tri`` (n, 3, 3),
-    clipped to the triangle (closest points lie on it up to round-off)."""
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    v0, v1, v2 = b - a, c - a, q - a
-    d00 = np.einsum("ij,ij->i", v0, v0)
-    d01 = np.einsum("ij,ij->i", v0, v1)
-    d11 = np.einsum("ij,ij->i", v1, v1)
-    d20 = np.einsum("ij,ij->i", v2, v0)
-    d21 = np.einsum("ij,ij->i", v2, v1)
-    den = d00 * d11 - d01 * d01
-    den = np.where(np.abs(den) > 0, den, 1.0)
-    s = (d11 * d20 - d01 * d21) / den
-    t = (d00 * d21 - d01 * d20) / den
-    w = np.clip(np.stack([1 - s - t, s, t], axis=1), 0.0, 1.0)
-    return w / w.sum(axis=1, keepdims=True)
 
 
 def _cell_normals(mesh: pv.PolyData) -> FloatArray:

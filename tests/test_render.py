@@ -156,3 +156,16 @@ def test_plot_panels_rows_own_colour_ranges_and_cameras(sphere, tmp_path) -> Non
     assert np.abs(a - b).mean() < 2.0
     with pytest.raises(ValueError, match="rows must be"):
         fvfviz.plot_panels(panels, path, rows=5)
+
+
+def test_barycentric_recovers_known_weights_and_clamps_outside() -> None:
+    """Points built from known weights (inside, and lifted off the plane along the normal) give
+    those weights back; a point outside is clamped to the triangle (no negative weight)."""
+    rng = np.random.default_rng(2)
+    tri = rng.standard_normal((50, 3, 3))
+    w = rng.dirichlet([1.0, 1.0, 1.0], 50)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    q = np.einsum("ki,kic->kc", w, tri) + 0.3 * n
+    np.testing.assert_allclose(tr.barycentric(tri, q), w, atol=1e-9)
+    out = tr.barycentric(tri[:1], 2 * tri[:1, 1] - tri[:1, 0])  # beyond corner 1
+    assert (out >= 0).all() and abs(out.sum() - 1) < 1e-12 and out[0, 0] == 0

@@ -23,7 +23,8 @@ from scipy.spatial import cKDTree
 from . import dec
 from .mesh import TriMesh
 
-__all__ = ["Advected", "FlowLines", "advect_vertices", "crossing_time", "even_faces", "seed_points",
+__all__ = ["Advected", "FlowLines", "advect_vertices", "barycentric", "crossing_time", "even_faces",
+           "seed_points",
            "trace"]
 
 FloatArray = NDArray[np.float64]
@@ -121,17 +122,34 @@ def seed_points(mesh: TriMesh, points: ArrayLike) -> tuple[NDArray[np.int64], Fl
     c = mesh.vertices[mesh.faces].mean(axis=1)
     _, faces = cKDTree(c).query(p)
     faces = np.asarray(faces, dtype=np.int64)
-    bary = np.stack([_barycentric(mesh, int(f), q) for f, q in zip(faces, p, strict=True)])
-    return faces, bary
+    return faces, barycentric(mesh.vertices[mesh.faces[faces]], p)
 
 
-def _barycentric(mesh: TriMesh, face: int, q: FloatArray) -> FloatArray:
-    x = mesh.vertices[mesh.faces[face]]
-    e1, e2, d = x[1] - x[0], x[2] - x[0], q - x[0]
-    G = np.array([[e1 @ e1, e1 @ e2], [e1 @ e2, e2 @ e2]])
-    u, v = np.linalg.solve(G, [d @ e1, d @ e2])
-    b = np.clip(np.array([1 - u - v, u, v]), 0.0, None)
-    return b / b.sum()
+def barycentric(corners: ArrayLike, points: ArrayLike) -> FloatArray:
+    """Barycentric coordinates of the projections of ``points`` into their triangles, clamped
+    inside (negative weights set to 0, then normalized).
+
+    Parameters
+    ----------
+    corners : array_like, shape (k, 3, 3)
+        The three corners of each point's triangle.
+    points : array_like, shape (k, 3)
+
+    Returns
+    -------
+    ndarray, shape (k, 3)
+        Non-negative, summing to one.
+    """
+    x = np.asarray(corners, dtype=np.float64)
+    q = np.asarray(points, dtype=np.float64)
+    e1, e2, d = x[:, 1] - x[:, 0], x[:, 2] - x[:, 0], q - x[:, 0]
+    g11, g12, g22 = (np.einsum("ij,ij->i", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
+    r1, r2 = np.einsum("ij,ij->i", d, e1), np.einsum("ij,ij->i", d, e2)
+    det = g11 * g22 - g12 * g12
+    det = np.where(det != 0, det, 1.0)
+    u, v = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
+    b = np.clip(np.stack([1 - u - v, u, v], axis=1), 0.0, None)
+    return b / b.sum(axis=1, keepdims=True)
 
 
 def _leave_vertex(mesh: TriMesh, V: FloatArray, G: FloatArray, vertex: int, came_from: int,
