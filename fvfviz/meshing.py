@@ -29,10 +29,6 @@ __all__ = ["close_holes", "reconstruct", "remesh", "sample"]
 
 FloatArray = NDArray[np.float64]
 
-#: Default target edge length of :func:`remesh`, relative to the input's mean edge length.
-REMESH_DEFAULT_SCALE = 1.0
-
-
 def _pymeshlab(feature: str) -> Any:
     return require("pymeshlab", "mesh", feature)
 
@@ -101,7 +97,7 @@ def remesh(mesh: pv.DataSet, *, edge_length: float | None = None, iterations: in
     -------
     pyvista.PolyData
         A new triangle mesh (the input is not modified), with field data
-        ``fvf_remesh_edge_length`` (the target). Map results back with
+        ``fvf_remesh_edge_length`` (its mean edge length, as reached). Map results back with
         ``mesh.fvf_sample(result)``.
 
     Examples
@@ -114,8 +110,7 @@ def remesh(mesh: pv.DataSet, *, edge_length: float | None = None, iterations: in
     """
     ml = _pymeshlab("fvf_remesh")
     v, f = _triangles(mesh, "fvf_remesh")
-    h = _mean_edge(v, f) * REMESH_DEFAULT_SCALE if edge_length is None else _positive(
-        edge_length, "edge_length")
+    h = _mean_edge(v, f) if edge_length is None else _positive(edge_length, "edge_length")
     diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
     if h > 0.5 * diag:
         raise ValueError(f"edge_length={h:g} is more than half the bounding-box diagonal "

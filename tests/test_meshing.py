@@ -101,9 +101,8 @@ def test_fill_holes_restores_a_closed_surface_of_the_same_area() -> None:
     holed = _cut(spot, [v[500], v[2000]], [0.04, 0.15])
     assert holed.fvf_repair().field_data["fvf_repair_summary"][0] == "no changes"  # manifold
     tri = _tri(holed)
-    loops = meshing._boundary_loops(tri.faces)
-    assert loops == 2
-    sizes = sorted(np.bincount(_loop_labels(tri)))
+    assert len(tri.boundary_loops) == 2
+    sizes = sorted(len(loop) for loop in tri.boundary_loops)  # edges = vertices on a loop
     both = holed.fvf_repair(fill_holes=sizes[1] + 5)
     t2 = _tri(both)
     assert t2.is_closed and _euler(t2) == 2
@@ -111,21 +110,9 @@ def test_fill_holes_restores_a_closed_surface_of_the_same_area() -> None:
     assert both.field_data["fvf_repair_filled_holes"][0] == 2
     assert (both.point_data["fvf_input_point"] < 0).sum() > 0  # new points are marked
     one = holed.fvf_repair(fill_holes=(sizes[0] + sizes[1]) // 2)
-    assert meshing._boundary_loops(_tri(one).faces) == 1
+    assert len(_tri(one).boundary_loops) == 1
     assert one.field_data["fvf_repair_filled_holes"][0] == 1
     assert holed.fvf_repair().n_cells == holed.n_cells  # nothing filled unless asked
-
-
-def _loop_labels(tri):
-    """Boundary-loop label of every boundary edge (for the loops' sizes in edges)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    b = tri.edges[tri.boundary_edges]
-    nodes, inv = np.unique(b, return_inverse=True)
-    inv = inv.reshape(-1, 2)
-    g = coo_matrix((np.ones(len(b)), (inv[:, 0], inv[:, 1])), shape=(nodes.size, nodes.size))
-    return connected_components(g, directed=False)[1][inv[:, 0]]
 
 
 def test_reconstruct_a_sphere_from_points() -> None:
@@ -191,7 +178,7 @@ def test_the_shared_bunny_filled_and_remeshed_runs_the_filters() -> None:
     if shared is None or not (shared / "stanford-bunny.obj").is_file():
         pytest.skip("../shared/meshes is not here")
     bunny = pv.read(shared / "stanford-bunny.obj")
-    holes = meshing._boundary_loops(_tri(bunny.fvf_repair()).faces)
+    holes = len(_tri(bunny.fvf_repair()).boundary_loops)
     assert holes >= 1
     with pytest.warns(fvfviz.MeshFixWarning, match="cross the surface"):  # one narrow hole
         closed = bunny.fvf_repair(fill_holes=1000)
