@@ -64,8 +64,7 @@ class Distortion:
     def __init__(self, mesh) -> None:
         self.tri = fvfviz.core_mesh(mesh).tri
         v, f = self.tri.vertices, self.tri.faces
-        e = self.tri.edges
-        self.h = float(np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1).mean())
+        self.h = self.tri.mean_edge_length
         seeds = f[tr.even_faces(self.tri, 2 * N_PAIRS), 0]  # evenly spread vertices
         self.pairs = seeds.reshape(-1, 2)
         exact = geodesic.PyGeodesicAlgorithmExact(v, f.astype(np.int32))

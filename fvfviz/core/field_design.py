@@ -39,10 +39,8 @@ def default_singularity_radius(space: FVFSpace) -> float:
     space : FVFSpace
     """
     lam = float(space.basis.evals.max())
-    e = space.mesh.edges
-    h = float(np.linalg.norm(space.mesh.vertices[e[:, 0]] - space.mesh.vertices[e[:, 1]], axis=1).mean())
     wavelength = 2 * math.pi / math.sqrt(lam) if lam > 0 else space.mesh.bbox_diagonal
-    return max(0.25 * wavelength, 3 * h)
+    return max(0.25 * wavelength, 3 * space.mesh.mean_edge_length)
 
 
 def _check_weight(value: float, name: str) -> float:

@@ -468,8 +468,7 @@ def self_map(mesh: TriMesh, lb: LBBasis, *, reflection_normal: ArrayLike | None 
         R = sla.expm(angle * np.cross(np.eye(3), k))
         y = (x - c) @ R.T + c
     dist, p2p = cKDTree(x).query(y)
-    e = mesh.edges
-    h = float(np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1).mean())
     C = fmap_from_p2p(lb, lb, p2p)
     ortho = float(np.linalg.norm(C.T @ C - np.eye(lb.size)) / math.sqrt(lb.size))
-    return SelfMap(readonly(p2p.astype(np.int64)), readonly(C), float(dist.mean() / h), ortho)
+    return SelfMap(readonly(p2p.astype(np.int64)), readonly(C),
+                   float(dist.mean() / mesh.mean_edge_length), ortho)

@@ -256,6 +256,12 @@ class TriMesh:
         return self.boundary_edges.size == 0
 
     @cached_property
+    def mean_edge_length(self) -> float:
+        """Mean length of the (unique) edges."""
+        e = self.edges
+        return float(np.linalg.norm(self.vertices[e[:, 0]] - self.vertices[e[:, 1]], axis=1).mean())
+
+    @cached_property
     def bbox_diagonal(self) -> float:
         return float(np.linalg.norm(self.vertices.max(axis=0) - self.vertices.min(axis=0)))
 
