@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .field_basis import dirichlet_eigenpairs
+from .field_basis import dirichlet_eigenpairs, interior_vertices
 from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh
 from .space import FVFSpace
@@ -147,23 +147,37 @@ class SpaceCache:
 
     def _read_lb(self, mesh: TriMesh, n_functions: int) -> LBBasis | None:
         """The basis stored for this mesh and ``N_f``; None if absent or unusable (warned)."""
-        path = self._lb_path(mesh, n_functions)
+
+        def load(path: Path) -> tuple[LBBasis, str, np.ndarray, np.ndarray]:
+            lb = LBBasis.load(path)
+            return lb, lb.mesh_key, lb.evals, lb.evecs
+
+        lb = self._read_checked(self._lb_path(mesh, n_functions), mesh, "basis", load,
+                                rows=mesh.n_vertices, max_size=n_functions)
+        return lb if isinstance(lb, LBBasis) else None
+
+    def _read_checked(self, path: Path | None, mesh: TriMesh, what: str,
+                      load: Callable[[Path], tuple[Any, str, np.ndarray, np.ndarray]], *,
+                      rows: int, max_size: int) -> Any:
+        """``load(path) -> (value, mesh key, evals, evecs)`` checked as every stored basis is:
+        this mesh's, ``evecs`` of shape ``(rows, k)`` with ``1 <= k <= max_size``, finite. None
+        if the file is absent or fails a check (warned: it is then recomputed)."""
         if path is None or not path.is_file():
             return None
         try:
-            lb = LBBasis.load(path)
-            if lb.mesh_key != mesh.key:
-                raise ValueError(f"it belongs to another mesh ({lb.mesh_key[:12]}...)")
-            if lb.evecs.shape != (mesh.n_vertices, lb.size) or not 1 <= lb.size <= n_functions:
-                raise ValueError(f"its eigenvectors have shape {lb.evecs.shape}")
-            if not (np.isfinite(lb.evals).all() and np.isfinite(lb.evecs).all()):
+            value, key, evals, evecs = load(path)
+            if key != mesh.key:
+                raise ValueError(f"it belongs to another mesh ({key[:12]}...)")
+            if evecs.shape != (rows, evals.shape[0]) or not 1 <= evals.shape[0] <= max_size:
+                raise ValueError(f"its eigenvectors have shape {evecs.shape}")
+            if not (np.isfinite(evals).all() and np.isfinite(evecs).all()):
                 raise ValueError("it holds NaN or infinite values")
         except Exception as exc:  # any damage: recompute, and say so
-            warnings.warn(f"ignoring the cached basis {path} ({exc}); recomputing it.",
-                          stacklevel=4)
+            warnings.warn(f"ignoring the cached {what} {path} ({exc}); recomputing it.",
+                          stacklevel=5)
             return None
-        log.info("Laplace-Beltrami basis: read %s", path)
-        return lb
+        log.info("%s: read %s", what, path)
+        return value
 
     def _write_lb(self, mesh: TriMesh, n_functions: int, lb: LBBasis) -> None:
         path = self._lb_path(mesh, n_functions)
@@ -244,7 +258,7 @@ class SpaceCache:
         with self._key_lock(key):
             have = self._peek(key)
             if not (isinstance(have, tuple) and have[0].shape[0] >= k):
-                have = self._read_arrays(mesh, "dirichlet")
+                have = self._read_arrays(mesh, "dirichlet", int(interior_vertices(mesh).sum()))
                 if have is None or have[0].shape[0] < k:
                     log.info("Dirichlet eigenpairs: %d vertices, k=%d", mesh.n_vertices, k)
                     have = dirichlet_eigenpairs(mesh, k, progress=progress)
@@ -256,27 +270,19 @@ class SpaceCache:
     def _arrays_path(self, mesh: TriMesh, what: str) -> Path | None:
         return None if self.directory is None else self.directory / f"{what}_{mesh.key}.npz"
 
-    def _read_arrays(self, mesh: TriMesh, what: str) -> tuple[np.ndarray, np.ndarray] | None:
-        """Stored (evals, evecs) of ``what`` for this mesh; None if absent or unusable
-        (warned)."""
-        path = self._arrays_path(mesh, what)
-        if path is None or not path.is_file():
-            return None
-        try:
+    def _read_arrays(self, mesh: TriMesh, what: str, rows: int
+                     ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Stored (evals, evecs) of ``what`` for this mesh, ``evecs`` with ``rows`` rows; None if
+        absent or unusable (warned)."""
+
+        def load(path: Path) -> tuple[tuple[np.ndarray, np.ndarray], str, np.ndarray, np.ndarray]:
             with np.load(path) as z:
-                if str(z["mesh_key"]) != mesh.key:
-                    raise ValueError("it belongs to another mesh")
                 evals, evecs = np.array(z["evals"]), np.array(z["evecs"])
-            if evecs.ndim != 2 or evecs.shape[1] != evals.shape[0] or evecs.shape[0] > mesh.n_vertices:
-                raise ValueError(f"its eigenvectors have shape {evecs.shape}")
-            if not (np.isfinite(evals).all() and np.isfinite(evecs).all()):
-                raise ValueError("it holds NaN or infinite values")
-        except Exception as exc:  # any damage: recompute, and say so
-            warnings.warn(f"ignoring the cached {what} eigenpairs {path} ({exc}); recomputing "
-                          "them.", stacklevel=4)
-            return None
-        log.info("%s eigenpairs: read %s", what, path)
-        return evals, evecs
+                return (evals, evecs), str(z["mesh_key"]), evals, evecs
+
+        got = self._read_checked(self._arrays_path(mesh, what), mesh, f"{what} eigenpairs", load,
+                                 rows=rows, max_size=rows)
+        return got if isinstance(got, tuple) else None
 
     def _write_arrays(self, mesh: TriMesh, what: str, pairs: tuple[np.ndarray, np.ndarray]
                       ) -> None:
