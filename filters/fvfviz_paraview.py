@@ -782,11 +782,9 @@ class FVFSelfMap(_FVFBase):
         kw = ({"reflection_normal": self._vec} if self._kind == "reflection" else
               {"rotation_axis": self._vec, "angle": np.radians(self._angle)})
         sm_ = fc.self_map(mesh, lb, **kw)
-        target = surface.vertex_to_point[sm_.p2p]  # the image's vertex, in the input's points
-        mapped = np.full(surface.n_points, -1, dtype=np.int64)
-        used = surface.point_to_vertex >= 0
-        mapped[used] = target[surface.point_to_vertex[used]]
-        _add(out, "self_map", mapped, cells=False)
+        # the image's vertex, in the input's points
+        _add(out, "self_map", surface.point_values(surface.vertex_to_point[sm_.p2p], fill=-1),
+             cells=False)
         fd = dsa.WrapDataObject(out).FieldData
         fd.append(np.array([sm_.mean_distance]), "self_map_mean_distance")
         fd.append(np.array([sm_.orthogonality_error]), "self_map_orthogonality_error")
@@ -992,10 +990,7 @@ class FVFSingularities(_FVFBase):
         out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
         res = fc.singularities.singularities(surface.tri, _vectors(out, _array_name(self, 0),
                                                                    surface))
-        idx = np.zeros(surface.n_points, dtype=np.int64)
-        used = surface.point_to_vertex >= 0
-        idx[used] = res.index[surface.point_to_vertex[used]]
-        _add(out, "singularity_index", idx, cells=False)
+        _add(out, "singularity_index", surface.point_values(res.index, fill=0), cells=False)
         dsa.WrapDataObject(out).FieldData.append(np.array([res.total]), "singularity_index_total")
         vtkPolyData.GetData(outInfo).ShallowCopy(out)
         return 1

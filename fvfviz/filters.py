@@ -1046,10 +1046,7 @@ def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
     sm = fc.self_map(br.tri, _lb(br, n_functions, cache), reflection_normal=reflection_normal,
                      rotation_axis=rotation_axis, angle=angle, center=center)
     out = _output(mesh, inplace)
-    pts = np.full(br.n_points, -1, dtype=np.int64)
-    used = br.point_to_vertex >= 0
-    pts[used] = br.vertex_to_point[sm.p2p[br.point_to_vertex[used]]]
-    out.point_data[name] = pts
+    out.point_data[name] = br.point_values(br.vertex_to_point[sm.p2p], fill=-1)
     out.field_data[f"{name}_mean_distance"] = np.array([sm.mean_distance])
     out.field_data[f"{name}_orthogonality_error"] = np.array([sm.orthogonality_error])
     return out
@@ -1163,10 +1160,7 @@ def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     V = _face_field(br, mesh, field, "field")
     res = _core_singularities(br.tri, V)
     out = _output(mesh, inplace)
-    idx = np.zeros(br.n_points, dtype=np.int64)
-    used = br.point_to_vertex >= 0
-    idx[used] = res.index[br.point_to_vertex[used]]
-    out.point_data[name] = idx
+    out.point_data[name] = br.point_values(res.index, fill=0)
     out.field_data[f"{name}_total"] = np.array([res.total])
     out.field_data[f"{name}_points"] = br.vertex_to_point[res.vertices]
     return out

@@ -76,16 +76,21 @@ class Surface:
         return np.asarray(values, dtype=np.float64)[self.face_to_cell]
 
     # -- core → input -------------------------------------------------------------------------
-    def point_values(self, values: NDArray) -> FloatArray:
-        """Vertex values ``(n, ...)`` → input point values (NaN at unused points).
+    def point_values(self, values: NDArray, *, fill: float = np.nan) -> NDArray:
+        """Vertex values ``(n, ...)`` → input point values (``fill`` at unused points).
 
         Parameters
         ----------
         values : array_like, shape (n, ...)
             Values at the core mesh's vertices.
+        fill : float, default: NaN
+            The value of points no face uses. Integer values with a whole ``fill`` (e.g. -1 for
+            an index) stay integers; anything else is float64.
         """
-        v = np.asarray(values, dtype=np.float64)
-        out = np.full((self.n_points, *v.shape[1:]), np.nan)
+        v = np.asarray(values)
+        keep_int = np.issubdtype(v.dtype, np.integer) and float(fill).is_integer()
+        v = v if keep_int else v.astype(np.float64)
+        out = np.full((self.n_points, *v.shape[1:]), fill, dtype=v.dtype)
         used = self.point_to_vertex >= 0
         out[used] = v[self.point_to_vertex[used]]
         return out
