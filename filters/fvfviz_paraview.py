@@ -915,12 +915,9 @@ class FVFTransport(_FVFBase):
             raise ValueError(f"Correspondence: {name!r} must be a point array of the input with "
                              "one Target point id per point.")
         ids = np.asarray(arr)
-        if not np.allclose(ids, np.round(ids)) or ids.min() < 0 or ids.max() >= tgt.n_points:
-            raise ValueError(f"Correspondence: {name!r} must hold Target point ids "
-                             f"0..{tgt.n_points - 1}.")
-        p2p = tgt.point_to_vertex[np.round(ids).astype(np.int64)[src.vertex_to_point]]
-        if (p2p < 0).any():
-            raise ValueError("Correspondence: some points map to Target points no face uses.")
+        if not np.array_equal(ids, np.round(ids)):  # VTK arrays of ids are often float
+            raise ValueError(f"Correspondence: {name!r} must hold whole Target point ids.")
+        p2p = src.vertex_map(tgt, ids.astype(np.int64), name=f"Correspondence {name!r}")
         if self._method == "differential":
             W = fc.differential_transport(src.tri, tgt.tri, V, p2p)
         else:

@@ -572,24 +572,6 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
     return out
 
 
-def _vertex_p2p(src: CoreMesh, tgt: CoreMesh, correspondence: ArrayLike,
-                name: str = "correspondence") -> NDArray[np.int64]:
-    """Point map (source points → target points) → vertex map of the validated meshes."""
-    c = np.asarray(correspondence)
-    if c.ndim != 1 or c.shape[0] != src.n_points:
-        raise ValueError(f"{name} must give one target point index per source point: shape "
-                         f"({src.n_points},), got {c.shape}.")
-    if not np.issubdtype(c.dtype, np.integer):
-        raise TypeError(f"{name} must hold integer point indices, got dtype {c.dtype}.")
-    if c.min() < 0 or c.max() >= tgt.n_points:
-        raise ValueError(f"{name} has indices outside [0, {tgt.n_points - 1}] (the target's points).")
-    v = tgt.point_to_vertex[c[src.vertex_to_point]]
-    if (v < 0).any():
-        raise ValueError(f"{name} maps {int((v < 0).sum())} points to target points that no "
-                         "target face uses.")
-    return v.astype(np.int64)
-
-
 class TransportQualityWarning(UserWarning):
     """The correspondence given to :func:`transport` tears the shape (pulled-back eigenfunctions
     oscillate far more than on the target), so the transported field cannot be trusted."""
@@ -663,7 +645,7 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
         raise ValueError(f"method must be 'functional', 'operator' or 'differential', got {method!r}.")
     src, tgt = _bridge.bridge(mesh), _bridge.bridge(target)
     V = _face_field(src, mesh, field, "field")
-    p2p = _vertex_p2p(src, tgt, correspondence)
+    p2p = src.vertex_map(tgt, correspondence)
     out = target.copy(deep=True)
     if method == "differential":
         _set_vectors(out, name, tgt, fc.differential_transport(src.tri, tgt.tri, V, p2p))
@@ -923,7 +905,7 @@ def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
     cons = [_design_kwargs(b, s, **c) for b, s, c in zip(brs, spaces, constraints, strict=True)]
     core_couplings = []
     for i, j, corr, w in couplings:
-        p2p = _vertex_p2p(brs[i], brs[j], corr, name=f"coupling ({i}, {j}) correspondence")
+        p2p = brs[i].vertex_map(brs[j], corr, name=f"coupling ({i}, {j}) correspondence")
         C = fc.fmap_from_p2p(spaces[i].lb, spaces[j].lb, p2p)  # coefficients on j -> on i
         core_couplings.append((j, i, C, float(w)))
     coeffs, _ = fc.joint_design(spaces, cons, core_couplings)

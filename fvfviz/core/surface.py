@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from . import dec
 from .mesh import MeshValidationError, TriMesh, validate_mesh
@@ -94,6 +94,39 @@ class Surface:
         used = self.point_to_vertex >= 0
         out[used] = v[self.point_to_vertex[used]]
         return out
+
+    def vertex_map(self, target: Surface, correspondence: ArrayLike, *,
+                   name: str = "correspondence") -> NDArray[np.int64]:
+        """A point map (this input's points → ``target``'s input points) as a vertex map of the
+        two core meshes, checked.
+
+        Parameters
+        ----------
+        target : Surface
+        correspondence : array_like of int, shape (n_points,)
+            For each point of this input, the target point it maps to.
+        name : str, default: "correspondence"
+            Used in error messages.
+
+        Returns
+        -------
+        ndarray of int, shape (n,)
+            For each vertex of :attr:`tri`, a vertex of ``target.tri``.
+        """
+        c = np.asarray(correspondence)
+        if c.ndim != 1 or c.shape[0] != self.n_points:
+            raise ValueError(f"{name} must give one target point index per source point: shape "
+                             f"({self.n_points},), got {c.shape}.")
+        if not np.issubdtype(c.dtype, np.integer):
+            raise TypeError(f"{name} must hold integer point indices, got dtype {c.dtype}.")
+        if c.min() < 0 or c.max() >= target.n_points:
+            raise ValueError(f"{name} has indices outside [0, {target.n_points - 1}] (the "
+                             "target's points).")
+        v = target.point_to_vertex[c[self.vertex_to_point]]
+        if (v < 0).any():
+            raise ValueError(f"{name} maps {int((v < 0).sum())} points to target points that no "
+                             "target face uses.")
+        return v.astype(np.int64)
 
     def cell_vectors(self, values: NDArray) -> FloatArray:
         """Per-triangle vectors ``(m, 3)`` → input cell vectors (area-weighted mean over a cell's
