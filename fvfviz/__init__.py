@@ -22,6 +22,8 @@ _LAZY: dict[str, str] = {
 } | {
     name: ".meshing" for name in ("reconstruct", "remesh", "sample")
 } | {
+    "batch": ".batching",
+} | {
     name: ".render"
     for name in ("animate_flow", "field_plotter", "figure_path", "glyphs", "lic_actor",
                  "plot_field", "plot_panels", "streamlines")
@@ -31,7 +33,7 @@ __all__ = ["__version__", "core", *sorted(_LAZY)]
 
 
 #: Submodules loaded on first attribute access (they import pyvista).
-_SUBMODULES = ("cli", "datasets", "explore", "filters", "io", "meshing", "render")
+_SUBMODULES = ("batching", "cli", "datasets", "explore", "filters", "io", "meshing", "render")
 
 
 def __dir__() -> list[str]:

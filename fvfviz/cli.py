@@ -21,6 +21,8 @@ from ._progress import Progress
 from .core import EigenSolverError
 
 EXIT_BAD_INPUT = 2
+#: Exit status of ``fvfviz batch`` when some meshes failed (the others are done).
+EXIT_SOME_FAILED = 1
 #: Exit status after Ctrl-C (128 + SIGINT, as shells report it).
 EXIT_INTERRUPTED = 130
 
@@ -357,6 +359,34 @@ def cmd_demo(args: argparse.Namespace, progress: Progress) -> None:
     progress(f"wrote {out_dir / 'demo.vtp'} (arrays: {', '.join(out.array_names)})")
 
 
+def cmd_batch(args: argparse.Namespace, progress: Progress) -> int:
+    from .batching import batch, load_spec
+
+    if not args.verbose:  # Dask's scheduler and nannies log every start and stop at INFO
+        os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")
+    spec = load_spec(args.spec)
+    inputs = args.inputs or spec["inputs"]
+    if not inputs:
+        raise ValueError(f"no meshes: give them on the command line or as inputs = [...] in "
+                         f"{args.spec}.")
+    output = args.output_dir or spec["output"] or "batch-output"
+    cache: str | bool = False if args.no_cache else (args.cache_dir or True)
+    result = batch(inputs, spec["steps"], output, scheduler=args.scheduler,
+                   n_workers=args.workers, threads_per_worker=args.threads_per_worker,
+                   blas_threads=args.blas_threads, cache=cache, resume=not args.no_resume,
+                   retry_failed=args.retry_failed, progress=not args.quiet)
+    n = len(result.rows)
+    progress(f"{result.n_done} of {n} mesh(es) done ({result.n_skipped} up to date from an "
+             f"earlier run); summary: {result.summary}")
+    if result.failed:
+        print(f"fvfviz batch: {len(result.failed)} of {n} mesh(es) failed (see "
+              f"{result.summary}):", file=sys.stderr)
+        for row in result.failed:
+            print(f"  {row['mesh']}: {row['error']}", file=sys.stderr)
+        return EXIT_SOME_FAILED
+    return 0
+
+
 def plugin_path() -> Path:
     """The ParaView plugin file: shipped in the wheel as ``fvfviz.paraview_plugin``, or in a
     source checkout's ``filters/``."""
@@ -575,6 +605,36 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render_args(p)
     p.set_defaults(func=cmd_render)
 
+    p = add("batch", help="run one filter chain over many meshes, on Dask (the [batch] extra)",
+            description="Every mesh of the inputs through the chain of a TOML file (see "
+                        "fvfviz.batching): <name>.vtp (+ .png) per mesh and summary.csv in the "
+                        "output folder. Meshes already done with the same file and chain are "
+                        "skipped; a failing mesh is recorded and the others go on. Exit status 1 "
+                        "when some failed.")
+    p.add_argument("inputs", nargs="*", help="mesh files, folders or quoted globs "
+                                             "(default: the chain file's inputs)")
+    p.add_argument("--spec", "-s", required=True, metavar="CHAIN",
+                   help="the chain: a TOML (or .json) file with [[steps]] tables")
+    p.add_argument("-o", "--output-dir", help="output folder (default: the chain file's output, "
+                                              "else batch-output)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a local "
+                        "cluster sized to this machine)")
+    p.add_argument("--workers", type=int, help="workers of the local cluster (default: one per "
+                                                "core)")
+    p.add_argument("--threads-per-worker", type=int, default=1, metavar="T",
+                   help="meshes at once per local worker (default: 1)")
+    p.add_argument("--blas-threads", type=int, metavar="B",
+                   help="BLAS threads per running mesh (default: the cores per worker thread)")
+    p.add_argument("--cache-dir", metavar="DIR", default=os.environ.get("FVFVIZ_CACHE_DIR"),
+                   help="bases cache shared by the workers (default: $FVFVIZ_CACHE_DIR, else "
+                        "OUTPUT/.fvfviz-cache)")
+    p.add_argument("--no-cache", action="store_true", help="no bases cache")
+    p.add_argument("--no-resume", action="store_true", help="run every mesh again")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="run again the meshes that failed before (default: remembered)")
+    p.set_defaults(func=cmd_batch)
+
     p = add("plugin", help="print the path of the ParaView plugin (load it in "
                        "ParaView: Tools > Manage Plugins > Load New)")
     p.set_defaults(func=cmd_plugin)
@@ -606,7 +666,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     saved, warnings.formatwarning = warnings.formatwarning, _one_line_warning
     try:
         check_outputs(args)
-        args.func(args, progress)
+        status = args.func(args, progress)
     except (ValueError, TypeError, OSError, EigenSolverError, MissingExtraError) as exc:
         hint = " (on the command line: --repair)" if "fvf_repair" in str(exc) else ""
         print(f"fvfviz {args.command}: error: {exc}{hint}", file=sys.stderr)
@@ -616,7 +676,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     finally:
         warnings.formatwarning = saved
-    return 0
+    return status or 0
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -46,10 +47,19 @@ def _read(path: str | os.PathLike) -> pv.PolyData:
         raise FileNotFoundError(f"no such mesh file: {p}")
     if p.suffix.lower() == ".off":
         return read_off(p)
-    try:
-        data = pv.read(p)
-    except Exception as exc:  # PyVista raises several types for unknown/broken files
-        raise ValueError(f"{p}: cannot read this file as a mesh ({exc}).") from exc
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            data = pv.read(p)
+        except Exception as exc:  # PyVista raises several types for unknown/broken files
+            raise ValueError(f"{p}: cannot read this file as a mesh ({exc}).") from exc
+    failed = [w for w in caught if "returned failure" in str(w.message)]
+    if failed and data.n_points == 0:  # VTK's readers report a broken file only as a warning
+        raise ValueError(f"{p}: cannot read this file as a mesh (the {p.suffix.upper()[1:]} "
+                         f"reader failed: a damaged or truncated file?).")
+    for w in caught:
+        if w not in failed:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     if isinstance(data, pv.MultiBlock):
         data = data.combine().extract_surface(algorithm=None)
     if not isinstance(data, pv.PolyData):

@@ -17,7 +17,7 @@ import fvfviz.core
 CORE = [f"fvfviz.core.{name}" for name in fvfviz.core.__all__
         if inspect.ismodule(getattr(fvfviz.core, name))]
 LAYER = ["fvfviz.filters", "fvfviz.render", "fvfviz.meshing", "fvfviz.io", "fvfviz.datasets",
-         "fvfviz.explore"]
+         "fvfviz.explore", "fvfviz.batching"]
 MODULES = CORE + (LAYER if importlib.util.find_spec("pyvista") else [])
 
 

@@ -1,0 +1,388 @@
+"""fvfviz batch on Dask: results equal to the filters run directly, bad meshes reported, killed
+workers recovered, resumable runs, atomic outputs.
+
+The cluster is a real ``distributed.LocalCluster`` with two worker processes, reached by its
+address (the path of an existing scheduler); the CLI test starts its own (the default path).
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("distributed")
+pv = pytest.importorskip("pyvista")
+
+import fvfviz  # noqa: E402
+from fvfviz import batching  # noqa: E402
+from fvfviz.datasets import vase  # noqa: E402
+from fvfviz.io import read_mesh  # noqa: E402
+
+from .conftest import SHARED_MESHES  # noqa: E402
+
+SIZES = {"n_functions": 30, "n_basis_fields": 30}
+CHAIN = [{"filter": "akvf", "n_fields": 1, **SIZES}]
+#: real meshes the chain runs on: closed, with boundary (woody), with a few non-manifold edges
+#: that the filters split losslessly (camel-gallop-01)
+GOOD_SHARED = ("spot.obj", "homer.obj", "woody.obj", "camel-gallop-01.off")
+
+
+def _worker_env() -> dict[str, str]:
+    return {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+            "VTK_DEFAULT_OPENGL_WINDOW": "vtkEGLRenderWindow"}
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      env=_worker_env()) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory) -> dict[str, Path]:
+    """The vase (a surface of revolution: its Killing field is known), the shared meshes, and
+    three broken files."""
+    d = tmp_path_factory.mktemp("inputs")
+    files = {}
+    v = vase(48, 25)
+    v.save(d / "vase.vtp")
+    files["vase"] = d / "vase.vtp"
+    for name in GOOD_SHARED:
+        if (SHARED_MESHES / name).is_file():
+            shutil.copy(SHARED_MESHES / name, d / name)
+            files[Path(name).stem] = d / name
+    rng = np.random.default_rng(0)
+    (d / "corrupt.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\n" + rng.bytes(2000))
+    files["corrupt"] = d / "corrupt.ply"
+    pv.PolyData(rng.standard_normal((200, 3))).save(d / "cloud.vtp")
+    files["cloud"] = d / "cloud.vtp"
+    # three triangles on one edge: a non-manifold fin
+    fin = pv.PolyData.from_regular_faces(
+        np.array([[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, -1, 0], [0.5, 0, 1]], float),
+        np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]]))
+    fin.save(d / "fin.vtp")
+    files["fin"] = d / "fin.vtp"
+    return files
+
+
+def _rows(result) -> dict[str, dict]:
+    return {r["name"]: r for r in result.rows}
+
+
+def _killing_cos(mesh: pv.PolyData, name: str) -> float:
+    """Area-weighted |cos| between a cell field and the vase's exact Killing field z × p."""
+    c = mesh.cell_centers().points
+    K = np.cross([0.0, 0.0, 1.0], c)
+    V = np.asarray(mesh.cell_data[name])
+    a = mesh.compute_cell_sizes(length=False, volume=False)["Area"]
+    cos = np.abs(np.sum(K * V, 1)) / (np.linalg.norm(K, axis=1) * np.linalg.norm(V, axis=1) + 1e-300)
+    return float(np.sum(a * cos) / a.sum())
+
+
+@pytest.fixture(scope="module")
+def first_run(cluster, inputs, tmp_path_factory):
+    out = tmp_path_factory.mktemp("out")
+    lines: list[str] = []
+    t0 = time.perf_counter()
+    result = fvfviz.batch(list(inputs.values()), CHAIN, out, scheduler=cluster.scheduler_address,
+                          progress=lines.append)
+    return result, out, lines, time.perf_counter() - t0
+
+
+def test_every_good_mesh_done_and_equal_to_the_filter(first_run, inputs):
+    result, out, lines, _ = first_run
+    rows = _rows(result)
+    assert set(rows) == set(inputs)
+    good = ["vase", *[Path(n).stem for n in GOOD_SHARED if Path(n).stem in inputs]]
+    for name in good:
+        row = rows[name]
+        assert row["status"] == "done", row
+        assert not row["skipped"]
+        res = read_mesh(out / f"{name}.vtp")
+        assert str(res.field_data[batching.KEY_ARRAY][0]) == row["key"]
+        # the same numbers as the filter run here, on this mesh (not another mesh's output); to
+        # 1e-4: the operator products are float32 (relative error ~1e-6), summed in another order
+        # by one BLAS thread per worker than by two here
+        with warnings.catch_warnings(record=True) as caught:  # as the worker saw them
+            warnings.simplefilter("always")
+            direct = fvfviz.akvf(read_mesh(inputs[name]), 1, **SIZES, cache=None)
+        for w in caught:  # the summary keeps each mesh's warnings
+            assert f"{w.category.__name__}: {str(w.message)[:40]}" in row["warnings"]
+        assert res.n_points == direct.n_points and res.n_cells == direct.n_cells
+        np.testing.assert_allclose(res.field_data["akvf_residuals"],
+                                   direct.field_data["akvf_residuals"], rtol=1e-4)
+        a, b = np.asarray(res.cell_data["akvf_0"]), np.asarray(direct.cell_data["akvf_0"])
+        assert abs(np.sum(a * b)) / (np.linalg.norm(a) * np.linalg.norm(b)) > 0.9999
+        assert float(row["residuals"]) == pytest.approx(
+            float(direct.field_data["akvf_residuals"][0]), rel=1e-4)
+    # against the truth: the vase's first AKVF is its rotation (a random tangent field: ~0.64)
+    assert _killing_cos(read_mesh(out / "vase.vtp"), "akvf_0") > 0.98
+    assert any(line.startswith("dashboard: http") for line in lines)
+    assert result.n_done == len(good)
+
+
+def test_every_bad_mesh_reported_with_its_reason(first_run, inputs):
+    result, out, _, _ = first_run
+    rows = _rows(result)
+    expect = {"corrupt": "cannot read this file", "cloud": "fvf_reconstruct",
+              "fin": "non-manifold"}
+    for name, reason in expect.items():
+        row = rows[name]
+        assert row["status"] == "failed", row
+        assert reason in row["error"], row["error"]
+        assert not (out / f"{name}.vtp").exists()
+    assert rows["fin"]["error"].startswith("step 0 (akvf)")
+    assert rows["corrupt"]["error"].startswith("read:")
+    with (out / "summary.csv").open() as fh:
+        table = list(csv.DictReader(fh))
+    assert [r["name"] for r in table] == [r["name"] for r in result.rows]
+    assert tuple(table[0]) == batching.COLUMNS
+    by = {r["name"]: r for r in table}
+    assert by["vase"]["status"] == "done" and float(by["vase"]["seconds"]) > 0
+    assert "1:akvf" not in by["vase"]["step_seconds"] and "0:akvf=" in by["vase"]["step_seconds"]
+    assert int(by["vase"]["vertices"]) == read_mesh(out / "vase.vtp").n_points
+    assert by["corrupt"]["status"] == "failed" and by["corrupt"]["error"]
+
+
+def test_second_run_skips_everything(first_run, inputs, cluster):
+    result, out, _, _ = first_run
+    mtimes = {p.name: p.stat().st_mtime_ns for p in out.iterdir() if p.suffix == ".vtp"}
+    again = fvfviz.batch(list(inputs.values()), CHAIN, out, scheduler=cluster.scheduler_address)
+    assert again.n_skipped == len(inputs)
+    assert [r["status"] for r in again.rows] == [r["status"] for r in result.rows]
+    assert again.dashboard is None  # no cluster was even contacted
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir() if p.suffix == ".vtp"} == mtimes
+    # asked to, only the failed ones run again (and fail again)
+    retried = fvfviz.batch(list(inputs.values()), CHAIN, out,
+                           scheduler=cluster.scheduler_address, retry_failed=True)
+    for r in retried.rows:
+        assert r["skipped"] == (r["status"] == "done"), r
+
+
+def test_changed_input_or_chain_is_recomputed(cluster, inputs, tmp_path):
+    src = tmp_path / "in"
+    src.mkdir()
+    for name in ("vase", "fin"):
+        shutil.copy(inputs[name], src / inputs[name].name)
+    out = tmp_path / "out"
+    fvfviz.batch(src, CHAIN, out, scheduler=cluster.scheduler_address)
+    # the fin repaired in place: new content, so it runs again (and now succeeds); the vase not
+    fixed = fvfviz.repair(read_mesh(src / "fin.vtp"))
+    fixed.save(src / "fin.vtp")
+    second = _rows(fvfviz.batch(src, CHAIN, out, scheduler=cluster.scheduler_address))
+    assert second["vase"]["skipped"] and not second["fin"]["skipped"]
+    # a different chain: everything runs again, and the outputs carry the new key
+    chain2 = [{"filter": "akvf", "n_fields": 2, **SIZES}]
+    third = _rows(fvfviz.batch(src, chain2, out, scheduler=cluster.scheduler_address))
+    assert not third["vase"]["skipped"]
+    res = read_mesh(out / "vase.vtp")
+    assert "akvf_1" in res.cell_data
+    assert str(res.field_data[batching.KEY_ARRAY][0]) == third["vase"]["key"] != \
+        second["vase"]["key"]
+
+
+def _kill_once(mesh, *, marker: str):
+    """Kill this worker process the first time any mesh gets here (mid-run: after the read)."""
+    try:
+        fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return mesh
+    os.close(fd)
+    os.kill(os.getpid(), signal.SIGKILL)
+    return mesh
+
+
+def _kill_always(mesh, *, n_points: int):
+    if mesh.n_points == n_points:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return mesh
+
+
+@pytest.fixture
+def by_value():
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    yield
+    cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+
+
+def test_killed_worker_is_recovered(cluster, inputs, tmp_path, by_value):
+    marker = tmp_path / "killed"
+    meshes = [inputs["vase"], inputs["fin"]]
+    chain = [functools.partial(_kill_once, marker=str(marker)), *CHAIN]
+    result = _rows(fvfviz.batch(meshes, chain, tmp_path / "out",
+                                scheduler=cluster.scheduler_address))
+    assert marker.exists()  # a worker was killed ...
+    assert result["vase"]["status"] == "done"  # ... and its mesh ran again elsewhere
+    assert result["fin"]["status"] == "failed" and "non-manifold" in result["fin"]["error"]
+    assert _killing_cos(read_mesh(tmp_path / "out" / "vase.vtp"), "akvf_0") > 0.98
+
+
+def test_mesh_that_always_kills_its_worker_is_failed_alone(cluster, inputs, tmp_path, by_value):
+    n = read_mesh(inputs["fin"]).n_points
+    chain = [functools.partial(_kill_always, n_points=n), *CHAIN]
+    result = _rows(fvfviz.batch([inputs["vase"], inputs["fin"]], chain, tmp_path / "out",
+                                scheduler=cluster.scheduler_address, allowed_failures=1))
+    assert result["vase"]["status"] == "done"
+    assert result["fin"]["status"] == "failed"
+    assert "worker died" in result["fin"]["error"]
+
+
+def test_outputs_are_atomic(inputs, tmp_path, monkeypatch):
+    """A crash while writing leaves neither a partial output nor a row claiming it is done."""
+    job = batching.Job(str(inputs["vase"]), "vase", "k" * 24, str(tmp_path), tuple(
+        batching.parse_steps(CHAIN)), None, 1)
+    real_save = pv.PolyData.save
+
+    def crash(self, filename, *args, **kwargs):
+        Path(filename).write_bytes(b"<VTKFile half written")
+        raise KeyboardInterrupt  # Ctrl-C in the middle of the write
+
+    monkeypatch.setattr(pv.PolyData, "save", crash)
+    with pytest.raises(KeyboardInterrupt):
+        batching.run_job(job)
+    assert list(tmp_path.iterdir()) == []  # no vtp, no temp file, no row
+    monkeypatch.setattr(pv.PolyData, "save", real_save)
+    row = batching.run_job(job)
+    assert row["status"] == "done"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["vase.json", "vase.vtp"]
+    assert batching.finished_row(job, retry_failed=False)["skipped"] is True
+    (tmp_path / "vase.vtp").unlink()  # an output gone: the mesh is not up to date any more
+    assert batching.finished_row(job, retry_failed=False) is None
+
+
+def test_chain_is_checked_before_any_work(tmp_path, inputs):
+    bad = [
+        (["no_such_filter"], ValueError, "unknown step 'no_such_filter'"),
+        ([{"filter": "akvf", "n_feilds": 2}], ValueError, "n_feilds"),
+        ([{"filter": "flow", "t": 1.0}], ValueError, "'f'"),
+        ([{"filter": "akvf", "inplace": True}], ValueError, "set by the batch runner"),
+        ([{"filter": "render", "colour": "red"}], ValueError, "colour"),
+        ([{"n_fields": 2}], ValueError, "needs 'filter'"),
+        ([], ValueError, "no steps"),
+        ([42], TypeError, "step 0"),
+    ]
+    for steps, exc, match in bad:
+        with pytest.raises(exc, match=match):
+            fvfviz.batch(inputs["vase"], steps, tmp_path / "o")
+    assert not (tmp_path / "o").exists()  # refused before anything was written
+    with pytest.raises(FileNotFoundError, match="no file matches"):
+        fvfviz.batch(str(tmp_path / "*.obj"), CHAIN, tmp_path / "o")
+    with pytest.raises(ValueError, match="no mesh files"):
+        fvfviz.batch(tmp_path, CHAIN, tmp_path / "o")
+    for kw, match in (({"n_workers": 0}, "n_workers"), ({"summary": "a/b.csv"}, "summary"),
+                      ({"cache": 3}, "cache"), ({"progress": "yes"}, "progress"),
+                      ({"allowed_failures": 0}, "allowed_failures")):
+        with pytest.raises((ValueError, TypeError), match=match):
+            fvfviz.batch(inputs["vase"], CHAIN, tmp_path / "o", **kw)
+
+
+def test_spec_file_and_names(tmp_path, inputs):
+    spec = tmp_path / "chain.toml"
+    spec.write_text('output = "res"\ninputs = ["m/*.vtp"]\n\n[[steps]]\nfilter = "repair"\n\n'
+                    '[[steps]]\nfilter = "flow"\nf = "z"\nt = 0.5\nfield = "akvf_0"\n')
+    loaded = batching.load_spec(spec)
+    assert [s.name for s in loaded["steps"]] == ["repair", "flow"]
+    assert loaded["steps"][1].options == {"f": "z", "t": 0.5, "field": "akvf_0"}
+    assert loaded["output"] == str(tmp_path / "res")
+    assert loaded["inputs"] == [str(tmp_path / "m/*.vtp")]
+    (tmp_path / "bad.toml").write_text("[[steps]]\nfilter = 'akvf'\nn_fields = \n")
+    with pytest.raises(ValueError, match="not a valid chain file"):
+        batching.load_spec(tmp_path / "bad.toml")
+    (tmp_path / "extra.toml").write_text("workers = 3\n[[steps]]\nfilter = 'akvf'\n")
+    with pytest.raises(ValueError, match="unknown key"):
+        batching.load_spec(tmp_path / "extra.toml")
+    # outputs get distinct names when stems repeat across folders and suffixes
+    paths = [Path("/d/a/x.obj"), Path("/d/b/x.obj"), Path("/d/b/x.ply"), Path("/d/b/y.obj")]
+    names = batching.output_names(paths)
+    assert len(set(names)) == 4 and names[3] == "b__y_obj"
+    assert batching.output_names([Path("/d/a.obj"), Path("/d/b.obj")]) == ["a", "b"]
+    # the key follows a callable's arguments, not its address
+    k1 = batching.Step("f", {}, functools.partial(_kill_always, n_points=3)).describe()
+    k2 = batching.Step("f", {}, functools.partial(_kill_always, n_points=4)).describe()
+    assert k1 != k2 and "0x" not in k1
+
+
+def test_cli_batch_local_cluster(inputs, tmp_path):
+    """The CLI on its own LocalCluster: exit 1 with the failures listed, then 0 work on a rerun;
+    the flow of a coordinate (f = "z") along the vase's rotation keeps z (it is invariant)."""
+    src = tmp_path / "in"
+    src.mkdir()
+    for name in ("vase", "corrupt"):
+        shutil.copy(inputs[name], src / inputs[name].name)
+    spec = tmp_path / "chain.toml"
+    spec.write_text(
+        "[[steps]]\nfilter = 'akvf'\nn_functions = 30\nn_basis_fields = 30\n\n"
+        "[[steps]]\nfilter = 'flow'\nf = 'z'\nt = 1.0\nfield = 'akvf_0'\nn_functions = 30\n\n"
+        "[[steps]]\nfilter = 'render'\nfield = 'akvf_0'\nwindow_size = [320, 240]\n")
+    cmd = [sys.executable, "-m", "fvfviz.cli", "batch", str(src), "--spec", str(spec),
+           "-o", str(tmp_path / "out"), "--workers", "2"]
+    env = {**os.environ, "VTK_DEFAULT_OPENGL_WINDOW": "vtkEGLRenderWindow"}
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 1, p.stderr
+    assert "1 of 2 mesh(es) failed" in p.stderr and "corrupt.ply" in p.stderr
+    assert "dashboard: http" in p.stderr
+    assert "distributed.scheduler" not in p.stderr  # Dask's INFO logs stay out of the way
+    out = read_mesh(tmp_path / "out" / "vase.vtp")
+    z = np.asarray(out.points[:, 2])
+    np.testing.assert_allclose(out.point_data["fvf_flow"], z, atol=0.02 * np.ptp(z))
+    png = tmp_path / "out" / "vase.png"
+    import imageio.v3 as iio
+
+    img = np.asarray(iio.imread(png))
+    assert img.shape[:2] == (240, 320) and img.std() > 10
+    p2 = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert p2.returncode == 1
+    assert "0 of 2" not in p2.stderr and "(2 up to date" in p2.stderr
+
+
+def test_cli_ctrl_c_leaves_a_consistent_folder(inputs, tmp_path):
+    """SIGINT after the first mesh: exit 130, a summary with the rows so far, every finished row
+    backed by its output (holding its key), no visible partial file; the rerun does the rest."""
+    src = tmp_path / "in"
+    src.mkdir()
+    for i in range(6):
+        fvfviz.datasets.sphere(4).scale([1.0 + 0.1 * i, 1.0, 1.0 - 0.05 * i]).save(
+            src / f"s{i}.vtp")
+    spec = tmp_path / "chain.toml"
+    spec.write_text("[[steps]]\nfilter = 'akvf'\nn_functions = 80\nn_basis_fields = 80\n")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "fvfviz.cli", "batch", str(src), "--spec", str(spec),
+           "-o", str(out), "--workers", "1", "--no-cache"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while not list(out.glob("s*.json")) and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "interrupted" in err
+    with (out / "summary.csv").open() as fh:
+        table = {r["name"]: r for r in csv.DictReader(fh)}
+    assert set(table) == {f"s{i}" for i in range(6)}
+    done = [n for n, r in table.items() if r["status"] == "done"]
+    assert done and len(done) < 6, table
+    assert {r["status"] for r in table.values()} <= {"done", "not run"}
+    for name in done:
+        res = read_mesh(out / f"{name}.vtp")
+        assert str(res.field_data[batching.KEY_ARRAY][0]) == table[name]["key"]
+    visible = {q.name for q in out.iterdir() if not q.name.startswith(".")}
+    assert visible == {"summary.csv", *(f"{n}.vtp" for n in done), *(f"{n}.json" for n in done)}
+    p2 = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert p2.returncode == 0, p2.stderr
+    assert f"({len(done)} up to date" in p2.stderr
