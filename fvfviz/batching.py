@@ -562,7 +562,6 @@ def _client(scheduler: str | Any | None, n_workers: int | None, threads_per_work
             blas_threads: int | None, allowed_failures: int) -> Iterator[tuple[Any, int | None]]:
     """A Dask client on the given scheduler (an address or a ``distributed`` cluster), or on a
     LocalCluster sized to the machine; yields ``(client, BLAS threads per task)``."""
-    require("distributed", "batch", "fvfviz batch")
     import dask
     from distributed import Client, LocalCluster
 
@@ -631,6 +630,8 @@ def batch(inputs: str | os.PathLike | Iterable[str | os.PathLike], steps: Iterab
     report = _reporter(progress)
     chain = tuple(parse_steps(steps))
     paths = collect_inputs(inputs)
+    for module in ("distributed", "threadpoolctl"):
+        require(module, "batch", "fvfviz batch")
     for name, value in (("threads_per_worker", threads_per_worker),
                         ("allowed_failures", allowed_failures)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:

@@ -386,3 +386,45 @@ def test_cli_ctrl_c_leaves_a_consistent_folder(inputs, tmp_path):
     p2 = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert p2.returncode == 0, p2.stderr
     assert f"({len(done)} up to date" in p2.stderr
+
+
+def test_missing_dask_names_the_extra(monkeypatch, inputs, tmp_path) -> None:
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed: ImportError
+    with pytest.raises(fvfviz._extras.MissingExtraError, match=r'pip install "fvfviz\[batch\]"'):
+        fvfviz.batch(inputs["vase"], CHAIN, tmp_path / "o")
+    assert not (tmp_path / "o").exists()
+    spec = tmp_path / "chain.toml"
+    spec.write_text("[[steps]]\nfilter = 'akvf'\n")
+    from fvfviz import cli
+
+    assert cli.main(["batch", str(inputs["vase"]), "--spec", str(spec), "-o",
+                     str(tmp_path / "o")]) == cli.EXIT_BAD_INPUT
+
+
+def _record_blas(mesh):
+    """Store the BLAS pool size this step runs with, and the worker's OMP_NUM_THREADS."""
+    from threadpoolctl import threadpool_info
+
+    out = mesh.copy()
+    out.field_data["blas_threads"] = [max(p["num_threads"] for p in threadpool_info()
+                                          if p["user_api"] == "blas")]
+    out.field_data["omp_env"] = [int(os.environ.get("OMP_NUM_THREADS", "0"))]
+    return out
+
+
+def test_default_local_cluster_caps_blas_per_worker(inputs, tmp_path, by_value):
+    """The default cluster: one worker per core, each mesh's BLAS capped to the cores per worker
+    (here 1 of 2), set before BLAS starts (OMP_NUM_THREADS) and enforced around each mesh."""
+    cores = os.cpu_count() or 1
+    result = fvfviz.batch([inputs["vase"], inputs["fin"]], [_record_blas], tmp_path / "o")
+    assert result.n_done == 2
+    workers = {r["worker"] for r in result.rows}
+    assert all(w.startswith("tcp://") for w in workers)
+    for name in ("vase", "fin"):
+        res = read_mesh(tmp_path / "o" / f"{name}.vtp")
+        assert int(res.field_data["blas_threads"][0]) == 1  # one worker per core
+        assert int(res.field_data["omp_env"][0]) == 1
+    two = fvfviz.batch([inputs["vase"]], [_record_blas], tmp_path / "o2", n_workers=1)
+    res = read_mesh(tmp_path / "o2" / "vase.vtp")
+    assert int(res.field_data["blas_threads"][0]) == cores  # one worker: every core's BLAS
+    assert two.n_done == 1
