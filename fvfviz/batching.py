@@ -652,6 +652,12 @@ def batch(inputs: str | os.PathLike | Iterable[str | os.PathLike], steps: Iterab
         cache_dir = str(Path(cache).expanduser().resolve())
     else:
         raise TypeError(f"cache must be a directory or a bool, got {type(cache).__name__}.")
+    outside = [p for p in paths if out.resolve() not in p.parents]
+    if len(outside) < len(paths):
+        log.info("ignoring %d input(s) inside the output folder %s", len(paths) - len(outside), out)
+        paths = outside
+        if not paths:
+            raise ValueError(f"every input is inside the output folder {out}: give another -o.")
     names = output_names(paths)
     rows: list[dict[str, Any] | None] = [None] * len(paths)
     jobs = [Job(str(p), n, content_key(p, chain), str(out.resolve()), chain, cache_dir, None)
@@ -663,6 +669,12 @@ def batch(inputs: str | os.PathLike | Iterable[str | os.PathLike], steps: Iterab
             rows[i] = prev
         else:
             todo.append(i)
+
+    def table(pending: str, *, from_disk: bool) -> list[dict[str, Any]]:
+        return [r if r is not None else (row_on_disk(j) if from_disk else None) or {
+            "mesh": j.path, "name": j.name, "key": j.key, "status": pending, "skipped": False}
+            for r, j in zip(rows, jobs, strict=True)]
+
     report.start(len(todo))
     dashboard = None
     try:
@@ -673,19 +685,23 @@ def batch(inputs: str | os.PathLike | Iterable[str | os.PathLike], steps: Iterab
                 report(f"dashboard: {dashboard}" if dashboard else "dashboard: not available")
                 report(f"{len(todo)} mesh(es) to run, {len(paths) - len(todo)} up to date")
                 _run(client, [replace(jobs[i], blas_threads=blas) for i in todo], todo, rows,
-                     report)
+                     report, lambda: write_summary(out / summary, table("pending", from_disk=False)))
     finally:  # after an interrupt, what the workers finished is on disk even if not reported
-        done = [r if r is not None else row_on_disk(j) or {
-            "mesh": j.path, "name": j.name, "key": j.key, "status": "not run", "skipped": False}
-            for r, j in zip(rows, jobs, strict=True)]
+        done = table("not run", from_disk=True)
         write_summary(out / summary, done)
         report.close()
     return BatchResult(done, out / summary, dashboard)
 
 
+#: seconds between rewrites of the summary table while a run goes on
+SUMMARY_EVERY = 10.0
+
+
 def _run(client: Any, jobs: list[Job], slots: list[int], rows: list[dict[str, Any] | None],
-         report: _Reporter) -> None:
+         report: _Reporter, flush: Callable[[], None]) -> None:
     from distributed import as_completed
+
+    last = time.monotonic()
 
     futures = {client.submit(run_job, job, pure=False,
                              key=f"fvfviz-{job.name}-{uuid.uuid4().hex[:12]}"):
@@ -699,6 +715,9 @@ def _run(client: Any, jobs: list[Job], slots: list[int], rows: list[dict[str, An
                 row = _killed_row(job, exc)
             rows[slot] = row
             report.mesh(row)
+            if time.monotonic() - last > SUMMARY_EVERY:  # the table follows a long run
+                flush()
+                last = time.monotonic()
     except BaseException:
         client.cancel(list(futures))
         raise

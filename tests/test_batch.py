@@ -428,3 +428,15 @@ def test_default_local_cluster_caps_blas_per_worker(inputs, tmp_path, by_value):
     res = read_mesh(tmp_path / "o2" / "vase.vtp")
     assert int(res.field_data["blas_threads"][0]) == cores  # one worker: every core's BLAS
     assert two.n_done == 1
+
+
+def test_inputs_inside_the_output_folder_are_not_taken(inputs, tmp_path, cluster):
+    """``fvfviz batch out/ -o out/`` twice must not take its own outputs as new meshes."""
+    shutil.copy(inputs["vase"], tmp_path / "vase.vtp")
+    first = fvfviz.batch(tmp_path, CHAIN, tmp_path / "out", scheduler=cluster.scheduler_address)
+    again = fvfviz.batch([tmp_path, tmp_path / "out"], CHAIN, tmp_path / "out",
+                         scheduler=cluster.scheduler_address)
+    assert [r["name"] for r in first.rows] == [r["name"] for r in again.rows] == ["vase"]
+    assert again.n_skipped == 1
+    with pytest.raises(ValueError, match="inside the output folder"):
+        fvfviz.batch(tmp_path / "out", CHAIN, tmp_path / "out")
