@@ -52,10 +52,11 @@ def bumpy_torus(n_u: int):
     return v * (1 + bump)[:, None], f
 
 
-#: Synthetic meshes by name: icosphere levels 5/6/7 (10k/41k/164k vertices) and a 205k torus.
+#: Synthetic meshes by name: icosphere levels 5/6/7 (10k/41k/164k vertices), a 205k and a 1M torus.
 SYNTHETIC = {"sphere5": lambda: bumpy_sphere(5), "sphere6": lambda: bumpy_sphere(6),
-             "sphere7": lambda: bumpy_sphere(7), "torus200k": lambda: bumpy_torus(640)}
-LARGE = {"sphere7", "torus200k"}
+             "sphere7": lambda: bumpy_sphere(7), "torus200k": lambda: bumpy_torus(640),
+             "torus1m": lambda: bumpy_torus(1414)}
+LARGE = {"sphere7", "torus200k", "torus1m"}
 
 
 def load(spec: str):
@@ -145,13 +146,13 @@ def case(method: str, spec: str, k: int) -> dict:
         out["residual"] = residual(L, M, ev, vec)
     elif method == "eigsh_cholmod":
         from fvfviz.core import dec, validate_mesh
-        from fvfviz.core.lanczos import _cholespy_solver
+        from fvfviz.core.lanczos import factorize_spd
 
         m = validate_mesh(v, f)
         L, M = dec.cotan_laplacian(m).tocsc(), dec.hodge0(m).tocsc()
         t0 = time.perf_counter()
-        solve = _cholespy_solver(L + 0.01 * M)
-        if solve is None:
+        solve, backend = factorize_spd(L + 0.01 * M)
+        if backend != "cholmod":
             raise RuntimeError("cholespy is not installed")
         op = spla.LinearOperator(L.shape, matvec=solve, dtype=float)
         ev, vec = spla.eigsh(L, k=k, M=M, sigma=-0.01, which="LM", OPinv=op)
@@ -185,9 +186,9 @@ METHODS = ["fvfviz_akvf", "fvfviz_lb", "scipy_eigsh", "eigsh_cholmod", "pyfm", "
 def _backend() -> str:
     import scipy.sparse as sp
 
-    from fvfviz.core.lanczos import _cholespy_solver
+    from fvfviz.core.lanczos import factorize_spd
 
-    return "cholmod" if _cholespy_solver(sp.identity(2, format="csc")) is not None else "superlu"
+    return factorize_spd(sp.identity(2, format="csc"))[1]
 
 
 def median_of(runs: list[dict]) -> dict:

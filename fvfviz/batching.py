@@ -120,7 +120,13 @@ class Step:
                 body = ""
             who = f"{getattr(f, '__module__', '')}.{getattr(f, '__qualname__', type(f).__name__)}"
             return f"callable {who}{bound}\n{body}"
-        return json.dumps({"filter": self.name, **self.options}, sort_keys=True, default=repr)
+        return json.dumps({"filter": self.name, **self.options}, sort_keys=True,
+                          default=_plain)
+
+
+def _plain(obj: Any) -> Any:
+    """Options as JSON for the content key: arrays in full (their repr elides the middle)."""
+    return obj.tolist() if hasattr(obj, "tolist") else repr(obj)
 
 
 def _filters() -> dict[str, Callable[..., Any]]:
@@ -129,7 +135,8 @@ def _filters() -> dict[str, Callable[..., Any]]:
     from ._accessors import REGISTERED
 
     steps = {name.removeprefix("fvf_"): func for name, func in REGISTERED.items()}
-    for unusable in ("transport", "sample", "streamlines", "glyphs"):  # need a second dataset
+    # transport and sample need a second dataset; streamlines and glyphs return lines and arrows
+    for unusable in ("transport", "sample", "streamlines", "glyphs"):
         steps.pop(unusable, None)
     return steps
 
@@ -605,7 +612,8 @@ def batch(inputs: str | os.PathLike | Iterable[str | os.PathLike], steps: Iterab
     n_workers : int, optional
         Workers of the LocalCluster (default: one per ``threads_per_worker`` cores).
     threads_per_worker : int, default: 1
-        Meshes run at once per worker of the LocalCluster.
+        Meshes run at once per worker of the LocalCluster. With more than one, the BLAS limit
+        and the recorded warnings are shared by the meshes running in the same process.
     blas_threads : int, optional
         BLAS threads per running mesh; default: the cores per worker thread with the
         LocalCluster, left to the workers with an existing scheduler.
@@ -617,7 +625,8 @@ def batch(inputs: str | os.PathLike | Iterable[str | os.PathLike], steps: Iterab
     retry_failed : bool, default: False
         Run again the meshes that failed before with the same content key.
     allowed_failures : int, default: 3
-        Worker deaths a mesh may cause before it is recorded as failed.
+        Worker deaths a mesh may cause before it is recorded as failed, with the LocalCluster
+        (an existing scheduler applies its own ``distributed.scheduler.allowed-failures``).
     summary : str, default: "summary.csv"
         File name of the summary table in ``output_dir``.
     progress : bool or callable, default: False

@@ -234,10 +234,11 @@ def test_killed_worker_is_recovered(cluster, inputs, tmp_path, by_value):
 
 
 def test_mesh_that_always_kills_its_worker_is_failed_alone(cluster, inputs, tmp_path, by_value):
+    """After the scheduler's allowed failures (3 deaths) the mesh is failed; the others done."""
     n = read_mesh(inputs["fin"]).n_points
     chain = [functools.partial(_kill_always, n_points=n), *CHAIN]
     result = _rows(fvfviz.batch([inputs["vase"], inputs["fin"]], chain, tmp_path / "out",
-                                scheduler=cluster.scheduler_address, allowed_failures=1))
+                                scheduler=cluster.scheduler_address))
     assert result["vase"]["status"] == "done"
     assert result["fin"]["status"] == "failed"
     assert "worker died" in result["fin"]["error"]
