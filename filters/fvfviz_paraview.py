@@ -16,6 +16,8 @@ Load it in ParaView with Tools → Manage Plugins → Load New (the path ``fvfvi
 - **FVF Self Map**: a reflection or rotation as a point map (``self_map``) and its quality.
 - **FVF Transport**: a field pushed to a second input (Target) through a correspondence (a
   point array of Target point ids), by Lemma 2.4 or by the map's differential.
+- **FVF Joint Design**: fields designed on the input and on a Target together, coupled through
+  a correspondence (``design`` on both outputs: port 0 the input, port 1 the Target).
 - **FVF Gradient**: ∇f or N × ∇f of a point array (``gradient`` / ``rotated_gradient``).
 - **FVF Singularities**: singular points and indices of a field (``singularity_index``).
 - **FVF Repair**: merge close points, drop bad faces, orient, split pinch points.
@@ -223,8 +225,8 @@ class _FVFBase(VTKPythonAlgorithmBase):
     """Shared plumbing: any dataset in (its surface is used), vtkPolyData out (the input's own
     points and cells, or its outer surface), bases from the cache, progress reported."""
 
-    def __init__(self, n_inputs: int = 1) -> None:
-        super().__init__(nInputPorts=n_inputs, nOutputPorts=1, outputType="vtkPolyData")
+    def __init__(self, n_inputs: int = 1, n_outputs: int = 1) -> None:
+        super().__init__(nInputPorts=n_inputs, nOutputPorts=n_outputs, outputType="vtkPolyData")
         self._nf, self._nd = 100, 100
         self._basis = "gradient"
 
@@ -597,6 +599,66 @@ def _ids(text: str | None, what: str) -> list[int]:
         raise ValueError(f"{what}: give whole numbers separated by spaces, got {text!r}.") from None
 
 
+def _directions(surface: Surface, cells: list[int], dirs: list[float]) -> list[tuple[int, np.ndarray]]:
+    """``(face, direction)`` design constraints from the Constraint Cells (ids of the input's
+    cells) and Constraint Directions (x y z per cell) properties."""
+    if len(dirs) != 3 * len(cells):
+        raise ValueError(f"give one x y z direction per constraint cell: {len(cells)} cells, "
+                         f"{len(dirs)} numbers.")
+    faces_of = {int(c): np.flatnonzero(surface.face_to_cell == c) for c in cells}
+    missing = [c for c, f in faces_of.items() if f.size == 0]
+    if missing:
+        raise ValueError(f"Constraint Cells {missing} are not polygons of the input "
+                         f"(cells are 0..{surface.n_cells - 1}).")
+    return [(int(faces_of[int(c)][0]), d)
+            for c, d in zip(cells, np.asarray(dirs, float).reshape(-1, 3), strict=True)]
+
+
+def _parse_directions(text: str | None) -> list[float]:
+    try:
+        return [float(x) for x in str(text or "").replace(",", " ").split()]
+    except ValueError:
+        raise ValueError(f"Constraint Directions: give numbers, got {text!r}.") from None
+
+
+def _correspondence(alg: VTKPythonAlgorithmBase, idx: int, src_out: vtkPolyData, src: Surface,
+                    tgt: Surface) -> np.ndarray:
+    """The vertex map ``src -> tgt`` of the point array selected as input array ``idx``: for
+    each input point, the id of the Target point it maps to."""
+    name = _array_name(alg, idx)
+    arr = dsa.WrapDataObject(src_out).PointData[name]
+    if arr is None or isinstance(arr, dsa.VTKNoneArray) or np.shape(arr) != (src.n_points,):
+        raise ValueError(f"Correspondence: {name!r} must be a point array of the input with "
+                         "one Target point id per point.")
+    ids = np.asarray(arr)
+    if not np.array_equal(ids, np.round(ids)):  # VTK arrays of ids are often float
+        raise ValueError(f"Correspondence: {name!r} must hold whole Target point ids.")
+    return src.vertex_map(tgt, ids.astype(np.int64), name=f"Correspondence {name!r}")
+
+
+_CELLS_XML = """
+<StringVectorProperty name="ConstraintCells" label="Constraint Cells"
+    command="SetConstraintCells" number_of_elements="1" default_values="0">
+  <Documentation>Cell ids of the input (separated by spaces) where the field's direction is
+  prescribed.</Documentation>
+</StringVectorProperty>"""
+
+_DIRECTIONS_XML = """
+<StringVectorProperty name="ConstraintDirections" label="Constraint Directions"
+    command="SetConstraintDirections" number_of_elements="1" default_values="1 0 0">
+  <Documentation>One x y z direction per constraint cell (projected on the cell).
+  </Documentation>
+</StringVectorProperty>"""
+
+_KILLING_XML = """
+<DoubleVectorProperty name="KillingWeight" label="Killing Weight" command="SetKillingWeight"
+    number_of_elements="1" default_values="1.0">
+  <DoubleRangeDomain name="range" min="0"/>
+  <Documentation>Weight of the term that makes the field nearly Killing (0: none).
+  </Documentation>
+</DoubleVectorProperty>"""
+
+
 @_fvf_filter("FVFDesign", "FVF Design")
 class FVFDesign(_FVFBase):
     """A field from direction constraints at cells, zeros and singularities at points, a Killing
@@ -613,27 +675,14 @@ class FVFDesign(_FVFBase):
         self._sym = "none"
         self._sym_vec, self._sym_angle, self._sym_weight = [1.0, 0.0, 0.0], 180.0, 1.0
 
-    @smproperty.xml("""
-<StringVectorProperty name="ConstraintCells" label="Constraint Cells"
-    command="SetConstraintCells" number_of_elements="1" default_values="0">
-  <Documentation>Cell ids (separated by spaces) where the field's direction is prescribed.
-  </Documentation>
-</StringVectorProperty>""")
+    @smproperty.xml(_CELLS_XML)
     def SetConstraintCells(self, text):
         self._cells = _ids(text, "Constraint Cells")
         self.Modified()
 
-    @smproperty.xml("""
-<StringVectorProperty name="ConstraintDirections" label="Constraint Directions"
-    command="SetConstraintDirections" number_of_elements="1" default_values="1 0 0">
-  <Documentation>One x y z direction per constraint cell (projected on the cell).
-  </Documentation>
-</StringVectorProperty>""")
+    @smproperty.xml(_DIRECTIONS_XML)
     def SetConstraintDirections(self, text):
-        try:
-            self._dirs = [float(x) for x in str(text or "").replace(",", " ").split()]
-        except ValueError:
-            raise ValueError(f"Constraint Directions: give numbers, got {text!r}.") from None
+        self._dirs = _parse_directions(text)
         self.Modified()
 
     @smproperty.xml("""
@@ -696,28 +745,14 @@ class FVFDesign(_FVFBase):
         self._sym_weight = float(w)
         self.Modified()
 
-    @smproperty.xml("""
-<DoubleVectorProperty name="KillingWeight" label="Killing Weight" command="SetKillingWeight"
-    number_of_elements="1" default_values="1.0">
-  <DoubleRangeDomain name="range" min="0"/>
-  <Documentation>Weight of the term that makes the field nearly Killing (0: none).
-  </Documentation>
-</DoubleVectorProperty>""")
+    @smproperty.xml(_KILLING_XML)
     def SetKillingWeight(self, w):
         self._killing = float(w)
         self.Modified()
 
     def RequestData(self, request, inInfo, outInfo):
         out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
-        if len(self._dirs) != 3 * len(self._cells):
-            raise ValueError(f"give one x y z direction per constraint cell: {len(self._cells)} "
-                             f"cells, {len(self._dirs)} numbers.")
-        faces_of = {int(c): np.flatnonzero(surface.face_to_cell == c) for c in self._cells}
-        missing = [c for c, f in faces_of.items() if f.size == 0]
-        if missing:
-            raise ValueError(f"Constraint Cells {missing} are not polygons of the input "
-                             f"(cells are 0..{surface.n_cells - 1}).")
-        dirs = np.asarray(self._dirs).reshape(-1, 3)
+        directions = _directions(surface, self._cells, self._dirs)
         zeros = []
         for p in self._zeros:
             if not 0 <= p < surface.n_points or surface.point_to_vertex[p] < 0:
@@ -739,9 +774,8 @@ class FVFDesign(_FVFBase):
                   {"rotation_axis": self._sym_vec, "angle": np.radians(self._sym_angle)})
             fmap = fc.self_map(surface.tri, space.lb, **kw).fmap
             sym = {"symmetries" if kind == "sym" else "antisymmetries": [(fmap, self._sym_weight)]}
-        coeffs, _ = fc.design(space, directions=[(int(faces_of[int(c)][0]), d)
-                                                 for c, d in zip(self._cells, dirs, strict=True)],
-                              zeros=zeros, singularities=sings, killing=self._killing, **sym)
+        coeffs, _ = fc.design(space, directions=directions, zeros=zeros, singularities=sings,
+                              killing=self._killing, **sym)
         _add(out, "design", space.field(coeffs), cells=True, surface=surface)
         vtkPolyData.GetData(outInfo).ShallowCopy(out)
         self.UpdateProgress(1.0)
@@ -909,15 +943,7 @@ class FVFTransport(_FVFBase):
         src_out, src = _surface(vtkDataObject.GetData(inInfo[0]))
         tgt_out, tgt = _surface(vtkDataObject.GetData(inInfo[1]))
         V = _vectors(src_out, _array_name(self, 0), src)
-        name = _array_name(self, 1)
-        arr = dsa.WrapDataObject(src_out).PointData[name]
-        if arr is None or isinstance(arr, dsa.VTKNoneArray) or np.shape(arr) != (src.n_points,):
-            raise ValueError(f"Correspondence: {name!r} must be a point array of the input with "
-                             "one Target point id per point.")
-        ids = np.asarray(arr)
-        if not np.array_equal(ids, np.round(ids)):  # VTK arrays of ids are often float
-            raise ValueError(f"Correspondence: {name!r} must hold whole Target point ids.")
-        p2p = src.vertex_map(tgt, ids.astype(np.int64), name=f"Correspondence {name!r}")
+        p2p = _correspondence(self, 1, src_out, src, tgt)
         if self._method == "differential":
             W = fc.differential_transport(src.tri, tgt.tri, V, p2p)
         else:
@@ -934,6 +960,75 @@ class FVFTransport(_FVFBase):
             fd.append(np.array([res.quality.coverage]), "transported_map_coverage")
         _add(tgt_out, "transported", W, cells=True, surface=tgt)
         vtkPolyData.GetData(outInfo).ShallowCopy(tgt_out)
+        self.UpdateProgress(1.0)
+        return 1
+
+
+@_fvf_filter("FVFJointDesign", "FVF Joint Design", second_input="Target")
+class FVFJointDesign(_FVFBase):
+    """Design a field on the input and one on the Target together (paper Section 5.3, Fig. 12):
+    directions prescribed at cells of the input, a Killing term on both, and a coupling that
+    makes the two fields correspond through a point-to-point map (their operators commute with
+    its functional map), so the Target's field follows the input's constraints. Output port 0:
+    the input with cell array design; port 1: the Target with design."""
+
+    def __init__(self) -> None:
+        super().__init__(n_inputs=2, n_outputs=2)
+        self._cells: list[int] = [0]
+        self._dirs: list[float] = [1.0, 0.0, 0.0]
+        self._killing, self._coupling = 1.0, 1.0
+
+    @smproperty.xml(_SCALARS_XML.format(name="SelectCorrespondence", label="Correspondence",
+                                        idx=0, doc="Point array of the input: for each point, "
+                                        "the id of the Target point it maps to."))
+    def SetCorrespondenceArray(self, *args):
+        pass
+
+    @smproperty.xml(_CELLS_XML)
+    def SetConstraintCells(self, text):
+        self._cells = _ids(text, "Constraint Cells")
+        self.Modified()
+
+    @smproperty.xml(_DIRECTIONS_XML)
+    def SetConstraintDirections(self, text):
+        self._dirs = _parse_directions(text)
+        self.Modified()
+
+    @smproperty.xml(_KILLING_XML)
+    def SetKillingWeight(self, w):
+        self._killing = float(w)
+        self.Modified()
+
+    @smproperty.xml("""
+<DoubleVectorProperty name="CouplingWeight" label="Coupling Weight" command="SetCouplingWeight"
+    number_of_elements="1" default_values="1.0">
+  <DoubleRangeDomain name="range" min="0"/>
+  <Documentation>Weight of the term that makes the Target's field the image of the input's
+  through the correspondence (0: two independent designs).</Documentation>
+</DoubleVectorProperty>""")
+    def SetCouplingWeight(self, w):
+        if not float(w) >= 0:
+            raise ValueError(f"Coupling Weight must be >= 0, got {w}.")
+        self._coupling = float(w)
+        self.Modified()
+
+    def RequestData(self, request, inInfo, outInfo):
+        outs, surfaces = zip(*(_surface(vtkDataObject.GetData(inInfo[k])) for k in (0, 1)),
+                             strict=True)
+        directions = _directions(surfaces[0], self._cells, self._dirs)
+        p2p = _correspondence(self, 0, outs[0], surfaces[0], surfaces[1])
+        nd = min(self._nd, *(fc.max_basis_fields(m.tri, self._basis) for m in surfaces))
+        spaces = [_CACHE.get(m.tri, n_functions=min(self._nf, m.tri.n_vertices),
+                             n_basis_fields=nd, basis=self._basis) for m in surfaces]
+        self.UpdateProgress(0.8)
+        C = fc.fmap_from_p2p(spaces[0].lb, spaces[1].lb, p2p)  # coefficients on 1 -> on 0
+        coeffs, _ = fc.joint_design(
+            spaces, [{"directions": directions, "killing": self._killing},
+                     {"killing": self._killing}], [(1, 0, C, self._coupling)])
+        for port, (out, surface, space, c) in enumerate(zip(outs, surfaces, spaces, coeffs,
+                                                            strict=True)):
+            _add(out, "design", space.field(c), cells=True, surface=surface)
+            vtkPolyData.GetData(outInfo, port).ShallowCopy(out)
         self.UpdateProgress(1.0)
         return 1
 

@@ -94,6 +94,15 @@ tr.Correspondence = ["POINTS", "corr"]
 tr.Method = "differential"
 tr.UpdatePipeline()
 assert sm.Fetch(tr).GetCellData().GetArray("transported") is not None
+jd = FVFJointDesign(Input=ci, Target=s)
+jd.Correspondence = ["POINTS", "corr"]
+jd.ConstraintCells = "10"
+jd.ConstraintDirections = "0 0 1"
+jd.NumberOfFunctions = 40
+jd.NumberOfBasisFields = 40
+jd.UpdatePipeline()
+for port in (0, 1):  # the input and the Target, each with its field
+    assert sm.Fetch(jd, idx=port).GetCellData().GetArray("design") is not None
 sg = FVFSingularities(Input=a)
 sg.VectorField = ["CELLS", "akvf_0"]
 sg.UpdatePipeline()
@@ -480,3 +489,52 @@ def test_plugin_design_singularity_and_symmetry() -> None:
         return float(np.linalg.norm(V[mirror] - V * [1.0, 1.0, -1.0]) / np.linalg.norm(V))
 
     assert symmetry_error(1) < 0.2 < 0.5 < symmetry_error(0)
+
+
+def test_plugin_joint_design_follows_the_correspondence() -> None:
+    """Joint design on an ellipsoid and a rotated copy with renumbered points (an exact
+    isometry), directions prescribed on the input only: coupled, the Target's field is the
+    input's rotated (cos > 0.999 on the Target's own cells) and the library's joint_design; with
+    coupling weight 0 it is zero (nothing constrains it)."""
+    import pyvista as pv
+    from vtkmodules.vtkCommonDataModel import vtkDataObject
+
+    import fvfviz
+    from fvfviz.core import shapes
+
+    mod = _load_plugin()
+    s = pv.Sphere(theta_resolution=30, phi_resolution=30).scale([1.0, 0.8, 0.6])
+    p, f = np.asarray(s.points), s.regular_faces
+    R = shapes.random_rotation(3)
+    perm = np.random.default_rng(0).permutation(len(p))  # target point k = source point perm[k]
+    inv = np.argsort(perm)
+    tgt = pv.PolyData.from_regular_faces(p[perm] @ R.T, inv[f])
+    s.point_data["corr"] = inv.astype(float)
+    d = np.cross([0.0, 0.0, 1.0], s.cell_centers().points[5]) + np.array([0.0, 0.0, 0.3])
+
+    def run(weight: float) -> tuple[np.ndarray, np.ndarray]:
+        jd = mod.FVFJointDesign()
+        jd.SetNumberOfFunctions(60)
+        jd.SetNumberOfBasisFields(60)
+        jd.SetConstraintCells("5")
+        jd.SetConstraintDirections(" ".join(map(str, d)))
+        jd.SetCouplingWeight(weight)
+        jd.SetInputDataObject(0, s)
+        jd.SetInputDataObject(1, tgt)
+        jd.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "corr")
+        jd.Update()
+        a, b = (pv.wrap(jd.GetOutputDataObject(k)) for k in (0, 1))
+        assert (b.n_points, b.n_cells) == (tgt.n_points, tgt.n_cells)
+        return np.asarray(a["design"]), np.asarray(b["design"])
+
+    A, B = run(1.0)
+    exp = A @ R.T  # cell k of the target is cell k of the input, rotated
+    assert np.sum(B * exp) / (np.linalg.norm(B) * np.linalg.norm(exp)) > 0.999
+    assert np.dot(A[5], d) > 0  # the constraint's sense, not only its line
+    lib = fvfviz.joint_design([s, tgt], [{"directions": [(5, d)], "killing": 1.0},
+                                         {"killing": 1.0}], [(0, 1, inv, 1.0)],
+                              n_functions=60, n_basis_fields=60)
+    for mine, ref in ((A, lib[0]["design"]), (B, lib[1]["design"])):
+        np.testing.assert_allclose(mine, ref, atol=1e-6 * np.abs(ref).max())
+    A0, B0 = run(0.0)
+    assert np.linalg.norm(B0) < 1e-9 * np.linalg.norm(A0)
