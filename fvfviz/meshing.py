@@ -23,6 +23,7 @@ from . import _accessors, _bridge
 from ._bridge import MeshFixWarning
 from ._extras import require
 from ._vtk import triangulate
+from .core.mesh import unique_rows
 from .core.trace import barycentric
 
 __all__ = ["close_holes", "reconstruct", "remesh", "sample"]
@@ -193,7 +194,7 @@ def _boundary_loops(faces: NDArray[np.int64]) -> int:
     from scipy.sparse.csgraph import connected_components
 
     e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    uniq, counts = np.unique(e, axis=0, return_counts=True)
+    uniq, _, _, counts = unique_rows(e)
     b = uniq[counts == 1]
     if b.size == 0:
         return 0

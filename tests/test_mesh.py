@@ -101,3 +101,21 @@ def test_key_changes_with_geometry() -> None:
     a = validate_mesh(TET_V, TET_F)
     b = validate_mesh(TET_V * 2, TET_F)
     assert a.key != b.key and a.key == validate_mesh(TET_V, TET_F).key
+
+
+def test_unique_rows_is_numpys_unique_along_axis_0() -> None:
+    """The lexsort path gives exactly np.unique(axis=0)'s rows, first indices, inverse and
+    counts, on integer and float rows with many repeats, -0.0 against 0.0, and empty input."""
+    from fvfviz.core.mesh import unique_rows
+
+    rng = np.random.default_rng(0)
+    for trial in range(200):
+        n, k = int(rng.integers(0, 60)), int(rng.integers(1, 4))
+        a = (rng.integers(0, 4, (n, k)) if trial % 2 else
+             rng.choice([-1.0, -0.0, 0.0, 0.5, 2.0], (n, k)))
+        got = unique_rows(a)
+        want = np.unique(a, axis=0, return_index=True, return_inverse=True, return_counts=True)
+        for g, w in zip(got, want, strict=True):
+            assert np.array_equal(g, np.reshape(w, g.shape)), trial
+    with pytest.raises(ValueError, match="2-D"):
+        unique_rows(np.arange(4))

@@ -26,13 +26,58 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["MeshValidationError", "TriMesh", "validate_mesh"]
+__all__ = ["MeshValidationError", "TriMesh", "unique_rows", "validate_mesh"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 #: Faces whose area is below this fraction of the squared bounding-box diagonal are degenerate.
 DEGENERATE_AREA_RTOL = 1e-14
+
+
+def unique_rows(a: NDArray) -> tuple[NDArray, IntArray, IntArray, IntArray]:
+    """The distinct rows of a 2-D array, as ``np.unique(a, axis=0, return_index=True,
+    return_inverse=True, return_counts=True)``, by one stable lexicographic sort of the columns.
+
+    numpy's ``axis=0`` path sorts a structured view of the rows, about 10-30× slower on
+    millions of rows (it was 33 s of a 1M-vertex filter call).
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, k)
+        Rows to compare (numbers; ``-0.0`` equals ``0.0``, as in :func:`numpy.unique`).
+
+    Returns
+    -------
+    rows : ndarray, shape (u, k)
+        The distinct rows in lexicographic order (first column first).
+    first : ndarray of int, shape (u,)
+        Index in ``a`` of each distinct row's first occurrence.
+    inverse : ndarray of int, shape (n,)
+        ``rows[inverse]`` is ``a``.
+    counts : ndarray of int, shape (u,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rows, first, inverse, counts = unique_rows(np.array([[2, 1], [0, 5], [2, 1]]))
+    >>> rows.tolist(), first.tolist(), inverse.tolist(), counts.tolist()
+    ([[0, 5], [2, 1]], [1, 0], [1, 0, 1], [1, 2])
+    """
+    a = np.asarray(a)
+    if a.ndim != 2:
+        raise ValueError(f"unique_rows needs a 2-D array, got shape {a.shape}.")
+    n = a.shape[0]
+    order = np.lexsort(a.T[::-1]) if a.shape[1] else np.arange(n)
+    s = a[order]
+    new = np.ones(n, dtype=bool)
+    if n > 1:
+        new[1:] = np.any(s[1:] != s[:-1], axis=1)
+    starts = np.flatnonzero(new)
+    inverse = np.empty(n, dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    counts = np.diff(np.append(starts, n)).astype(np.int64)
+    return s[starts], order[starts].astype(np.int64), inverse, counts
 
 
 def readonly(a: NDArray) -> NDArray:
@@ -394,7 +439,7 @@ def validate_mesh(vertices: ArrayLike, faces: ArrayLike) -> TriMesh:
     v = _as_vertices(vertices)
     f = _as_faces(faces, v.shape[0])
     srt = np.sort(f, axis=1)
-    _, first, counts = np.unique(srt, axis=0, return_index=True, return_counts=True)
+    _, first, _, counts = unique_rows(srt)
     if (counts > 1).any():
         n_dup = int((counts - 1).sum())
         raise MeshValidationError(

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 from scipy.spatial import cKDTree
 
-from .mesh import DEGENERATE_AREA_RTOL, corner_fans, edge_keys
+from .mesh import DEGENERATE_AREA_RTOL, corner_fans, edge_keys, unique_rows
 
 __all__ = ["RepairReport", "repair_mesh"]
 
@@ -177,7 +177,7 @@ def split_bowties(f: IntArray, n: int,
     corner_v = f.ravel()
     fan = corner_fans(f, n, edge_pairs)
     # (vertex, fan) pairs sorted by vertex then fan; the first fan of a vertex keeps its index
-    pairs, which = np.unique(np.stack([corner_v, fan], 1), axis=0, return_inverse=True)
+    pairs, _, which, _ = unique_rows(np.stack([corner_v, fan], 1))
     first_of_vertex = np.r_[True, pairs[1:, 0] != pairs[:-1, 0]]
     new_id = np.where(first_of_vertex, pairs[:, 0], -1)
     extra = np.flatnonzero(~first_of_vertex)
@@ -245,7 +245,7 @@ def repair_mesh(vertices: ArrayLike, faces: ArrayLike, *, merge_tolerance: float
     bad = rep | thin
     fm, face_ids = fm[~bad], face_ids[~bad]
     # 3. duplicate faces
-    _, keep_first = np.unique(np.sort(fm, axis=1), axis=0, return_index=True)
+    keep_first = unique_rows(np.sort(fm, axis=1))[1]
     keep_first.sort()
     n_dup = fm.shape[0] - keep_first.size
     fm, face_ids = fm[keep_first], face_ids[keep_first]

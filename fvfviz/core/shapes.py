@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .mesh import unique_rows
+
 __all__ = ["ellipsoid", "grid", "icosphere", "random_rotation", "revolution", "torus", "vase"]
 
 Mesh = tuple[NDArray[np.float64], NDArray[np.int64]]
@@ -36,8 +38,7 @@ def icosphere(subdivisions: int = 3, *, radius: float = 1.0) -> Mesh:
     for _ in range(subdivisions):
         e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
         e.sort(axis=1)
-        uniq, inv = np.unique(e, axis=0, return_inverse=True)
-        inv = inv.reshape(-1)
+        uniq, _, inv, _ = unique_rows(e)
         mid = v[uniq].mean(axis=1)
         mid /= np.linalg.norm(mid, axis=1, keepdims=True)
         n0 = v.shape[0]

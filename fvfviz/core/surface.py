@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import dec
-from .mesh import MeshValidationError, TriMesh, validate_mesh
+from .mesh import MeshValidationError, TriMesh, unique_rows, validate_mesh
 
 __all__ = ["Surface", "surface_from_triangles"]
 
@@ -264,13 +264,10 @@ def _merge_seams(pts: FloatArray, faces: NDArray[np.int64]
     """
     from .repair import pair_nonmanifold_edges, split_bowties
 
-    uniq, inverse = np.unique(pts, axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
+    uniq, _, inverse, _ = unique_rows(pts)
     merged = inverse[faces]
     # exact duplicates (same three vertices after merging): keep the first of each
-    _, first, which = np.unique(np.sort(merged, axis=1), axis=0, return_index=True,
-                                return_inverse=True)
-    which = which.reshape(-1)
+    _, first, which, _ = unique_rows(np.sort(merged, axis=1))
     is_first = np.zeros(merged.shape[0], dtype=bool)
     is_first[first] = True
     kept, dropped = np.flatnonzero(is_first), np.flatnonzero(~is_first)
@@ -281,7 +278,7 @@ def _merge_seams(pts: FloatArray, faces: NDArray[np.int64]
     edge_pairs = pair_nonmanifold_edges(uniq, merged)  # sheets touching along an edge
     split, origin, _ = split_bowties(merged, uniq.shape[0], edge_pairs or None)
     corner_in, corner_new = faces.ravel(), split.ravel()
-    pairs = np.unique(np.stack([corner_in, corner_new], 1), axis=0)
+    pairs = unique_rows(np.stack([corner_in, corner_new], 1))[0]
     split_points = np.unique(pairs[1:, 0][pairs[1:, 0] == pairs[:-1, 0]])  # in two vertices
     n_new = origin.size
     big = np.iinfo(np.int64).max
