@@ -572,7 +572,12 @@ def _client(scheduler: str | Any | None, n_workers: int | None, threads_per_work
     import dask
     from distributed import Client, LocalCluster
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures}):
+    # Dask starts workers with MALLOC_TRIM_THRESHOLD_=65536, which also fixes glibc's mmap
+    # threshold: every large temporary is then fresh pages (the AKVF ran 30% slower in a worker)
+    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+               if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures,
+                          "distributed.nanny.pre-spawn-environ": environ}):
         if scheduler is not None:
             with Client(scheduler) as client:
                 yield client, blas_threads

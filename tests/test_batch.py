@@ -410,12 +410,14 @@ def _record_blas(mesh):
     out.field_data["blas_threads"] = [max(p["num_threads"] for p in threadpool_info()
                                           if p["user_api"] == "blas")]
     out.field_data["omp_env"] = [int(os.environ.get("OMP_NUM_THREADS", "0"))]
+    out.field_data["malloc_trim"] = [int(os.environ.get("MALLOC_TRIM_THRESHOLD_", "-1"))]
     return out
 
 
 def test_default_local_cluster_caps_blas_per_worker(inputs, tmp_path, by_value):
     """The default cluster: one worker per core, each mesh's BLAS capped to the cores per worker
-    (here 1 of 2), set before BLAS starts (OMP_NUM_THREADS) and enforced around each mesh."""
+    (here 1 of 2), set before BLAS starts (OMP_NUM_THREADS) and enforced around each mesh; glibc's
+    allocator left as in a plain process."""
     cores = os.cpu_count() or 1
     result = fvfviz.batch([inputs["vase"], inputs["fin"]], [_record_blas], tmp_path / "o")
     assert result.n_done == 2
@@ -425,6 +427,8 @@ def test_default_local_cluster_caps_blas_per_worker(inputs, tmp_path, by_value):
         res = read_mesh(tmp_path / "o" / f"{name}.vtp")
         assert int(res.field_data["blas_threads"][0]) == 1  # one worker per core
         assert int(res.field_data["omp_env"][0]) == 1
+        # not Dask's 65536, which pins glibc's mmap threshold (fresh pages for every temporary)
+        assert int(res.field_data["malloc_trim"][0]) == -1
     two = fvfviz.batch([inputs["vase"]], [_record_blas], tmp_path / "o2", n_workers=1)
     res = read_mesh(tmp_path / "o2" / "vase.vtp")
     assert int(res.field_data["blas_threads"][0]) == cores  # one worker: every core's BLAS
