@@ -35,6 +35,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py --meshes sphere5 sphere6 sphere7 torus200k --real
+	$(BIN)/python benchmarks/batch.py --meshes 16
 
 clean:
 	rm -rf $(VENV) .venv-core build dist *.egg-info $(FIGURE_DIR)

@@ -16,7 +16,8 @@ import fvfviz
 
 ROOT = Path(__file__).resolve().parents[1]
 #: heavy packages that only optional features use: never in the default install
-OPTIONAL = ("trame", "pymeshlab", "imageio-ffmpeg", "meshio", "matplotlib", "sphinx")
+OPTIONAL = ("trame", "pymeshlab", "imageio-ffmpeg", "meshio", "matplotlib", "sphinx", "dask",
+            "distributed", "bokeh")
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +49,7 @@ def test_wheel_contents_and_metadata(wheel: Path) -> None:
         "numpy", "scipy", "cholespy", "pyvista", "vtk", "imageio", "tqdm"}
     assert not [r for r in default if r.startswith(OPTIONAL)]
     extras = set(meta.get_all("Provides-Extra"))
-    assert {"explore", "video", "mesh", "gallery", "docs", "test", "dev"} <= extras
+    assert {"explore", "video", "mesh", "batch", "gallery", "docs", "test", "dev"} <= extras
 
 
 def test_plugin_runs_from_the_installed_wheel(wheel: Path, tmp_path: Path) -> None:
