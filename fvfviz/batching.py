@@ -565,6 +565,21 @@ def _killed_row(job: Job, exc: BaseException) -> dict[str, Any]:
 
 
 @contextlib.contextmanager
+def _own_environ() -> Iterator[None]:
+    """The process's environment as it was, after the run: a nanny writes its workers'
+    variables (OMP_NUM_THREADS, ...) into its own process's ``os.environ`` before spawning them.
+    During the run, an inherited MALLOC_TRIM_THRESHOLD_ (from an earlier Dask cluster in this
+    process) is removed, so the workers do not inherit it either."""
+    saved = dict(os.environ)
+    os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    try:
+        yield
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
+
+
+@contextlib.contextmanager
 def _client(scheduler: str | Any | None, n_workers: int | None, threads_per_worker: int,
             blas_threads: int | None, allowed_failures: int) -> Iterator[tuple[Any, int | None]]:
     """A Dask client on the given scheduler (an address or a ``distributed`` cluster), or on a
@@ -577,7 +592,7 @@ def _client(scheduler: str | Any | None, n_workers: int | None, threads_per_work
     environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
                if k != "MALLOC_TRIM_THRESHOLD_"}
     with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures,
-                          "distributed.nanny.pre-spawn-environ": environ}):
+                          "distributed.nanny.pre-spawn-environ": environ}), _own_environ():
         if scheduler is not None:
             with Client(scheduler) as client:
                 yield client, blas_threads

@@ -47,9 +47,12 @@ def _worker_env() -> dict[str, str]:
 def cluster():
     from distributed import LocalCluster
 
+    saved = dict(os.environ)  # a nanny writes its workers' variables into this process's
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                       env=_worker_env()) as c:
         yield c
+    os.environ.clear()
+    os.environ.update(saved)
 
 
 @pytest.fixture(scope="module")
@@ -419,7 +422,9 @@ def test_default_local_cluster_caps_blas_per_worker(inputs, tmp_path, by_value):
     (here 1 of 2), set before BLAS starts (OMP_NUM_THREADS) and enforced around each mesh; glibc's
     allocator left as in a plain process."""
     cores = os.cpu_count() or 1
+    before = dict(os.environ)  # (the module's cluster has already written Dask's variables)
     result = fvfviz.batch([inputs["vase"], inputs["fin"]], [_record_blas], tmp_path / "o")
+    assert dict(os.environ) == before  # the run leaves this process's environment as it was
     assert result.n_done == 2
     workers = {r["worker"] for r in result.rows}
     assert all(w.startswith("tcp://") for w in workers)
