@@ -672,7 +672,6 @@ def batch(inputs: str | os.PathLike | Iterable[str | os.PathLike], steps: Iterab
             not summary.endswith(".csv"):
         raise ValueError(f"summary must be a file name ending in .csv, got {summary!r}.")
     out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
     if cache is True:
         cache_dir: str | None = str((out / ".fvfviz-cache").resolve())
     elif cache is False or cache is None:
@@ -687,6 +686,7 @@ def batch(inputs: str | os.PathLike | Iterable[str | os.PathLike], steps: Iterab
         paths = outside
         if not paths:
             raise ValueError(f"every input is inside the output folder {out}: give another -o.")
+    out.mkdir(parents=True, exist_ok=True)
     names = output_names(paths)
     rows: list[dict[str, Any] | None] = [None] * len(paths)
     jobs = [Job(str(p), n, content_key(p, chain), str(out.resolve()), chain, cache_dir, None)

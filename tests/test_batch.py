@@ -294,6 +294,7 @@ def test_chain_is_checked_before_any_work(tmp_path, inputs):
                       ({"allowed_failures": 0}, "allowed_failures")):
         with pytest.raises((ValueError, TypeError), match=match):
             fvfviz.batch(inputs["vase"], CHAIN, tmp_path / "o", **kw)
+    assert not (tmp_path / "o").exists()
 
 
 def test_spec_file_and_names(tmp_path, inputs):
