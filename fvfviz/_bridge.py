@@ -91,6 +91,15 @@ class MeshFixWarning(UserWarning):
     split); results are mapped back to the input's own points and cells."""
 
 
+def coordinate_function(mesh: pv.PolyData, axis: str) -> tuple[pv.PolyData, str]:
+    """A copy of ``mesh`` with the coordinate ``axis`` ("x", "y" or "z") as the point array
+    ``coord_<axis>``, and that name: what the CLI's and the batch chain's flow of "x" flows."""
+    name = f"coord_{axis}"
+    out = mesh.copy()
+    out.point_data[name] = np.asarray(out.points[:, "xyz".index(axis)], float)
+    return out, name
+
+
 def check_connectivity(mesh: pv.PolyData) -> None:
     """Every cell's point ids in ``0..n_points-1`` (VTK would read past the end or wrap)."""
     from vtkmodules.util.numpy_support import vtk_to_numpy

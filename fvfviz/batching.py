@@ -66,7 +66,9 @@ import numpy as np
 import pyvista as pv
 
 from . import __version__
+from ._bridge import coordinate_function
 from ._extras import require
+from .core.cache import atomic_path
 
 __all__ = ["BatchResult", "Step", "batch", "collect_inputs", "load_spec", "parse_steps"]
 
@@ -349,31 +351,13 @@ class Job:
     blas_threads: int | None
 
 
-def _tmp(path: Path) -> Path:
-    """A temporary name beside ``path`` with the same suffix (writers choose by suffix)."""
-    return path.with_name(f".{path.stem}.{uuid.uuid4().hex[:8]}.tmp{path.suffix}")
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """Yield a temporary path to write; on success it is renamed to ``path`` (atomic on one
-    file system), on any error or interrupt it is removed and ``path`` is left as it was."""
-    tmp = _tmp(path)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-
-
 def _flow_function(mesh: pv.PolyData, opts: dict[str, Any]) -> tuple[pv.PolyData, dict[str, Any]]:
-    """``f = "x"`` (``y``, ``z``) of a flow step: that coordinate as a point array."""
+    """``f = "x"`` (``y``, ``z``) of a flow step: that coordinate as a point array (unless the
+    mesh has a point array of that name)."""
     f = opts.get("f")
     if isinstance(f, str) and f in ("x", "y", "z") and f not in mesh.point_data:
-        mesh = mesh.copy()
-        mesh.point_data[f"coord_{f}"] = np.asarray(mesh.points[:, "xyz".index(f)], float)
-        opts = {**opts, "f": f"coord_{f}"}
+        mesh, name = coordinate_function(mesh, f)
+        opts = {**opts, "f": name}
     return mesh, opts
 
 

@@ -157,8 +157,7 @@ def cmd_akvf(args: argparse.Namespace, progress: Progress) -> None:
 
 
 def cmd_flow(args: argparse.Namespace, progress: Progress) -> None:
-    import numpy as np
-
+    from ._bridge import coordinate_function
     from .filters import akvf, flow
 
     mesh = _load(args.mesh, args)
@@ -170,9 +169,7 @@ def cmd_flow(args: argparse.Namespace, progress: Progress) -> None:
                     **_cache_kw(args))
         field = "akvf_0"
     if args.function in ("x", "y", "z"):
-        fname = f"coord_{args.function}"
-        mesh = mesh.copy()
-        mesh.point_data[fname] = np.asarray(mesh.points[:, "xyz".index(args.function)], float)
+        mesh, fname = coordinate_function(mesh, args.function)
     else:
         fname = args.function
     times = args.time

@@ -328,10 +328,11 @@ def test_bases_on_a_full_disk_still_compute(tmp_path, monkeypatch) -> None:
 
     import fvfviz.core.cache as cache_mod
 
-    def full(*a, **k):
+    def full(self, fh):  # the disk fills up in the middle of the write
+        fh.write(b"PK\x03\x04 partial")
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(cache_mod.tempfile, "mkstemp", full)
+    monkeypatch.setattr(cache_mod.LBBasis, "save", full)
     m = validate_mesh(*shapes.icosphere(3))
     with pytest.warns(UserWarning, match="could not keep the basis"):
         lb = SpaceCache(directory=tmp_path).lb(m, 9)

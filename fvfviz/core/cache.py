@@ -14,13 +14,14 @@ mesh is reported with a warning and recomputed.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
-import tempfile
 import threading
+import uuid
 import warnings
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +32,7 @@ from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh
 from .space import FVFSpace
 
-__all__ = ["SpaceCache"]
+__all__ = ["SpaceCache", "atomic_path"]
 
 log = logging.getLogger(__name__)
 
@@ -294,18 +295,12 @@ class SpaceCache:
     def _atomic_write(self, path: Path, write: Callable[[Any], None]) -> None:
         """``write(fh)`` into a private temporary file renamed into place: readers never see a
         partial file; a full or read-only disk costs the reuse, not the result (a warning)."""
-        tmp: str | None = None
         try:
-            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
-            with os.fdopen(fd, "wb") as fh:
+            with atomic_path(path) as tmp, tmp.open("wb") as fh:
                 write(fh)
-            os.replace(tmp, path)
         except OSError as exc:
             warnings.warn(f"could not keep the basis {path.name} in {path.parent} "
                           f"({exc.strerror or exc}).", stacklevel=5)
-        finally:
-            if tmp is not None and Path(tmp).exists():
-                Path(tmp).unlink()
 
     def clear(self) -> None:
         """Drop every space and basis kept in memory (files on disk stay)."""
@@ -315,3 +310,22 @@ class SpaceCache:
     def __len__(self) -> int:
         return len(self._data)
 
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write (hidden, with the same suffix, since writers
+    choose the format by it); on success it is renamed to ``path`` (atomic on one file system),
+    on any error or interrupt it is removed and ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    """
+    tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:8]}.tmp{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
