@@ -324,16 +324,26 @@ def test_spec_file_and_names(tmp_path, inputs):
 
 
 def test_cli_batch_local_cluster(inputs, tmp_path):
-    """The CLI on its own LocalCluster: exit 1 with the failures listed, then 0 work on a rerun;
-    the flow of a coordinate (f = "z") along the vase's rotation keeps z (it is invariant)."""
+    """The CLI on its own LocalCluster: exit 1 with the failures listed, then 0 work on a rerun.
+    The flows of coordinates along the vase's first AKVF, the rotation ω ẑ × p (ω read off the
+    field the filter gives here): z is invariant, and x flowed for t = 1/ω is
+    x cos 1 - y sin 1 (the points turned by one radian, in the field's own sense)."""
     src = tmp_path / "in"
     src.mkdir()
     for name in ("vase", "corrupt"):
         shutil.copy(inputs[name], src / inputs[name].name)
+    here = fvfviz.akvf(read_mesh(inputs["vase"]), 1, **SIZES, cache=None)
+    c = here.cell_centers().points
+    K = np.cross([0.0, 0.0, 1.0], c)
+    a = here.compute_cell_sizes(length=False, volume=False)["Area"]
+    omega = float(np.sum(a * np.sum(np.asarray(here["akvf_0"]) * K, 1)) /
+                  np.sum(a * np.sum(K * K, 1)))
     spec = tmp_path / "chain.toml"
     spec.write_text(
         "[[steps]]\nfilter = 'akvf'\nn_functions = 30\nn_basis_fields = 30\n\n"
         "[[steps]]\nfilter = 'flow'\nf = 'z'\nt = 1.0\nfield = 'akvf_0'\nn_functions = 30\n\n"
+        f"[[steps]]\nfilter = 'flow'\nf = 'x'\nt = {1.0 / omega!r}\nfield = 'akvf_0'\n"
+        "n_functions = 30\nname = 'flow_x'\n\n"
         "[[steps]]\nfilter = 'render'\nfield = 'akvf_0'\nwindow_size = [320, 240]\n")
     cmd = [sys.executable, "-m", "fvfviz.cli", "batch", str(src), "--spec", str(spec),
            "-o", str(tmp_path / "out"), "--workers", "2"]
@@ -344,8 +354,13 @@ def test_cli_batch_local_cluster(inputs, tmp_path):
     assert "dashboard: http" in p.stderr
     assert "distributed.scheduler" not in p.stderr  # Dask's INFO logs stay out of the way
     out = read_mesh(tmp_path / "out" / "vase.vtp")
-    z = np.asarray(out.points[:, 2])
+    x, y, z = np.asarray(out.points).T
     np.testing.assert_allclose(out.point_data["fvf_flow"], z, atol=0.02 * np.ptp(z))
+    turned = x * np.cos(1.0) - y * np.sin(1.0)
+    # RMS to 3% of the range: at N_f = N_D = 30 on this coarse vase the AKVF is 7% (L2) off an
+    # exact rotation, which gives 1.8%; the other sense, x cos 1 + y sin 1, is off by 40%
+    err = np.sqrt(np.mean((out.point_data["flow_x"] - turned) ** 2)) / np.ptp(x)
+    assert err < 0.03, err
     png = tmp_path / "out" / "vase.png"
     import imageio.v3 as iio
 
