@@ -155,6 +155,12 @@ class Surface:
 #: is refused as a triangle soup before any eigen-solve.
 SOUP_MIN_PIECES = 100
 SOUP_FACES_PER_PIECE = 4
+#: A mesh with more than ``MAX_SMALL_PIECES`` pieces of fewer than ``SMALL_PIECE_FACES`` faces
+#: (decimation debris beside a large piece, say) is refused before any eigen-solve: each piece
+#: adds one zero Laplace–Beltrami eigenvalue, and the tiny ones slow block Lanczos most (two
+#: stray triangles beside a 1.5k-vertex sphere: 0.35 s -> 5.5 s; 5,239 pieces: over 300 s).
+MAX_SMALL_PIECES = 10
+SMALL_PIECE_FACES = 10
 
 
 def surface_from_triangles(points: NDArray, faces: NDArray, face_to_cell: NDArray, *,
@@ -201,9 +207,33 @@ def surface_from_triangles(points: NDArray, faces: NDArray, face_to_cell: NDArra
             f"{tri.n_faces / tri.n_components:.1f} faces on average: a triangle soup (neighbouring "
             "triangles do not share their vertices). Merge nearby vertices first: "
             "mesh.fvf_repair(merge_tolerance=1e-6) (a fraction of the bounding-box diagonal).")
+    _check_small_pieces(tri)
     twin_cells = face_to_cell[fixes.dropped_faces]
     return Surface(tri, point_to_vertex, vertex_to_point, face_to_cell[keep], pts.shape[0],
                    n_cells, twin_cells, fixes.twin), fixed
+
+
+def _check_small_pieces(tri: TriMesh) -> None:
+    """Refuse a mesh with more than :data:`MAX_SMALL_PIECES` pieces of fewer than
+    :data:`SMALL_PIECE_FACES` faces (the eigen-solve's work grows with them), naming the fix.
+
+    Raises
+    ------
+    ValueError
+    """
+    faces_per_piece = np.bincount(tri.face_components, minlength=tri.n_components)
+    small = faces_per_piece < SMALL_PIECE_FACES
+    n_small = int(small.sum())
+    if n_small <= MAX_SMALL_PIECES:
+        return
+    share = faces_per_piece[small].sum() / tri.n_faces
+    raise ValueError(
+        f"the surface falls apart into {tri.n_components} pieces, {n_small} of them of fewer "
+        f"than {SMALL_PIECE_FACES} faces ({share:.0%} of the faces): each piece adds a zero "
+        "eigenvalue that the eigen-solve must resolve first, and this many would keep it running "
+        f"for a very long time (at most {MAX_SMALL_PIECES} small pieces are accepted). Keep the "
+        "largest piece: mesh.connectivity('largest'); or, if the pieces are cracks of one "
+        "surface, merge their vertices: mesh.fvf_repair(merge_tolerance=1e-6).")
 
 
 @dataclass(frozen=True)
