@@ -24,7 +24,7 @@ def _debris(n_small: int, *, big_subdivisions: int = 4, n_big: int = 1, seed: in
     pts, faces, n = [], [], 0
     for b in range(n_big):
         v, f = shapes.icosphere(big_subdivisions, radius=1.0 + b)
-        pts.append(v + [6.0 * b, 0.0, 0.0])
+        pts.append(v + np.array([6.0 * b, 0.0, 0.0]))
         faces.append(f + n)
         n += len(v)
     one = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
@@ -93,7 +93,7 @@ def test_the_rotations_of_two_spheres_are_found_beside_stray_triangles() -> None
     misfit = [V[2 * n_big:].ravel()]  # the stray triangles: no rotation of a sphere there
     for b in range(2):
         on = slice(b * n_big, (b + 1) * n_big)
-        rel = c[on] - [6.0 * b, 0.0, 0.0]
+        rel = c[on] - np.array([6.0 * b, 0.0, 0.0])
         A = np.zeros((len(rel), 3, 3))  # a × rel = A a
         A[:, 0, 1], A[:, 0, 2], A[:, 1, 2] = rel[:, 2], -rel[:, 1], rel[:, 0]
         A = (A - np.transpose(A, (0, 2, 1))).reshape(-1, 3)
