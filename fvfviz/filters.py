@@ -3,7 +3,10 @@
 Every filter is a typed function here (``fvfviz.akvf(mesh, ...)``) and a PyVista accessor of the
 same name with an ``fvf_`` prefix (``mesh.fvf_akvf(...)``), registered through the
 ``pyvista.accessors`` entry points, so ``import pyvista`` finds them without importing fvfviz
-first.
+first. Each is a thin adapter over the operation of the same name in :mod:`fvfviz.ops` (which
+owns the checks, defaults, method choices, warnings and output names, for every front end): the
+PolyData is made into a :class:`~fvfviz.core.surface.Surface`, named arrays are looked up, the
+operation runs and its arrays are attached to a copy of the input.
 
 Conventions (the public contract)
 ---------------------------------
@@ -14,8 +17,9 @@ Conventions (the public contract)
 - Non-tangent input fields are projected onto the faces with a
   :class:`~fvfviz.core.NonTangentFieldWarning`.
 - Spectral sizes: ``n_functions`` (N_f) Laplace–Beltrami eigenfunctions and ``n_basis_fields``
-  (N_D) basis fields, clamped to what the mesh supports; the sizes used are stored in the field
-  data ``fvf_n_functions`` and ``fvf_n_basis_fields``.
+  (N_D) basis fields, lowered to what the mesh supports (with a
+  :class:`~fvfviz.ops.BasisSizeWarning`); the sizes used are stored in the field data
+  ``fvf_n_functions`` and ``fvf_n_basis_fields``.
 - Bases are cached (:data:`default_cache`, keyed by geometry and sizes):
   a second call on the same mesh reuses them. Pass ``cache=None`` to recompute, or a directory
   (``cache="~/.cache/fvfviz"``) to keep the Laplace–Beltrami bases on disk across sessions.
@@ -26,28 +30,21 @@ from __future__ import annotations
 
 import math
 import os
-import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeAlias
 
 import numpy as np
 import pyvista as pv
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
-from . import _accessors, _bridge
-from . import core as fc
+from . import _accessors, _bridge, ops
 from ._bridge import MeshFixWarning
 from ._progress import Progress
 from ._vtk import triangulate
-from .core import LBBasis, dec, max_basis_fields
 from .core.cache import SpaceCache
-from .core.fvf import as_face_field, spectral_operator
-from .core.maps import MAP_COVERAGE_WARN
-from .core.singularities import SINGULARITY_KINDS
-from .core.singularities import singularities as _core_singularities
 from .core.surface import Surface as CoreMesh
+from .ops import AKVFQualityWarning, FlowAccuracyWarning, TransportQualityWarning
 
 __all__ = [
     "AKVFQualityWarning",
@@ -70,7 +67,6 @@ __all__ = [
     "transport",
 ]
 
-FloatArray = NDArray[np.float64]
 #: ``progress_bar=`` of the filters: bars on stderr (True), nothing (False) or a callable
 #: receiving each progress line.
 ProgressBar: TypeAlias = "bool | Callable[[str], None]"
@@ -86,32 +82,8 @@ class _DefaultCache:
 
 _DEFAULT: Any = _DefaultCache()
 
-#: Relative commutator residual of the first AKVF above which the result is flagged. Measured at
-#: N_f = N_D = 100: surfaces of revolution and spheres 0.002-0.009 (teapot's body 0.009), shapes
-#: without a continuous symmetry 0.12-0.17 (homer, fandisk, spot, bunny, cat, camel, lion, cow).
-AKVF_RESIDUAL_WARN = 0.05
-
-
-#: akvf_0 living on a connected piece with less than this fraction of the area is flagged.
-AKVF_SMALL_PIECE = 0.05
-
-
-def _support(br: CoreMesh, V: FloatArray) -> tuple[int, float]:
-    """The connected component holding most of a field's L2 energy, and its share of the area."""
-    a = dec.face_areas(br.tri)
-    comp = br.tri.face_components
-    energy = np.bincount(comp, weights=a * np.einsum("ij,ij->i", V, V))
-    c = int(np.argmax(energy))
-    return c, float(a[comp == c].sum() / a.sum())
-
-
-class AKVFQualityWarning(UserWarning):
-    """The best approximately Killing field is far from Killing: the shape has no near-symmetry
-    (or the basis is too small)."""
-
-
 # --------------------------------------------------------------------------------------------
-# shared plumbing
+# the adapter: PolyData ⇄ core Surface, around fvfviz.ops
 
 
 #: The cache the filters share by default: in memory, for this process (the filter layer owns
@@ -139,65 +111,53 @@ def _cache(cache: Any) -> SpaceCache:
     return cache
 
 
-def _check_positive_int(value: Any, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an int, got {type(value).__name__}.")
-    if value < 1:
-        raise ValueError(f"{name} must be at least 1, got {value}.")
-    return int(value)
+def _input_array(poly: pv.PolyData, inp: ops.Input, value: Any) -> Any:
+    """A named or given input array of ``poly`` (None stays None for an optional field with no
+    active vectors is an error of :func:`_bridge.cell_vectors`)."""
+    if inp.kind == "cell_vectors":
+        return _bridge.cell_vectors(poly, value, name=inp.name)
+    if inp.kind == "point_scalars":
+        return _bridge.point_array(poly, value, name=inp.name)
+    return value  # point ids: checked by Surface.vertex_map
 
 
-def _sizes(br: CoreMesh, n_functions: int, n_basis_fields: int, basis: str
-           ) -> tuple[int, int]:
-    """Validated ``(N_f, N_D)``, clamped to what the mesh supports."""
-    nf = _check_positive_int(n_functions, "n_functions")
-    nd = _check_positive_int(n_basis_fields, "n_basis_fields")
-    if basis not in ("gradient", "hodge"):
-        raise ValueError(f"basis must be 'gradient' or 'hodge', got {basis!r}.")
-    return min(nf, br.tri.n_vertices), min(nd, max_basis_fields(br.tri, basis))
+def _attach(out: pv.PolyData, result: ops.Result) -> pv.PolyData:
+    for k, v in result.point_data.items():
+        out.point_data[k] = v
+    for k, v in result.cell_data.items():
+        out.cell_data[k] = v
+    for k, v in result.field_data.items():
+        out.field_data[k] = v
+    if result.active_vectors is not None:
+        out.set_active_vectors(result.active_vectors, preference="cell")
+    if result.active_scalars is not None:
+        out.set_active_scalars(result.active_scalars, preference="point")
+    return out
 
 
-def _space(br: CoreMesh, n_functions: int, n_basis_fields: int, basis: str,
-           cache: Any, progress_bar: ProgressBar = False) -> fc.FVFSpace:
-    nf, nd = _sizes(br, n_functions, n_basis_fields, basis)
-    return _cache(cache).get(br.tri, n_functions=nf, n_basis_fields=nd, basis=basis,
-                             **Progress.of(progress_bar).callbacks())
-
-
-def _lb(br: CoreMesh, n_functions: int, cache: Any) -> LBBasis:
-    """The cached LB eigenbasis (N_f clamped to the vertex count) for filters that need no
-    vector-field basis."""
-    nf = min(_check_positive_int(n_functions, "n_functions"), br.tri.n_vertices)
-    return _cache(cache).lb(br.tri, nf)
-
-
-def _output(mesh: pv.PolyData, inplace: bool) -> pv.PolyData:
+def _apply(name: str, mesh: pv.PolyData | Sequence[pv.PolyData], inputs: Mapping[str, Any],
+           arguments: Mapping[str, Any], *, inplace: bool = False, cache: Any = _DEFAULT,
+           progress_bar: ProgressBar = False) -> Any:
+    """Run the operation ``name`` on PolyData: the filter's own ``arguments`` (its ``locals()``)
+    give the operation's options; the result is a copy of the (first, or each) mesh with the
+    arrays attached, or the mesh itself with ``inplace``."""
+    op = ops.get(name)
+    options = {o.name: arguments[o.name] for o in op.spec.options if o.name in arguments}
+    op.spec.check_options(options)  # cheap checks before any mesh work
     if not isinstance(inplace, bool):
         raise TypeError(f"inplace must be a bool, got {type(inplace).__name__}.")
-    return mesh if inplace else mesh.copy(deep=True)
-
-
-def _record_sizes(out: pv.PolyData, space: fc.FVFSpace) -> None:
-    out.field_data["fvf_n_functions"] = np.array([space.n_functions])
-    out.field_data["fvf_n_basis_fields"] = np.array([space.n_basis_fields])
-
-
-def _face_field(br: CoreMesh, mesh: pv.PolyData, field: ArrayLike | str | None,
-                name: str) -> FloatArray:
-    return as_face_field(br.tri, br.face_vectors(_bridge.cell_vectors(mesh, field, name=name)),
-                         name=name)
-
-
-def _set_vectors(out: pv.PolyData, name: str, br: CoreMesh, face_vectors: FloatArray
-                 ) -> None:
-    out.cell_data[name] = br.cell_vectors(face_vectors)
-    out.set_active_vectors(name, preference="cell")
-
-
-def _check_name(name: Any) -> str:
-    if not isinstance(name, str) or not name:
-        raise TypeError(f"array names must be non-empty strings, got {name!r}.")
-    return name
+    context = ops.Context(cache=_cache(cache), progress=Progress.of(progress_bar).callbacks())
+    polys = [_bridge.as_polydata(m) for m in mesh] if isinstance(mesh, (list, tuple)) else [
+        _bridge.as_polydata(mesh)]
+    arrays = {i.name: _input_array(polys[i.surface], i, inputs.get(i.name))
+              for i in op.spec.inputs if inputs.get(i.name) is not None
+              or (i.kind == "cell_vectors" and not i.required)}
+    surfaces = [_bridge.bridge(p) for p in polys]
+    result = op(surfaces, arrays, options, context)
+    if isinstance(result, list):  # one result per mesh
+        return [_attach(polys[r.surface].copy(deep=True), r) for r in result]
+    base = polys[result.surface]
+    return _attach(base if inplace and result.surface == 0 else base.copy(deep=True), result)
 
 
 # --------------------------------------------------------------------------------------------
@@ -253,79 +213,8 @@ def akvf(mesh: pv.PolyData, n_fields: int = 1, *, n_functions: int = 100,
     >>> bool(out.field_data["akvf_residuals"].max() < 0.05)
     True
     """
-    mesh = _bridge.as_polydata(mesh)
-    n_fields = _check_positive_int(n_fields, "n_fields")
-    br = _bridge.bridge(mesh)
-    out = _output(mesh, inplace)
-    if method == "fvf":
-        nf, nd = _sizes(br, n_functions, n_basis_fields, basis)
-        if nf < fc.min_functions_for(nd):  # checked before any eigen-solve
-            raise ValueError(
-                f"n_functions={n_functions} is too small for {nd} basis fields"
-                + (f" (the mesh has {br.tri.n_vertices} vertices)" if nf < n_functions else "")
-                + f": the commutator with the Laplacian has only N_f(N_f-1) = {nf * (nf - 1)} "
-                f"entries, so some field has residual 0 on any shape. Use n_functions >= "
-                f"{fc.min_functions_for(nd)} or fewer basis fields (n_basis_fields).")
-        space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
-        if n_fields > space.n_basis_fields:
-            raise ValueError(f"n_fields={n_fields} exceeds the basis size {space.n_basis_fields}; "
-                             "raise n_basis_fields.")
-        coeffs, res = fc.akvf(space, n_fields)
-        fields = [space.field(c) for c in coeffs]
-        _record_sizes(out, space)
-        if res[0] > AKVF_RESIDUAL_WARN:
-            warnings.warn(
-                f"the best AKVF has a relative commutator residual of {res[0]:.2f} (> "
-                f"{AKVF_RESIDUAL_WARN}): the surface has no near-isometric flow, so akvf_0 is only "
-                "the least non-Killing field. Larger bases (n_functions, n_basis_fields) help "
-                "only if the residual falls with them.", AKVFQualityWarning, stacklevel=2)
-        support = [_support(br, V) for V in fields]
-        out.field_data["akvf_component"] = np.array([c for c, _ in support], dtype=np.int64)
-        out.field_data["akvf_component_area"] = np.array([a for _, a in support])
-        comp, area = support[0]
-        if br.tri.n_components > 1 and area < AKVF_SMALL_PIECE:
-            warnings.warn(
-                f"akvf_0 lives on a small piece: component {comp} of {br.tri.n_components}, "
-                f"{area:.2%} of the surface area (a small piece that the eigenbasis resolves with "
-                "a few functions looks Killing). "
-                "Select the component you mean first (mesh.connectivity('largest') or "
-                "mesh.split_bodies()); akvf_component tells where each field lives.",
-                AKVFQualityWarning, stacklevel=2)
-    elif method == "killing_energy":
-        F, res = fc.killing_baseline(br.tri, n_fields)
-        fields = list(F)
-    else:
-        raise ValueError(f"method must be 'fvf' or 'killing_energy', got {method!r}.")
-    for k, V in enumerate(fields):
-        out.cell_data[f"akvf_{k}"] = br.cell_vectors(V)
-    out.field_data["akvf_residuals"] = np.asarray(res, dtype=np.float64)
-    out.set_active_vectors("akvf_0", preference="cell")
-    return out
-
-
-class FlowAccuracyWarning(UserWarning):
-    """A flowed function left the range of the initial one (a flow only moves values): the method
-    is unstable or inaccurate for this field and time (use ``method="trace"``)."""
-
-
-#: Overshoot of ``[min f, max f]``, as a fraction of its width, above which a flow warns.
-FLOW_RANGE_TOL = 0.05
-
-
-def _flow_times(t: Any) -> tuple[FloatArray, bool]:
-    """Validated flow times and whether ``t`` was a scalar."""
-    scalar = np.ndim(t) == 0
-    items = [t] if scalar else list(t) if isinstance(t, (list, tuple, np.ndarray)) else None
-    if items is None:
-        raise TypeError(f"t must be a number or a sequence of numbers, got {type(t).__name__}.")
-    items = [x[()] if isinstance(x, np.ndarray) and x.ndim == 0 else x for x in items]
-    for x in items:
-        if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
-            raise TypeError(f"flow times must be real numbers, got {x!r} ({type(x).__name__}).")
-    ts = np.asarray(items, dtype=np.float64)
-    if ts.size == 0 or not np.isfinite(ts).all():
-        raise ValueError(f"t must be a finite number or a non-empty sequence of them, got {t!r}.")
-    return ts, scalar
+    return _apply("akvf", mesh, {}, locals(), inplace=inplace, cache=cache,
+                  progress_bar=progress_bar)
 
 
 def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
@@ -381,76 +270,8 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     >>> bool(err < 0.05)
     True
     """
-    mesh = _bridge.as_polydata(mesh)
-    _check_name(name)
-    if method not in ("auto", "trace", "spectral", "hat"):
-        raise ValueError(f"method must be 'auto', 'trace', 'spectral' or 'hat', got {method!r}.")
-    ts, scalar = _flow_times(t)
-    fv = _bridge.point_array(mesh, f)
-    br = _bridge.bridge(mesh)
-    V = _face_field(br, mesh, field, "field")
-    # the flow of V for time t is the flow of V / s for time s t: work with a field of unit
-    # largest component (a field x 1e300 overflowed to NaN)
-    vmax = float(np.abs(V).max())
-    times = ts
-    if vmax > 0:
-        with np.errstate(over="ignore"):
-            V, times = V / vmax, ts * vmax
-        if not np.isfinite(times).all():
-            raise ValueError(f"t times the field's size overflows ({float(np.abs(ts).max()):.3g} x "
-                             f"{vmax:.3g}); rescale the field or the time.")
-    f0 = br.vertex_values(fv)
-    lo, hi = float(f0.min()), float(f0.max())
-    width = max(hi - lo, np.finfo(float).tiny)
-
-    def overshoot(v: FloatArray) -> float:
-        return float(np.max(np.maximum(v - hi, lo - v))) / width if np.isfinite(v).all() else np.inf
-
-    vals: FloatArray | None = None
-    if method == "auto":
-        lb = _lb(br, n_functions, cache)
-        D = spectral_operator(br.tri, lb, V)
-        method = "trace"
-        if fc.commutator_residual(lb, D) <= AKVF_RESIDUAL_WARN:
-            candidate = fc.flow(lb, D, f0, times)
-            if overshoot(candidate) <= 0.01:
-                method, vals = "spectral", candidate
-    if method == "trace":
-        vals, unfinished = fc.flow_trace(br.tri, V, f0, times)
-        if unfinished:
-            warnings.warn(f"{unfinished} flow lines hit the bound on face crossings before their "
-                          "time was used up (a very long time for this field); their values are "
-                          "where they stopped.", FlowAccuracyWarning, stacklevel=2)
-    elif vals is None:  # an explicit "spectral" or "hat"
-        if method == "spectral":
-            lb = _lb(br, n_functions, cache)
-            vals = fc.flow(lb, spectral_operator(br.tri, lb, V), f0, times)
-        else:
-            vals = fc.flow_hat(br.tri, V, f0, times)
-        over = overshoot(vals)
-        if over > FLOW_RANGE_TOL:
-            warnings.warn(
-                f"the {method} flow leaves the range of f by {over:.3g} of its width (a flow only "
-                f"moves values); method='{method}' is not accurate for this field and time, use "
-                "method='trace'.", FlowAccuracyWarning, stacklevel=2)
-    out = _output(mesh, inplace)
-    if scalar:
-        out.point_data[name] = br.point_values(vals[0])
-    else:
-        for k in range(ts.size):
-            out.point_data[f"{name}_{k}"] = br.point_values(vals[k])
-        out.field_data[f"{name}_times"] = ts
-    out.field_data[f"{name}_method"] = [method]
-    return out
-
-
-def _pair(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, n_functions: int,
-          n_basis_fields: int, basis: str, cache: Any, progress_bar: ProgressBar
-          ) -> tuple[CoreMesh, fc.FVFSpace, FloatArray, FloatArray]:
-    br = _bridge.bridge(mesh)
-    Va, Vb = _face_field(br, mesh, a, "a"), _face_field(br, mesh, b, "b")
-    space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
-    return br, space, space.coefficients(Va), space.coefficients(Vb)
+    return _apply("flow", mesh, {"f": f, "field": field}, locals(), inplace=inplace,
+                  cache=cache)
 
 
 def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
@@ -501,16 +322,8 @@ def lie_bracket(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
     >>> bool(cosine < -0.9)
     True
     """
-    mesh = _bridge.as_polydata(mesh)
-    _check_name(name)
-    br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache,
-                              progress_bar)
-    coeffs, res = fc.lie_bracket(space, ca, cb)
-    out = _output(mesh, inplace)
-    _set_vectors(out, name, br, space.field(coeffs))
-    out.field_data[f"{name}_residual"] = np.array([res])
-    _record_sizes(out, space)
-    return out
+    return _apply("lie_bracket", mesh, {"a": a, "b": b}, locals(), inplace=inplace,
+                  cache=cache, progress_bar=progress_bar)
 
 
 def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | str, *,
@@ -562,19 +375,8 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
     >>> bool(np.mean(np.sum(v * radial, axis=1) > 0) > 0.9)
     True
     """
-    mesh = _bridge.as_polydata(mesh)
-    _check_name(name)
-    br, space, ca, cb = _pair(mesh, a, b, n_functions, n_basis_fields, basis, cache,
-                              progress_bar)
-    out = _output(mesh, inplace)
-    _set_vectors(out, name, br, space.field(fc.covariant_derivative(space, ca, cb)))
-    _record_sizes(out, space)
-    return out
-
-
-class TransportQualityWarning(UserWarning):
-    """The correspondence given to :func:`transport` tears the shape (pulled-back eigenfunctions
-    oscillate far more than on the target), so the transported field cannot be trusted."""
+    return _apply("covariant_derivative", mesh, {"a": a, "b": b}, locals(),
+                  inplace=inplace, cache=cache, progress_bar=progress_bar)
 
 
 def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | None = None, *,
@@ -640,130 +442,8 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     """
     mesh = _bridge.as_polydata(mesh)
     target = _bridge.as_polydata(target, name="target")
-    _check_name(name)
-    if method not in ("functional", "operator", "differential"):
-        raise ValueError(f"method must be 'functional', 'operator' or 'differential', got {method!r}.")
-    src, tgt = _bridge.bridge(mesh), _bridge.bridge(target)
-    V = _face_field(src, mesh, field, "field")
-    p2p = src.vertex_map(tgt, correspondence)
-    out = target.copy(deep=True)
-    if method == "differential":
-        _set_vectors(out, name, tgt, fc.differential_transport(src.tri, tgt.tri, V, p2p))
-        return out
-    s1 = _space(src, n_functions, n_basis_fields, basis, cache, progress_bar)
-    s2 = _space(tgt, n_functions, n_basis_fields, basis, cache, progress_bar)
-    res = fc.transport(s1, s2, V, p2p, method="potentials" if method == "functional" else "operator")
-    _set_vectors(out, name, tgt, res.field)
-    out.field_data[f"{name}_residual"] = np.array([res.residual])
-    out.field_data[f"{name}_map_distortion"] = np.array([res.quality.distortion])
-    out.field_data[f"{name}_map_conditioning"] = np.array([res.quality.conditioning])
-    out.field_data[f"{name}_map_coverage"] = np.array([res.quality.coverage])
-    q = res.quality
-    if q.coverage < MAP_COVERAGE_WARN:
-        warnings.warn(
-            f"the correspondence collapses the shape: it reaches only {q.coverage:.1%} of the "
-            "target's vertices; the transported field cannot be trusted.",
-            TransportQualityWarning, stacklevel=2)
-    elif not q.ok:
-        warnings.warn(
-            f"the correspondence tears the shape: pulled-back eigenfunctions have "
-            f"{q.distortion:.1f}x the Dirichlet energy they have on the target (a "
-            f"continuous near-isometric map gives about 1); the transported field cannot be "
-            "trusted. Check the map's direction (one point of the target per point of mesh) and "
-            "its continuity.", TransportQualityWarning, stacklevel=2)
-    return out
-
-
-def _self_map_of(br: CoreMesh, space: fc.FVFSpace, spec: Any) -> FloatArray:
-    """A symmetry spec → functional map (N_f × N_f)."""
-    if isinstance(spec, fc.SelfMap):
-        return spec.fmap
-    if isinstance(spec, dict):
-        unknown = set(spec) - {"reflection", "rotation", "angle", "center"}
-        if unknown or ("reflection" in spec) == ("rotation" in spec):
-            raise ValueError("a symmetry must be {'reflection': normal} or {'rotation': axis, "
-                             f"'angle': radians}}, optionally with 'center'; got keys {sorted(spec)}.")
-        sm = fc.self_map(br.tri, space.lb, reflection_normal=spec.get("reflection"),
-                         rotation_axis=spec.get("rotation"), angle=spec.get("angle", math.pi),
-                         center=spec.get("center"))
-        return sm.fmap
-    arr = np.asarray(spec, dtype=np.float64)
-    if arr.shape != (space.n_functions, space.n_functions):
-        raise ValueError(f"a symmetry must be a dict, a SelfMap or an ({space.n_functions}, "
-                         f"{space.n_functions}) functional map; got shape {arr.shape}.")
-    return arr
-
-
-def _weighted(items: Sequence[Any]) -> list[tuple[Any, float]]:
-    out = []
-    for it in items:
-        if isinstance(it, tuple) and len(it) == 2 and isinstance(it[1], (int, float)):
-            out.append((it[0], float(it[1])))
-        else:
-            out.append((it, 1.0))
-    return out
-
-
-def _design_kwargs(br: CoreMesh, space: fc.FVFSpace, *, directions: Sequence = (),
-                   zeros: Sequence = (), killing: float = 0.0, symmetries: Sequence = (),
-                   antisymmetries: Sequence = (), singularities: Sequence = (),
-                   direction_weight: float = 1.0, zero_weight: float = 1.0,
-                   singularity_weight: float = 1.0, singularity_radius: float | None = None
-                   ) -> dict[str, Any]:
-    tri = br.tri
-    face_tree: cKDTree | None = None  # built on first use, once
-    vertex_tree: cKDTree | None = None
-    dirs: list[tuple[int, FloatArray]] = []
-    for item in directions:
-        if not (isinstance(item, (tuple, list)) and len(item) == 2):
-            raise ValueError("each direction must be (location, vector): a cell id or a 3-D point, "
-                             f"and a 3-vector; got {item!r}.")
-        loc, vec = item
-        if np.isscalar(loc):
-            cell = int(loc)  # type: ignore[arg-type]
-            if not 0 <= cell < br.n_cells:
-                raise ValueError(f"direction at cell {cell}: cells are 0..{br.n_cells - 1}.")
-            faces = np.flatnonzero(br.face_to_cell == cell)
-        else:
-            p = np.asarray(loc, dtype=np.float64)
-            if p.shape != (3,):
-                raise ValueError(f"a direction's location must be a cell id or a 3-D point, got {loc!r}.")
-            if face_tree is None:
-                face_tree = cKDTree(tri.vertices[tri.faces].mean(axis=1))
-            faces = np.array([int(face_tree.query(p)[1])])
-        dirs.extend((int(fc), np.asarray(vec, dtype=np.float64)) for fc in faces)
-
-    def vertex_of(z: Any, what: str) -> int:
-        nonlocal vertex_tree
-        if np.isscalar(z):
-            pid = int(z)  # type: ignore[arg-type]
-            if not 0 <= pid < br.n_points or br.point_to_vertex[pid] < 0:
-                raise ValueError(f"{what} at point {pid}: not a point of the surface.")
-            return int(br.point_to_vertex[pid])
-        p = np.asarray(z, dtype=np.float64)
-        if p.shape != (3,) or not np.isfinite(p).all():
-            raise ValueError(f"a {what}'s location must be a point id or a finite 3-D point, got {z!r}.")
-        if vertex_tree is None:
-            vertex_tree = cKDTree(tri.vertices)
-        return int(vertex_tree.query(p)[1])
-
-    zs = [vertex_of(z, "zero") for z in zeros]
-    sings: list[tuple[int, str]] = []
-    for item in singularities:
-        if not (isinstance(item, (tuple, list)) and len(item) == 2 and isinstance(item[1], str)):
-            raise ValueError("each singularity must be (location, kind) with kind one of "
-                             f"{sorted(SINGULARITY_KINDS)}; got {item!r}.")
-        if item[1] not in SINGULARITY_KINDS:
-            raise ValueError(f"singularity kind must be one of {sorted(SINGULARITY_KINDS)}, got "
-                             f"{item[1]!r}.")
-        sings.append((vertex_of(item[0], "singularity"), item[1]))
-    return {
-        "directions": dirs, "zeros": zs, "killing": killing,
-        "symmetries": [(_self_map_of(br, space, s), w) for s, w in _weighted(symmetries)],
-        "antisymmetries": [(_self_map_of(br, space, s), w) for s, w in _weighted(antisymmetries)],
-        "singularities": sings, "direction_weight": direction_weight, "zero_weight": zero_weight,
-        "singularity_weight": singularity_weight, "singularity_radius": singularity_radius,
-    }
+    return _apply("transport", [mesh, target], {"field": field, "correspondence": correspondence},
+                  locals(), cache=cache, progress_bar=progress_bar)
 
 
 def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = (),
@@ -833,21 +513,8 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
     >>> bool(abs(v[:, 2]).max() < 0.1 * abs(v).max())
     True
     """
-    mesh = _bridge.as_polydata(mesh)
-    _check_name(name)
-    br = _bridge.bridge(mesh)
-    space = _space(br, n_functions, n_basis_fields, basis, cache, progress_bar)
-    kw = _design_kwargs(br, space, directions=directions, zeros=zeros, killing=killing,
-                        symmetries=symmetries, antisymmetries=antisymmetries,
-                        singularities=singularities, direction_weight=direction_weight,
-                        zero_weight=zero_weight, singularity_weight=singularity_weight,
-                        singularity_radius=singularity_radius)
-    coeffs, res = fc.design(space, **kw)
-    out = _output(mesh, inplace)
-    _set_vectors(out, name, br, space.field(coeffs))
-    out.field_data[f"{name}_residual"] = np.array([res])
-    _record_sizes(out, space)
-    return out
+    return _apply("design", mesh, {}, locals(), inplace=inplace, cache=cache,
+                  progress_bar=progress_bar)
 
 
 def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
@@ -897,25 +564,8 @@ def joint_design(meshes: Sequence[pv.PolyData], constraints: Sequence[dict],
     ['design', 'design']
     """
     polys = [_bridge.as_polydata(m, name=f"meshes[{k}]") for k, m in enumerate(meshes)]
-    _check_name(name)
-    if len(constraints) != len(polys):
-        raise ValueError(f"give one constraints dict per mesh ({len(polys)}), got {len(constraints)}.")
-    brs = [_bridge.bridge(m) for m in polys]
-    spaces = [_space(b, n_functions, n_basis_fields, basis, cache, progress_bar) for b in brs]
-    cons = [_design_kwargs(b, s, **c) for b, s, c in zip(brs, spaces, constraints, strict=True)]
-    core_couplings = []
-    for i, j, corr, w in couplings:
-        p2p = brs[i].vertex_map(brs[j], corr, name=f"coupling ({i}, {j}) correspondence")
-        C = fc.fmap_from_p2p(spaces[i].lb, spaces[j].lb, p2p)  # coefficients on j -> on i
-        core_couplings.append((j, i, C, float(w)))
-    coeffs, _ = fc.joint_design(spaces, cons, core_couplings)
-    outs = []
-    for m, b, s, c in zip(polys, brs, spaces, coeffs, strict=True):
-        o = m.copy(deep=True)
-        _set_vectors(o, name, b, s.field(c))
-        _record_sizes(o, s)
-        outs.append(o)
-    return outs
+    return _apply("joint_design", polys, {}, locals(), cache=cache,
+                  progress_bar=progress_bar)
 
 
 def symmetrize(mesh: pv.PolyData, f: ArrayLike | str, *, field: ArrayLike | str | None = None,
@@ -964,19 +614,8 @@ def symmetrize(mesh: pv.PolyData, f: ArrayLike | str, *, field: ArrayLike | str 
     >>> bool(np.ptp(out["symmetrized"][ring]) < 0.05)
     True
     """
-    mesh = _bridge.as_polydata(mesh)
-    _check_name(name)
-    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
-        raise ValueError(f"tol must be in (0, 1), got {tol!r}.")
-    fv = _bridge.point_array(mesh, f)
-    br = _bridge.bridge(mesh)
-    V = _face_field(br, mesh, field, "field")
-    lb = _lb(br, n_functions, cache)
-    vals, k = fc.symmetrize(lb, spectral_operator(br.tri, lb, V), br.vertex_values(fv), tol=tol)
-    out = _output(mesh, inplace)
-    out.point_data[name] = br.point_values(vals)
-    out.field_data[f"{name}_kernel_dim"] = np.array([k])
-    return out
+    return _apply("symmetrize", mesh, {"f": f, "field": field}, locals(),
+                  inplace=inplace, cache=cache)
 
 
 def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
@@ -1022,38 +661,7 @@ def self_map(mesh: pv.PolyData, *, reflection_normal: ArrayLike | None = None,
     >>> bool(out.field_data["self_map_mean_distance"][0] < 0.01)
     True
     """
-    mesh = _bridge.as_polydata(mesh)
-    _check_name(name)
-    br = _bridge.bridge(mesh)
-    sm = fc.self_map(br.tri, _lb(br, n_functions, cache), reflection_normal=reflection_normal,
-                     rotation_axis=rotation_axis, angle=angle, center=center)
-    out = _output(mesh, inplace)
-    out.point_data[name] = br.point_values(br.vertex_to_point[sm.p2p], fill=-1)
-    out.field_data[f"{name}_mean_distance"] = np.array([sm.mean_distance])
-    out.field_data[f"{name}_orthogonality_error"] = np.array([sm.orthogonality_error])
-    return out
-
-
-def core_mesh(mesh: pv.PolyData) -> CoreMesh:
-    """The numerical core's view of a PolyData, for work beyond the filters (``fvfviz.core``).
-
-    The filters triangulate polygons and strips, merge texture-seam duplicates, drop unused
-    points and apply two lossless fixes (see :class:`MeshFixWarning`); the result's ``.tri`` is
-    that :class:`fvfviz.core.TriMesh`. It converts between the numberings:
-    ``vertex_values``/``face_vectors`` (the input's point values / cell vectors to the core's
-    vertices / triangles) and ``point_values``/``cell_vectors`` (back).
-
-    Parameters
-    ----------
-    mesh : pyvista.PolyData or UnstructuredGrid
-        A surface (its surface is used).
-
-    Raises
-    ------
-    ValueError, TypeError
-        As the filters do, for input that is not a valid surface.
-    """
-    return _bridge.bridge(_bridge.as_polydata(mesh))
+    return _apply("self_map", mesh, {}, locals(), inplace=inplace, cache=cache)
 
 
 def gradient(mesh: pv.PolyData, f: ArrayLike | str, *, rotated: bool = False,
@@ -1086,19 +694,7 @@ def gradient(mesh: pv.PolyData, f: ArrayLike | str, *, rotated: bool = False,
     >>> bool(np.allclose(g, [2.0, 0.0, 0.0]))
     True
     """
-    mesh = _bridge.as_polydata(mesh)
-    if not isinstance(rotated, bool):
-        raise TypeError(f"rotated must be a bool, got {type(rotated).__name__}.")
-    name = _check_name(name if name is not None else
-                       ("rotated_gradient" if rotated else "gradient"))
-    fv = _bridge.point_array(mesh, f)
-    br = _bridge.bridge(mesh)
-    g = dec.gradient(br.tri, br.vertex_values(fv))
-    if rotated:
-        g = np.cross(dec.face_normals(br.tri), g)
-    out = _output(mesh, inplace)
-    _set_vectors(out, name, br, g)
-    return out
+    return _apply("gradient", mesh, {"f": f}, locals(), inplace=inplace)
 
 
 def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
@@ -1136,16 +732,30 @@ def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     ...     "singularity_index_points"], 2]).round(3).tolist()
     (2, [0.5, 0.5])
     """
-    mesh = _bridge.as_polydata(mesh)
-    _check_name(name)
-    br = _bridge.bridge(mesh)
-    V = _face_field(br, mesh, field, "field")
-    res = _core_singularities(br.tri, V)
-    out = _output(mesh, inplace)
-    out.point_data[name] = br.point_values(res.index, fill=0)
-    out.field_data[f"{name}_total"] = np.array([res.total])
-    out.field_data[f"{name}_points"] = br.vertex_to_point[res.vertices]
-    return out
+    return _apply("singularities", mesh, {"field": field}, locals(), inplace=inplace)
+
+
+
+def core_mesh(mesh: pv.PolyData) -> CoreMesh:
+    """The numerical core's view of a PolyData, for work beyond the filters (``fvfviz.core``).
+
+    The filters triangulate polygons and strips, merge texture-seam duplicates, drop unused
+    points and apply two lossless fixes (see :class:`MeshFixWarning`); the result's ``.tri`` is
+    that :class:`fvfviz.core.TriMesh`. It converts between the numberings:
+    ``vertex_values``/``face_vectors`` (the input's point values / cell vectors to the core's
+    vertices / triangles) and ``point_values``/``cell_vectors`` (back).
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData or UnstructuredGrid
+        A surface (its surface is used).
+
+    Raises
+    ------
+    ValueError, TypeError
+        As the filters do, for input that is not a valid surface.
+    """
+    return _bridge.bridge(_bridge.as_polydata(mesh))
 
 
 # --------------------------------------------------------------------------------------------
@@ -1263,6 +873,7 @@ def _take_or_missing(values: NDArray, index: NDArray) -> NDArray:
         out[gone] = np.nan if np.issubdtype(out.dtype, np.floating) else (
             -1 if np.issubdtype(out.dtype, np.signedinteger) else 0)
     return out
+
 
 
 _accessors.register(repair)

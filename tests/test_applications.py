@@ -467,10 +467,10 @@ def test_killing_baseline_energies_are_non_negative() -> None:
 
 @pytest.mark.parametrize("call, exc, match", [
     (lambda s: s.fvf_design(directions=[(0, [1.0, 0, 0])], direction_weight=np.nan), ValueError,
-     "direction_weight must be a finite number"),
-    (lambda s: s.fvf_design(killing=-1.0), ValueError, "killing must be a finite number >= 0"),
-    (lambda s: s.fvf_design(killing=np.nan), ValueError, "killing must be a finite number"),
-    (lambda s: s.fvf_design(killing="1"), TypeError, "killing must be a number"),
+     "direction_weight must be finite"),
+    (lambda s: s.fvf_design(killing=-1.0), ValueError, "killing must be >= 0"),
+    (lambda s: s.fvf_design(killing=np.nan), ValueError, "killing must be finite"),
+    (lambda s: s.fvf_design(killing="1"), TypeError, "killing must be a real number"),
     (lambda s: s.fvf_design(directions=[(0, s.cell_normals[0])]), ValueError,
      "along the face's normal"),
     (lambda s: s.fvf_self_map(rotation_axis=[0, 0, 0]), ValueError, "rotation_axis is the zero"),
