@@ -8,8 +8,9 @@ one (or ``cache=None`` to disable).
 
 On disk (``SpaceCache(directory=...)``) each basis is one ``.npz`` file named by the mesh key
 and ``N_f``, written to a temporary file and renamed into place (atomic: concurrent writers and
-a crash leave either no file or a whole one); a file that does not load or does not match its
-mesh is reported with a warning and recomputed.
+a crash leave either no file or a whole one); a file that does not load, does not match its
+mesh or fails a cheap check of its eigenpairs (mass-orthonormality, ascending eigenvalues and the
+residual ``‖L φ − λ W φ‖`` of a few columns) is reported with a warning and recomputed.
 """
 
 from __future__ import annotations
@@ -26,15 +27,26 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
+from . import dec
+from .eigsolve import RESIDUAL_TOL, _relative_residuals, shift
 from .field_basis import dirichlet_eigenpairs, interior_vertices
 from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh
 from .space import FVFSpace
 
-__all__ = ["SpaceCache", "atomic_path"]
+__all__ = ["SpaceCache", "atomic_path", "check_eigenpairs"]
 
 log = logging.getLogger(__name__)
+
+#: How many columns of a stored basis are checked on load (evenly spaced, first and last).
+CHECK_COLUMNS = 8
+#: Largest ``|φᵢᵀ W φⱼ − δᵢⱼ|`` of the checked columns accepted on load.
+ORTHONORMAL_TOL = 1e-6
+#: Largest relative residual ``‖A φ − λ W φ‖ / ‖(A − σW) φ‖`` of a checked column accepted on
+#: load (the solver accepts ``RESIDUAL_TOL``).
+LOAD_RESIDUAL_TOL = 100 * RESIDUAL_TOL
 
 
 class SpaceCache:
@@ -153,16 +165,25 @@ class SpaceCache:
             lb = LBBasis.load(path)
             return lb, lb.mesh_key, lb.evals, lb.evecs
 
+        def check(lb: LBBasis, evals: np.ndarray, evecs: np.ndarray) -> None:
+            areas = dec.vertex_areas(mesh)
+            if lb.mass.shape != areas.shape or not np.allclose(lb.mass, areas, rtol=1e-10,
+                                                               atol=0.0):
+                raise ValueError("its mass matrix is not this mesh's vertex areas")
+            check_eigenpairs(dec.cotan_laplacian(mesh), areas, evals, evecs, sigma=shift(mesh))
+
         lb = self._read_checked(self._lb_path(mesh, n_functions), mesh, "basis", load,
-                                rows=mesh.n_vertices, max_size=n_functions)
+                                rows=mesh.n_vertices, max_size=n_functions, check=check)
         return lb if isinstance(lb, LBBasis) else None
 
     def _read_checked(self, path: Path | None, mesh: TriMesh, what: str,
                       load: Callable[[Path], tuple[Any, str, np.ndarray, np.ndarray]], *,
-                      rows: int, max_size: int) -> Any:
+                      rows: int, max_size: int,
+                      check: Callable[[Any, np.ndarray, np.ndarray], None]) -> Any:
         """``load(path) -> (value, mesh key, evals, evecs)`` checked as every stored basis is:
-        this mesh's, ``evecs`` of shape ``(rows, k)`` with ``1 <= k <= max_size``, finite. None
-        if the file is absent or fails a check (warned: it is then recomputed)."""
+        this mesh's, ``evecs`` of shape ``(rows, k)`` with ``1 <= k <= max_size``, finite, then
+        ``check(value, evals, evecs)`` (raising ValueError: the eigenpairs are wrong). None if the
+        file is absent or fails a check (warned: it is then recomputed)."""
         if path is None or not path.is_file():
             return None
         try:
@@ -173,6 +194,7 @@ class SpaceCache:
                 raise ValueError(f"its eigenvectors have shape {evecs.shape}")
             if not (np.isfinite(evals).all() and np.isfinite(evecs).all()):
                 raise ValueError("it holds NaN or infinite values")
+            check(value, evals, evecs)
         except Exception as exc:  # any damage: recompute, and say so
             warnings.warn(f"ignoring the cached {what} {path} ({exc}); recomputing it.",
                           stacklevel=5)
@@ -281,8 +303,16 @@ class SpaceCache:
                 evals, evecs = np.array(z["evals"]), np.array(z["evecs"])
                 return (evals, evecs), str(z["mesh_key"]), evals, evecs
 
+        def check(_: object, evals: np.ndarray, evecs: np.ndarray) -> None:
+            if what != "dirichlet":
+                raise ValueError(f"no check for stored {what} eigenpairs")
+            interior = interior_vertices(mesh)
+            L = dec.cotan_laplacian(mesh).tocsr()[interior][:, interior]
+            check_eigenpairs(L, dec.vertex_areas(mesh)[interior], evals, evecs,
+                             sigma=shift(mesh))
+
         got = self._read_checked(self._arrays_path(mesh, what), mesh, f"{what} eigenpairs", load,
-                                 rows=rows, max_size=rows)
+                                 rows=rows, max_size=rows, check=check)
         return got if isinstance(got, tuple) else None
 
     def _write_arrays(self, mesh: TriMesh, what: str, pairs: tuple[np.ndarray, np.ndarray]
@@ -309,6 +339,49 @@ class SpaceCache:
 
     def __len__(self) -> int:
         return len(self._data)
+
+
+def check_eigenpairs(A: sp.spmatrix, mass: np.ndarray, evals: np.ndarray, evecs: np.ndarray, *,
+                     sigma: float, n_columns: int = CHECK_COLUMNS) -> None:
+    """Cheap checks of stored eigenpairs of the pencil ``A φ = λ W φ`` (``W = diag(mass)``):
+    ascending eigenvalues, and for ``n_columns`` evenly spaced columns (the first and the last
+    among them) ``W``-orthonormality and a small relative residual.
+
+    Parameters
+    ----------
+    A : sparse, shape (n, n)
+        The stiffness matrix (integrated), e.g. the cotan Laplacian.
+    mass : ndarray, shape (n,)
+        The diagonal of the lumped mass matrix ``W`` (integrated: vertex areas).
+    evals : ndarray, shape (k,)
+    evecs : ndarray, shape (n, k)
+        Pointwise values, as columns.
+    sigma : float
+        The shift of the solve (negative); the residual is relative to ``‖(A − σW) φ‖``.
+    n_columns : int, default: CHECK_COLUMNS
+
+    Raises
+    ------
+    ValueError
+        Naming the check that failed and by how much.
+    """
+    k = evals.shape[0]
+    scale = max(float(np.abs(evals).max()), abs(sigma))
+    drop = float(np.max(evals[:-1] - evals[1:], initial=0.0))
+    if drop > 1e-10 * scale:
+        raise ValueError(f"its eigenvalues are not ascending (a drop of {drop:.3g})")
+    cols = np.unique(np.linspace(0, k - 1, min(k, n_columns)).round().astype(np.int64))
+    X = evecs[:, cols]
+    gram = X.T @ (mass[:, None] * X)
+    off = float(np.abs(gram - np.eye(cols.size)).max())
+    if off > ORTHONORMAL_TOL:
+        raise ValueError(f"its eigenvectors are not mass-orthonormal (|φᵢᵀWφⱼ − δᵢⱼ| up to "
+                         f"{off:.3g} on columns {cols.tolist()})")
+    rel = _relative_residuals(A, mass, evals[cols], X, sigma)
+    worst = int(np.argmax(rel))
+    if not rel[worst] <= LOAD_RESIDUAL_TOL:
+        raise ValueError(f"its eigenpairs do not solve the eigenproblem (relative residual "
+                         f"{rel[worst]:.3g} on column {int(cols[worst])})")
 
 
 @contextlib.contextmanager

@@ -1,0 +1,130 @@
+"""Issue 29: a well-formed but wrong cache file (eigenvectors scaled, columns reversed, eigenvalues
+perturbed) was used silently (AKVF residual 0.66 instead of 0.012). Each is now reported with a
+warning and recomputed: the result equals the one from the undamaged file."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fvfviz.core.cache as cache_mod
+from fvfviz.core import TriMesh, shapes, validate_mesh
+from fvfviz.core.cache import SpaceCache
+
+Arrays = dict[str, np.ndarray]
+
+
+def _scale(z: Arrays) -> Arrays:
+    return {**z, "evecs": 2.0 * z["evecs"]}
+
+
+def _reverse_columns(z: Arrays) -> Arrays:
+    return {**z, "evecs": z["evecs"][:, ::-1]}
+
+
+def _reverse_both(z: Arrays) -> Arrays:  # still eigenpairs, but descending
+    return {**z, "evals": z["evals"][::-1], "evecs": z["evecs"][:, ::-1]}
+
+
+def _perturb_evals(z: Arrays) -> Arrays:  # still ascending, 1% off
+    return {**z, "evals": z["evals"] * 1.01}
+
+
+def _swap_two_columns(z: Arrays) -> Arrays:  # eigenvalues ascending, one pair of vectors swapped
+    v = z["evecs"].copy()
+    k = v.shape[1]
+    v[:, [k - 1, k - 3]] = v[:, [k - 3, k - 1]]
+    return {**z, "evecs": v}
+
+
+CORRUPTIONS: dict[str, Callable[[Arrays], Arrays]] = {
+    "scaled x2": _scale, "columns reversed": _reverse_columns,
+    "pairs reversed": _reverse_both, "eigenvalues +1%": _perturb_evals,
+    "last columns swapped": _swap_two_columns}
+
+
+def _rewrite(path: Path, corrupt: Callable[[Arrays], Arrays]) -> None:
+    """Rewrite the ``.npz`` at ``path`` with ``corrupt`` applied: well-formed, right mesh key."""
+    with np.load(path) as z:
+        arrays = {name: np.array(z[name]) for name in z.files}
+    with path.open("wb") as fh:
+        np.savez(fh, **corrupt(arrays))
+
+
+@pytest.fixture(scope="module")
+def bumpy() -> TriMesh:
+    """No symmetry (simple eigenvalues), 642 vertices (block Lanczos, not dense)."""
+    v, f = shapes.icosphere(3)
+    rng = np.random.default_rng(1)
+    c = rng.standard_normal((4, 3))
+    bump = sum(0.1 * np.exp(-2.0 * np.sum((v - ci / np.linalg.norm(ci)) ** 2, 1)) for ci in c)
+    return validate_mesh(v * (1 + bump)[:, None], f)
+
+
+def _count_solves(monkeypatch: pytest.MonkeyPatch, name: str) -> list[int]:
+    solves: list[int] = []
+    real = getattr(cache_mod, name)
+
+    def counting(mesh, k, **kw):
+        solves.append(k)
+        return real(mesh, k, **kw)
+
+    monkeypatch.setattr(cache_mod, name, counting)
+    return solves
+
+
+@pytest.mark.parametrize("how", list(CORRUPTIONS))
+def test_a_wrong_lb_file_is_reported_and_recomputed(bumpy, tmp_path, monkeypatch, how) -> None:
+    solves = _count_solves(monkeypatch, "laplacian_eigenbasis")
+    good = SpaceCache(directory=tmp_path).lb(bumpy, 24)
+    (path,) = tmp_path.iterdir()
+    _rewrite(path, CORRUPTIONS[how])
+    with pytest.warns(UserWarning, match=r"ignoring the cached basis .*recomputing"):
+        fixed = SpaceCache(directory=tmp_path).lb(bumpy, 24)
+    assert solves == [24, 24]
+    np.testing.assert_allclose(fixed.evals, good.evals, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(fixed.evecs, good.evecs, atol=1e-8)
+    # the file was rewritten whole: the next session reads it without a solve or a warning
+    again = SpaceCache(directory=tmp_path).lb(bumpy, 24)
+    assert solves == [24, 24]
+    np.testing.assert_array_equal(again.evecs, good.evecs)
+
+
+def test_a_good_lb_file_passes_the_checks(bumpy, tmp_path, monkeypatch, recwarn) -> None:
+    """The checks accept what the solver wrote (no warning, no second solve), also on a mesh
+    with several pieces (a zero eigenvalue each) and on the sphere (degenerate eigenspaces)."""
+    v, f = shapes.icosphere(3)
+    two = validate_mesh(np.vstack([v, 0.5 * v + [3.0, 0.0, 0.0]]), np.vstack([f, f + len(v)]))
+    for mesh in (bumpy, validate_mesh(v, f), two):
+        solves = _count_solves(monkeypatch, "laplacian_eigenbasis")
+        first = SpaceCache(directory=tmp_path).lb(mesh, 30)
+        again = SpaceCache(directory=tmp_path).lb(mesh, 30)
+        assert solves == [30]
+        np.testing.assert_array_equal(again.evals, first.evals)
+        monkeypatch.undo()
+    assert not [w for w in recwarn if "ignoring the cached" in str(w.message)]
+
+
+@pytest.mark.parametrize("how", ["scaled x2", "columns reversed", "eigenvalues +1%"])
+def test_a_wrong_dirichlet_file_is_reported_and_recomputed(tmp_path, monkeypatch, how) -> None:
+    mesh = validate_mesh(*shapes.grid(20, 20))
+    solves = _count_solves(monkeypatch, "dirichlet_eigenpairs")
+    good = SpaceCache(directory=tmp_path).dirichlet(mesh, 20)
+    (path,) = (p for p in tmp_path.iterdir() if p.name.startswith("dirichlet_"))
+    _rewrite(path, CORRUPTIONS[how])
+    with pytest.warns(UserWarning, match=r"ignoring the cached dirichlet eigenpairs"):
+        fixed = SpaceCache(directory=tmp_path).dirichlet(mesh, 20)
+    assert solves == [20, 20]
+    np.testing.assert_allclose(fixed[0], good[0], rtol=1e-10)
+    np.testing.assert_allclose(fixed[1], good[1], atol=1e-8)
+
+
+def test_a_wrong_mass_is_reported(bumpy, tmp_path) -> None:
+    SpaceCache(directory=tmp_path).lb(bumpy, 10)
+    (path,) = tmp_path.iterdir()
+    _rewrite(path, lambda z: {**z, "mass": z["mass"] * 1.5})
+    with pytest.warns(UserWarning, match="mass matrix is not this mesh's"):
+        SpaceCache(directory=tmp_path).lb(bumpy, 10)
