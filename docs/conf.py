@@ -24,6 +24,10 @@ pyvista.BUILDING_GALLERY = True
 from fvf_scraper import FigureDirScraper  # noqa: E402
 
 import fvfviz  # noqa: E402
+from fvfviz.ops._docs import rst_page  # noqa: E402
+
+# the Operations page is generated from the operations' specs (not kept in the tree)
+(HERE / "operations.rst").write_text(rst_page() + "\n", encoding="utf-8")
 
 project = "fvfviz"
 author = "the fvfviz developers"

@@ -40,8 +40,8 @@ def _lie_bracket(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -
 
 
 LIE_BRACKET = Operation(Spec(
-    name="lie_bracket", label="FVF Lie Bracket", aliases=("bracket",),
-    summary="The Lie bracket [V_a, V_b] from D_a D_b - D_b D_a (paper Eq. 5); both fields are "
+    name="lie_bracket", label="FVF Lie Bracket", aliases=("bracket",), positional=("a", "b"),
+    summary="The Lie bracket [V_a, V_b] from D_a D_b − D_b D_a (paper Eq. 5); both fields are "
             "first projected on the N_D basis fields.",
     inputs=(_A, _B),
     options=(*c.SPACE_OPTIONS, c.name_option("lie_bracket", "output cell array")),
@@ -62,7 +62,8 @@ def _covariant(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> 
 
 COVARIANT_DERIVATIVE = Operation(Spec(
     name="covariant_derivative", label="FVF Covariant Derivative", aliases=("covariant",),
-    summary="The covariant derivative nabla_{V_a} V_b through the Koszul formula (paper Eq. 7).",
+    positional=("a", "b"),
+    summary="The covariant derivative ∇_{V_a} V_b through the Koszul formula (paper Eq. 7).",
     inputs=(Input("a", "cell_vectors", "The direction V_a of differentiation (cell data)."),
             Input("b", "cell_vectors", "The field V_b that is differentiated (cell data).")),
     options=(*c.SPACE_OPTIONS, c.name_option("covariant_derivative", "output cell array")),
@@ -84,7 +85,7 @@ def _symmetrize(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) ->
 
 
 SYMMETRIZE = Operation(Spec(
-    name="symmetrize", label="FVF Symmetrize",
+    name="symmetrize", label="FVF Symmetrize", positional=("f",),
     summary="Symmetrize a function: project it on the numerical kernel of D_V, the part that the "
             "field's flow leaves unchanged (paper Section 5.2, Fig. 10).",
     inputs=(Input("f", "point_scalars", "The function (point data)."),
@@ -150,7 +151,7 @@ def _singularities(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context)
 
 
 SINGULARITIES = Operation(Spec(
-    name="singularities", label="FVF Singularities",
+    name="singularities", label="FVF Singularities", positional=("field",),
     summary="Singular points of a per-cell field and their indices (the field's turn around "
             "each vertex's one-ring, corrected by the angle defect).",
     inputs=(Input("field", "cell_vectors", "The field (cell data; default: the active cell "

@@ -81,7 +81,7 @@ def _akvf(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> Resul
 
 
 AKVF = Operation(Spec(
-    name="akvf", label="FVF AKVF",
+    name="akvf", label="FVF AKVF", positional=("n_fields",),
     summary="Approximately Killing vector fields: the fields whose operators commute best with "
             "the Laplace-Beltrami operator (paper Section 5.2).",
     options=(
@@ -328,7 +328,7 @@ def _joint_design(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) 
 
 
 JOINT_DESIGN = Operation(Spec(
-    name="joint_design", label="FVF Joint Design",
+    name="joint_design", label="FVF Joint Design", positional=("constraints", "couplings"),
     summary="Design fields on several meshes at once, coupled by correspondences (paper "
             "Section 5.3, Fig. 12).",
     surfaces=("meshes",),
@@ -357,8 +357,8 @@ def _gradient(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> R
 
 
 GRADIENT = Operation(Spec(
-    name="gradient", label="FVF Gradient",
-    summary="The surface gradient of a point scalar (piecewise linear), or N x grad f.",
+    name="gradient", label="FVF Gradient", positional=("f",),
+    summary="The surface gradient ∇f of a point scalar (piecewise linear), or N × ∇f.",
     inputs=(Input("f", "point_scalars", "The function (point data)."),),
     options=(Option("rotated", "bool", False,
                     "N x grad f instead (a divergence-free field along the level sets of f)."),

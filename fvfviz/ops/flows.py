@@ -100,8 +100,9 @@ def _flow_values(surface: Surface, V: FloatArray, f0: FloatArray, times: FloatAr
 
 
 FLOW = Operation(Spec(
-    name="flow", label="FVF Flow",
-    summary="Flow a function along a vector field, f o Phi^t (Lemma 2.5).",
+    name="flow", label="FVF Flow", positional=("f", "t"),
+    summary="Flow a function along a vector field: f ∘ Φᵗ (Lemma 2.5), by exact flow lines or "
+            "the spectral exponential.",
     inputs=(Input("f", "point_scalars", "The function to flow (point data)."),
             Input("field", "cell_vectors", "The field to flow along (cell data; default: the "
                                            "active cell vectors).", required=False)),

@@ -204,6 +204,9 @@ class Spec:
         Older CLI verbs kept working.
     label : str
         The ParaView filter's label.
+    positional : tuple of str
+        Inputs and options the Python function takes positionally after its surfaces, in order
+        (``("f", "t")`` for ``flow(mesh, f, t)``); the rest are keyword-only.
     """
 
     name: str
@@ -215,6 +218,7 @@ class Spec:
     uses_space: bool = False
     aliases: tuple[str, ...] = ()
     label: str = ""
+    positional: tuple[str, ...] = ()
 
     def option(self, name: str) -> Option:
         """The option called ``name`` (KeyError naming the options otherwise)."""

@@ -64,7 +64,7 @@ def _transport(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> 
 
 
 TRANSPORT = Operation(Spec(
-    name="transport", label="FVF Transport",
+    name="transport", label="FVF Transport", positional=("field",),
     summary="Push a field to another mesh through a correspondence (paper Lemma 2.4, Fig. 5).",
     surfaces=("mesh", "target"),
     inputs=(Input("field", "cell_vectors", "The field on the mesh (cell data; default: the "
