@@ -10,11 +10,13 @@ repair → akvf → render on every mesh of a folder, a glob or a list, and writ
 
 The content key is a hash of the input file's bytes, of the chain (step names and options, or
 the source of a Python callable) and of the fvfviz version. A mesh whose ``<name>.json`` holds
-its current key is skipped (a failure is remembered too, until the file or the chain changes or
-``retry_failed=True``). Every file is written under a temporary name and renamed into place, the
-``.json`` last, so a crash or Ctrl-C never leaves a file that looks finished. A mesh that fails
-is recorded with its error and the others go on; a mesh whose worker dies (killed, out of memory)
-is run again on another worker, up to ``allowed_failures`` times.
+its current key, with its outputs as recorded there (size and SHA-256: a truncated or altered
+output runs the mesh again, with a warning), is skipped (a failure is remembered too, until the
+file or the chain changes or ``retry_failed=True``). Every file is written under a temporary
+name and renamed into place, the ``.json`` last, so a crash or Ctrl-C never leaves a file that
+looks finished. A mesh that fails is recorded with its error and the others go on; a mesh whose
+worker dies (killed, out of memory) is run again on another worker, up to ``allowed_failures``
+times.
 
 By default a ``distributed.LocalCluster`` is started, sized to the machine (one worker per core,
 one thread each, BLAS capped to the cores per worker); ``scheduler="tcp://host:8786"`` uses an
@@ -78,7 +80,10 @@ log = logging.getLogger(__name__)
 MESH_SUFFIXES = (".obj", ".ply", ".off", ".stl", ".vtp", ".vtk", ".vtu")
 #: the columns of the summary table, in order
 COLUMNS = ("mesh", "name", "status", "skipped", "vertices", "faces", "residuals", "seconds",
-           "step_seconds", "output", "png", "warnings", "error", "worker", "key")
+           "step_seconds", "output", "png", "warnings", "error", "worker", "key", "output_size",
+           "output_sha256", "png_size", "png_sha256")
+#: the output columns of a row, each with ``<column>_size`` and ``<column>_sha256`` beside it
+OUTPUT_COLUMNS = ("output", "png")
 #: the field-data array of each output holding its content key
 KEY_ARRAY = "fvfviz_batch_key"
 #: environment of the workers of the default LocalCluster (BLAS sizes its pool on start-up)
@@ -446,10 +451,13 @@ def run_job(job: Job) -> dict[str, Any]:
                 mesh.field_data[KEY_ARRAY] = [job.key]
                 with atomic_path(vtp) as tmp:
                     mesh.save(tmp)
-            row["status"] = "done"
             row["output"] = vtp.name
             row["png"] = png.name if any(s.name == "render" and s.func is None
                                          for s in job.steps) else ""
+            for col in OUTPUT_COLUMNS:
+                if row[col]:
+                    row[f"{col}_size"], row[f"{col}_sha256"] = file_digest(out_dir / row[col])
+            row["status"] = "done"
         except Exception as exc:
             row["status"] = "failed"
             row["error"] = f"{stage}: {type(exc).__name__}: {exc}"
@@ -468,9 +476,58 @@ def write_row(path: Path, row: Mapping[str, Any]) -> None:
         tmp.write_text(json.dumps(dict(row), indent=1, default=str))
 
 
-def row_on_disk(job: Job) -> dict[str, Any] | None:
+def file_digest(path: Path) -> tuple[int, str]:
+    """The size in bytes and the SHA-256 (hex) of a file.
+
+    Parameters
+    ----------
+    path : Path
+    """
+    h = hashlib.sha256()
+    size = 0
+    with path.open("rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+            size += len(chunk)
+    return size, h.hexdigest()
+
+
+def _output_mismatch(out_dir: Path, row: Mapping[str, Any]) -> str:
+    """Why the outputs a row names are not the files it recorded (missing, another size or
+    SHA-256, no record), or ``""`` when they are."""
+    for col in OUTPUT_COLUMNS:
+        name = row.get(col)
+        if not name:
+            continue
+        path = out_dir / str(name)
+        size, sha = row.get(f"{col}_size"), row.get(f"{col}_sha256")
+        try:
+            actual = path.stat().st_size
+        except OSError:
+            return f"{path} is missing"
+        if not isinstance(size, int) or not isinstance(sha, str):
+            return f"the row of {path} records no size and SHA-256 (an older fvfviz wrote it)"
+        if actual != size:
+            return f"{path} has {actual} bytes, {size} were written"
+        try:
+            got = file_digest(path)[1]
+        except OSError as exc:
+            return f"{path} cannot be read ({exc.strerror or exc})"
+        if got != sha:
+            return f"{path} is not the file written (its SHA-256 differs)"
+    return ""
+
+
+def row_on_disk(job: Job, *, warn: bool = False) -> dict[str, Any] | None:
     """The row ``<name>.json`` holds for this very job (same content key), if its outputs are
-    there; None otherwise."""
+    the files it recorded (same size and SHA-256); None otherwise (with ``warn``, a warning
+    says which output differs).
+
+    Parameters
+    ----------
+    job : Job
+    warn : bool, default: False
+    """
     side = Path(job.output_dir) / f"{job.name}.json"
     try:
         row = json.loads(side.read_text())
@@ -479,16 +536,18 @@ def row_on_disk(job: Job) -> dict[str, Any] | None:
     if not isinstance(row, dict) or row.get("key") != job.key \
             or row.get("status") not in ("done", "failed"):
         return None
-    for col in ("output", "png"):
-        if row.get(col) and not (Path(job.output_dir) / row[col]).is_file():
-            return None
+    why = _output_mismatch(Path(job.output_dir), row)
+    if why:
+        if warn:
+            warnings.warn(f"{why}: running {job.name} again.", stacklevel=3)
+        return None
     return row
 
 
 def finished_row(job: Job, *, retry_failed: bool) -> dict[str, Any] | None:
     """The row of an earlier run of this very job if it need not run again (marked
     ``skipped``): done with its outputs present, or failed (unless ``retry_failed``)."""
-    row = row_on_disk(job)
+    row = row_on_disk(job, warn=True)
     if row is None or (retry_failed and row["status"] == "failed"):
         return None
     return {**row, "skipped": True}

@@ -198,6 +198,39 @@ def test_changed_input_or_chain_is_recomputed(cluster, inputs, tmp_path):
         second["vase"]["key"]
 
 
+def test_a_damaged_output_is_run_again(cluster, inputs, tmp_path):
+    """Issue 29: a truncated ``vase.vtp`` stayed "done, skipped" (it read as 0 points). The row
+    records each output's size and SHA-256; a truncated output, or one of the same size with a
+    byte changed, runs the mesh again (with a warning naming the file); an intact one is
+    skipped."""
+    out = tmp_path / "out"
+    vtp = out / "vase.vtp"
+
+    def run() -> dict:
+        return _rows(fvfviz.batch([inputs["vase"]], CHAIN, out,
+                                  scheduler=cluster.scheduler_address))["vase"]
+
+    first = run()
+    assert (first["output_size"], first["output_sha256"]) == batching.file_digest(vtp)
+    n_points = read_mesh(vtp).n_points
+    good = vtp.read_bytes()
+    vtp.write_bytes(good[: len(good) // 2])
+    with pytest.warns(UserWarning, match=r"vase\.vtp has \d+ bytes, \d+ were written"):
+        second = run()
+    assert second["status"] == "done" and not second["skipped"]
+    assert read_mesh(vtp).n_points == n_points
+    assert _killing_cos(read_mesh(vtp), "akvf_0") > 0.98
+    data = bytearray(vtp.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    vtp.write_bytes(bytes(data))
+    with pytest.warns(UserWarning, match="SHA-256 differs"):
+        third = run()
+    assert not third["skipped"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert run()["skipped"]
+
+
 def _kill_once(mesh, *, marker: str):
     """Kill this worker process the first time any mesh gets here (mid-run: after the read)."""
     try:
@@ -267,7 +300,8 @@ def test_outputs_are_atomic(inputs, tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["vase.json", "vase.vtp"]
     assert batching.finished_row(job, retry_failed=False)["skipped"] is True
     (tmp_path / "vase.vtp").unlink()  # an output gone: the mesh is not up to date any more
-    assert batching.finished_row(job, retry_failed=False) is None
+    with pytest.warns(UserWarning, match=r"vase\.vtp is missing: running vase again"):
+        assert batching.finished_row(job, retry_failed=False) is None
 
 
 def test_chain_is_checked_before_any_work(tmp_path, inputs):
