@@ -74,7 +74,7 @@ from .dec import (
 )
 from .eigsolve import EigenSolverError, SplitEigenspaceWarning, smallest_eigenpairs
 from .field_basis import VectorFieldBasis, max_basis_fields, vector_field_basis
-from .field_design import default_singularity_radius, design, joint_design
+from .field_design import default_singularity_radius, design, dirichlet_rows, joint_design
 from .flows import flow, flow_hat, flow_trace
 from .fvf import (
     NonTangentFieldWarning,
@@ -100,6 +100,7 @@ from .maps import (
 )
 from .mesh import MeshValidationError, TriMesh, validate_mesh
 from .repair import RepairReport, repair_mesh
+from .singularities import VanishingFieldWarning
 from .space import FVFSpace
 from .surface import Surface, surface_from_triangles
 
@@ -117,6 +118,7 @@ __all__ = [
     "Surface",
     "TransportResult",
     "TriMesh",
+    "VanishingFieldWarning",
     "VectorFieldBasis",
     "akvf",
     "algebra",
@@ -132,6 +134,7 @@ __all__ = [
     "default_singularity_radius",
     "design",
     "differential_transport",
+    "dirichlet_rows",
     "divergence",
     "eigsolve",
     "face_areas",

@@ -50,7 +50,9 @@ def killing_baseline(mesh: TriMesh, n_fields: int = 1) -> tuple[FloatArray, Floa
     fields : ndarray, shape (n_fields, m, 3)
         Per-face fields (Whitney sharp), unit L2 (face-area inner product).
     energies : ndarray, shape (n_fields,)
-        Rayleigh quotients, clamped at 0.
+        Rayleigh quotients ``ωᵀ E ω / ωᵀ M1 ω`` of the eigen-1-forms, signed: negative where
+        the discrete energy is indefinite (then with an :class:`IndefiniteEnergyWarning`), so
+        the value reported is the one computed, never clamped.
     """
     M1 = dec.whitney_mass(mesh)
     D0, D1 = dec.d0(mesh), dec.d1(mesh)
@@ -74,7 +76,6 @@ def killing_baseline(mesh: TriMesh, n_fields: int = 1) -> tuple[FloatArray, Floa
                       "the curvature term at badly shaped triangles: the baseline's fields are "
                       "artifacts there. Remesh the surface or use method='fvf'.",
                       IndefiniteEnergyWarning, stacklevel=2)
-    evals = np.maximum(evals, 0.0)
     fields = fields_from_forms(mesh, forms)
     a = dec.face_areas(mesh)
     norms = np.sqrt(np.einsum("r,krc,krc->k", a, fields, fields))

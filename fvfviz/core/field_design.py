@@ -17,9 +17,13 @@ from .eigsolve import canonical_signs
 from .singularities import singularity_directions
 from .space import FVFSpace
 
-__all__ = ["default_singularity_radius", "design", "joint_design"]
+__all__ = ["DEFAULT_SINGULARITY_SMOOTHNESS", "default_singularity_radius", "design", "dirichlet_rows",
+           "joint_design"]
 
 FloatArray = NDArray[np.float64]
+
+#: Weight of the Dirichlet term of :func:`design` when singularities are prescribed.
+DEFAULT_SINGULARITY_SMOOTHNESS = 1.0
 
 
 def _smallest_generalized(Q: FloatArray, G: FloatArray, n: int) -> tuple[FloatArray, FloatArray]:
@@ -32,7 +36,9 @@ def _smallest_generalized(Q: FloatArray, G: FloatArray, n: int) -> tuple[FloatAr
 def default_singularity_radius(space: FVFSpace) -> float:
     """Radius at which :func:`design` imposes a prescribed singularity's winding: a quarter of
     the shortest wavelength ``2π / √λ`` among the basis fields (smaller circles are not resolved by
-    the basis), at least three mean edge lengths.
+    the basis), at least three mean edge lengths. It is a geodesic radius, shrunk at each
+    singularity where the surface is thinner (see
+    :func:`~fvfviz.core.singularities.singularity_ring`), so it works at thin parts too.
 
     Parameters
     ----------
@@ -41,6 +47,22 @@ def default_singularity_radius(space: FVFSpace) -> float:
     lam = float(space.basis.evals.max())
     wavelength = 2 * math.pi / math.sqrt(lam) if lam > 0 else space.mesh.bbox_diagonal
     return max(0.25 * wavelength, 3 * space.mesh.mean_edge_length)
+
+
+def dirichlet_rows(space: FVFSpace) -> FloatArray:
+    """``R`` with ``‖R a‖² = Σ_i (λ_i / λ_max) a_i²``: the Hodge–Dirichlet energy
+    ``‖dω‖² + ‖δω‖²`` of the field ``Σ a_i ψ_i`` (each basis field is a unit-L2 Hodge
+    eigenfield of eigenvalue ``λ_i``, harmonic fields have 0; the fields are L2-orthogonal on a
+    closed mesh, so the energy is diagonal), normalized by the largest eigenvalue.
+    Shape (N_D, N_D), diagonal.
+
+    Parameters
+    ----------
+    space : FVFSpace
+    """
+    lam = np.maximum(np.asarray(space.basis.evals, dtype=np.float64), 0.0)
+    top = float(lam.max())
+    return np.diag(np.sqrt(lam / top) if top > 0 else lam)
 
 
 def _check_weight(value: float, name: str) -> float:
@@ -58,9 +80,12 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
                      antisymmetries: Sequence[tuple[FloatArray, float]] = (),
                      singularities: Sequence[tuple[int, str]] = (),
                      direction_weight: float = 1.0, zero_weight: float = 1.0,
-                     singularity_weight: float = 1.0, singularity_radius: float | None = None
+                     singularity_weight: float = 1.0, singularity_radius: float | None = None,
+                     smoothness: float | None = None
                      ) -> tuple[list[FloatArray], list[FloatArray], bool]:
     mesh = space.mesh
+    smoothness = (DEFAULT_SINGULARITY_SMOOTHNESS if singularities else 0.0) \
+        if smoothness is None else _check_weight(smoothness, "smoothness")
     killing = _check_weight(killing, "killing")
     direction_weight = _check_weight(direction_weight, "direction_weight")
     zero_weight = _check_weight(zero_weight, "zero_weight")
@@ -115,6 +140,8 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
             rhs.append(wgt * want)
     if killing:
         rows.append(killing * space.commutator_columns())
+    if smoothness:
+        rows.append(smoothness * dirichlet_rows(space))
     for S, wgt in symmetries:
         rows.append(_check_weight(wgt, "a symmetry's weight")
                     * space.commutator_columns(_check_fmap(space, S)))
@@ -155,8 +182,8 @@ def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
            antisymmetries: Sequence[tuple[ArrayLike, float]] = (),
            singularities: Sequence[tuple[int, str]] = (),
            direction_weight: float = 1.0, zero_weight: float = 1.0,
-           singularity_weight: float = 1.0, singularity_radius: float | None = None
-           ) -> tuple[FloatArray, float]:
+           singularity_weight: float = 1.0, singularity_radius: float | None = None,
+           smoothness: float | None = None) -> tuple[FloatArray, float]:
     """Design a field by one stacked least-squares solve ``W a = c`` (paper Section 5.1).
 
     Parameters
@@ -179,6 +206,14 @@ def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
         :func:`default_singularity_radius`); see
         :func:`~fvfviz.core.singularities.singularity_directions`.
     direction_weight, zero_weight, singularity_weight : float
+    smoothness : float, optional
+        Weight ``w`` of the term ``w² Σ_i (λ_i / λ_max) a_i²``, the Hodge–Dirichlet energy of
+        the field (:func:`dirichlet_rows`): it picks, among the fields that meet the
+        constraints about as well, the smoothest one, instead of the minimum-norm coefficient
+        vector (which weighs the highest basis fields as much as the lowest, and puts ± pairs
+        of spurious singular points wherever they cancel). Default
+        :data:`DEFAULT_SINGULARITY_SMOOTHNESS` when ``singularities`` are prescribed, else 0
+        (the paper's plain least squares).
 
     Returns
     -------
@@ -191,7 +226,8 @@ def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
         symmetries=[(np.asarray(S, float), w) for S, w in symmetries],
         antisymmetries=[(np.asarray(S, float), w) for S, w in antisymmetries],
         singularities=singularities, direction_weight=direction_weight, zero_weight=zero_weight,
-        singularity_weight=singularity_weight, singularity_radius=singularity_radius)
+        singularity_weight=singularity_weight, singularity_radius=singularity_radius,
+        smoothness=smoothness)
     return _solve_stacked(rows, rhs, space.gram, inhom)
 
 

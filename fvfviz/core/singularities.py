@@ -14,18 +14,31 @@ characteristic (Poincaré–Hopf, exactly).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
+from scipy.sparse import csgraph
 
 from . import dec
 from .fvf import as_face_field
 from .mesh import TriMesh
 
-__all__ = ["SINGULARITY_KINDS", "Singularities", "singularities", "singularity_directions"]
+__all__ = ["SINGULARITY_KINDS", "ZERO_RTOL", "Singularities", "VanishingFieldWarning",
+           "geodesic_distances", "singularities",
+           "singularity_directions", "singularity_ring"]
 
 FloatArray = NDArray[np.float64]
+
+#: Faces where the field's norm is at most this fraction of its largest norm have no direction.
+ZERO_RTOL = 1e-12
+
+
+class VanishingFieldWarning(UserWarning):
+    """The field vanishes on some faces: the index is undefined at their vertices."""
+
 
 #: Model fields of a prescribed singularity, with their index.
 SINGULARITY_KINDS: dict[str, int] = {"source": 1, "sink": 1, "vortex": 1, "clockwise vortex": 1,
@@ -42,12 +55,20 @@ class Singularities:
         Index at each vertex (0 at regular vertices and on the boundary, where it is undefined).
     interior : ndarray of bool, shape (n,)
         Vertices with a complete one-ring (the index is defined there).
+    defined : ndarray of bool, shape (n,), optional
+        Vertices where the field has a direction on every face around (no vanishing face, see
+        :data:`ZERO_RTOL`); the index is reported as 0 elsewhere. All True if not given.
+    vanishing_total : int, default: 0
+        The index of the regions where the field vanishes, as a whole (included in
+        :attr:`total`).
     vertices : ndarray of int, shape (k,)
         The singular vertices (non-zero index).
     """
 
     index: NDArray[np.int64]
     interior: NDArray[np.bool_]
+    defined: NDArray[np.bool_] | None = None
+    vanishing_total: int = 0
 
     @property
     def vertices(self) -> NDArray[np.int64]:
@@ -55,8 +76,9 @@ class Singularities:
 
     @property
     def total(self) -> int:
-        """Sum of the indices (the Euler characteristic on a closed mesh)."""
-        return int(self.index.sum())
+        """Sum of the indices, with the vanishing regions' (the Euler characteristic on a closed
+        mesh)."""
+        return int(self.index.sum()) + self.vanishing_total
 
 
 def _corner_angles(mesh: TriMesh, V: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -83,22 +105,39 @@ def singularities(mesh: TriMesh, field: ArrayLike) -> Singularities:
     ----------
     mesh : TriMesh
     field : array_like, shape (m, 3)
-        Per-face field (pointwise; projected on the faces). Faces where it vanishes (below 1e-12
-        of its largest norm) count with the direction of their first edge.
+        Per-face field (pointwise; projected on the faces). Faces where it vanishes (norm at
+        most :data:`ZERO_RTOL` times its largest norm, a threshold relative to the field so a
+        rescaled field has the same indices) have no direction: their vertices get index 0,
+        are marked in :attr:`Singularities.defined`, and a :class:`VanishingFieldWarning` says
+        how many.
 
     Returns
     -------
     Singularities
+
+    Raises
+    ------
+    ValueError
+        If the field is zero on every face (or has NaN or inf values).
     """
     V = as_face_field(mesh, field).copy()
     f = mesh.faces
     m = mesh.n_faces
-    # a vanishing face needs one direction for its three corners (any fixed one keeps the
-    # cancellation across edges, so Poincaré–Hopf stays exact): its first edge
     norm = np.linalg.norm(V, axis=1)
-    zero = norm <= 1e-12 * max(float(norm.max()), np.finfo(float).tiny)
+    top = float(norm.max()) if m else 0.0
+    if top == 0.0:
+        raise ValueError("the field is zero on every face: a zero field has no direction, so "
+                         "no index; pass a non-zero field.")
+    # a face whose vector is below ZERO_RTOL of the largest has no direction: the index of its
+    # corners is undefined. It gets its first edge's direction (a fixed one keeps the
+    # cancellation across edges, so Poincare-Hopf stays exact) and its vertices get index 0.
+    zero = norm <= ZERO_RTOL * top
     if zero.any():
         V[zero] = mesh.vertices[f[zero, 1]] - mesh.vertices[f[zero, 0]]
+        warnings.warn(f"the field vanishes (below {ZERO_RTOL:g} of its largest norm) on "
+                      f"{int(zero.sum())} of {m} faces: the index is undefined at their "
+                      f"{np.unique(f[zero]).size} vertices, reported as 0 there (see "
+                      "Singularities.defined).", VanishingFieldWarning, stacklevel=2)
     theta, alpha = _corner_angles(mesh, V)
     corner_v = f.ravel()
     face = np.repeat(np.arange(m), 3)
@@ -126,20 +165,109 @@ def singularities(mesh: TriMesh, field: ArrayLike) -> Singularities:
     interior = np.bincount(corner_v, weights=open_corner, minlength=nv) == 0
     idx = np.rint((turn + 2 * math.pi - angle_sum) / (2 * math.pi)).astype(np.int64)
     idx[~interior] = 0
-    return Singularities(idx, interior)
+    undefined = np.zeros(nv, dtype=bool)
+    undefined[f[zero].ravel()] = True
+    # the vanishing regions' indices (by the fixed-direction convention) are not a vertex's,
+    # but their sum is the regions' index: kept in the total, so Poincaré–Hopf still holds
+    region_total = int(idx[undefined].sum())
+    idx[undefined] = 0
+    return Singularities(idx, interior, ~undefined, region_total)
+
+
+def geodesic_distances(mesh: TriMesh, vertex: int, *, limit: float = math.inf) -> FloatArray:
+    """Graph-geodesic distance from ``vertex`` along the mesh's edges (Dijkstra on edge
+    lengths), shape (n,), ``inf`` beyond ``limit`` (world units). It follows the surface: on a
+    thin part (a leg, an ear) it never jumps across to the other side as a Euclidean ball does.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    vertex : int
+    limit : float, default: inf
+    """
+    x, e = mesh.vertices, mesh.edges
+    length = np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1)
+    n = mesh.n_vertices
+    graph = sp.coo_matrix((length, (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
+    return np.asarray(csgraph.dijkstra(graph, directed=False, indices=int(vertex), limit=limit),
+                      dtype=np.float64)
+
+
+def _ring_band(mesh: TriMesh, dist: FloatArray, radius: float) -> NDArray[np.int64]:
+    """Faces whose mean vertex distance is within 25% of ``radius``."""
+    fd = dist[mesh.faces]
+    mean = np.where(np.isfinite(fd).all(axis=1), fd.mean(axis=1), np.inf)
+    return np.flatnonzero(np.abs(mean - radius) < 0.25 * radius)
+
+
+def _is_one_loop(mesh: TriMesh, band: NDArray[np.int64]) -> bool:
+    """Whether the band's faces are edge-connected (one circle, not two arcs of a thin part)."""
+    if band.size == 0:
+        return False
+    ef = mesh.edge_faces
+    inside = np.zeros(mesh.n_faces, dtype=bool)
+    inside[band] = True
+    both = (ef[:, 1] >= 0) & inside[ef[:, 0]] & inside[np.maximum(ef[:, 1], 0)]
+    pos = np.full(mesh.n_faces, -1)
+    pos[band] = np.arange(band.size)
+    a, b = pos[ef[both, 0]], pos[ef[both, 1]]
+    adj = sp.coo_matrix((np.ones(a.size), (a, b)), shape=(band.size, band.size))
+    return int(csgraph.connected_components(adj, directed=False)[0]) == 1
+
+
+def singularity_ring(mesh: TriMesh, vertex: int, radius: float
+                     ) -> tuple[NDArray[np.int64], FloatArray, float]:
+    """The faces on the geodesic circle around ``vertex`` where a singularity is imposed.
+
+    The circle is at geodesic distance ``radius`` (:func:`geodesic_distances`). Where that
+    circle is not one loop around the vertex (on a thin part the circle of a large radius
+    splits into two arcs) or holds fewer than 6 faces, the radius is shrunk (by 0.8 each step)
+    down to 1.5 mean edge lengths, so a radius that suits the whole shape also works at its
+    thin parts.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    vertex : int
+    radius : float
+        Wanted geodesic radius (world units).
+
+    Returns
+    -------
+    faces : ndarray of int
+        The band's faces.
+    dist : ndarray, shape (n,)
+        Geodesic distance of every vertex (``inf`` far away).
+    radius : float
+        The radius used.
+    """
+    floor = 1.5 * mesh.mean_edge_length
+    rad = max(float(radius), floor)
+    dist = geodesic_distances(mesh, vertex, limit=1.5 * rad)
+    while True:
+        band = _ring_band(mesh, dist, rad)
+        if (band.size >= 6 and _is_one_loop(mesh, band)) or rad <= floor:
+            break
+        rad = max(0.8 * rad, floor)
+    if band.size < 4:
+        raise ValueError(f"no faces at geodesic distance {rad:g} around vertex {vertex} (the "
+                         "surface there is smaller than a few edge lengths); choose another "
+                         "vertex or refine the mesh.")
+    return band, dist, rad
 
 
 def singularity_directions(mesh: TriMesh, vertex: int, kind: str, *, radius: float,
                            n_faces: int = 12) -> list[tuple[int, FloatArray]]:
     """Direction constraints that make a field wind like ``kind`` around ``vertex``.
 
-    The model field in the tangent plane at the vertex, with ``r`` the unit direction from the
-    vertex: ``r`` (source), ``-r`` (sink), ``n × r`` (vortex, counter-clockwise about the
-    outward normal), ``-n × r`` (clockwise vortex), ``r`` reflected across a tangent axis
-    (saddle, index -1). It is imposed on ``n_faces`` faces spread around the vertex at about
-    ``radius`` (world units): a smooth field that follows it there has the singularity's index
-    inside the circle. Choose ``radius`` at the scale the basis resolves (a few mean edge lengths
-    times ``√(|F| / N_D)``).
+    The model field, with ``r`` the unit gradient of the geodesic distance from the vertex (the
+    intrinsic radial direction, per face): ``r`` (source), ``-r`` (sink), ``n × r`` (vortex,
+    counter-clockwise about the outward normal), ``-n × r`` (clockwise vortex), and for the
+    saddle (index -1) ``cos 2φ r - sin 2φ n × r``, the direction at polar angle ``-φ`` (``φ``
+    the face's polar angle in the vertex's tangent plane). It is imposed on up to ``n_faces``
+    faces spread around the geodesic circle of :func:`singularity_ring` (``radius`` shrunk where
+    the shape is thinner): a smooth field that follows it there has the singularity's index
+    inside the circle.
 
     Parameters
     ----------
@@ -148,7 +276,7 @@ def singularity_directions(mesh: TriMesh, vertex: int, kind: str, *, radius: flo
     kind : str
         One of :data:`SINGULARITY_KINDS`.
     radius : float
-        Geodesic-ish radius of the ring of faces.
+        Geodesic radius of the ring of faces (world units).
     n_faces : int, default: 12
         Faces on the ring.
 
@@ -158,33 +286,31 @@ def singularity_directions(mesh: TriMesh, vertex: int, kind: str, *, radius: flo
     """
     if kind not in SINGULARITY_KINDS:
         raise ValueError(f"singularity kind must be one of {sorted(SINGULARITY_KINDS)}, got {kind!r}.")
+    band, dist, _ = singularity_ring(mesh, vertex, radius)
     x = mesh.vertices
-    p = x[vertex]
     fn = dec.face_normals(mesh)
-    nrm = dec.face_areas(mesh)[mesh.vertex_faces[vertex]] @ fn[mesh.vertex_faces[vertex]]
+    vf = mesh.vertex_faces[vertex]
+    nrm = dec.face_areas(mesh)[vf] @ fn[vf]
     nrm /= np.linalg.norm(nrm)
     e1 = np.cross(nrm, [1.0, 0.0, 0.0])
     if np.linalg.norm(e1) < 0.3:
         e1 = np.cross(nrm, [0.0, 1.0, 0.0])
     e1 /= np.linalg.norm(e1)
     e2 = np.cross(nrm, e1)
-    c = x[mesh.faces].mean(axis=1)
-    d = c - p
-    dist = np.linalg.norm(d, axis=1)
-    band = np.flatnonzero(np.abs(dist - radius) < 0.25 * radius)
-    band = band[np.einsum("ij,j->i", d[band], nrm) > -0.5 * dist[band]]  # not across the shape
-    if band.size < 4:
-        raise ValueError(f"no faces at distance {radius:g} around vertex {vertex}; give a radius "
-                         "between a few edge lengths and a fraction of the shape's size.")
-    ang = np.arctan2(d[band] @ e2, d[band] @ e1)
+    d = x[mesh.faces[band]].mean(axis=1) - x[vertex]
+    ang = np.arctan2(d @ e2, d @ e1)
+    grad = dec.gradient(mesh, np.where(np.isfinite(dist), dist, 0.0))
     out: list[tuple[int, FloatArray]] = []
     for a in np.linspace(-math.pi, math.pi, n_faces, endpoint=False):
         gap = np.abs((ang - a + math.pi) % (2 * math.pi) - math.pi)
-        r_face = int(band[int(np.argmin(gap))])
+        k = int(np.argmin(gap))
+        r_face = int(band[k])
         if any(r_face == q for q, _ in out):
             continue
-        r = d[r_face] - (d[r_face] @ fn[r_face]) * fn[r_face]
-        r /= np.linalg.norm(r)
+        r = grad[r_face]
+        if np.linalg.norm(r) < 1e-12 * mesh.mean_edge_length:  # flat distance: use the offset
+            r = d[k] - (d[k] @ fn[r_face]) * fn[r_face]
+        r = r / np.linalg.norm(r)
         nr = np.cross(fn[r_face], r)
         if kind == "source":
             v = r
@@ -194,11 +320,7 @@ def singularity_directions(mesh: TriMesh, vertex: int, kind: str, *, radius: flo
             v = nr
         elif kind == "clockwise vortex":
             v = -nr
-        else:  # saddle: the radial direction reflected across e1: angle φ -> -φ
-            phi = math.atan2(float(d[r_face] @ e2), float(d[r_face] @ e1))
-            t1 = e1 - (e1 @ fn[r_face]) * fn[r_face]
-            t1 /= np.linalg.norm(t1)
-            t2 = np.cross(fn[r_face], t1)
-            v = math.cos(phi) * t1 - math.sin(phi) * t2
+        else:  # saddle: the direction at polar angle -φ, i.e. r turned by -2φ
+            v = math.cos(2 * ang[k]) * r - math.sin(2 * ang[k]) * nr
         out.append((r_face, v))
     return out

@@ -1,0 +1,192 @@
+"""Field design against truths computed in the test itself (issue 28, parts 2 and 3): prescribed
+singularities checked by an independent winding number, the zero-field refusal of
+:func:`~fvfviz.core.singularities.singularities`, and the signed energies of the Killing
+baseline."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from fvfviz.core import (
+    FVFSpace,
+    IndefiniteEnergyWarning,
+    TriMesh,
+    VanishingFieldWarning,
+    dec,
+    default_singularity_radius,
+    killing_baseline,
+    shapes,
+    validate_mesh,
+)
+from fvfviz.core.singularities import singularities, singularity_directions, singularity_ring
+
+# --------------------------------------------------------------------------------------------
+# The independent winding number: the field's turning along a ring of graph distance k around
+# a vertex, every face's vector rotated into the vertex's tangent plane by the minimal rotation
+# of its normal onto the vertex normal (no edge-by-edge transport, no corner angles: nothing
+# shared with core.singularities).
+
+
+def graph_rings(mesh: TriMesh, vertex: int, k: int) -> np.ndarray:
+    """Graph (edge-count) distance from ``vertex``, inf beyond ``k``."""
+    nbrs: list[set[int]] = [set() for _ in range(mesh.n_vertices)]
+    for a, b in mesh.edges:
+        nbrs[int(a)].add(int(b))
+        nbrs[int(b)].add(int(a))
+    d = np.full(mesh.n_vertices, np.inf)
+    d[vertex] = 0
+    front = {vertex}
+    for i in range(1, k + 1):
+        front = {q for p in front for q in nbrs[p] if not np.isfinite(d[q])}
+        d[list(front)] = i
+    return d
+
+
+def vertex_frame(mesh: TriMesh, vertex: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    x, f = mesh.vertices, mesh.faces
+    around = np.flatnonzero((f == vertex).any(axis=1))
+    n = np.cross(x[f[around, 1]] - x[f[around, 0]], x[f[around, 2]] - x[f[around, 0]]).sum(0)
+    n /= np.linalg.norm(n)
+    e1 = np.cross(n, [1.0, 0, 0]) if abs(n[0]) < 0.9 else np.cross(n, [0, 1.0, 0])
+    e1 /= np.linalg.norm(e1)
+    return n, e1, np.cross(n, e1)
+
+
+def to_plane(vecs: np.ndarray, normals: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Rotate each vector by the minimal rotation taking its face normal onto ``n``."""
+    c = normals @ n
+    ax = np.cross(normals, n)
+    return (c[:, None] * vecs + np.cross(ax, vecs)
+            + (np.einsum("ij,ij->i", ax, vecs) / (1 + c))[:, None] * ax)
+
+
+def winding(mesh: TriMesh, V: np.ndarray, vertex: int, k: int) -> tuple[float, float, float]:
+    """(winding number, mean radial cosine, mean tangential sine) of ``V`` on the band of faces
+    between graph rings k-1 and k around ``vertex``, ordered by polar angle."""
+    d = graph_rings(mesh, vertex, k)[mesh.faces]
+    band = np.flatnonzero(np.isfinite(d).all(axis=1) & (d.max(axis=1) == k)
+                          & (d.min(axis=1) == k - 1))
+    n, e1, e2 = vertex_frame(mesh, vertex)
+    c = mesh.vertices[mesh.faces[band]].mean(axis=1) - mesh.vertices[vertex]
+    c -= np.outer(c @ n, n)
+    order = np.argsort(np.arctan2(c @ e2, c @ e1))
+    band, c = band[order], c[order]
+    normals = np.cross(*(mesh.vertices[mesh.faces[band, i]] - mesh.vertices[mesh.faces[band, 0]]
+                         for i in (1, 2)))
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    t = to_plane(V[band], normals, n)
+    theta = np.arctan2(t @ e2, t @ e1)
+    turn = (np.diff(np.r_[theta, theta[0]]) + math.pi) % (2 * math.pi) - math.pi
+    rhat = c / np.linalg.norm(c, axis=1)[:, None]
+    that = t / np.linalg.norm(t, axis=1)[:, None]
+    return (float(turn.sum() / (2 * math.pi)), float(np.einsum("ij,ij->i", rhat, that).mean()),
+            float((np.cross(rhat, that) @ n).mean()))
+
+
+def test_winding_checker_on_known_fields() -> None:
+    """The checker itself: ∇z on a sphere winds +1 at the north pole pointing away (radial
+    cosine ≈ -1 there: z decreases away from the pole, so -∇z is the source), the rotation
+    about z is tangential, ∇(x² - y²) winds -1 at the pole."""
+    m = validate_mesh(*shapes.icosphere(4))
+    top = int(np.argmax(m.vertices[:, 2]))
+    x, y, z = m.vertices.T
+    grad_z = dec.tangent_part(m, dec.gradient(m, z))[0]
+    for k in (1, 2, 3):
+        w, rad, _ = winding(m, -grad_z, top, k)
+        assert round(w) == 1 and rad > 0.9
+        w, rad, _ = winding(m, grad_z, top, k)
+        assert round(w) == 1 and rad < -0.9
+        rot = np.cross([0.0, 0, 1], m.vertices[m.faces].mean(1))
+        w, rad, tan = winding(m, dec.tangent_part(m, rot)[0], top, k)
+        assert round(w) == 1 and abs(rad) < 0.1 and tan > 0.9
+        w, _, _ = winding(m, dec.gradient(m, x * x - y * y), top, k)
+        assert round(w) == -1
+
+
+# --------------------------------------------------------------------------------------------
+# Part 3: the Ben-Chen baseline reports what it computed
+
+
+def _shipped(name: str) -> TriMesh:
+    pytest.importorskip("pyvista")
+    from fvfviz import core_mesh, datasets
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return core_mesh(datasets.model(name)).tri
+
+
+def test_killing_baseline_reports_the_signed_energy() -> None:
+    """On the cat the discrete Killing energy is indefinite: the smallest Rayleigh quotient is
+    negative (about -29) and is reported as such, with the warning naming it (the clamp made it
+    exactly 0). On a torus the rotation about the axis has a small positive energy, far below
+    the next field's."""
+    cat = _shipped("cat-00")
+    with pytest.warns(IndefiniteEnergyWarning, match="smallest eigenvalue -"):
+        _, e = killing_baseline(cat, 2)
+    assert e[0] < -1.0 and e[0] < e[1]
+    torus = validate_mesh(*shapes.torus(48, 24))
+    F, e = killing_baseline(torus, 2)
+    assert 0 < e[0] < 0.01 * e[1]
+    rot = dec.tangent_part(torus, np.cross([0.0, 0, 1], torus.vertices[torus.faces].mean(1)))[0]
+    a = dec.face_areas(torus)
+    cos = abs(np.sum(a[:, None] * F[0] * rot)) / math.sqrt(np.sum(a[:, None] * rot * rot))
+    assert cos > 0.99  # the unit-L2 field is the rotation
+
+
+# --------------------------------------------------------------------------------------------
+# singularities() of zero and near-zero fields
+
+
+def test_singularities_refuse_a_zero_field_and_mark_vanishing_faces() -> None:
+    """A zero field has no index anywhere (it gave 642 singular points): ValueError. A field
+    that vanishes on some faces: those faces' vertices have no index (0, not defined), with a
+    warning; the threshold is relative, so a field scaled by 1e-100 has the same indices."""
+    m = validate_mesh(*shapes.icosphere(3))
+    with pytest.raises(ValueError, match="zero on every face"):
+        singularities(m, np.zeros((m.n_faces, 3)))
+    with pytest.raises(ValueError, match="NaN or inf"):
+        singularities(m, np.full((m.n_faces, 3), np.nan))
+    rot = dec.tangent_part(m, np.cross([0.0, 0, 1], m.vertices[m.faces].mean(1)))[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", VanishingFieldWarning)
+        ref = singularities(m, rot)
+        tiny = singularities(m, 1e-100 * rot)
+    assert np.array_equal(ref.index, tiny.index) and ref.vertices.size == 2
+    c = m.vertices[m.faces].mean(1)
+    cut = rot * (c[:, 0] > 0.3)[:, None]  # zero on most faces
+    with pytest.warns(VanishingFieldWarning, match="undefined"):
+        res = singularities(m, cut)
+    touching = np.unique(m.faces[c[:, 0] <= 0.3])
+    assert res.defined is not None and not res.defined[touching].any()
+    assert res.defined.sum() == m.n_vertices - touching.size
+    assert (res.index[touching] == 0).all()
+    assert res.vertices.size == 0
+
+
+# --------------------------------------------------------------------------------------------
+# The ring on which a singularity's winding is imposed: geodesic, so it works at thin parts
+
+
+def test_singularity_ring_is_geodesic_and_works_at_thin_parts() -> None:
+    """On the cat, the default radius raised "no faces at distance ..." at vertex 7190 (a thin
+    part) and at others; the geodesic ring exists at every sampled vertex, is one loop, and its
+    faces are at that geodesic distance (never across a leg: their Euclidean distance is at
+    most the geodesic one)."""
+    cat = _shipped("cat-00")
+    S = FVFSpace.build(cat, n_functions=60, n_basis_fields=60)
+    R = default_singularity_radius(S)
+    rng = np.random.default_rng(0)
+    for v in [7190, *rng.choice(cat.n_vertices, 30, replace=False).tolist()]:
+        band, dist, rad = singularity_ring(cat, int(v), R)
+        assert band.size >= 4 and 1.5 * cat.mean_edge_length <= rad <= R + 1e-12
+        fd = dist[cat.faces[band]].mean(axis=1)
+        assert np.all(np.abs(fd - rad) < 0.25 * rad)
+        eu = np.linalg.norm(cat.vertices[cat.faces[band]].mean(1) - cat.vertices[v], axis=1)
+        assert np.all(eu <= fd + cat.mean_edge_length)
+        dirs = singularity_directions(cat, int(v), "sink", radius=R)
+        assert len(dirs) >= 4
