@@ -11,7 +11,6 @@ from fvfviz.core import (
     NonTangentFieldWarning,
     dec,
     face_operator,
-    field_from_operator,
     hat_operator,
     laplacian_eigenbasis,
     shapes,
@@ -176,15 +175,20 @@ def test_spectral_rotation_is_antisymmetric_on_sphere(sphere4) -> None:
     assert np.abs(off).max() < 0.01 * np.abs(D).max()
 
 
-def test_field_from_operator_recovers_combination(torus_mesh) -> None:
-    m = torus_mesh
-    lb = laplacian_eigenbasis(m, 40)
-    vb = vector_field_basis(m, 12, lb=lb)
-    T = spectral_operators(m, lb, vb)
+def test_project_operator_recovers_combination(torus_mesh) -> None:
+    """The one operator-to-field projection (FVFSpace.project_operator) recovers a combination of
+    the basis operators exactly, and its residual measures the part outside their span."""
+    from fvfviz.core import FVFSpace
+
+    space = FVFSpace.build(torus_mesh, n_functions=40, n_basis_fields=12)
     a = np.random.default_rng(8).standard_normal(12)
-    coeffs, field, rel = field_from_operator(np.tensordot(a, T, 1), T, vb)
+    D = space.operator(a)
+    coeffs, rel = space.project_operator(D)
     assert np.allclose(coeffs, a, atol=1e-9) and rel < 1e-10
-    assert field is not None and np.allclose(field, vb.combine(a))
+    assert np.allclose(space.field(coeffs), space.field(a))
+    E = np.random.default_rng(9).standard_normal(D.shape)  # mostly outside the span
+    _, rel_out = space.project_operator(D + E)
+    assert rel_out > 0.5
 
 
 def test_operator_basis_chunking_is_exact(bumpy_mesh) -> None:

@@ -36,7 +36,6 @@ __all__ = [
     "as_face_field",
     "face_operator",
     "face_to_vertex_operator",
-    "field_from_operator",
     "hat_operator",
     "spectral_operator",
     "spectral_operators",
@@ -497,38 +496,3 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
     if parts.face is not None:
         T[parts.face[0]] = acc[:, offsets[k]:].reshape(nf, -1, nf).transpose(1, 0, 2)
     return T
-
-
-def field_from_operator(D: NDArray, basis_ops: NDArray, basis: VectorFieldBasis | None = None
-                        ) -> tuple[FloatArray, FloatArray | None, float]:
-    """Recover a vector field from an operator by projection on the basis operators (§3.2).
-
-    Solves ``min_a ‖Σ_i a_i D_i - D‖_F`` by least squares.
-
-    Parameters
-    ----------
-    D : ndarray, shape (N_f, N_f)
-        An operator in the LB basis (e.g. a commutator).
-    basis_ops : ndarray, shape (N_D, N_f, N_f)
-        From :func:`spectral_operators`.
-    basis : VectorFieldBasis, optional
-        If given, the field ``Σ a_i ψ_i`` is returned too.
-
-    Returns
-    -------
-    coeffs : ndarray, shape (N_D,)
-    field : ndarray, shape (m, 3), or None
-    relative_residual : float
-        ``‖Σ a_i D_i - D‖_F / ‖D‖_F`` (0 for an operator in the span).
-    """
-    nd = basis_ops.shape[0]
-    A = basis_ops.reshape(nd, -1).T
-    b = np.asarray(D, dtype=np.float64).ravel()
-    if b.shape[0] != A.shape[0]:
-        raise ValueError(f"operator has shape {np.shape(D)}, basis operators "
-                         f"{basis_ops.shape[1:]}.")
-    coeffs, *_ = np.linalg.lstsq(A, b, rcond=None)
-    nb = float(np.linalg.norm(b))
-    rel = float(np.linalg.norm(A @ coeffs - b) / nb) if nb > 0 else 0.0
-    field = basis.combine(coeffs) if basis is not None else None
-    return coeffs, field, rel
