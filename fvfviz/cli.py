@@ -1,8 +1,12 @@
 """The ``fvfviz`` command line: ``fvfviz akvf MESH -o out.vtp --png fig.png`` and friends.
 
-Every subcommand reads any mesh PyVista reads (OBJ, PLY, OFF, STL, VTP, VTK; ``default`` is the
-embedded vase), prints progress to stderr, exits 0 on success and 2 with a one-line message on
-bad input.
+The subcommands of the operations (``akvf``, ``flow``, ``lie_bracket``, ...) are generated from
+their specs in :data:`fvfviz.ops.OPERATIONS`: one flag per option with the spec's type, default,
+choices and help, the inputs as array names (a point scalar may also be ``x``, ``y`` or ``z``), and
+they run the PyVista filter of the same name. Every subcommand reads any mesh PyVista reads (OBJ,
+PLY, OFF, STL, VTP, VTK; ``default`` is the embedded vase), prints progress to stderr, writes its
+files through a temporary beside them and a rename, exits 0 on success and 2 with a one-line
+message on bad input or a failed write.
 """
 
 from __future__ import annotations
@@ -10,12 +14,15 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import re
 import sys
+import textwrap
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from . import ops
 from ._extras import MissingExtraError
 from ._progress import Progress
 from .core import EigenSolverError
@@ -38,32 +45,17 @@ def _load(path: str, args: argparse.Namespace | None = None) -> Any:
     return mesh
 
 
-def _add_field_outputs(p: argparse.ArgumentParser, field: str) -> None:
-    p.add_argument("-o", "--output", help=f"write the mesh with {field} (.vtp)")
-    p.add_argument("--png", help=f"render {field} to this PNG")
-    _add_render_args(p)
-
-
-def _add_mesh_arg(p: argparse.ArgumentParser, *, repair: bool = True) -> None:
-    p.add_argument("mesh", help="mesh file (OBJ, PLY, OFF, STL, VTP, VTK, ...) or 'default' for "
-                                "the embedded vase")
-    if not repair:
+def _add_mesh_arg(p: argparse.ArgumentParser, *, repair: bool = True, name: str = "mesh",
+                  what: str = "mesh file") -> None:
+    p.add_argument(name, help=f"{what} (OBJ, PLY, OFF, STL, VTP, VTK, ...), a shipped model's "
+                              "name, or 'default' for the embedded vase")
+    if not repair or name != "mesh":
         return
     p.add_argument("--repair", nargs="?", type=float, const=1e-9, default=None,
                    metavar="TOL",
                    help="repair the mesh first (fvf_repair: merge vertices closer than TOL x the "
                         "bounding-box diagonal, default 1e-9; drop degenerate and non-manifold "
                         "faces; orient)")
-
-
-def _add_basis_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--n-functions", type=int, default=100, metavar="N_F",
-                   help="Laplace-Beltrami eigenfunctions N_f (default: 100)")
-    p.add_argument("--n-basis-fields", type=int, default=100, metavar="N_D",
-                   help="basis vector fields N_D (default: 100)")
-    p.add_argument("--basis", choices=("gradient", "hodge"), default="gradient",
-                   help="vector-field basis: gradients of LB eigenfunctions plus harmonic fields "
-                        "(fast, default) or 1-form Hodge eigenfields (the paper's)")
 
 
 def _add_cache_arg(p: argparse.ArgumentParser) -> None:
@@ -76,49 +68,50 @@ def _cache_kw(args: argparse.Namespace) -> dict[str, Any]:
     return {"cache": args.cache_dir} if getattr(args, "cache_dir", None) else {}
 
 
-def _space_kw(args: argparse.Namespace) -> dict[str, Any]:
-    """The filter options of ``_add_basis_args`` and ``_add_cache_arg``, plus progress bars."""
-    return {"n_functions": args.n_functions, "n_basis_fields": args.n_basis_fields,
-            "basis": args.basis, "progress_bar": not args.quiet, **_cache_kw(args)}
-
-
 def _add_render_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=int, default=150, help="number of flow lines (default: 150)")
     p.add_argument("--time", type=float, default=None,
                    help="flow-line time (default: 10%% of the bounding-box diagonal at median speed)")
     p.add_argument("--glyphs", action="store_true", help="draw arrows too")
     p.add_argument("--lic", action="store_true", help="line integral convolution instead of flat colour")
-    p.add_argument("--window-size", type=int, nargs=2, default=(800, 600), metavar=("W", "H"))
+    p.add_argument("--window-size", type=int, nargs=2, default=(800, 600), metavar=("W", "H"),
+                   help="width and height of the image in pixels (default: 800 600)")
+
+
+def _save(mesh: Any, path: str, progress: Progress) -> None:
+    """Write ``mesh`` to the .vtp ``path`` through a temporary and a rename."""
+    from .io import write_mesh
+
+    progress(f"writing {path}")
+    write_mesh(mesh, path)
 
 
 def _render(mesh: Any, field: str, png: str, args: argparse.Namespace, progress: Progress) -> None:
+    """Render the cell vectors ``field`` to ``png`` through a temporary and a rename."""
+    from .io import output_file
     from .render import plot_field
 
     progress(f"rendering {field} to {png}")
-    plot_field(mesh, field, screenshot=png, glyphs=args.glyphs, lic=args.lic, n_seeds=args.seeds,
-               time=args.time, window_size=tuple(args.window_size))
+    with output_file(png) as tmp:
+        plot_field(mesh, field, screenshot=tmp, glyphs=args.glyphs, lic=args.lic,
+                   n_seeds=args.seeds, time=args.time, window_size=tuple(args.window_size))
 
 
-#: the output file types each command writes: option -> allowed suffixes
-_OUTPUT_SUFFIXES: dict[str, dict[str, tuple[str, ...]]] = {
-    "render": {"output": (".png",)},
-    "akvf": {"output": (".vtp",), "png": (".png",)},
-    "flow": {"output": (".vtp",), "gif": (".gif", ".mp4")},
-    **{cmd: {"output": (".vtp",), "png": (".png",)}
-       for cmd in ("bracket", "design", "transport", "covariant", "gradient")},
-    "symmetrize": {"output": (".vtp",)},
-    "self-map": {"output": (".vtp",)},
-    "singularities": {"output": (".vtp",)},
-    **{cmd: {"output": (".vtp",)} for cmd in ("repair", "remesh", "reconstruct")},
-}
+#: The file types of the output options: option -> allowed suffixes (``-o`` of ``render`` is a
+#: PNG, every other ``-o`` a .vtp).
+_OUTPUT_SUFFIXES: dict[str, tuple[str, ...]] = {
+    "output": (".vtp",), "png": (".png",), "gif": (".gif", ".mp4")}
 
 
-def check_outputs(args: argparse.Namespace) -> None:
-    """Refuse bad output paths before any work (a wrong suffix, an MP4 without its extra)."""
-    for option, suffixes in _OUTPUT_SUFFIXES.get(args.command, {}).items():
+def check_arguments(args: argparse.Namespace) -> None:
+    """Refuse bad output paths and window sizes before any work (a wrong suffix, an MP4
+    without its extra, a zero-pixel image)."""
+    for option, suffixes in _OUTPUT_SUFFIXES.items():
         path = getattr(args, option, None)
         if not path:
             continue
+        if option == "output" and args.command == "render":
+            suffixes = (".png",)
         flag = "-o" if option == "output" else f"--{option}"
         suffix = Path(path).suffix.lower()
         if suffix not in suffixes:
@@ -129,70 +122,333 @@ def check_outputs(args: argparse.Namespace) -> None:
             from ._extras import require
 
             require("imageio_ffmpeg", "video", "MP4 output")
+    size = getattr(args, "window_size", None)
+    if size is not None and min(size) < 1:
+        raise ValueError(f"--window-size must be two positive numbers of pixels (W H), got "
+                         f"{' '.join(map(str, size))}.")
 
 
-def _save(mesh: Any, path: str, progress: Progress) -> None:
-    progress(f"writing {path}")
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    mesh.save(path)
+#: Kept for callers of the earlier name.
+check_outputs = check_arguments
 
 
-def cmd_akvf(args: argparse.Namespace, progress: Progress) -> None:
-    from .filters import akvf
+# --------------------------------------------------------------------------------------------
+# the subcommands of the operations, generated from their specs
 
-    mesh = _load(args.mesh, args)
-    progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
-    progress(f"computing {args.n} AKVF(s) (N_f={args.n_functions}, N_D={args.n_basis_fields}, "
-             f"{args.basis} basis)")
-    out = akvf(mesh, args.n, method=args.method, **_space_kw(args))
-    res = ", ".join(f"{r:.3g}" for r in out.field_data["akvf_residuals"])
-    progress(f"residuals: {res}")
-    if args.output:
-        _save(out, args.output, progress)
-    if args.png:  # akvf_0 to the path given, akvf_k to <stem>_k.png
-        png = Path(args.png)
-        for k in range(len(out.field_data["akvf_residuals"])):
-            _render(out, f"akvf_{k}", str(png if k == 0 else png.with_name(
-                f"{png.stem}_{k}{png.suffix}")), args, progress)
+#: Operations without a subcommand, and why.
+NOT_ON_THE_COMMAND_LINE: dict[str, str] = {
+    "joint_design": "its per-mesh constraints and couplings are Python objects: use "
+                    "fvfviz.joint_design, or the ParaView filter FVF Joint Design",
+}
+#: Options whose flags are not ``--<name>`` (older spellings kept working).
+_FLAGS: dict[tuple[str, str], tuple[str, ...]] = {
+    ("akvf", "n_fields"): ("-n", "--n-fields"),
+    ("flow", "t"): ("--time", "-t"),
+    ("self_map", "reflection_normal"): ("--reflection-normal", "--reflection"),
+    ("self_map", "rotation_axis"): ("--rotation-axis", "--rotation"),
+}
+#: The command line's defaults where the operation has none.
+_DEFAULTS: dict[tuple[str, str], Any] = {("flow", "t"): [1.0]}
+#: Inputs given by a flag (not positionally): the flag and its default.
+_INPUT_FLAGS: dict[tuple[str, str], tuple[str, str]] = {("flow", "f"): ("--function", "x")}
+#: Inputs whose default differs on the command line.
+_INPUT_HELP: dict[tuple[str, str], str] = {
+    ("flow", "field"): "The field to flow along (a cell array; default: the first AKVF, "
+                       "computed first).",
+}
+#: What a subcommand writes besides -o: "png" renders its new field(s), "gif" animates a flow.
+_IMAGES: dict[str, str] = {op: "png" for op in (
+    "akvf", "lie_bracket", "covariant_derivative", "transport", "design", "gradient")}
+_IMAGES["flow"] = "gif"
+#: Subcommands whose result is seen only in the file: -o is required.
+_OUTPUT_REQUIRED = frozenset({"symmetrize", "self_map"})
 
 
-def cmd_flow(args: argparse.Namespace, progress: Progress) -> None:
-    from ._bridge import coordinate_function
-    from .filters import akvf, flow
+def _integer(text: str, what: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"{what} must be an integer id, got {text!r}.") from None
 
-    mesh = _load(args.mesh, args)
-    progress(f"read {args.mesh}: {mesh.n_points} points, {mesh.n_cells} cells")
-    field = args.field
-    if field is None:
-        progress("no --field: flowing along the first AKVF")
-        mesh = akvf(mesh, 1, n_functions=args.n_functions, progress_bar=not args.quiet,
-                    **_cache_kw(args))
-        field = "akvf_0"
-    if args.function in ("x", "y", "z"):
-        mesh, fname = coordinate_function(mesh, args.function)
+
+def _real(text: str, what: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"{what} must be a number, got {text!r}.") from None
+
+
+def _add_directions(p: argparse.ArgumentParser, dest: str) -> None:
+    p.add_argument("--direction", dest=dest, nargs=4, action="append", default=[],
+                   metavar=("CELL", "X", "Y", "Z"),
+                   help="the field at cell CELL is (X, Y, Z), projected on the cell (repeatable)")
+
+
+def _directions(values: list[list[str]]) -> list[tuple[int, tuple[float, ...]]]:
+    return [(_integer(c, "--direction CELL"), tuple(_real(x, "--direction X Y Z") for x in xyz))
+            for c, *xyz in values]
+
+
+def _add_zeros(p: argparse.ArgumentParser, dest: str) -> None:
+    p.add_argument("--zero", dest=dest, action="append", default=[], metavar="POINT",
+                   help="the field vanishes around point POINT (repeatable)")
+
+
+def _zeros(values: list[str]) -> list[int]:
+    return [_integer(v, "--zero POINT") for v in values]
+
+
+def _add_singularities(p: argparse.ArgumentParser, dest: str) -> None:
+    p.add_argument("--singularity", dest=dest, nargs=2, action="append", default=[],
+                   metavar=("POINT", "KIND"),
+                   help="a singularity at point POINT: source, sink, vortex, 'clockwise vortex' "
+                        "or saddle (repeatable)")
+
+
+def _singularities(values: list[list[str]]) -> list[tuple[int, str]]:
+    return [(_integer(v, "--singularity POINT"), kind) for v, kind in values]
+
+
+#: Structured options with a command-line syntax: (add the flag, the flag's value -> the option).
+_OBJECT_ARGS: dict[tuple[str, str], tuple[Callable[[argparse.ArgumentParser, str], None],
+                                          Callable[[Any], Any]]] = {
+    ("design", "directions"): (_add_directions, _directions),
+    ("design", "zeros"): (_add_zeros, _zeros),
+    ("design", "singularities"): (_add_singularities, _singularities),
+}
+
+
+def _help(text: str, default: Any = None) -> str:
+    """A spec's help line for argparse (``%`` escaped), with the default."""
+    text = text.rstrip()
+    if default is not None and default is not False:
+        shown = " ".join(map(str, default)) if isinstance(default, (list, tuple)) else default
+        stop = "." if text.endswith(".") else ""
+        text = f"{text.removesuffix('.')} (default: {shown}){stop}"
+    return text.replace("%", "%%")
+
+
+def _exposed(spec: ops.Spec, option: ops.Option) -> bool:
+    """Whether the option has a flag (structured options only with a command-line syntax)."""
+    return option.kind != "object" or (spec.name, option.name) in _OBJECT_ARGS
+
+
+def _add_option(p: argparse.ArgumentParser, spec: ops.Spec, o: ops.Option) -> None:
+    dest, key = f"option_{o.name}", (spec.name, o.name)
+    if o.kind == "object":
+        _OBJECT_ARGS[key][0](p, dest)
+        return
+    flags = _FLAGS.get(key, (f"--{o.name.replace('_', '-')}",))
+    default = _DEFAULTS.get(key, o.default)
+    kw: dict[str, Any] = {"dest": dest, "default": default, "help": _help(o.help, default)}
+    if o.kind == "bool":
+        kw["action"] = argparse.BooleanOptionalAction if default else "store_true"
+    elif o.kind in ("int", "float", "str"):
+        kw["type"] = {"int": int, "float": float, "str": str}[o.kind]
+        if o.choices:
+            kw["choices"] = o.choices
+        else:
+            kw["metavar"] = o.name.upper()
+    elif o.kind == "vector3":
+        kw.update(type=float, nargs=3, metavar=("X", "Y", "Z"))
+    else:  # floats
+        kw.update(type=float, nargs="+", metavar=o.name.upper())
+    p.add_argument(*flags, **kw)
+
+
+def _option_value(spec: ops.Spec, o: ops.Option, value: Any) -> Any:
+    """An option's flag value as the filter takes it (one number of a ``floats`` a number)."""
+    if o.kind == "object":
+        return _OBJECT_ARGS[(spec.name, o.name)][1](value)
+    if o.kind == "floats" and isinstance(value, list) and len(value) == 1:
+        return value[0]
+    return value
+
+
+def _add_input(p: argparse.ArgumentParser, spec: ops.Spec, inp: ops.Input) -> None:
+    dest, key = f"input_{inp.name}", (spec.name, inp.name)
+    text = _INPUT_HELP.get(key, inp.help)
+    if inp.kind == "point_ids":
+        p.add_argument(f"--{inp.name.replace('_', '-')}", dest=dest, required=inp.required,
+                       metavar="FILE", help=f"{text} A text file: line i holds the 0-based point "
+                                            "of point i.")
+    elif inp.kind == "point_scalars":
+        text = f"{text} A point array, or x, y or z for a coordinate."
+        if key in _INPUT_FLAGS:
+            flag, default = _INPUT_FLAGS[key]
+            p.add_argument(flag, dest=dest, default=default, metavar=inp.name.upper(),
+                           help=_help(text, default))
+        else:
+            p.add_argument(dest, metavar=inp.name.upper(), help=_help(text))
+    elif inp.name == "field" or not inp.required:
+        p.add_argument(f"--{inp.name}", dest=dest, required=inp.required, metavar="ARRAY",
+                       help=_help(f"{text} A cell array name."))
     else:
-        fname = args.function
-    times = args.time
-    progress(f"flowing {fname} along {field} for t = {', '.join(map(str, times))}")
-    out = flow(mesh, fname, times if len(times) > 1 else times[0], field=field,
-               n_functions=args.n_functions, method=args.method, **_cache_kw(args))
-    if args.output:
-        _save(out, args.output, progress)
-    if args.gif:
-        from .render import animate_flow
-
-        progress(f"animating to {args.gif}")
-        animate_flow(mesh, fname, times, args.gif, field=field, n_functions=args.n_functions,
-                     method=args.method, progress=not args.quiet)
+        p.add_argument(dest, metavar=inp.name.upper(), help=_help(f"{text} A cell array name."))
 
 
-def _write(out: Any, args: argparse.Namespace, field: str, progress: Progress) -> None:
-    """-o (the mesh with every array) and --png (the new field) of a subcommand."""
+def _epilog(spec: ops.Spec) -> str:
+    """What the subcommand writes, and the options only the Python API takes."""
+    def item(name: str, text: str) -> str:
+        return textwrap.fill(f"{name}: {text}", width=96, initial_indent="  ",
+                             subsequent_indent="    ")
+
+    default = next((o.default for o in spec.options if o.name == "name"), None)
+    named = str(default) if default is not None else "NAME"
+    lines = ["outputs (arrays of the -o file):",
+             *(item(f"{o.name.replace('{name}', named)} ({o.where} data)", o.help)
+               for o in spec.outputs)]
+    hidden = [o for o in spec.options if not _exposed(spec, o)]
+    if hidden:
+        lines += [f"only in Python (fvfviz.{spec.name}):", *(item(o.name, o.help) for o in hidden)]
+    return "\n".join(lines)
+
+
+def _filter_takes(spec: ops.Spec) -> set[str]:
+    """Which of ``cache`` and ``progress_bar`` the operation's filter takes: a cache when it uses
+    the LB eigenbasis (an ``n_functions`` option), progress bars when it builds a whole FVF space
+    (known from the spec, so that building the parser does not import PyVista)."""
+    takes = {"cache"} if any(o.name == "n_functions" for o in spec.options) else set()
+    return takes | ({"progress_bar"} if spec.uses_space else set())
+
+
+def add_operation(sub: Any, common: argparse.ArgumentParser, spec: ops.Spec) -> None:
+    """The subcommand of one operation, from its spec: ``spec.name`` (also hyphenated, and its
+    older verbs), a positional per surface, the inputs, a flag per option, and -o (plus --png
+    or --gif, and --cache-dir where the filter takes a cache)."""
+    aliases = list(dict.fromkeys(a for a in (spec.name.replace("_", "-"), *spec.aliases)
+                                 if a != spec.name))
+    p = sub.add_parser(spec.name, aliases=aliases, parents=[common], help=spec.summary,
+                       description=textwrap.fill(spec.summary, width=96), epilog=_epilog(spec),
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    for k, surface in enumerate(spec.surfaces):
+        _add_mesh_arg(p, name=surface, what="mesh file" if k == 0 else f"the {surface} mesh file")
+    for inp in spec.inputs:
+        _add_input(p, spec, inp)
+    for o in spec.options:
+        if _exposed(spec, o):
+            _add_option(p, spec, o)
+    if "cache" in _filter_takes(spec):
+        _add_cache_arg(p)
+    p.add_argument("-o", "--output", required=spec.name in _OUTPUT_REQUIRED,
+                   help="write the mesh with the outputs (.vtp)")
+    image = _IMAGES.get(spec.name)
+    if image == "png":
+        p.add_argument("--png", help="render the new field to this PNG (several fields: the "
+                                     "first to this path, field k to <stem>_k.png)")
+        _add_render_args(p)
+    elif image == "gif":
+        p.add_argument("--gif", metavar="PATH", help="write an animation over the times "
+                                                     "(.gif or .mp4)")
+    p.set_defaults(func=cmd_operation, operation=spec.name)
+
+
+def _point_scalar(mesh: Any, name: str) -> tuple[Any, str]:
+    """A point array's name; ``x``, ``y``, ``z`` (when the mesh has no array of that name) become
+    the coordinate's point array ``coord_<axis>`` on a copy."""
+    if name in ("x", "y", "z") and name not in mesh.point_data:
+        from ._bridge import coordinate_function
+
+        return coordinate_function(mesh, name)
+    return mesh, name
+
+
+def _point_ids(path: str, flag: str) -> Any:
+    import numpy as np
+
+    try:
+        return np.loadtxt(path, dtype=np.int64, ndmin=1)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{flag} {path!r}: {exc} (a text file, line i the 0-based target point "
+                         f"of source point i).") from exc
+
+
+def _new_fields(spec: ops.Spec, out: Any) -> list[str]:
+    """The cell vectors the operation added (``akvf_{k}`` in order of k; else the active ones)."""
+    names: list[str] = []
+    for o in spec.outputs:
+        if o.where != "cell":
+            continue
+        if "{k}" in o.name:
+            rx = re.compile(re.escape(o.name).replace(re.escape("{k}"), r"(\d+)"))
+            found = [(int(m[1]), k) for k in out.cell_data if (m := rx.fullmatch(k))]
+            names += [k for _, k in sorted(found)]
+        elif out.active_vectors_name:
+            names.append(out.active_vectors_name)
+    return list(dict.fromkeys(names))
+
+
+def _shown(values: Any) -> str:
+    import numpy as np
+
+    arr = np.asarray(values).ravel()
+    text = [f"{v:.3g}" if isinstance(v, (float, np.floating)) else str(v) for v in arr[:8]]
+    return ", ".join(text) + (f", ... ({arr.size} values)" if arr.size > 8 else "")
+
+
+def _report(spec: ops.Spec, out: Any, options: dict[str, Any], progress: Progress) -> None:
+    """The field-data outputs (residuals, kernel dimension, method used, ...) on stderr."""
+    for o in spec.outputs:
+        key = o.name.replace("{name}", str(options.get("name")))
+        if o.where == "field" and key in out.field_data:
+            progress(f"{key}: {_shown(out.field_data[key])}")
+
+
+def cmd_operation(args: argparse.Namespace, progress: Progress) -> None:
+    """Run the filter of ``args.operation`` with the flags' values; write -o, --png, --gif."""
+    from . import filters
+
+    spec = ops.get(args.operation).spec
+    func = getattr(filters, spec.name)
+    takes = _filter_takes(spec)
+    meshes = []
+    for surface in spec.surfaces:
+        meshes.append(_load(getattr(args, surface), args))
+        progress(f"read {getattr(args, surface)}: {meshes[-1].n_points} points, "
+                 f"{meshes[-1].n_cells} cells")
+    options = {o.name: _option_value(spec, o, getattr(args, f"option_{o.name}"))
+               for o in spec.options if _exposed(spec, o)}
+    extra: dict[str, Any] = _cache_kw(args) if "cache" in takes else {}
+    if "progress_bar" in takes:
+        extra["progress_bar"] = not args.quiet
+    inputs: dict[str, Any] = {}
+    for inp in spec.inputs:
+        value = getattr(args, f"input_{inp.name}")
+        if value is not None and inp.kind == "point_ids":
+            value = _point_ids(value, f"--{inp.name.replace('_', '-')}")
+        elif value is not None and inp.kind == "point_scalars":
+            meshes[inp.surface], value = _point_scalar(meshes[inp.surface], value)
+        inputs[inp.name] = value
+    if spec.name == "flow" and inputs["field"] is None:
+        progress("no --field: flowing along the first AKVF")
+        meshes[0] = filters.akvf(meshes[0], 1, n_functions=options["n_functions"],
+                                 progress_bar=not args.quiet, **_cache_kw(args))
+        inputs["field"] = "akvf_0"
+    shown = ", ".join(f"{k}={v}" for k, v in options.items() if v not in (None, [], ()))
+    progress(f"{spec.name}: {shown}")
+    out = func(*meshes, **inputs, **options, **extra)
+    _report(spec, out, options, progress)
     if args.output:
         _save(out, args.output, progress)
     if getattr(args, "png", None):
-        _render(out, field, args.png, args, progress)
+        png = Path(args.png)
+        for k, field in enumerate(_new_fields(spec, out)):
+            _render(out, field, str(png if k == 0 else png.with_name(
+                f"{png.stem}_{k}{png.suffix}")), args, progress)
+    if getattr(args, "gif", None):
+        from .io import output_file
+        from .render import animate_flow
 
+        progress(f"animating to {args.gif}")
+        times = args.option_t if isinstance(args.option_t, list) else [args.option_t]
+        with output_file(args.gif) as tmp:
+            animate_flow(meshes[0], inputs["f"], times, tmp, field=inputs["field"],
+                         n_functions=options["n_functions"], method=options["method"],
+                         progress=not args.quiet)
+
+
+# --------------------------------------------------------------------------------------------
+# the other subcommands
 
 def cmd_repair(args: argparse.Namespace, progress: Progress) -> None:
     from .filters import repair
@@ -227,102 +483,6 @@ def cmd_reconstruct(args: argparse.Namespace, progress: Progress) -> None:
     _save(out, args.output, progress)
 
 
-def cmd_bracket(args: argparse.Namespace, progress: Progress) -> None:
-    from .filters import lie_bracket
-
-    mesh = _load(args.mesh, args)
-    progress(f"[{args.a}, {args.b}] (N_f={args.n_functions}, N_D={args.n_basis_fields})")
-    out = lie_bracket(mesh, args.a, args.b, **_space_kw(args))
-    _write(out, args, "lie_bracket", progress)
-
-
-def cmd_covariant(args: argparse.Namespace, progress: Progress) -> None:
-    from .filters import covariant_derivative
-
-    mesh = _load(args.mesh, args)
-    progress(f"covariant derivative of {args.b} along {args.a}")
-    out = covariant_derivative(mesh, args.a, args.b, **_space_kw(args))
-    _write(out, args, "covariant_derivative", progress)
-
-
-def cmd_symmetrize(args: argparse.Namespace, progress: Progress) -> None:
-    from .filters import symmetrize
-
-    mesh = _load(args.mesh, args)
-    progress(f"symmetrizing {args.f} under the flow of {args.field}")
-    out = symmetrize(mesh, args.f, field=args.field, tol=args.tol, n_functions=args.n_functions,
-                     **_cache_kw(args))
-    progress(f"kernel dimension {int(out.field_data['symmetrized_kernel_dim'][0])}")
-    _save(out, args.output, progress)
-
-
-def cmd_self_map(args: argparse.Namespace, progress: Progress) -> None:
-    from .filters import self_map
-
-    mesh = _load(args.mesh, args)
-    kw: dict[str, Any] = ({"reflection_normal": args.reflection} if args.reflection is not None
-                          else {"rotation_axis": args.rotation, "angle": args.angle})
-    out = self_map(mesh, **kw, center=args.center, n_functions=args.n_functions,
-                   **_cache_kw(args))
-    progress(f"mean distance {out.field_data['self_map_mean_distance'][0]:.3g} edge lengths, "
-             f"orthogonality error {out.field_data['self_map_orthogonality_error'][0]:.3g}")
-    _save(out, args.output, progress)
-
-
-def cmd_singularities(args: argparse.Namespace, progress: Progress) -> None:
-    from .filters import singularities
-
-    mesh = _load(args.mesh, args)
-    out = singularities(mesh, args.field)
-    pts = out.field_data["singularity_index_points"]
-    progress(f"{len(pts)} singular point(s), indices sum to "
-             f"{int(out.field_data['singularity_index_total'][0])}")
-    if args.output:
-        _save(out, args.output, progress)
-
-
-def cmd_gradient(args: argparse.Namespace, progress: Progress) -> None:
-    from .filters import gradient
-
-    mesh = _load(args.mesh, args)
-    out = gradient(mesh, args.f, rotated=args.rotated)
-    _write(out, args, "rotated_gradient" if args.rotated else "gradient", progress)
-
-
-def cmd_design(args: argparse.Namespace, progress: Progress) -> None:
-    from .filters import design
-
-    if not (args.direction or args.zero or args.singularity):
-        raise ValueError("give at least one constraint: --direction CELL X Y Z, --zero POINT or "
-                         "--singularity POINT KIND.")
-    mesh = _load(args.mesh, args)
-    directions = [(int(c), (float(x), float(y), float(z))) for c, x, y, z in args.direction]
-    singular = [(int(v), kind) for v, kind in args.singularity]
-    progress(f"designing with {len(directions)} direction(s), {len(args.zero)} zero(s), "
-             f"{len(singular)} singularit{'y' if len(singular) == 1 else 'ies'}, "
-             f"Killing weight {args.killing}")
-    out = design(mesh, directions=directions, zeros=[int(v) for v in args.zero],
-                 singularities=singular, killing=args.killing, **_space_kw(args))
-    _write(out, args, "design", progress)
-
-
-def cmd_transport(args: argparse.Namespace, progress: Progress) -> None:
-    import numpy as np
-
-    from .filters import transport
-
-    source, target = _load(args.mesh, args), _load(args.target, args)
-    try:
-        corr = np.loadtxt(args.correspondence, dtype=np.int64, ndmin=1)
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"--correspondence {args.correspondence!r}: {exc} (a text file, line i "
-                         f"the 0-based target point of source point i).") from exc
-    progress(f"transporting {args.field} from {args.mesh} to {args.target} ({args.method})")
-    out = transport(source, target, args.field, correspondence=corr, method=args.method,
-                    **_space_kw(args))
-    _write(out, args, "transported", progress)
-
-
 def cmd_render(args: argparse.Namespace, progress: Progress) -> None:
     mesh = _load(args.mesh, args)
     field = args.field or mesh.active_vectors_name
@@ -337,6 +497,7 @@ def cmd_demo(args: argparse.Namespace, progress: Progress) -> None:
 
     from . import datasets
     from .filters import akvf, flow
+    from .io import output_file, write_mesh
     from .render import plot_field
 
     out_dir = Path(args.output_dir)
@@ -347,12 +508,13 @@ def cmd_demo(args: argparse.Namespace, progress: Progress) -> None:
     out = akvf(mesh, 2)
     res = out.field_data["akvf_residuals"]
     progress(f"residuals: {res[0]:.3g} (the rotation about the axis), {res[1]:.3g}")
-    plot_field(out, "akvf_0", screenshot=out_dir / "demo_akvf.png", n_seeds=80,
-               title=f"AKVF 0 on the vase (residual {res[0]:.2g})")
+    with output_file(out_dir / "demo_akvf.png") as tmp:
+        plot_field(out, "akvf_0", screenshot=tmp, n_seeds=80,
+                   title=f"AKVF 0 on the vase (residual {res[0]:.2g})")
     progress(f"wrote {out_dir / 'demo_akvf.png'}")
     out.point_data["bump"] = np.exp(-8 * np.sum((out.points - [0.7, 0.0, 0.2]) ** 2, axis=1))
     out = flow(out, "bump", np.pi / 2, field="akvf_0", name="bump_flowed")
-    out.save(out_dir / "demo.vtp")
+    write_mesh(out, out_dir / "demo.vtp")
     progress(f"wrote {out_dir / 'demo.vtp'} (arrays: {', '.join(out.array_names)})")
 
 
@@ -437,35 +599,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output-dir", default="figures", help="where to write (default: figures)")
     p.set_defaults(func=cmd_demo)
 
-    p = add("akvf", help="approximately Killing vector fields",
-                       description="Compute AKVFs (cell arrays akvf_0 ...) and save/render them.")
-    _add_mesh_arg(p)
-    p.add_argument("-n", type=int, default=1, help="number of fields (default: 1)")
-    p.add_argument("--method", choices=("fvf", "killing_energy"), default="fvf",
-                   help="this paper (fvf) or the Ben-Chen et al. 2010 baseline")
-    _add_basis_args(p)
-    _add_cache_arg(p)
-    p.add_argument("-o", "--output", help="write the mesh with the fields (.vtp)")
-    p.add_argument("--png", help="render the fields to PNGs: akvf_0 to this path, akvf_k to "
-                                 "<stem>_k.png")
-    _add_render_args(p)
-    p.set_defaults(func=cmd_akvf)
-
-    p = add("flow", help="flow a function along a vector field",
-                       description="f ∘ Φ^t = exp(t D_V) f for one or more times.")
-    _add_mesh_arg(p)
-    p.add_argument("--function", default="x",
-                   help="point array to flow, or x, y, z for a coordinate (default: x)")
-    p.add_argument("--field", help="cell vector array (default: compute the first AKVF)")
-    p.add_argument("--time", type=float, nargs="+", default=[1.0], help="flow time(s)")
-    p.add_argument("--method", choices=("auto", "trace", "spectral", "hat"), default="auto",
-                   help="auto (default: the exponential for near-Killing fields when it stays in "
-                        "range, else characteristics), trace, spectral or hat")
-    p.add_argument("--n-functions", type=int, default=100, metavar="N_F")
-    _add_cache_arg(p)
-    p.add_argument("-o", "--output", help="write the mesh with the flowed function(s) (.vtp)")
-    p.add_argument("--gif", metavar="PATH", help="write an animation over the times (.gif or .mp4)")
-    p.set_defaults(func=cmd_flow)
+    for spec in (op.spec for name, op in ops.OPERATIONS.items()
+                 if name not in NOT_ON_THE_COMMAND_LINE):
+        add_operation(sub, common, spec)
 
     p = add("repair", help="repair a mesh (fvf_repair) and write it",
             description="Merge close vertices, drop degenerate and non-manifold faces, orient.")
@@ -493,106 +629,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--depth", type=int, default=8, help="Poisson octree depth (default: 8)")
     p.add_argument("-o", "--output", required=True, help="the surface (.vtp)")
     p.set_defaults(func=cmd_reconstruct)
-
-    p = add("bracket", help="Lie bracket [A, B] of two cell vector fields",
-            description="The commutator D_A D_B - D_B D_A as a field (cell array lie_bracket).")
-    _add_mesh_arg(p)
-    p.add_argument("a", help="cell vector array A")
-    p.add_argument("b", help="cell vector array B")
-    _add_basis_args(p)
-    _add_cache_arg(p)
-    _add_field_outputs(p, "lie_bracket")
-    p.set_defaults(func=cmd_bracket)
-
-    p = add("covariant", help="covariant derivative of cell vector field B along A",
-            description="The Koszul formula (paper Eq. 7): cell array covariant_derivative.")
-    _add_mesh_arg(p)
-    p.add_argument("a", help="cell vector array A (the direction)")
-    p.add_argument("b", help="cell vector array B (the field differentiated)")
-    _add_basis_args(p)
-    _add_cache_arg(p)
-    _add_field_outputs(p, "covariant_derivative")
-    p.set_defaults(func=cmd_covariant)
-
-    p = add("symmetrize", help="project a point function on the kernel of a field's operator",
-            description="The part of F that the field's flow leaves unchanged (paper Fig. 10): "
-                        "point array symmetrized.")
-    _add_mesh_arg(p)
-    p.add_argument("f", help="point scalar array F")
-    p.add_argument("--field", required=True, help="cell vector array (e.g. an AKVF)")
-    p.add_argument("--tol", type=float, default=0.02,
-                   help="relative singular-value threshold of the kernel (default: 0.02)")
-    p.add_argument("--n-functions", type=int, default=100, metavar="N_F")
-    _add_cache_arg(p)
-    p.add_argument("-o", "--output", required=True, help="the mesh with symmetrized (.vtp)")
-    p.set_defaults(func=cmd_symmetrize)
-
-    p = add("self-map", help="a reflection or rotation as a point map, with its quality",
-            description="Point array self_map: the point each point's image lands on.")
-    _add_mesh_arg(p)
-    which = p.add_mutually_exclusive_group(required=True)
-    which.add_argument("--reflection", type=float, nargs=3, metavar=("NX", "NY", "NZ"),
-                       help="normal of the mirror plane")
-    which.add_argument("--rotation", type=float, nargs=3, metavar=("AX", "AY", "AZ"),
-                       help="rotation axis")
-    p.add_argument("--angle", type=float, default=3.141592653589793,
-                   help="rotation angle in radians (default: pi)")
-    p.add_argument("--center", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
-                   help="a point of the plane or axis (default: the centroid)")
-    p.add_argument("--n-functions", type=int, default=100, metavar="N_F")
-    _add_cache_arg(p)
-    p.add_argument("-o", "--output", required=True, help="the mesh with self_map (.vtp)")
-    p.set_defaults(func=cmd_self_map)
-
-    p = add("singularities", help="singular points of a cell vector field and their indices",
-            description="Point array singularity_index; on a closed surface the indices sum to "
-                        "the Euler characteristic.")
-    _add_mesh_arg(p)
-    p.add_argument("--field", default=None, help="cell vector array (default: the active one)")
-    p.add_argument("-o", "--output", help="the mesh with singularity_index (.vtp)")
-    p.set_defaults(func=cmd_singularities)
-
-    p = add("gradient", help="the gradient (or rotated gradient) of a point scalar",
-            description="Cell array gradient (or rotated_gradient, N x grad f).")
-    _add_mesh_arg(p)
-    p.add_argument("f", help="point scalar array")
-    p.add_argument("--rotated", action="store_true", help="N x grad f instead")
-    _add_field_outputs(p, "gradient")
-    p.set_defaults(func=cmd_gradient)
-
-    p = add("design", help="design a field from constraints",
-            description="One least-squares solve for directions, zeros, singularities and a "
-                        "Killing term (cell array design).")
-    _add_mesh_arg(p)
-    p.add_argument("--direction", nargs=4, action="append", default=[],
-                   metavar=("CELL", "X", "Y", "Z"), help="the field at cell CELL (repeatable)")
-    p.add_argument("--zero", action="append", default=[], metavar="POINT",
-                   help="the field vanishes around point POINT (repeatable)")
-    p.add_argument("--singularity", nargs=2, action="append", default=[],
-                   metavar=("POINT", "KIND"),
-                   help="a singularity at point POINT: source, sink, vortex, 'clockwise vortex' "
-                        "or saddle (repeatable)")
-    p.add_argument("--killing", type=float, default=0.1,
-                   help="weight of the Killing term (default: 0.1)")
-    _add_basis_args(p)
-    _add_cache_arg(p)
-    _add_field_outputs(p, "design")
-    p.set_defaults(func=cmd_design)
-
-    p = add("transport", help="transport a field to another mesh through a correspondence",
-            description="Lemma 2.4 through the functional map of a point-to-point map "
-                        "(cell array transported on the target).")
-    _add_mesh_arg(p)
-    p.add_argument("target", help="the target mesh file (or a shipped model name)")
-    p.add_argument("--field", required=True, help="cell vector array of the source to transport")
-    p.add_argument("--correspondence", required=True, metavar="FILE",
-                   help="text file: line i holds the 0-based target point of source point i")
-    p.add_argument("--method", choices=("functional", "operator", "differential"),
-                   default="functional")
-    _add_basis_args(p)
-    _add_cache_arg(p)
-    _add_field_outputs(p, "transported")
-    p.set_defaults(func=cmd_transport)
 
     p = add("render", help="render a cell vector field to PNG",
                        description="The paper's figure style: |V| colour plus flow lines.")
@@ -662,10 +698,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     progress = Progress(not args.quiet)
     saved, warnings.formatwarning = warnings.formatwarning, _one_line_warning
     try:
-        check_outputs(args)
+        check_arguments(args)
         status = args.func(args, progress)
     except (ValueError, TypeError, OSError, EigenSolverError, MissingExtraError) as exc:
-        hint = " (on the command line: --repair)" if "fvf_repair" in str(exc) else ""
+        # the hint only where --repair exists (not to someone running fvfviz repair)
+        hint = (" (on the command line: --repair)"
+                if "fvf_repair" in str(exc) and "repair" in vars(args) else "")
         print(f"fvfviz {args.command}: error: {exc}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

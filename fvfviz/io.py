@@ -1,15 +1,22 @@
-"""Reading meshes: every format PyVista reads, plus OFF (read here, no meshio needed)."""
+"""Reading meshes (every format PyVista reads, plus OFF, read here: no meshio needed) and
+writing outputs safely (a temporary beside the file, renamed into place)."""
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
+import shutil
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pyvista as pv
 
-__all__ = ["read_mesh", "read_off", "read_points"]
+from .core.cache import atomic_path
+
+__all__ = ["output_file", "read_mesh", "read_off", "read_points", "write_error", "write_mesh"]
 
 
 def read_off(path: str | os.PathLike) -> pv.PolyData:
@@ -114,3 +121,102 @@ def read_points(path: str | os.PathLike) -> pv.PolyData:
     for name, arr in data.point_data.items():
         cloud.point_data[name] = arr
     return cloud
+
+
+def write_error(path: Path, exc: OSError) -> str:
+    """One line saying why ``path`` could not be written (full disk, read-only folder, ...)."""
+    folder = path.parent if str(path.parent) else Path(".")
+    kept = " (the existing file is unchanged)" if path.exists() else ""
+    code = exc.errno
+    if code in (errno.ENOSPC, errno.EDQUOT):
+        with contextlib.suppress(OSError):
+            free = shutil.disk_usage(folder).free
+            return (f"cannot write {path}: no space left on the device ({free // 1024} KiB free "
+                    f"in {folder}){kept}.")
+        return f"cannot write {path}: no space left on the device{kept}."
+    if code == errno.EROFS:
+        return f"cannot write {path}: {folder} is on a read-only file system{kept}."
+    if code in (errno.EACCES, errno.EPERM):
+        return f"cannot write {path}: {folder} is read-only for this user (permission denied){kept}."
+    return f"cannot write {path}: {exc.strerror or exc}{kept}."
+
+
+@contextlib.contextmanager
+def output_file(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary path beside ``path`` for a writer; renamed to ``path`` when the block ends
+    without error, removed otherwise, so a failed write (a full disk, an interrupt) never leaves
+    a truncated file nor clobbers an existing good one.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write (its folder is created if needed).
+
+    Raises
+    ------
+    OSError
+        One line naming the file and the cause (no space left, read-only, ...), for a failure
+        of the folder, the temporary, the block's writer or the rename.
+    """
+    target = Path(path)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(target) as tmp:
+            yield tmp
+    except OSError as exc:
+        raise OSError(write_error(target, exc)) from exc
+
+
+def _vtp_bytes(mesh: pv.PolyData) -> bytes:
+    """The .vtp file of ``mesh``, as ``mesh.save`` writes it (binary, zlib), made in memory."""
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+
+    writer = vtkXMLPolyDataWriter()
+    writer.SetInputData(mesh)
+    writer.SetDataModeToBinary()
+    writer.SetCompressorTypeToZLib()
+    writer.WriteToOutputStringOn()
+    if writer.Write() != 1:
+        raise OSError("VTK's XML writer failed to serialize the mesh.")
+    text = writer.GetOutputString()
+    return text if isinstance(text, bytes) else text.encode("utf-8")
+
+
+def write_mesh(mesh: pv.PolyData, path: str | os.PathLike) -> Path:
+    """Write ``mesh`` to a .vtp file through a temporary beside it and a rename.
+
+    The file is serialized in memory (VTK's file writer crashes the process on a full disk) and
+    written by Python, so a full disk or a read-only folder is an :class:`OSError` and the file
+    of that name, if any, is left as it was.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+    path : str or path-like
+        A ``.vtp`` file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` does not end in ``.vtp``.
+    TypeError
+        If ``mesh`` is not PolyData.
+    OSError
+        One line naming the file and the cause (see :func:`output_file`).
+    """
+    target = Path(path)
+    if target.suffix.lower() != ".vtp":
+        raise ValueError(f"write_mesh writes .vtp files (every array kept), got {target}.")
+    if not isinstance(mesh, pv.PolyData):
+        raise TypeError(f"write_mesh writes PolyData, got {type(mesh).__name__}.")
+    data = _vtp_bytes(mesh)
+    with output_file(target) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return target

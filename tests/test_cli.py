@@ -50,7 +50,7 @@ def test_flow_and_render_commands(tmp_path) -> None:
 @pytest.mark.parametrize(("argv", "fragment"), [
     (["akvf", "missing.obj"], "no such mesh file"),
     (["render", "default", "--field", "nope", "-o", "x.png"], "no cell vectors 'nope'"),
-    (["akvf", "default", "-n", "0"], "at least 1"),
+    (["akvf", "default", "-n", "0"], "n_fields must be >= 1"),
     (["akvf", "default", "-o", "out.obj"], ".vtp"),
     (["akvf", "default", "--png", "out.jpg"], ".png"),
     (["flow", "default", "--gif", "out.avi"], ".gif or .mp4"),
