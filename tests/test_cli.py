@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import re
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 import pytest
 import pyvista as pv
 
-from fvfviz import datasets
+from fvfviz import cli, datasets, ops
 from fvfviz.cli import main
 from fvfviz.io import read_mesh, read_off
 
@@ -288,3 +293,396 @@ def test_field_subcommands_covariant_symmetrize_self_map_singularities_gradient(
     assert main(["-q", "gradient", str(tmp_path / "s.vtp"), "z", "-o",
                  str(tmp_path / "g.vtp")]) == 0
     assert _cos(pv.read(tmp_path / "g.vtp")["gradient"], tangent(np.tile([0.0, 0, 1], (len(c), 1)))) > 0.99
+
+
+# ---------------------------------------------------------------------------------------------
+# the subcommands generated from the operations' specs (#27), and safe writes (#29)
+
+#: The subcommands' small bases (a fast test).
+SMALL = ["--n-functions", "30", "--n-basis-fields", "30"]
+CLI_OPERATIONS = [name for name in ops.OPERATIONS if name not in cli.NOT_ON_THE_COMMAND_LINE]
+
+
+def _squeezed(text: str) -> str:
+    """Without whitespace (argparse wraps help lines, also at hyphens)."""
+    return re.sub(r"\s+", "", text)
+
+
+def _help_of(command: str, capsys) -> str:
+    with pytest.raises(SystemExit) as e:
+        main([command, "--help"])
+    assert e.value.code == 0
+    return capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", CLI_OPERATIONS)
+def test_operation_help_lists_every_option_with_its_help(name, capsys) -> None:
+    """`fvfviz <op> --help` is the spec: every option's flag and help line, every input's help,
+    every output; structured options without a command-line syntax are listed as Python-only."""
+    spec = ops.get(name).spec
+    out = _help_of(name, capsys)
+    flat = _squeezed(out)
+    for o in spec.options:
+        if o.kind == "object" and (name, o.name) not in cli._OBJECT_ARGS:
+            assert _squeezed(f"{o.name}: {o.help}") in flat, o.name  # "only in Python"
+            continue
+        if o.kind != "object":
+            flags = cli._FLAGS.get((name, o.name), (f"--{o.name.replace('_', '-')}",))
+            assert all(f in out for f in flags), (o.name, flags)
+        assert o.kind == "object" or _squeezed(o.help.rstrip().removesuffix(".")) in flat, o.name
+    for inp in spec.inputs:
+        assert _squeezed(cli._INPUT_HELP.get((name, inp.name), inp.help)) in flat, inp.name
+    for o in spec.outputs:
+        assert _squeezed(o.help) in flat, o.name
+    if "--window-size" in out:  # #29.11
+        assert re.search(r"--window-size W H\s+width and height of the image in pixels", out)
+
+
+def test_every_operation_has_a_subcommand_or_a_reason(capsys) -> None:
+    """A new operation in fvfviz.ops gets its subcommand (or is listed with the reason)."""
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    top = capsys.readouterr().out
+    for name in ops.OPERATIONS:
+        assert (name in top) != (name in cli.NOT_ON_THE_COMMAND_LINE), name
+
+
+@pytest.mark.parametrize("name", CLI_OPERATIONS)
+def test_cache_and_progress_flags_match_the_filter(name) -> None:
+    """--cache-dir and the progress bars go to the filters that take them (known from the spec,
+    so that building the parser does not import PyVista)."""
+    import inspect
+
+    import fvfviz.filters
+
+    params = set(inspect.signature(getattr(fvfviz.filters, name)).parameters)
+    assert cli._filter_takes(ops.get(name).spec) == params & {"cache", "progress_bar"}
+
+
+@pytest.mark.parametrize(("verb", "name"), [
+    ("bracket", "lie_bracket"), ("lie-bracket", "lie_bracket"), ("lie_bracket", "lie_bracket"),
+    ("covariant", "covariant_derivative"), ("covariant-derivative", "covariant_derivative"),
+    ("self-map", "self_map"), ("self_map", "self_map"),
+])
+def test_old_verbs_and_hyphenated_names_are_aliases(verb, name) -> None:
+    argv = {"lie_bracket": ["m", "A", "B"], "covariant_derivative": ["m", "A", "B"],
+            "self_map": ["m", "--reflection", "0", "0", "1", "-o", "o.vtp"]}[name]
+    args = cli.build_parser().parse_args([verb, *argv])
+    assert args.operation == name and args.func is cli.cmd_operation
+
+
+@pytest.fixture(scope="module")
+def meshes(tmp_path_factory):
+    """A bumpy icosphere with R, the tangent part of a rotation, and W, the tangent part of a
+    constant direction (outside the span of 30 basis fields: the drift of #27 showed there), a
+    point function f; a remeshed rotated sphere as the target of a transport, and the correspondence file."""
+    from scipy.spatial import cKDTree
+
+    import fvfviz
+    from fvfviz.core import shapes
+
+    d = tmp_path_factory.mktemp("ops")
+    s = datasets.sphere(2)
+    p = np.asarray(s.points, dtype=np.float64)
+    s.points = p * (1 + 0.1 * np.sin(3 * p[:, :1]) * np.cos(2 * p[:, 1:2]))
+    c = np.asarray(s.cell_centers().points)
+    n = np.asarray(s.compute_normals(cell_normals=True, point_normals=False)["Normals"])
+    r = np.cross([0.0, 0.0, 1.0], c)
+    s.cell_data["R"] = r - np.einsum("ij,ij->i", n, r)[:, None] * n
+    w = np.array([0.3, 0.5, 0.8])
+    s.cell_data["W"] = w - (n @ w)[:, None] * n
+    s.point_data["f"] = s.points[:, 0] * s.points[:, 1] + s.points[:, 2]
+    s.save(d / "s.vtp")
+    Q = shapes.random_rotation(3)
+    t = pv.Sphere(theta_resolution=14, phi_resolution=12)
+    t.points = np.asarray(t.points, dtype=np.float64) @ Q.T
+    t.save(d / "t.vtp")
+    corr = cKDTree(t.points).query(np.asarray(s.points) @ Q.T)[1]
+    np.savetxt(d / "corr.txt", corr, fmt="%d")
+    # W is outside the basis' span: its projection on 30 basis fields loses > 1% of it
+    space = fvfviz.filters.default_cache.get(fvfviz.core_mesh(s).tri, n_functions=30,
+                                             n_basis_fields=30, basis="gradient")
+    Wf = fvfviz.core_mesh(s).face_vectors(s.cell_data["W"])
+    lost = np.linalg.norm(space.field(space.coefficients(Wf)) - Wf) / np.linalg.norm(Wf)
+    assert lost > 0.01, lost
+    return {"dir": d, "s": pv.read(d / "s.vtp"), "t": pv.read(d / "t.vtp"), "corr": corr}
+
+
+def _cases(m: dict) -> dict[str, tuple[list[str], Any, list[str]]]:
+    """Per operation: the subcommand's arguments after the mesh, the same call of the filter,
+    and the arrays to compare."""
+    import fvfviz
+
+    s, t, corr, d = m["s"], m["t"], m["corr"], m["dir"]
+    nd = {"n_functions": 30, "n_basis_fields": 30}
+    return {
+        "akvf": (["-n", "2", *SMALL], lambda: fvfviz.akvf(s, 2, **nd),
+                 ["akvf_0", "akvf_1", "akvf_residuals"]),
+        "flow": (["--function", "f", "--field", "W", "--time", "0.3", "0.6", "--method",
+                  "spectral", "--n-functions", "30"],
+                 lambda: fvfviz.flow(s, "f", [0.3, 0.6], field="W", method="spectral",
+                                     n_functions=30), ["fvf_flow_0", "fvf_flow_1"]),
+        "lie_bracket": (["R", "W", *SMALL], lambda: fvfviz.lie_bracket(s, "R", "W", **nd),
+                        ["lie_bracket", "lie_bracket_residual"]),
+        "covariant_derivative": (["W", "R", *SMALL, "--name", "cd"],
+                                 lambda: fvfviz.covariant_derivative(s, "W", "R", name="cd", **nd),
+                                 ["cd"]),
+        "transport": ([str(d / "t.vtp"), "--field", "W", "--correspondence",
+                       str(d / "corr.txt"), *SMALL],
+                      lambda: fvfviz.transport(s, t, "W", correspondence=corr, **nd),
+                      ["transported", "transported_residual"]),
+        "design": (["--direction", "5", "0.1", "0.2", "0.3", "--zero", "0", "--killing", "0.5",
+                    *SMALL], lambda: fvfviz.design(s, directions=[(5, (0.1, 0.2, 0.3))],
+                                                   zeros=[0], killing=0.5, **nd),
+                   ["design", "design_residual"]),
+        "symmetrize": (["z", "--field", "W", "--tol", "0.05", "--n-functions", "30"],
+                       lambda: fvfviz.symmetrize(s, np.asarray(s.points[:, 2], float), field="W",
+                                                 tol=0.05, n_functions=30),
+                       ["symmetrized", "symmetrized_kernel_dim"]),
+        "self_map": (["--rotation", "0", "0", "1", "--angle", "1.0", "--n-functions", "30"],
+                     lambda: fvfviz.self_map(s, rotation_axis=[0, 0, 1], angle=1.0,
+                                             n_functions=30),
+                     ["self_map", "self_map_mean_distance", "self_map_orthogonality_error"]),
+        "singularities": (["--field", "W"], lambda: fvfviz.singularities(s, "W"),
+                          ["singularity_index", "singularity_index_total"]),
+        "gradient": (["x", "--rotated"],
+                     lambda: fvfviz.gradient(s, np.asarray(s.points[:, 0], float), rotated=True),
+                     ["rotated_gradient"]),
+    }
+
+
+def _array(mesh: pv.PolyData, name: str) -> np.ndarray:
+    for data in (mesh.point_data, mesh.cell_data, mesh.field_data):
+        if name in data:
+            return np.asarray(data[name])
+    raise AssertionError(f"{name} is not in the output ({mesh.array_names})")
+
+
+def test_every_cli_operation_has_an_equivalence_case(meshes) -> None:
+    assert set(_cases(meshes)) == set(CLI_OPERATIONS)
+
+
+@pytest.mark.parametrize("name", CLI_OPERATIONS)
+def test_cli_gives_the_filters_arrays(name, meshes, tmp_path) -> None:
+    """#27: the subcommand's .vtp holds the filter's arrays to 1e-10 relative (W lies outside
+    the basis' span; a coordinate name stands for the coordinate function)."""
+    argv, call, names = _cases(meshes)[name]
+    out = tmp_path / "o.vtp"
+    assert main(["-q", name, str(meshes["dir"] / "s.vtp"), *argv, "-o", str(out)]) == 0
+    got, want = pv.read(out), call()
+    for key in names:
+        a, b = _array(got, key), _array(want, key)
+        assert a.shape == b.shape and np.isfinite(b).all(), key
+        assert np.linalg.norm(a - b) <= 1e-10 * max(np.linalg.norm(b), 1e-300), key
+        assert np.linalg.norm(b) > 0 or key == "singularity_index_total", key
+
+
+def _bad_cases(m: dict) -> dict[str, tuple[list[str], Any]]:
+    """Per operation: one bad option on the command line, and the filter given the same."""
+    import fvfviz
+
+    s, t, corr, d = m["s"], m["t"], m["corr"], m["dir"]
+    return {
+        "akvf": (["--n-functions", "0"], lambda: fvfviz.akvf(s, n_functions=0)),
+        "flow": (["--field", "W", "--time", "nan"],
+                 lambda: fvfviz.flow(s, "f", float("nan"), field="W")),
+        "lie_bracket": (["R", "W", "--n-basis-fields", "0"],
+                        lambda: fvfviz.lie_bracket(s, "R", "W", n_basis_fields=0)),
+        "covariant_derivative": (["R", "W", "--n-functions", "-3"],
+                                 lambda: fvfviz.covariant_derivative(s, "R", "W", n_functions=-3)),
+        "transport": ([str(d / "t.vtp"), "--field", "W", "--correspondence", str(d / "corr.txt"),
+                       "--n-functions", "0"],
+                      lambda: fvfviz.transport(s, t, "W", correspondence=corr, n_functions=0)),
+        "design": (["--zero", "0", "--killing", "-1"],
+                   lambda: fvfviz.design(s, zeros=[0], killing=-1.0)),
+        "symmetrize": (["f", "--field", "W", "--tol", "1.5"],
+                       lambda: fvfviz.symmetrize(s, "f", field="W", tol=1.5)),
+        "self_map": (["--rotation", "0", "0", "1", "--angle", "inf"],
+                     lambda: fvfviz.self_map(s, rotation_axis=[0, 0, 1], angle=float("inf"))),
+        "singularities": (["--field", "W", "--name", ""],
+                          lambda: fvfviz.singularities(s, "W", name="")),
+        "gradient": (["x", "--name", ""], lambda: fvfviz.gradient(s, "f", name="")),
+    }
+
+
+@pytest.mark.parametrize("name", CLI_OPERATIONS)
+def test_cli_refuses_what_the_filter_refuses(name, meshes, tmp_path, capsys) -> None:
+    """#27: one bad option per operation: exit 2 and one line holding the filter's message."""
+    assert set(_bad_cases(meshes)) == set(CLI_OPERATIONS)
+    argv, call = _bad_cases(meshes)[name]
+    with pytest.raises((ValueError, TypeError)) as exc:
+        call()
+    out = tmp_path / "o.vtp"
+    assert main(["-q", name, str(meshes["dir"] / "s.vtp"), *argv, "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"fvfviz {name}: error: {exc.value}"]
+    assert not out.exists()
+
+
+def test_design_without_constraints_is_the_operations_refusal(meshes, capsys) -> None:
+    assert main(["-q", "design", str(meshes["dir"] / "s.vtp"), *SMALL]) == 2
+    assert "no constraints given" in capsys.readouterr().err
+
+
+def test_flow_without_field_follows_the_first_akvf(meshes, tmp_path) -> None:
+    """No --field: the first AKVF (computed first) is the field; x is the coordinate."""
+    import fvfviz
+
+    out = tmp_path / "o.vtp"
+    assert main(["-q", "flow", str(meshes["dir"] / "s.vtp"), "--time", "0.5", "--method",
+                 "trace", "--n-functions", "30", "-o", str(out)]) == 0
+    got = pv.read(out)
+    want = fvfviz.flow(fvfviz.akvf(meshes["s"], 1, n_functions=30), np.asarray(
+        meshes["s"].points[:, 0], float), 0.5, field="akvf_0", method="trace", n_functions=30)
+    assert np.allclose(got["fvf_flow"], want["fvf_flow"], rtol=0, atol=1e-10)
+    assert np.abs(got["fvf_flow"] - meshes["s"].points[:, 0]).max() > 1e-3  # it moved
+
+
+def _mount_tmpfs(where: Path, options: str) -> bool:
+    import shutil
+    import subprocess
+
+    if os.geteuid() != 0 or not shutil.which("mount"):
+        return False
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)],
+                       capture_output=True)
+    return r.returncode == 0
+
+
+def _umount(where: Path) -> None:
+    import subprocess
+
+    subprocess.run(["umount", str(where)], capture_output=True, check=False)
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 64 KiB tmpfs (root only) holding a good out.vtp."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if not _mount_tmpfs(disk, "size=64k"):
+        pytest.skip("mounting a tmpfs needs root")
+    (disk / "out.vtp").write_bytes(b"GOOD")
+    yield disk
+    _umount(disk)
+
+
+def test_full_disk_is_one_line_and_keeps_the_good_file(full_disk, tmp_path) -> None:
+    """#29.1: -o on a full disk: exit 2 (VTK's file writer segfaulted, rc -11), one line saying
+    no space is left, the existing file unchanged, no temporary or truncated file left."""
+    import subprocess
+    import sys
+
+    big = pv.Sphere(theta_resolution=120, phi_resolution=120)  # ~1 MB of gradient
+    big.save(tmp_path / "big.vtp")
+    for name in ("out.vtp", "new.vtp"):
+        p = subprocess.run([sys.executable, "-m", "fvfviz.cli", "-q", "gradient",
+                            str(tmp_path / "big.vtp"), "x", "-o", str(full_disk / name)],
+                           capture_output=True, text=True, timeout=300)
+        err = p.stderr.strip().splitlines()
+        assert p.returncode == 2 and len(err) == 1, (p.returncode, p.stderr[-2000:])
+        assert err[0].startswith("fvfviz gradient: error: cannot write") and "no space" in err[0]
+        assert sorted(os.listdir(full_disk)) == ["out.vtp"]
+        assert (full_disk / "out.vtp").read_bytes() == b"GOOD"
+
+
+@pytest.fixture
+def read_only_dir(tmp_path):
+    """A folder holding a good out.vtp that cannot be written: a tmpfs remounted read-only
+    (root, whom permissions do not stop), else a folder without write permission."""
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    if os.geteuid() == 0:
+        if not _mount_tmpfs(ro, "size=1m"):
+            pytest.skip("cannot mount a tmpfs")
+        (ro / "out.vtp").write_bytes(b"GOOD")
+        if not _mount_tmpfs(ro, "remount,ro"):
+            import subprocess
+
+            subprocess.run(["mount", "-o", "remount,ro", str(ro)], check=True)
+        yield ro
+        _umount(ro)
+    else:
+        (ro / "out.vtp").write_bytes(b"GOOD")
+        ro.chmod(0o555)
+        yield ro
+        ro.chmod(0o755)
+
+
+def test_read_only_output_says_read_only(read_only_dir, capsys) -> None:
+    """#29.7: one line that says read-only (no VTK errors), the existing file unchanged; a PNG
+    too."""
+    for argv in (["-o", str(read_only_dir / "out.vtp")],
+                 ["--png", str(read_only_dir / "g.png"), "--window-size", "64", "48"]):
+        assert main(["-q", "gradient", "default", "x", *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "read-only" in err[0] and "cannot write" in err[0], err
+        assert (read_only_dir / "out.vtp").read_bytes() == b"GOOD"
+        assert sorted(os.listdir(read_only_dir)) == ["out.vtp"]
+
+
+def test_failed_write_leaves_no_partial_file(tmp_path, monkeypatch) -> None:
+    """A write that fails midway (the disk fills after half the bytes): the old file stays, the
+    temporary is removed, the error names the file."""
+    import builtins
+    import errno
+
+    from fvfviz.io import write_mesh
+
+    target = tmp_path / "out.vtp"
+    target.write_bytes(b"GOOD")
+    real_open = builtins.open
+
+    class Full:
+        def __init__(self, fh):
+            self.fh = fh
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.fh.close()
+
+        def write(self, data):
+            self.fh.write(data[: len(data) // 2])
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    def opener(path, mode="r", *a, **k):
+        fh = real_open(path, mode, *a, **k)
+        return Full(fh) if "w" in mode and str(path).endswith(".vtp") else fh
+
+    monkeypatch.setattr(builtins, "open", opener)
+    with pytest.raises(OSError, match=r"cannot write .*out\.vtp: no space left .*unchanged"):
+        write_mesh(datasets.sphere(2), target)
+    monkeypatch.undo()
+    assert target.read_bytes() == b"GOOD" and sorted(os.listdir(tmp_path)) == ["out.vtp"]
+    write_mesh(datasets.sphere(2), target)  # and a write that succeeds replaces it
+    assert pv.read(target).n_points == datasets.sphere(2).n_points
+
+
+@pytest.mark.parametrize("size", [["0", "0"], ["640", "0"], ["-1", "480"]])
+def test_window_size_must_be_positive(size, tmp_path, capsys, monkeypatch) -> None:
+    """#29.7: --window-size 0 0 is refused at once (the mesh is not even read), one line."""
+    import fvfviz.datasets
+
+    def boom(*a, **k):
+        raise AssertionError("the mesh was read before the arguments were checked")
+
+    monkeypatch.setattr(fvfviz.datasets, "load", boom)
+    assert main(["gradient", "default", "x", "--png", str(tmp_path / "g.png"), "--window-size",
+                 *size]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"fvfviz gradient: error: --window-size must be two positive numbers of "
+                   f"pixels (W H), got {' '.join(size)}."]
+
+
+def test_repair_without_the_extra_does_not_suggest_repair(tmp_path, capsys, monkeypatch) -> None:
+    """#29.11: `fvfviz repair --fill-holes` without pymeshlab names the extra, not --repair."""
+    import sys
+
+    datasets.sphere(2).save(tmp_path / "s.vtp")
+    monkeypatch.setitem(sys.modules, "pymeshlab", None)  # import pymeshlab: ImportError
+    assert main(["-q", "repair", str(tmp_path / "s.vtp"), "--fill-holes", "10", "-o",
+                 str(tmp_path / "r.vtp")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'pip install "fvfviz[mesh]"' in err[0] and "--repair" not in err[0]
