@@ -105,7 +105,7 @@ _OUTPUT_SUFFIXES: dict[str, tuple[str, ...]] = {
 
 def check_arguments(args: argparse.Namespace) -> None:
     """Refuse bad output paths and window sizes before any work (a wrong suffix, an MP4
-    without its extra, a zero-pixel image)."""
+    without its extra, a read-only folder, a zero-pixel image)."""
     for option, suffixes in _OUTPUT_SUFFIXES.items():
         path = getattr(args, option, None)
         if not path:
@@ -122,14 +122,13 @@ def check_arguments(args: argparse.Namespace) -> None:
             from ._extras import require
 
             require("imageio_ffmpeg", "video", "MP4 output")
+        from .io import check_writable
+
+        check_writable(path)
     size = getattr(args, "window_size", None)
     if size is not None and min(size) < 1:
         raise ValueError(f"--window-size must be two positive numbers of pixels (W H), got "
                          f"{' '.join(map(str, size))}.")
-
-
-#: Kept for callers of the earlier name.
-check_outputs = check_arguments
 
 
 # --------------------------------------------------------------------------------------------

@@ -16,7 +16,8 @@ import pyvista as pv
 
 from .core.cache import atomic_path
 
-__all__ = ["output_file", "read_mesh", "read_off", "read_points", "write_error", "write_mesh"]
+__all__ = ["check_writable", "output_file", "read_mesh", "read_off", "read_points", "write_error",
+           "write_mesh"]
 
 
 def read_off(path: str | os.PathLike) -> pv.PolyData:
@@ -139,6 +140,29 @@ def write_error(path: Path, exc: OSError) -> str:
     if code in (errno.EACCES, errno.EPERM):
         return f"cannot write {path}: {folder} is read-only for this user (permission denied){kept}."
     return f"cannot write {path}: {exc.strerror or exc}{kept}."
+
+
+def check_writable(path: str | os.PathLike) -> None:
+    """Refuse, before any work, a file that cannot be written: its nearest existing folder is on
+    a read-only file system, or not writable by this user.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Raises
+    ------
+    OSError
+        One line saying so (see :func:`write_error`).
+    """
+    target = Path(path)
+    folder = target.absolute().parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if os.statvfs(folder).f_flag & os.ST_RDONLY:
+        raise OSError(write_error(target, OSError(errno.EROFS, os.strerror(errno.EROFS))))
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OSError(write_error(target, OSError(errno.EACCES, os.strerror(errno.EACCES))))
 
 
 @contextlib.contextmanager

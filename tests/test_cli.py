@@ -609,9 +609,19 @@ def read_only_dir(tmp_path):
         ro.chmod(0o755)
 
 
-def test_read_only_output_says_read_only(read_only_dir, capsys) -> None:
-    """#29.7: one line that says read-only (no VTK errors), the existing file unchanged; a PNG
-    too."""
+def test_read_only_output_says_read_only(read_only_dir, capsys, monkeypatch) -> None:
+    """#29.7: one line that says read-only (no VTK errors; the old CLI exited 0 after 24 lines
+    of them), before any work; the existing file unchanged; a PNG too. write_mesh itself says
+    read-only when it gets there."""
+    import fvfviz.datasets
+    from fvfviz.io import write_mesh
+
+    load = fvfviz.datasets.load
+
+    def boom(*a, **k):
+        raise AssertionError("the mesh was read before the output was checked")
+
+    monkeypatch.setattr(fvfviz.datasets, "load", boom)
     for argv in (["-o", str(read_only_dir / "out.vtp")],
                  ["--png", str(read_only_dir / "g.png"), "--window-size", "64", "48"]):
         assert main(["-q", "gradient", "default", "x", *argv]) == 2
@@ -619,6 +629,9 @@ def test_read_only_output_says_read_only(read_only_dir, capsys) -> None:
         assert len(err) == 1 and "read-only" in err[0] and "cannot write" in err[0], err
         assert (read_only_dir / "out.vtp").read_bytes() == b"GOOD"
         assert sorted(os.listdir(read_only_dir)) == ["out.vtp"]
+    with pytest.raises(OSError, match=r"cannot write .*out\.vtp: .* read-only .*unchanged"):
+        write_mesh(load("default"), read_only_dir / "out.vtp")
+    assert (read_only_dir / "out.vtp").read_bytes() == b"GOOD"
 
 
 def test_failed_write_leaves_no_partial_file(tmp_path, monkeypatch) -> None:
