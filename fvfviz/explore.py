@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 import pyvista as pv
 
-from . import _bridge
+from . import _bridge, ops
 from .core import EigenSolverError
-from .filters import AKVFQualityWarning, akvf, flow
+from .filters import akvf, flow
 from .io import read_mesh
 from .render import glyphs as render_glyphs
 from .render import lic_actor
@@ -37,6 +37,10 @@ MODES = ["norm", "streamlines", "glyphs", "lic", "flow"]
 UPLOAD_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".vtp", ".vtk")
 #: Flow playback: time step per frame and the end of the slider.
 PLAY_STEP, TIME_MAX = 0.1, 10.0
+#: The controls of the compute panel: the AKVF operation's options (one control each, from its
+#: spec), with the explorer's own starting values where they differ from the defaults.
+CONTROLS = ops.get("akvf").spec.options
+STARTING_VALUES = {"n_fields": 2, "n_functions": 60, "n_basis_fields": 60}
 
 
 class Explorer:
@@ -52,7 +56,8 @@ class Explorer:
     def __init__(self, mesh: pv.PolyData, *, window_size: tuple[int, int] = (800, 600)) -> None:
         self.plotter = pv.Plotter(off_screen=True, window_size=list(window_size),
                                   theme=pv.themes.DocumentTheme())
-        self.n_fields, self.n_functions, self.n_basis_fields = 2, 60, 60
+        self.options: dict[str, Any] = {o.name: STARTING_VALUES.get(o.name, o.default)
+                                        for o in CONTROLS}
         self.field_index, self.mode, self.time = 0, "streamlines", 0.0
         self.status = ""
         self.progress_text = ""
@@ -106,17 +111,15 @@ class Explorer:
             Draw the result right away.
         """
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", AKVFQualityWarning)
+            warnings.simplefilter("always", UserWarning)
             kw: dict[str, Any] = {}
             if os.environ.get("FVFVIZ_CACHE_DIR"):  # bases across sessions, if set
                 kw["cache"] = os.environ["FVFVIZ_CACHE_DIR"]
-            self.result = akvf(self.mesh, self.n_fields, n_functions=self.n_functions,
-                               n_basis_fields=self.n_basis_fields,
-                               progress_bar=self._report, **kw)
+            self.result = akvf(self.mesh, **self.options, progress_bar=self._report, **kw)
         res = self.result.field_data["akvf_residuals"]
         self.status = "residuals " + ", ".join(f"{r:.3g}" for r in res)
-        if caught:
-            self.status += " (no near-Killing field: see the warning)"
+        for w in caught:  # the warning's own words, in the page (not only the server's log)
+            self.status += f". Warning: {w.message}"
         self.field_index = min(self.field_index, self.n_fields - 1)
         self.progress_text = ""
         if redraw:
@@ -124,6 +127,36 @@ class Explorer:
 
     def _report(self, line: str) -> None:
         self.progress_text = line
+
+    @property
+    def n_fields(self) -> int:
+        """How many fields the compute button asks for."""
+        return int(self.options["n_fields"])
+
+    def set_options(self, values: dict[str, Any]) -> None:
+        """Take the compute panel's values (text from the page: numbers are parsed), checked
+        by the AKVF operation's spec; a bad value raises and changes nothing.
+
+        Parameters
+        ----------
+        values : dict
+            Option name → value, for some of :data:`CONTROLS`.
+        """
+        new = dict(self.options)
+        for o in CONTROLS:
+            if o.name not in values:
+                continue
+            v = values[o.name]
+            if o.kind == "int" and isinstance(v, str):
+                try:
+                    v = int(v.strip())
+                except ValueError:
+                    raise ValueError(f"{o.title}: give a whole number, got {v!r}.") from None
+            elif o.kind == "int" and isinstance(v, float) and v.is_integer():
+                v = int(v)
+            new[o.name] = v
+        ops.get("akvf").spec.check_options(new)
+        self.options = new
 
     @property
     def field(self) -> str:
@@ -164,14 +197,16 @@ class Explorer:
             if self.mode == "lic":
                 actor = lic_actor(out, name)
                 add(p.add_actor(actor)[0])
-                p.add_scalar_bar(title=f"{name} norm", mapper=actor.GetMapper())  # type: ignore[call-arg]
+                p.add_scalar_bar(title=f"{name} norm", mapper=actor.GetMapper())
             elif self.mode == "flow":
                 self.shown = flow(out, "fvf_bump", self.time, field=name,
-                                  n_functions=self.n_functions)
+                                  n_functions=self.options["n_functions"])
                 add(p.add_mesh(self.shown, scalars="fvf_flow", cmap="viridis", clim=(0.0, 1.0)))
             else:
                 norm = np.linalg.norm(out[name], axis=1)
-                add(p.add_mesh(out, scalars=norm, cmap="viridis",
+                # a shallow copy: add_mesh stores the colours as an array ("Data") on the mesh it
+                # draws, which must not reach the exported result
+                add(p.add_mesh(out.copy(deep=False), scalars=norm, cmap="viridis",
                                scalar_bar_args={"title": f"{name} norm"}))
                 if self.mode == "streamlines":
                     add(p.add_mesh(render_streamlines(out, name, n_seeds=120), color="white",
@@ -186,7 +221,7 @@ class Explorer:
     def reset_camera(self) -> None:
         """Fit the camera to the mesh, in the isometric view."""
         self.plotter.camera_position = "iso"
-        self.plotter.reset_camera()  # type: ignore[call-arg]
+        self.plotter.reset_camera()
 
     def screenshot_png(self) -> bytes:
         """The current view as PNG bytes."""
@@ -244,8 +279,7 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
     server = server or get_server(client_type="vue3")
     state, ctrl = server.state, server.controller
     ex = Explorer(mesh)
-    state.update({"n_fields": ex.n_fields, "n_functions": ex.n_functions,
-                  "n_basis_fields": ex.n_basis_fields, "mode": ex.mode, "field_index": 0,
+    state.update({**ex.options, "mode": ex.mode, "field_index": 0,
                   "time": 0.0, "status": ex.status, "busy": False, "progress_text": "",
                   "playing": False, "upload": None, "trame__title": "fvfviz explorer"})
 
@@ -275,11 +309,9 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
         if state.busy:
             return
         try:
-            ex.n_fields = int(state.n_fields)
-            ex.n_functions = int(state.n_functions)
-            ex.n_basis_fields = int(state.n_basis_fields)
-        except (ValueError, TypeError):
-            ex.status = "error: the sizes must be whole numbers"
+            ex.set_options({o.name: state[o.name] for o in CONTROLS})
+        except (ValueError, TypeError) as exc:
+            ex.status = f"error: {exc}"
             refresh()
             return
         state.busy = True
@@ -348,12 +380,13 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
     with SinglePageWithDrawerLayout(server) as layout:
         layout.title.set_text("fvfviz explorer")
         with layout.drawer:
-            v3.VTextField(v_model=("n_fields",), label="number of fields", type="number",
-                          id="n_fields")
-            v3.VTextField(v_model=("n_functions",), label="N_f (eigenfunctions)",
-                          type="number", id="n_functions")
-            v3.VTextField(v_model=("n_basis_fields",), label="N_D (basis fields)",
-                          type="number", id="n_basis_fields")
+            for o in CONTROLS:  # generated from the AKVF operation's spec
+                if o.choices:
+                    v3.VSelect(v_model=(o.name,), items=(f"{o.name}_choices", list(o.choices)),
+                               label=o.title, hint=o.help, id=o.name)
+                else:
+                    v3.VTextField(v_model=(o.name,), label=o.title, hint=o.help,
+                                  type="number", id=o.name)
             v3.VBtn("compute AKVFs", click=ctrl.compute, id="compute", loading=("busy",),
                     block=True)
             v3.VProgressLinear(indeterminate=True, v_show=("busy",), id="busy_bar")
@@ -381,6 +414,9 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
                 view = plotter_ui(ex.plotter, mode="server", add_menu=False)
                 ctrl.view_update = view.update
     state.modes = MODES
+    for o in CONTROLS:
+        if o.choices:
+            state[f"{o.name}_choices"] = list(o.choices)
     return server, ex
 
 

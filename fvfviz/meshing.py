@@ -347,7 +347,7 @@ def _cell_normals(mesh: pv.PolyData) -> FloatArray:
     (float32) polygon normals otherwise."""
     if mesh.is_all_triangles:
         p = np.asarray(mesh.points, dtype=np.float64)
-        f = mesh.regular_faces
+        f = np.asarray(mesh.regular_faces, dtype=np.int64)
         c = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
         ln = np.linalg.norm(c, axis=1, keepdims=True)
         return np.divide(c, ln, out=np.zeros_like(c), where=ln > 0)

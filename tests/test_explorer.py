@@ -23,7 +23,13 @@ def test_explorer_scene_modes() -> None:
     mesh = datasets.ellipsoid(nu=32, nz=17)
     ex = Explorer(mesh, window_size=(300, 200))
     assert "fvf_bump" not in mesh.point_data  # the caller's mesh is left alone
-    ex.n_functions = ex.n_basis_fields = 30
+    ex.set_options({"n_functions": "30", "n_basis_fields": 30.0})  # text from the page, too
+    assert ex.options["n_functions"] == 30
+    with pytest.raises(ValueError, match="n_fields must be >= 1"):  # the AKVF spec's own check
+        ex.set_options({"n_fields": "0"})
+    with pytest.raises(ValueError, match="Number Of Fields: give a whole number"):
+        ex.set_options({"n_fields": "two"})
+    assert ex.options["n_fields"] == 2  # a refused value changes nothing
     ex.compute()
     assert "residuals" in ex.status and ex.result is not None
     images = {}
@@ -63,13 +69,19 @@ def test_explorer_upload_export_and_progress(tmp_path) -> None:
     ex = Explorer(datasets.vase(), window_size=(320, 240))
     lines: list[str] = []
     ex._report = lines.append  # type: ignore[method-assign]
-    ex.n_functions = ex.n_basis_fields = 44  # sizes no other test caches
+    ex.set_options({"n_functions": 44, "n_basis_fields": 44})  # sizes no other test caches
     ex.compute()
     assert any("eigenpairs" in line for line in lines) and any("tensor" in line for line in lines)
     png = ex.screenshot_png()
     assert iio.imread(png).shape[:2] == (240, 320)
-    (tmp_path / "out.vtp").write_bytes(ex.export_vtp())
-    assert "akvf_0" in pv.read(tmp_path / "out.vtp").cell_data
+    for mode in ("norm", "glyphs"):  # views that colour by an array of their own
+        ex.mode = mode
+        ex.redraw()
+        (tmp_path / "out.vtp").write_bytes(ex.export_vtp())
+        exported = pv.read(tmp_path / "out.vtp")
+        assert "akvf_0" in exported.cell_data
+        stray = [k for k in [*exported.point_data, *exported.cell_data] if k.startswith("Data")]
+        assert not stray, stray
     ell = datasets.ellipsoid(nu=24, nz=13)
     ell.save(tmp_path / "e.ply")
     ex.load_bytes("my shape.ply", (tmp_path / "e.ply").read_bytes())
@@ -147,18 +159,21 @@ def test_explorer_in_headless_chromium(tmp_path) -> None:
             after = view("after")
             page.fill("#field_index", "5")  # clamped to the 2 fields computed: shows 1
             page.keyboard.press("Tab")
+            # the server's answer comes over the websocket: wait for it (a loaded machine takes
+            # seconds), instead of reading the field after a fixed pause
+            page.wait_for_function("document.querySelector('#field_index').value === '1'",
+                                   timeout=90_000)
             other = view("other")
-            assert page.input_value("#field_index") == "1"
             page.click("#mode", force=True)  # the select's input is hidden behind its field
             page.get_by_role("option", name="lic").click()
             lic = view("lic")
             page.click("#mode", force=True)
             page.get_by_role("option", name="glyphs").click()
             glyph = view("glyphs")
-            with page.expect_download() as dl:
+            with page.expect_download(timeout=120_000) as dl:
                 page.click("#export_png")
             dl.value.save_as(tmp_path / "shot.png")
-            with page.expect_download() as dl:
+            with page.expect_download(timeout=120_000) as dl:
                 page.click("#export_vtp")
             dl.value.save_as(tmp_path / "result.vtp")
             page.click("#play")
