@@ -140,11 +140,14 @@ def _filters() -> dict[str, Callable[..., Any]]:
     """The chain's named steps: every registered accessor ``fvf_<name>`` by ``<name>``."""
     from . import filters, meshing, render  # noqa: F401  (importing them registers the accessors)
     from ._accessors import REGISTERED
+    from .ops import OPERATIONS
 
     steps = {name.removeprefix("fvf_"): func for name, func in REGISTERED.items()}
-    # transport and sample need a second dataset; streamlines and glyphs return lines and arrows
-    for unusable in ("transport", "sample", "streamlines", "glyphs"):
-        steps.pop(unusable, None)
+    # operations on several surfaces (transport, joint design) and sample need a second
+    # dataset; streamlines and glyphs return lines and arrows, not the mesh
+    unusable = [n for n, op in OPERATIONS.items() if op.spec.surfaces != ("mesh",)]
+    for name in (*unusable, "sample", "streamlines", "glyphs"):
+        steps.pop(name, None)
     return steps
 
 
@@ -180,6 +183,15 @@ def _check_step(step: Step, filters: Mapping[str, Callable[..., Any]]) -> Step:
     except TypeError as exc:
         raise ValueError(f"step {step.name!r}: {exc} (its options are "
                          f"{list(sig.parameters)[1:]}).") from None
+    from .ops import OPERATIONS
+
+    if step.name in OPERATIONS:  # the operation's own checks of each value, before any work
+        spec = OPERATIONS[step.name].spec
+        try:
+            spec.check_options({k: v for k, v in opts.items()
+                                if k in {o.name for o in spec.options}})
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"step {step.name!r}: {exc}") from None
     return step
 
 

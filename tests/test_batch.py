@@ -310,6 +310,12 @@ def test_chain_is_checked_before_any_work(tmp_path, inputs):
         ([{"filter": "akvf", "n_feilds": 2}], ValueError, "n_feilds"),
         ([{"filter": "flow", "t": 1.0}], ValueError, "'f'"),
         ([{"filter": "akvf", "inplace": True}], ValueError, "set by the batch runner"),
+        # the operation's own checks of each value, as the filter makes them
+        ([{"filter": "akvf", "n_fields": 0}], ValueError, "n_fields must be >= 1, got 0"),
+        ([{"filter": "flow", "f": "x", "t": 1.0, "method": "rk4"}], ValueError,
+         "method must be 'auto', 'trace', 'spectral' or 'hat', got 'rk4'"),
+        ([{"filter": "akvf", "basis": 3}], ValueError, "basis must be a string"),
+        ([{"filter": "transport"}], ValueError, "unknown step 'transport'"),
         ([{"filter": "render", "colour": "red"}], ValueError, "colour"),
         ([{"n_fields": 2}], ValueError, "needs 'filter'"),
         ([], ValueError, "no steps"),
