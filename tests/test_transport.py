@@ -1,0 +1,361 @@
+"""Transport is Lemma 2.4's push-forward dT(V), for any smooth map (issue 28, part 1).
+
+Truths are computed here without fvfviz: analytic maps T of real meshes (bends, twists,
+anisotropic and non-linear stretches) with their exact Jacobians, applied to analytic tangent
+fields (a rotation field, a gradient field); the target is T of a remeshed copy of the source
+(pyvista's Loop subdivision + decimation: no vertex in common) and the map is the closest target
+vertex of each T(x_i), as a scan correspondence would be. The truth on target face s is
+``J(c_s) V(c_s)`` (``c_s`` its preimage's barycenter, known exactly), projected on the face.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from fvfviz import _bridge, datasets
+from fvfviz import core as fc
+from fvfviz.core import TriMesh, maps, validate_mesh
+
+Map = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+# --------------------------------------------------------------------------------------------
+# Independent geometry: meshes, analytic maps and their Jacobians, fields, scores
+
+
+def _model(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """A shipped real mesh, centred, diagonal 1."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _bridge.MeshFixWarning)
+        tri = _bridge.bridge(datasets.model(name)).tri
+    v = tri.vertices - tri.vertices.mean(0)
+    return v / np.linalg.norm(v.max(0) - v.min(0)), tri.faces.copy()
+
+
+def _remesh(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Another triangulation of about the same surface, with no vertex of the original."""
+    import pyvista as pv
+
+    pd = pv.PolyData.from_regular_faces(v, f).subdivide(1, "loop").decimate(0.75).clean()
+    return np.asarray(pd.points, float), np.asarray(pd.regular_faces, np.int64)
+
+
+def _normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def _areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    return 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
+
+
+def _tangent(v: np.ndarray, f: np.ndarray, W: np.ndarray) -> np.ndarray:
+    n = _normals(v, f)
+    return W - np.einsum("ij,ij->i", W, n)[:, None] * n
+
+
+def _bend(R: float) -> Map:
+    """Bend about the axis {x = 0, y = R} ∥ z: arc length along x kept on the line y = 0."""
+    def T(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, y, z = p.T
+        th = x / R
+        J = np.zeros((len(p), 3, 3))
+        J[:, 0, 0], J[:, 0, 1] = (R - y) * np.cos(th) / R, -np.sin(th)
+        J[:, 1, 0], J[:, 1, 1] = (R - y) * np.sin(th) / R, np.cos(th)
+        J[:, 2, 2] = 1.0
+        return np.stack([(R - y) * np.sin(th), R - (R - y) * np.cos(th), z], 1), J
+    return T
+
+
+def _twist(tau: float) -> Map:
+    """Rotation about z by the angle tau * z."""
+    def T(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, y, z = p.T
+        c, s = np.cos(tau * z), np.sin(tau * z)
+        J = np.zeros((len(p), 3, 3))
+        J[:, 0, 0], J[:, 0, 1], J[:, 0, 2] = c, -s, tau * (-s * x - c * y)
+        J[:, 1, 0], J[:, 1, 1], J[:, 1, 2] = s, c, tau * (c * x - s * y)
+        J[:, 2, 2] = 1.0
+        return np.stack([c * x - s * y, s * x + c * y, z], 1), J
+    return T
+
+
+def _scale(d: tuple[float, float, float]) -> Map:
+    def T(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return p * np.asarray(d), np.broadcast_to(np.diag(d), (len(p), 3, 3)).copy()
+    return T
+
+
+def _stretch(a: float, k: float) -> Map:
+    """A non-linear stretch between 1 - a and 1 + a: x (1 + a sin ky), z (1 + a cos kx)."""
+    def T(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, y, z = p.T
+        J = np.zeros((len(p), 3, 3))
+        J[:, 0, 0], J[:, 0, 1] = 1 + a * np.sin(k * y), x * a * k * np.cos(k * y)
+        J[:, 1, 1] = 1.0
+        J[:, 2, 0], J[:, 2, 2] = -z * a * k * np.sin(k * x), 1 + a * np.cos(k * x)
+        return np.stack([x * (1 + a * np.sin(k * y)), y, z * (1 + a * np.cos(k * x))], 1), J
+    return T
+
+
+def _compose(*Ts: Map) -> Map:
+    def T(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        J = np.broadcast_to(np.eye(3), (len(p), 3, 3)).copy()
+        for t in Ts:
+            p, Jt = t(p)
+            J = Jt @ J
+        return p, J
+    return T
+
+
+MAPS: dict[str, Map] = {
+    "bend": _compose(_scale((1.2, 1.0, 0.8)), _bend(0.6)),  # stretch 0.8-1.2, then bent
+    "twist": _twist(2.5),
+    "scale": _scale((1.25, 0.8, 1.0)),
+    "stretch": _stretch(0.2, 6.0),
+}
+
+
+def test_jacobians_are_the_maps_derivatives() -> None:
+    """The truths' Jacobians against central differences (a wrong entry would be O(1))."""
+    p = np.random.default_rng(0).uniform(-0.5, 0.5, (50, 3))
+    h = 1e-6
+    for name, T in MAPS.items():
+        num = np.stack([(T(p + h * e)[0] - T(p - h * e)[0]) / (2 * h) for e in np.eye(3)], 2)
+        assert np.abs(T(p)[1] - num).max() < 1e-7, name
+
+
+def _rotation(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    return _tangent(v, f, np.cross([0.3, 0.5, 0.8], v[f].mean(1)))
+
+
+def _gradient(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Surface gradient of g = sin(3x)/3 + xy + 2yz + ... (tangent part of its ambient gradient)."""
+    x, y, z = v[f].mean(1).T
+    return _tangent(v, f, np.stack([np.cos(3 * x) + y, x + 2 * z, 2 * y + np.sin(2 * z)], 1))
+
+
+FIELDS = {"rotation": _rotation, "gradient": _gradient}
+
+
+def _pushed_truth(T: Map, v: np.ndarray, f: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """dT(V) on the faces of T(v, f), V given on the faces of (v, f)."""
+    J = T(v[f].mean(1))[1]
+    return _tangent(T(v)[0], f, np.einsum("rij,rj->ri", J, V))
+
+
+def _scores(v: np.ndarray, f: np.ndarray, W: np.ndarray, truth: np.ndarray
+            ) -> tuple[float, float, float]:
+    """|cos| (area- and |truth|-weighted, pointwise), L2 norm ratio and the signed L2 cosine."""
+    a = _areas(v, f)
+    nw, nt = np.linalg.norm(W, axis=1), np.linalg.norm(truth, axis=1)
+    dot = np.einsum("ij,ij->i", W, truth)
+    c = np.abs(dot) / np.maximum(nw * nt, 1e-300)
+    return (float((a * nt * c).sum() / (a * nt).sum()),
+            float(np.sqrt((a * nw ** 2).sum() / (a * nt ** 2).sum())),
+            float((a * dot).sum() / np.sqrt((a * nw ** 2).sum() * (a * nt ** 2).sum())))
+
+
+def _space(mesh: TriMesh, nf: int) -> fc.FVFSpace:
+    return fc.FVFSpace.build(mesh, n_functions=nf, n_basis_fields=10)
+
+
+class _Case:
+    """Source mesh M (real), its remeshed copy D and, per map, the target T(D) and the map."""
+
+    def __init__(self, name: str) -> None:
+        self.v, self.f = _model(name)
+        self.vd, self.fd = _remesh(self.v, self.f)
+        self.M = validate_mesh(self.v, self.f)
+        self.S = _space(self.M, 100)  # the low-pass lives on the source's N_f = 100
+
+    def target(self, T: Map, *, jitter: float = 0.0, outliers: float = 0.0, seed: int = 0
+               ) -> tuple[TriMesh, np.ndarray]:
+        vt = T(self.vd)[0]
+        N = validate_mesh(vt, self.fd)
+        rng = np.random.default_rng(seed)
+        y = T(self.v)[0]
+        y = y + rng.normal(scale=jitter * N.mean_edge_length / np.sqrt(3), size=y.shape)
+        p2p = cKDTree(vt).query(y)[1]
+        sel = rng.random(p2p.size) < outliers
+        p2p[sel] = rng.integers(0, vt.shape[0], int(sel.sum()))
+        return N, p2p
+
+    def truth(self, T: Map, field: str) -> np.ndarray:
+        fld = FIELDS[field]
+        return _pushed_truth(T, self.vd, self.fd, fld(self.vd, self.fd))
+
+
+@pytest.fixture(scope="module")
+def spot() -> _Case:
+    return _Case("spot")
+
+
+@pytest.fixture(scope="module")
+def camel() -> _Case:
+    return _Case("camel-gallop-01")
+
+
+# --------------------------------------------------------------------------------------------
+# The default is the push-forward
+
+
+@pytest.mark.parametrize("case", ["spot", "camel"])
+def test_default_transport_is_the_jacobian_pushforward_on_remeshed_targets(case, request) -> None:
+    """Smooth non-isometric maps of real meshes, remeshed targets, closest-vertex maps: the
+    default transport is within |cos| >= 0.97 and 5% in L2 of dT(V) (measured: |cos| 0.985–0.999,
+    ratio 0.97–1.02; the Hodge-potentials transport, the old default: |cos| 0.67–0.98, ratio
+    0.74–1.78; the differential: |cos| 0.91–0.95, ratio 1.24–1.43), with the right sign.
+    ``transport``'s default field is :func:`pushforward_field` (checked on one map; the others
+    call it directly, which saves a target eigen-solve each)."""
+    c: _Case = request.getfixturevalue(case)
+    for mname, T in MAPS.items():
+        N, p2p = c.target(T)
+        for field, fld in FIELDS.items():
+            V = fld(c.v, c.f)
+            W = fc.pushforward_field(c.M, c.S.lb, N, V, p2p)
+            if mname == "twist" and field == "rotation":
+                np.testing.assert_allclose(fc.transport(c.S, _space(N, 20), V, p2p).field, W,
+                                           rtol=0, atol=1e-12 * np.abs(W).max())
+            cos, ratio, signed = _scores(N.vertices, N.faces, W, c.truth(T, field))
+            assert cos >= 0.97 and 0.95 <= ratio <= 1.05 and signed >= 0.94, \
+                (case, mname, field, cos, ratio, signed)
+
+
+def test_exact_for_a_piecewise_linear_map_of_the_same_connectivity(spot) -> None:
+    """Same faces, vertices moved by the twist: the vertex map is the identity and the map is
+    piecewise linear, so its differential is known face by face (edge basis: V = a e1 + b e2 goes
+    to a T(e1) + b T(e2)). With ``lowpass=None`` the push-forward equals it to round-off; with the
+    default low-pass it is within |cos| 0.97 / 5% of the analytic dT(V)."""
+    v, f = spot.v, spot.f
+    T = MAPS["twist"]
+    vt = T(v)[0]
+    N = validate_mesh(vt, f)
+    S2 = _space(N, 20)
+    V = _rotation(v, f)
+    e = v[f[:, 1:]] - v[f[:, :1]]
+    ab = np.linalg.solve(np.einsum("rix,rjx->rij", e, e), np.einsum("rix,rx->ri", e, V)[..., None])
+    ab = ab[..., 0]
+    pl = np.einsum("ri,rix->rx", ab, vt[f[:, 1:]] - vt[f[:, :1]])
+    ident = np.arange(v.shape[0])
+    exact = fc.transport(spot.S, S2, V, ident, lowpass=None).field
+    assert np.abs(exact - pl).max() <= 1e-6 * np.abs(pl).max()
+    cos, ratio, signed = _scores(vt, f, fc.transport(spot.S, S2, V, ident).field,
+                                 _pushed_truth(T, v, f, V))
+    assert cos >= 0.97 and 0.95 <= ratio <= 1.05 and signed >= 0.95, (cos, ratio, signed)
+    # the Hodge-potentials method is not the push-forward of a non-isometric map
+    cos_p, ratio_p, _ = _scores(vt, f, fc.transport(spot.S, S2, V, ident,
+                                                    method="potentials").field,
+                                _pushed_truth(T, v, f, V))
+    assert cos_p < 0.96 or abs(np.log(ratio_p)) > 0.05
+
+
+@pytest.mark.parametrize(("jitter", "outliers"), [(3.0, 0.0), (0.0, 0.1)])
+def test_better_than_the_differential_on_noisy_maps(spot, jitter, outliers) -> None:
+    """The correspondence jittered by 3 target edge lengths, or 10% of it sent to random
+    vertices: the push-forward of the low-passed map stays close to dT(V) (|cos| >= 0.9, norm
+    within 15%) and strictly closer than the differential of the vertex map, in direction and
+    in norm (measured on the twist: 0.96 / 0.91 and 0.99 / 0.98 against 0.65 / 5.2 and
+    0.82 / 21)."""
+    T = MAPS["twist"]
+    N, p2p = spot.target(T, jitter=jitter, outliers=outliers, seed=1)
+    S2 = _space(N, 20)
+    for field, fld in FIELDS.items():
+        V = fld(spot.v, spot.f)
+        truth = spot.truth(T, field)
+        c1, r1, s1 = _scores(N.vertices, N.faces, fc.transport(spot.S, S2, V, p2p).field, truth)
+        c2, r2, s2 = _scores(N.vertices, N.faces, fc.differential_transport(spot.M, N, V, p2p),
+                             truth)
+        assert c1 >= 0.9 and 0.85 <= r1 <= 1.15 and s1 >= 0.85, (field, c1, r1, s1)
+        assert c1 > c2 and abs(np.log(r1)) < abs(np.log(r2)) and s1 > s2, \
+            (field, c1, r1, s1, c2, r2, s2)
+
+
+def test_smoothing_ignores_outliers_and_keeps_affine_maps(spot) -> None:
+    """The map's low-pass reproduces an affine map exactly (no truncation of x, y, z) and marks
+    the vertices sent to random places as outliers, and only them (up to 2%)."""
+    rng = np.random.default_rng(3)
+    A = np.array([[1.2, 0.1, 0.0], [0.0, 0.8, 0.3], [0.1, 0.0, 1.1]])
+    y = spot.v @ A.T + [0.2, -0.1, 0.4]
+    smooth, inlier = maps.smooth_map_coordinates(spot.M, spot.S.lb, y)
+    assert np.abs(smooth - y).max() < 1e-8 and inlier.all()
+    bad = rng.random(y.shape[0]) < 0.1
+    y2 = y.copy()
+    y2[bad] = y[rng.integers(0, y.shape[0], int(bad.sum()))]
+    far = np.linalg.norm(y2 - y, axis=1) > 0.05
+    smooth, inlier = maps.smooth_map_coordinates(spot.M, spot.S.lb, y2,
+                                                 outlier_floor=3 * spot.M.mean_edge_length)
+    assert not inlier[far].any() and inlier[~bad].mean() > 0.98
+    assert np.median(np.linalg.norm(smooth - y, axis=1)[bad]) < spot.M.mean_edge_length
+
+
+# --------------------------------------------------------------------------------------------
+# Map quality: poorly conditioned maps are flagged
+
+
+def test_poorly_conditioned_map_is_flagged() -> None:
+    """A map that folds half of a sphere onto the other half is continuous (distortion ~1.2) and
+    reaches 45% of the target, so distortion and coverage pass it; its conditioning (0.006) does
+    not, while a remeshing of the same sphere has 0.77. A conditioning of 0.06 is not ok (the
+    value the issue found passing silently), and the filter warns."""
+    import pyvista as pv
+
+    import fvfviz
+
+    a = pv.Sphere(theta_resolution=30, phi_resolution=30)
+    b = pv.Sphere(theta_resolution=24, phi_resolution=36)
+    a.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], a.cell_centers().points)
+    good = cKDTree(b.points).query(a.points)[1]  # point indices, as the filter takes them
+    pts = np.array(a.points)
+    pts[:, 0] = np.abs(pts[:, 0])
+    fold = cKDTree(b.points).query(pts)[1]
+    ba, bb = _bridge.bridge(a), _bridge.bridge(b)
+    sa, sb = (fc.FVFSpace.build(m.tri, n_functions=60, n_basis_fields=10) for m in (ba, bb))
+    V = sa.field(np.eye(sa.n_basis_fields)[0])
+    qg = fc.transport(sa, sb, V, ba.vertex_map(bb, good)).quality
+    assert qg.ok and qg.conditioning > 0.5, qg
+    q = fc.transport(sa, sb, V, ba.vertex_map(bb, fold)).quality
+    assert q.distortion <= maps.MAP_DISTORTION_WARN and q.coverage >= maps.MAP_COVERAGE_WARN
+    assert q.conditioning < 0.02 and not q.ok and "conditioned" in (q.problem or ""), q
+    assert not maps.MapQuality(1.0, 0.06, 1.0).ok
+    assert maps.MapQuality(1.0, float("nan"), 1.0).ok  # not measured: no verdict
+    with pytest.warns(fvfviz.TransportQualityWarning):
+        a.fvf_transport(b, "rot", correspondence=fold, n_functions=60)
+
+
+def test_camel_poses_map_is_well_conditioned() -> None:
+    """The shipped camel poses' map is a good one: the target's 4-face component (an
+    eigenfunction on 0.02% of the area) no longer makes its conditioning 0.001."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _bridge.MeshFixWarning)
+        src = _bridge.bridge(datasets.model("camel-gallop-03"))
+        tgt = _bridge.bridge(datasets.model("camel-gallop-01"))
+    p2p = src.vertex_map(tgt, datasets.correspondence("camel-gallop-03", "camel-gallop-01"))
+    l1 = fc.laplacian_eigenbasis(src.tri, 60)
+    l2 = fc.laplacian_eigenbasis(tgt.tri, 60)
+    q = fc.map_quality(src.tri, l2, p2p, fmap=fc.fmap_from_p2p(l1, l2, p2p))
+    assert q.ok and q.conditioning > 0.3, q
+
+
+# --------------------------------------------------------------------------------------------
+# Input checks
+
+
+def test_bad_method_and_lowpass_are_refused(spot) -> None:
+    V = _rotation(spot.v, spot.f)
+    ident = np.arange(spot.v.shape[0])
+    with pytest.raises(ValueError, match="'pushforward', 'potentials', 'operator'"):
+        fc.transport(spot.S, spot.S, V, ident, method="push")
+    with pytest.raises(ValueError, match=r"lowpass must be in 1\.\.100"):
+        fc.transport(spot.S, spot.S, V, ident, lowpass=0)
+    with pytest.raises(ValueError, match="'auto', None"):
+        fc.transport(spot.S, spot.S, V, ident, lowpass="all")
+    with pytest.raises(TypeError, match="lowpass"):
+        fc.transport(spot.S, spot.S, V, ident, lowpass=2.5)
+    with pytest.raises(ValueError, match="points must be finite"):
+        maps.smooth_map_coordinates(spot.M, spot.S.lb, np.zeros((3, 3)))
