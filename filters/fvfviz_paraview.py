@@ -1,4 +1,4 @@
-"""ParaView / VTK pipeline plugin: functional vector fields (fvfviz.core only).
+"""ParaView / VTK pipeline plugin: functional vector fields, a thin adapter over ``fvfviz.ops``.
 
 Load it in ParaView with Tools → Manage Plugins → Load New (the path ``fvfviz plugin`` prints), or
 ``LoadPlugin(path, ns=globals())`` in pvpython/pvbatch. The filters appear under Filters → FVF:
@@ -6,13 +6,13 @@ Load it in ParaView with Tools → Manage Plugins → Load New (the path ``fvfvi
 - **FVF AKVF**: approximately Killing vector fields (cell arrays ``akvf_0`` ...), by this
   paper's method or the Killing-energy baseline; residuals in field data.
 - **FVF Flow**: flow a point array along a cell vector field for a time t, or for the animation's
-  time (``fvf_flow``, by characteristics: values stay in range).
+  time (``fvf_flow``).
 - **FVF Lie Bracket**: the bracket of two cell vector fields (``lie_bracket``).
 - **FVF Covariant Derivative**: ∇_A B of two cell vector fields (``covariant_derivative``).
 - **FVF Symmetrize**: a point array projected on the kernel of a field's operator
   (``symmetrized``: the part invariant under the field's flow).
-- **FVF Design**: a field from direction constraints at cells, zeros at points and a Killing
-  term (``design``).
+- **FVF Design**: a field from direction constraints at cells, zeros and singularities at
+  points, a Killing term and a symmetry (``design``).
 - **FVF Self Map**: a reflection or rotation as a point map (``self_map``) and its quality.
 - **FVF Transport**: a field pushed to a second input (Target) through a correspondence (a
   point array of Target point ids), by Lemma 2.4 or by the map's differential.
@@ -23,14 +23,23 @@ Load it in ParaView with Tools → Manage Plugins → Load New (the path ``fvfvi
 - **FVF Repair**: merge close points, drop bad faces, orient, split pinch points.
 - **FVF Surface Streamlines**: exact flow lines of a cell vector field on the surface.
 
+Every filter but Repair and Surface Streamlines runs the operation of the same name in
+:mod:`fvfviz.ops` (``FVF Lie Bracket`` is ``ops.get("lie_bracket")``), which owns its checks,
+defaults, method choice, warnings and output names, exactly as the PyVista filters do: the
+plugin makes the input into a core :class:`~fvfviz.core.surface.Surface`, passes it the selected
+arrays and the property values, and attaches the result's arrays. The properties of the
+operation's number, bool and choice options are generated from its spec (its help is the
+tooltip, its bounds the range); structured options (design constraints, a self map's plane or
+axis) have hand-written properties parsed into the operation's format.
+
 Every filter takes any dataset (its outer surface is used) and returns its input's own points and
 cells with the result arrays added (polygons are triangulated and coincident points merged only
-inside; results are mapped back), reports progress (``UpdateProgress``) and raises a ValueError
-naming the problem. The same classes work in plain VTK pipelines:
-``alg = FVFAKVF(); alg.SetInputDataObject(polydata); alg.Update()``.
+inside; results are mapped back), reports progress (``UpdateProgress``) and raises the
+operation's ValueError / TypeError naming the problem. The same classes work in plain VTK
+pipelines: ``alg = FVFAKVF(); alg.SetInputDataObject(polydata); alg.Update()``.
 
-Only ``fvfviz.core`` (numpy + scipy) is used, so ParaView's own Python runs it. The fvfviz
-package around (or beside) this file is imported if ``fvfviz`` is not importable.
+Only ``fvfviz.core`` and ``fvfviz.ops`` (numpy + scipy) are used, so ParaView's own Python runs
+it. The fvfviz package around (or beside) this file is imported if ``fvfviz`` is not importable.
 
 Debian's ParaView 5.11 on Python 3.11 needs ``inspect.getargspec``: put this folder on
 ``PYTHONPATH`` so that its ``sitecustomize.py`` restores it (see the docs).
@@ -39,9 +48,12 @@ Debian's ParaView 5.11 on Python 3.11 needs ``inspect.getargspec``: put this fol
 from __future__ import annotations
 
 import inspect
+import math
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, ClassVar
 
 if not hasattr(inspect, "getargspec"):  # ParaView 5.11's decorators call it (gone in 3.11)
     inspect.getargspec = inspect.getfullargspec  # type: ignore[attr-defined]
@@ -72,19 +84,22 @@ try:
 except ImportError:
     _import_fvfviz()
 
+from xml.sax.saxutils import escape, quoteattr
+
 import numpy as np
 from vtkmodules.numpy_interface import dataset_adapter as dsa
 from vtkmodules.util.numpy_support import numpy_to_vtk
 from vtkmodules.util.vtkAlgorithm import VTKPythonAlgorithmBase
+from vtkmodules.vtkCommonCore import vtkAbstractArray, vtkStringArray
 from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkDataSet, vtkPolyData
 from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline as _SDDP
 from vtkmodules.vtkFiltersGeometry import vtkDataSetSurfaceFilter
 
 from fvfviz import core as fc
+from fvfviz import ops
 from fvfviz._vtk import triangulate
 from fvfviz.core import dec, trace
 from fvfviz.core.cache import SpaceCache
-from fvfviz.core.mesh import TriMesh
 from fvfviz.core.surface import Surface, surface_from_triangles
 
 try:  # inside ParaView: proxy decorators; in plain VTK they are no-ops
@@ -101,6 +116,8 @@ except ImportError:  # pragma: no cover - plain VTK
 # bases are reused while the mesh is unchanged; with $FVFVIZ_CACHE_DIR, across sessions too
 _CACHE = SpaceCache(maxsize=4, directory=os.environ.get("FVFVIZ_CACHE_DIR") or None)
 
+
+# -- dataset ⇄ core surface -------------------------------------------------------------------
 
 def _as_polydata(data: vtkDataObject) -> vtkPolyData:
     """The input itself when it is a vtkPolyData, else the outer surface of the dataset."""
@@ -146,7 +163,8 @@ def _surface(data: vtkDataObject) -> tuple[vtkPolyData, Surface]:
 
 
 def _vectors(out: vtkPolyData, name: str, surface: Surface) -> np.ndarray:
-    """The cell vector array ``name`` of the output, per triangle of the core mesh, tangent."""
+    """The cell vector array ``name`` of the output, per triangle of the core mesh, tangent
+    (Surface Streamlines, which has no operation yet)."""
     arr = dsa.WrapDataObject(out).CellData[name]
     if arr is None or isinstance(arr, dsa.VTKNoneArray):
         raise ValueError(f"no cell array named {name!r}: vector fields are cell data.")
@@ -156,23 +174,45 @@ def _vectors(out: vtkPolyData, name: str, surface: Surface) -> np.ndarray:
     return dec.tangent_part(surface.tri, surface.face_vectors(v))[0]
 
 
-def _function(out: vtkPolyData, name: str, surface: Surface, what: str) -> np.ndarray:
-    """The point scalar array ``name`` at the core mesh's vertices."""
-    arr = dsa.WrapDataObject(out).PointData[name]
-    if arr is None or isinstance(arr, dsa.VTKNoneArray):
-        raise ValueError(f"{what}: no point array named {name!r} (functions are point data).")
-    f = np.asarray(arr, dtype=np.float64)
-    if f.shape != (surface.n_points,):
-        raise ValueError(f"{what}: {name!r} must be a point array with one component, got shape "
-                         f"{f.shape}; pick a scalar array (or one component).")
-    return surface.vertex_values(f)
-
-
 def _array_name(alg: VTKPythonAlgorithmBase, idx: int) -> str:
+    name = _selected(alg, idx)
+    if name is None:
+        raise ValueError("select an input array.")
+    return name
+
+
+def _selected(alg: VTKPythonAlgorithmBase, idx: int) -> str | None:
+    """The name of the array selected as input array ``idx`` (SetInputArrayToProcess), or None."""
     info = alg.GetInputArrayInformation(idx)
     if info is None or not info.Has(vtkDataObject.FIELD_NAME()):
-        raise ValueError("select an input array.")
+        return None
     return info.Get(vtkDataObject.FIELD_NAME())
+
+
+def _data_array(out: vtkPolyData, name: str, *, cells: bool, what: str) -> np.ndarray:
+    """The cell (or point) array ``name`` of ``out`` as it is (the operation checks its shape,
+    type and values); a ValueError naming ``what`` when it is missing."""
+    w = dsa.WrapDataObject(out)
+    arr = (w.CellData if cells else w.PointData)[name]
+    if arr is None or isinstance(arr, dsa.VTKNoneArray):
+        other = (w.PointData if cells else w.CellData)[name]
+        elsewhere = other is not None and not isinstance(other, dsa.VTKNoneArray)
+        hint = {(True, True): " (it is point data: vector fields are cell data, convert with "
+                              "Point Data to Cell Data)",
+                (False, True): " (it is cell data: functions are point data)"}.get(
+            (cells, elsewhere), "")
+        raise ValueError(f"{what}: no {'cell' if cells else 'point'} array named {name!r}{hint}.")
+    return np.asarray(arr)
+
+
+def _point_ids(out: vtkPolyData, name: str, what: str) -> np.ndarray:
+    """A point array of ids as int64 (VTK arrays of ids are often float: whole numbers only)."""
+    ids = _data_array(out, name, cells=False, what=what)
+    if ids.dtype.kind == "f":
+        if not np.array_equal(ids, np.round(ids)):
+            raise ValueError(f"{what}: {name!r} must hold whole point ids.")
+        ids = ids.astype(np.int64)
+    return ids
 
 
 def _add(out: vtkPolyData, name: str, values: np.ndarray, *, cells: bool,
@@ -189,24 +229,46 @@ def _add(out: vtkPolyData, name: str, values: np.ndarray, *, cells: bool,
         out.GetPointData().SetActiveScalars(name)
 
 
-_VECTORS_XML = """
+def _field_array(name: str, value: Any) -> vtkAbstractArray:
+    """A field-data array: strings as a vtkStringArray, numbers as a numeric array."""
+    strings = isinstance(value, (list, tuple)) and all(isinstance(x, str) for x in value)
+    arr: vtkAbstractArray
+    if strings or (isinstance(value, np.ndarray) and value.dtype.kind in "US"):
+        arr = texts = vtkStringArray()
+        for x in np.atleast_1d(value).tolist():
+            texts.InsertNextValue(str(x))
+    else:
+        arr = numpy_to_vtk(np.ascontiguousarray(np.atleast_1d(value)), deep=True)
+    arr.SetName(name)
+    return arr
+
+
+def _attach(out: vtkPolyData, result: ops.Result) -> None:
+    """The result's point, cell and field arrays added to ``out`` (in its own numbering, as the
+    operation gives them), and its active vectors and scalars set."""
+    w = dsa.WrapDataObject(out)
+    for name, values in result.point_data.items():
+        w.PointData.append(np.ascontiguousarray(values), name)
+    for name, values in result.cell_data.items():
+        w.CellData.append(np.ascontiguousarray(values), name)
+    for name, value in result.field_data.items():
+        out.GetFieldData().AddArray(_field_array(name, value))
+    if result.active_vectors is not None:
+        out.GetCellData().SetActiveVectors(result.active_vectors)
+    if result.active_scalars is not None:
+        out.GetPointData().SetActiveScalars(result.active_scalars)
+
+
+# -- properties ---------------------------------------------------------------------------------
+
+_ARRAY_XML = """
 <StringVectorProperty name="{name}" label="{label}" command="SetInputArrayToProcess"
     number_of_elements="5" element_types="0 0 0 0 2" default_values="{idx}">
-  <ArrayListDomain name="array_list" attribute_type="Vectors" input_domain_name="input_array">
+  <ArrayListDomain name="array_list" attribute_type="{attribute}" input_domain_name="input_array">
     <RequiredProperties><Property name="Input" function="Input"/></RequiredProperties>
   </ArrayListDomain>
   <Documentation>{doc}</Documentation>
 </StringVectorProperty>"""
-
-_SCALARS_XML = """
-<StringVectorProperty name="{name}" label="{label}" command="SetInputArrayToProcess"
-    number_of_elements="5" element_types="0 0 0 0 2" default_values="{idx}">
-  <ArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array">
-    <RequiredProperties><Property name="Input" function="Input"/></RequiredProperties>
-  </ArrayListDomain>
-  <Documentation>{doc}</Documentation>
-</StringVectorProperty>"""
-
 
 _ENUM_XML = """
 <IntVectorProperty name="{name}" label="{label}" command="{command}" number_of_elements="1"
@@ -216,89 +278,148 @@ _ENUM_XML = """
 </IntVectorProperty>"""
 
 
+def _array_xml(name: str, label: str, idx: int, doc: str, *, vectors: bool) -> str:
+    """An input-array selection (a cell vector or a point scalar array of the input)."""
+    return _ARRAY_XML.format(name=name, label=label, idx=idx, doc=escape(doc),
+                             attribute="Vectors" if vectors else "Scalars")
+
+
 def _enum_xml(name: str, label: str, command: str, values: list[str], doc: str) -> str:
     entries = "".join(f'<Entry value="{i}" text="{v}"/>' for i, v in enumerate(values))
     return _ENUM_XML.format(name=name, label=label, command=command, entries=entries, doc=doc)
 
 
-class _FVFBase(VTKPythonAlgorithmBase):
-    """Shared plumbing: any dataset in (its surface is used), vtkPolyData out (the input's own
-    points and cells, or its outer surface), bases from the cache, progress reported."""
-
-    def __init__(self, n_inputs: int = 1, n_outputs: int = 1) -> None:
-        super().__init__(nInputPorts=n_inputs, nOutputPorts=n_outputs, outputType="vtkPolyData")
-        self._nf, self._nd = 100, 100
-        self._basis = "gradient"
-
-    def _space(self, mesh: TriMesh) -> fc.FVFSpace:
-        """The FVF space of the current sizes, with the eigen-solve and the operator tensor
-        reported through ``UpdateProgress`` (LB 0.05-0.45, basis 0.45-0.6, tensor 0.6-0.9)."""
-        nf = min(self._nf, mesh.n_vertices)
-        nd = min(self._nd, fc.max_basis_fields(mesh, self._basis))
-        last = [0.05]
-        self.UpdateProgress(last[0])
-
-        def report(lo: float, width: float):
-            def update(done: int, total: int) -> None:
-                x = lo + width * done / max(total, 1)
-                if x > last[0]:  # several solves in one step never move the bar back
-                    last[0] = x
-                    self.UpdateProgress(x)
-            return update
-
-        return _CACHE.get(mesh, n_functions=nf, n_basis_fields=nd, basis=self._basis,
-                          eigen_progress=report(0.05, 0.4), basis_progress=report(0.45, 0.15),
-                          chunk_progress=report(0.6, 0.3))
-
-    def FillInputPortInformation(self, port, info):
-        info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkDataSet")
-        return 1
-
-    def _two_fields(self, inInfo, outInfo, name: str, compute) -> int:
-        """Output cell array ``name`` = the field of ``compute(space, a, b)`` (coefficients), for
-        the cell vector arrays selected as input arrays 0 and 1 (coefficients ``a``, ``b``)."""
-        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
-        space = self._space(surface.tri)
-        a, b = (space.coefficients(_vectors(out, _array_name(self, k), surface)) for k in (0, 1))
-        _add(out, name, space.field(compute(space, a, b)), cells=True, surface=surface)
-        vtkPolyData.GetData(outInfo).ShallowCopy(out)
-        self.UpdateProgress(1.0)
-        return 1
+#: Property name and label of the options whose property is older than the specs (scripts and
+#: state files use the name), or whose title is no GUI label; others: the title without spaces.
+_PROPERTY_NAMES: dict[str, tuple[str | None, str | None]] = {
+    "basis": ("Basis", None),
+    "tol": ("Tolerance", None),
+    "t": ("Time", "Time"),
+    "killing": ("KillingWeight", "Killing Weight"),
+    "name": ("OutputArrayName", "Output Array Name"),
+}
+#: Property name and label of each input-array selection (those of the hand-written plugin).
+_INPUT_NAMES = {"f": ("SelectFunction", "Function"), "field": ("SelectField", "Vector Field"),
+                "a": ("SelectFieldA", "Field A"), "b": ("SelectFieldB", "Field B"),
+                "correspondence": ("SelectCorrespondence", "Correspondence")}
+#: The basis options, shown after the operation's own (and the output name last).
+_SPACE_OPTIONS = ("n_functions", "n_basis_fields", "basis")
+_SCALAR_KINDS = ("int", "float", "bool", "str", "floats")
 
 
-def _with_int_property(cls, name: str, label: str, attr: str, default: int, lo: int, hi: int,
-                       doc: str):
-    """Add an integer property setting ``self.<attr>``. ParaView reads properties from the
-    class's own ``__dict__`` only, and takes the command from the setter's name, so the setter is
-    named ``Set<name>`` before it is decorated and injected (not inherited)."""
+def _property_name(opt: ops.Option) -> tuple[str, str]:
+    """``(name, label)`` of an option's property: ``NumberOfFields``, "Number Of Fields"."""
+    name, label = _PROPERTY_NAMES.get(opt.name, (None, None))
+    label = label or opt.title
+    return name or label.replace(" ", ""), label
 
-    def setter(self, n):
-        setattr(self, attr, int(n))
+
+def _input_name(inp: ops.Input) -> tuple[str, str]:
+    title = inp.name.replace("_", " ").title()
+    return _INPUT_NAMES.get(inp.name, (f"Select{title.replace(' ', '')}", title))
+
+
+def _none_is_zero(opt: ops.Option) -> bool:
+    """An optional number whose "not given" (None) the property shows as 0, which the option
+    does not accept (``singularity_radius``: > 0)."""
+    lo = opt.minimum
+    return (opt.optional and opt.default is None and opt.kind in ("int", "float")
+            and lo is not None and (lo > 0 or (lo == 0 and opt.minimum_exclusive)))
+
+
+def _option_xml(opt: ops.Option, default: Any) -> str:
+    """The ParaView property of a number, bool or string option: IntVectorProperty (an
+    EnumerationDomain for choices, a BooleanDomain for a bool), DoubleVectorProperty or
+    StringVectorProperty, with the option's bounds as a range domain and its help."""
+    name, label = _property_name(opt)
+    doc = opt.help + (" 0: the default." if _none_is_zero(opt) else "")
+    head = (f"name={quoteattr(name)} label={quoteattr(label)} command={quoteattr('Set' + name)} "
+            'number_of_elements="1"')
+    tail = f"<Documentation>{escape(doc)}</Documentation>"
+    if opt.kind == "bool":
+        return (f'<IntVectorProperty {head} default_values="{int(bool(default))}">'
+                f'<BooleanDomain name="bool"/>{tail}</IntVectorProperty>')
+    if opt.kind == "str" and opt.choices:
+        entries = "".join(f"<Entry value=\"{i}\" text={quoteattr(c)}/>"
+                          for i, c in enumerate(opt.choices))
+        return (f'<IntVectorProperty {head} default_values="{opt.choices.index(default)}">'
+                f'<EnumerationDomain name="enum">{entries}</EnumerationDomain>{tail}'
+                "</IntVectorProperty>")
+    if opt.kind == "str":
+        return (f"<StringVectorProperty {head} default_values={quoteattr(default or '')}>{tail}"
+                "</StringVectorProperty>")
+    kind, domain = (("IntVectorProperty", "IntRangeDomain") if opt.kind == "int" else
+                    ("DoubleVectorProperty", "DoubleRangeDomain"))
+    bounds = "".join(f' {k}="{v:.17g}"' for k, v in (("min", opt.minimum), ("max", opt.maximum))
+                     if v is not None)
+    rng = f'<{domain} name="range"{bounds}/>' if bounds else ""
+    value = 0 if default is None else default
+    return f'<{kind} {head} default_values="{value!r}">{rng}{tail}</{kind}>'
+
+
+def _from_property(opt: ops.Option, value: Any) -> Any:
+    """A property's value as the option's: an enumeration's index as its choice, a boolean's
+    0 / 1 as a bool, an empty string (ParaView sends None) as "not given" or "", 0 as "not
+    given" for :func:`_none_is_zero`; anything else as it is (the operation checks it)."""
+    integer = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if opt.kind == "bool" and integer and value in (0, 1):
+        return bool(value)
+    if opt.choices and integer and 0 <= value < len(opt.choices):
+        return opt.choices[int(value)]
+    if opt.kind == "str" and not opt.choices and not value:
+        return None if opt.optional else ""
+    if _none_is_zero(opt) and value == 0:
+        return None
+    return value
+
+
+def _option_setter(opt: ops.Option) -> Callable[..., None]:
+    """``Set<Property>(value)``: the option's value for the next run (checked by the
+    operation when it runs, so a bad value fails the update instead of keeping the last one)."""
+    name, _ = _property_name(opt)
+
+    def setter(self, value):
+        self._values[opt.name] = _from_property(opt, value)
         self.Modified()
 
     setter.__name__ = setter.__qualname__ = f"Set{name}"
-    setter = smproperty.xml(f"""
-<IntVectorProperty name="{name}" label="{label}" command="Set{name}" number_of_elements="1"
-    default_values="{default}">
-  <IntRangeDomain name="range" min="{lo}" max="{hi}"/>
-  <Documentation>{doc}</Documentation>
-</IntVectorProperty>""")(setter)
-    setattr(cls, f"Set{name}", setter)
-    return cls
+    setter.__doc__ = opt.help
+    return setter
 
 
-def _with_basis_property(cls):
-    def setter(self, i):
-        self._basis = ("gradient", "hodge")[int(i)]
-        self.Modified()
+def _with_spec_properties(cls, op: ops.Operation):
+    """Add the properties of an operation's spec to the class: an input-array selection per
+    input (in the spec's order: input array 0, 1, ...) and a property per number, bool or
+    string option that the class does not handle itself (``HAND_WRITTEN``). ParaView reads
+    properties from the class's own ``__dict__`` only, so each setter is named before it is
+    decorated and injected (not inherited)."""
+    spec = op.spec
+    cls.OP = spec.name
+    front, back = [], []
+    cls.GENERATED = generated = {}  # method -> its property's XML (read by the tests)
+    for k, inp in enumerate(spec.inputs):
+        name, label = _input_name(inp)
 
-    setter.__name__ = setter.__qualname__ = "SetBasis"
-    setter = smproperty.xml(_enum_xml(
-        "Basis", "Vector Field Basis", "SetBasis", ["gradient", "hodge"],
-        "gradient: gradients and rotated gradients of Laplace-Beltrami eigenfunctions plus the "
-        "harmonic fields (fast); hodge: eigenfields of the 1-form Hodge Laplacian (the "
-        "paper's)."))(setter)
-    cls.SetBasis = setter
+        def select(self, *args):
+            pass
+
+        select.__name__ = select.__qualname__ = f"Set{name}Array"
+        xml = _array_xml(name, label, k, inp.help, vectors=inp.kind == "cell_vectors")
+        setattr(cls, select.__name__, smproperty.xml(xml)(select))
+        front.append(select.__name__)
+        generated[select.__name__] = xml
+    shown = [o for o in spec.options if o.kind in _SCALAR_KINDS and o.name not in cls.HAND_WRITTEN]
+    shown.sort(key=lambda o: 2 if o.name == "name" else o.name in _SPACE_OPTIONS)  # stable
+    for opt in shown:
+        default = cls.PROPERTY_DEFAULTS.get(opt.name, opt.default)
+        if default is None and not (opt.optional or _none_is_zero(opt)):
+            raise TypeError(f"{cls.__name__}: the option {opt.name} has no default; give its "
+                            "property's in PROPERTY_DEFAULTS.")
+        command, xml = f"Set{_property_name(opt)[0]}", _option_xml(opt, default)
+        setattr(cls, command, smproperty.xml(xml)(_option_setter(opt)))
+        back.append(command)
+        generated[command] = xml
+    cls._property_order = (front, back)
     return cls
 
 
@@ -309,21 +430,24 @@ def _original(obj):
     return obj
 
 
-def _in_definition_order(cls):
-    """Show the properties in the order they are defined (the filter's own first, then the basis
-    sizes): ParaView sorts the properties of methods by name, but keeps those of the class in
-    order, so each method's property moves to the class. The class docstring becomes the
-    filter's documentation."""
-    from xml.sax.saxutils import escape, quoteattr
-
+def _in_definition_order(cls, summary: str | None = None):
+    """Show the properties in a fixed order: the input arrays, the filter's hand-written
+    properties, the operation's options, then the basis sizes and the output name. ParaView
+    sorts the properties of methods by name, but keeps those of the class in order, so each
+    method's property moves to the class. The operation's summary and the class docstring
+    become the filter's documentation."""
     klass = _original(cls)
     xmls = list(klass.__dict__.get("_pvsm_property_xmls", []))
-    doc = " ".join((klass.__doc__ or "").split())
+    doc = " ".join(f"{summary or ''} {klass.__doc__ or ''}".split())
     if doc:  # the filter's description (ParaView's help and the menu's tooltip)
         short = doc.split(". ")[0].rstrip(".") + "."
         xmls.insert(0, f"<Documentation short_help={quoteattr(short)} "
                        f"long_help={quoteattr(short)}>{escape(doc)}</Documentation>")
-    for value in list(klass.__dict__.values()):
+    front, back = klass.__dict__.get("_property_order", ([], []))
+    items = list(klass.__dict__.items())
+    rank = {**{n: 0 for n in front}, **{n: 2 for n in back}}
+    items.sort(key=lambda kv: rank.get(kv[0], 1))  # stable: definition order within each
+    for _, value in items:
         for f in {id(value): value, id(_original(value)): _original(value)}.values():
             if not isinstance(f, type) and "_pvsm_property_xmls" in getattr(f, "__dict__", {}):
                 if f is _original(value):
@@ -333,29 +457,25 @@ def _in_definition_order(cls):
     return cls
 
 
-def _fvf_filter(name: str, label: str, *, n_functions: bool = True,
-                n_basis_fields: bool = True, data_types: tuple[str, ...] = ("vtkDataSet",),
-                keep_input_visible: bool = False, second_input: str | None = None):
+def _fvf_filter(name: str, label: str, *, op: str | None = None,
+                data_types: tuple[str, ...] = ("vtkDataSet",), keep_input_visible: bool = False,
+                second_input: str | None = None):
     """The decorators every FVF filter shares: proxy, menu, a dataset input (and a second one
-    named ``second_input``), N_f / N_D."""
+    named ``second_input``), and with ``op`` the properties of that operation's spec."""
 
     def deco(cls):
-        if n_functions:
-            cls = _with_int_property(
-                cls, "NumberOfFunctions", "Number Of Functions", "_nf", 100, 4, 500,
-                "How many Laplace-Beltrami eigenfunctions the operators act on (N_f).")
-        if n_basis_fields:
-            cls = _with_int_property(
-                cls, "NumberOfBasisFields", "Number Of Basis Fields", "_nd", 100, 2, 500,
-                "How many basis vector fields represent a field (the paper's N_D).")
-            cls = _with_basis_property(cls)
+        summary = None
+        if op is not None:
+            operation = ops.get(op)
+            cls = _with_spec_properties(cls, operation)
+            summary = operation.spec.summary
         if second_input is not None:
             cls = smdomain.datatype(dataTypes=list(data_types),
                                     composite_data_supported=False)(cls)
             cls = smproperty.input(name=second_input, port_index=1)(cls)
         cls = smdomain.datatype(dataTypes=list(data_types), composite_data_supported=False)(cls)
         cls = smproperty.input(name="Input", port_index=0)(cls)
-        cls = _in_definition_order(cls)
+        cls = _in_definition_order(cls, summary)
         cls = smhint.xml('<ShowInMenu category="FVF"/>')(cls)
         if keep_input_visible:  # lines drawn on the surface: Apply must not hide the surface
             cls = smhint.xml('<Visibility replace_input="0"/>')(cls)
@@ -364,82 +484,115 @@ def _fvf_filter(name: str, label: str, *, n_functions: bool = True,
     return deco
 
 
-@_fvf_filter("FVFAKVF", "FVF AKVF")
-class FVFAKVF(_FVFBase):
-    """Approximately Killing vector fields (cell arrays akvf_0 ...), residuals in field data."""
+# -- the filters ----------------------------------------------------------------------------------
 
-    def __init__(self) -> None:
-        super().__init__()
-        self._n = 1
-        self._method = "fvf"
+class _FVFBase(VTKPythonAlgorithmBase):
+    """Shared plumbing: any dataset in (its surface is used), vtkPolyData out."""
 
-    @smproperty.xml("""
-<IntVectorProperty name="NumberOfFields" label="Number Of Fields" command="SetNumberOfFields"
-    number_of_elements="1" default_values="1">
-  <IntRangeDomain name="range" min="1" max="20"/>
-  <Documentation>How many fields, in order of their Killing residual.</Documentation>
-</IntVectorProperty>""")
-    def SetNumberOfFields(self, n):
-        self._n = int(n)
-        self.Modified()
+    def __init__(self, n_inputs: int = 1, n_outputs: int = 1) -> None:
+        super().__init__(nInputPorts=n_inputs, nOutputPorts=n_outputs, outputType="vtkPolyData")
 
-    @smproperty.xml(_enum_xml(
-        "Method", "Method", "SetMethod", ["fvf", "killing_energy"],
-        "fvf: the operators that commute best with the Laplacian (this paper); killing_energy: "
-        "the smallest eigen-1-forms of the discrete Killing energy (Ben-Chen et al. 2010)."))
-    def SetMethod(self, i):
-        self._method = ("fvf", "killing_energy")[int(i)]
-        self.Modified()
+    def FillInputPortInformation(self, port, info):
+        info.Set(self.INPUT_REQUIRED_DATA_TYPE(), "vtkDataSet")
+        return 1
+
+
+class _OpFilter(_FVFBase):
+    """A filter that runs the operation ``OP`` of :mod:`fvfviz.ops` on its inputs' surfaces:
+    the input arrays selected (input array k is the spec's k-th input; an optional field
+    defaults to the active cell vectors), the generated properties' values and, from
+    :meth:`_options` of a subclass, those of its hand-written properties. Each result goes to
+    an output port (a list of results: result k to port k) on the points and cells of the
+    input it belongs to."""
+
+    OP: ClassVar[str] = ""
+    #: The properties generated from the spec: setter name -> XML, in the order shown.
+    GENERATED: ClassVar[dict[str, str]] = {}
+    #: Options the class sets from hand-written properties (no generated property).
+    HAND_WRITTEN: ClassVar[frozenset[str]] = frozenset()
+    #: Property defaults of options whose spec has none (a required option).
+    PROPERTY_DEFAULTS: ClassVar[dict[str, Any]] = {}
+
+    def __init__(self, n_inputs: int = 1, n_outputs: int = 1) -> None:
+        super().__init__(n_inputs, n_outputs)
+        self._values: dict[str, Any] = dict(self.PROPERTY_DEFAULTS)
+
+    def _options(self, outs: list[vtkPolyData], outInfo) -> dict[str, Any]:
+        """The operation's options: the generated properties' values (subclasses add those of
+        their hand-written properties)."""
+        return dict(self._values)
+
+    def _inputs(self, outs: list[vtkPolyData]) -> dict[str, np.ndarray]:
+        """The operation's input arrays, from the arrays selected as input arrays 0, 1, ..."""
+        arrays = {}
+        for k, inp in enumerate(ops.get(self.OP).spec.inputs):
+            out, (_, what) = outs[inp.surface], _input_name(inp)
+            name = _selected(self, k)
+            if name is None and inp.kind == "cell_vectors" and not inp.required:
+                vectors = out.GetCellData().GetVectors()
+                name = vectors.GetName() if vectors is not None else None
+            if name is None:
+                raise ValueError(f"{what}: select an input array"
+                                 + (" (the input has no active cell vectors)."
+                                    if inp.kind == "cell_vectors" and not inp.required else "."))
+            arrays[inp.name] = (_point_ids(out, name, what) if inp.kind == "point_ids" else
+                                _data_array(out, name, cells=inp.kind == "cell_vectors",
+                                            what=what))
+        return arrays
+
+    def _progress(self) -> dict[str, Callable[[int, int], None]]:
+        """Callbacks reporting the eigen-solve, the basis and the operator tensor through
+        ``UpdateProgress`` (0.05-0.45, 0.45-0.6, 0.6-0.9); never back (several solves)."""
+        last = [0.05]
+
+        def report(lo: float, width: float) -> Callable[[int, int], None]:
+            def update(done: int, total: int) -> None:
+                x = lo + width * done / max(total, 1)
+                if x > last[0]:
+                    last[0] = x
+                    self.UpdateProgress(x)
+            return update
+
+        return {"eigen_progress": report(0.05, 0.4), "basis_progress": report(0.45, 0.15),
+                "chunk_progress": report(0.6, 0.3)}
+
+    def _finish(self, out: vtkPolyData, outInfo) -> None:
+        """Subclasses: ParaView-specific additions to an output."""
 
     def RequestData(self, request, inInfo, outInfo):
-        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
-        mesh = surface.tri
-        if self._method == "killing_energy":
-            self.UpdateProgress(0.1)
-            fields, res = fc.killing_baseline(mesh, self._n)
-        else:
-            space = self._space(mesh)
-            coeffs, res = fc.akvf(space, min(self._n, space.n_basis_fields))
-            fields = np.stack([space.field(c) for c in coeffs])
-        for k, V in enumerate(fields):
-            _add(out, f"akvf_{k}", V, cells=True, surface=surface)
-        out.GetCellData().SetActiveVectors("akvf_0")
-        dsa.WrapDataObject(out).FieldData.append(np.asarray(res), "akvf_residuals")
-        vtkPolyData.GetData(outInfo).ShallowCopy(out)
+        op = ops.get(self.OP)
+        pairs = [_surface(vtkDataObject.GetData(inInfo[k]))
+                 for k in range(self.GetNumberOfInputPorts())]
+        outs, surfaces = [p[0] for p in pairs], [p[1] for p in pairs]
+        options = self._options(outs, outInfo)
+        op.spec.check_options(options)  # before the input arrays, as the filters do
+        self.UpdateProgress(0.05)
+        context = ops.Context(cache=_CACHE, progress=self._progress())
+        result = op(surfaces, self._inputs(outs), options, context)
+        for port, res in enumerate(result if isinstance(result, list) else [result]):
+            out = outs[res.surface]
+            _attach(out, res)
+            self._finish(out, outInfo)
+            vtkPolyData.GetData(outInfo, port).ShallowCopy(out)
         self.UpdateProgress(1.0)
         return 1
 
 
-@_fvf_filter("FVFFlow", "FVF Flow")
-class FVFFlow(_FVFBase):
-    """Flow of a point scalar along a cell vector field, f ∘ Φ^t: every point follows its exact
-    flow line and takes the interpolated value there (stable: values stay in range). With Use
-    Animation Time, t is the animation's time (from 0 to End Time)."""
+@_fvf_filter("FVFAKVF", "FVF AKVF", op="akvf")
+class FVFAKVF(_OpFilter):
+    """Cell arrays akvf_0 ..., residuals in field data."""
+
+
+@_fvf_filter("FVFFlow", "FVF Flow", op="flow")
+class FVFFlow(_OpFilter):
+    """With Use Animation Time, t is the animation's time (from 0 to End Time); the time used
+    is in the field data fvf_flow_time."""
+
+    PROPERTY_DEFAULTS: ClassVar[dict[str, Any]] = {"t": 1.0}
 
     def __init__(self) -> None:
         super().__init__()
-        self._t, self._animate, self._t_end = 1.0, 0, 5.0
-        self._method = "trace"
-
-    @smproperty.xml(_SCALARS_XML.format(name="SelectFunction", label="Function", idx=0,
-                                        doc="Point scalar array to flow."))
-    def SetFunctionArray(self, *args):
-        pass
-
-    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=1,
-                                        doc="Cell vector field to flow along."))
-    def SetFieldArray(self, *args):
-        pass
-
-    @smproperty.xml("""
-<DoubleVectorProperty name="Time" label="Time" command="SetTime" number_of_elements="1"
-    default_values="1.0">
-  <Documentation>Flow time t (negative: backwards), when the animation time is not used.
-  </Documentation>
-</DoubleVectorProperty>""")
-    def SetTime(self, t):
-        self._t = float(t)
-        self.Modified()
+        self._animate, self._t_end = 0, 5.0
 
     @smproperty.xml("""
 <IntVectorProperty name="UseAnimationTime" label="Use Animation Time" command="SetUseAnimationTime"
@@ -464,15 +617,6 @@ class FVFFlow(_FVFBase):
         self._t_end = float(t)
         self.Modified()
 
-    @smproperty.xml(_enum_xml(
-        "Method", "Method", "SetMethod", ["trace", "spectral"],
-        "trace: every point follows its exact flow line (stable for any field, values stay in "
-        "range); spectral: exp(t D_V) f in the Laplace-Beltrami basis (exact for Killing fields "
-        "resolved by the basis; other fields leave the basis' span)."))
-    def SetMethod(self, i):
-        self._method = ("trace", "spectral")[int(i)]
-        self.Modified()
-
     def RequestInformation(self, request, inInfo, outInfo):
         info = outInfo.GetInformationObject(0)
         if self._animate:
@@ -484,110 +628,41 @@ class FVFFlow(_FVFBase):
             info.Remove(_SDDP.TIME_RANGE())
         return 1
 
-    def RequestData(self, request, inInfo, outInfo):
-        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
-        f = _function(out, _array_name(self, 0), surface, "Function")
-        V = _vectors(out, _array_name(self, 1), surface)
-        t = self._t
+    def _time(self, outInfo) -> Any:
+        """Time, or the time asked of the pipeline with Use Animation Time."""
         info = outInfo.GetInformationObject(0)
         if self._animate and info.Has(_SDDP.UPDATE_TIME_STEP()):
-            t = float(info.Get(_SDDP.UPDATE_TIME_STEP()))
-        self.UpdateProgress(0.1)
-        if self._method == "spectral":
-            space = self._space(surface.tri)
-            vals = fc.flow(space.lb, space.operator(space.coefficients(V)), f, t)
-        else:
-            vals, _ = fc.flow_trace(surface.tri, V, f, t)
-        _add(out, "fvf_flow", vals, cells=False, surface=surface)
-        dsa.WrapDataObject(out).FieldData.append(np.array([t]), "fvf_flow_time")
-        result = vtkPolyData.GetData(outInfo)
-        result.ShallowCopy(out)
-        if self._animate:
-            result.GetInformation().Set(vtkDataObject.DATA_TIME_STEP(), t)
-        self.UpdateProgress(1.0)
-        return 1
+            return float(info.Get(_SDDP.UPDATE_TIME_STEP()))
+        return self._values.get("t")
 
+    def _options(self, outs, outInfo):
+        return {**self._values, "t": self._time(outInfo)}
 
-@_fvf_filter("FVFLieBracket", "FVF Lie Bracket")
-class FVFLieBracket(_FVFBase):
-    """The Lie bracket [A, B] of two cell vector fields, from D_A D_B - D_B D_A."""
-
-    @smproperty.xml(_VECTORS_XML.format(name="SelectFieldA", label="Field A", idx=0,
-                                        doc="First cell vector field."))
-    def SetFieldA(self, *args):
-        pass
-
-    @smproperty.xml(_VECTORS_XML.format(name="SelectFieldB", label="Field B", idx=1,
-                                        doc="Second cell vector field."))
-    def SetFieldB(self, *args):
-        pass
+    def _finish(self, out, outInfo):
+        out.GetFieldData().AddArray(_field_array("fvf_flow_time",
+                                                 np.array([self._time(outInfo)], dtype=float)))
 
     def RequestData(self, request, inInfo, outInfo):
-        return self._two_fields(inInfo, outInfo, "lie_bracket",
-                                lambda space, a, b: fc.lie_bracket(space, a, b)[0])
+        done = super().RequestData(request, inInfo, outInfo)
+        if self._animate:  # the shallow copy does not carry the data's own information
+            vtkPolyData.GetData(outInfo).GetInformation().Set(vtkDataObject.DATA_TIME_STEP(),
+                                                              self._time(outInfo))
+        return done
 
 
-@_fvf_filter("FVFCovariantDerivative", "FVF Covariant Derivative")
-class FVFCovariantDerivative(_FVFBase):
-    """The covariant derivative ∇_A B of two cell vector fields (Koszul formula, Eq. 7)."""
-
-    @smproperty.xml(_VECTORS_XML.format(name="SelectFieldA", label="Field A", idx=0,
-                                        doc="The direction A of differentiation (cell vectors)."))
-    def SetFieldA(self, *args):
-        pass
-
-    @smproperty.xml(_VECTORS_XML.format(name="SelectFieldB", label="Field B", idx=1,
-                                        doc="The field B that is differentiated (cell vectors)."))
-    def SetFieldB(self, *args):
-        pass
-
-    def RequestData(self, request, inInfo, outInfo):
-        return self._two_fields(inInfo, outInfo, "covariant_derivative", fc.covariant_derivative)
+@_fvf_filter("FVFLieBracket", "FVF Lie Bracket", op="lie_bracket")
+class FVFLieBracket(_OpFilter):
+    """Cell array lie_bracket."""
 
 
-@_fvf_filter("FVFSymmetrize", "FVF Symmetrize")
-class FVFSymmetrize(_FVFBase):
-    """A point function projected on the numerical kernel of a field's operator D_V: the part
-    of it that the field's flow leaves unchanged (Section 5.2, Fig. 10)."""
+@_fvf_filter("FVFCovariantDerivative", "FVF Covariant Derivative", op="covariant_derivative")
+class FVFCovariantDerivative(_OpFilter):
+    """Cell array covariant_derivative."""
 
-    def __init__(self) -> None:
-        super().__init__()
-        self._tol = 0.02
 
-    @smproperty.xml(_SCALARS_XML.format(name="SelectFunction", label="Function", idx=0,
-                                        doc="Point scalar array to symmetrize."))
-    def SetFunctionArray(self, *args):
-        pass
-
-    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=1,
-                                        doc="Cell vector field (e.g. an AKVF) whose flow "
-                                            "defines the symmetry."))
-    def SetFieldArray(self, *args):
-        pass
-
-    @smproperty.xml("""
-<DoubleVectorProperty name="Tolerance" label="Kernel Tolerance" command="SetTolerance"
-    number_of_elements="1" default_values="0.02">
-  <DoubleRangeDomain name="range" min="0" max="1"/>
-  <Documentation>Singular values of D_V below this fraction of the largest span the kernel.
-  </Documentation>
-</DoubleVectorProperty>""")
-    def SetTolerance(self, tol):
-        if not 0 <= float(tol) <= 1:
-            raise ValueError(f"Tolerance must be in [0, 1], got {tol}.")
-        self._tol = float(tol)
-        self.Modified()
-
-    def RequestData(self, request, inInfo, outInfo):
-        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
-        f = _function(out, _array_name(self, 0), surface, "Function")
-        space = self._space(surface.tri)
-        D = space.operator(space.coefficients(_vectors(out, _array_name(self, 1), surface)))
-        f_sym, _ = fc.symmetrize(space.lb, D, f, tol=self._tol)
-        _add(out, "symmetrized", f_sym, cells=False, surface=surface)
-        vtkPolyData.GetData(outInfo).ShallowCopy(out)
-        self.UpdateProgress(1.0)
-        return 1
+@_fvf_filter("FVFSymmetrize", "FVF Symmetrize", op="symmetrize")
+class FVFSymmetrize(_OpFilter):
+    """Point array symmetrized."""
 
 
 def _ids(text: str | None, what: str) -> list[int]:
@@ -599,41 +674,20 @@ def _ids(text: str | None, what: str) -> list[int]:
         raise ValueError(f"{what}: give whole numbers separated by spaces, got {text!r}.") from None
 
 
-def _directions(surface: Surface, cells: list[int], dirs: list[float]) -> list[tuple[int, np.ndarray]]:
-    """``(face, direction)`` design constraints from the Constraint Cells (ids of the input's
-    cells) and Constraint Directions (x y z per cell) properties."""
-    if len(dirs) != 3 * len(cells):
-        raise ValueError(f"give one x y z direction per constraint cell: {len(cells)} cells, "
-                         f"{len(dirs)} numbers.")
-    faces_of = {int(c): np.flatnonzero(surface.face_to_cell == c) for c in cells}
-    missing = [c for c, f in faces_of.items() if f.size == 0]
-    if missing:
-        raise ValueError(f"Constraint Cells {missing} are not polygons of the input "
-                         f"(cells are 0..{surface.n_cells - 1}).")
-    return [(int(faces_of[int(c)][0]), d)
-            for c, d in zip(cells, np.asarray(dirs, float).reshape(-1, 3), strict=True)]
-
-
-def _parse_directions(text: str | None) -> list[float]:
+def _numbers(text: str | None, what: str) -> list[float]:
     try:
         return [float(x) for x in str(text or "").replace(",", " ").split()]
     except ValueError:
-        raise ValueError(f"Constraint Directions: give numbers, got {text!r}.") from None
+        raise ValueError(f"{what}: give numbers, got {text!r}.") from None
 
 
-def _correspondence(alg: VTKPythonAlgorithmBase, idx: int, src_out: vtkPolyData, src: Surface,
-                    tgt: Surface) -> np.ndarray:
-    """The vertex map ``src -> tgt`` of the point array selected as input array ``idx``: for
-    each input point, the id of the Target point it maps to."""
-    name = _array_name(alg, idx)
-    arr = dsa.WrapDataObject(src_out).PointData[name]
-    if arr is None or isinstance(arr, dsa.VTKNoneArray) or np.shape(arr) != (src.n_points,):
-        raise ValueError(f"Correspondence: {name!r} must be a point array of the input with "
-                         "one Target point id per point.")
-    ids = np.asarray(arr)
-    if not np.array_equal(ids, np.round(ids)):  # VTK arrays of ids are often float
-        raise ValueError(f"Correspondence: {name!r} must hold whole Target point ids.")
-    return src.vertex_map(tgt, ids.astype(np.int64), name=f"Correspondence {name!r}")
+def _directions(cells: list[int], numbers: list[float]) -> list[tuple[int, list[float]]]:
+    """The ``directions`` option (cell id, vector) from the Constraint Cells and Constraint
+    Directions properties (one x y z per cell)."""
+    if len(numbers) != 3 * len(cells):
+        raise ValueError(f"give one x y z direction per constraint cell: {len(cells)} cells, "
+                         f"{len(numbers)} numbers.")
+    return [(c, numbers[3 * k:3 * k + 3]) for k, c in enumerate(cells)]
 
 
 _CELLS_XML = """
@@ -650,19 +704,15 @@ _DIRECTIONS_XML = """
   </Documentation>
 </StringVectorProperty>"""
 
-_KILLING_XML = """
-<DoubleVectorProperty name="KillingWeight" label="Killing Weight" command="SetKillingWeight"
-    number_of_elements="1" default_values="1.0">
-  <DoubleRangeDomain name="range" min="0"/>
-  <Documentation>Weight of the term that makes the field nearly Killing (0: none).
-  </Documentation>
-</DoubleVectorProperty>"""
 
+@_fvf_filter("FVFDesign", "FVF Design", op="design")
+class FVFDesign(_OpFilter):
+    """Directions at cells, zeros and singularities at points (ids of the input), and a
+    symmetry or anti-symmetry under the reflection in the plane with normal Symmetry Direction
+    or the rotation about that axis by Symmetry Angle (degrees; both through the centroid)."""
 
-@_fvf_filter("FVFDesign", "FVF Design")
-class FVFDesign(_FVFBase):
-    """A field from direction constraints at cells, zeros and singularities at points, a Killing
-    term and a symmetry (or anti-symmetry) under a reflection or rotation."""
+    HAND_WRITTEN: ClassVar[frozenset[str]] = frozenset(
+        {"directions", "zeros", "singularities", "symmetries", "antisymmetries"})
 
     def __init__(self) -> None:
         super().__init__()
@@ -671,7 +721,6 @@ class FVFDesign(_FVFBase):
         self._zeros: list[int] = []
         self._sing_points: list[int] = []
         self._sing_kinds: list[str] = []
-        self._killing = 1.0
         self._sym = "none"
         self._sym_vec, self._sym_angle, self._sym_weight = [1.0, 0.0, 0.0], 180.0, 1.0
 
@@ -682,7 +731,7 @@ class FVFDesign(_FVFBase):
 
     @smproperty.xml(_DIRECTIONS_XML)
     def SetConstraintDirections(self, text):
-        self._dirs = _parse_directions(text)
+        self._dirs = _numbers(text, "Constraint Directions")
         self.Modified()
 
     @smproperty.xml("""
@@ -740,52 +789,31 @@ class FVFDesign(_FVFBase):
 
     @smproperty.doublevector(name="SymmetryWeight", label="Symmetry Weight", default_values=1.0)
     def SetSymmetryWeight(self, w):
-        if not float(w) >= 0:
-            raise ValueError(f"Symmetry Weight must be >= 0, got {w}.")
         self._sym_weight = float(w)
         self.Modified()
 
-    @smproperty.xml(_KILLING_XML)
-    def SetKillingWeight(self, w):
-        self._killing = float(w)
-        self.Modified()
-
-    def RequestData(self, request, inInfo, outInfo):
-        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
-        directions = _directions(surface, self._cells, self._dirs)
-        zeros = []
-        for p in self._zeros:
-            if not 0 <= p < surface.n_points or surface.point_to_vertex[p] < 0:
-                raise ValueError(f"Zero Points: point {p} is not a vertex of the surface.")
-            zeros.append(int(surface.point_to_vertex[p]))
+    def _options(self, outs, outInfo):
         if len(self._sing_kinds) != len(self._sing_points):
             raise ValueError(f"give one Singularity Kind per Singularity Point: "
                              f"{len(self._sing_points)} points, {len(self._sing_kinds)} kinds.")
-        sings = []
-        for p, kind in zip(self._sing_points, self._sing_kinds, strict=True):
-            if not 0 <= p < surface.n_points or surface.point_to_vertex[p] < 0:
-                raise ValueError(f"Singularity Points: point {p} is not a vertex of the surface.")
-            sings.append((int(surface.point_to_vertex[p]), kind))
-        space = self._space(surface.tri)
-        sym: dict = {}
+        o = {**self._values, "directions": _directions(self._cells, self._dirs),
+             "zeros": list(self._zeros),
+             "singularities": list(zip(self._sing_points, self._sing_kinds, strict=True))}
         if self._sym != "none":
             kind, how = self._sym.split()
-            kw = ({"reflection_normal": self._sym_vec} if how == "reflection" else
-                  {"rotation_axis": self._sym_vec, "angle": np.radians(self._sym_angle)})
-            fmap = fc.self_map(surface.tri, space.lb, **kw).fmap
-            sym = {"symmetries" if kind == "sym" else "antisymmetries": [(fmap, self._sym_weight)]}
-        coeffs, _ = fc.design(space, directions=directions, zeros=zeros, singularities=sings,
-                              killing=self._killing, **sym)
-        _add(out, "design", space.field(coeffs), cells=True, surface=surface)
-        vtkPolyData.GetData(outInfo).ShallowCopy(out)
-        self.UpdateProgress(1.0)
-        return 1
+            symmetry = ({"reflection": self._sym_vec} if how == "reflection" else
+                        {"rotation": self._sym_vec, "angle": math.radians(self._sym_angle)})
+            o["symmetries" if kind == "sym" else "antisymmetries"] = [(symmetry, self._sym_weight)]
+        return o
 
 
-@_fvf_filter("FVFSelfMap", "FVF Self Map", n_basis_fields=False)
-class FVFSelfMap(_FVFBase):
-    """A reflection or rotation of the surface as a point map (point array self_map: the point
-    each point's image lands on), with its quality in field data."""
+@_fvf_filter("FVFSelfMap", "FVF Self Map", op="self_map")
+class FVFSelfMap(_OpFilter):
+    """Point array self_map: the point each point's image lands on; the mirror plane (normal
+    Direction) or the rotation axis (Direction, by Angle in degrees) passes through the
+    centroid."""
+
+    HAND_WRITTEN: ClassVar[frozenset[str]] = frozenset({"angle"})  # in degrees here
 
     def __init__(self) -> None:
         super().__init__()
@@ -809,25 +837,94 @@ class FVFSelfMap(_FVFBase):
         self._angle = float(a)
         self.Modified()
 
-    def RequestData(self, request, inInfo, outInfo):
-        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
-        mesh = surface.tri
-        lb = _CACHE.lb(mesh, min(self._nf, mesh.n_vertices))
-        kw = ({"reflection_normal": self._vec} if self._kind == "reflection" else
-              {"rotation_axis": self._vec, "angle": np.radians(self._angle)})
-        sm_ = fc.self_map(mesh, lb, **kw)
-        # the image's vertex, in the input's points
-        _add(out, "self_map", surface.point_values(surface.vertex_to_point[sm_.p2p], fill=-1),
-             cells=False)
-        fd = dsa.WrapDataObject(out).FieldData
-        fd.append(np.array([sm_.mean_distance]), "self_map_mean_distance")
-        fd.append(np.array([sm_.orthogonality_error]), "self_map_orthogonality_error")
-        vtkPolyData.GetData(outInfo).ShallowCopy(out)
-        self.UpdateProgress(1.0)
-        return 1
+    def _options(self, outs, outInfo):
+        key = "reflection_normal" if self._kind == "reflection" else "rotation_axis"
+        return {**self._values, key: self._vec, "angle": math.radians(self._angle)}
 
 
-@_fvf_filter("FVFRepair", "FVF Repair", n_functions=False, n_basis_fields=False)
+@_fvf_filter("FVFTransport", "FVF Transport", op="transport", second_input="Target")
+class FVFTransport(_OpFilter):
+    """The output is the Target with the cell array transported; the map's quality in its field
+    data."""
+
+    def __init__(self) -> None:
+        super().__init__(n_inputs=2)
+
+
+@_fvf_filter("FVFJointDesign", "FVF Joint Design", op="joint_design", second_input="Target")
+class FVFJointDesign(_OpFilter):
+    """Directions prescribed at cells of the input, a Killing term on both, and a coupling that
+    makes the two fields correspond through a point-to-point map (their operators commute with
+    its functional map), so the Target's field follows the input's constraints. Output port 0:
+    the input with cell array design; port 1: the Target with design."""
+
+    def __init__(self) -> None:
+        super().__init__(n_inputs=2, n_outputs=2)
+        self._cells: list[int] = [0]
+        self._dirs: list[float] = [1.0, 0.0, 0.0]
+        self._killing, self._coupling = 1.0, 1.0
+
+    @smproperty.xml(_array_xml("SelectCorrespondence", "Correspondence", 0,
+                               "Point array of the input: for each point, the id of the Target "
+                               "point it maps to.", vectors=False))
+    def SetCorrespondenceArray(self, *args):
+        pass
+
+    @smproperty.xml(_CELLS_XML)
+    def SetConstraintCells(self, text):
+        self._cells = _ids(text, "Constraint Cells")
+        self.Modified()
+
+    @smproperty.xml(_DIRECTIONS_XML)
+    def SetConstraintDirections(self, text):
+        self._dirs = _numbers(text, "Constraint Directions")
+        self.Modified()
+
+    @smproperty.xml("""
+<DoubleVectorProperty name="KillingWeight" label="Killing Weight" command="SetKillingWeight"
+    number_of_elements="1" default_values="1.0">
+  <DoubleRangeDomain name="range" min="0"/>
+  <Documentation>Weight of the term that makes each field nearly Killing (0: none).
+  </Documentation>
+</DoubleVectorProperty>""")
+    def SetKillingWeight(self, w):
+        self._killing = w
+        self.Modified()
+
+    @smproperty.xml("""
+<DoubleVectorProperty name="CouplingWeight" label="Coupling Weight" command="SetCouplingWeight"
+    number_of_elements="1" default_values="1.0">
+  <DoubleRangeDomain name="range" min="0"/>
+  <Documentation>Weight of the term that makes the Target's field the image of the input's
+  through the correspondence (0: two independent designs).</Documentation>
+</DoubleVectorProperty>""")
+    def SetCouplingWeight(self, w):
+        self._coupling = w
+        self.Modified()
+
+    def _options(self, outs, outInfo):
+        name = _selected(self, 0)
+        if name is None:
+            raise ValueError("Correspondence: select an input array.")
+        corr = _point_ids(outs[0], name, "Correspondence")
+        return {**self._values,
+                "constraints": [{"directions": _directions(self._cells, self._dirs),
+                                 "killing": self._killing}, {"killing": self._killing}],
+                "couplings": [(0, 1, corr, self._coupling)]}
+
+
+@_fvf_filter("FVFGradient", "FVF Gradient", op="gradient")
+class FVFGradient(_OpFilter):
+    """Cell array gradient (or rotated_gradient: along the level sets)."""
+
+
+@_fvf_filter("FVFSingularities", "FVF Singularities", op="singularities")
+class FVFSingularities(_OpFilter):
+    """Point array singularity_index; on a closed surface the indices sum to the Euler
+    characteristic (field data singularity_index_total)."""
+
+
+@_fvf_filter("FVFRepair", "FVF Repair")
 class FVFRepair(_FVFBase):
     """Repair a surface for the FVF filters: merge close points, drop degenerate, duplicate and
     non-manifold-edge faces, orient, split pinch points. The output has new points and cells;
@@ -909,187 +1006,10 @@ class FVFRepair(_FVFBase):
         return 1
 
 
-@_fvf_filter("FVFTransport", "FVF Transport", second_input="Target")
-class FVFTransport(_FVFBase):
-    """Push a cell vector field from the input to the Target mesh through a point-to-point
-    correspondence (Lemma 2.4, by the field's Hodge potentials; or the map's differential)."""
-
-    def __init__(self) -> None:
-        super().__init__(n_inputs=2)
-        self._nf = 200
-        self._method = "functional"
-
-    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=0,
-                                        doc="Cell vector field of the input to transport."))
-    def SetFieldArray(self, *args):
-        pass
-
-    @smproperty.xml(_SCALARS_XML.format(name="SelectCorrespondence", label="Correspondence",
-                                        idx=1, doc="Point array of the input: for each point, "
-                                        "the id of the Target point it maps to."))
-    def SetCorrespondenceArray(self, *args):
-        pass
-
-    @smproperty.xml(_enum_xml(
-        "Method", "Method", "SetMethod", ["functional", "operator", "differential"],
-        "functional: Lemma 2.4 through the field's Hodge potentials, moved by the functional "
-        "map; operator: the paper's literal fit of the target's operators (ill-posed on real "
-        "maps); differential: the map's piecewise-affine differential (the baseline)."))
-    def SetMethod(self, i):
-        self._method = ("functional", "operator", "differential")[int(i)]
-        self.Modified()
-
-    def RequestData(self, request, inInfo, outInfo):
-        src_out, src = _surface(vtkDataObject.GetData(inInfo[0]))
-        tgt_out, tgt = _surface(vtkDataObject.GetData(inInfo[1]))
-        V = _vectors(src_out, _array_name(self, 0), src)
-        p2p = _correspondence(self, 1, src_out, src, tgt)
-        if self._method == "differential":
-            W = fc.differential_transport(src.tri, tgt.tri, V, p2p)
-        else:
-            nd = min(self._nd, fc.max_basis_fields(src.tri, self._basis),
-                     fc.max_basis_fields(tgt.tri, self._basis))
-            spaces = [_CACHE.get(m.tri, n_functions=min(self._nf, m.tri.n_vertices),
-                                 n_basis_fields=nd, basis=self._basis) for m in (src, tgt)]
-            self.UpdateProgress(0.8)
-            res = fc.transport(*spaces, V, p2p, method="potentials"
-                               if self._method == "functional" else "operator")
-            W = res.field
-            fd = dsa.WrapDataObject(tgt_out).FieldData
-            fd.append(np.array([res.quality.distortion]), "transported_map_distortion")
-            fd.append(np.array([res.quality.coverage]), "transported_map_coverage")
-        _add(tgt_out, "transported", W, cells=True, surface=tgt)
-        vtkPolyData.GetData(outInfo).ShallowCopy(tgt_out)
-        self.UpdateProgress(1.0)
-        return 1
 
 
-@_fvf_filter("FVFJointDesign", "FVF Joint Design", second_input="Target")
-class FVFJointDesign(_FVFBase):
-    """Design a field on the input and one on the Target together (paper Section 5.3, Fig. 12):
-    directions prescribed at cells of the input, a Killing term on both, and a coupling that
-    makes the two fields correspond through a point-to-point map (their operators commute with
-    its functional map), so the Target's field follows the input's constraints. Output port 0:
-    the input with cell array design; port 1: the Target with design."""
-
-    def __init__(self) -> None:
-        super().__init__(n_inputs=2, n_outputs=2)
-        self._cells: list[int] = [0]
-        self._dirs: list[float] = [1.0, 0.0, 0.0]
-        self._killing, self._coupling = 1.0, 1.0
-
-    @smproperty.xml(_SCALARS_XML.format(name="SelectCorrespondence", label="Correspondence",
-                                        idx=0, doc="Point array of the input: for each point, "
-                                        "the id of the Target point it maps to."))
-    def SetCorrespondenceArray(self, *args):
-        pass
-
-    @smproperty.xml(_CELLS_XML)
-    def SetConstraintCells(self, text):
-        self._cells = _ids(text, "Constraint Cells")
-        self.Modified()
-
-    @smproperty.xml(_DIRECTIONS_XML)
-    def SetConstraintDirections(self, text):
-        self._dirs = _parse_directions(text)
-        self.Modified()
-
-    @smproperty.xml(_KILLING_XML)
-    def SetKillingWeight(self, w):
-        self._killing = float(w)
-        self.Modified()
-
-    @smproperty.xml("""
-<DoubleVectorProperty name="CouplingWeight" label="Coupling Weight" command="SetCouplingWeight"
-    number_of_elements="1" default_values="1.0">
-  <DoubleRangeDomain name="range" min="0"/>
-  <Documentation>Weight of the term that makes the Target's field the image of the input's
-  through the correspondence (0: two independent designs).</Documentation>
-</DoubleVectorProperty>""")
-    def SetCouplingWeight(self, w):
-        if not float(w) >= 0:
-            raise ValueError(f"Coupling Weight must be >= 0, got {w}.")
-        self._coupling = float(w)
-        self.Modified()
-
-    def RequestData(self, request, inInfo, outInfo):
-        outs, surfaces = zip(*(_surface(vtkDataObject.GetData(inInfo[k])) for k in (0, 1)),
-                             strict=True)
-        directions = _directions(surfaces[0], self._cells, self._dirs)
-        p2p = _correspondence(self, 0, outs[0], surfaces[0], surfaces[1])
-        nd = min(self._nd, *(fc.max_basis_fields(m.tri, self._basis) for m in surfaces))
-        spaces = [_CACHE.get(m.tri, n_functions=min(self._nf, m.tri.n_vertices),
-                             n_basis_fields=nd, basis=self._basis) for m in surfaces]
-        self.UpdateProgress(0.8)
-        C = fc.fmap_from_p2p(spaces[0].lb, spaces[1].lb, p2p)  # coefficients on 1 -> on 0
-        coeffs, _ = fc.joint_design(
-            spaces, [{"directions": directions, "killing": self._killing},
-                     {"killing": self._killing}], [(1, 0, C, self._coupling)])
-        for port, (out, surface, space, c) in enumerate(zip(outs, surfaces, spaces, coeffs,
-                                                            strict=True)):
-            _add(out, "design", space.field(c), cells=True, surface=surface)
-            vtkPolyData.GetData(outInfo, port).ShallowCopy(out)
-        self.UpdateProgress(1.0)
-        return 1
-
-
-@_fvf_filter("FVFGradient", "FVF Gradient", n_functions=False, n_basis_fields=False)
-class FVFGradient(_FVFBase):
-    """The gradient of a point scalar as cell vectors (gradient), or N × ∇f (rotated_gradient:
-    along the level sets)."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self._rotated = 0
-
-    @smproperty.xml(_SCALARS_XML.format(name="SelectFunction", label="Function", idx=0,
-                                        doc="Point scalar array."))
-    def SetFunctionArray(self, *args):
-        pass
-
-    @smproperty.xml("""
-<IntVectorProperty name="Rotated" label="Rotated (N x grad f)" command="SetRotated"
-    number_of_elements="1" default_values="0">
-  <BooleanDomain name="bool"/>
-  <Documentation>The rotated gradient N × ∇f, tangent to the level sets.</Documentation>
-</IntVectorProperty>""")
-    def SetRotated(self, on):
-        self._rotated = int(on)
-        self.Modified()
-
-    def RequestData(self, request, inInfo, outInfo):
-        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
-        g = dec.gradient(surface.tri, _function(out, _array_name(self, 0), surface, "Function"))
-        if self._rotated:
-            g = dec.rotate_field(surface.tri, g)
-        _add(out, "rotated_gradient" if self._rotated else "gradient", g, cells=True,
-             surface=surface)
-        vtkPolyData.GetData(outInfo).ShallowCopy(out)
-        return 1
-
-
-@_fvf_filter("FVFSingularities", "FVF Singularities", n_functions=False, n_basis_fields=False)
-class FVFSingularities(_FVFBase):
-    """Singular points of a cell vector field and their indices (point array
-    singularity_index; on a closed surface they sum to the Euler characteristic)."""
-
-    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=0,
-                                        doc="Cell vector field."))
-    def SetFieldArray(self, *args):
-        pass
-
-    def RequestData(self, request, inInfo, outInfo):
-        out, surface = _surface(vtkDataObject.GetData(inInfo[0]))
-        res = fc.singularities.singularities(surface.tri, _vectors(out, _array_name(self, 0),
-                                                                   surface))
-        _add(out, "singularity_index", surface.point_values(res.index, fill=0), cells=False)
-        dsa.WrapDataObject(out).FieldData.append(np.array([res.total]), "singularity_index_total")
-        vtkPolyData.GetData(outInfo).ShallowCopy(out)
-        return 1
-
-
-@_fvf_filter("FVFStreamlines", "FVF Surface Streamlines", n_functions=False, n_basis_fields=False,
-             keep_input_visible=True, second_input="Seeds")
+@_fvf_filter("FVFStreamlines", "FVF Surface Streamlines", keep_input_visible=True,
+             second_input="Seeds")
 class FVFStreamlines(_FVFBase):
     """Exact flow lines of a cell vector field on the surface, for a fixed time; seeded evenly,
     or at the points of an optional Seeds input (snapped to the surface)."""
@@ -1104,8 +1024,8 @@ class FVFStreamlines(_FVFBase):
             info.Set(self.INPUT_IS_OPTIONAL(), 1)
         return 1
 
-    @smproperty.xml(_VECTORS_XML.format(name="SelectField", label="Vector Field", idx=0,
-                                        doc="Cell vector field to trace."))
+    @smproperty.xml(_array_xml("SelectField", "Vector Field", 0, "Cell vector field to trace.",
+                               vectors=True))
     def SetFieldArray(self, *args):
         pass
 

@@ -6,7 +6,9 @@ import importlib.util
 import os
 import shutil
 import subprocess
+import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -111,6 +113,40 @@ kb = FVFAKVF(Input=s)
 kb.Method = "killing_energy"
 kb.UpdatePipeline()
 assert sm.Fetch(kb).GetCellData().GetArray("akvf_0") is not None
+# the filters' arrays (compared in the venv) and refusals, on a mesh whose field V lies outside
+# the basis' span
+import numpy as np
+from vtkmodules.util.numpy_support import vtk_to_numpy
+bumpy = XMLPolyDataReader(FileName=[r"{mesh}"])
+got = {{}}
+for key, proxy, props, name in [
+        ("flow", FVFFlow, dict(Function=["POINTS", "f"], VectorField=["CELLS", "V"],
+                               Method="spectral", Time=0.7, NumberOfFunctions={nf}), "fvf_flow"),
+        ("symmetrize", FVFSymmetrize, dict(Function=["POINTS", "f"], VectorField=["CELLS", "V"],
+                                           KernelTolerance=0.05, NumberOfFunctions={nf}),
+         "symmetrized"),
+        ("lie_bracket", FVFLieBracket, dict(FieldA=["CELLS", "V"], FieldB=["CELLS", "W"],
+                                            NumberOfFunctions={nf}, NumberOfBasisFields={nd}),
+         "lie_bracket")]:
+    f = proxy(Input=bumpy, **props)
+    f.UpdatePipeline()
+    out = sm.Fetch(f)
+    data = out.GetPointData() if key != "lie_bracket" else out.GetCellData()
+    got[key] = vtk_to_numpy(data.GetArray(name))
+np.savez(r"{arrays}", **got)
+from paraview.modules.vtkRemotingServerManager import vtkSMOrderedPropertyIterator
+it = vtkSMOrderedPropertyIterator()
+it.SetProxy(FVFAKVF(Input=s).SMProxy)
+it.Begin()
+order = []
+while not it.IsAtEnd():
+    order.append(it.GetKey())
+    it.Next()
+assert order[-5:] == [  # the GUI's order: the filter's own options, then the basis
+    "NumberOfFields", "Method", "NumberOfFunctions", "NumberOfBasisFields", "Basis"], order
+bad = FVFAKVF(Input=bumpy, NumberOfFields=31, NumberOfFunctions={nf}, NumberOfBasisFields={nd})
+bad.UpdatePipeline()  # the operation's ValueError, reported by ParaView (stderr)
+assert sm.Fetch(bad).GetCellData().GetArray("akvf_0") is None
 v = GetActiveViewOrCreate("RenderView")
 v.ViewSize = [400, 300]
 disp = Show(a, v)
@@ -122,15 +158,31 @@ print("PVBATCH-OK")
 """
 
 
+#: ParaView runs Debian's numpy 1.24 / scipy 1.10 (their own BLAS and ARPACK builds), so its
+#: results agree with the venv's to round-off, not bit for bit: measured 5e-15 (spectral flow),
+#: 3e-14 (symmetrize), 4e-7 (Lie bracket: the fit of the commutator on the N_D basis fields
+#: amplifies the round-off). Within one Python (the other tests) the plugin is the filters to
+#: 1e-10; the old plugin's projection of V on the basis was 4e-2 and 0.19 away.
+PVBATCH_RTOL = {"flow": 1e-10, "symmetrize": 1e-10, "lie_bracket": 1e-5}
+
+
 @pytest.mark.skipif(shutil.which("pvbatch") is None or shutil.which("xvfb-run") is None,
                     reason="Debian's ParaView (pvbatch) and xvfb-run are not installed; "
                            ".ci/run installs them")
 def test_plugin_in_pvbatch(tmp_path) -> None:
+    """Every filter runs in Debian's ParaView (its own Python, numpy and scipy, no pyvista); the
+    spectral flow, symmetrize and Lie bracket of a field outside the basis' span are the PyVista
+    filters' (computed here in the venv), and n_fields > N_D is the filters' ValueError."""
     import imageio.v3 as iio
+
+    import fvfviz
 
     script = tmp_path / "pv.py"
     png = tmp_path / "pv.png"
-    script.write_text(PVBATCH_SCRIPT.format(plugin=PLUGIN, png=png))
+    mesh, arrays = _bumpy_icosphere(), tmp_path / "arrays.npz"
+    mesh.save(tmp_path / "bumpy.vtp")
+    script.write_text(PVBATCH_SCRIPT.format(plugin=PLUGIN, png=png, mesh=tmp_path / "bumpy.vtp",
+                                            arrays=arrays, nf=NF, nd=ND))
     env = dict(os.environ, PYTHONPATH=str(PLUGIN.parent))  # sitecustomize.py: getargspec
     env.pop("VIRTUAL_ENV", None)
     cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24 -nolisten tcp", "pvbatch", str(script)]
@@ -140,6 +192,19 @@ def test_plugin_in_pvbatch(tmp_path) -> None:
         if "bad X server connection" not in p.stderr:
             break
     assert "PVBATCH-OK" in p.stdout, (p.stdout[-2000:], p.stderr[-4000:])
+    with pytest.raises(ValueError) as exc:
+        fvfviz.akvf(mesh, 31, n_functions=NF, n_basis_fields=ND)
+    assert f"ValueError: {exc.value}" in p.stderr, p.stderr[-4000:]
+    got = np.load(arrays)
+    for key, ref in (
+            ("flow", fvfviz.flow(mesh, "f", 0.7, field="V", method="spectral",
+                                 n_functions=NF)["fvf_flow"]),
+            ("symmetrize", fvfviz.symmetrize(mesh, "f", field="V", tol=0.05,
+                                             n_functions=NF)["symmetrized"]),
+            ("lie_bracket", fvfviz.lie_bracket(mesh, "V", "W", n_functions=NF,
+                                               n_basis_fields=ND)["lie_bracket"])):
+        err = np.linalg.norm(got[key] - ref) / np.linalg.norm(ref)
+        assert err < PVBATCH_RTOL[key], (key, err)
     img = np.asarray(iio.imread(png), dtype=float)
     assert img.std() > 10  # not blank
     # the sphere covers the centre of the view with colours other than the background
@@ -422,9 +487,8 @@ def test_plugin_streamlines_from_seeds_and_spectral_flow() -> None:
     d = np.linalg.norm(np.asarray(lines.points)[:, None] - seeds.points[None], axis=2).min(axis=0)
     assert d.max() < 0.05  # every seed is on a line
     fl = mod.FVFFlow()
-    fl.SetMethod(1)
+    fl.SetMethod("spectral")
     fl.SetNumberOfFunctions(49)
-    fl.SetNumberOfBasisFields(40)
     fl.SetInputDataObject(s)
     fl.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "x")
     fl.SetInputArrayToProcess(1, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
@@ -538,3 +602,346 @@ def test_plugin_joint_design_follows_the_correspondence() -> None:
         np.testing.assert_allclose(mine, ref, atol=1e-6 * np.abs(ref).max())
     A0, B0 = run(0.0)
     assert np.linalg.norm(B0) < 1e-9 * np.linalg.norm(A0)
+
+
+# -- the plugin is the PyVista filters: same operation, same arrays, same refusals --------------
+
+NF, ND = 40, 30  # small bases: the comparison is exact whatever the sizes
+
+
+def _bumpy_icosphere(bumps: float = 0.12):
+    """An icosphere with bumps (no symmetry; 0.5 makes the best AKVF's residual 0.09, above the
+    warning's 0.05) and, as cell data, V: the tangent part of a constant
+    direction (a field outside the span of any truncated basis), W: the tangent part of the
+    rotation about z; f = x + yz as point data."""
+    import pyvista as pv
+
+    from fvfviz.core import shapes
+
+    v, f = shapes.icosphere(3)
+    v = v * (1.0 + bumps * np.sin(3 * v[:, 0]) * np.cos(2 * v[:, 1]) + 0.05 * v[:, 2] ** 2)[:, None]
+    return _with_fields(pv.PolyData.from_regular_faces(v, f))
+
+
+def _with_fields(mesh):
+    mesh = mesh.compute_normals(cell_normals=True, point_normals=False)
+    n = np.asarray(mesh.cell_data.pop("Normals"))
+    c = np.asarray(mesh.cell_centers().points)
+
+    def tangent(X: np.ndarray) -> np.ndarray:
+        return X - np.einsum("ij,ij->i", X, n)[:, None] * n
+
+    mesh.cell_data["V"] = tangent(np.tile([0.3, 0.5, 0.8], (mesh.n_cells, 1)))
+    mesh.cell_data["W"] = tangent(np.cross([0.0, 0.0, 1.0], c))
+    p = np.asarray(mesh.points)
+    mesh.point_data["f"] = p[:, 0] + p[:, 1] * p[:, 2]
+    return mesh
+
+
+def _renumbered_rotated_copy(mesh):
+    """The mesh rotated, its points renumbered, and the correspondence (a point array corr of the
+    mesh: the copy's id of each point)."""
+    import pyvista as pv
+
+    from fvfviz.core import shapes
+
+    p, f = np.asarray(mesh.points), mesh.regular_faces
+    perm = np.random.default_rng(1).permutation(len(p))
+    inv = np.argsort(perm)
+    target = pv.PolyData.from_regular_faces(p[perm] @ shapes.random_rotation(5).T, inv[f])
+    src = mesh.copy()
+    src.point_data["corr"] = inv.astype(float)  # VTK ids as floats, as ParaView's often are
+    return src, target, inv
+
+
+@pytest.fixture(scope="module")
+def plugin():
+    return _load_plugin()
+
+
+@pytest.fixture(scope="module", params=["bumpy icosphere", "seamed vase"])
+def surface(request):
+    return _bumpy_icosphere() if request.param == "bumpy icosphere" else _with_fields(
+        _seamed_vase())
+
+
+_CELLS, _POINTS = 1, 0  # vtkDataObject.FIELD_ASSOCIATION_CELLS / _POINTS
+
+
+def _run(plugin, cls: str, meshes, arrays=(), **properties):
+    """The plugin's filter ``cls`` on ``meshes`` with the input arrays ``arrays`` ((association,
+    name) per index) and properties (``Name=value`` calls SetName(value); a tuple is spread);
+    returns the algorithm, not updated."""
+    alg = getattr(plugin, cls)()
+    for k, m in enumerate(meshes):
+        alg.SetInputDataObject(k, m)
+    for k, (assoc, name) in enumerate(arrays):
+        alg.SetInputArrayToProcess(k, 0, 0, assoc, name)
+    for name, value in properties.items():
+        getattr(alg, f"Set{name}")(*value if isinstance(value, tuple) else (value,))
+    return alg
+
+
+def _outputs(alg) -> list:
+    import pyvista as pv
+
+    assert alg.Update() is not False
+    return [pv.wrap(alg.GetOutputDataObject(k)) for k in range(alg.GetNumberOfOutputPorts())]
+
+
+def _assert_same_arrays(mine, ref, given) -> int:
+    """Every array the filter added to ``given`` (point, cell, field data) is in the plugin's
+    output, equal to 1e-10 relative (exactly for integers and strings); the number compared."""
+    n = 0
+    for where in ("point_data", "cell_data", "field_data"):
+        ours, theirs, old = getattr(mine, where), getattr(ref, where), getattr(given, where)
+        for name in set(theirs.keys()) - set(old.keys()):
+            assert name in ours.keys(), (where, name, sorted(ours.keys()))
+            a, b = np.asarray(ours[name]), np.asarray(theirs[name])
+            assert a.shape == b.shape, (name, a.shape, b.shape)
+            if b.dtype.kind in "fc":
+                assert np.array_equal(np.isnan(a), np.isnan(b)), name
+                a, b = np.nan_to_num(a), np.nan_to_num(b)
+                assert np.linalg.norm(a - b) <= 1e-10 * np.linalg.norm(b), (
+                    name, np.linalg.norm(a - b) / np.linalg.norm(b))
+            else:
+                assert np.array_equal(a, b), name
+            n += 1
+    assert mine.cell_data.active_vectors_name == ref.cell_data.active_vectors_name
+    assert mine.point_data.active_scalars_name == ref.point_data.active_scalars_name
+    return n
+
+
+def _cases(mesh):
+    """(plugin filter, input arrays, its properties, the same with the filter) for each operation."""
+    import fvfviz
+
+    top, other = (int(i) for i in mesh.regular_faces[3, :2])  # two points used by faces
+    sizes: dict[str, Any] = {"NumberOfFunctions": NF, "NumberOfBasisFields": ND}
+    kw: dict[str, Any] = {"n_functions": NF, "n_basis_fields": ND}
+    vw = ((_CELLS, "V"), (_CELLS, "W"))
+    fv = ((_POINTS, "f"), (_CELLS, "V"))
+    return {
+        "akvf": ("FVFAKVF", (), dict(NumberOfFields=3, **sizes),
+                 lambda m: fvfviz.akvf(m, 3, **kw)),
+        "akvf killing_energy": ("FVFAKVF", (), {"NumberOfFields": 2, "Method": "killing_energy"},
+                                lambda m: fvfviz.akvf(m, 2, method="killing_energy")),
+        "flow spectral": ("FVFFlow", fv, {"Time": 0.7, "Method": "spectral",
+                                          "NumberOfFunctions": NF},
+                          lambda m: fvfviz.flow(m, "f", 0.7, field="V", method="spectral",
+                                                n_functions=NF)),
+        "flow auto": ("FVFFlow", ((_POINTS, "f"), (_CELLS, "W")), {"Time": -0.4,
+                                                                   "NumberOfFunctions": NF},
+                      lambda m: fvfviz.flow(m, "f", -0.4, field="W", n_functions=NF)),
+        "lie_bracket": ("FVFLieBracket", vw, sizes,
+                        lambda m: fvfviz.lie_bracket(m, "V", "W", **kw)),
+        "covariant_derivative": ("FVFCovariantDerivative", vw, sizes,
+                                 lambda m: fvfviz.covariant_derivative(m, "V", "W", **kw)),
+        "symmetrize": ("FVFSymmetrize", fv, {"Tolerance": 0.05, "NumberOfFunctions": NF},
+                       lambda m: fvfviz.symmetrize(m, "f", field="V", tol=0.05, n_functions=NF)),
+        "design": ("FVFDesign", (), dict(
+            ConstraintCells="5 40", ConstraintDirections="0 0 1 1 0 0", ZeroPoints=str(other),
+            SingularityPoints=str(top), SingularityKinds="clockwise_vortex", KillingWeight=0.5,
+            Symmetry=1, SymmetryDirection=(0.0, 0.0, 1.0), SymmetryWeight=0.3, Basis="hodge",
+            OutputArrayName="D", **sizes),
+            lambda m: fvfviz.design(m, directions=[(5, (0, 0, 1)), (40, (1, 0, 0))],
+                                    zeros=[other], singularities=[(top, "clockwise vortex")],
+                                    killing=0.5, symmetries=[({"reflection": (0, 0, 1)}, 0.3)],
+                                    basis="hodge", name="D", **kw)),
+        "self_map": ("FVFSelfMap", (), {"Kind": 1, "Direction": (0.0, 0.0, 1.0), "Angle": 90.0,
+                                        "NumberOfFunctions": NF},
+                     lambda m: fvfviz.self_map(m, rotation_axis=(0, 0, 1), angle=np.pi / 2,
+                                               n_functions=NF)),
+        "gradient": ("FVFGradient", ((_POINTS, "f"),), {"Rotated": 1},
+                     lambda m: fvfviz.gradient(m, "f", rotated=True)),
+        "singularities": ("FVFSingularities", ((_CELLS, "V"),), {},
+                          lambda m: fvfviz.singularities(m, "V")),
+    }
+
+
+@pytest.mark.parametrize("case", ["akvf", "akvf killing_energy", "flow spectral", "flow auto",
+                                  "lie_bracket", "covariant_derivative", "symmetrize", "design",
+                                  "self_map", "gradient", "singularities"])
+def test_plugin_gives_the_filters_arrays(plugin, surface, case) -> None:
+    """Each FVF filter's arrays are the PyVista filter's to 1e-10 relative, on a bumpy icosphere
+    whose field V lies outside the basis' span (the plugin's spectral flow and symmetrize used to
+    project V on the N_D basis first: 5e-3 apart) and on a seamed vase (duplicate points)."""
+    cls, arrays, properties, reference = _cases(surface)[case]
+    (mine,) = _outputs(_run(plugin, cls, [surface], arrays, **properties))
+    assert _assert_same_arrays(mine, reference(surface), surface) >= 1
+
+
+@pytest.mark.parametrize("method", ["functional", "differential"])
+def test_plugin_transport_and_joint_design_give_the_filters_arrays(plugin, method) -> None:
+    """Transport (on the Target's own cells) and Joint Design (both ports) give the filters'
+    arrays to 1e-10 relative, the correspondence a float point array of ids."""
+    import fvfviz
+
+    src, target, inv = _renumbered_rotated_copy(_bumpy_icosphere())
+    sizes = {"NumberOfFunctions": NF, "NumberOfBasisFields": ND}
+    (mine,) = _outputs(_run(plugin, "FVFTransport", [src, target],
+                            ((_CELLS, "V"), (_POINTS, "corr")), Method=method, **sizes))
+    ref = fvfviz.transport(src, target, "V", correspondence=inv, method=method,
+                           n_functions=NF, n_basis_fields=ND)
+    assert _assert_same_arrays(mine, ref, target) >= (1 if method == "differential" else 5)
+    if method == "functional":
+        return
+    jd = _run(plugin, "FVFJointDesign", [src, target], ((_POINTS, "corr"),),
+              ConstraintCells="5", ConstraintDirections="0 0.2 1", KillingWeight=0.5,
+              CouplingWeight=2.0, **sizes)
+    refs = fvfviz.joint_design([src, target], [{"directions": [(5, (0, 0.2, 1))], "killing": 0.5},
+                                               {"killing": 0.5}], [(0, 1, inv, 2.0)],
+                               n_functions=NF, n_basis_fields=ND)
+    for mine_k, ref_k, given in zip(_outputs(jd), refs, (src, target), strict=True):
+        assert _assert_same_arrays(mine_k, ref_k, given) >= 1
+
+
+def _refusal(alg) -> str:
+    """The exception a failing update raised in RequestData (VTK reports it and the update
+    returns False), as ``"ValueError: message"``."""
+    caught: list[Exception] = []
+    inner = alg.RequestData
+
+    def spy(*args):
+        try:
+            return inner(*args)
+        except Exception as exc:
+            caught.append(exc)
+            raise
+
+    alg.RequestData = spy
+    assert alg.Update() is False
+    assert len(caught) == 1
+    return f"{type(caught[0]).__name__}: {caught[0]}"
+
+
+def test_plugin_refuses_what_the_filters_refuse(plugin) -> None:
+    """The same bad options give the same exception and message as the filters: more fields than
+    basis fields (the plugin used to clamp), too few functions for the basis
+    (min_functions_for, skipped before), unknown methods, a tolerance out of range, a bool for
+    an int, an unselected field without active vectors."""
+    import fvfviz
+
+    mesh = _bumpy_icosphere()
+    fv = ((_POINTS, "f"), (_CELLS, "V"))
+    cases: list[tuple[tuple[str, tuple, dict[str, Any]], Any]] = [
+        (("FVFAKVF", (), {"NumberOfFields": 31, "NumberOfFunctions": NF,
+                          "NumberOfBasisFields": ND}),
+         lambda: fvfviz.akvf(mesh, 31, n_functions=NF, n_basis_fields=ND)),
+        (("FVFAKVF", (), {"NumberOfFunctions": 6, "NumberOfBasisFields": ND}),
+         lambda: fvfviz.akvf(mesh, n_functions=6, n_basis_fields=ND)),
+        (("FVFAKVF", (), {"Method": "spectral"}), lambda: fvfviz.akvf(mesh, method="spectral")),
+        (("FVFAKVF", (), {"NumberOfFields": True}), lambda: fvfviz.akvf(mesh, True)),
+        (("FVFFlow", fv, {"Method": "rk4", "Time": 1.0}),
+         lambda: fvfviz.flow(mesh, "f", 1.0, field="V", method="rk4")),
+        (("FVFSymmetrize", fv, {"Tolerance": 2.0}),
+         lambda: fvfviz.symmetrize(mesh, "f", field="V", tol=2.0)),
+        (("FVFTransport", (), {"Method": "nearest"}),
+         lambda: fvfviz.transport(mesh, mesh, "V", correspondence=np.arange(mesh.n_points),
+                                  method="nearest")),
+        (("FVFDesign", (), {"ConstraintCells": str(mesh.n_cells), "NumberOfFunctions": NF,
+                            "NumberOfBasisFields": ND}),
+         lambda: fvfviz.design(mesh, directions=[(mesh.n_cells, (1, 0, 0))], n_functions=NF,
+                               n_basis_fields=ND)),
+    ]
+    for (cls, arrays, properties), reference in cases:
+        with pytest.raises((ValueError, TypeError)) as exc:
+            reference()
+        meshes = [mesh, mesh] if cls == "FVFTransport" else [mesh]
+        alg = _run(plugin, cls, meshes, arrays, **properties)
+        assert _refusal(alg) == f"{exc.type.__name__}: {exc.value}", cls
+    bare = mesh.copy()
+    bare.GetCellData().SetActiveVectors(None)
+    bare.cell_data.remove("V")
+    bare.cell_data.remove("W")
+    message = _refusal(_run(plugin, "FVFSingularities", [bare]))
+    assert message == "ValueError: Vector Field: select an input array (the input has no active " \
+                      "cell vectors).", message
+
+
+def test_plugin_warns_like_the_filters(plugin) -> None:
+    """A field off the surface is projected with the filters' NonTangentFieldWarning (the plugin
+    used to project silently) and gives their arrays; a shape without a symmetry gets the
+    AKVFQualityWarning."""
+    import fvfviz
+    from fvfviz.core import NonTangentFieldWarning
+    from fvfviz.ops import AKVFQualityWarning
+
+    mesh = _bumpy_icosphere()
+    mesh.cell_data["U"] = np.tile([0.3, 0.5, 0.8], (mesh.n_cells, 1))  # not tangent
+    alg = _run(plugin, "FVFSingularities", [mesh], ((_CELLS, "U"),))
+    with pytest.warns(NonTangentFieldWarning):
+        (mine,) = _outputs(alg)
+    with pytest.warns(NonTangentFieldWarning):
+        ref = fvfviz.singularities(mesh, "U")
+    _assert_same_arrays(mine, ref, mesh)
+    with pytest.warns(AKVFQualityWarning):
+        _outputs(_run(plugin, "FVFAKVF", [_bumpy_icosphere(0.5)], NumberOfFunctions=NF,
+                      NumberOfBasisFields=ND))
+
+
+def _child(e: ET.Element, tag: str) -> ET.Element:
+    found = e.find(tag)
+    assert found is not None, (e.get("name"), tag)
+    return found
+
+
+def _get(e: ET.Element, key: str) -> str:
+    value = e.get(key)
+    assert value is not None, (e.get("name"), key)
+    return value
+
+
+def test_plugin_properties_are_the_specs(plugin) -> None:
+    """Each operation has its filter; every option of a number, bool or choice kind has a
+    property generated from the spec (the setter its XML names; the spec's label, default,
+    choices, bounds and help) unless the filter sets it from hand-written properties; the input
+    arrays are the spec's inputs in order; the legacy property names stay, in a fixed order."""
+    from fvfviz import ops
+
+    classes: list[Any] = [c for c in vars(plugin).values()
+                          if isinstance(c, type) and issubclass(c, plugin._OpFilter)]
+    filters = {c.OP: c for c in classes if c.OP}
+    assert set(filters) == set(ops.OPERATIONS)
+    for name, op in ops.OPERATIONS.items():
+        cls = filters[name]
+        xml = {k: ET.fromstring(x) for k, x in cls.GENERATED.items()}
+        shown = [opt for opt in op.spec.options
+                 if opt.kind in plugin._SCALAR_KINDS and opt.name not in cls.HAND_WRITTEN]
+        assert len(xml) == len(shown) + len(op.spec.inputs), (name, sorted(xml))
+        for opt in shown:
+            prop, label = plugin._property_name(opt)
+            e = xml[f"Set{prop}"]
+            assert (e.get("name"), e.get("label"), e.get("command")) == (prop, label, f"Set{prop}")
+            assert callable(getattr(cls, f"Set{prop}"))
+            assert " ".join(opt.help.split()) in str(_child(e, "Documentation").text)
+            default = cls.PROPERTY_DEFAULTS.get(opt.name, opt.default)
+            if opt.choices:
+                entries = [x.get("text") for x in _child(e, "EnumerationDomain")]
+                assert entries == list(opt.choices)
+                assert entries[int(_get(e, "default_values"))] == default
+            elif opt.kind == "bool":
+                assert e.tag == "IntVectorProperty" and e.find("BooleanDomain") is not None
+                assert int(_get(e, "default_values")) == int(default)
+            elif opt.kind in ("int", "float", "floats"):
+                assert e.tag == ("IntVectorProperty" if opt.kind == "int" else
+                                 "DoubleVectorProperty")
+                domain = "IntRangeDomain" if opt.kind == "int" else "DoubleRangeDomain"
+                for bound in ("minimum", "maximum"):
+                    if getattr(opt, bound) is not None:
+                        assert float(_get(_child(e, domain), bound[:3])) == getattr(opt, bound)
+                assert float(_get(e, "default_values")) == (default or 0)
+            else:
+                assert e.tag == "StringVectorProperty"
+                assert e.get("default_values") == (default or "")
+        selections = [e for e in xml.values() if e.get("command") == "SetInputArrayToProcess"]
+        assert [int(_get(e, "default_values")) for e in selections] == list(
+            range(len(op.spec.inputs)))
+        for e, inp in zip(selections, op.spec.inputs, strict=True):
+            assert _child(e, "ArrayListDomain").get("attribute_type") == (
+                "Vectors" if inp.kind == "cell_vectors" else "Scalars")
+    assert list(filters["akvf"].GENERATED) == [
+        "SetNumberOfFields", "SetMethod", "SetNumberOfFunctions", "SetNumberOfBasisFields",
+        "SetBasis"]
+    assert list(filters["symmetrize"].GENERATED)[2:] == [
+        "SetTolerance", "SetNumberOfFunctions", "SetOutputArrayName"]
