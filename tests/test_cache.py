@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import fvfviz.core.cache as cache_mod
+import fvfviz.core.space as space_mod
 from fvfviz.core import TriMesh, shapes, validate_mesh
 from fvfviz.core.cache import SpaceCache
 
@@ -66,13 +67,15 @@ def bumpy() -> TriMesh:
 
 def _count_solves(monkeypatch: pytest.MonkeyPatch, name: str) -> list[int]:
     solves: list[int] = []
-    real = getattr(cache_mod, name)
+    # the LB solve of a space is core.space.build_lb's (the one LB construction path)
+    module = space_mod if name == "laplacian_eigenbasis" else cache_mod
+    real = getattr(module, name)
 
     def counting(mesh, k, **kw):
         solves.append(k)
         return real(mesh, k, **kw)
 
-    monkeypatch.setattr(cache_mod, name, counting)
+    monkeypatch.setattr(module, name, counting)
     return solves
 
 
@@ -128,3 +131,94 @@ def test_a_wrong_mass_is_reported(bumpy, tmp_path) -> None:
     _rewrite(path, lambda z: {**z, "mass": z["mass"] * 1.5})
     with pytest.warns(UserWarning, match="mass matrix is not this mesh's"):
         SpaceCache(directory=tmp_path).lb(bumpy, 10)
+
+
+# -- bases on disk across sessions (moved from the old test_eigen.py) ------------------------
+
+def test_bases_on_disk(tmp_path, monkeypatch) -> None:
+    """A SpaceCache with a directory keeps the LB basis across caches (a new session reads it,
+    bit for bit, without solving); another mesh or N_f is another file; a damaged file is
+    reported and recomputed; writes are atomic (no temporary file is left behind)."""
+    import fvfviz.core.space as space_mod
+
+    solves: list[int] = []
+    real = space_mod.laplacian_eigenbasis
+
+    def counting(mesh, n, **kw):
+        solves.append(n)
+        return real(mesh, n, **kw)
+
+    monkeypatch.setattr(space_mod, "laplacian_eigenbasis", counting)
+    m = validate_mesh(*shapes.icosphere(3))
+    first = SpaceCache(directory=tmp_path).lb(m, 25)
+    again = SpaceCache(directory=tmp_path).lb(m, 25)  # a new session: read from disk
+    assert solves == [25]
+    np.testing.assert_array_equal(again.evecs, first.evecs)
+    np.testing.assert_array_equal(again.evals, first.evals)
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert files == [f"lb_{m.key}_nf25.npz"]  # nothing temporary left
+    SpaceCache(directory=tmp_path).lb(m, 16)
+    m2 = validate_mesh(m.vertices * 1.5, m.faces)
+    SpaceCache(directory=tmp_path).lb(m2, 25)
+    assert solves == [25, 16, 25] and len(list(tmp_path.iterdir())) == 3
+    (tmp_path / files[0]).write_bytes(b"not an npz file")
+    with pytest.warns(UserWarning, match="ignoring the cached basis"):
+        fixed = SpaceCache(directory=tmp_path).lb(m, 25)
+    np.testing.assert_array_equal(fixed.evecs, first.evecs)
+    assert solves == [25, 16, 25, 25]
+    SpaceCache(directory=tmp_path).lb(m, 25)  # rewritten whole: read again without a solve
+    assert solves == [25, 16, 25, 25]
+    with pytest.raises(ValueError, match="cache directory"):
+        SpaceCache(directory=tmp_path / files[0] / "sub")  # a file is in the way
+
+
+def test_bases_on_a_full_disk_still_compute(tmp_path, monkeypatch) -> None:
+    import errno
+
+    import fvfviz.core.cache as cache_mod
+
+    def full(self, fh):  # the disk fills up in the middle of the write
+        fh.write(b"PK\x03\x04 partial")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(cache_mod.LBBasis, "save", full)
+    m = validate_mesh(*shapes.icosphere(3))
+    with pytest.warns(UserWarning, match="could not keep the basis"):
+        lb = SpaceCache(directory=tmp_path).lb(m, 9)
+    assert lb.size == 9 and not list(tmp_path.iterdir())
+
+
+def test_second_session_on_a_boundary_mesh_skips_every_eigen_solve(tmp_path, monkeypatch) -> None:
+    """A mesh with boundary needs Dirichlet eigenpairs for its basis besides the LB ones: both
+    are kept on disk, so a new session builds the same space without any eigen-solve (the
+    solvers are made to fail); a damaged Dirichlet file is reported and recomputed; the basis
+    solve reports its progress."""
+    import fvfviz.core.cache as cache_mod
+    import fvfviz.core.field_basis as fb
+    import fvfviz.core.space as space_mod
+
+    m = validate_mesh(*shapes.grid(20, 20))
+    seen: list[tuple[int, int]] = []
+    first = SpaceCache(directory=tmp_path).get(m, n_functions=40, n_basis_fields=30,
+                                               basis="gradient",
+                                               basis_progress=lambda d, t: seen.append((d, t)))
+    assert seen and seen[-1][0] == seen[-1][1]  # the Dirichlet solve reported to the end
+    assert any(p.name.startswith("dirichlet_") for p in tmp_path.iterdir())
+
+    def no_solve(*a, **k):
+        raise AssertionError("an eigen-solve in the second session")
+
+    monkeypatch.setattr(space_mod, "laplacian_eigenbasis", no_solve)
+    monkeypatch.setattr(cache_mod, "dirichlet_eigenpairs", no_solve)
+    monkeypatch.setattr(fb, "smallest_eigenpairs", no_solve)
+    again = SpaceCache(directory=tmp_path).get(m, n_functions=40, n_basis_fields=30,
+                                               basis="gradient")
+    np.testing.assert_array_equal(again.ops, first.ops)
+    monkeypatch.undo()
+    dfile = next(p for p in tmp_path.iterdir() if p.name.startswith("dirichlet_"))
+    dfile.write_bytes(b"damaged")
+    with pytest.warns(UserWarning, match="ignoring the cached dirichlet"):
+        fixed = SpaceCache(directory=tmp_path).get(m, n_functions=40, n_basis_fields=30,
+                                                   basis="gradient")
+    np.testing.assert_allclose(fixed.ops, first.ops, atol=1e-8 * np.abs(first.ops).max())
+

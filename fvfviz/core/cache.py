@@ -32,9 +32,9 @@ import scipy.sparse as sp
 from . import dec
 from .eigsolve import RESIDUAL_TOL, _relative_residuals, shift
 from .field_basis import dirichlet_eigenpairs, interior_vertices
-from .lb_basis import LBBasis, laplacian_eigenbasis
+from .lb_basis import LBBasis
 from .mesh import TriMesh
-from .space import FVFSpace
+from .space import FVFSpace, build_lb
 
 __all__ = ["SpaceCache", "atomic_path", "check_eigenpairs"]
 
@@ -144,10 +144,8 @@ class SpaceCache:
             if lb is None:
                 log.info("Laplace-Beltrami basis: %d vertices, N_f=%d", mesh.n_vertices,
                          n_functions)
-                if progress is not None:
-                    progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
-                lb = laplacian_eigenbasis(mesh, int(n_functions), end_at_gap=True,
-                                          keep_factor=keep_factor, progress=eigen_progress)
+                lb = build_lb(mesh, int(n_functions), keep_factor=keep_factor,
+                              progress=progress, eigen_progress=eigen_progress)
                 self._write_lb(mesh, int(n_functions), lb)
             elif progress is not None:
                 progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions}) from {self.directory}")

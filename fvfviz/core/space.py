@@ -21,9 +21,36 @@ from .fvf import as_face_field, spectral_operators
 from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh, readonly
 
-__all__ = ["FVFSpace"]
+__all__ = ["FVFSpace", "build_lb"]
 
 FloatArray = NDArray[np.float64]
+
+
+def build_lb(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = True,
+             keep_factor: bool = True, progress: Callable[[str], None] | None = None,
+             eigen_progress: Callable[[int, int], None] | None = None) -> LBBasis:
+    """The Laplace–Beltrami step of a space: the one place the eigenbasis of a space is solved
+    for (:meth:`FVFSpace.build` and :class:`~fvfviz.core.cache.SpaceCache` both call it).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    n_functions : int
+        ``N_f`` (at most the vertex count: lowered to it).
+    end_at_gap : bool
+        See :func:`~fvfviz.core.lb_basis.laplacian_eigenbasis`.
+    keep_factor : bool
+        Keep the shifted factorization (the harmonic fields' Poisson solve reuses it).
+    progress : callable, optional
+        ``progress(step)`` before the solve.
+    eigen_progress : callable, optional
+        ``eigen_progress(converged, wanted)`` during it.
+    """
+    n_functions = int(min(n_functions, mesh.n_vertices))
+    if progress is not None:
+        progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
+    return laplacian_eigenbasis(mesh, n_functions, end_at_gap=end_at_gap,
+                                keep_factor=keep_factor, progress=eigen_progress)
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,11 +127,8 @@ class FVFSpace:
         FVFSpace
         """
         if lb is None:
-            n_functions = int(min(n_functions, mesh.n_vertices))
-            if progress is not None:
-                progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
-            lb = laplacian_eigenbasis(mesh, n_functions, end_at_gap=end_at_gap, keep_factor=True,
-                                      progress=eigen_progress)
+            lb = build_lb(mesh, n_functions, end_at_gap=end_at_gap, progress=progress,
+                          eigen_progress=eigen_progress)
         if progress is not None:
             progress(f"{basis} vector-field basis (N_D={n_basis_fields})")
         vb = vector_field_basis(mesh, n_basis_fields, basis=basis, lb=lb, dirichlet=dirichlet,
