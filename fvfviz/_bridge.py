@@ -16,9 +16,8 @@ import pyvista as pv
 from numpy.typing import ArrayLike, NDArray
 
 from ._vtk import triangulate
+from .core._types import FloatArray
 from .core.surface import Surface, surface_from_triangles
-
-FloatArray = NDArray[np.float64]
 
 
 def polydata(points: ArrayLike, faces: ArrayLike) -> pv.PolyData:

@@ -23,12 +23,12 @@ from . import _accessors, _bridge
 from ._bridge import MeshFixWarning
 from ._extras import require
 from ._vtk import triangulate
+from .core._types import FloatArray
 from .core.mesh import unique_rows
 from .core.trace import barycentric
 
 __all__ = ["close_holes", "reconstruct", "remesh", "sample"]
 
-FloatArray = NDArray[np.float64]
 
 def _pymeshlab(feature: str) -> Any:
     return require("pymeshlab", "mesh", feature)

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _accessors, _bridge
 from .core import dec
 from .core import trace as tr
+from .core._types import FloatArray
 from .core.surface import Surface
 
 __all__ = [
@@ -36,8 +37,6 @@ __all__ = [
     "plot_panels",
     "streamlines",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 def _field_name(mesh: pv.PolyData, field: ArrayLike | str | None) -> str:

@@ -12,9 +12,10 @@ import math
 
 import numpy as np
 import scipy.linalg as sla
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from . import dec
+from ._types import FloatArray
 from .eigsolve import canonical_signs
 from .fvf import face_to_vertex_operator
 from .lb_basis import LBBasis
@@ -28,8 +29,6 @@ __all__ = [
     "min_functions_for",
     "symmetrize",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 def commutator_residual(lb: LBBasis, D: ArrayLike) -> float:

@@ -9,16 +9,14 @@ import warnings
 
 import numpy as np
 import scipy.sparse as sp
-from numpy.typing import NDArray
 
 from . import dec, lanczos
+from ._types import FloatArray
 from .eigsolve import shift, smallest_eigenpairs
 from .field_basis import fields_from_forms
 from .mesh import TriMesh
 
 __all__ = ["IndefiniteEnergyWarning", "killing_baseline"]
-
-FloatArray = NDArray[np.float64]
 
 
 class IndefiniteEnergyWarning(UserWarning):

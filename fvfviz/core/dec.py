@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
+from ._types import FloatArray
 from .mesh import TriMesh
 
 __all__ = [
@@ -58,8 +59,6 @@ __all__ = [
     "whitney_sharp",
     "whitney_sharp_matrix",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 def _corners(mesh: TriMesh) -> tuple[FloatArray, FloatArray, FloatArray]:

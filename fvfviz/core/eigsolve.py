@@ -16,9 +16,9 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numpy.typing import NDArray
 
 from . import dec, lanczos
+from ._types import FloatArray
 from .mesh import TriMesh
 
 __all__ = [
@@ -33,7 +33,6 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
-FloatArray = NDArray[np.float64]
 
 #: Below this many unknowns the dense generalized eigensolver is used.
 DENSE_LIMIT = 600

@@ -30,6 +30,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from . import dec
+from ._types import FloatArray
 from .eigsolve import (
     EigenSolverError,
     SplitEigenspaceWarning,
@@ -53,7 +54,6 @@ __all__ = [
     "vector_field_basis",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: The vector-field bases, as the ``basis=`` argument names them.
 BASES = ("gradient", "hodge")

@@ -10,16 +10,15 @@ import math
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ._types import FloatArray
 from .fvf import as_face_field, hat_operator
 from .lb_basis import LBBasis
 from .mesh import TriMesh
 from .trace import advect_vertices, crossing_time
 
 __all__ = ["flow", "flow_hat", "flow_trace"]
-
-FloatArray = NDArray[np.float64]
 
 
 def flow(lb: LBBasis, D: FloatArray, f: ArrayLike, t: float | ArrayLike) -> FloatArray:

@@ -27,6 +27,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from . import dec
+from ._types import FloatArray
 from .field_basis import VectorFieldBasis, columns_key
 from .lb_basis import LBBasis
 from .mesh import TriMesh
@@ -42,7 +43,6 @@ __all__ = [
     "to_spectral",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Relative normal component above which a field is reported as not tangent.
 TANGENT_RTOL = 0.1

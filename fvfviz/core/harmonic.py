@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from . import dec, lanczos
+from ._types import FloatArray
 from .eigsolve import canonical_signs, orthonormalize
 from .lb_basis import LBBasis
 from .mesh import TriMesh
@@ -21,7 +22,6 @@ from .mesh import TriMesh
 __all__ = ["harmonic_forms", "spanning_forest"]
 
 log = logging.getLogger(__name__)
-FloatArray = NDArray[np.float64]
 
 
 def _solve_grounded(mesh: TriMesh, A: sp.spmatrix, rhs: FloatArray) -> FloatArray:

@@ -29,11 +29,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from ._types import FloatArray
+
 __all__ = ["LanczosNoConvergence", "NotPositiveDefinite", "basis_size", "factorize_spd",
            "n_negative_pivots", "shift_below_spectrum", "smallest_eigenpairs_diagonal_mass"]
 
 log = logging.getLogger(__name__)
-FloatArray = NDArray[np.float64]
 Solve = Callable[[FloatArray], FloatArray]
 #: ``progress(done, total)``: called as work advances (here: converged eigenpairs)
 Progress = Callable[[int, int], None]

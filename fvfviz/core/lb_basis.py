@@ -15,12 +15,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import dec, lanczos
+from ._types import FloatArray
 from .eigsolve import eigenpairs_and_factor, shift
 from .mesh import TriMesh, readonly
 
 __all__ = ["LBBasis", "laplacian_eigenbasis"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

@@ -26,10 +26,10 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import connected_components
 
+from ._types import FloatArray, IntArray
+
 __all__ = ["MeshValidationError", "TriMesh", "unique_rows", "validate_mesh"]
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 #: Faces whose area is below this fraction of the squared bounding-box diagonal are degenerate.
 DEGENERATE_AREA_RTOL = 1e-14

@@ -28,12 +28,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 from scipy.spatial import cKDTree
 
+from ._types import FloatArray, IntArray
 from .mesh import DEGENERATE_AREA_RTOL, corner_fans, edge_keys, unique_rows
 
 __all__ = ["RepairReport", "repair_mesh"]
-
-IntArray = NDArray[np.int64]
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from . import dec
+from ._types import FloatArray
 from .eigsolve import DEGENERATE_RTOL
 from .field_basis import DirichletSolver, VectorFieldBasis, vector_field_basis
 from .fvf import as_face_field, spectral_operators
@@ -22,8 +23,6 @@ from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh, readonly
 
 __all__ = ["FVFSpace", "build_lb"]
-
-FloatArray = NDArray[np.float64]
 
 
 def build_lb(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = True,

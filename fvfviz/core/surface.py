@@ -19,11 +19,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import dec
+from ._types import FloatArray
 from .mesh import MeshValidationError, TriMesh, unique_rows, validate_mesh
 
 __all__ = ["Surface", "surface_from_triangles"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,13 +21,13 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from . import dec
+from ._types import FloatArray
 from .mesh import TriMesh
 
 __all__ = ["Advected", "FlowLines", "advect_vertices", "barycentric", "crossing_time", "even_faces",
            "seed_points",
            "trace"]
 
-FloatArray = NDArray[np.float64]
 #: Barycentric velocities below this fraction of the mesh's largest count as zero (relative, so
 #: tracing does not depend on the mesh's scale or the field's magnitude).
 _EPS = 1e-12
