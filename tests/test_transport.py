@@ -208,7 +208,7 @@ def camel() -> _Case:
 @pytest.mark.parametrize("case", ["spot", "camel"])
 def test_default_transport_is_the_jacobian_pushforward_on_remeshed_targets(case, request) -> None:
     """Smooth non-isometric maps of real meshes, remeshed targets, closest-vertex maps: the
-    default transport is within |cos| >= 0.97 and 5% in L2 of dT(V) (measured: |cos| 0.985–0.999,
+    default transport is within |cos| >= 0.97 and 5% in L2 of dT(V) (measured: |cos| 0.984–0.992,
     ratio 0.97–1.02; the Hodge-potentials transport, the old default: |cos| 0.67–0.98, ratio
     0.74–1.78; the differential: |cos| 0.91–0.95, ratio 1.24–1.43), with the right sign.
     ``transport``'s default field is :func:`pushforward_field` (checked on one map; the others
@@ -260,8 +260,8 @@ def test_better_than_the_differential_on_noisy_maps(spot, jitter, outliers) -> N
     """The correspondence jittered by 3 target edge lengths, or 10% of it sent to random
     vertices: the push-forward of the low-passed map stays close to dT(V) (|cos| >= 0.9, norm
     within 15%) and strictly closer than the differential of the vertex map, in direction and
-    in norm (measured on the twist: 0.96 / 0.91 and 0.99 / 0.98 against 0.65 / 5.2 and
-    0.82 / 21)."""
+    in norm (measured, twist, |cos| / ratio: jitter 0.96–0.97 / 0.94–0.96 against 0.65 / 4.9;
+    outliers 0.99 / 1.00–1.01 against 0.84–0.87 / 8.7–9.0)."""
     T = MAPS["twist"]
     N, p2p = spot.target(T, jitter=jitter, outliers=outliers, seed=1)
     S2 = _space(N, 20)
@@ -357,5 +357,7 @@ def test_bad_method_and_lowpass_are_refused(spot) -> None:
         fc.transport(spot.S, spot.S, V, ident, lowpass="all")
     with pytest.raises(TypeError, match="lowpass"):
         fc.transport(spot.S, spot.S, V, ident, lowpass=2.5)
+    with pytest.raises(ValueError, match="pushforward' only"):
+        fc.transport(spot.S, spot.S, V, ident, method="potentials", lowpass=None)
     with pytest.raises(ValueError, match="points must be finite"):
         maps.smooth_map_coordinates(spot.M, spot.S.lb, np.zeros((3, 3)))

@@ -426,6 +426,9 @@ def smooth_map_coordinates(mesh: TriMesh, lb: LBBasis, points: ArrayLike, *,
     n = mesh.n_vertices
     if Y.shape != (n, 3) or not np.isfinite(Y).all():
         raise ValueError(f"points must be finite, shape ({n}, 3), got {Y.shape}.")
+    if lb.evecs.shape[0] != n:
+        raise ValueError(f"lb has {lb.evecs.shape[0]} vertex values per eigenfunction but the mesh "
+                         f"has {n} vertices; pass the source mesh's own eigenbasis.")
     if not (math.isfinite(length_ratio) and length_ratio > 0):
         raise ValueError(f"length_ratio must be a positive number, got {length_ratio}.")
     k = _as_lowpass(lowpass, lb.size)
@@ -454,7 +457,8 @@ def smooth_map_coordinates(mesh: TriMesh, lb: LBBasis, points: ArrayLike, *,
     t = (PUSHFORWARD_NOISE_WIDTH * sigma / length_ratio) ** 2
     if t > 0:
         ww = w * inlier
-        K = (sp.diags(ww) + t * dec.cotan_laplacian(mesh)).tocsc()
+        # the 1e-9 W keeps the system definite where a whole component is outliers
+        K = (sp.diags(ww + 1e-9 * w) + t * dec.cotan_laplacian(mesh)).tocsc()
         fit = fit + spla.splu(K).solve(ww[:, None] * (Y - fit))
     return fit, inlier
 
@@ -488,12 +492,23 @@ def pushforward_field(source: TriMesh, lb_source: LBBasis, target: TriMesh, fiel
     ``T = (T_x, T_y, T_z)`` the map's coordinate functions on the source, read at ``T(p)``.
     Steps: ``T`` (the target position of every source vertex) is low-passed by
     :func:`smooth_map_coordinates` (affine part exact, remainder on ``lowpass`` source
-    eigenfunctions, outliers of the correspondence ignored); ``D^F_V T`` (Eq. 11, per source
-    face: the hat operator before its average to vertices) is the differential of the smoothed
-    piecewise-linear map applied to ``V``, a vector at the face's image ``T(c_r)``; each target
-    face takes the (source-area-weighted) mean of the vectors landing nearest to it (or the
-    nearest one if none lands on it) and its tangent part. With ``lowpass=None`` and the same
-    connectivity this is the exact differential of the piecewise-linear map.
+    eigenfunctions, beyond them smoothed as widely as the map is noisy, outliers of the
+    correspondence ignored); ``D^F_V T`` (Eq. 11, per source face: the hat operator before its
+    average to vertices) is the differential of the smoothed piecewise-linear map applied to
+    ``V``, a vector at the face's image ``T(c_r)``; each target face takes the
+    (source-area-weighted) mean of the vectors landing nearest to it (or the nearest one if none
+    lands on it) and its tangent part. With ``lowpass=None`` and the same connectivity this is
+    the exact differential of the piecewise-linear map.
+
+    Notes
+    -----
+    Choices measured on the camel and spot, bent and twisted, remeshed targets: per face rather
+    than per vertex (averaging ``D^F_V T`` to vertices, i.e. the hat operator ``D_V``, shrinks
+    fields that turn around thin parts: norm 0.93); moved to the target pointwise through the
+    smoothed map rather than as three functions through the functional map (their low-pass on
+    ``N_f`` eigenfunctions shrank the norm to 0.78 on the camel's legs). The input field is
+    pushed as given: noise it carries (a field ``∇(g ∘ T)`` sampled through a vertex map) is
+    pushed too, where ``method="potentials"`` smooths it away.
 
     Parameters
     ----------
@@ -560,6 +575,9 @@ def transport(source: FVFSpace, target: FVFSpace, field: ArrayLike, p2p: ArrayLi
                          f"{method!r}.")
     if method == "pushforward":
         _as_lowpass(lowpass, source.lb.size)
+    elif lowpass != "auto":
+        raise ValueError(f"lowpass applies to method='pushforward' only, not {method!r}; leave it "
+                         "at its default.")
     V1 = as_face_field(source.mesh, field)
     m = as_p2p(p2p, source.mesh.n_vertices, target.mesh.n_vertices)
     C = fmap_from_p2p(source.lb, target.lb, m)
