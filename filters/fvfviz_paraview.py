@@ -639,8 +639,8 @@ class FVFFlow(_OpFilter):
         return {**self._values, "t": self._time(outInfo)}
 
     def _finish(self, out, outInfo):
-        out.GetFieldData().AddArray(_field_array("fvf_flow_time",
-                                                 np.array([self._time(outInfo)], dtype=float)))
+        t = np.asarray(self._time(outInfo), dtype=float).ravel()  # one time or several
+        out.GetFieldData().AddArray(_field_array("fvf_flow_time", t))
 
     def RequestData(self, request, inInfo, outInfo):
         done = super().RequestData(request, inInfo, outInfo)

@@ -346,6 +346,7 @@ def test_plugin_flow_follows_the_animation_time() -> None:
     fl.SetInputDataObject(s)
     fl.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "x")
     fl.SetInputArrayToProcess(1, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
+    fl.SetMethod("trace")  # (auto would first build an LB basis of N_f = 100)
     fl.SetUseAnimationTime(1)
     fl.SetEndTime(4.0)
     fl.UpdateInformation()
@@ -362,6 +363,7 @@ def test_plugin_flow_follows_the_animation_time() -> None:
     fixed.SetInputArrayToProcess(0, 0, 0, vtkDataObject.FIELD_ASSOCIATION_POINTS, "x")
     fixed.SetInputArrayToProcess(1, 0, 0, vtkDataObject.FIELD_ASSOCIATION_CELLS, "R")
     fixed.SetTime(np.pi / 2)
+    fixed.SetMethod("trace")
     fixed.Update()
     assert np.allclose(pv.wrap(fixed.GetOutputDataObject(0))["fvf_flow"], got)
 
@@ -717,6 +719,7 @@ def _cases(mesh):
     import fvfviz
 
     top, other = (int(i) for i in mesh.regular_faces[3, :2])  # two points used by faces
+    basis = "hodge" if mesh.n_points < 1000 else "gradient"  # the Hodge basis: small mesh only
     sizes: dict[str, Any] = {"NumberOfFunctions": NF, "NumberOfBasisFields": ND}
     kw: dict[str, Any] = {"n_functions": NF, "n_basis_fields": ND}
     vw = ((_CELLS, "V"), (_CELLS, "W"))
@@ -742,12 +745,12 @@ def _cases(mesh):
         "design": ("FVFDesign", (), dict(
             ConstraintCells="5 40", ConstraintDirections="0 0 1 1 0 0", ZeroPoints=str(other),
             SingularityPoints=str(top), SingularityKinds="clockwise_vortex", KillingWeight=0.5,
-            Symmetry=1, SymmetryDirection=(0.0, 0.0, 1.0), SymmetryWeight=0.3, Basis="hodge",
+            Symmetry=1, SymmetryDirection=(0.0, 0.0, 1.0), SymmetryWeight=0.3, Basis=basis,
             OutputArrayName="D", **sizes),
             lambda m: fvfviz.design(m, directions=[(5, (0, 0, 1)), (40, (1, 0, 0))],
                                     zeros=[other], singularities=[(top, "clockwise vortex")],
                                     killing=0.5, symmetries=[({"reflection": (0, 0, 1)}, 0.3)],
-                                    basis="hodge", name="D", **kw)),
+                                    basis=basis, name="D", **kw)),
         "self_map": ("FVFSelfMap", (), {"Kind": 1, "Direction": (0.0, 0.0, 1.0), "Angle": 90.0,
                                         "NumberOfFunctions": NF},
                      lambda m: fvfviz.self_map(m, rotation_axis=(0, 0, 1), angle=np.pi / 2,
