@@ -15,7 +15,8 @@ The modules, bottom-up (each imports only those above it):
 - :mod:`.space` — :class:`FVFSpace`: one mesh's bases and basis operators.
 - :mod:`.algebra` (Killing fields, brackets, covariant derivative, symmetrization),
   :mod:`.flows`, :mod:`.maps` (functional maps, transport, self-maps), :mod:`.field_design`,
-  :mod:`.singularities`, :mod:`.trace` (flow lines), :mod:`.baselines` ([BCBSG10]).
+  :mod:`.singularities`, :mod:`.trace` (flow lines), :mod:`.baselines` ([BCBSG10]),
+  :mod:`.hodge` (the Helmholtz–Hodge decomposition).
 - :mod:`.cache` — :class:`SpaceCache`; :mod:`.metrics` — comparisons of fields.
 
 A new operator goes in :mod:`.fvf`, a new basis beside :mod:`.field_basis`, a new application in
@@ -33,6 +34,7 @@ from . import (
     flows,
     fvf,
     harmonic,
+    hodge,
     lanczos,
     lb_basis,
     maps,
@@ -87,6 +89,7 @@ from .fvf import (
     to_spectral,
 )
 from .harmonic import harmonic_forms
+from .hodge import HodgeDecomposition, hodge_decomposition
 from .lb_basis import LBBasis, laplacian_eigenbasis
 from .maps import (
     SelfMap,
@@ -108,6 +111,7 @@ from .surface import Surface, surface_from_triangles
 __all__ = [
     "EigenSolverError",
     "FVFSpace",
+    "HodgeDecomposition",
     "IndefiniteEnergyWarning",
     "LBBasis",
     "MeshValidationError",
@@ -155,9 +159,11 @@ __all__ = [
     "harmonic",
     "harmonic_forms",
     "hat_operator",
+    "hodge",
     "hodge0",
     "hodge1",
     "hodge2",
+    "hodge_decomposition",
     "hodge_laplacian_1form",
     "joint_design",
     "killing_baseline",
