@@ -18,6 +18,7 @@ from fvfviz.core import (
     VanishingFieldWarning,
     dec,
     default_singularity_radius,
+    design,
     killing_baseline,
     shapes,
     validate_mesh,
@@ -174,19 +175,109 @@ def test_singularities_refuse_a_zero_field_and_mark_vanishing_faces() -> None:
 
 def test_singularity_ring_is_geodesic_and_works_at_thin_parts() -> None:
     """On the cat, the default radius raised "no faces at distance ..." at vertex 7190 (a thin
-    part) and at others; the geodesic ring exists at every sampled vertex, is one loop, and its
-    faces are at that geodesic distance (never across a leg: their Euclidean distance is at
-    most the geodesic one)."""
+    part) and at others; the geodesic circle exists at every sampled vertex, its faces are
+    those it crosses (one vertex nearer, one farther than the radius) and never across a leg
+    (their Euclidean distance is at most the geodesic one)."""
     cat = _shipped("cat-00")
     S = FVFSpace.build(cat, n_functions=60, n_basis_fields=60)
     R = default_singularity_radius(S)
     rng = np.random.default_rng(0)
     for v in [7190, *rng.choice(cat.n_vertices, 30, replace=False).tolist()]:
         band, dist, rad = singularity_ring(cat, int(v), R)
-        assert band.size >= 4 and 1.5 * cat.mean_edge_length <= rad <= R + 1e-12
-        fd = dist[cat.faces[band]].mean(axis=1)
-        assert np.all(np.abs(fd - rad) < 0.25 * rad)
-        eu = np.linalg.norm(cat.vertices[cat.faces[band]].mean(1) - cat.vertices[v], axis=1)
-        assert np.all(eu <= fd + cat.mean_edge_length)
+        assert band.size >= 3 and 1.5 * cat.mean_edge_length <= rad <= R + 1e-12
+        fd = dist[cat.faces[band]]
+        assert np.all(fd.min(axis=1) <= rad) and np.all(fd.max(axis=1) > rad)
+        eu = np.linalg.norm(cat.vertices[cat.faces[band]] - cat.vertices[v], axis=2)
+        assert np.all(eu <= fd + 1e-9)
         dirs = singularity_directions(cat, int(v), "sink", radius=R)
         assert len(dirs) >= 4
+
+
+# --------------------------------------------------------------------------------------------
+# Part 2: prescribed singularities are there, with their index and kind, at the asked vertex
+
+
+def _nearest(mesh: TriMesh, p: tuple[float, float, float]) -> int:
+    return int(np.argmin(np.linalg.norm(mesh.vertices - np.asarray(p, float), axis=1)))
+
+
+def _check_kind(mesh: TriMesh, V: np.ndarray, vertex: int, kind: str) -> None:
+    """Index at the vertex (core) and, independently, the winding on rings 1-3 and the sense."""
+    want = -1 if kind == "saddle" else 1
+    assert singularities(mesh, V).index[vertex] == want, kind
+    for k in (1, 2, 3):
+        w, rad, tan = winding(mesh, V, vertex, k)
+        assert round(w) == want, (kind, k, w)
+        if kind == "source":
+            assert rad > 0.9, (kind, k, rad)
+        elif kind == "sink":
+            assert rad < -0.9, (kind, k, rad)
+        elif kind == "vortex":
+            assert tan > 0.9 and abs(rad) < 0.2, (kind, k, rad, tan)
+        elif kind == "clockwise vortex":
+            assert tan < -0.9 and abs(rad) < 0.2, (kind, k, rad, tan)
+
+
+@pytest.fixture(scope="module")
+def ellipsoid_space() -> FVFSpace:
+    return FVFSpace.build(validate_mesh(*shapes.ellipsoid(1.0, 0.7)), n_functions=80,
+                          n_basis_fields=80)
+
+
+@pytest.fixture(scope="module")
+def torus_space() -> FVFSpace:
+    return FVFSpace.build(validate_mesh(*shapes.torus(48, 24)), n_functions=80,
+                          n_basis_fields=80)
+
+
+AXES = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)]
+
+
+@pytest.mark.parametrize("kinds", [("source", "sink"), ("vortex", "clockwise vortex"),
+                                   ("sink", "source")])
+def test_two_singularities_summing_to_chi_are_the_only_ones(ellipsoid_space, kinds) -> None:
+    """On a spheroid (χ = 2) a source and a sink (or two vortices) at opposite points: each has
+    its index and sense at its vertex, and they are the field's only singular points. The old
+    design (minimum-norm least squares) had more, and swapping source and sink must swap the
+    radial cosines' signs (a sign error in the model would not)."""
+    m = ellipsoid_space.mesh
+    sings = [(_nearest(m, p), k) for p, k in zip(AXES[:2], kinds, strict=True)]
+    a, _ = design(ellipsoid_space, singularities=sings)
+    V = ellipsoid_space.field(a)
+    for v, kind in sings:
+        _check_kind(m, V, v, kind)
+    res = singularities(m, V)
+    assert sorted(res.vertices.tolist()) == sorted(v for v, _ in sings)
+    assert res.total == 2
+
+
+@pytest.mark.parametrize("kinds", [("source", "sink", "vortex", "saddle"),
+                                   ("source", "source", "saddle", "saddle"),
+                                   ("vortex", "clockwise vortex", "sink", "sink")])
+def test_four_singularities_on_a_spheroid(ellipsoid_space, kinds) -> None:
+    """Fig. 7's spheroid: every prescribed kind at its vertex (core index, independent winding
+    on rings 1-3, sense), and at most 2 × 4 + 4 singular points in all."""
+    m = ellipsoid_space.mesh
+    sings = [(_nearest(m, p), k) for p, k in zip(AXES, kinds, strict=True)]
+    a, _ = design(ellipsoid_space, singularities=sings)
+    V = ellipsoid_space.field(a)
+    for v, kind in sings:
+        _check_kind(m, V, v, kind)
+    res = singularities(m, V)
+    assert res.total == 2 and res.vertices.size <= 2 * len(sings) + 4
+
+
+@pytest.mark.parametrize("kinds", [("source", "saddle"), ("vortex", "saddle"),
+                                   ("source", "saddle", "sink", "saddle")])
+def test_singularities_on_a_torus(torus_space, kinds) -> None:
+    """Torus (χ = 0): sources, sinks and vortices balanced by saddles, each at its vertex on the
+    outer equator, at most 2 × prescribed + 4 singular points."""
+    m = torus_space.mesh
+    pts = [(1.4, 0, 0), (-1.4, 0, 0), (0, 1.4, 0), (0, -1.4, 0)]
+    sings = [(_nearest(m, p), k) for p, k in zip(pts, kinds, strict=False)]
+    a, _ = design(torus_space, singularities=sings)
+    V = torus_space.field(a)
+    for v, kind in sings:
+        _check_kind(m, V, v, kind)
+    res = singularities(m, V)
+    assert res.total == 0 and res.vertices.size <= 2 * len(sings) + 4

@@ -17,13 +17,18 @@ from .eigsolve import canonical_signs
 from .singularities import singularity_directions
 from .space import FVFSpace
 
-__all__ = ["DEFAULT_SINGULARITY_SMOOTHNESS", "default_singularity_radius", "design", "dirichlet_rows",
-           "joint_design"]
+__all__ = ["DEFAULT_SINGULARITY_SMOOTHNESS", "SMOOTHNESS_ORDER", "ZERO_MEAN_WEIGHT",
+           "default_singularity_radius", "design", "dirichlet_rows", "joint_design"]
 
 FloatArray = NDArray[np.float64]
 
-#: Weight of the Dirichlet term of :func:`design` when singularities are prescribed.
-DEFAULT_SINGULARITY_SMOOTHNESS = 1.0
+#: Weight of the smoothness term of :func:`design` when singularities are prescribed.
+DEFAULT_SINGULARITY_SMOOTHNESS = 10.0
+
+#: Order of the smoothness energy of :func:`design` (see :func:`dirichlet_rows`): 2, the
+#: Laplacian energy ``‖Δω‖²``. With the Dirichlet energy (order 1) the far field of a few
+#: prescribed singularities keeps enough high basis fields to cross zero in ± pairs.
+SMOOTHNESS_ORDER = 2
 
 
 def _smallest_generalized(Q: FloatArray, G: FloatArray, n: int) -> tuple[FloatArray, FloatArray]:
@@ -49,20 +54,40 @@ def default_singularity_radius(space: FVFSpace) -> float:
     return max(0.25 * wavelength, 3 * space.mesh.mean_edge_length)
 
 
-def dirichlet_rows(space: FVFSpace) -> FloatArray:
-    """``R`` with ``‖R a‖² = Σ_i (λ_i / λ_max) a_i²``: the Hodge–Dirichlet energy
-    ``‖dω‖² + ‖δω‖²`` of the field ``Σ a_i ψ_i`` (each basis field is a unit-L2 Hodge
-    eigenfield of eigenvalue ``λ_i``, harmonic fields have 0; the fields are L2-orthogonal on a
-    closed mesh, so the energy is diagonal), normalized by the largest eigenvalue.
-    Shape (N_D, N_D), diagonal.
+def dirichlet_rows(space: FVFSpace, *, order: int = 1) -> FloatArray:
+    """``R`` with ``‖R a‖² = Σ_i (λ_i / λ_max)^order a_i²``, shape (N_D, N_D), diagonal.
+
+    Each basis field is a unit-L2 eigenfield of the Hodge Laplacian ``Δ = dδ + δd`` with
+    eigenvalue ``λ_i`` (harmonic fields have 0), and the fields are L2-orthogonal on a closed
+    mesh, so for the field ``ω = Σ a_i ψ_i`` this is ``⟨ω, Δ^order ω⟩ / λ_max^order``:
+    ``order = 1`` the Dirichlet energy ``‖dω‖² + ‖δω‖²``, ``order = 2`` the Laplacian energy
+    ``‖Δω‖²`` (a bi-Laplacian smoothness). Integrated quantities, normalized by the largest
+    eigenvalue so the rows are O(1).
 
     Parameters
     ----------
     space : FVFSpace
+    order : int, default: 1
     """
     lam = np.maximum(np.asarray(space.basis.evals, dtype=np.float64), 0.0)
     top = float(lam.max())
-    return np.diag(np.sqrt(lam / top) if top > 0 else lam)
+    return np.diag((lam / top) ** (0.5 * order) if top > 0 else lam)
+
+
+#: Weight of a prescribed singularity's zero (the field at its vertex), relative to the rows
+#: of its model directions.
+ZERO_MEAN_WEIGHT = 10.0
+
+
+def _vertex_value_rows(space: FVFSpace, vertex: int) -> FloatArray:
+    """``R`` with ``R a`` the field at ``vertex``: the area-weighted mean of its one-ring's face
+    vectors, shape (3, N_D). Zero there puts the field's zero at the vertex without making its
+    derivative vanish (zero vectors on each face would, leaving the one-ring's directions, and
+    so the vertex's index, to round-off)."""
+    faces = np.asarray(space.mesh.vertex_faces[vertex], dtype=np.int64)
+    w = dec.face_areas(space.mesh)[faces]
+    psi = space.basis.at_faces(faces)  # (N_D, k, 3)
+    return np.einsum("k,dkc->cd", w / w.sum(), psi)
 
 
 def _check_weight(value: float, name: str) -> float:
@@ -99,7 +124,6 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
             if not 0 <= vtx < mesh.n_vertices:
                 raise ValueError(f"singularity at vertex {vtx}: vertices are 0..{mesh.n_vertices - 1}.")
             sing_dirs += singularity_directions(mesh, vtx, kind, radius=radius)
-        zeros = [*zeros, *(int(v) for v, _ in singularities)]
     rows: list[FloatArray] = []
     rhs: list[FloatArray] = []
     inhom = False
@@ -138,10 +162,12 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
         for k, (_, wgt, want) in enumerate(pointwise):
             rows.append(wgt * s * psi[:, k, :].T)
             rhs.append(wgt * want)
+    for vtx, _ in singularities:
+        rows.append(ZERO_MEAN_WEIGHT * singularity_weight * s * _vertex_value_rows(space, int(vtx)))
     if killing:
         rows.append(killing * space.commutator_columns())
     if smoothness:
-        rows.append(smoothness * dirichlet_rows(space))
+        rows.append(smoothness * dirichlet_rows(space, order=SMOOTHNESS_ORDER))
     for S, wgt in symmetries:
         rows.append(_check_weight(wgt, "a symmetry's weight")
                     * space.commutator_columns(_check_fmap(space, S)))
@@ -201,17 +227,20 @@ def design(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLike]] = (),
         ``‖D_V S ∓ S D_V‖`` for functional maps ``S`` of self-maps (``N_f × N_f``).
     singularities : sequence of (vertex, kind)
         A singularity of index +1 (``"source"``, ``"sink"``, ``"vortex"``,
-        ``"clockwise vortex"``) or -1 (``"saddle"``) at a vertex: a zero there plus the model
-        field's directions on faces around it at ``singularity_radius`` (default
-        :func:`default_singularity_radius`); see
+        ``"clockwise vortex"``) or -1 (``"saddle"``) at a vertex: the field at the vertex
+        (the area-weighted mean over its one-ring) is 0, with weight
+        :data:`ZERO_MEAN_WEIGHT` × ``singularity_weight``, and the model field's unit
+        directions are imposed on faces of the geodesic circle at ``singularity_radius``
+        (default :func:`default_singularity_radius`); see
         :func:`~fvfviz.core.singularities.singularity_directions`.
     direction_weight, zero_weight, singularity_weight : float
     smoothness : float, optional
-        Weight ``w`` of the term ``w² Σ_i (λ_i / λ_max) a_i²``, the Hodge–Dirichlet energy of
-        the field (:func:`dirichlet_rows`): it picks, among the fields that meet the
-        constraints about as well, the smoothest one, instead of the minimum-norm coefficient
-        vector (which weighs the highest basis fields as much as the lowest, and puts ± pairs
-        of spurious singular points wherever they cancel). Default
+        Weight ``w`` of the term ``w² Σ_i (λ_i / λ_max)² a_i² = w² ‖Δω‖² / λ_max²``, the
+        Laplacian energy of the field (:func:`dirichlet_rows` with order
+        :data:`SMOOTHNESS_ORDER`): it picks, among the fields that meet the constraints about
+        as well, the smoothest one, instead of the minimum-norm coefficient vector (which
+        weighs the highest basis fields as much as the lowest, and puts ± pairs of spurious
+        singular points wherever they cancel). Default
         :data:`DEFAULT_SINGULARITY_SMOOTHNESS` when ``singularities`` are prescribed, else 0
         (the paper's plain least squares).
 

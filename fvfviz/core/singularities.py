@@ -194,10 +194,11 @@ def geodesic_distances(mesh: TriMesh, vertex: int, *, limit: float = math.inf) -
 
 
 def _ring_band(mesh: TriMesh, dist: FloatArray, radius: float) -> NDArray[np.int64]:
-    """Faces whose mean vertex distance is within 25% of ``radius``."""
+    """Faces the geodesic circle ``dist = radius`` crosses (its strip of faces: edge-connected
+    wherever the circle is one loop, however coarse the faces)."""
     fd = dist[mesh.faces]
-    mean = np.where(np.isfinite(fd).all(axis=1), fd.mean(axis=1), np.inf)
-    return np.flatnonzero(np.abs(mean - radius) < 0.25 * radius)
+    ok = np.isfinite(fd).all(axis=1)
+    return np.flatnonzero(ok & (fd.min(axis=1) <= radius) & (fd.max(axis=1) > radius))
 
 
 def _is_one_loop(mesh: TriMesh, band: NDArray[np.int64]) -> bool:
@@ -219,11 +220,11 @@ def singularity_ring(mesh: TriMesh, vertex: int, radius: float
                      ) -> tuple[NDArray[np.int64], FloatArray, float]:
     """The faces on the geodesic circle around ``vertex`` where a singularity is imposed.
 
-    The circle is at geodesic distance ``radius`` (:func:`geodesic_distances`). Where that
-    circle is not one loop around the vertex (on a thin part the circle of a large radius
-    splits into two arcs) or holds fewer than 6 faces, the radius is shrunk (by 0.8 each step)
-    down to 1.5 mean edge lengths, so a radius that suits the whole shape also works at its
-    thin parts.
+    The faces crossed by the circle at geodesic distance ``radius``
+    (:func:`geodesic_distances`). Where that circle is not one loop around the vertex (on a
+    thin part the circle of a large radius splits into two loops), the radius is shrunk (by
+    0.8 each step) down to 1.5 mean edge lengths, so a radius that suits the whole shape also
+    works at its thin parts.
 
     Parameters
     ----------
@@ -246,28 +247,67 @@ def singularity_ring(mesh: TriMesh, vertex: int, radius: float
     dist = geodesic_distances(mesh, vertex, limit=1.5 * rad)
     while True:
         band = _ring_band(mesh, dist, rad)
-        if (band.size >= 6 and _is_one_loop(mesh, band)) or rad <= floor:
+        if (band.size >= 3 and _is_one_loop(mesh, band)) or rad <= floor:
             break
         rad = max(0.8 * rad, floor)
-    if band.size < 4:
+    if band.size < 3:
         raise ValueError(f"no faces at geodesic distance {rad:g} around vertex {vertex} (the "
                          "surface there is smaller than a few edge lengths); choose another "
                          "vertex or refine the mesh.")
     return band, dist, rad
 
 
+def _vertex_frame(mesh: TriMesh, vertex: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Area-weighted normal at a vertex and two tangent axes."""
+    fn = dec.face_normals(mesh)
+    vf = mesh.vertex_faces[vertex]
+    nrm = dec.face_areas(mesh)[vf] @ fn[vf]
+    nrm /= np.linalg.norm(nrm)
+    e1 = np.cross(nrm, [1.0, 0.0, 0.0])
+    if np.linalg.norm(e1) < 0.3:
+        e1 = np.cross(nrm, [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    return nrm, e1, np.cross(nrm, e1)
+
+
+def _model_vectors(mesh: TriMesh, vertex: int, kind: str, faces: NDArray[np.int64],
+                   dist: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Unit model vectors of ``kind`` on ``faces`` (see :func:`singularity_directions`), and
+    the faces' polar angles in the vertex's tangent plane."""
+    _, e1, e2 = _vertex_frame(mesh, vertex)
+    fn = dec.face_normals(mesh)[faces]
+    d = mesh.vertices[mesh.faces[faces]].mean(axis=1) - mesh.vertices[vertex]
+    ang = np.arctan2(d @ e2, d @ e1)
+    grad = dec.gradient(mesh, np.where(np.isfinite(dist), dist, 0.0))[faces]
+    offset = d - np.einsum("ij,ij->i", d, fn)[:, None] * fn
+    flat = np.linalg.norm(grad, axis=1) < 1e-12 / mesh.mean_edge_length
+    r = np.where(flat[:, None], offset, grad)  # a flat distance: the centroid's offset
+    r /= np.linalg.norm(r, axis=1)[:, None]
+    nr = np.cross(fn, r)
+    if kind == "source":
+        return r, ang
+    if kind == "sink":
+        return -r, ang
+    if kind == "vortex":
+        return nr, ang
+    if kind == "clockwise vortex":
+        return -nr, ang
+    # saddle: the direction at polar angle -φ, i.e. r turned by -2φ
+    return np.cos(2 * ang)[:, None] * r - np.sin(2 * ang)[:, None] * nr, ang
+
+
 def singularity_directions(mesh: TriMesh, vertex: int, kind: str, *, radius: float,
                            n_faces: int = 12) -> list[tuple[int, FloatArray]]:
-    """Direction constraints that make a field wind like ``kind`` around ``vertex``.
+    """Vector constraints that make a field wind like ``kind`` around ``vertex``.
 
     The model field, with ``r`` the unit gradient of the geodesic distance from the vertex (the
     intrinsic radial direction, per face): ``r`` (source), ``-r`` (sink), ``n × r`` (vortex,
     counter-clockwise about the outward normal), ``-n × r`` (clockwise vortex), and for the
     saddle (index -1) ``cos 2φ r - sin 2φ n × r``, the direction at polar angle ``-φ`` (``φ``
-    the face's polar angle in the vertex's tangent plane). It is imposed on up to ``n_faces``
-    faces spread around the geodesic circle of :func:`singularity_ring` (``radius`` shrunk where
-    the shape is thinner): a smooth field that follows it there has the singularity's index
-    inside the circle.
+    the face's polar angle in the vertex's tangent plane). It is imposed as unit vectors on up
+    to ``n_faces`` faces spread around the geodesic circle of :func:`singularity_ring`
+    (``radius`` shrunk where the shape is thinner): a smooth field that follows it there has
+    the singularity's index inside the circle.
 
     Parameters
     ----------
@@ -278,7 +318,7 @@ def singularity_directions(mesh: TriMesh, vertex: int, kind: str, *, radius: flo
     radius : float
         Geodesic radius of the ring of faces (world units).
     n_faces : int, default: 12
-        Faces on the ring.
+        Faces on the ring, spread by polar angle; 0 for every face the circle crosses.
 
     Returns
     -------
@@ -287,40 +327,12 @@ def singularity_directions(mesh: TriMesh, vertex: int, kind: str, *, radius: flo
     if kind not in SINGULARITY_KINDS:
         raise ValueError(f"singularity kind must be one of {sorted(SINGULARITY_KINDS)}, got {kind!r}.")
     band, dist, _ = singularity_ring(mesh, vertex, radius)
-    x = mesh.vertices
-    fn = dec.face_normals(mesh)
-    vf = mesh.vertex_faces[vertex]
-    nrm = dec.face_areas(mesh)[vf] @ fn[vf]
-    nrm /= np.linalg.norm(nrm)
-    e1 = np.cross(nrm, [1.0, 0.0, 0.0])
-    if np.linalg.norm(e1) < 0.3:
-        e1 = np.cross(nrm, [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(nrm, e1)
-    d = x[mesh.faces[band]].mean(axis=1) - x[vertex]
-    ang = np.arctan2(d @ e2, d @ e1)
-    grad = dec.gradient(mesh, np.where(np.isfinite(dist), dist, 0.0))
+    model, ang = _model_vectors(mesh, vertex, kind, band, dist)
+    if n_faces <= 0:  # every face the circle crosses
+        return [(int(face), model[k]) for k, face in enumerate(band)]
     out: list[tuple[int, FloatArray]] = []
     for a in np.linspace(-math.pi, math.pi, n_faces, endpoint=False):
-        gap = np.abs((ang - a + math.pi) % (2 * math.pi) - math.pi)
-        k = int(np.argmin(gap))
-        r_face = int(band[k])
-        if any(r_face == q for q, _ in out):
-            continue
-        r = grad[r_face]
-        if np.linalg.norm(r) < 1e-12 * mesh.mean_edge_length:  # flat distance: use the offset
-            r = d[k] - (d[k] @ fn[r_face]) * fn[r_face]
-        r = r / np.linalg.norm(r)
-        nr = np.cross(fn[r_face], r)
-        if kind == "source":
-            v = r
-        elif kind == "sink":
-            v = -r
-        elif kind == "vortex":
-            v = nr
-        elif kind == "clockwise vortex":
-            v = -nr
-        else:  # saddle: the direction at polar angle -φ, i.e. r turned by -2φ
-            v = math.cos(2 * ang[k]) * r - math.sin(2 * ang[k]) * nr
-        out.append((r_face, v))
+        k = int(np.argmin(np.abs((ang - a + math.pi) % (2 * math.pi) - math.pi)))
+        if not any(int(band[k]) == q for q, _ in out):
+            out.append((int(band[k]), model[k]))
     return out
