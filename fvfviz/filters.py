@@ -380,7 +380,7 @@ def covariant_derivative(mesh: pv.PolyData, a: ArrayLike | str, b: ArrayLike | s
 
 
 def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | None = None, *,
-              correspondence: ArrayLike, method: str = "functional", n_functions: int = 200,
+              correspondence: ArrayLike, method: str = "pushforward", n_functions: int = 200,
               n_basis_fields: int = 100, basis: str = "gradient", name: str = "transported",
               cache: Any = _DEFAULT, progress_bar: ProgressBar = False) -> pv.PolyData:
     """Push a field to another mesh through a map (paper Lemma 2.4, Fig. 5).
@@ -396,12 +396,15 @@ def transport(mesh: pv.PolyData, target: pv.PolyData, field: ArrayLike | str | N
     correspondence : array_like of int, shape (mesh.n_points,)
         For each point of ``mesh``, the point of ``target`` it maps to (e.g. the shared files
         ``camel-3_to_1`` and ``lion2cat`` are in this form).
-    method : {"functional", "operator", "differential"}
-        ``"functional"`` (default): Lemma 2.4 through the field's Hodge potentials, transported as
-        functions by the functional map (see :mod:`fvfviz.core.maps`): a field ``∇(g ∘ T)`` goes
-        to ``∇g``. ``"operator"``: the paper's literal fit of the target's basis operators to
-        ``C⁻¹ D_1 C`` (regularized; ill-posed on real maps, kept for comparison).
-        ``"differential"``: the piecewise-affine differential of the map (the paper's noisier
+    method : {"pushforward", "potentials", "operator", "differential"}
+        ``"pushforward"`` (default): Lemma 2.4 as the push-forward ``dT(V)`` for any smooth map,
+        isometric or not: ``D_V`` applied to the map's coordinate functions (low-passed in the
+        source's eigenbasis, which removes the map's noise), moved to the target (see
+        :func:`fvfviz.core.maps.pushforward_field`). ``"potentials"``: the field's Hodge
+        potentials transported as functions by the functional map, ``∇(g ∘ T) ↦ ∇g``: right for
+        (near-)isometries only. ``"operator"``: the paper's literal fit of the target's basis
+        operators to ``C⁻¹ D_1 C`` (regularized; ill-posed on real maps, kept for comparison).
+        ``"differential"``: the piecewise-affine differential of the raw map (the paper's noisier
         baseline).
     n_functions : int, default: 200
         N_f on both meshes: the transported potentials live in this many eigenfunctions (a

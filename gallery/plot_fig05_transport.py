@@ -3,9 +3,13 @@ Transporting a field between shapes with a functional map (paper Fig. 5)
 ========================================================================
 
 Given a map T: M → N, a field V1 on M is pushed to N by Lemma 2.4: ``D_V2 = T_F⁻¹ D_V1 T_F``,
-the operator that acts on a function g of N as V1 acts on g ∘ T. fvfviz solves it through the
-field's Hodge potentials (``V1 = ∇u + N × ∇v + h``): u and v are transported as functions by the
-functional map, the harmonic part by the operator relation (see :mod:`fvfviz.core.maps`). The
+the operator that acts on a function g of N as V1 acts on g ∘ T. For a near-isometry such as
+these two poses, with a field that comes from the map itself, this figure solves it through the
+field's Hodge potentials (``method="potentials"``, ``V1 = ∇u + N × ∇v + h``): u and v are
+transported as functions by the functional map, the harmonic part by the operator relation (see
+:mod:`fvfviz.core.maps`). The filters' default, ``method="pushforward"``, is the push-forward
+``dT(V1)`` for any smooth map (``D_V1`` of the map's low-passed coordinate functions); here it
+would also carry the vertex map's snapping noise that ``N × ∇(g ∘ T)`` picks up. The
 paper's literal least-squares fit of the target's basis operators (``method="operator"``) is
 ill-posed on real maps and returned fields 8–55× too large here; the pushed differential of the
 piecewise-affine map (``method="differential"``) is the paper's local, noisy baseline. It is
@@ -55,7 +59,7 @@ def cosine_and_ratio(mesh, V, W) -> tuple[float, float]:
 g = np.asarray(N.points[:, 1], float)
 truth = N.fvf_gradient(g, rotated=True, name="truth")
 Mv = M.fvf_gradient(g[corr], rotated=True, name="V1")
-V2 = Mv.fvf_transport(N, "V1", correspondence=corr)
+V2 = Mv.fvf_transport(N, "V1", correspondence=corr, method="potentials")
 V3 = Mv.fvf_transport(N, "V1", correspondence=corr, method="differential")
 
 T = np.asarray(truth["truth"])

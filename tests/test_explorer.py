@@ -133,11 +133,20 @@ def test_explorer_in_headless_chromium(tmp_path) -> None:
                                     accept_downloads=True)
             page.goto(f"http://127.0.0.1:{port}/", wait_until="networkidle")
 
-            def view(name: str) -> np.ndarray:
-                time.sleep(3)  # the server-rendered image arrives over the websocket
-                img = iio.imread(io.BytesIO(page.screenshot()))
-                shots[name] = img
-                return np.asarray(img[80:860, 320:1080, :3], dtype=float)  # the 3-D view
+            def view(name: str, changed_from: np.ndarray | None = None) -> np.ndarray:
+                """The 3-D view once the server's image has arrived over the websocket: after
+                3 s, or, given the previous view, once it differs from it (a loaded machine
+                renders a LIC view in tens of seconds; up to 120 s)."""
+                deadline = time.time() + 120
+                time.sleep(3)
+                while True:
+                    img = iio.imread(io.BytesIO(page.screenshot()))
+                    crop = np.asarray(img[80:860, 320:1080, :3], dtype=float)
+                    if changed_from is None or np.abs(crop - changed_from).mean() > 1 \
+                            or time.time() > deadline:
+                        shots[name] = img
+                        return crop
+                    time.sleep(1)
 
             before = view("before")
             # larger bases so the compute lasts a few seconds: progress must show meanwhile
@@ -156,20 +165,20 @@ def test_explorer_in_headless_chromium(tmp_path) -> None:
             assert "residuals" in page.inner_text("#status")
             # several different progress lines reached the page while it computed
             assert len({s for s in seen if s.strip()}) >= 2, seen
-            after = view("after")
+            after = view("after", before)
             page.fill("#field_index", "5")  # clamped to the 2 fields computed: shows 1
             page.keyboard.press("Tab")
             # the server's answer comes over the websocket: wait for it (a loaded machine takes
             # seconds), instead of reading the field after a fixed pause
             page.wait_for_function("document.querySelector('#field_index').value === '1'",
                                    timeout=90_000)
-            other = view("other")
+            other = view("other", after)
             page.click("#mode", force=True)  # the select's input is hidden behind its field
             page.get_by_role("option", name="lic").click()
-            lic = view("lic")
+            lic = view("lic", other)
             page.click("#mode", force=True)
             page.get_by_role("option", name="glyphs").click()
-            glyph = view("glyphs")
+            glyph = view("glyphs", lic)
             with page.expect_download(timeout=120_000) as dl:
                 page.click("#export_png")
             dl.value.save_as(tmp_path / "shot.png")
@@ -178,7 +187,7 @@ def test_explorer_in_headless_chromium(tmp_path) -> None:
             dl.value.save_as(tmp_path / "result.vtp")
             page.click("#play")
             time.sleep(4)
-            playing = view("playing")
+            playing = view("playing", glyph)
             page.click("#reset_camera")
             reset = view("reset")
             ell = datasets.ellipsoid(nu=24, nz=13)
@@ -187,7 +196,7 @@ def test_explorer_in_headless_chromium(tmp_path) -> None:
             page.wait_for_function(
                 "document.querySelector('#status').innerText.includes('upload.ply')",
                 timeout=60_000)
-            uploaded = view("uploaded")
+            uploaded = view("uploaded", reset)
             browser.close()
         for name, img in shots.items():
             iio.imwrite(tmp_path / f"explorer_{name}.png", img)

@@ -201,7 +201,7 @@ def test_transport_filter() -> None:
 
     _, corr = cKDTree(b.points).query(a.points @ Q.T)
     a.cell_data["rot"] = np.cross([0, 0, 1.0], a.cell_centers().points)
-    for method in ("functional", "differential"):
+    for method in ("pushforward", "potentials", "differential"):
         out = a.fvf_transport(b, "rot", correspondence=corr, method=method)
         exp = np.cross(Q @ [0, 0, 1.0], out.cell_centers().points)
         got = out["transported"]

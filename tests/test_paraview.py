@@ -442,7 +442,7 @@ def test_plugin_transport_gradient_and_singularities() -> None:
     want = ez - np.einsum("ij,ij->i", ez, n)[:, None] * n
     assert np.sum(G * want) / (np.linalg.norm(G) * np.linalg.norm(want)) > 0.99
     src.point_data["corr"] = inv.astype(float)  # source point i goes to target point inv[i]
-    for method, floor in ((2, 0.999), (0, 0.95)):  # differential, functional
+    for method, floor in ((2, 0.999), (0, 0.95)):  # differential, pushforward
         tr = mod.FVFTransport()
         tr.SetMethod(method)
         tr.SetNumberOfFunctions(64)
@@ -774,7 +774,7 @@ def test_plugin_gives_the_filters_arrays(plugin, surface, case) -> None:
     assert _assert_same_arrays(mine, reference(surface), surface) >= 1
 
 
-@pytest.mark.parametrize("method", ["functional", "differential"])
+@pytest.mark.parametrize("method", ["pushforward", "differential"])
 def test_plugin_transport_and_joint_design_give_the_filters_arrays(plugin, method) -> None:
     """Transport (on the Target's own cells) and Joint Design (both ports) give the filters'
     arrays to 1e-10 relative, the correspondence a float point array of ids."""
@@ -787,7 +787,7 @@ def test_plugin_transport_and_joint_design_give_the_filters_arrays(plugin, metho
     ref = fvfviz.transport(src, target, "V", correspondence=inv, method=method,
                            n_functions=NF, n_basis_fields=ND)
     assert _assert_same_arrays(mine, ref, target) >= (1 if method == "differential" else 5)
-    if method == "functional":
+    if method == "pushforward":
         return
     jd = _run(plugin, "FVFJointDesign", [src, target], ((_POINTS, "corr"),),
               ConstraintCells="5", ConstraintDirections="0 0.2 1", KillingWeight=0.5,

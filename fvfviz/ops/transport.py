@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from .. import core as fc
-from ..core.maps import MAP_COVERAGE_WARN, MapQuality
 from ..core.surface import Surface
 from . import _common as c
 from .spec import Context, Input, Operation, Option, Output, Result, Spec, warn
@@ -19,24 +18,9 @@ class TransportQualityWarning(UserWarning):
     trusted."""
 
 
-#: The front ends' method names → :func:`fvfviz.core.transport`'s (``differential`` is
-#: :func:`fvfviz.core.differential_transport`).
-CORE_METHODS = {"functional": "potentials", "operator": "operator"}
-METHODS = (*CORE_METHODS, "differential")
-
-
-def quality_warning(q: MapQuality) -> str | None:
-    """Why a map's quality makes a transport untrustworthy, or None."""
-    if q.coverage < MAP_COVERAGE_WARN:
-        return (f"the correspondence collapses the shape: it reaches only {q.coverage:.1%} of the "
-                "target's vertices; the transported field cannot be trusted.")
-    if not q.ok:
-        return (f"the correspondence tears the shape: pulled-back eigenfunctions have "
-                f"{q.distortion:.1f}x the Dirichlet energy they have on the target (a continuous "
-                "near-isometric map gives about 1); the transported field cannot be trusted. "
-                "Check the map's direction (one point of the target per point of the mesh) and "
-                "its continuity.")
-    return None
+#: The methods: the first three are :func:`fvfviz.core.transport`'s, ``differential`` is
+#: :func:`fvfviz.core.differential_transport`.
+METHODS = ("pushforward", "potentials", "operator", "differential")
 
 
 def _transport(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> Result:
@@ -49,7 +33,7 @@ def _transport(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> 
         res.vectors(name, tgt.cell_vectors(fc.differential_transport(src.tri, tgt.tri, V, p2p)))
         return res
     s1, s2 = c.space(src, o, ctx), c.space(tgt, o, ctx)
-    out = fc.transport(s1, s2, V, p2p, method=CORE_METHODS[o["method"]])
+    out = fc.transport(s1, s2, V, p2p, method=o["method"])
     res.vectors(name, tgt.cell_vectors(out.field))
     q = out.quality
     res.field_data[f"{name}_residual"] = np.array([out.residual])
@@ -57,9 +41,10 @@ def _transport(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> 
     res.field_data[f"{name}_map_conditioning"] = np.array([q.conditioning])
     res.field_data[f"{name}_map_coverage"] = np.array([q.coverage])
     c.record_sizes(res, s2)
-    why = quality_warning(q)
-    if why:
-        warn(why, TransportQualityWarning)
+    if q.problem is not None:
+        warn(f"{q.problem}; the transported field cannot be trusted. Check the map's direction "
+             "(one point of the target per point of the mesh) and its continuity.",
+             TransportQualityWarning)
     return res
 
 
@@ -72,11 +57,12 @@ TRANSPORT = Operation(Spec(
             Input("correspondence", "point_ids", "For each point of the mesh, the point of the "
                                                  "target it maps to.")),
     options=(
-        Option("method", "str", "functional",
-               "functional: Lemma 2.4 through the field's Hodge potentials transported as "
-               "functions by the functional map; operator: the paper's literal fit of the "
+        Option("method", "str", "pushforward",
+               "pushforward: dT(V) for any smooth map, Lemma 2.4 as D_V of the map's low-passed "
+               "coordinate functions; potentials: the field's Hodge potentials transported as "
+               "functions (for near-isometries); operator: the paper's literal fit of the "
                "target's basis operators (ill-posed on real maps); differential: the "
-               "piecewise-affine differential of the map (the paper's noisier baseline).",
+               "piecewise-affine differential of the raw map (the paper's noisier baseline).",
                choices=METHODS),
         Option("n_functions", "int", 200, "N_f on both meshes: the transported potentials live "
                                           "in this many eigenfunctions.", minimum=1,
