@@ -20,6 +20,8 @@ Load it in ParaView with Tools → Manage Plugins → Load New (the path ``fvfvi
   a correspondence (``design`` on both outputs: port 0 the input, port 1 the Target).
 - **FVF Gradient**: ∇f or N × ∇f of a point array (``gradient`` / ``rotated_gradient``).
 - **FVF Singularities**: singular points and indices of a field (``singularity_index``).
+- **FVF Hodge Decomposition**: V = ∇u + N × ∇v + h (``hodge_gradient``, ``hodge_cogradient``,
+  ``hodge_harmonic``; potentials ``hodge_u``, ``hodge_v``).
 - **FVF Repair**: merge close points, drop bad faces, orient, split pinch points.
 - **FVF Surface Streamlines**: exact flow lines of a cell vector field on the surface.
 
@@ -922,6 +924,12 @@ class FVFGradient(_OpFilter):
 class FVFSingularities(_OpFilter):
     """Point array singularity_index; on a closed surface the indices sum to the Euler
     characteristic (field data singularity_index_total)."""
+
+
+@_fvf_filter("FVFHodge", "FVF Hodge Decomposition", op="hodge")
+class FVFHodge(_OpFilter):
+    """The Helmholtz-Hodge decomposition of a cell vector field: cell arrays hodge_gradient,
+    hodge_cogradient and hodge_harmonic (L2-orthogonal), point arrays hodge_u and hodge_v."""
 
 
 @_fvf_filter("FVFRepair", "FVF Repair")

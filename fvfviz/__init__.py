@@ -28,7 +28,7 @@ _LAZY: dict[str, str] = {
     for name in ("AKVFQualityWarning", "CoreMesh", "FlowAccuracyWarning", "MeshFixWarning",
                  "TransportQualityWarning", "akvf", "core_mesh", "covariant_derivative", "design",
                  "flow",
-                 "gradient", "joint_design", "lie_bracket", "repair", "self_map",
+                 "gradient", "hodge", "joint_design", "lie_bracket", "repair", "self_map",
                  "singularities", "symmetrize", "transport")
 } | {
     name: ".meshing" for name in ("reconstruct", "remesh", "sample")

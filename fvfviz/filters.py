@@ -58,6 +58,7 @@ __all__ = [
     "design",
     "flow",
     "gradient",
+    "hodge",
     "joint_design",
     "lie_bracket",
     "repair",
@@ -739,6 +740,52 @@ def singularities(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
 
 
 
+def hodge(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, name: str = "hodge",
+          inplace: bool = False) -> pv.PolyData:
+    """The Helmholtz–Hodge decomposition ``V = ∇u + N × ∇v + h`` of a per-cell field
+    (Polthier & Preuss 2003; see :mod:`fvfviz.core.hodge`).
+
+    ``u`` is piecewise linear, ``v`` piecewise linear non-conforming (values at the edge
+    midpoints); the three parts are L2-orthogonal, and on a closed surface of genus g the
+    harmonic part ``h`` lies in a space of dimension 2g (zero on a sphere). On a mesh with
+    boundary ``u`` is free and ``v`` is 0 at the boundary (``h`` then has no flux through it).
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A surface.
+    field : str or array_like, shape (n_cells, 3), optional
+        Cell vectors (name or values); default: the active cell vectors.
+    name : str, default: "hodge"
+        Prefix of the output arrays.
+    inplace : bool, default: False
+        Add the arrays to ``mesh`` itself instead of a copy.
+
+    Returns
+    -------
+    pyvista.PolyData
+        Point arrays ``name + "_u"``, ``name + "_v"`` (the potentials), cell arrays
+        ``name + "_gradient"`` (active vectors), ``name + "_cogradient"`` and
+        ``name + "_harmonic"``, field data ``name + "_energy"`` (each part's share of the L2
+        energy).
+
+    Examples
+    --------
+    On a sphere a gradient plus a rotated gradient splits back into its two parts, with no
+    harmonic part.
+
+    >>> import numpy as np, pyvista as pv
+    >>> import fvfviz
+    >>> s = pv.Sphere(theta_resolution=30, phi_resolution=30)
+    >>> g = s.fvf_gradient(s.points[:, 0])["gradient"]
+    >>> r = s.fvf_gradient(s.points[:, 2], rotated=True)["rotated_gradient"]
+    >>> out = s.fvf_hodge(g + r)
+    >>> np.round(out.field_data["hodge_energy"], 3).tolist()
+    [0.5, 0.5, 0.0]
+    """
+    return _apply("hodge", mesh, {"field": field}, locals(), inplace=inplace)
+
+
 def core_mesh(mesh: pv.PolyData) -> CoreMesh:
     """The numerical core's view of a PolyData, for work beyond the filters (``fvfviz.core``).
 
@@ -769,7 +816,7 @@ def _register_all() -> None:
     # entry points). Do not call pv.registered_accessors() here: it resolves pending entry
     # points, re-entering this import.
     for func in (akvf, flow, lie_bracket, covariant_derivative, transport, design, symmetrize,
-                 self_map, singularities, gradient):
+                 self_map, singularities, gradient, hodge):
         _accessors.register(func)
 
 

@@ -448,6 +448,8 @@ def _cases(m: dict) -> dict[str, tuple[list[str], Any, list[str]]]:
         "gradient": (["x", "--rotated"],
                      lambda: fvfviz.gradient(s, np.asarray(s.points[:, 0], float), rotated=True),
                      ["rotated_gradient"]),
+        "hodge": (["--field", "W", "--name", "hw"], lambda: fvfviz.hodge(s, "W", name="hw"),
+                  ["hw_u", "hw_v", "hw_gradient", "hw_cogradient", "hw_harmonic", "hw_energy"]),
     }
 
 
@@ -502,6 +504,7 @@ def _bad_cases(m: dict) -> dict[str, tuple[list[str], Any]]:
         "singularities": (["--field", "W", "--name", ""],
                           lambda: fvfviz.singularities(s, "W", name="")),
         "gradient": (["x", "--name", ""], lambda: fvfviz.gradient(s, "f", name="")),
+        "hodge": (["--field", "f"], lambda: fvfviz.hodge(s, "f")),  # a point array, not a field
     }
 
 

@@ -759,12 +759,13 @@ def _cases(mesh):
                      lambda m: fvfviz.gradient(m, "f", rotated=True)),
         "singularities": ("FVFSingularities", ((_CELLS, "V"),), {},
                           lambda m: fvfviz.singularities(m, "V")),
+        "hodge": ("FVFHodge", ((_CELLS, "V"),), {}, lambda m: fvfviz.hodge(m, "V")),
     }
 
 
 @pytest.mark.parametrize("case", ["akvf", "akvf killing_energy", "flow spectral", "flow auto",
                                   "lie_bracket", "covariant_derivative", "symmetrize", "design",
-                                  "self_map", "gradient", "singularities"])
+                                  "self_map", "gradient", "singularities", "hodge"])
 def test_plugin_gives_the_filters_arrays(plugin, surface, case) -> None:
     """Each FVF filter's arrays are the PyVista filter's to 1e-10 relative, on a bumpy icosphere
     whose field V lies outside the basis' span (the plugin's spectral flow and symmetrize used to

@@ -35,6 +35,7 @@ from ._common import AKVFQualityWarning, BasisSizeWarning
 from .analysis import COVARIANT_DERIVATIVE, LIE_BRACKET, SELF_MAP, SINGULARITIES, SYMMETRIZE
 from .fields import AKVF, DESIGN, GRADIENT, JOINT_DESIGN
 from .flows import FLOW, FlowAccuracyWarning
+from .hodge import HODGE
 from .spec import Context, Input, Operation, Option, Output, Result, Spec
 from .transport import TRANSPORT, TransportQualityWarning
 
@@ -58,7 +59,7 @@ __all__ = [
 #: Every operation by name, in the order the front ends list them.
 OPERATIONS: dict[str, Operation] = {op.spec.name: op for op in (
     AKVF, FLOW, LIE_BRACKET, COVARIANT_DERIVATIVE, TRANSPORT, DESIGN, JOINT_DESIGN, SYMMETRIZE,
-    SELF_MAP, SINGULARITIES, GRADIENT)}
+    SELF_MAP, SINGULARITIES, GRADIENT, HODGE)}
 
 
 def get(name: str) -> Operation:
