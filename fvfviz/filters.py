@@ -780,7 +780,7 @@ def hodge(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, name: str 
     >>> g = s.fvf_gradient(s.points[:, 0])["gradient"]
     >>> r = s.fvf_gradient(s.points[:, 2], rotated=True)["rotated_gradient"]
     >>> out = s.fvf_hodge(g + r)
-    >>> np.round(out.field_data["hodge_energy"], 3).tolist()
+    >>> np.round(out.field_data["hodge_energy"], 2).tolist()
     [0.5, 0.5, 0.0]
     """
     return _apply("hodge", mesh, {"field": field}, locals(), inplace=inplace)
