@@ -281,3 +281,147 @@ def test_singularities_on_a_torus(torus_space, kinds) -> None:
         _check_kind(m, V, v, kind)
     res = singularities(m, V)
     assert res.total == 0 and res.vertices.size <= 2 * len(sings) + 4
+
+
+# --------------------------------------------------------------------------------------------
+# A peer to measure against: the smoothest per-face field (the face-based connection Laplacian
+# of Directional / libigl, written here from scratch), with the same constraints as design():
+# the model's unit directions on the same geodesic circle and a zero mean at the vertex.
+
+
+def _face_frames(mesh: TriMesh) -> tuple[np.ndarray, np.ndarray]:
+    x, f = mesh.vertices, mesh.faces
+    n = dec.face_normals(mesh)
+    e1 = x[f[:, 1]] - x[f[:, 0]]
+    e1 /= np.linalg.norm(e1, axis=1)[:, None]
+    return e1, np.cross(n, e1)
+
+
+def smoothest_field(mesh: TriMesh, sings: list[tuple[int, str]], radius: float) -> np.ndarray:
+    """Minimize ``Σ_e w_e |z_r - ρ_e z_s|²`` (``z`` the field in each face's frame, ``ρ_e`` the
+    rotation that unfolds face s onto face r about their edge, ``w_e`` the dual-edge weight)
+    plus the constraints' squared residuals; one sparse complex solve."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    e1, e2 = _face_frames(mesh)
+    ef = mesh.edge_faces
+    inner = np.flatnonzero((ef >= 0).all(axis=1))
+    r, s = ef[inner, 0], ef[inner, 1]
+    x = mesh.vertices
+    d = x[mesh.edges[inner, 1]] - x[mesh.edges[inner, 0]]
+    length2 = np.einsum("ij,ij->i", d, d)
+
+    def angle(faces: np.ndarray) -> np.ndarray:
+        return np.arctan2(np.einsum("ij,ij->i", d, e2[faces]), np.einsum("ij,ij->i", d, e1[faces]))
+
+    rho = np.exp(1j * (angle(r) - angle(s)))
+    area = dec.face_areas(mesh)
+    w = 3 * length2 / (area[r] + area[s])
+    m = mesh.n_faces
+    L = sp.csr_matrix((np.r_[w, w, -w * rho, -w * np.conj(rho)],
+                       (np.r_[r, s, r, s], np.r_[r, s, s, r])), shape=(m, m))
+    ri: list[int] = []
+    ci: list[int] = []
+    vals: list[complex] = []
+    rhs: list[complex] = []
+    for v, kind in sings:
+        for face, vec in singularity_directions(mesh, v, kind, radius=radius):
+            ri.append(len(rhs))
+            ci.append(face)
+            vals.append(1.0)
+            rhs.append(complex(vec @ e1[face], vec @ e2[face]))
+        faces = np.asarray(mesh.vertex_faces[v])
+        f0 = faces[0]  # the one-ring's vectors in the frame of its first face (by projection)
+        turn = np.exp(1j * np.arctan2(e1[faces] @ e2[f0], e1[faces] @ e1[f0]))
+        for face, wgt, t in zip(faces, area[faces] / area[faces].sum(), turn, strict=True):
+            ri.append(len(rhs))
+            ci.append(int(face))
+            vals.append(10.0 * wgt * t)
+        rhs.append(0.0)
+    C = sp.csr_matrix((np.array(vals, complex), (ri, ci)), shape=(len(rhs), m))
+    H = (L / L.diagonal().mean() + C.conj().T @ C).tocsc()
+    z = spla.spsolve(H, C.conj().T @ np.array(rhs, complex))
+    return z.real[:, None] * e1 + z.imag[:, None] * e2
+
+
+KINDS8 = ["source", "sink", "vortex", "saddle", "source", "sink", "clockwise vortex", "saddle"]
+
+
+def _spread_vertices(mesh: TriMesh, n: int, seed: int = 0) -> list[int]:
+    """``n`` random interior vertices at least 0.15 × the diagonal apart."""
+    rng = np.random.default_rng(seed)
+    interior = np.ones(mesh.n_vertices, dtype=bool)
+    if mesh.boundary_edges.size:
+        interior[np.unique(mesh.edges[mesh.boundary_edges])] = False
+    x, out = mesh.vertices, []
+    for v in rng.permutation(mesh.n_vertices):
+        far = all(np.linalg.norm(x[v] - x[u]) > 0.15 * mesh.bbox_diagonal for u in out)
+        if interior[v] and far:
+            out.append(int(v))
+        if len(out) == n:
+            break
+    return out
+
+
+def _score(mesh: TriMesh, V: np.ndarray, sings: list[tuple[int, str]]) -> dict[str, int]:
+    """How many prescribed singularities have their index at the vertex (core and the
+    independent winding on rings 1-3), how many their sense (ring 2), and the singular count."""
+    res = singularities(mesh, V)
+    at = sense = 0
+    for v, kind in sings:
+        want = -1 if kind == "saddle" else 1
+        w = [winding(mesh, V, v, k) for k in (1, 2, 3)]
+        at += int(res.index[v] == want and all(round(x[0]) == want for x in w))
+        _, rad, tan = w[1]
+        sense += int({"source": rad > 0.5, "sink": rad < -0.5, "vortex": tan > 0.5,
+                      "clockwise vortex": tan < -0.5, "saddle": round(w[1][0]) == -1}[kind])
+    return {"at_vertex": at, "sense": sense, "n_singular": int(res.vertices.size)}
+
+
+@pytest.fixture(scope="module")
+def spot_space() -> FVFSpace:
+    return FVFSpace.build(_shipped("spot"), n_functions=100, n_basis_fields=100)
+
+
+def test_the_truths_hold_for_a_smoothest_field_peer_on_a_scan(spot_space) -> None:
+    """The checks are attainable on a real mesh: the peer's face-based smoothest field puts all
+    8 prescribed singularities (random interior vertices of the shipped cow) at their vertices
+    with their sense, and at most 2 × 8 + 4 singular points (16 measured)."""
+    m = spot_space.mesh
+    sings = list(zip(_spread_vertices(m, 8), KINDS8, strict=True))
+    score = _score(m, smoothest_field(m, sings, default_singularity_radius(spot_space)), sings)
+    assert score["at_vertex"] == 8 and score["sense"] == 8 and score["n_singular"] <= 20, score
+
+
+def test_design_on_a_scan_against_the_peer(spot_space) -> None:
+    """The shipped cow, a source and a sink at random vertices: the design's field has both
+    senses right and at most 2 × 2 + 4 singular points (6 measured; the peer 8; the old
+    minimum-norm design 63, with neither sense right). Eight mixed ones: every sense right and
+    at least 7 of 8 at their vertex (the peer 8; the old design 8 of 8 here but 38 singular
+    points, this one 22)."""
+    m = spot_space.mesh
+    R = default_singularity_radius(spot_space)
+    sings = list(zip(_spread_vertices(m, 2), ["source", "sink"], strict=True))
+    a, _ = design(spot_space, singularities=sings)
+    ours, peer = _score(m, spot_space.field(a), sings), _score(m, smoothest_field(m, sings, R), sings)
+    assert ours["sense"] == 2 and ours["n_singular"] <= 8, (ours, peer)
+    sings = list(zip(_spread_vertices(m, 8), KINDS8, strict=True))
+    a, _ = design(spot_space, singularities=sings)
+    ours = _score(m, spot_space.field(a), sings)
+    assert ours["sense"] == 8 and ours["at_vertex"] >= 7 and ours["n_singular"] <= 30, ours
+
+
+@pytest.mark.xfail(strict=True, reason="issue 28.2 not met in the 100-field basis: on the cat "
+                   "4 of 8 prescribed singularities are at their vertex (the peer's face-based "
+                   "smoothest field: 7 of 8), 24 singular points for a limit of 20")
+def test_every_prescribed_singularity_is_at_its_vertex_on_the_cat() -> None:
+    """The issue's requirement on a scan with thin parts (vertex 7190 is on one): all 8 at
+    their vertex with their sense, at most 2 × 8 + 4 singular points."""
+    cat = _shipped("cat-00")
+    S = FVFSpace.build(cat, n_functions=100, n_basis_fields=100)
+    sings = list(zip(_spread_vertices(cat, 8), KINDS8, strict=True))
+    assert 7190 in [v for v, _ in sings]
+    a, _ = design(S, singularities=sings)
+    score = _score(cat, S.field(a), sings)
+    assert score["at_vertex"] == 8 and score["sense"] == 8 and score["n_singular"] <= 20, score
