@@ -230,8 +230,12 @@ def flow(mesh: pv.PolyData, f: ArrayLike | str, t: float | Sequence[float], *,
     f : str or array_like, shape (n_points,)
         Point scalar (name or values).
     t : float or sequence of float
-        Flow time(s), in the units of the field (a unit-speed field moves by ``t``); negative
-        times flow backwards.
+        Flow time(s), in the field's own units: a point moves along its flow line at the field's
+        speed, so a field of speed ``s`` moves it by ``s·t`` (the AKVFs have unit L2 norm over
+        the surface, so their speed grows as the mesh gets smaller: scale ``t`` by the mesh,
+        e.g. ``t = 0.25 * mesh.length / speed.max()`` for a quarter diagonal). Negative times
+        flow backwards. A time that would carry the fastest points more than 10 times across
+        the mesh warns before it starts (:class:`~fvfviz.ops.FlowCostWarning`).
     field : str or array_like, shape (n_cells, 3), optional
         Cell vectors (name or values); default: the active cell vectors.
     method : {"auto", "trace", "spectral", "hat"}

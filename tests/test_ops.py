@@ -254,3 +254,17 @@ def test_readme_table_is_generated_from_the_specs() -> None:
     members = re.search(r"automodule:: fvfviz.filters\n   :members: (.*?)\n\n", api, re.S)
     assert members is not None
     assert set(ops.OPERATIONS) <= {m.strip() for m in members.group(1).split(",")}
+
+
+def test_a_flow_across_the_mesh_many_times_warns_before_it_starts() -> None:
+    """#29.8: t is in the field's own units; a unit-speed rotation of the unit sphere for
+    t = 100 moves points 100 radians (about 29 diagonals; 28 at the face centres): warned, with
+    the t of one diagonal. The same distance in other units (1000 V for 2e-3) is not."""
+    s = surface_of(*shapes.icosphere(2))
+    V = s.cell_vectors(rotation(s, (0.0, 0.0, 1.0)))
+    x = s.tri.vertices[:, 0]
+    with pytest.warns(ops.FlowCostWarning, match=r"about 2[89] times the mesh's diagonal .* t = 3\.[45]"):
+        ops.run("flow", s, {"f": x, "field": V}, {"t": 100.0, "method": "trace"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ops.FlowCostWarning)
+        ops.run("flow", s, {"f": x, "field": 1e3 * V}, {"t": 2e-3, "method": "trace"})

@@ -34,7 +34,7 @@ from ..core.surface import Surface
 from ._common import AKVFQualityWarning, BasisSizeWarning
 from .analysis import COVARIANT_DERIVATIVE, LIE_BRACKET, SELF_MAP, SINGULARITIES, SYMMETRIZE
 from .fields import AKVF, DESIGN, GRADIENT, JOINT_DESIGN
-from .flows import FLOW, FlowAccuracyWarning
+from .flows import FLOW, FlowAccuracyWarning, FlowCostWarning
 from .hodge import HODGE
 from .spec import Context, Input, Operation, Option, Output, Result, Spec
 from .transport import TRANSPORT, TransportQualityWarning
@@ -45,6 +45,7 @@ __all__ = [
     "BasisSizeWarning",
     "Context",
     "FlowAccuracyWarning",
+    "FlowCostWarning",
     "Input",
     "Operation",
     "Option",

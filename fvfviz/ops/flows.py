@@ -12,13 +12,24 @@ from ..core.surface import Surface
 from . import _common as c
 from .spec import Context, Input, Operation, Option, Output, Result, Spec, warn
 
-__all__ = ["FLOW", "FLOW_RANGE_TOL", "FlowAccuracyWarning"]
+__all__ = ["FLOW", "FLOW_LONG_DIAGONALS", "FLOW_RANGE_TOL", "FlowAccuracyWarning",
+           "FlowCostWarning"]
 
 
 class FlowAccuracyWarning(UserWarning):
     """A flowed function left the range of the initial one (a flow only moves values): the method
     is unstable or inaccurate for this field and time (use ``method="trace"``)."""
 
+
+class FlowCostWarning(UserWarning):
+    """A flow time so long that the fastest points travel many times across the mesh: the trace
+    is slow and the composed steps smooth ``f`` (``t`` is in the field's own units)."""
+
+
+#: A flow whose fastest points travel more than this many bounding-box diagonals warns before
+#: it starts (a unit-L2 field is fast on a small mesh: the README's t = 1.5 on a 48k-vertex
+#: horse of diagonal 0.25 meant about 250 diagonals and ran 12 minutes).
+FLOW_LONG_DIAGONALS = 10.0
 
 #: Overshoot of ``[min f, max f]``, as a fraction of its width, above which a flow warns.
 FLOW_RANGE_TOL = 0.05
@@ -47,6 +58,7 @@ def _flow(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> Resul
         if not np.isfinite(times).all():
             raise ValueError(f"t times the field's size overflows ({float(np.abs(ts).max()):.3g} "
                              f"x {vmax:.3g}); rescale the field or the time.")
+        _check_travel(surface, vmax_speed(V) * vmax, float(np.abs(ts).max()), method)
         vals, method = _flow_values(surface, V, f0, times, method, o["n_functions"], ctx)
     res = Result()
     name = o["name"]
@@ -60,6 +72,26 @@ def _flow(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> Resul
         res.active_scalars = f"{name}_0"
     res.field_data[f"{name}_method"] = [method]
     return res
+
+
+def vmax_speed(V: FloatArray) -> float:
+    """The largest speed ``max_r |V_r|`` of a per-face field."""
+    return float(np.sqrt(np.einsum("ij,ij->i", V, V).max()))
+
+
+def _check_travel(surface: Surface, speed: float, t: float, method: str) -> None:
+    """Warn before a flow whose fastest points would cross the mesh many times (``speed`` and
+    ``t`` of the same field: their product is a distance)."""
+    v = surface.tri.vertices
+    diagonal = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    travel = t * speed / diagonal
+    if method in ("auto", "trace") and travel > FLOW_LONG_DIAGONALS:
+        warn(f"t = {t:.3g} moves the fastest points about {travel:.0f} times the mesh's diagonal "
+             f"({diagonal:.3g}): t is in the field's own units (a field of speed s moves a point "
+             f"by s·t), and this field is fast here. Such a flow is slow to trace and smooths f. "
+             f"For one diagonal at the top speed, t = {t / travel:.3g}; for a "
+             "Killing field, "
+             "method='spectral' costs the same for any t.", FlowCostWarning)
 
 
 def _flow_values(surface: Surface, V: FloatArray, f0: FloatArray, times: FloatArray,
