@@ -158,7 +158,9 @@ def _surface(data: vtkDataObject) -> tuple[vtkPolyData, Surface]:
     if fixed:
         import warnings
 
-        warnings.warn(fixed, stacklevel=2)
+        from fvfviz.core.surface import MeshFixWarning
+
+        warnings.warn(fixed, MeshFixWarning, stacklevel=2)
     out = vtkPolyData()
     out.ShallowCopy(poly)
     return out, surface

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._vtk import triangulate
 from .core._types import FloatArray
-from .core.surface import Surface, surface_from_triangles
+from .core.surface import MeshFixWarning, Surface, surface_from_triangles
 
 
 def polydata(points: ArrayLike, faces: ArrayLike) -> pv.PolyData:
@@ -83,11 +83,6 @@ def bridge(mesh: pv.PolyData) -> Surface:
     if fixed:
         warnings.warn(fixed, MeshFixWarning, stacklevel=3)
     return surface
-
-
-class MeshFixWarning(UserWarning):
-    """A lossless fix was applied to the input surface (duplicate faces dropped, pinch vertices
-    split); results are mapped back to the input's own points and cells."""
 
 
 def coordinate_function(mesh: pv.PolyData, axis: str) -> tuple[pv.PolyData, str]:

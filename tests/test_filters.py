@@ -280,7 +280,7 @@ BAD = [
     (lambda m: m.fvf_transport(m, "rot_z", correspondence=np.full(m.n_points, m.n_points)),
      ValueError, "indices outside"),
     (lambda m: m.fvf_transport(m, "rot_z", correspondence=np.arange(m.n_points), method="x"),
-     ValueError, "'functional', 'operator' or 'differential'"),
+     ValueError, "'pushforward', 'potentials', 'operator' or 'differential'"),
     (lambda m: m.fvf_akvf(1, n_functions=3), ValueError, "n_functions=3 is too small"),
     (lambda m: m.fvf_akvf(1, inplace="no"), TypeError, "inplace must be a bool"),
     (lambda m: m.fvf_singularities(None), ValueError, "no field given"),

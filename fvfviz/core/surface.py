@@ -22,7 +22,12 @@ from . import dec
 from ._types import FloatArray
 from .mesh import MeshValidationError, TriMesh, unique_rows, validate_mesh
 
-__all__ = ["Surface", "surface_from_triangles"]
+__all__ = ["MeshFixWarning", "Surface", "surface_from_triangles"]
+
+
+class MeshFixWarning(UserWarning):
+    """A lossless fix was applied to the input surface (duplicate faces dropped, pinch vertices
+    split); results are mapped back to the input's own points and cells."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -50,7 +50,7 @@ SPACE_OPTIONS = (N_FUNCTIONS, N_BASIS_FIELDS, BASIS)
 
 def name_option(default: str, what: str = "output array") -> Option:
     """The ``name`` option: the name of the operation's main output array."""
-    return Option("name", "str", default, f"Name of the {what}.")
+    return Option("name", "str", default, f"Name of the {what}.", label="Output Array Name")
 
 
 class AKVFQualityWarning(UserWarning):

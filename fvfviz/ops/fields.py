@@ -248,7 +248,8 @@ CONSTRAINT_OPTIONS = (
     Option("singularities", "object", (),
            "Sequence of (location, kind): a point id or 3-D point and one of source, sink, "
            "vortex, clockwise vortex (index +1) or saddle (index -1)."),
-    Option("killing", "float", 0.0, "Weight of the Killing term ||D_V L - L D_V||.", minimum=0),
+    Option("killing", "float", 0.0, "Weight of the Killing term ||D_V L - L D_V||.", minimum=0,
+           label="Killing Weight"),
     Option("symmetries", "object", (),
            "||D_V S - S D_V|| terms: {'reflection': normal} or {'rotation': axis, 'angle': a} "
            "(optional 'center'), a SelfMap or an N_f x N_f functional map; or (item, weight)."),

@@ -141,7 +141,7 @@ FLOW = Operation(Spec(
     options=(
         Option("t", "floats", None,
                "Flow time(s), in the field's own units: a field of speed s moves a point by "
-               "s*t along its flow line; negative times flow backwards."),
+               "s*t along its flow line; negative times flow backwards.", label="Time"),
         Option("method", "str", "auto",
                "trace: every point follows its exact flow line (stable, values stay in range); "
                "spectral: exp(t D_V) f in the LB basis (exact for Killing fields resolved by the "

@@ -318,10 +318,15 @@ class Operation:
         return self.impl(surfs, given, opts, context or Context())
 
 
+def _ours(module: str) -> bool:
+    """A module of the fvfviz package (not the plugin module ``fvfviz_paraview``)."""
+    return module == "fvfviz" or module.startswith("fvfviz.")
+
+
 def warn(message: str, category: type[Warning]) -> None:
     """``warnings.warn`` attributed to the first caller outside fvfviz (the user's line), whatever
     the front end's depth."""
     level, frame = 2, sys._getframe(1)  # stacklevel 2: warn's caller
-    while frame is not None and frame.f_globals.get("__name__", "").startswith("fvfviz"):
+    while frame is not None and _ours(frame.f_globals.get("__name__", "")):
         frame, level = frame.f_back, level + 1  # type: ignore[assignment]
     warnings.warn(message, category, stacklevel=level)
