@@ -425,3 +425,47 @@ def test_every_prescribed_singularity_is_at_its_vertex_on_the_cat() -> None:
     a, _ = design(S, singularities=sings)
     score = _score(cat, S.field(a), sings)
     assert score["at_vertex"] == 8 and score["sense"] == 8 and score["n_singular"] <= 20, score
+
+
+def _shared_names() -> list[str]:
+    from tests.conftest import SHARED_MESHES
+
+    if not SHARED_MESHES.is_dir():
+        return []
+    return sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off"))
+
+
+def _shared(name: str) -> TriMesh:
+    pytest.importorskip("pyvista")
+    from fvfviz import core_mesh
+    from fvfviz.io import read_mesh
+    from tests.conftest import SHARED_MESHES
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pm = read_mesh(SHARED_MESHES / name)
+        try:
+            return core_mesh(pm).tri
+        except ValueError:
+            return core_mesh(pm.fvf_repair()).tri
+
+
+@pytest.mark.parametrize("name", ["model:bunny", "model:cat-00", "model:lion-00",
+                                  "model:camel-gallop-01", "model:spot", *_shared_names()])
+def test_default_radius_works_on_every_mesh(name) -> None:
+    """With the default radius of a small basis (20 fields: a large radius), a singularity can
+    be prescribed at any sampled interior vertex of every shipped and shared mesh (the old
+    Euclidean ball raised "no faces at distance ..." on the cat and the lion), on a circle that
+    stays on the surface."""
+    mesh = _shipped(name[6:]) if name.startswith("model:") else _shared(name)
+    S = FVFSpace.build(mesh, n_functions=20, n_basis_fields=20)
+    R = default_singularity_radius(S)
+    interior = np.ones(mesh.n_vertices, dtype=bool)
+    if mesh.boundary_edges.size:
+        interior[np.unique(mesh.edges[mesh.boundary_edges])] = False
+    rng = np.random.default_rng(1)
+    for v in rng.choice(np.flatnonzero(interior), 15, replace=False):
+        band, dist, _ = singularity_ring(mesh, int(v), R)
+        eu = np.linalg.norm(mesh.vertices[mesh.faces[band]] - mesh.vertices[v], axis=2)
+        assert np.all(eu <= dist[mesh.faces[band]] + 1e-9)
+        assert len(singularity_directions(mesh, int(v), "saddle", radius=R)) >= 3

@@ -335,4 +335,14 @@ def singularity_directions(mesh: TriMesh, vertex: int, kind: str, *, radius: flo
         k = int(np.argmin(np.abs((ang - a + math.pi) % (2 * math.pi) - math.pi)))
         if not any(int(band[k]) == q for q, _ in out):
             out.append((int(band[k]), model[k]))
+    if len(out) < min(n_faces, band.size) // 2:
+        # the circle's projection on the tangent plane is degenerate (it wraps a thin part):
+        # spread the faces along the circle itself, farthest point first
+        c = mesh.vertices[mesh.faces[band]].mean(axis=1)
+        picked = [int(np.argmin(ang))]
+        gap = np.linalg.norm(c - c[picked[0]], axis=1)
+        while len(picked) < min(n_faces, band.size):
+            picked.append(int(np.argmax(gap)))
+            gap = np.minimum(gap, np.linalg.norm(c - c[picked[-1]], axis=1))
+        out = [(int(band[k]), model[k]) for k in sorted(set(picked))]
     return out
