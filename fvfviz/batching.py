@@ -433,7 +433,7 @@ def run_job(job: Job) -> dict[str, Any]:
         The mesh's summary row (:data:`COLUMNS`); ``status`` is ``"done"`` or ``"failed"``.
     """
     os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    from .io import read_mesh
+    from .io import read_mesh, write_mesh
 
     out_dir = Path(job.output_dir)
     vtp, png, side = (out_dir / f"{job.name}{s}" for s in (".vtp", ".png", ".json"))
@@ -461,8 +461,7 @@ def run_job(job: Job) -> dict[str, Any]:
                 row["residuals"] = "" if res is None else " ".join(f"{r:.6g}" for r in np.ravel(res))
                 mesh = mesh.copy(deep=False)
                 mesh.field_data[KEY_ARRAY] = [job.key]
-                with atomic_path(vtp) as tmp:
-                    mesh.save(tmp)
+                write_mesh(mesh, vtp)  # in memory, then Python's write: a full disk is an error
             row["output"] = vtp.name
             row["png"] = png.name if any(s.name == "render" and s.func is None
                                          for s in job.steps) else ""

@@ -284,17 +284,19 @@ def test_outputs_are_atomic(inputs, tmp_path, monkeypatch):
     """A crash while writing leaves neither a partial output nor a row claiming it is done."""
     job = batching.Job(str(inputs["vase"]), "vase", "k" * 24, str(tmp_path), tuple(
         batching.parse_steps(CHAIN)), None, 1)
-    real_save = pv.PolyData.save
+    real_fsync = os.fsync
+    written: list[int] = []
 
-    def crash(self, filename, *args, **kwargs):
-        Path(filename).write_bytes(b"<VTKFile half written")
-        raise KeyboardInterrupt  # Ctrl-C in the middle of the write
+    def crash(fd):
+        written.append(os.fstat(fd).st_size)
+        raise KeyboardInterrupt  # Ctrl-C in the middle of the write (the bytes are in the file)
 
-    monkeypatch.setattr(pv.PolyData, "save", crash)
+    monkeypatch.setattr(os, "fsync", crash)
     with pytest.raises(KeyboardInterrupt):
         batching.run_job(job)
+    assert written and written[0] > 0  # the crash came while the output was being written
     assert list(tmp_path.iterdir()) == []  # no vtp, no temp file, no row
-    monkeypatch.setattr(pv.PolyData, "save", real_save)
+    monkeypatch.setattr(os, "fsync", real_fsync)
     row = batching.run_job(job)
     assert row["status"] == "done"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["vase.json", "vase.vtp"]
@@ -302,6 +304,46 @@ def test_outputs_are_atomic(inputs, tmp_path, monkeypatch):
     (tmp_path / "vase.vtp").unlink()  # an output gone: the mesh is not up to date any more
     with pytest.warns(UserWarning, match=r"vase\.vtp is missing: running vase again"):
         assert batching.finished_row(job, retry_failed=False) is None
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 64 KiB tmpfs (root only) as the output folder, holding a good vase.vtp."""
+    from .test_cli import _mount_tmpfs, _umount
+
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if not _mount_tmpfs(disk, "size=64k"):
+        pytest.skip("mounting a tmpfs needs root")
+    (disk / "vase.vtp").write_bytes(b"GOOD")
+    yield disk
+    _umount(disk)
+
+
+def test_full_disk_fails_the_mesh_and_keeps_the_good_file(full_disk, tmp_path):
+    """#29.1: a worker writing its output on a full disk records the mesh as failed with one
+    line saying no space is left (VTK's file writer segfaulted the worker, rc -11), leaves no
+    temporary and the existing output unchanged. In a subprocess, as a worker is one."""
+    big = pv.Sphere(theta_resolution=120, phi_resolution=120)  # ~14k points: > 64 KiB of VTP
+    big.point_data["x"] = big.points[:, 0]
+    big.save(tmp_path / "vase.vtp")
+    code = (
+        "import json, sys\n"
+        "from fvfviz import batching\n"
+        "job = batching.Job(sys.argv[1], 'vase', 'k' * 24, sys.argv[2], tuple(batching."
+        "parse_steps([{'filter': 'gradient', 'f': 'x'}])), None, 1)\n"
+        "print(json.dumps(batching.run_job(job)))\n")
+    p = subprocess.run([sys.executable, "-c", code, str(tmp_path / "vase.vtp"), str(full_disk)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, (p.returncode, p.stderr[-2000:])
+    import json
+
+    row = json.loads(p.stdout.strip().splitlines()[-1])
+    assert row["status"] == "failed", row
+    assert row["error"].startswith("write: OSError: cannot write") and "no space" in row["error"]
+    assert "\n" not in row["error"]
+    assert (full_disk / "vase.vtp").read_bytes() == b"GOOD"
+    assert sorted(os.listdir(full_disk)) == ["vase.json", "vase.vtp"]  # the row, no temporary
 
 
 def test_chain_is_checked_before_any_work(tmp_path, inputs):
