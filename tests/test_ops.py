@@ -203,6 +203,12 @@ def test_inputs_are_checked_by_shape_and_presence(sphere: Surface) -> None:
         ops.run("singularities", sphere, {"field": np.ones((sphere.n_points, 3))})
     with pytest.raises(TypeError, match="unknown input"):
         ops.run("gradient", sphere, {"f": np.zeros(sphere.n_points), "g": 1})
+    with pytest.raises(TypeError, match="no field given"):
+        ops.run("singularities", sphere)
+    with pytest.raises(TypeError, match=r"takes 2 surface\(s\) \(mesh, target\), got 1"):
+        ops.run("transport", sphere, {"correspondence": np.arange(sphere.n_points)})
+    with pytest.raises(TypeError, match=r"takes fvfviz\.core\.surface\.Surface objects"):
+        ops.run("akvf", [sphere.tri])
 
 
 # -- the front ends agree with the specs -----------------------------------------------------------

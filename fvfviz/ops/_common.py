@@ -100,6 +100,9 @@ def lb_basis(surface: Surface, n_functions: int, context: Context) -> LBBasis:
 def face_field(surface: Surface, values: Any, name: str) -> FloatArray:
     """Input cell vectors ``(n_cells, 3)`` → the core's per-face tangent field ``(m, 3)``
     (a :class:`~fvfviz.core.NonTangentFieldWarning` when the normal part is large)."""
+    if values is None:
+        raise TypeError(f"no {name} given: pass the cell vectors (n_cells, 3) as the input "
+                        f"{name!r}.")
     v = _numeric(values, name)
     if v.shape != (surface.n_cells, 3):
         hint = (" It looks like point data: vector fields are cell data (average it to cells "

@@ -307,6 +307,13 @@ class Operation:
                  options: Mapping[str, Any] | None = None, context: Context | None = None
                  ) -> Result | list[Result]:
         surfs = [surfaces] if isinstance(surfaces, Surface) else list(surfaces)
+        if self.spec.surfaces != ("meshes",) and len(surfs) != len(self.spec.surfaces):
+            raise TypeError(f"{self.spec.name} takes {len(self.spec.surfaces)} surface(s) "
+                            f"({', '.join(self.spec.surfaces)}), got {len(surfs)}.")
+        if not all(isinstance(s, Surface) for s in surfs):
+            raise TypeError(f"{self.spec.name} takes fvfviz.core.surface.Surface objects (see "
+                            "surface_from_triangles), got "
+                            f"{', '.join(sorted({type(s).__name__ for s in surfs}))}.")
         given = dict(inputs or {})
         for inp in self.spec.inputs:
             if inp.required and given.get(inp.name) is None:
@@ -315,6 +322,7 @@ class Operation:
         if unknown:
             raise TypeError(f"{self.spec.name} got unknown input(s) {', '.join(unknown)}.")
         opts = self.spec.check_options(dict(options or {}))
+        given = {i.name: given.get(i.name) for i in self.spec.inputs}  # None: not given
         return self.impl(surfs, given, opts, context or Context())
 
 
