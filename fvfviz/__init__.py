@@ -15,6 +15,7 @@ import importlib.abc
 import importlib.machinery
 import importlib.util
 import logging
+import os
 import sys
 from collections.abc import Sequence
 from types import ModuleType
@@ -29,7 +30,7 @@ _LAZY: dict[str, str] = {
                  "TransportQualityWarning", "akvf", "core_mesh", "covariant_derivative", "design",
                  "flow",
                  "gradient", "hodge", "joint_design", "lie_bracket", "repair", "self_map",
-                 "singularities", "symmetrize", "transport")
+                 "singularities", "symmetrize", "topology", "transport")
 } | {
     name: ".meshing" for name in ("reconstruct", "remesh", "sample")
 } | {
@@ -128,4 +129,17 @@ def _install_registration() -> None:
         sys.meta_path.insert(0, _PyVistaImportHook())
 
 
+def _default_render_window() -> None:
+    """With no X display (``DISPLAY`` unset or empty) and no choice made, have VTK render
+    through EGL: ``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow``, which VTK reads when it
+    creates a render window (its X window otherwise prints "bad X server connection" on every
+    headless render before falling back). An explicit value, or a display, is left alone.
+    Called on ``import fvfviz``, so the CLI, the batch workers (they import fvfviz to run a
+    mesh) and library users are covered; it imports nothing.
+    """
+    if not os.environ.get("DISPLAY") and not os.environ.get("VTK_DEFAULT_OPENGL_WINDOW"):
+        os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"  # "" crashes VTK
+
+
+_default_render_window()
 _install_registration()

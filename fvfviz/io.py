@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import logging
 import os
 import shutil
 import warnings
@@ -16,8 +17,8 @@ import pyvista as pv
 
 from .core.cache import atomic_path
 
-__all__ = ["check_writable", "output_file", "read_mesh", "read_off", "read_points", "write_error",
-           "write_mesh"]
+__all__ = ["check_writable", "output_file", "quiet_vtk", "read_mesh", "read_off", "read_points",
+           "write_error", "write_mesh"]
 
 
 def read_off(path: str | os.PathLike) -> pv.PolyData:
@@ -48,20 +49,51 @@ def read_off(path: str | os.PathLike) -> pv.PolyData:
     return pv.PolyData(verts, faces=np.asarray(cells, dtype=np.int64))
 
 
+class _DropVtkRecords(logging.Filter):
+    """Drops the log records PyVista makes of VTK's messages (its observer logs them on the
+    root logger)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.pathname.replace("\\", "/").endswith("pyvista/core/utilities/"
+                                                                 "observers.py")
+
+
+#: what PyVista's and VTK's warnings say when a reader failed on a damaged file
+_READER_FAILED = ("returned failure", "raised an error while reading")
+
+
+@contextlib.contextmanager
+def quiet_vtk() -> Iterator[None]:
+    """Keep VTK's messages off the terminal for the block: :vtk:`vtkLogger`'s lines on stderr
+    (a damaged file gave 20-26 of them before fvfviz's one-line error) and PyVista's log
+    records of VTK's output window. Python warnings are left alone (the reader's failure is
+    told by one).
+    """
+    root = logging.getLogger()
+    drop = _DropVtkRecords()
+    root.addFilter(drop)
+    try:
+        with pv.vtk_verbosity("off"):
+            yield
+    finally:
+        root.removeFilter(drop)
+
+
 def _read(path: str | os.PathLike) -> pv.PolyData:
-    """Any file PyVista reads (and OFF) as PolyData, cells or not."""
+    """Any file PyVista reads (and OFF) as PolyData, cells or not; VTK's messages are kept
+    quiet (:func:`quiet_vtk`), a damaged file is one :class:`ValueError`."""
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"no such mesh file: {p}")
     if p.suffix.lower() == ".off":
         return read_off(p)
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True) as caught, quiet_vtk():
         warnings.simplefilter("always")
         try:
             data = pv.read(p)
         except Exception as exc:  # PyVista raises several types for unknown/broken files
             raise ValueError(f"{p}: cannot read this file as a mesh ({exc}).") from exc
-    failed = [w for w in caught if "returned failure" in str(w.message)]
+    failed = [w for w in caught if any(s in str(w.message) for s in _READER_FAILED)]
     if failed and data.n_points == 0:  # VTK's readers report a broken file only as a warning
         raise ValueError(f"{p}: cannot read this file as a mesh (the {p.suffix.upper()[1:]} "
                          f"reader failed: a damaged or truncated file?).")
