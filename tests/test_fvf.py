@@ -265,3 +265,55 @@ def test_sources_survive_truncate_and_save(tmp_path, bumpy_mesh) -> None:
     assert back.sources_key == vb.sources_key and np.array_equal(back.sources, vb.sources)
     t = vb.truncate(5)
     assert t.sources is not None and np.array_equal(t.sources, vb.sources[:5])
+
+
+def _rotated_products(m, B: np.ndarray) -> np.ndarray:
+    """``R[k, m, l] = Σ_r A_r φ̄_k(r) ⟨N × ∇φ_m, ∇φ_l⟩_r`` face by face, in float64, from the
+    mesh's own geometry (not through fvfviz's forms)."""
+    from fvfviz.core import dec
+
+    v = m.vertices[m.faces]
+    nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    G = np.einsum("rjc,rjn->rnc", dec.hat_gradients(m), B[m.faces])  # (F, n, 3)
+    return np.einsum("r,rk,rmc,rlc->kml", dec.face_areas(m), B[m.faces].mean(axis=1),
+                     np.cross(nrm[:, None, :], G), G)
+
+
+@pytest.mark.filterwarnings("ignore::fvfviz.core.SplitEigenspaceWarning")
+@pytest.mark.parametrize("shape", ["sphere", "torus", "grid"])
+def test_rotated_products_totally_antisymmetric_iff_closed(shape) -> None:
+    """The identity behind the sixth of the rotated products (``_antisymmetric_extension``):
+    on closed meshes ``∫ φ_k ⟨N × ∇φ_m, ∇φ_l⟩`` is antisymmetric in (m, l) and in (k, m) to
+    round-off; with boundary (grid) only in (m, l), far from round-off in (k, m)."""
+    m = validate_mesh(*{"sphere": shapes.icosphere(2), "torus": shapes.torus(16, 8),
+                        "grid": shapes.grid(8, 8)}[shape])
+    R = _rotated_products(m, laplacian_eigenbasis(m, 20).evecs)
+    s = np.abs(R).max()
+    assert np.abs(R + R.transpose(0, 2, 1)).max() < 1e-13 * s
+    km = np.abs(R + R.transpose(1, 0, 2)).max()
+    if m.is_closed:
+        assert km < 1e-13 * s
+    else:
+        assert km > 0.1 * s
+
+
+def test_antisymmetric_extension_rebuilds_the_tensor() -> None:
+    """From its entries m < l < k (the rest garbage), a random totally antisymmetric tensor is
+    rebuilt exactly, for the source rows m < s."""
+    from itertools import permutations
+
+    from fvfviz.core.fvf import _antisymmetric_extension
+
+    rng = np.random.default_rng(3)
+    n, s = 9, 4
+    A = np.zeros((n, n, n))
+    base = rng.standard_normal((n, n, n))
+    for p in permutations(range(3)):
+        sign = np.linalg.det(np.eye(3)[list(p)])
+        A += sign * base.transpose(p)
+    R = A[:, :s, :] + np.where(rng.random((n, s, n)) < 0.5, 100.0, 0.0)  # garbage outside m<l<k
+    i = np.arange(n)
+    keep = (i[None, :s, None] < i[None, None, :]) & (i[None, None, :] < i[:, None, None])
+    R = np.where(keep, A[:, :s, :], R)
+    assert np.abs(_antisymmetric_extension(R) - A[:, :s, :]).max() < 1e-13

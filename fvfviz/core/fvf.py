@@ -60,6 +60,9 @@ FEW_FIELDS = 8
 CHUNK_FACES = 512
 #: Rows per block in the (anti)symmetric products of gradient fields (see _ring_products).
 SOURCE_BLOCK = 20
+#: Columns per block of the rotated gradients' totally antisymmetric products on a closed mesh
+#: (see _ring_products): each block's wide product skips the rows below its first column.
+ROTATED_BLOCK = 20
 
 
 class NonTangentFieldWarning(UserWarning):
@@ -256,7 +259,9 @@ def spectral_operators(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | ND
     gradients of (:class:`~fvfviz.core.field_basis.GradientRecipe`); those built from ``lb`` itself
     (``ψ_i = ∇φ_m/√λ_m`` or ``N × ∇φ_m/√λ_m``, see :attr:`VectorFieldBasis.sources`) have a
     ``P_v[m, l]`` symmetric (resp. antisymmetric) in ``(m, l)``, so only one of each pair goes
-    through the wide product — a quarter fewer operations.
+    through the wide product — a quarter fewer operations. On a closed mesh the rotated ones
+    are moreover totally antisymmetric in ``(k, m, l)`` (see :func:`_antisymmetric_extension`),
+    so only about a sixth of them is computed.
 
     Parameters
     ----------
@@ -405,7 +410,13 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
     sources agree), ``P_v[s_j, l]`` is symmetric (antisymmetric) in ``(s_j, l)`` where ``l`` is
     a source too. With the sources ordered first, the rows ``j`` are taken in blocks of
     :data:`SOURCE_BLOCK` against the columns from the block's first source on: an upper block
-    triangle (about 80% of the products) whose mirror fills the rest."""
+    triangle (about 80% of the products) whose mirror fills the rest.
+
+    On a closed mesh the rotated products ``R[k, m, l] = Σ_r A_r φ̄_k ⟨N × ∇φ_m, ∇φ_l⟩_r`` are
+    totally antisymmetric (:func:`_antisymmetric_extension`): in the source-first order only
+    ``m < l < k`` is needed. Their columns ``(m, l)`` are taken in blocks of
+    :data:`ROTATED_BLOCK` values of ``l`` (``m`` up to the block's end) and each block's wide
+    product runs over the rows ``k`` from the block's first ``l`` on only."""
     nf = lb.size
     B = lb.evecs
     # bundles of lb-column fields with the same sources: (sources, column order, rotated flags)
@@ -421,6 +432,15 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
             else:
                 order = np.concatenate([src, np.setdiff1d(np.arange(nf), src)])
                 bundles.append((src, order, [rot]))
+    # closed mesh: the rotated groups by total antisymmetry (sources, order, l-blocks (l0, l1))
+    tri: list[tuple[NDArray, NDArray, list[tuple[int, int]]]] = []
+    if mesh.is_closed:
+        for src, order, rs in bundles:
+            if True in rs:
+                rs.remove(True)
+                tri.append((src, order, [(l0, min(l0 + ROTATED_BLOCK, nf))
+                                         for l0 in range(0, nf, ROTATED_BLOCK)]))
+        bundles = [b for b in bundles if b[2]]
     blocks = [[(j0, min(j0 + SOURCE_BLOCK, src.size)) for j0 in range(0, src.size, SOURCE_BLOCK)]
               for src, _, _ in bundles]
     widths = [(j1 - j0) * (nf - j0) * len(rots)
@@ -428,18 +448,25 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
     widths += [F.shape[1] * nf for _, F, _ in parts.funcs]
     if parts.face is not None:
         widths.append(parts.face[1].shape[0] * nf)
+    main = int(np.sum(widths))  # the columns whose wide product has all N_f rows
+    # the rotated blocks: columns (m < min(|s|, l1), l0 <= l < l1), rows k >= l0
+    tri_blocks = [(l0, l1, min(src.size, l1)) for src, _, bl in tri for l0, l1 in bl]
+    widths += [jm * (l1 - l0) for l0, l1, jm in tri_blocks]
     offsets = np.cumsum([0, *widths])
     cols = int(offsets[-1])
     row_bytes = np.dtype(dtype).itemsize * cols
     size = chunk_vertices or int(np.clip(np.clip(-(-mesh.n_vertices // CHUNKS),
                                                  CHUNK_BYTES[0] // row_bytes,
                                                  CHUNK_BYTES[1] // row_bytes), 32, 4096))
-    forms = sorted({r for _, _, rs in bundles for r in rs} | {r for _, _, r in parts.funcs})
+    forms = sorted({r for _, _, rs in bundles for r in rs} | {r for _, _, r in parts.funcs}
+                   | ({True} if tri else set()))
     a3 = dec.face_areas(mesh) / 3.0
-    acc = np.zeros((nf, cols))
+    acc = np.zeros((nf, main))
+    tri_acc = [np.zeros((nf - l0, jm * (l1 - l0))) for l0, l1, jm in tri_blocks]
     # buffers reused by every chunk: a fresh one would cost its size in page faults each time
     X_buf: NDArray = np.empty((min(size, mesh.n_vertices), cols), dtype)
-    prod: NDArray = np.empty((nf, cols), dtype)
+    prod: NDArray = np.empty((nf, main), dtype)
+    tri_prod: list[NDArray] = [np.empty(a.shape, dtype) for a in tri_acc]
     for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
         c = vf.shape[0]
         # (A_r/3) ⟨∇a, ∇b⟩ and (A_r/3) ⟨N × ∇a, ∇b⟩ = -(A_r/3) ⟨∇a, N × ∇b⟩ as corner forms
@@ -468,10 +495,24 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
             psi = parts.face[1][:, uf]  # (q, u, 3)
             g = a3[uf, None, None] * np.matmul(dec.hat_gradients(mesh, uf), psi.transpose(1, 2, 0))
             _matmul_into(X, offsets[k], _ring_weights(pos, valid, loc, R, g).astype(dtype), Phi_all)
-        acc += np.matmul(B[v0:v1].T.astype(dtype), X, out=prod)
+            k += 1
+        if main:
+            acc += np.matmul(B[v0:v1].T.astype(dtype), X[:, :main], out=prod)
+        t = 0
+        for src, order, bl in tri:
+            Phi = Phi_all[:, :, order]
+            left = np.matmul(Phi[:, :, :src.size].transpose(0, 2, 1), Ks[forms.index(True)])
+            Bo: NDArray = B[v0:v1, order].astype(dtype)  # (c, N_f), rows k in the source-first order
+            for _ in bl:
+                l0, l1, jm = tri_blocks[t]
+                _matmul_into(X, offsets[k], left[:, :jm], Phi[:, :, l0:l1])
+                tri_acc[t] += np.matmul(Bo[:, l0:].T, X[:, offsets[k]:offsets[k + 1]],
+                                        out=tri_prod[t])
+                k += 1
+                t += 1
         if progress is not None:
             progress(v1, mesh.n_vertices)
-    del X_buf, prod  # the chunk buffers are not needed for the assembly below
+    del X_buf, prod, tri_prod  # the chunk buffers are not needed for the assembly below
     T = np.empty((parts.n, nf, nf))
     k = 0
     for (src, order, rs), bl in zip(bundles, blocks, strict=True):
@@ -494,5 +535,58 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
         T[slots] = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, -1, nf).transpose(1, 0, 2)
         k += 1
     if parts.face is not None:
-        T[parts.face[0]] = acc[:, offsets[k]:].reshape(nf, -1, nf).transpose(1, 0, 2)
+        T[parts.face[0]] = acc[:, offsets[k]:main].reshape(nf, -1, nf).transpose(1, 0, 2)
+    t = 0
+    for src, order, bl in tri:
+        ns = src.size
+        rep_ = np.zeros((nf, ns, nf))  # [k, m, l] in the source-first order, m < l < k kept
+        for _ in bl:
+            l0, l1, jm = tri_blocks[t]
+            rep_[l0:, :jm, l0:l1] = tri_acc[t].reshape(nf - l0, jm, l1 - l0)
+            t += 1
+        U = _antisymmetric_extension(rep_)
+        inv = np.empty(nf, dtype=np.int64)
+        inv[order] = np.arange(nf)
+        mine = np.flatnonzero(rot_lb)
+        j = np.searchsorted(src, cols_lb[mine])
+        for slot, jj, sc in zip(slots_lb[mine], j, scale_lb[mine], strict=True):
+            np.multiply(U[inv, jj][:, inv], sc, out=T[slot])
     return T
+
+
+def _antisymmetric_extension(R: FloatArray) -> FloatArray:
+    """The totally antisymmetric tensor whose entries with ``m < l < k`` are those of ``R``.
+
+    ``R`` has shape ``(n, s, n)`` (``s <= n``), indexed ``[k, m, l]``; only its entries with
+    ``m < l < k`` are read: the others are set to zero in place. Returns ``U`` of the same shape with
+    ``U[k, m, l] = sign(σ) R[σ(k, m, l)]``, where ``σ`` sorts the three indices into that order
+    (zero where two coincide). Every triple with an index below ``s`` has its smallest index
+    there, so ``R`` holds all that is needed.
+
+    Why it applies: on a closed, consistently oriented mesh, for piecewise-linear ``φ``,
+    ``R[k, m, l] = ∫ φ_k ⟨N × ∇φ_m, ∇φ_l⟩ = -∫ φ_k dφ_m ∧ dφ_l`` (Eq. 12 for the rotated
+    gradient ``N × ∇φ_m``; per face ``dφ_m ∧ dφ_l`` is constant and ``∫_r φ_k = A_r φ̄_k``). It
+    is antisymmetric in ``(m, l)`` pointwise, and ``φ_k dφ_m ∧ dφ_l + φ_m dφ_k ∧ dφ_l =
+    d(φ_k φ_m dφ_l)`` on each face; by Stokes the face integrals of the right side add up to
+    edge integrals of ``φ_k φ_m ∂_t φ_l`` that cancel in pairs (``φ_k φ_m`` and the tangential
+    derivative along an edge depend only on the edge's values), so ``R`` is antisymmetric in
+    ``(k, m)`` too. With boundary the boundary edges remain and it is not.
+
+    Parameters
+    ----------
+    R : ndarray, shape (n, s, n)
+
+    Returns
+    -------
+    ndarray, shape (n, s, n)
+    """
+    n, s, _ = R.shape
+    i = np.arange(n)
+    keep = (i[None, :s, None] < i[None, None, :]) & (i[None, None, :] < i[:, None, None])
+    np.multiply(R, keep, out=R)
+    U = R - R.transpose(2, 1, 0)  # m < l < k, then m < k < l
+    U[:, :, :s] -= R[:, :, :s].transpose(0, 2, 1)  # l < m < k
+    U[:s] -= R[:s].transpose(1, 0, 2)  # k < l < m
+    U[:, :, :s] += R[:s].transpose(2, 0, 1)  # l < k < m
+    U[:s] += R[:, :, :s].transpose(1, 2, 0)  # k < m < l
+    return U
