@@ -22,6 +22,8 @@ Load it in ParaView with Tools → Manage Plugins → Load New (the path ``fvfvi
 - **FVF Singularities**: singular points and indices of a field (``singularity_index``).
 - **FVF Hodge Decomposition**: V = ∇u + N × ∇v + h (``hodge_gradient``, ``hodge_cogradient``,
   ``hodge_harmonic``; potentials ``hodge_u``, ``hodge_v``).
+- **FVF Topology**: critical points (vertices: ``kind``, ``index``, ``eigenvalues``) and the
+  separatrices of the saddles (lines: ``saddle``, ``direction``, ``end_kind``), a new output.
 - **FVF Repair**: merge close points, drop bad faces, orient, split pinch points.
 - **FVF Surface Streamlines**: exact flow lines of a cell vector field on the surface.
 
@@ -245,6 +247,28 @@ def _field_array(name: str, value: Any) -> vtkAbstractArray:
         arr = numpy_to_vtk(np.ascontiguousarray(np.atleast_1d(value)), deep=True)
     arr.SetName(name)
     return arr
+
+
+def _new_polydata(geometry: ops.Geometry) -> vtkPolyData:
+    """A new vtkPolyData of an operation's point and line set (vertex cells, then lines)."""
+    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.vtkCommonDataModel import vtkCellArray
+
+    out = vtkPolyData()
+    pts = vtkPoints()
+    pts.SetData(numpy_to_vtk(np.ascontiguousarray(geometry.points, dtype=np.float64)
+                             .reshape(-1, 3), deep=True))
+    out.SetPoints(pts)
+    verts = np.asarray(geometry.verts, dtype=np.int64)
+    cells = vtkCellArray()
+    cells.SetData(numpy_to_vtk(np.arange(verts.size + 1, dtype=np.int64), deep=True),
+                  numpy_to_vtk(np.ascontiguousarray(verts), deep=True))
+    out.SetVerts(cells)
+    lines = vtkCellArray()
+    lines.SetData(numpy_to_vtk(np.asarray(geometry.line_offsets, dtype=np.int64), deep=True),
+                  numpy_to_vtk(np.asarray(geometry.line_points, dtype=np.int64), deep=True))
+    out.SetLines(lines)
+    return out
 
 
 def _attach(out: vtkPolyData, result: ops.Result) -> None:
@@ -574,7 +598,8 @@ class _OpFilter(_FVFBase):
         context = ops.Context(cache=_CACHE, progress=self._progress())
         result = op(surfaces, self._inputs(outs), options, context)
         for port, res in enumerate(result if isinstance(result, list) else [result]):
-            out = outs[res.surface]
+            # a new point and line set (topology), else the arrays on the input's surface
+            out = outs[res.surface] if res.geometry is None else _new_polydata(res.geometry)
             _attach(out, res)
             self._finish(out, outInfo)
             vtkPolyData.GetData(outInfo, port).ShallowCopy(out)
@@ -932,6 +957,13 @@ class FVFSingularities(_OpFilter):
 class FVFHodge(_OpFilter):
     """The Helmholtz-Hodge decomposition of a cell vector field: cell arrays hodge_gradient,
     hodge_cogradient and hodge_harmonic (L2-orthogonal), point arrays hodge_u and hodge_v."""
+
+
+@_fvf_filter("FVFTopology", "FVF Topology", op="topology", keep_input_visible=True)
+class FVFTopology(_OpFilter):
+    """A new output: the critical points as vertices (point arrays kind, index, eigenvalues,
+    eigenvalues_imag) and the separatrices as lines (cell arrays saddle, direction, end_kind,
+    end_point, length); the code names in the field data kind_names."""
 
 
 @_fvf_filter("FVFRepair", "FVF Repair")

@@ -65,6 +65,7 @@ __all__ = [
     "self_map",
     "singularities",
     "symmetrize",
+    "topology",
     "transport",
 ]
 
@@ -136,12 +137,27 @@ def _attach(out: pv.PolyData, result: ops.Result) -> pv.PolyData:
     return out
 
 
+def _new_polydata(geometry: ops.Geometry) -> pv.PolyData:
+    """A new PolyData of an operation's point and line set (vertex cells, then lines)."""
+    verts = np.asarray(geometry.verts, dtype=np.int64)
+    offsets = np.asarray(geometry.line_offsets, dtype=np.int64)
+    ids = np.asarray(geometry.line_points, dtype=np.int64)
+    out = pv.PolyData(np.asarray(geometry.points, dtype=np.float64).reshape(-1, 3))
+    if verts.size:
+        out.verts = np.column_stack([np.ones_like(verts), verts]).ravel()
+    if offsets.size > 1:
+        counts = np.diff(offsets)
+        out.lines = np.insert(ids, offsets[:-1], counts)
+    return out
+
+
 def _apply(name: str, mesh: pv.PolyData | Sequence[pv.PolyData], inputs: Mapping[str, Any],
            arguments: Mapping[str, Any], *, inplace: bool = False, cache: Any = _DEFAULT,
            progress_bar: ProgressBar = False) -> Any:
     """Run the operation ``name`` on PolyData: the filter's own ``arguments`` (its ``locals()``)
     give the operation's options; the result is a copy of the (first, or each) mesh with the
-    arrays attached, or the mesh itself with ``inplace``."""
+    arrays attached, or the mesh itself with ``inplace``; a new PolyData for an operation that
+    makes its own geometry (:class:`~fvfviz.ops.Geometry`)."""
     op = ops.get(name)
     options = {o.name: arguments[o.name] for o in op.spec.options if o.name in arguments}
     op.spec.check_options(options)  # cheap checks before any mesh work
@@ -157,6 +173,8 @@ def _apply(name: str, mesh: pv.PolyData | Sequence[pv.PolyData], inputs: Mapping
     result = op(surfaces, arrays, options, context)
     if isinstance(result, list):  # one result per mesh
         return [_attach(polys[r.surface].copy(deep=True), r) for r in result]
+    if result.geometry is not None:  # a new point and line set
+        return _attach(_new_polydata(result.geometry), result)
     base = polys[result.surface]
     return _attach(base if inplace and result.surface == 0 else base.copy(deep=True), result)
 
@@ -790,6 +808,66 @@ def hodge(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, name: str 
     return _apply("hodge", mesh, {"field": field}, locals(), inplace=inplace)
 
 
+def topology(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
+             center_tolerance: float = 0.1, separatrices: bool = True, step: float = 1.0,
+             end_radius: float = 2.0, max_length: float = 2.0) -> pv.PolyData:
+    """The topology of a per-cell field: its critical points by kind and the separatrices of
+    its saddles, as a new PolyData (see :mod:`fvfviz.core.topology`).
+
+    The critical points are the field's singular vertices (non-zero discrete index), each
+    placed where the field's linear model vanishes in a face around it (else at the vertex),
+    and classified from the Jacobian fitted on its two-ring. From each saddle four
+    separatrices (exact flow lines of the per-cell field) leave along ± the unstable
+    eigenvector (forward) and ± the stable one (backward).
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A surface.
+    field : str or array_like, shape (n_cells, 3), optional
+        Cell vectors (name or values); default: the active cell vectors.
+    center_tolerance : float, default: 0.1
+        A center where ``|Re λ| <= center_tolerance |λ|``, a node (source, sink) where
+        ``|Im λ| <= center_tolerance |λ|``, else a spiral.
+    separatrices : bool, default: True
+        Trace the separatrices (False: the critical points only).
+    step : float, default: 1.0
+        Distance of a separatrix's seed from its saddle, in mean edge lengths.
+    end_radius : float, default: 2.0
+        A separatrix ends within this distance of a critical point, in mean edge lengths.
+    max_length : float, default: 2.0
+        Length bound of a separatrix, in bounding-box diagonals.
+
+    Returns
+    -------
+    pyvista.PolyData
+        A new point and line set: one vertex cell per critical point (the first points), with
+        point arrays ``kind`` (0 source, 1 sink, 2 saddle, 3 center, 4 spiral source, 5 spiral
+        sink; -1 on the lines' points; active scalars), ``index``, ``eigenvalues`` and
+        ``eigenvalues_imag`` (shape (n_points, 2)) and ``critical_point``; one line cell per
+        separatrix, with cell arrays ``saddle``, ``direction`` (+1 unstable, -1 stable),
+        ``end_kind`` (a kind code, 6 boundary, 7 length bound, 8 stalled), ``end_point`` and
+        ``length``; field data ``kind_names``, ``index_total``, ``kind_counts`` and
+        ``n_separatrices``.
+
+    Examples
+    --------
+    The gradient of ``f = xyz`` on the sphere: 4 sources (minima), 4 sinks (maxima), 6 saddles
+    with 4 separatrices each, and indices summing to 2.
+
+    >>> import numpy as np
+    >>> import fvfviz
+    >>> s = fvfviz.datasets.sphere(3)
+    >>> g = s.fvf_gradient(np.prod(s.points, axis=1))["gradient"]
+    >>> out = s.fvf_topology(g)
+    >>> out.field_data["kind_counts"].tolist(), int(out.field_data["index_total"][0])
+    ([4, 4, 6, 0, 0, 0], 2)
+    >>> int(out.field_data["n_separatrices"][0])
+    24
+    """
+    return _apply("topology", mesh, {"field": field}, locals())
+
+
 def core_mesh(mesh: pv.PolyData) -> CoreMesh:
     """The numerical core's view of a PolyData, for work beyond the filters (``fvfviz.core``).
 
@@ -820,7 +898,7 @@ def _register_all() -> None:
     # entry points). Do not call pv.registered_accessors() here: it resolves pending entry
     # points, re-entering this import.
     for func in (akvf, flow, lie_bracket, covariant_derivative, transport, design, symmetrize,
-                 self_map, singularities, gradient, hodge):
+                 self_map, singularities, gradient, hodge, topology):
         _accessors.register(func)
 
 

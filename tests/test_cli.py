@@ -450,6 +450,10 @@ def _cases(m: dict) -> dict[str, tuple[list[str], Any, list[str]]]:
                      ["rotated_gradient"]),
         "hodge": (["--field", "W", "--name", "hw"], lambda: fvfviz.hodge(s, "W", name="hw"),
                   ["hw_u", "hw_v", "hw_gradient", "hw_cogradient", "hw_harmonic", "hw_energy"]),
+        "topology": (["--field", "R", "--end-radius", "1.5"],
+                     lambda: fvfviz.topology(s, "R", end_radius=1.5),
+                     ["kind", "index", "eigenvalues", "eigenvalues_imag", "critical_point",
+                      "end_kind", "index_total", "kind_counts"]),  # R has no saddles
     }
 
 
@@ -505,6 +509,7 @@ def _bad_cases(m: dict) -> dict[str, tuple[list[str], Any]]:
                           lambda: fvfviz.singularities(s, "W", name="")),
         "gradient": (["x", "--name", ""], lambda: fvfviz.gradient(s, "f", name="")),
         "hodge": (["--field", "f"], lambda: fvfviz.hodge(s, "f")),  # a point array, not a field
+        "topology": (["--field", "W", "--step", "0"], lambda: fvfviz.topology(s, "W", step=0.0)),
     }
 
 

@@ -760,12 +760,15 @@ def _cases(mesh):
         "singularities": ("FVFSingularities", ((_CELLS, "V"),), {},
                           lambda m: fvfviz.singularities(m, "V")),
         "hodge": ("FVFHodge", ((_CELLS, "V"),), {}, lambda m: fvfviz.hodge(m, "V")),
+        "topology": ("FVFTopology", ((_CELLS, "V"),), {"EndRadius": 1.5},
+                     lambda m: fvfviz.topology(m, "V", end_radius=1.5)),
     }
 
 
 @pytest.mark.parametrize("case", ["akvf", "akvf killing_energy", "flow spectral", "flow auto",
                                   "lie_bracket", "covariant_derivative", "symmetrize", "design",
-                                  "self_map", "gradient", "singularities", "hodge"])
+                                  "self_map", "gradient", "singularities", "hodge",
+                                  "topology"])
 def test_plugin_gives_the_filters_arrays(plugin, surface, case) -> None:
     """Each FVF filter's arrays are the PyVista filter's to 1e-10 relative, on a bumpy icosphere
     whose field V lies outside the basis' span (the plugin's spectral flow and symmetrize used to

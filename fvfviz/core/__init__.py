@@ -16,7 +16,8 @@ The modules, bottom-up (each imports only those above it):
 - :mod:`.algebra` (Killing fields, brackets, covariant derivative, symmetrization),
   :mod:`.flows`, :mod:`.maps` (functional maps, transport, self-maps), :mod:`.field_design`,
   :mod:`.singularities`, :mod:`.trace` (flow lines), :mod:`.baselines` ([BCBSG10]),
-  :mod:`.hodge` (the Helmholtz–Hodge decomposition).
+  :mod:`.hodge` (the Helmholtz–Hodge decomposition), :mod:`.topology` (critical points and
+  separatrices).
 - :mod:`.cache` — :class:`SpaceCache`; :mod:`.metrics` — comparisons of fields.
 
 A new operator goes in :mod:`.fvf`, a new basis beside :mod:`.field_basis`, a new application in
@@ -45,6 +46,7 @@ from . import (
     singularities,
     space,
     surface,
+    topology,
     trace,
 )
 from .algebra import (
@@ -192,6 +194,7 @@ __all__ = [
     "surface_from_triangles",
     "symmetrize",
     "to_spectral",
+    "topology",
     "trace",
     "transport",
     "validate_mesh",

@@ -36,7 +36,8 @@ from .analysis import COVARIANT_DERIVATIVE, LIE_BRACKET, SELF_MAP, SINGULARITIES
 from .fields import AKVF, DESIGN, GRADIENT, JOINT_DESIGN
 from .flows import FLOW, FlowAccuracyWarning, FlowCostWarning
 from .hodge import HODGE
-from .spec import Context, Input, Operation, Option, Output, Result, Spec
+from .spec import Context, Geometry, Input, Operation, Option, Output, Result, Spec
+from .topology import TOPOLOGY
 from .transport import TRANSPORT, TransportQualityWarning
 
 __all__ = [
@@ -46,6 +47,7 @@ __all__ = [
     "Context",
     "FlowAccuracyWarning",
     "FlowCostWarning",
+    "Geometry",
     "Input",
     "Operation",
     "Option",
@@ -60,7 +62,7 @@ __all__ = [
 #: Every operation by name, in the order the front ends list them.
 OPERATIONS: dict[str, Operation] = {op.spec.name: op for op in (
     AKVF, FLOW, LIE_BRACKET, COVARIANT_DERIVATIVE, TRANSPORT, DESIGN, JOINT_DESIGN, SYMMETRIZE,
-    SELF_MAP, SINGULARITIES, GRADIENT, HODGE)}
+    SELF_MAP, SINGULARITIES, GRADIENT, HODGE, TOPOLOGY)}
 
 
 def get(name: str) -> Operation:

@@ -25,7 +25,8 @@ from ..core._types import FloatArray
 from ..core.cache import SpaceCache
 from ..core.surface import Surface
 
-__all__ = ["Context", "Input", "Operation", "Option", "Output", "Result", "Spec", "warn"]
+__all__ = ["Context", "Geometry", "Input", "Operation", "Option", "Output", "Result", "Spec",
+           "warn"]
 
 #: Option kinds: scalars, ``floats`` (a number or a non-empty sequence of numbers),
 #: ``vector3`` (three finite numbers) and ``object`` (structured, checked by the operation).
@@ -243,19 +244,56 @@ class Spec:
         return {o.name: o.check(options.get(o.name, o.default)) for o in self.options}
 
 
+@dataclass(frozen=True)
+class Geometry:
+    """A new point and line set an operation makes (critical points, separatrices), instead of
+    arrays on its input: the front ends build a new dataset (a PolyData) from it.
+
+    Attributes
+    ----------
+    points : ndarray, shape (k, 3)
+    verts : ndarray of int, shape (v,)
+        One vertex cell per entry (a point id).
+    line_offsets : ndarray of int, shape (n_lines + 1,)
+        Line ``j`` is the points ``line_points[line_offsets[j]:line_offsets[j + 1]]``.
+    line_points : ndarray of int, shape (p,)
+        Point ids of the lines, in order.
+
+    The cells are numbered as VTK's PolyData does: the vertex cells first, then the lines.
+    """
+
+    points: FloatArray
+    verts: Any = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    line_offsets: Any = field(default_factory=lambda: np.zeros(1, dtype=np.int64))
+    line_points: Any = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def n_points(self) -> int:
+        return int(np.asarray(self.points).shape[0])
+
+    @property
+    def n_cells(self) -> int:
+        return int(np.asarray(self.verts).size + np.asarray(self.line_offsets).size - 1)
+
+
 @dataclass
 class Result:
-    """What an operation gives back, in the numbering of the input's own points and cells.
+    """What an operation gives back, in the numbering of the input's own points and cells, or
+    a new dataset (:attr:`geometry`).
 
     Attributes
     ----------
     point_data, cell_data : dict of str to ndarray
-        Pointwise arrays, shape (n_points, ...) / (n_cells, ...) of the surface they belong to.
+        Pointwise arrays, shape (n_points, ...) / (n_cells, ...) of the surface they belong to
+        (or of :attr:`geometry`'s points and cells).
     field_data : dict of str to ndarray or list of str
     active_vectors, active_scalars : str, optional
         The names to make active.
     surface : int
         Which of the operation's surfaces it belongs to (1: the target of a transport).
+    geometry : Geometry, optional
+        A new point and line set: the front ends return a new dataset of it, with the arrays
+        above on its points and cells, instead of the input with them.
     """
 
     point_data: dict[str, Any] = field(default_factory=dict)
@@ -264,6 +302,7 @@ class Result:
     active_vectors: str | None = None
     active_scalars: str | None = None
     surface: int = 0
+    geometry: Geometry | None = None
 
     def vectors(self, name: str, values: FloatArray) -> None:
         """Add the cell vectors ``name`` and make them active."""
