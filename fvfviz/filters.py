@@ -476,7 +476,8 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
            killing: float = 0.0, symmetries: Sequence = (), antisymmetries: Sequence = (),
            singularities: Sequence = (), direction_weight: float = 1.0,
            zero_weight: float = 1.0, singularity_weight: float = 1.0,
-           singularity_radius: float | None = None, n_functions: int = 100,
+           singularity_radius: float | None = None, smoothness: float | None = None,
+           n_functions: int = 100,
            n_basis_fields: int = 100, basis: str = "gradient", name: str = "design",
            inplace: bool = False, cache: Any = _DEFAULT, progress_bar: ProgressBar = False
            ) -> pv.PolyData:
@@ -507,7 +508,13 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
         :class:`fvfviz.core.SelfMap`, or an N_f × N_f functional map; or ``(item, weight)``.
     direction_weight, zero_weight, singularity_weight : float
     singularity_radius : float, optional
-        World units.
+        World units (default: from the basis' shortest wavelength, measured along geodesic
+        circles, so it also works on thin parts).
+    smoothness : float, optional
+        Weight of the smoothness energy ``Σ (λ_i/λ_max)² a_i²`` of the field's coefficients
+        (the basis fields are unit Hodge eigenfields: it penalizes oscillation, which keeps a
+        design from carrying ± pairs of spurious singular points); default 10 when
+        ``singularities`` are prescribed, else 0.
     n_functions, n_basis_fields : int, default: 100
         N_f and N_D.
     basis : {"gradient", "hodge"}

@@ -478,7 +478,7 @@ def test_killing_baseline_energies_are_non_negative() -> None:
      "reflection_normal is the zero"),
     (lambda s: s.fvf_self_map(rotation_axis=[0, 0, 1], angle=np.inf), ValueError, "angle must be"),
     (lambda s: s.fvf_self_map(reflection_normal=[0, 0, 1], center=[0, np.nan, 0]), ValueError,
-     "center must be a finite 3-vector"),
+     "center must be finite"),
 ])
 def test_design_and_self_map_bad_input(call, exc, match) -> None:
     s = _poly(*shapes.icosphere(2))

@@ -184,7 +184,7 @@ def test_design_refuses_fractional_ids_and_points_off_the_surface(sphere: Surfac
 
 
 def test_singularities_of_a_zero_field_are_refused(sphere: Surface) -> None:
-    with pytest.raises(ValueError, match="zero everywhere"):
+    with pytest.raises(ValueError, match="zero on every face"):
         ops.run("singularities", sphere, {"field": np.zeros((sphere.n_cells, 3))})
 
 

@@ -42,6 +42,11 @@ def readme_table() -> str:
     return "\n".join([README_START, *rows, README_END])
 
 
+def _rst(text: str) -> str:
+    """Text for reStructuredText: ``|`` would open a substitution, ``*`` emphasis."""
+    return text.replace("|", "\\|").replace("*", "\\*")
+
+
 def _default(o: Option) -> str:
     if o.default is None:
         return "required" if not (o.optional or o.kind == "object") else "none"
@@ -56,24 +61,24 @@ def rst_page() -> str:
            "specs).", ""]
     for op in OPERATIONS.values():
         s = op.spec
-        out += [f".. _op-{s.name}:", "", s.name, "-" * len(s.name), "", s.summary, ""]
+        out += [f".. _op-{s.name}:", "", s.name, "-" * len(s.name), "", _rst(s.summary), ""]
         names = front_end_names(s)
         out += [f"- {k}: ``{v}``" for k, v in names.items()] + [""]
         if s.inputs:
             out += ["Inputs:", ""]
             out += [f"- ``{i.name}`` ({i.kind.replace('_', ' ')}"
-                    f"{'' if i.required else ', optional'}): {i.help}" for i in s.inputs]
+                    f"{'' if i.required else ', optional'}): {_rst(i.help)}" for i in s.inputs]
             out += [""]
         if s.options:
             out += [".. list-table::", "   :header-rows: 1", "   :widths: 18 10 14 58", "",
                     "   * - option", "     - type", "     - default", "     - meaning"]
             for o in s.options:
-                meaning = o.help + (f" One of {', '.join(o.choices)}." if o.choices else "")
+                meaning = _rst(o.help) + (f" One of {', '.join(o.choices)}." if o.choices else "")
                 out += [f"   * - ``{o.name}``", f"     - {o.kind}", f"     - {_default(o)}",
                         f"     - {meaning}"]
             out += [""]
         out += ["Outputs:", ""]
-        out += [f"- ``{x.name}`` ({x.where} data): {x.help}" for x in s.outputs] + [""]
+        out += [f"- ``{x.name}`` ({x.where} data): {_rst(x.help)}" for x in s.outputs] + [""]
     return "\n".join(out)
 
 

@@ -137,11 +137,7 @@ SELF_MAP = Operation(Spec(
 
 def _singularities(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> Result:
     (surface,) = surfaces
-    V = c.face_field(surface, inputs["field"], "field")
-    if not np.abs(V).max() > 0:
-        raise ValueError("the field is zero everywhere: its singular points are undefined (every "
-                         "point is a zero). Compute a field first.")
-    s = core_singularities(surface.tri, V)
+    s = core_singularities(surface.tri, c.face_field(surface, inputs["field"], "field"))
     res = Result()
     res.point_data[o["name"]] = surface.point_values(s.index, fill=0)
     res.active_scalars = o["name"]

@@ -234,7 +234,7 @@ def design_constraints(surface: Surface, space: fc.FVFSpace, o: dict[str, Any]
         "antisymmetries": [(self_map_of(surface, space, s), w) for s, w in anti],
         "singularities": sings, "direction_weight": o["direction_weight"],
         "zero_weight": o["zero_weight"], "singularity_weight": o["singularity_weight"],
-        "singularity_radius": o["singularity_radius"],
+        "singularity_radius": o["singularity_radius"], "smoothness": o["smoothness"],
     }
 
 
@@ -257,6 +257,10 @@ CONSTRAINT_OPTIONS = (
     Option("direction_weight", "float", 1.0, "Weight of the direction constraints.", minimum=0),
     Option("zero_weight", "float", 1.0, "Weight of the zeros.", minimum=0),
     Option("singularity_weight", "float", 1.0, "Weight of the singularities.", minimum=0),
+    Option("smoothness", "float", None,
+           "Weight of the smoothness energy sum (lambda_i/lambda_max)^2 a_i^2 of the field's "
+           "coefficients (default: 10 when singularities are prescribed, else 0).", minimum=0,
+           optional=True),
     Option("singularity_radius", "float", None,
            "Radius of the prescribed winding around a singularity, in world units (default: "
            "from the basis' shortest wavelength).", minimum=0, minimum_exclusive=True,
