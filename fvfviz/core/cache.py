@@ -11,11 +11,20 @@ and ``N_f``, written to a temporary file and renamed into place (atomic: concurr
 a crash leave either no file or a whole one); a file that does not load, does not match its
 mesh or fails a cheap check of its eigenpairs (mass-orthonormality, ascending eigenvalues and the
 residual ``‖L φ − λ W φ‖`` of a few columns) is reported with a warning and recomputed.
+
+The operator tensor of each space is kept there too (float32, one ``.npz`` per mesh key,
+requested ``N_f``, ``N_D`` and basis kind, with fingerprints of the two bases it was assembled
+from), checked on load: its shape, finite values, the fingerprints, and the exact test that
+``Σ_i c_i D_i`` for :data:`TENSOR_CHECKS` random coefficient vectors ``c`` is the operator of
+the field ``Σ_i c_i ψ_i`` recomputed face by face (one field's cost, and it sees every
+operator). A space built with a directory uses the float32-rounded tensor in the session that
+computed it too, so every session gives the same results.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import logging
 import os
 import threading
@@ -30,13 +39,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import dec
+from ._types import FloatArray
 from .eigsolve import RESIDUAL_TOL, _relative_residuals, shift
-from .field_basis import dirichlet_eigenpairs, interior_vertices
+from .field_basis import VectorFieldBasis, columns_key, dirichlet_eigenpairs, interior_vertices
+from .fvf import _operator_basis_by_faces
 from .lb_basis import LBBasis
 from .mesh import TriMesh
-from .space import FVFSpace, build_lb
+from .space import FVFSpace, OperatorSource, build_lb
 
-__all__ = ["SpaceCache", "atomic_path", "check_eigenpairs"]
+__all__ = ["SpaceCache", "atomic_path", "bases_key", "check_eigenpairs", "check_operators"]
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +58,11 @@ ORTHONORMAL_TOL = 1e-6
 #: Largest relative residual ``‖A φ − λ W φ‖ / ‖(A − σW) φ‖`` of a checked column accepted on
 #: load (the solver accepts ``RESIDUAL_TOL``).
 LOAD_RESIDUAL_TOL = 100 * RESIDUAL_TOL
+#: Random combinations ``Σ c_i D_i`` of a stored operator tensor recomputed on load.
+TENSOR_CHECKS = 2
+#: Largest ``max |Σ c_i D_i − D_{Σ c_i ψ_i}|`` relative to the recomputed operator's largest entry
+#: accepted on load (the float32 products and storage: about 1e-6).
+TENSOR_RTOL = 1e-4
 
 
 class SpaceCache:
@@ -171,28 +187,25 @@ class SpaceCache:
             check_eigenpairs(dec.cotan_laplacian(mesh), areas, evals, evecs, sigma=shift(mesh))
 
         lb = self._read_checked(self._lb_path(mesh, n_functions), mesh, "basis", load,
-                                rows=mesh.n_vertices, max_size=n_functions, check=check)
+                                check=_eigen_check(mesh.n_vertices, n_functions, check))
         return lb if isinstance(lb, LBBasis) else None
 
     def _read_checked(self, path: Path | None, mesh: TriMesh, what: str,
                       load: Callable[[Path], tuple[Any, str, np.ndarray, np.ndarray]], *,
-                      rows: int, max_size: int,
                       check: Callable[[Any, np.ndarray, np.ndarray], None]) -> Any:
-        """``load(path) -> (value, mesh key, evals, evecs)`` checked as every stored basis is:
-        this mesh's, ``evecs`` of shape ``(rows, k)`` with ``1 <= k <= max_size``, finite, then
-        ``check(value, evals, evecs)`` (raising ValueError: the eigenpairs are wrong). None if the
-        file is absent or fails a check (warned: it is then recomputed)."""
+        """``load(path) -> (value, mesh key, a, b)`` checked as every stored file is: this
+        mesh's, ``a`` and ``b`` finite, then ``check(value, a, b)`` (raising ValueError naming
+        what is wrong). None if the file is absent or fails a check (warned: it is then
+        recomputed)."""
         if path is None or not path.is_file():
             return None
         try:
-            value, key, evals, evecs = load(path)
+            value, key, a, b = load(path)
             if key != mesh.key:
                 raise ValueError(f"it belongs to another mesh ({key[:12]}...)")
-            if evecs.shape != (rows, evals.shape[0]) or not 1 <= evals.shape[0] <= max_size:
-                raise ValueError(f"its eigenvectors have shape {evecs.shape}")
-            if not (np.isfinite(evals).all() and np.isfinite(evecs).all()):
+            if not (np.isfinite(a).all() and np.isfinite(b).all()):
                 raise ValueError("it holds NaN or infinite values")
-            check(value, evals, evecs)
+            check(value, a, b)
         except Exception as exc:  # any damage: recompute, and say so
             warnings.warn(f"ignoring the cached {what} {path} ({exc}); recomputing it.",
                           stacklevel=5)
@@ -252,7 +265,8 @@ class SpaceCache:
         space = FVFSpace.build(
             mesh, n_functions=n_functions, n_basis_fields=n_basis_fields, basis=basis, lb=lb,
             progress=progress, chunk_progress=chunk_progress, basis_progress=basis_progress,
-            dirichlet=lambda k: self.dirichlet(mesh, k, progress=basis_progress))
+            dirichlet=lambda k: self.dirichlet(mesh, k, progress=basis_progress),
+            operators=self._operator_source(mesh, n_functions, n_basis_fields, basis))
         self._store(key, space)
         return space
 
@@ -310,7 +324,7 @@ class SpaceCache:
                              sigma=shift(mesh))
 
         got = self._read_checked(self._arrays_path(mesh, what), mesh, f"{what} eigenpairs", load,
-                                 rows=rows, max_size=rows, check=check)
+                                 check=_eigen_check(rows, rows, check))
         return got if isinstance(got, tuple) else None
 
     def _write_arrays(self, mesh: TriMesh, what: str, pairs: tuple[np.ndarray, np.ndarray]
@@ -320,15 +334,51 @@ class SpaceCache:
             self._atomic_write(path, lambda fh: np.savez(fh, evals=pairs[0], evecs=pairs[1],
                                                          mesh_key=np.asarray(mesh.key)))
 
-    def _atomic_write(self, path: Path, write: Callable[[Any], None]) -> None:
+    def _atomic_write(self, path: Path, write: Callable[[Any], None], *,
+                      what: str = "basis") -> None:
         """``write(fh)`` into a private temporary file renamed into place: readers never see a
         partial file; a full or read-only disk costs the reuse, not the result (a warning)."""
         try:
             with atomic_path(path) as tmp, tmp.open("wb") as fh:
                 write(fh)
         except OSError as exc:
-            warnings.warn(f"could not keep the basis {path.name} in {path.parent} "
+            warnings.warn(f"could not keep the {what} {path.name} in {path.parent} "
                           f"({exc.strerror or exc}).", stacklevel=5)
+
+    def _operator_source(self, mesh: TriMesh, n_functions: int, n_basis_fields: int,
+                         basis: str) -> OperatorSource | None:
+        """Where :meth:`_build_space` takes the operator tensor from: the directory's copy when
+        it passes :func:`check_operators`, else assembled and stored (float32); None without
+        a directory."""
+        if self.directory is None:
+            return None
+        path = self.directory / (f"ops_{mesh.key}_nf{int(n_functions)}_nd{int(n_basis_fields)}"
+                                 f"_{basis}.npz")
+
+        def operators(lb: LBBasis, vb: VectorFieldBasis, assemble: Callable[[], FloatArray]
+                      ) -> FloatArray:
+            key = bases_key(lb, vb)
+
+            def load(p: Path) -> tuple[np.ndarray, str, np.ndarray, np.ndarray]:
+                with np.load(p) as z:
+                    if str(z["bases_key"]) != key:
+                        raise ValueError("it was assembled from other bases")
+                    ops = np.array(z["ops"])
+                    return ops, str(z["mesh_key"]), ops, np.zeros(0)
+
+            def check(ops: np.ndarray, _a: np.ndarray, _b: np.ndarray) -> None:
+                check_operators(mesh, lb, vb, ops)
+
+            ops = self._read_checked(path, mesh, "operator tensor", load, check=check)
+            if isinstance(ops, np.ndarray):
+                return ops.astype(np.float64)
+            stored = assemble().astype(np.float32)
+            self._atomic_write(path, lambda fh: np.savez(
+                fh, ops=stored, mesh_key=np.asarray(mesh.key), bases_key=np.asarray(key)),
+                what="operator tensor")
+            return stored.astype(np.float64)
+
+        return operators
 
     def clear(self) -> None:
         """Drop every space and basis kept in memory (files on disk stay)."""
@@ -380,6 +430,75 @@ def check_eigenpairs(A: sp.spmatrix, mass: np.ndarray, evals: np.ndarray, evecs:
     if not rel[worst] <= LOAD_RESIDUAL_TOL:
         raise ValueError(f"its eigenpairs do not solve the eigenproblem (relative residual "
                          f"{rel[worst]:.3g} on column {int(cols[worst])})")
+
+
+def _eigen_check(rows: int, max_size: int, check: Callable[[Any, np.ndarray, np.ndarray], None]
+                 ) -> Callable[[Any, np.ndarray, np.ndarray], None]:
+    """``check`` after the shape test of stored eigenpairs: ``evecs`` of shape ``(rows, k)``
+    with ``1 <= k <= max_size``."""
+
+    def checked(value: Any, evals: np.ndarray, evecs: np.ndarray) -> None:
+        if evecs.shape != (rows, evals.shape[0]) or not 1 <= evals.shape[0] <= max_size:
+            raise ValueError(f"its eigenvectors have shape {evecs.shape}")
+        check(value, evals, evecs)
+
+    return checked
+
+
+def bases_key(lb: LBBasis, vb: VectorFieldBasis) -> str:
+    """Fingerprint of the two bases an operator tensor is assembled from: every column of the
+    LB basis (:func:`~fvfviz.core.field_basis.columns_key`) and the vector-field basis' kind,
+    eigenvalues, sources and a strided sample of its first and last fields.
+
+    Parameters
+    ----------
+    lb : LBBasis
+    vb : VectorFieldBasis
+    """
+    h = hashlib.blake2b(digest_size=16)
+    h.update(columns_key(lb.evecs, np.arange(lb.size)).encode())
+    h.update(f"{vb.kind}|{vb.size}|{vb.n_harmonic}|{vb.sources_key}".encode())
+    h.update(np.ascontiguousarray(vb.evals, dtype=np.float64).tobytes())
+    if vb.sources is not None and vb.rotated is not None:
+        h.update(np.ascontiguousarray(vb.sources).tobytes() + np.asarray(vb.rotated).tobytes())
+    h.update(np.ascontiguousarray(vb.fields_at(np.unique([0, vb.size - 1]))[:, ::97]).tobytes())
+    return h.hexdigest()
+
+
+def check_operators(mesh: TriMesh, lb: LBBasis, vb: VectorFieldBasis, ops: np.ndarray, *,
+                    n_checks: int = TENSOR_CHECKS, seed: int = 0) -> None:
+    """Cheap exact checks of a stored operator tensor ``ops`` (``D_i = D^LB_{ψ_i}``): its
+    shape ``(N_D, N_f, N_f)``, finite values, and for ``n_checks`` random coefficient vectors
+    ``c`` (fixed seed), ``Σ_i c_i D_i`` against the operator of the field ``Σ_i c_i ψ_i``
+    recomputed face by face in float64 (Eq. 12 is linear in the field).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    lb : LBBasis
+    vb : VectorFieldBasis
+    ops : ndarray, shape (N_D, N_f, N_f)
+    n_checks : int, default: TENSOR_CHECKS
+    seed : int, default: 0
+
+    Raises
+    ------
+    ValueError
+        Naming the check that failed and by how much.
+    """
+    want = (vb.size, lb.size, lb.size)
+    if ops.shape != want:
+        raise ValueError(f"its shape is {ops.shape}, not (N_D, N_f, N_f) = {want}")
+    if not np.isfinite(ops).all():
+        raise ValueError("it holds NaN or infinite values")
+    C = np.random.default_rng(seed).standard_normal((n_checks, vb.size))
+    fields = np.stack([vb.combine(c) for c in C])
+    ref = _operator_basis_by_faces(mesh, lb, fields)  # (n_checks, N_f, N_f), float64
+    got = np.tensordot(C, ops.astype(np.float64), axes=1)
+    err = float(np.abs(got - ref).max() / max(float(np.abs(ref).max()), np.finfo(float).tiny))
+    if not err <= TENSOR_RTOL:
+        raise ValueError(f"its random combinations differ from the recomputed operators by "
+                         f"{err:.3g} (relative)")
 
 
 @contextlib.contextmanager

@@ -22,7 +22,12 @@ from .fvf import as_face_field, spectral_operators
 from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh, readonly
 
-__all__ = ["FVFSpace", "build_lb"]
+__all__ = ["FVFSpace", "OperatorSource", "build_lb"]
+
+#: ``operators(lb, basis, assemble) -> ops``: where a space's operator tensor comes from, shape
+#: ``(N_D, N_f, N_f)``; ``assemble()`` computes it (e.g. a disk cache returns a stored copy and
+#: calls ``assemble`` only without one).
+OperatorSource = Callable[[LBBasis, VectorFieldBasis, Callable[[], FloatArray]], FloatArray]
 
 
 def build_lb(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = True,
@@ -83,7 +88,8 @@ class FVFSpace:
               eigen_progress: Callable[[int, int], None] | None = None,
               basis_progress: Callable[[int, int], None] | None = None,
               chunk_progress: Callable[[int, int], None] | None = None,
-              dirichlet: DirichletSolver | None = None) -> FVFSpace:
+              dirichlet: DirichletSolver | None = None,
+              operators: OperatorSource | None = None) -> FVFSpace:
         """Compute the bases and the operator tensor: the one construction path of a space
         (:class:`~fvfviz.core.cache.SpaceCache` and the filters build through it, so the same
         parameters give the same space).
@@ -120,6 +126,10 @@ class FVFSpace:
         dirichlet : callable, optional
             The Dirichlet eigenpairs, as in :func:`~fvfviz.core.field_basis.vector_field_basis`
             (:class:`~fvfviz.core.cache.SpaceCache` passes its stored ones).
+        operators : callable, optional
+            Where the operator tensor comes from, see :data:`OperatorSource` and
+            :meth:`from_bases` (:class:`~fvfviz.core.cache.SpaceCache` with a directory passes
+            its stored tensors).
 
         Returns
         -------
@@ -135,14 +145,18 @@ class FVFSpace:
         lb = lb.without_factor()  # the factor is freed here, before the operator tensor
         if progress is not None:
             progress("operator tensor")
-        return cls.from_bases(mesh, lb, vb, dtype=dtype, progress=chunk_progress)
+        return cls.from_bases(mesh, lb, vb, dtype=dtype, progress=chunk_progress,
+                              operators=operators)
 
     @classmethod
     def from_bases(cls, mesh: TriMesh, lb: LBBasis, basis: VectorFieldBasis, *,
                    dtype: type = np.float32,
-                   progress: Callable[[int, int], None] | None = None) -> FVFSpace:
+                   progress: Callable[[int, int], None] | None = None,
+                   operators: OperatorSource | None = None) -> FVFSpace:
         """Assemble the operator tensor for given bases (``dtype`` as in :meth:`build`,
-        ``progress`` as in :func:`~fvfviz.core.fvf.spectral_operators`).
+        ``progress`` as in :func:`~fvfviz.core.fvf.spectral_operators`), or take it from
+        ``operators(lb, basis, assemble)`` (checked for its shape only: the source vouches for
+        its values).
 
         Parameters
         ----------
@@ -151,10 +165,20 @@ class FVFSpace:
         basis : VectorFieldBasis
         dtype : numpy float type, default: float32
         progress : callable, optional
+        operators : callable, optional
+            See :data:`OperatorSource`.
         """
         if lb.mesh_key != mesh.key or basis.mesh_key != mesh.key:
             raise ValueError("the bases were computed on a different mesh.")
-        ops = spectral_operators(mesh, lb, basis, dtype=dtype, progress=progress)
+
+        def assemble() -> FloatArray:
+            return spectral_operators(mesh, lb, basis, dtype=dtype, progress=progress)
+
+        ops = assemble() if operators is None else np.asarray(operators(lb, basis, assemble),
+                                                              dtype=np.float64)
+        if ops.shape != (basis.size, lb.size, lb.size):
+            raise ValueError(f"the operator tensor has shape {ops.shape}, expected "
+                             f"{(basis.size, lb.size, lb.size)} (N_D, N_f, N_f).")
         gram = basis.gram(dec.face_areas(mesh))
         return cls(mesh, lb, basis, readonly(ops), readonly(gram))
 
