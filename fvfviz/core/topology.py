@@ -391,6 +391,7 @@ def _trace_batch(mesh: TriMesh, V: FloatArray, faces: IntArray, bary: FloatArray
             if hit.any():
                 gh = g[hit]
                 end[gh], end_point[gh] = stop_kind[j[hit]], j[hit]
+                length[gh] += np.linalg.norm(stops[j[hit]] - pt[hit], axis=1)
                 alive[gh] = False
                 rec_line.append(gh)
                 rec_pts.append(stops[j[hit]])  # close the line at the critical point
