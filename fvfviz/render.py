@@ -208,7 +208,7 @@ def _point_vectors(br: Surface, V: FloatArray) -> FloatArray:
 
 def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: int = 1,
               steps: int = 40, step_size: float = 0.4, cmap: str = "viridis",
-              clim: Sequence[float] | None = None) -> pv.Actor:
+              clim: Sequence[float] | None = None, log_scale: bool = False) -> pv.Actor:
     """A surface line-integral-convolution actor (``vtkSurfaceLICMapper``) coloured by ``|V|``.
 
     Deterministic: the noise texture comes from ``seed``.
@@ -228,7 +228,18 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     cmap : str, default: "viridis"
         Colour map of ``|V|``.
     clim : sequence of float, optional
-        Colour range (default: an outlier-robust range of ``|V|``).
+        Colour range (default: :func:`robust_clim` of ``|V|`` at the vertices).
+    log_scale : bool, default: False
+        Colour ``|V|`` on a log scale (``clim`` must then be positive).
+
+    Notes
+    -----
+    The texture is contrast-stretched (VTK's enhanced LIC: a high-pass pass between two
+    convolutions, then the intensities stretched to the full range) and anti-aliased (VTK's
+    LIC anti-alias passes), and the colour map is blended with it (``ColorMode`` 0, LIC
+    intensity 0.55) instead of multiplied: on the dark end of a colour map a multiplied texture
+    vanishes. The unit-speed vectors (``NormalizeVectors``) give streaks of one length where the
+    field is weak too.
     """
     from vtkmodules.vtkRenderingLICOpenGL2 import vtkSurfaceLICMapper
 
@@ -244,13 +255,23 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     lic = mapper.GetLICInterface()
     lic.SetGenerateNoiseTexture(1)
     lic.SetNoiseGeneratorSeed(int(seed))
-    lic.SetEnhanceContrast(1)
+    lic.SetNormalizeVectors(1)
+    lic.SetEnhancedLIC(1)
+    lic.SetEnhanceContrast(1)  # ENHANCE_CONTRAST_LIC (stretching the colour too burns highlights white)
+    lic.SetLowLICContrastEnhancementFactor(0.02)
+    lic.SetHighLICContrastEnhancementFactor(0.02)
+    lic.SetAntiAlias(2)
     lic.SetNumberOfSteps(int(steps))
     lic.SetStepSize(float(step_size))
-    lic.SetColorMode(1)
-    lic.SetLICIntensity(0.8)
-    lo, hi = (0.0, float(norm.max()) or 1.0) if clim is None else (float(clim[0]), float(clim[1]))
+    lic.SetColorMode(0)
+    lic.SetLICIntensity(0.55)
+    if clim is None:
+        (lo, hi), log_scale = robust_clim(norm, weights=dec.vertex_areas(br.tri))
+    else:
+        lo, hi = float(clim[0]), float(clim[1])
     lut = pv.LookupTable(cmap=cmap, scalar_range=(lo, hi))
+    if log_scale:
+        lut.log_scale = True
     mapper.SetLookupTable(lut)
     mapper.SetScalarModeToUsePointFieldData()
     mapper.SelectColorArray("lic_norm")
@@ -266,7 +287,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                   window_size: tuple[int, int] = (800, 600), camera_position: Any = "iso",
                   title: str | None = None, off_screen: bool | None = None,
                   plotter: pv.Plotter | None = None,
-                  clim: tuple[float, float] | None = None) -> pv.Plotter:
+                  clim: tuple[float, float] | None = None, log_scale: bool | None = None,
+                  bar_title: str | None = None, fill: bool = True) -> pv.Plotter:
     """A plotter holding the paper's style of figure; see :func:`plot_field` (``clim``: the
     colour range of the field's norm, e.g. shared between panels that are compared).
 
@@ -287,6 +309,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     cmap : str, default: "viridis"
         Colour map of ``|V|``.
     line_color : str, default: "white"
+        Colour of the flow lines; each is drawn over a dark halo (:data:`HALO_COLOR`, two pixels
+        wider), so it reads on light and dark colour-map entries and on the white background.
     line_width : float, default: 2.0
     window_size : tuple of int, default: (800, 600)
     camera_position : str or list, default: "iso"
@@ -299,7 +323,16 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         Draw into this plotter (e.g. a subplot) instead of a new one.
     clim : sequence of float, optional
         The colour range of the field's norm, e.g. shared between panels that are compared
-        (default: an outlier-robust range of this field).
+        (default: :func:`robust_clim` of this field, area-weighted).
+    log_scale : bool, optional
+        Colour the norm on a log scale. Default (None): when :func:`robust_clim` finds that the
+        range spans more than :data:`LOG_DECADES` decades (and never with an explicit ``clim``
+        unless ``log_scale=True``).
+    bar_title : str, optional
+        Title of the colour bar (default :data:`BAR_TITLE`, ``∣V∣``).
+    fill : bool, default: True
+        Zoom and centre the camera so the surface fills the panel left of the colour bar
+        (:func:`fill_view`), after ``camera_position``.
     """
     mesh = _bridge.as_polydata(mesh)
     name = _field_name(mesh, field)
@@ -313,43 +346,232 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     if plotter is None and not lic:  # VTK's surface LIC draws into a corner under SSAA
         p.enable_anti_aliasing("ssaa")
     norm = surf.cell_data[f"{name} norm"]
-    hi = float(norm.max()) if norm.size else 1.0
-    # a (nearly) constant norm (within 0.1%: round-off or sampling at centroids) would stretch
-    # that noise over the whole colour map
-    if clim is None and np.ptp(norm) <= 1e-3 * max(hi, 1e-300):
-        clim = (0.0, hi or 1.0)
-    elif clim is None and norm.size >= 100:
-        # a few outlier cells (slivers, scan holes) would set the range and darken the rest:
-        # clip at the 99.5th percentile when the maximum lies far above it
-        top = float(np.percentile(norm, CLIM_PERCENTILE))
-        if hi > CLIM_OUTLIER * top > 0:
-            clim = (float(norm.min()), top)
+    log = False
+    if clim is None:
+        clim, log = robust_clim(norm, weights=_cell_areas(surf))
+    elif log_scale:
+        log = bool(clim[0] > 0)
+    if log_scale is not None and log_scale is not True:
+        log = False
+    title_bar = bar_title if bar_title is not None else BAR_TITLE
     if lic:
-        actor = lic_actor(surf, name, cmap=cmap, clim=clim)
+        actor = lic_actor(surf, name, cmap=cmap, clim=clim, log_scale=log)
         p.add_actor(actor)
-        p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(f"{name} norm", p))
+        _style_bar(p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(title_bar, p)))
     else:
-        p.add_mesh(surf, scalars=f"{name} norm", cmap=cmap, show_scalar_bar=True, clim=clim,
-                   scalar_bar_args=_bar_args(f"{name} norm", p), smooth_shading=True,
+        # the norm at the vertices (area-weighted mean of the faces'): per-face colours facet
+        shown = surf.copy(deep=False)
+        shown.point_data[f"{name} norm"] = _vertex_mean(surf, norm)
+        p.add_mesh(shown, scalars=f"{name} norm", preference="point", cmap=cmap,
+                   show_scalar_bar=False, clim=clim, log_scale=log, smooth_shading=True,
                    split_sharp_edges=True)
+        _style_bar(p.add_scalar_bar(**_bar_args(title_bar, p)))
     if streamlines:
         lines = _streamlines(surf, name, n_seeds=n_seeds, time=time)
         if lines.n_points:
-            actor = p.add_mesh(lines, color=line_color, line_width=line_width,
-                               show_scalar_bar=False)
-            actor.mapper.resolve = "polygon_offset"  # lines in the surface: not dashed by it
+            add_lines(p, lines, color=line_color, width=line_width)
     if glyphs:
-        p.add_mesh(_glyphs(surf, name, n_glyphs=n_glyphs), color="black", show_scalar_bar=False)
+        p.add_mesh(_glyphs(surf, name, n_glyphs=n_glyphs), color=GLYPH_COLOR,
+                   show_scalar_bar=False, smooth_shading=True)
     if title:
-        p.add_text(title, font_size=12, font=TEXT_FONT)
+        _add_title(p, title, font_size=12)
     p.camera_position = camera_position
+    if fill:
+        fill_view(p, surf.points)
     return p
 
 
-#: Default colour range of a field's norm: up to this percentile of the cells' norms when the
-#: maximum exceeds it by more than CLIM_OUTLIER (the clipped cells take the top colour).
-CLIM_PERCENTILE = 99.5
-CLIM_OUTLIER = 1.5
+#: Default colour-bar title: ``|V|`` with U+2223 (VTK's text renderer drops an ASCII ``|``).
+BAR_TITLE = "\u2223V\u2223"
+#: Area-weighted percentiles of the norm that bound the default colour range.
+CLIM_PERCENTILES = (2.0, 98.0)
+#: A default range spanning more than this many decades is coloured on a log scale.
+LOG_DECADES = 2.0
+#: Flow lines are drawn over a halo of this colour, two pixels wider.
+HALO_COLOR = "#202020"
+#: Glyph colour: a red, which no viridis entry nor the white background is close to in hue.
+GLYPH_COLOR = "#e31a1c"
+
+
+def robust_clim(values: ArrayLike, *, weights: ArrayLike | None = None,
+                percentiles: tuple[float, float] = CLIM_PERCENTILES,
+                log_decades: float = LOG_DECADES) -> tuple[tuple[float, float], bool]:
+    """An outlier-robust colour range of non-negative values (norms) and whether to use a log scale.
+
+    Parameters
+    ----------
+    values : array_like, shape (n,)
+        E.g. ``|V|`` per cell.
+    weights : array_like, shape (n,), optional
+        E.g. the cells' areas: the percentiles are of the surface, not of the cell count (fine
+        cells on a thin part would otherwise count more than the body).
+    percentiles : tuple of float, default: (2, 98)
+        The range's bounds, as weighted percentiles.
+    log_decades : float, default: 2
+        A range whose bounds differ by more than this many decades is returned for a log scale
+        (its low end raised to the weighted 2nd percentile of the positive values).
+
+    Returns
+    -------
+    (lo, hi), log : tuple of float, bool
+        ``lo < hi`` always (a constant field gets ``(0, value)``).
+    """
+    v = np.asarray(values, dtype=float).ravel()
+    w = np.ones_like(v) if weights is None else np.asarray(weights, dtype=float).ravel()
+    if w.shape != v.shape:
+        raise ValueError(f"weights must have the shape of values {v.shape}, got {w.shape}.")
+    ok = np.isfinite(v) & np.isfinite(w) & (w > 0)
+    v, w = v[ok], w[ok]
+    hi_all = float(v.max()) if v.size else 1.0
+    if not v.size or np.ptp(v) <= 1e-3 * max(abs(hi_all), 1e-300):
+        return (0.0, hi_all if hi_all > 0 else 1.0), False
+    lo, hi = _weighted_percentiles(v, w, percentiles)
+    if not hi > lo:
+        lo, hi = float(v.min()), hi_all
+    pos = v > 0
+    if pos.any() and hi > 0:
+        lo_pos = _weighted_percentiles(v[pos], w[pos], (percentiles[0],))[0]
+        if lo_pos > 0 and np.log10(hi / lo_pos) > log_decades:
+            return (float(max(lo_pos, hi * 10.0 ** -6)), float(hi)), True
+    return (float(lo), float(hi)), False
+
+
+def _weighted_percentiles(v: FloatArray, w: FloatArray, q: Sequence[float]) -> list[float]:
+    order = np.argsort(v)
+    cw = np.cumsum(w[order])
+    cw /= cw[-1]
+    return [float(v[order][min(int(np.searchsorted(cw, qq / 100.0)), v.size - 1)]) for qq in q]
+
+
+def _cell_areas(surf: pv.PolyData) -> FloatArray:
+    pts = np.asarray(surf.points, float)
+    f = np.asarray(surf.regular_faces)
+    return 0.5 * np.linalg.norm(np.cross(pts[f[:, 1]] - pts[f[:, 0]], pts[f[:, 2]] - pts[f[:, 0]]),
+                                axis=1)
+
+
+def _vertex_mean(surf: pv.PolyData, values: FloatArray) -> FloatArray:
+    """Area-weighted mean of per-face values at each vertex, shape (n_points,)."""
+    a = _cell_areas(surf)
+    f = np.asarray(surf.regular_faces)
+    num = np.zeros(surf.n_points)
+    den = np.zeros(surf.n_points)
+    for k in range(3):
+        np.add.at(num, f[:, k], a * values)
+        np.add.at(den, f[:, k], a)
+    return num / np.maximum(den, 1e-300)
+
+
+def add_lines(p: pv.Plotter, lines: pv.PolyData, *, color: Any = "white", width: float = 2.0,
+              halo: Any = HALO_COLOR) -> None:
+    """Draw ``lines`` in ``color`` over a ``halo`` two pixels wider (reads on any background),
+    both offset towards the camera so the surface does not dash them.
+
+    Parameters
+    ----------
+    p : pyvista.Plotter
+    lines : pyvista.PolyData
+        Polylines.
+    color, halo : colour
+        Line and halo colours (``halo=None``: no halo).
+    width : float, default: 2.0
+        Line width in pixels.
+    """
+    layers = ([(halo, width + 2.0)] if halo is not None else []) + [(color, width)]
+    for k, (c, wd) in enumerate(layers):
+        actor = p.add_mesh(lines.copy(deep=False), color=c, line_width=wd, show_scalar_bar=False,
+                           lighting=False)
+        actor.mapper.resolve = "polygon_offset"
+        # the core line in front of its halo
+        actor.mapper.SetRelativeCoincidentTopologyLineOffsetParameters(0.0, -4.0 - 4.0 * k)
+
+
+def fill_view(p: pv.Plotter, points: ArrayLike, *, fill: float = 0.92,
+              right: float = 0.84) -> None:
+    """Zoom and pan the active renderer's camera so ``points`` fill ``fill`` of the viewport's
+    part left of ``right`` (the colour bar's side), keeping the view direction.
+
+    Parameters
+    ----------
+    p : pyvista.Plotter
+    points : array_like, shape (n, 3)
+        The object's points (a subsample is used).
+    fill : float, default: 0.92
+        Share of the free width or height the object's projection takes.
+    right : float, default: 0.84
+        The free part of the viewport ends there (fraction of its width).
+    """
+    pts = np.asarray(points, float).reshape(-1, 3)
+    if len(pts) > 4000:
+        pts = pts[np.linspace(0, len(pts) - 1, 4000).astype(int)]
+    ren = p.renderer
+    cam = ren.GetActiveCamera()
+    p.reset_camera()
+    x0, y0, x1, y1 = ren.GetViewport()
+    w, h = p.window_size
+    aspect = (x1 - x0) * w / max((y1 - y0) * h, 1)
+    for _ in range(3):
+        m = cam.GetCompositeProjectionTransformMatrix(aspect, -1, 1)
+        M = np.array([[m.GetElement(i, j) for j in range(4)] for i in range(4)])
+        hp = np.c_[pts, np.ones(len(pts))] @ M.T
+        ndc = hp[:, :2] / hp[:, 3:4]  # in [-1, 1] over the viewport
+        lo, hi = ndc.min(axis=0), ndc.max(axis=0)
+        free_w = (right * 2.0)  # ndc width of the free part: from -1 to 2*right-1
+        cx_target = -1.0 + free_w / 2.0
+        size = np.maximum(hi - lo, 1e-9)
+        zoom = fill * min(free_w / size[0], 2.0 / size[1])
+        # pan: move the focal point and position by the world offset of the centre's shift
+        shift = np.array([(lo[0] + hi[0]) / 2 - cx_target, (lo[1] + hi[1]) / 2])
+        fp, pos = np.array(cam.GetFocalPoint()), np.array(cam.GetPosition())
+        dist = np.linalg.norm(pos - fp)
+        up = np.array(cam.GetViewUp())
+        d = (fp - pos) / dist
+        rgt = np.cross(d, up)
+        rgt /= np.linalg.norm(rgt)
+        up = np.cross(rgt, d)
+        half_h = dist * np.tan(np.radians(cam.GetViewAngle()) / 2)
+        offset = shift[0] * half_h * aspect * rgt + shift[1] * half_h * up
+        cam.SetFocalPoint(*(fp + offset))
+        cam.SetPosition(*(pos + offset))
+        cam.Zoom(float(zoom))
+        ren.ResetCameraClippingRange()
+
+
+def _font_file() -> str | None:
+    """DejaVu Serif (shipped with matplotlib): has |, ∘, Φ and superscripts, unlike VTK's fonts."""
+    try:
+        import matplotlib
+
+        path = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSerif.ttf"
+    except ImportError:  # pragma: no cover - matplotlib is a dependency of the figures
+        return None
+    return str(path) if path.is_file() else None
+
+
+def _use_font(prop: Any, size: int | None = None) -> None:
+    font = _font_file()
+    if font is not None:
+        prop.SetFontFamily(4)  # VTK_FONT_FILE
+        prop.SetFontFile(font)
+    if size is not None:
+        prop.SetFontSize(int(size))
+
+
+def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
+    actor = p.add_text(title, font_size=font_size, font=TEXT_FONT)
+    _use_font(actor.GetTextProperty())
+    return actor
+
+
+def _style_bar(bar: Any) -> None:
+    """Typeset fonts (DejaVu Serif: ``|V|`` and ``∘`` render) and the title clear of the top
+    label: VTK places a vertical bar's title just above its top label; a separation and a
+    font size fixed in pixels keep them apart at any window size."""
+    for prop in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):
+        _use_font(prop)
+    bar.SetVerticalTitleSeparation(8)
+    bar.UnconstrainedFontSizeOn()
+
 
 #: Font of titles and colour bars: VTK's embedded Arial draws "[" and "]" as parentheses, which
 #: turns a bracket [V1, V2] into (V1, V2); its Times draws them right.
@@ -358,13 +580,13 @@ TEXT_FONT = "times"
 
 def _bar_args(title: str, p: pv.Plotter) -> dict[str, Any]:
     """A vertical colour bar at the right edge of its viewport, clear of the geometry, its title
-    above the tick labels. (No ``|`` in titles: VTK's math-text renderer splits on it.)
+    above the tick labels (:func:`_style_bar` sets a font that draws ``|`` and ``∘``).
 
     PyVista shares one bar, and one colour range, between all meshes of a plotter whose bars
     have the same title: panels of one figure would take each other's range. Trailing spaces,
     one per bar already in the plotter, keep each panel's bar its own."""
     return {"title": title + " " * len(p.scalar_bars), "n_labels": 3, "fmt": "%.2g", "vertical": True,
-            "position_x": 0.88, "position_y": 0.12, "width": 0.05, "height": 0.66,
+            "position_x": 0.87, "position_y": 0.1, "width": 0.1, "height": 0.7,
             "title_font_size": 14, "label_font_size": 12, "font_family": TEXT_FONT}
 
 

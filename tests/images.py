@@ -64,3 +64,36 @@ def lic_texture(img: np.ndarray) -> tuple[float, float]:
     mean = ndimage.uniform_filter(lum, 3)
     streak = np.abs(lum - mean) > LIC_STREAK_LEVEL * np.maximum(mean, 10.0)
     return float(surface.mean()), float(streak[surface].mean())
+
+
+def object_mask(img: np.ndarray, *, bar_from: float = 0.86) -> np.ndarray:
+    """Pixels of the rendered object on a white background: not near-white and left of the colour
+    bar (which starts at ``bar_from`` of the width), eroded by 2 px (not the silhouette)."""
+    from scipy import ndimage
+
+    a = np.asarray(img)[..., :3].astype(np.float64)
+    mask = a.min(axis=2) < 235
+    mask[:, int(bar_from * a.shape[1]):] = False
+    return ndimage.binary_erosion(mask, iterations=2)
+
+
+def colormap_positions(img: np.ndarray, cmap: str = "viridis") -> np.ndarray:
+    """Per pixel, the position in [0, 1] of the colour-map entry closest in chromaticity (colour
+    direction: shading scales a colour, it does not turn it), shape (h, w)."""
+    import matplotlib
+
+    lut = matplotlib.colormaps[cmap](np.linspace(0.0, 1.0, 256))[:, :3]
+    lut = lut / np.linalg.norm(lut, axis=1, keepdims=True)
+    a = np.asarray(img)[..., :3].astype(np.float64).reshape(-1, 3)
+    a = a / np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-9)
+    idx = np.argmax(a @ lut.T, axis=1)
+    return (idx / 255.0).reshape(np.asarray(img).shape[:2])
+
+
+def dark_share(img: np.ndarray, cmap: str = "viridis", *, below: float = 0.1) -> float:
+    """Share of the object's pixels whose colour lies in the lowest ``below`` of the colour map
+    (1.0: the object is one dark colour; a readable norm is spread over the map)."""
+    mask = object_mask(img)
+    if mask.sum() < 100:
+        return 1.0
+    return float((colormap_positions(img, cmap)[mask] < below).mean())

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 import pyvista as pv
@@ -169,3 +171,78 @@ def test_barycentric_recovers_known_weights_and_clamps_outside() -> None:
     np.testing.assert_allclose(tr.barycentric(tri, q), w, atol=1e-9)
     out = tr.barycentric(tri[:1], 2 * tri[:1, 1] - tri[:1, 0])  # beyond corner 1
     assert (out >= 0).all() and abs(out.sum() - 1) < 1e-12 and out[0, 0] == 0
+
+
+#: Real-mesh readability (#30), measured at 800x600 on each model's first AKVF.
+#: Share of the object's pixels in the lowest tenth of viridis: old defaults (linear, 0..99.5%
+#: clipped at 1.5x) bunny 0.18, spot 0.20, camel pose 1 0.44 (its norm sits in a leg); new
+#: (area-weighted 2-98%, log past two decades) 0.12, 0.23, 0.09.
+DARK_SHARE_MAX = {"camel-gallop-01": 0.2, "bunny": 0.16}
+#: LIC luminance standard deviation over the object: old (multiplied, intensity 0.8) 20, 15, 9.5;
+#: new (blended 0.55, enhanced contrast, anti-aliased) 44, 39, 37.
+LIC_LUMINANCE_STD_MIN = 25.0
+
+
+@pytest.fixture(scope="module")
+def akvf_models() -> dict[str, pv.PolyData]:
+    return {name: datasets.model(name).fvf_akvf(1) for name in ("camel-gallop-01", "bunny")}
+
+
+@pytest.mark.filterwarnings("ignore")
+@pytest.mark.parametrize("name", ["camel-gallop-01", "bunny"])
+def test_real_mesh_norm_not_uniformly_dark(akvf_models, name, tmp_path) -> None:
+    """A field concentrated on a thin part (the camel's leg) must not leave the body dark."""
+    from .images import dark_share
+
+    img = fvfviz.plot_field(akvf_models[name], "akvf_0", screenshot=tmp_path / "f.png",
+                            window_size=(800, 600))
+    assert dark_share(img) < DARK_SHARE_MAX[name]
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_real_mesh_lic_has_contrast_and_fills_panel(akvf_models, tmp_path) -> None:
+    from .images import object_mask
+
+    img = fvfviz.plot_field(akvf_models["camel-gallop-01"], "akvf_0", lic=True,
+                            streamlines=False, screenshot=tmp_path / "l.png",
+                            window_size=(800, 600))
+    mask = object_mask(img)
+    lum = np.asarray(img, float).mean(axis=2)
+    assert lum[mask].std() > LIC_LUMINANCE_STD_MIN
+    # framing: the object spans most of the free width or height (old 'iso' framing: 0.69)
+    rows, cols = np.nonzero(mask)
+    span = max(np.ptp(rows) / img.shape[0], np.ptp(cols) / (0.84 * img.shape[1]))
+    assert span > 0.8
+
+
+def _text_boxes(img: np.ndarray) -> list[tuple[int, int]]:
+    """Row ranges of the text blocks in the colour bar's label column (dark pixels right of the
+    bar's colour strip), top to bottom."""
+    a = np.asarray(img, float)[..., :3]
+    w = a.shape[1]
+    col = a[:, int(0.87 * w):, :]
+    strip = col.std(axis=2) > 25  # the coloured bar itself
+    dark = (col.mean(axis=2) < 150) & ~strip
+    rows = dark.any(axis=1)
+    boxes, start = [], None
+    for r, on in enumerate(np.r_[rows, False]):
+        if on and start is None:
+            start = r
+        elif not on and start is not None:
+            boxes.append((start, r))
+            start = None
+    return boxes
+
+
+@pytest.mark.parametrize("size", [(320, 240), (800, 600)])
+def test_colour_bar_title_clear_of_labels(sphere, tmp_path, size) -> None:
+    """The title and the top label are separate text blocks at least 6 px apart (old: 2 px at
+    800x600, the title touching its top label; clipped at the right edge at 320x240); new 11 px."""
+    img = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "b.png", window_size=size,
+                            streamlines=False)
+    boxes = _text_boxes(img)
+    assert len(boxes) >= 4, boxes  # title + 3 labels
+    gaps = [b[0] - a[1] for a, b in itertools.pairwise(boxes)]
+    assert min(gaps) >= 6
+    a = np.asarray(img, float)[..., :3]
+    assert (a[:, -2:].mean(axis=2) > 240).all()  # nothing clipped at the right edge
