@@ -257,7 +257,7 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     lic.SetNoiseGeneratorSeed(int(seed))
     lic.SetNormalizeVectors(1)
     lic.SetEnhancedLIC(1)
-    lic.SetEnhanceContrast(1)  # ENHANCE_CONTRAST_LIC (stretching the colour too burns highlights white)
+    lic.SetEnhanceContrast(3)  # ENHANCE_CONTRAST_BOTH: the LIC and the final colour
     lic.SetLowLICContrastEnhancementFactor(0.02)
     lic.SetHighLICContrastEnhancementFactor(0.02)
     lic.SetAntiAlias(2)
