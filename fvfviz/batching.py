@@ -634,6 +634,35 @@ def _own_environ() -> Iterator[None]:
 
 
 @contextlib.contextmanager
+def _sigint_for_this_thread_only() -> Iterator[None]:
+    """SIGINT blocked in the threads started in the block (a LocalCluster's event loop, the
+    threads it starts and restarts worker processes from) and so in those processes: a Ctrl-C
+    (sent by the terminal to every process of the group) is the main process's to handle, which
+    then closes the workers. Without it each worker printed its KeyboardInterrupt traceback
+    (~35 lines for two). This thread's mask is put back at the end of the block; a SIGINT that
+    came during the block is then delivered here. A no-op off the main thread or without
+    ``pthread_sigmask``.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() or \
+            not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    from multiprocessing import resource_tracker
+
+    # started now: starting it later (at the first worker's spawn) unblocks SIGINT in the
+    # spawning thread (CPython's bpo-33613 mask dance), and every worker would get it again
+    resource_tracker.ensure_running()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextlib.contextmanager
 def _client(scheduler: str | Any | None, n_workers: int | None, threads_per_worker: int,
             blas_threads: int | None, allowed_failures: int) -> Iterator[tuple[Any, int | None]]:
     """A Dask client on the given scheduler (an address or a ``distributed`` cluster), or on a
@@ -657,10 +686,21 @@ def _client(scheduler: str | Any | None, n_workers: int | None, threads_per_work
         env = {v: str(blas) for v in _THREAD_VARS}
         env["VTK_DEFAULT_OPENGL_WINDOW"] = os.environ.get("VTK_DEFAULT_OPENGL_WINDOW") or \
             "vtkEGLRenderWindow"
-        with LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker,
-                          processes=True, dashboard_address=":0", env=env) as cluster, \
-                Client(cluster) as client:
-            yield client, blas
+        with _sigint_for_this_thread_only():
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker,
+                                   processes=True, dashboard_address=":0", env=env)
+        dask_log = logging.getLogger("distributed")
+        level = dask_log.level
+        try:
+            with cluster, Client(cluster) as client:
+                try:
+                    yield client, blas
+                except KeyboardInterrupt:  # the summary says "interrupted": the closing is noise
+                    _quiet_workers(client)
+                    dask_log.setLevel(logging.CRITICAL)  # a nanny's "still alive, killing"
+                    raise
+        finally:
+            dask_log.setLevel(level)
 
 
 def batch(inputs: str | os.PathLike | Iterable[str | os.PathLike], steps: Iterable[Any],
@@ -804,6 +844,18 @@ def _run(client: Any, jobs: list[Job], slots: list[int], rows: list[dict[str, An
     except BaseException:
         client.cancel(list(futures))
         raise
+
+
+def _silence_dask_logs() -> None:
+    """Dask's log records off in this process (a worker's, after an interrupt)."""
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+
+
+def _quiet_workers(client: Any) -> None:
+    """After Ctrl-C: the workers' Dask logs off (their shutdown's cancelled tasks and lost
+    heartbeats, with tracebacks, are noise once the summary says "interrupted"); at most 2 s."""
+    with contextlib.suppress(Exception):
+        client.sync(client._run, _silence_dask_logs, callback_timeout=2)
 
 
 class _Reporter:

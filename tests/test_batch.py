@@ -454,8 +454,10 @@ def test_cli_batch_local_cluster(inputs, tmp_path):
 
 
 def test_cli_ctrl_c_leaves_a_consistent_folder(inputs, tmp_path):
-    """SIGINT after the first mesh: exit 130, a summary with the rows so far, every finished row
-    backed by its output (holding its key), no visible partial file; the rerun does the rest."""
+    """SIGINT after the first mesh, to the process group as a terminal's Ctrl-C sends it: exit
+    130, no Dask worker traceback (there were two, ~35 lines, then up to 85) nor shutdown
+    logs, a summary with the rows so far, every finished row backed by its output (holding its
+    key), no visible partial file; the rerun does the rest."""
     src = tmp_path / "in"
     src.mkdir()
     for i in range(6):
@@ -466,14 +468,17 @@ def test_cli_ctrl_c_leaves_a_consistent_folder(inputs, tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "fvfviz.cli", "batch", str(src), "--spec", str(spec),
            "-o", str(out), "--workers", "1", "--no-cache"]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
     deadline = time.monotonic() + 300
     while not list(out.glob("s*.json")) and time.monotonic() < deadline and p.poll() is None:
         time.sleep(0.05)
-    p.send_signal(signal.SIGINT)
+    os.killpg(p.pid, signal.SIGINT)  # the batch and its workers, as Ctrl-C in a terminal
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
     assert "interrupted" in err
+    for noise in ("Traceback", "KeyboardInterrupt", "distributed.", "WARNING", "ERROR"):
+        assert noise not in err, err[-3000:]
     with (out / "summary.csv").open() as fh:
         table = {r["name"]: r for r in csv.DictReader(fh)}
     assert set(table) == {f"s{i}" for i in range(6)}
