@@ -1,0 +1,154 @@
+"""
+Vector-field topology and Hodge parts (beyond the paper)
+========================================================
+
+The first questions asked of a field on a surface are its **topology**, its critical points by
+kind and the separatrices that split the surface into regions of like flow, and its
+**Helmholtz–Hodge parts**. ``fvf_topology`` finds the critical points of a per-cell field (its
+singular vertices, placed where the field's linear model vanishes, classified by the fitted
+Jacobian) and traces the four separatrices of each saddle with the exact surface tracer;
+``fvf_hodge`` splits a field into ``∇u + N × ∇v + h``.
+
+Claims checked: the topology of the cow's first AKVF (the least non-Killing field; the cow has
+no continuous symmetry, so it is not a rotation, but it still has no source or sink: centers,
+spirals and saddles only, at least two centers) and of a field designed with a source at the
+nose, a sink at the tail, a saddle on the back and a vortex under the belly (a source, a sink
+and a saddle found within 0.1 diagonals of where they were asked for) obey Poincaré–Hopf
+(indices sum to χ = 2), and no unstable separatrix ends at a source nor a stable one at a sink;
+on a torus the three Hodge parts of V = ∇(xz) + N × ∇y + 0.5 dθ♯ share its energy (the shares
+sum to 1, each above 5%) and the harmonic part is parallel to dθ♯ (cosine > 0.9).
+"""
+
+# %%
+import numpy as np
+import pyvista as pv
+from matplotlib.colors import LinearSegmentedColormap
+
+import fvfviz
+from fvfviz import datasets
+from fvfviz.core.topology import KINDS
+from fvfviz.render import field_plotter
+
+#: Marker colour of each kind (code order of fvfviz.core.topology.KINDS).
+COLOURS = ["#d62728", "#1f5fb4", "#ff8c00", "#8e44ad", "#e377c2", "#0f9b9e"]
+LEGEND = ", ".join(f"{k} {c}" for k, c in zip(KINDS, COLOURS, strict=True))
+print("markers:", LEGEND)
+
+
+def kinds(top):
+    """(critical points, kind codes) of a topology PolyData."""
+    k = int(top.n_verts)
+    return np.asarray(top.points[:k]), np.asarray(top.point_data["kind"][:k])
+
+
+def check(top, what):
+    """Poincaré–Hopf, and the separatrices end at a kind their direction allows."""
+    pts, kind = kinds(top)
+    counts = dict(zip(KINDS, top.field_data["kind_counts"].tolist(), strict=True))
+    print(f"{what}: {sum(counts.values())} critical points {counts}, "
+          f"{int(top.field_data['n_separatrices'][0])} separatrices")
+    assert int(top.field_data["index_total"][0]) == 2
+    k = int(top.n_verts)
+    end, direction = top.cell_data["end_kind"][k:], top.cell_data["direction"][k:]
+    ends_at = {KINDS[e] if e < len(KINDS) else "other" for e in end}
+    print(f"  separatrices end at: {sorted(ends_at)}")
+    assert not np.any((direction == 1) & (end == KINDS.index("source")))
+    assert not np.any((direction == -1) & (end == KINDS.index("sink")))
+    return pts, kind
+
+
+#: Mid greys for |V| (light where the field is slow): white flow lines, black separatrices and
+#: the coloured markers all stand out on it.
+GREYS = LinearSegmentedColormap.from_list("mid_greys", ["0.88", "0.42"])
+
+
+def draw(p, mesh, field, top, title):
+    """One topology panel into the current subplot of ``p``: |V| in mid greys with white flow
+    lines (:func:`fvfviz.render.field_plotter`), the separatrices as black tubes, the critical
+    points as spheres coloured by kind, and a legend of the kinds present."""
+    pts, kind = kinds(top)
+    k = int(top.n_verts)
+    field_plotter(mesh, field, plotter=p, n_seeds=90, cmap=GREYS, camera_position=camera)
+    if top.n_cells > k:
+        lines = top.extract_cells(np.arange(k, top.n_cells)).extract_surface(
+            algorithm="dataset_surface")
+        p.add_mesh(lines.tube(radius=0.003 * diag), color="black", smooth_shading=True)
+    ball = pv.Sphere(radius=0.018 * diag)
+    legend = []
+    for c, colour in enumerate(COLOURS):
+        if (kind == c).any():
+            p.add_mesh(pv.PolyData(pts[kind == c]).glyph(geom=ball, scale=False, orient=False),
+                       color=colour, smooth_shading=True)
+            legend.append([f"{KINDS[c]} ({int((kind == c).sum())})", colour])
+    p.add_legend(legend, bcolor="white", face="circle", size=(0.26, 0.04 * len(legend)),
+                 loc="lower left")
+    p.add_text(title, font_size=13, color="black")
+
+
+camera = [(3.9, 1.7, -0.7), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)]  # the cow's left side
+spot = datasets.model("spot")
+diag = float(np.linalg.norm(np.ptp(spot.points, axis=0)))
+akvf = spot.fvf_akvf(1, n_functions=60, n_basis_fields=60)
+top_akvf = akvf.fvf_topology("akvf_0")
+_, kind = check(top_akvf, "AKVF of the cow")
+assert set(kind.tolist()) <= {KINDS.index("center"), KINDS.index("saddle"),
+                              KINDS.index("spiral source"), KINDS.index("spiral sink")}
+assert (kind == KINDS.index("center")).sum() >= 2
+
+# a source at the nose (the lowest z: spot is y-up, head towards -z), a sink at the tail's end
+nose = np.asarray(spot.points[np.argmin(spot.points[:, 2])])
+tail = np.asarray(spot.points[np.argmax(spot.points[:, 2])])
+# and a saddle on the back with a vortex under the belly (indices 1 + 1 - 1 + 1 = χ)
+mid = np.flatnonzero((np.abs(spot.points[:, 2] - 0.3) < 0.08) & (np.abs(spot.points[:, 0]) < 0.05))
+back = np.asarray(spot.points[mid[np.argmax(spot.points[mid, 1])]])
+belly = np.asarray(spot.points[mid[np.argmin(spot.points[mid, 1])]])
+asked = [(nose, "source"), (tail, "sink"), (back, "saddle"), (belly, "vortex")]
+designed = spot.fvf_design(singularities=asked, n_functions=60, n_basis_fields=60)
+top_design = designed.fvf_topology("design")
+pts, kind = check(top_design, "designed source, sink, saddle and vortex")
+for where, want in asked[:3]:
+    near = np.linalg.norm(pts - where, axis=1)
+    nearest = int(np.argmin(near))
+    print(f"  nearest to the {want} asked for: a {KINDS[kind[nearest]]} at "
+          f"{near[nearest] / diag:.3f} diagonals")
+    assert KINDS[kind[nearest]] == want and near[nearest] < 0.1 * diag
+
+# %%
+# The two topologies, seen from the cow's left side (critical points on the far side show
+# through nowhere: the legend counts them all).
+p = pv.Plotter(off_screen=True, shape=(1, 2), window_size=(1600, 820), border=False,
+               theme=pv.themes.DocumentTheme())
+p.enable_anti_aliasing("ssaa")
+p.subplot(0, 0)
+draw(p, akvf, "akvf_0", top_akvf, "an AKVF of the cow")
+p.subplot(0, 1)
+draw(p, designed, "design", top_design, "designed: source, sink, saddle, vortex")
+p.link_views()
+p.screenshot(str(fvfviz.figure_path("topology_cow.png")))
+p.close()
+
+# %%
+# The Hodge parts of a field on a torus: a gradient, a rotated gradient and a dθ part.
+torus = datasets.torus(72, 36)
+p = np.asarray(torus.points)
+grad = torus.fvf_gradient(p[:, 0] * p[:, 2])["gradient"]
+cograd = torus.fvf_gradient(p[:, 1], rotated=True)["rotated_gradient"]
+c = np.asarray(torus.cell_centers().points)
+theta = np.column_stack([-c[:, 1], c[:, 0], np.zeros(len(c))]) / (c[:, :1] ** 2 + c[:, 1:2] ** 2)
+torus.cell_data["V"] = grad + cograd + 0.5 * theta
+parts = torus.fvf_hodge("V")
+shares = parts.field_data["hodge_energy"]
+print("energy shares (gradient, co-gradient, harmonic):", np.round(shares, 3))
+assert abs(float(np.sum(shares)) - 1.0) < 1e-8 and (shares > 0.05).all()
+h = np.asarray(parts["hodge_harmonic"])
+cos = float(np.sum(h * theta) / (np.linalg.norm(h) * np.linalg.norm(theta)))
+print(f"cos(harmonic part, dθ) = {cos:.3f}")
+assert cos > 0.9
+
+top_cam = [(0.0, -2.6, 2.6), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
+fvfviz.plot_panels([
+    {"mesh": parts, "field": "V", "title": "V"},
+    {"mesh": parts, "field": "hodge_gradient", "title": f"gradient ({shares[0]:.0%})"},
+    {"mesh": parts, "field": "hodge_cogradient", "title": f"co-gradient ({shares[1]:.0%})"},
+    {"mesh": parts, "field": "hodge_harmonic", "title": f"harmonic ({shares[2]:.0%})"},
+], fvfviz.figure_path("topology_hodge.png"), camera_position=top_cam, rows=2)
