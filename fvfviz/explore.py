@@ -65,21 +65,48 @@ class Explorer:
         self._props: list[Any] = []
         self.load(mesh)
 
-    def load(self, mesh: pv.PolyData) -> None:
+    def load(self, mesh: pv.PolyData, *, repair: bool | None = None) -> None:
         """Show a new mesh (its previous results are dropped).
+
+        A mesh the filters refuse (collapsed or duplicated faces, edges of more than two faces,
+        bow-tie vertices, ...) is repaired with :func:`fvfviz.repair` and the status says what
+        was fixed: the page has no Python prompt to run the repair from.
 
         Parameters
         ----------
         mesh : pyvista.PolyData
+        repair : bool, optional
+            None (default): repair only a mesh the filters refuse; True: always; False: never
+            (a refused mesh raises).
+
+        Raises
+        ------
+        ValueError
+            If the mesh is refused and cannot be repaired (or ``repair=False``).
         """
         mesh = _bridge.as_polydata(mesh)
-        _bridge.bridge(mesh)  # validate now: a clear error before any computation
+        fixed = ""
+        if repair:
+            mesh, fixed = _repaired(mesh)
+        try:
+            _bridge.bridge(mesh)  # validate now: a clear error before any computation
+        except ValueError as exc:
+            if repair is not None:
+                raise
+            try:
+                mesh, fixed = _repaired(mesh)
+                _bridge.bridge(mesh)
+            except ValueError as again:
+                raise ValueError(f"cannot use this mesh, even repaired: {again} (it was: "
+                                 f"{exc})") from exc
         self.mesh = mesh.copy(deep=True)  # the bump array below must not land on the caller's mesh
         self.result: pv.PolyData | None = None
         p = self.mesh.points
         self.mesh.point_data["fvf_bump"] = np.exp(
             -np.sum((p - p[np.argmax(p[:, 0])]) ** 2, axis=1) / (0.05 * np.ptp(p, axis=0).max() ** 2))
         self.status = f"{self.mesh.n_points} points, {self.mesh.n_cells} cells"
+        if fixed:
+            self.status = f"repaired ({fixed}): {self.status}"
         self.redraw(reset_camera=True)
 
     def load_bytes(self, name: str, content: bytes) -> None:
@@ -163,6 +190,17 @@ class Explorer:
         """The name of the field shown, ``akvf_<field_index>``."""
         return f"akvf_{self.field_index}"
 
+    def describe_view(self) -> str:
+        """What :meth:`redraw` is about to draw, for the page while it draws (a LIC or a flow
+        on a large mesh takes seconds to tens of seconds)."""
+        if self.result is None:
+            return "drawing the mesh"
+        what = {"norm": "the norm of", "streamlines": "the streamlines of",
+                "glyphs": "the arrows of", "lic": "the line integral convolution (LIC) of",
+                "flow": f"the flow to t = {self.time:g} along"}[self.mode]
+        slow = " (slow: a LIC takes seconds to tens of seconds)" if self.mode == "lic" else ""
+        return f"drawing {what} {self.field}{slow}"
+
     def _clear(self) -> None:
         """Remove what :meth:`redraw` drew. (``Plotter.clear`` would also reset the renderer,
         after which VTK's surface LIC draws blank or in tiles.)"""
@@ -239,6 +277,15 @@ class Explorer:
             return path.read_bytes()
 
 
+def _repaired(mesh: pv.PolyData) -> tuple[pv.PolyData, str]:
+    """The mesh repaired by :func:`fvfviz.repair`, and what was fixed (one line)."""
+    from .filters import repair
+
+    out = repair(mesh)
+    summary = out.field_data.get("fvf_repair_summary")
+    return out, str(summary[0]) if summary is not None and len(summary) else "no changes"
+
+
 def require_trame() -> None:
     """Raise :class:`fvfviz._extras.MissingExtraError` (naming ``fvfviz[explore]``) unless the
     trame stack is installed."""
@@ -280,7 +327,7 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
     state, ctrl = server.state, server.controller
     ex = Explorer(mesh)
     state.update({**ex.options, "mode": ex.mode, "field_index": 0,
-                  "time": 0.0, "status": ex.status, "busy": False, "progress_text": "",
+                  "time": 0.0, "status": ex.status, "busy": False, "progress_text": "", "drawing": "",
                   "playing": False, "upload": None, "trame__title": "fvfviz explorer"})
 
     def refresh() -> None:
@@ -356,6 +403,21 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
             ex.status = f"error: {exc}"
         refresh()
 
+    drawing = {"scheduled": False}
+
+    async def draw_soon() -> None:
+        """Redraw once the page shows what is being drawn (the status and a bar reach it
+        first; the render then runs here, in the thread that owns the GL context); changes that
+        came meanwhile are drawn together."""
+        await asyncio.sleep(0.05)
+        drawing["scheduled"] = False
+        try:
+            ex.redraw()
+        finally:
+            with state:
+                state.drawing = ""
+                refresh()  # the status again (not "drawing ...")
+
     @state.change("mode", "field_index", "time")
     def on_view_change(mode: str, field_index: Any, time: Any, **_: Any) -> None:
         ex.mode, ex.time = mode, float(time)
@@ -363,8 +425,16 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
             ex.field_index = max(0, min(int(field_index), ex.n_fields - 1))
         except (ValueError, TypeError):
             pass  # a half-typed number: keep the field shown
-        ex.redraw()
-        refresh()
+        state.field_index = ex.field_index  # a clamped index shows the index used, at once
+        if state.playing:  # the frames of the flow: drawn at once, the status stays
+            ex.redraw()
+            ctrl.view_update()
+            return
+        state.drawing = ex.describe_view()
+        state.status = f"{state.drawing} ..."
+        if not drawing["scheduled"]:
+            drawing["scheduled"] = True
+            asynchronous.create_task(draw_soon())
 
     @ctrl.trigger("fvf_export_png")
     def export_png() -> bytes:
@@ -408,7 +478,10 @@ def build_app(mesh: pv.PolyData, *, server: Any = None) -> tuple[Any, Explorer]:
             v3.VBtn("result (.vtp)", id="export_vtp", block=True,
                     click="utils.download('fvfviz_result.vtp', trigger('fvf_export_vtp'), "
                           "'application/octet-stream')")
-            v3.VAlert(text=("status",), density="compact", id="status")
+            v3.VProgressLinear(indeterminate=True, v_show=("drawing",), id="drawing_bar",
+                               color="primary")
+            v3.VAlert(text=("status",), density="compact", id="status",
+                      type=("drawing ? 'info' : undefined",))
         with layout.content:
             with v3.VContainer(fluid=True, classes="pa-0 fill-height"):
                 view = plotter_ui(ex.plotter, mode="server", add_menu=False)

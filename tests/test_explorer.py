@@ -91,6 +91,85 @@ def test_explorer_upload_export_and_progress(tmp_path) -> None:
     ex.plotter.close()
 
 
+def _needs_repair():
+    """A sphere with a collapsed face and a face on an edge already shared by two (the
+    filters refuse both), and the same sphere without them."""
+    import pyvista as pv
+
+    good = datasets.sphere(2)
+    f = good.regular_faces
+    a, b = f[0, 0], f[0, 1]
+    apex = len(good.points)
+    points = np.vstack([good.points, good.points[[a, b]].mean(0) * 1.01])  # a sliver: repair drops it
+    faces = np.vstack([f, [[a, a, f[5, 2]], [a, b, apex]]])
+    return pv.PolyData.from_regular_faces(points, faces), good
+
+
+def test_explorer_upload_repairs_a_mesh_that_needs_it(tmp_path) -> None:
+    """#29.9: an upload the filters refuse is repaired, the status says what was fixed (not a
+    Python hint, the page has no prompt), and its fields compute; before, the upload ended in
+    "remove these collapsed faces (mesh.fvf_repair())"."""
+    from fvfviz import _bridge
+
+    bad, good = _needs_repair()
+    with pytest.raises(ValueError, match="fvf_repair"):  # what the filters say of it
+        _bridge.bridge(bad)
+    bad.save(tmp_path / "bad.vtp")
+    ex = Explorer(datasets.vase(), window_size=(160, 120))
+    ex.load_bytes("scan.vtp", (tmp_path / "bad.vtp").read_bytes())
+    assert ex.status.startswith("scan.vtp: repaired (1 degenerate faces, "), ex.status
+    assert "nonmanifold edge faces" in ex.status and "fvf_repair" not in ex.status
+    assert (ex.mesh.n_points, ex.mesh.n_cells) == (good.n_points, good.n_cells)
+    assert f"{good.n_points} points, {good.n_cells} cells" in ex.status
+    ex.set_options({"n_fields": 1, "n_functions": 30, "n_basis_fields": 30})
+    ex.compute()
+    assert ex.result is not None and ex.result.n_cells == good.n_cells
+    ex.load(datasets.vase())  # a good mesh is shown as it is
+    assert "repaired" not in ex.status
+    with pytest.raises(ValueError, match="collapsed faces"):
+        ex.load(bad, repair=False)
+    ex.plotter.close()
+
+
+def test_explorer_says_what_it_draws() -> None:
+    """#29.9: the page's status while a slow view draws names it (a LIC took 7-30 s behind a
+    small spinner); in the web layer, the status says so until the image is drawn."""
+    import asyncio
+
+    pytest.importorskip("trame")
+    from fvfviz.explore import build_app
+
+    ex = Explorer(datasets.vase(), window_size=(160, 120))
+    assert ex.describe_view() == "drawing the mesh"
+    ex.set_options({"n_fields": 2, "n_functions": 30, "n_basis_fields": 30})
+    ex.compute(redraw=False)
+    ex.mode, ex.field_index = "lic", 1
+    assert ex.describe_view().startswith("drawing the line integral convolution (LIC) of akvf_1")
+    ex.mode, ex.time = "flow", 0.5
+    assert ex.describe_view() == "drawing the flow to t = 0.5 along akvf_1"
+    ex.plotter.close()
+
+    async def drive() -> tuple[str, str, str]:
+        server, web = build_app(datasets.vase())
+        state = server.state
+        state.ready()
+        web.set_options({"n_fields": 2, "n_functions": 30, "n_basis_fields": 30})
+        web.compute()
+        state.mode = "lic"
+        state.flush()
+        during = str(state.status)
+        for _ in range(600):
+            await asyncio.sleep(0.1)
+            if not state.drawing:
+                break
+        web.plotter.close()
+        return during, str(state.status), web.mode
+
+    during, after, mode = asyncio.run(drive())
+    assert during.startswith("drawing the line integral convolution (LIC) of akvf_0"), during
+    assert after.startswith("residuals") and mode == "lic", after
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
