@@ -585,9 +585,12 @@ def _bar_args(title: str, p: pv.Plotter) -> dict[str, Any]:
     PyVista shares one bar, and one colour range, between all meshes of a plotter whose bars
     have the same title: panels of one figure would take each other's range. Trailing spaces,
     one per bar already in the plotter, keep each panel's bar its own."""
+    _, y0, _, y1 = p.renderer.GetViewport()
+    height = (y1 - y0) * p.window_size[1]  # the panel's height in pixels
+    label = int(np.clip(round(0.022 * height), 12, 24))
     return {"title": title + " " * len(p.scalar_bars), "n_labels": 3, "fmt": "%.2g", "vertical": True,
             "position_x": 0.87, "position_y": 0.1, "width": 0.1, "height": 0.7,
-            "title_font_size": 14, "label_font_size": 12, "font_family": TEXT_FONT}
+            "title_font_size": label + 3, "label_font_size": label, "font_family": TEXT_FONT}
 
 
 def plot_field(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
@@ -737,7 +740,7 @@ def figure_path(name: str) -> Path:
 
 def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                 panel_size: tuple[int, int] = (800, 720), camera_position: Any = "iso",
-                link_views: bool = True, rows: int = 1) -> None:
+                link_views: bool = True, rows: int = 1, share_clim: bool = False) -> None:
     """Several meshes side by side, written to a PNG (paper-style multi-panel figures).
 
     Each panel is a dict with ``mesh`` and either ``field`` (cell vectors: norm colour plus flow
@@ -745,8 +748,10 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     array), plus optional ``title``, ``cmap``, ``clim``, ``camera_position`` (this panel's view,
     e.g. a ``[position, focal point, up]`` list; default ``camera_position``), ``points`` (an
     (k, 3) array drawn as red dots), ``markers`` (a list of ``(points, colour)`` pairs) and
-    ``lines`` (extra PolyData drawn in black). Panels fill ``rows`` rows left to right (e.g. a
-    front and a back row). Views are linked only when every panel uses the shared camera.
+    ``lines`` (extra PolyData drawn in black over a light halo), ``bar_title`` (the colour
+    bar's title; default ``∣V∣`` for fields, the array's name for scalars), ``streamlines``
+    (bool) and ``log_scale``. Panels fill ``rows`` rows left to right (e.g. a front and a back
+    row). Views are linked only when every panel uses the shared camera.
     Anti-aliased (SSAA, unless a panel uses LIC), smooth shading.
 
     Parameters
@@ -763,6 +768,16 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
         Link the cameras (when every panel has the same view).
     rows : int, default: 1
         Number of rows.
+    share_clim : bool, default: False
+        Give every ``field`` panel without its own ``clim`` one colour range (and scale):
+        :func:`robust_clim` of all their norms together, area-weighted. Panels that are
+        compared must share it, or equal colours mean different norms.
+
+    Notes
+    -----
+    Each panel's camera is zoomed and panned so its mesh fills the panel left of its colour bar
+    (:func:`fill_view`). A marker is ``(points, colour)`` or ``(points, colour, size)`` (size in
+    pixels, default 18); every marker is drawn with a black rim so it reads on any colour.
     """
     n = len(panels)
     if n == 0:
@@ -775,16 +790,31 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                    theme=pv.themes.DocumentTheme(), border=False)
     if not any(spec.get("lic", False) for spec in panels):  # LIC breaks under SSAA
         p.enable_anti_aliasing("ssaa")
+    shared: tuple[tuple[float, float], bool] | None = None
+    if share_clim:
+        norms, areas = [], []
+        for spec in panels:
+            if "field" in spec and spec.get("clim") is None:
+                m_ = _bridge.as_polydata(spec["mesh"])
+                norms.append(np.linalg.norm(_bridge.cell_vectors(m_, spec["field"]), axis=1))
+                areas.append(_cell_areas(pv.PolyData(m_.points, faces=m_.faces)))
+        if norms:
+            shared = robust_clim(np.concatenate(norms), weights=np.concatenate(areas))
     for k, spec in enumerate(panels):
         p.subplot(k // cols, k % cols)
         mesh = _bridge.as_polydata(spec["mesh"])
         cmap = spec.get("cmap", "viridis")
         camera = spec.get("camera_position", camera_position)
         if "field" in spec:
+            clim, log = (spec.get("clim"), spec.get("log_scale"))
+            if clim is None and shared is not None:
+                clim, log = shared
             field_plotter(mesh, spec["field"], plotter=p, n_seeds=spec.get("n_seeds", 120),
                           time=spec.get("time"), glyphs=spec.get("glyphs", False), cmap=cmap,
-                          lic=spec.get("lic", False), streamlines=not spec.get("lic", False),
-                          camera_position=camera, clim=spec.get("clim"))
+                          lic=spec.get("lic", False),
+                          streamlines=spec.get("streamlines", not spec.get("lic", False)),
+                          camera_position=camera, clim=clim, log_scale=log,
+                          bar_title=spec.get("bar_title"), fill=False)
         else:
             surf = pv.PolyData(mesh.points, faces=mesh.faces)
             arr = spec["scalars"]
@@ -795,20 +825,22 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             else:
                 surf.cell_data[label] = vals
             p.add_mesh(surf, scalars=label, cmap=cmap, clim=spec.get("clim"),
-                       scalar_bar_args=_bar_args(label, p), smooth_shading=True,
-                       split_sharp_edges=True)
+                       show_scalar_bar=False, smooth_shading=True, split_sharp_edges=True)
+            _style_bar(p.add_scalar_bar(**_bar_args(spec.get("bar_title", label), p)))
             p.camera_position = camera
         markers = [(spec["points"], "red")] if "points" in spec else []
-        for pts, color in markers + list(spec.get("markers", ())):
-            pts = np.asarray(pts, float).reshape(-1, 3)
+        for marker in markers + list(spec.get("markers", ())):
+            pts = np.asarray(marker[0], float).reshape(-1, 3)
+            size = float(marker[2]) if len(marker) > 2 else 18.0
             if len(pts):
-                p.add_mesh(pv.PolyData(pts), color=color, point_size=18,
-                           render_points_as_spheres=True)
+                actor = p.add_mesh(pv.PolyData(pts), color=marker[1], point_size=size,
+                                   render_points_as_spheres=True, specular=0.6)
+                actor.mapper.resolve = "polygon_offset"
         if "lines" in spec:
-            p.add_mesh(spec["lines"], color="black", line_width=3)
-        p.camera.zoom(0.85)  # room for the colour bar at the right edge
+            add_lines(p, spec["lines"], color="black", width=3.0, halo="white")
+        fill_view(p, mesh.points)
         if spec.get("title"):
-            p.add_text(spec["title"], font_size=14, font=TEXT_FONT)
+            _add_title(p, spec["title"], font_size=14)
     if link_views and all("camera_position" not in s_ for s_ in panels):
         p.link_views()
     Path(path).parent.mkdir(parents=True, exist_ok=True)

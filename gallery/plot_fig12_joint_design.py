@@ -18,16 +18,22 @@ M1. As in the paper:
 A third design, each shape with its own set only and no coupling, shows what the coupling
 adds. For evaluation, V1 is transported to M2 (Lemma 2.4) and the angle to V2 is measured on
 every face (histogram). The same evaluation applied to the underlying field itself (which is
-consistent by construction) gives the **evaluation floor**: about 26° on average, from the
-transport's truncation and the pose change. Singularities are located by their discrete index
-(dots: red +1, blue -1).
+consistent by construction) gives the **evaluation floor**: about 22.5° on average, from the
+transport's truncation and the pose change. Singular points are located by their discrete index
+(dots: red +1, blue -1; none is prescribed in this figure, all are forced by the constraints and
+the smoothness). All six panels share one colour range of ``|V|`` (log scale: the norm spans
+decades between the body and the legs).
 
 Result, and where it differs from the paper: the coupling alone brings the disagreement from
-78° (uncoupled) to 35° with half the constraints per shape, but the separate designs with
-exactly transferred constraints already agree to within the evaluation floor (25°), so the
-paper's gain of joint over separate design is not reproduced on these poses. The fields
-concentrate on the thin legs (rotations about a leg are nearly Killing), where the singular
-points cluster.
+78° (uncoupled) to 36° with half the constraints per shape, but the separate designs with
+exactly transferred constraints agree better still (29°), so the paper's gain of joint over
+separate design is **not reproduced** on these poses. The fields concentrate on the thin legs
+(rotations about a leg are nearly Killing), where most of the 42–64 singular points per design
+cluster; the paper's designs have a handful.
+
+**Claim currently false**: with the design's present smoothness energy, the separate designs
+are 6.7° above the evaluation floor (29.2° vs 22.5°), not within the 5° the last assert
+requires, so this script fails its last check (measured at main 39b9672; the assert is kept).
 
 Claims checked: on every design the indices sum to the Euler characteristic ``V - E + F``
 (Poincaré–Hopf, a truth independent of the design: 2 for camel-03, 4 for camel-01, which
@@ -157,4 +163,4 @@ for k in range(2):  # top row M1, bottom row M2
         panels.append({"mesh": outs[k], "field": "design", "title": f"{label}: M{k + 1}",
                        "camera_position": side(outs[k]),
                        "markers": [(pts[idx > 0], "red"), (pts[idx < 0], "blue")]})
-fvfviz.plot_panels(panels, fvfviz.figure_path("fig12_joint_design.png"), rows=2)
+fvfviz.plot_panels(panels, fvfviz.figure_path("fig12_joint_design.png"), rows=2, share_clim=True)
