@@ -37,7 +37,7 @@ from . import dec
 from ._types import FloatArray
 from .mesh import TriMesh
 from .singularities import ZERO_RTOL, singularities
-from .trace import _EPS, _VERTEX_TOL, _edge_slide, _vertex_exits, seed_points
+from .trace import _EPS, _VERTEX_TOL, _edge_slide, seed_points
 
 __all__ = ["END_KINDS", "KINDS", "CriticalPoints", "Separatrices", "Topology", "critical_points",
            "separatrices", "topology"]
@@ -137,12 +137,17 @@ class Topology:
     separatrices: Separatrices
 
 
+def _vertex_sums(mesh: TriMesh, values: FloatArray) -> FloatArray:
+    """Per vertex, the sum of ``values`` (m, 3) over the faces around it, shape (n, 3)."""
+    idx = mesh.faces.ravel()
+    rep = np.repeat(values, 3, axis=0)
+    return np.stack([np.bincount(idx, weights=rep[:, c], minlength=mesh.n_vertices)
+                     for c in range(3)], 1)
+
+
 def _vertex_normals(mesh: TriMesh) -> FloatArray:
     """Area-weighted unit vertex normals, shape (n, 3)."""
-    w = dec.face_areas(mesh)[:, None] * dec.face_normals(mesh)
-    nrm = np.zeros((mesh.n_vertices, 3))
-    for k in range(3):
-        np.add.at(nrm, mesh.faces[:, k], w)
+    nrm = _vertex_sums(mesh, dec.face_areas(mesh)[:, None] * dec.face_normals(mesh))
     return nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), np.finfo(float).tiny)
 
 
@@ -156,10 +161,7 @@ def _tangent_axes(nrm: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 def _vertex_vectors(mesh: TriMesh, V: FloatArray, nrm: FloatArray) -> FloatArray:
     """Area-weighted means of the face vectors around each vertex, in its tangent plane."""
-    w = dec.face_areas(mesh)
-    acc = np.zeros((mesh.n_vertices, 3))
-    for k in range(3):
-        np.add.at(acc, mesh.faces[:, k], w[:, None] * V)
+    acc = _vertex_sums(mesh, dec.face_areas(mesh)[:, None] * V)
     acc -= np.einsum("ij,ij->i", acc, nrm)[:, None] * nrm
     return acc
 
@@ -286,6 +288,57 @@ def critical_points(mesh: TriMesh, field: ArrayLike, *, center_tolerance: float 
                           J, lam, np.stack([nrm[verts], e1, e2], 1))
 
 
+class _Exits:
+    """How a line leaves a vertex (the rule of :func:`fvfviz.core.trace.advect_vertices`), found
+    only at the vertices lines reach: into the face whose barycentric velocity lowers the
+    vertex's weight and keeps the others (the most interior, the lowest face on ties), else
+    sliding along the edge with the largest component of its two faces' mean field (if
+    positive), else nowhere (a discrete sink). Arrays as :class:`fvfviz.core.trace._Exits`."""
+
+    def __init__(self, mesh: TriMesh, V: FloatArray, DB: FloatArray, eps: float) -> None:
+        n = mesh.n_vertices
+        self.mesh, self.V, self.DB, self.eps = mesh, V, DB, eps
+        self.known = np.zeros(n, dtype=bool)
+        self.face = np.full(n, -1, dtype=np.int64)
+        self.local = np.full(n, -1, dtype=np.int64)
+        self.slide_face = np.full(n, -1, dtype=np.int64)
+        self.slide_db = np.zeros((n, 3))
+
+    def ensure(self, vertices: IntArray) -> None:
+        """Find the exits of the vertices not seen yet."""
+        for v in np.unique(vertices[~self.known[vertices]]):
+            self._find(int(v))
+            self.known[v] = True
+
+    def _find(self, v: int) -> None:
+        mesh, f, eps = self.mesh, self.mesh.faces, self.eps
+        faces = np.sort(mesh.vertex_faces[v])
+        k = np.argmax(f[faces] == v, axis=1)
+        db = self.DB[faces]
+        rows = np.arange(faces.size)
+        others = np.minimum(db[rows, (k + 1) % 3], db[rows, (k + 2) % 3])
+        ok = (db[rows, k] < -eps) & (others >= -eps)
+        if ok.any():
+            best = int(np.flatnonzero(ok)[np.argmax(others[ok])])  # first max: lowest face
+            self.face[v], self.local[v] = faces[best], k[best]
+            return
+        x, ef, fe = mesh.vertices, mesh.edge_faces, mesh.face_edges
+        best_speed, choice = 0.0, None
+        for r, kk in zip(faces, k, strict=True):
+            for j in ((kk + 1) % 3, (kk + 2) % 3):
+                pair = ef[fe[r, 3 - kk - j]]
+                vm = self.V[pair[0]] if pair[1] < 0 else 0.5 * (self.V[pair[0]] + self.V[pair[1]])
+                d = x[f[r, j]] - x[v]
+                length = float(np.linalg.norm(d))
+                speed = float(vm @ d) / length
+                if speed / length > eps and speed > best_speed:
+                    best_speed, choice = speed, (int(r), int(kk), int(j), speed / length)
+        if choice is not None:
+            r, kk, j, rate = choice
+            self.slide_face[v] = r
+            self.slide_db[v, kk], self.slide_db[v, j] = -rate, rate
+
+
 @dataclass
 class _Lines:
     """The state of lines advancing together (see :func:`_trace_batch`)."""
@@ -309,7 +362,7 @@ def _trace_batch(mesh: TriMesh, V: FloatArray, faces: IntArray, bary: FloatArray
     f, fe, ef, x = mesh.faces, mesh.face_edges, mesh.edge_faces, mesh.vertices
     DB = np.einsum("rjc,rc->rj", dec.hat_gradients(mesh), V)
     eps = _EPS * max(float(np.abs(DB).max()), np.finfo(float).tiny)
-    ex = _vertex_exits(mesh, V, DB, eps)
+    ex = _Exits(mesh, V, DB, eps)
     any_face = np.zeros(mesh.n_vertices, dtype=np.int64)
     any_face[f.ravel()] = np.repeat(np.arange(mesh.n_faces), 3)
     st = _Lines(faces.copy(), bary.copy(), np.zeros(n, dtype=bool), np.zeros((n, 3)))
@@ -327,6 +380,7 @@ def _trace_batch(mesh: TriMesh, V: FloatArray, faces: IntArray, bary: FloatArray
         alive[lines] = False
 
     def leave_vertex(lines: IntArray, vtx: IntArray) -> None:
+        ex.ensure(vtx)
         into = ex.face[vtx] >= 0
         sl = ~into & (ex.slide_face[vtx] >= 0)
         fc = np.where(into, ex.face[vtx], np.where(sl, ex.slide_face[vtx], any_face[vtx]))
