@@ -4,11 +4,19 @@ The product rule holds in the limit: convergence under refinement (paper Fig. in
 
 The discrete ``D_V`` is linear but, on piecewise-linear functions, only approximately a
 derivation: ``e_h = D_V(f g) - (g D_V f + f D_V g)`` is not zero. Section 4.2 shows it falls
-under refinement. Here f, g are smooth functions and V a smooth tangent field on icospheres of
-increasing resolution; ``‖e_h‖`` (area-weighted L2) is plotted against the mean edge length h.
+under refinement. Here f, g are smooth functions and V a smooth tangent field on two families
+of meshes refined uniformly (icospheres, levels 1–6, and tori of revolution, 12×6 to 192×96);
+``‖e_h‖`` (area-weighted L2) is plotted against the mean edge length h.
 
-Claim checked: the log-log slope of ``‖e_h‖`` against h is above 1.5 (measured ≈ 2: second
-order), and the error falls at every refinement.
+Result: the error falls at every refinement on both families. The fitted log-log slopes
+(legend) are 1.74 on the icospheres and 1.85 on the tori: better than first order, not second.
+Step by step the tori's local slope rises to 1.98 (1.57, 1.83, 1.96, 1.98: second order in
+the limit); the icospheres' stays at 1.6–1.8 (1.62, 1.81, 1.80, 1.74, 1.66), which the
+icosphere's irregular refinement (its vertex valences and edge lengths do not become uniform)
+may explain; h² is dashed for reference.
+
+Claim checked: on each family the log-log slope of ``‖e_h‖`` against h is above 1.5, and the
+error falls at every refinement.
 """
 
 # %%
@@ -23,29 +31,45 @@ import numpy as np
 import fvfviz
 from fvfviz.core import dec, hat_operator, shapes, validate_mesh
 
-hs, errs = [], []
-for level in range(1, 7):
-    m = validate_mesh(*shapes.icosphere(level))
+
+def product_rule_error(m) -> tuple[float, float]:
+    """(mean edge length, area-weighted L2 norm of e_h) on mesh ``m``."""
     x = m.vertices
     f, g = x[:, 0] + x[:, 2] ** 2, np.sin(2 * x[:, 1]) + x[:, 0] * x[:, 2]
     c = x[m.faces].mean(axis=1)
     V = dec.tangent_part(m, np.cross([0.3, 1.0, 0.2], c) + np.array([1.0, 0.0, 0.5]))[0]
     D = hat_operator(m, V)
     e = D @ (f * g) - (g * (D @ f) + f * (D @ g))
-    errs.append(float(np.sqrt(np.sum(dec.vertex_areas(m) * e ** 2))))
-    hs.append(float(np.linalg.norm(x[m.edges[:, 0]] - x[m.edges[:, 1]], axis=1).mean()))
-slope = float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
-print("h:", np.round(hs, 4))
-print("error:", np.array(errs))
-print(f"log-log slope: {slope:.2f}")
-assert slope > 1.5 and all(b < a for a, b in itertools.pairwise(errs))
+    h = float(np.linalg.norm(x[m.edges[:, 0]] - x[m.edges[:, 1]], axis=1).mean())
+    return h, float(np.sqrt(np.sum(dec.vertex_areas(m) * e ** 2)))
+
+
+families = {
+    "icosphere": [validate_mesh(*shapes.icosphere(level)) for level in range(1, 7)],
+    "torus": [validate_mesh(*shapes.torus(12 * 2 ** k, 6 * 2 ** k)) for k in range(5)],
+}
+results = {}
+for name, meshes in families.items():
+    hs, errs = map(list, zip(*(product_rule_error(m) for m in meshes), strict=True))
+    slope = float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
+    results[name] = (np.array(hs), np.array(errs), slope)
+    print(f"{name}: h {np.round(hs, 4)}, error {np.array(errs)}, log-log slope {slope:.2f}")
+    assert slope > 1.5, name
+    assert all(b < a for a, b in itertools.pairwise(errs)), name
 
 # %%
-fig, ax = plt.subplots(figsize=(4, 3))
-ax.loglog(hs, errs, "o-", label=f"product-rule error (slope {slope:.2f})")
-ax.loglog(hs, errs[-1] * (np.array(hs) / hs[-1]) ** 2, "k--", label="h²")
+fig, ax = plt.subplots(figsize=(4.6, 3.4))
+for (name, (hs, errs, slope)), style in zip(results.items(), ("o-", "s-"), strict=True):
+    ax.loglog(hs, errs, style, ms=5, label=f"{name} (slope {slope:.2f})")
+hs_all = np.concatenate([r[0] for r in results.values()])
+ref_h = np.array([hs_all.min(), hs_all.max()])
+anchor = min(r[1][-1] / r[0][-1] ** 2 for r in results.values())
+ax.loglog(ref_h, 0.3 * anchor * ref_h ** 2, "k--", lw=1, label="h² (reference)")
 ax.set_xlabel("mean edge length h")
-ax.set_ylabel("‖e_h‖")
-ax.legend()
+ax.set_ylabel("product-rule error ‖e_h‖")
+ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # no overlapping minor labels
+ax.set_xticks([0.02, 0.05, 0.1, 0.2, 0.5], labels=["0.02", "0.05", "0.1", "0.2", "0.5"])
+ax.legend(fontsize=8, loc="lower right", frameon=False)
+ax.grid(True, which="major", lw=0.3)
 fig.tight_layout()
-fig.savefig(fvfviz.figure_path("inset_product_rule.png"), dpi=100)
+fig.savefig(fvfviz.figure_path("inset_product_rule.png"), dpi=150)
