@@ -157,7 +157,15 @@ def read_points(path: str | os.PathLike) -> pv.PolyData:
 
 
 def write_error(path: Path, exc: OSError) -> str:
-    """One line saying why ``path`` could not be written (full disk, read-only folder, ...)."""
+    """One line saying why ``path`` could not be written (full disk, read-only folder, ...).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file that could not be written.
+    exc : OSError
+        The error the write raised (its ``errno`` tells the cause).
+    """
     folder = path.parent if str(path.parent) else Path(".")
     kept = " (the existing file is unchanged)" if path.exists() else ""
     code = exc.errno

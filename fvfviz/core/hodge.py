@@ -60,7 +60,13 @@ class HodgeDecomposition:
 
     def v_at_vertices(self, mesh: TriMesh) -> FloatArray:
         """``v`` at the vertices, shape (n,): the mean of its values at the midpoints of the
-        vertex's edges (for display: ``v`` itself lives on the edges)."""
+        vertex's edges (for display: ``v`` itself lives on the edges).
+
+        Parameters
+        ----------
+        mesh : TriMesh
+            The mesh the decomposition was computed on.
+        """
         e = mesh.edges
         total = np.bincount(e.ravel(), weights=np.repeat(self.v, 2), minlength=mesh.n_vertices)
         count = np.bincount(e.ravel(), minlength=mesh.n_vertices)
