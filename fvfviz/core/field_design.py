@@ -10,9 +10,10 @@ from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg as sla
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from . import dec
+from ._types import FloatArray
 from .eigsolve import canonical_signs
 from .singularities import singularity_directions
 from .space import FVFSpace
@@ -20,7 +21,6 @@ from .space import FVFSpace
 __all__ = ["DEFAULT_SINGULARITY_SMOOTHNESS", "SMOOTHNESS_ORDER", "ZERO_MEAN_WEIGHT",
            "default_singularity_radius", "design", "dirichlet_rows", "joint_design"]
 
-FloatArray = NDArray[np.float64]
 
 #: Weight of the smoothness term of :func:`design` when singularities are prescribed.
 DEFAULT_SINGULARITY_SMOOTHNESS = 10.0

@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from . import dec
+from ._types import FloatArray
 from .fvf import as_face_field, face_operator, spectral_operator
 from .lb_basis import LBBasis
 from .mesh import TriMesh, readonly
@@ -61,7 +62,6 @@ __all__ = [
     "transport_function",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Relative weight of the smoothness penalty ``μ Σ (λ_i/λ_K) x_i²`` in :func:`transport_function`.
 FUNCTION_TRANSPORT_SMOOTHING = 0.01

@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import csgraph
 
 from . import dec
+from ._types import FloatArray
 from .fvf import as_face_field
 from .mesh import TriMesh
 
@@ -30,7 +31,6 @@ __all__ = ["SINGULARITY_KINDS", "ZERO_RTOL", "Singularities", "VanishingFieldWar
            "geodesic_distances", "singularities",
            "singularity_directions", "singularity_ring"]
 
-FloatArray = NDArray[np.float64]
 
 #: Faces where the field's norm is at most this fraction of its largest norm have no direction.
 ZERO_RTOL = 1e-12

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from . import dec
-from ._types import FloatArray
+from ._types import FloatArray, IntArray
 from .mesh import TriMesh
 from .singularities import ZERO_RTOL, singularities
 from .trace import _EPS, _VERTEX_TOL, _edge_slide, seed_points
@@ -42,7 +42,6 @@ from .trace import _EPS, _VERTEX_TOL, _edge_slide, seed_points
 __all__ = ["END_KINDS", "KINDS", "CriticalPoints", "Separatrices", "Topology", "critical_points",
            "separatrices", "topology"]
 
-IntArray = NDArray[np.int64]
 
 #: Critical-point kinds, by code (``CriticalPoints.kind``).
 KINDS: tuple[str, ...] = ("source", "sink", "saddle", "center", "spiral source", "spiral sink")
