@@ -9,6 +9,11 @@ same with the symmetry term, which carries the behaviour over to the other side;
 anti-symmetric version. The paper's human is not available; spot (nearly
 bilateral, shipped with fvfviz) is used.
 
+The top row shows the left flank, which carries the constraints (red dots), the bottom row
+the right flank: with the symmetric term its flow lines mirror the top row's, with the
+anti-symmetric term they mirror them reversed; without either the right flank is free. The
+six panels share one colour range.
+
 Claim checked: the pointwise symmetry error ``|V(S p) ∓ dS V(p)|`` (relative to ``|V|``) falls by
 at least 3× when the symmetric / anti-symmetric term is added.
 """
@@ -60,9 +65,17 @@ assert errs["symmetric"] < errs["plain (sym)"] / 3
 assert errs["anti-symmetric"] < errs["plain (anti)"] / 3
 
 # %%
-cam = [(0.6, 1.2, -3.0), (0, 0, 0), (0, 1, 0)]  # from the front: spot is y-up, facing -z
-fvfviz.plot_panels([
-    {"mesh": plain, "field": "design", "title": "constraints only", "points": centers[cells]},
-    {"mesh": sym, "field": "design", "title": "+ symmetric", "points": centers[cells]},
-    {"mesh": anti, "field": "design", "title": "+ anti-symmetric", "points": centers[cells]},
-], fvfviz.figure_path("fig11_symmetric_design.png"), camera_position=cam)
+# Top row: spot's left flank (+x, where the constraints are, red dots); bottom row: its right
+# flank (-x), where only the symmetry term can carry the design. One colour range for all six.
+c = np.asarray(mesh.center)
+L = mesh.length
+flank = {+1: [tuple(c + L * np.array([1.6, 0.35, -0.25])), tuple(c), (0, 1, 0)],
+         -1: [tuple(c + L * np.array([-1.6, 0.35, -0.25])), tuple(c), (0, 1, 0)]}
+panels = []
+for sgn, where in ((+1, "left flank (constrained)"), (-1, "right flank (mirror)")):
+    for out, label in ((plain, "constraints only"), (sym, "+ symmetric"),
+                       (anti, "+ anti-symmetric")):
+        panels.append({"mesh": out, "field": "design", "title": f"{label}: {where}",
+                       "points": centers[cells], "camera_position": flank[sgn], "n_seeds": 160})
+fvfviz.plot_panels(panels, fvfviz.figure_path("fig11_symmetric_design.png"), rows=2,
+                   share_clim=True, panel_size=(800, 640))
