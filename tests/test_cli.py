@@ -371,20 +371,25 @@ def test_old_verbs_and_hyphenated_names_are_aliases(verb, name) -> None:
     assert args.operation == name and args.func is cli.cmd_operation
 
 
-@pytest.fixture(scope="module")
-def meshes(tmp_path_factory):
-    """A bumpy icosphere with R, the tangent part of a rotation, and W, the tangent part of a
+@pytest.fixture(scope="module", params=["bumpy", "vase"])
+def meshes(request, tmp_path_factory):
+    """Two meshes, each with R, the tangent part of a rotation, and W, the tangent part of a
     constant direction (outside the span of 30 basis fields: the drift of #27 showed there), a
-    point function f; a remeshed rotated sphere as the target of a transport, and the correspondence file."""
+    point function f: a bumpy icosphere, and the vase (seam duplicates: results mapped back to
+    its own points); a remeshed rotated sphere as the target of a transport, and the
+    correspondence file."""
     from scipy.spatial import cKDTree
 
     import fvfviz
     from fvfviz.core import shapes
 
     d = tmp_path_factory.mktemp("ops")
-    s = datasets.sphere(2)
-    p = np.asarray(s.points, dtype=np.float64)
-    s.points = p * (1 + 0.1 * np.sin(3 * p[:, :1]) * np.cos(2 * p[:, 1:2]))
+    if request.param == "vase":
+        s = datasets.vase()
+    else:
+        s = datasets.sphere(2)
+        p = np.asarray(s.points, dtype=np.float64)
+        s.points = p * (1 + 0.1 * np.sin(3 * p[:, :1]) * np.cos(2 * p[:, 1:2]))
     c = np.asarray(s.cell_centers().points)
     n = np.asarray(s.compute_normals(cell_normals=True, point_normals=False)["Normals"])
     r = np.cross([0.0, 0.0, 1.0], c)
