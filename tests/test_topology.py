@@ -225,3 +225,35 @@ def test_the_filter_and_the_cli_give_a_new_point_and_line_set(tmp_path) -> None:
         assert np.array_equal(got.point_data[name], out.point_data[name]), name
     for name in ("saddle", "direction", "end_kind", "end_point", "length"):
         assert np.array_equal(got.cell_data[name], out.cell_data[name]), name
+
+
+def test_the_plugin_gives_the_filters_point_and_line_set() -> None:
+    """FVF Topology's output is a new vtkPolyData: the filter's points, vertex cells, lines and
+    arrays (the input surface is not passed through)."""
+    import importlib.util
+    from pathlib import Path
+
+    pv = pytest.importorskip("pyvista")
+    pytest.importorskip("vtkmodules")
+    import fvfviz
+
+    path = Path(__file__).resolve().parents[1] / "filters" / "fvfviz_paraview.py"
+    spec = importlib.util.spec_from_file_location("fvfviz_paraview_topology", path)
+    assert spec and spec.loader
+    plugin = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(plugin)
+    s = fvfviz.datasets.sphere(3)
+    s.cell_data["g"] = s.fvf_gradient(np.prod(s.points, axis=1))["gradient"]
+    alg = plugin.FVFTopology()
+    alg.SetInputDataObject(0, s)
+    alg.SetInputArrayToProcess(0, 0, 0, 1, "g")  # cell data
+    assert alg.Update() is not False
+    got = pv.wrap(alg.GetOutputDataObject(0))
+    want = s.fvf_topology("g")
+    assert (got.n_verts, got.n_lines, got.n_cells) == (14, 24, 38)
+    assert np.array_equal(got.points, want.points)
+    assert np.array_equal(got.lines, want.lines) and np.array_equal(got.verts, want.verts)
+    assert "g" not in got.cell_data and got.n_points == want.n_points
+    for data in ("point_data", "cell_data"):
+        for name in getattr(want, data).keys():
+            assert np.array_equal(getattr(got, data)[name], getattr(want, data)[name]), name

@@ -124,7 +124,13 @@ class Separatrices:
         return int(self.offsets.size - 1)
 
     def line(self, k: int) -> FloatArray:
-        """The points of line ``k``, shape (p_k, 3)."""
+        """The points of line ``k``, shape (p_k, 3).
+
+        Parameters
+        ----------
+        k : int
+            Line index, ``0..n_lines-1``.
+        """
         return self.points[self.offsets[k]:self.offsets[k + 1]]
 
 
