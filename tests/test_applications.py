@@ -39,14 +39,16 @@ def signed_cos(mesh, V, truth) -> float:
                            * (a * np.einsum("ij,ij->i", truth, truth)).sum()))
 
 
-def _pair(src_name: str, tgt_name: str, map_name: str):
-    if not SHARED_MESHES.is_dir():
-        pytest.skip("../shared/meshes is absent")
+def _pair(src_name: str, tgt_name: str):
+    """Two shipped models and their shipped point map (the same files as ../shared/meshes'
+    OFF meshes and maps, bit for bit), as core meshes and a vertex map."""
+    from fvfviz import datasets
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", _bridge.MeshFixWarning)
-        src = _bridge.bridge(read_mesh(SHARED_MESHES / src_name))
-        tgt = _bridge.bridge(read_mesh(SHARED_MESHES / tgt_name))
-    p2p_points = np.loadtxt(SHARED_MESHES / map_name, dtype=np.int64)
+        src = _bridge.bridge(datasets.model(src_name))
+        tgt = _bridge.bridge(datasets.model(tgt_name))
+    p2p_points = datasets.correspondence(src_name, tgt_name)
     p2p = tgt.point_to_vertex[p2p_points[src.vertex_to_point]]
     return src.tri, tgt.tri, p2p
 
@@ -81,7 +83,7 @@ def test_transport_camel_poses_pullback() -> None:
     |cos| >= 0.9 and 20% in L2 (the old unregularized fit: |cos| ~ 0.3-0.9, 4-60x too large).
     N_f = 200: the camel's coordinates need it (their own projection on 100 eigenfunctions
     reaches only |cos| 0.8)."""
-    m1, m2, p2p = _pair("camel-gallop-03.off", "camel-gallop-01.off", "camel-3_to_1")
+    m1, m2, p2p = _pair("camel-gallop-03", "camel-gallop-01")
     rows, res = _pullback_scores(m1, m2, p2p, 200)
     for name, (c, ratio, sc) in rows.items():
         assert c >= 0.9 and 0.8 <= ratio <= 1.2 and sc >= 0.85, (name, c, ratio, sc)
@@ -92,7 +94,7 @@ def test_transport_lion_cat_no_regression() -> None:
     """lion -> cat (not isometric, the map reaches about half the cat's vertices): at least as
     good as the unregularized fit was (min |cos| 0.73, L2 ratio up to 6): |cos| >= 0.8 and the
     norm within 25%."""
-    m1, m2, p2p = _pair("lion-00.off", "cat-00.off", "lion2cat")
+    m1, m2, p2p = _pair("lion-00", "cat-00")
     rows, _ = _pullback_scores(m1, m2, p2p, 100)
     for name, (c, ratio, sc) in rows.items():
         assert c >= 0.8 and 0.75 <= ratio <= 1.25 and sc >= 0.7, (name, c, ratio, sc)
@@ -199,17 +201,35 @@ def test_flow_trace_rotation_moves_values_by_the_angle(sphere4) -> None:
     assert np.sqrt(np.mean((back - y) ** 2)) < 0.02
 
 
-SHARED_NAMES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")) \
-    if SHARED_MESHES.is_dir() else []
+#: the shipped models (no ../shared needed), then the shared meshes that are not among them
+#: (the shipped camels, cat and lion are those OFF files; the bunny is decimated from its own)
+SHIPPED_SOURCES = ("camel-gallop-01.off", "camel-gallop-03.off", "cat-00.off", "lion-00.off")
+SHARED_NAMES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")
+                      and p.name not in SHIPPED_SOURCES) if SHARED_MESHES.is_dir() else []
 
 
-@pytest.mark.parametrize("name", SHARED_NAMES)
+def _real_names() -> list[str]:
+    from fvfviz.datasets import MODELS
+
+    return [f"model:{n}" for n in MODELS] + SHARED_NAMES
+
+
+def _real_mesh(name: str):
+    """A shipped model (``model:<name>``) or a shared mesh file, as PyVista reads it."""
+    if name.startswith("model:"):
+        from fvfviz import datasets
+
+        return datasets.model(name.removeprefix("model:"))
+    return read_mesh(SHARED_MESHES / name)
+
+
+@pytest.mark.parametrize("name", _real_names())
 def test_flow_stays_in_range_on_real_meshes(name) -> None:
     """A flow only moves values. The tangent part of a constant direction (not Killing: sinks and
     sources everywhere), f = x, t up to 3 times the shape's size: the default flow stays inside
     [min f, max f] to round-off (the spectral and hat exponentials left it by 4% to 1e8 of its
     width on cat-00), and a second run is bitwise identical."""
-    mesh = read_mesh(SHARED_MESHES / name)
+    mesh = _real_mesh(name)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", _bridge.MeshFixWarning)
         try:
@@ -306,14 +326,14 @@ def test_index_of_a_planar_saddle_and_source(disk_mesh) -> None:
         assert not res.interior[np.unique(disk_mesh.edges[disk_mesh.boundary_edges])].any()
 
 
-@pytest.mark.parametrize("name", SHARED_NAMES)
+@pytest.mark.parametrize("name", _real_names())
 def test_poincare_hopf_on_real_meshes(name) -> None:
     """Indices sum to the Euler characteristic on every closed shared mesh, for a random field
     and for the gradient of a coordinate; on meshes with boundary every boundary vertex is
     excluded."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", _bridge.MeshFixWarning)
-        mesh = read_mesh(SHARED_MESHES / name)
+        mesh = _real_mesh(name)
         try:
             br = _bridge.bridge(mesh)
         except ValueError:

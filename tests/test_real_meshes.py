@@ -1,5 +1,6 @@
-"""Every shared real mesh: filters work after fvf_repair (or say exactly what is wrong), outputs
-are finite and tangent, and the input is never modified."""
+"""Every real mesh (the shipped models, and the shared meshes when ../shared is here): filters
+work after fvf_repair (or say exactly what is wrong), outputs are finite and tangent, and the
+input is never modified."""
 
 from __future__ import annotations
 
@@ -8,31 +9,39 @@ import warnings
 import numpy as np
 import pytest
 
-from fvfviz import MeshFixWarning
+from fvfviz import MeshFixWarning, datasets
 from fvfviz.io import read_mesh
 
 from .conftest import SHARED_MESHES
 from .test_filters import assert_unchanged, snapshot
 
-MESHES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")) \
-    if SHARED_MESHES.is_dir() else []
+#: the shared files the shipped models are (bit for bit): run once, as models
+SHIPPED_SOURCES = ("camel-gallop-01.off", "camel-gallop-03.off", "cat-00.off", "lion-00.off")
+SHARED = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")
+                and p.name not in SHIPPED_SOURCES) if SHARED_MESHES.is_dir() else []
+MESHES = [f"model:{n}" for n in datasets.MODELS] + SHARED
+needs_shared = pytest.mark.skipif(not SHARED_MESHES.is_dir(),
+                                  reason="../shared/meshes is absent (this test needs its file)")
 #: meshes that need a lossy repair: what validation says before fvf_repair
 EXPECTED_ERROR = {
     "suzanne.obj": "non-manifold edge",
 }
 #: lossless defects fixed inside every filter, with a MeshFixWarning
 EXPECTED_FIX = {
-    "camel-gallop-01.off": "dropped 2 exact duplicate face",
+    "model:camel-gallop-01": "dropped 2 exact duplicate face",
     "cow.obj": "split 1 pinch vertex",
     "teapot.obj": "split 1 pinch vertex",
 }
 
-pytestmark = pytest.mark.skipif(not MESHES, reason="../shared/meshes is absent")
+def _mesh(name: str):
+    if name.startswith("model:"):
+        return datasets.model(name.removeprefix("model:"))
+    return read_mesh(SHARED_MESHES / name)
 
 
 @pytest.mark.parametrize("name", MESHES)
 def test_shared_mesh(name) -> None:
-    mesh = read_mesh(SHARED_MESHES / name)
+    mesh = _mesh(name)
     before = snapshot(mesh)
     kw = {"n_functions": 40, "n_basis_fields": 40}
     work = mesh
@@ -60,6 +69,7 @@ def test_shared_mesh(name) -> None:
     assert_unchanged(mesh, before)
 
 
+@needs_shared  # the shipped spot has no seams
 @pytest.mark.filterwarnings("ignore::fvfviz.core.NonTangentFieldWarning")
 def test_seams_map_back_to_input_points() -> None:
     """spot.obj stores 17568 points for 2930 vertices (UV seams): arrays line up with the input."""
@@ -77,6 +87,7 @@ def test_seams_map_back_to_input_points() -> None:
         assert np.ptp(vals) == 0.0
 
 
+@needs_shared
 def test_cow_topology_explained() -> None:
     """cow.obj has V - E + F = 1 although it looks closed: one vertex is a pinch where two fans of
     faces meet. The filters split it losslessly (with a warning naming the input point), which
