@@ -750,8 +750,11 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     (k, 3) array drawn as red dots), ``markers`` (a list of ``(points, colour)`` pairs) and
     ``lines`` (extra PolyData drawn in black over a light halo), ``bar_title`` (the colour
     bar's title; default ``∣V∣`` for fields, the array's name for scalars), ``streamlines``
-    (bool) and ``log_scale``. Panels fill ``rows`` rows left to right (e.g. a front and a back
-    row). Views are linked only when every panel uses the shared camera.
+    (bool), ``log_scale``, ``line_color`` and ``line_width`` (of ``lines``). Non-negative
+    ``scalars`` (norms, errors) get :func:`robust_clim` unless ``clim`` or
+    ``robust_clim=False``; cell scalars are shown at the vertices (area-weighted mean).
+    Panels fill ``rows`` rows left to right (e.g. a front and a back row). Views are linked
+    only when every panel uses the shared camera.
     Anti-aliased (SSAA, unless a panel uses LIC), smooth shading.
 
     Parameters
@@ -821,11 +824,17 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             vals = np.asarray(mesh[arr] if isinstance(arr, str) else arr, dtype=float)
             label = arr if isinstance(arr, str) else spec.get("title", "value")
             if vals.shape[0] == mesh.n_points:
+                weights = _vertex_mean(surf, _cell_areas(surf))
                 surf.point_data[label] = vals
-            else:
-                surf.cell_data[label] = vals
-            p.add_mesh(surf, scalars=label, cmap=cmap, clim=spec.get("clim"),
-                       show_scalar_bar=False, smooth_shading=True, split_sharp_edges=True)
+            else:  # shown at the vertices (area-weighted mean): per-face colours facet
+                weights = _cell_areas(surf)
+                surf.point_data[label] = _vertex_mean(surf, vals)
+            clim, log = spec.get("clim"), bool(spec.get("log_scale", False))
+            if clim is None and spec.get("robust_clim", bool(np.all(vals >= 0))):
+                clim, log = robust_clim(vals, weights=weights)
+            p.add_mesh(surf, scalars=label, preference="point", cmap=cmap, clim=clim,
+                       log_scale=log, show_scalar_bar=False, smooth_shading=True,
+                       split_sharp_edges=True)
             _style_bar(p.add_scalar_bar(**_bar_args(spec.get("bar_title", label), p)))
             p.camera_position = camera
         markers = [(spec["points"], "red")] if "points" in spec else []
@@ -837,7 +846,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                                    render_points_as_spheres=True, specular=0.6)
                 actor.mapper.resolve = "polygon_offset"
         if "lines" in spec:
-            add_lines(p, spec["lines"], color="black", width=3.0, halo="white")
+            add_lines(p, spec["lines"], color=spec.get("line_color", "black"),
+                      width=float(spec.get("line_width", 3.0)), halo="white")
         fill_view(p, mesh.points)
         if spec.get("title"):
             _add_title(p, spec["title"], font_size=14)
