@@ -5,7 +5,10 @@ index, :func:`fvfviz.core.singularities.singularities`): the index is exact and 
 closed mesh sum to its Euler characteristic (Poincaré–Hopf). Each is placed at the sub-face point
 where the field's linear model vanishes inside a face of the vertex's one-ring (the model: the
 linear interpolation of vertex vectors, the area-weighted means of the faces' vectors around each
-vertex, in the face's plane), or at the vertex itself where no face holds such a zero.
+vertex, in the face's plane), or at the vertex itself where no face holds such a zero. Faces
+where the field vanishes get a tiny fixed direction first (their region's index then lands on
+one of their vertices, so an extremum at a face centre is found). Boundary vertices have no
+index: a critical point on the boundary is not reported.
 
 Classification. The 2×2 Jacobian ``J`` of the field in the tangent plane at the point is the
 least-squares fit ``v(x) ≈ a + J x`` (area-weighted) of the face vectors on the vertex's two-ring
@@ -14,15 +17,15 @@ eigenvalues and ``|λ| = sqrt|det J|``: a negative index is a saddle; otherwise
 ``|re| ≤ tol |λ|`` a center, ``im ≤ tol |λ|`` a source (``re > 0``) or a sink, else a spiral
 source or sink by the sign of ``re`` (``tol``: ``center_tolerance``).
 
-Separatrices. From each saddle (``det J < 0``) four lines start a small step along ± the unstable
-eigenvector (traced forward) and ± the stable one (traced backward). They are exact flow lines of
-the piecewise-constant field, face to face as in :mod:`fvfviz.core.trace` (straight in each
-face; where two faces' fields meet head on, or no face takes the line out of a vertex, it slides
-along the edge: the Filippov solution, which is what the smooth field's flow line becomes in the
-limit), all lines advancing together (vectorized). A line ends in a critical point's
-neighbourhood (``end_radius``; its own saddle only after it has left it), at the boundary, at
-the length bound, or where the field stops it (a zero face or a discrete sink away from any
-critical point: ``stalled``).
+Separatrices. From each saddle whose fitted Jacobian agrees (``det J < 0``) four lines start a
+small step along ± the unstable eigenvector (traced forward) and ± the stable one (traced
+backward). They are exact flow lines of the piecewise-constant field, face to face as in
+:mod:`fvfviz.core.trace` (straight in each face; where two faces' fields meet head on, or no face
+takes the line out of a vertex, it slides along the edge: the Filippov solution, which is what
+the smooth field's flow line becomes in the limit), all lines advancing together (vectorized).
+A line ends in a critical point's neighbourhood (``end_radius``; its own saddle only after it
+has left it), at the boundary, at the length bound, or where the field stops it (a zero face or
+a discrete sink away from any critical point: ``stalled``).
 """
 
 from __future__ import annotations
