@@ -385,8 +385,9 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
 BAR_TITLE = "\u2223V\u2223"
 #: Area-weighted percentiles of the norm that bound the default colour range.
 CLIM_PERCENTILES = (2.0, 98.0)
-#: A default range spanning more than this many decades is coloured on a log scale.
-LOG_DECADES = 2.0
+#: A default range spanning more than this many decades is coloured on a log scale (a design
+#: field concentrated around its constraint on the bunny spans 1.96).
+LOG_DECADES = 1.5
 #: Flow lines are drawn over a halo of this colour, two pixels wider.
 HALO_COLOR = "#202020"
 #: Glyph colour: a red, which no viridis entry nor the white background is close to in hue.
@@ -407,7 +408,7 @@ def robust_clim(values: ArrayLike, *, weights: ArrayLike | None = None,
         cells on a thin part would otherwise count more than the body).
     percentiles : tuple of float, default: (2, 98)
         The range's bounds, as weighted percentiles.
-    log_decades : float, default: 2
+    log_decades : float, default: 1.5
         A range whose bounds differ by more than this many decades is returned for a log scale
         (its low end raised to the weighted 2nd percentile of the positive values).
 

@@ -72,7 +72,7 @@ assert c2 >= 0.9 and 0.8 <= q2 <= 1.2
 assert c2 > c3 and abs(np.log(q3)) > abs(np.log(q2))
 
 # %%
-clim = (0.0, float(np.percentile(np.linalg.norm(T, axis=1), 99)))  # one range: compared
+# one colour range for the four panels (compared): the robust 2-98% range of all their norms
 
 
 def side(mesh):
@@ -83,12 +83,12 @@ def side(mesh):
 
 
 fvfviz.plot_panels([
-    {"mesh": Mv, "field": "V1", "title": "V1 = N x grad(g o T) on M", "clim": clim, "lic": True,
+    {"mesh": Mv, "field": "V1", "title": "V₁ = N × ∇(g ∘ T) on M", "lic": True,
      "camera_position": side(Mv)},
-    {"mesh": truth, "field": "truth", "title": "truth N x grad g on N", "clim": clim, "lic": True,
+    {"mesh": truth, "field": "truth", "title": "truth N × ∇g on N", "lic": True,
      "camera_position": side(N)},
-    {"mesh": V2, "field": "transported", "title": "functional (Lemma 2.4)", "clim": clim, "lic": True,
+    {"mesh": V2, "field": "transported", "title": "functional (Lemma 2.4)", "lic": True,
      "camera_position": side(N)},
-    {"mesh": V3, "field": "transported", "title": "differential dT(V1)", "clim": clim, "lic": True,
+    {"mesh": V3, "field": "transported", "title": "differential dT(V₁)", "lic": True,
      "camera_position": side(N)},
-], fvfviz.figure_path("fig05_transport.png"), rows=2, panel_size=(1100, 760))
+], fvfviz.figure_path("fig05_transport.png"), rows=2, panel_size=(1100, 760), share_clim=True)

@@ -65,11 +65,24 @@ for p, kind in zip(pts, kinds, strict=True):
     print(f"{kind:>7} at {p}: index {int(index[disk].sum()):+d} in a disk of radius 0.3")
     assert int(index[disk].sum()) == (-1 if kind == "saddle" else 1)
 assert int(out2.field_data["singularity_index_total"][0]) == 2
-singular = out2.points[out2.field_data["singularity_index_points"]]
+ids = np.asarray(out2.field_data["singularity_index_points"])
+singular, sign = np.asarray(out2.points)[ids], index[ids]
+# prescribed: the singular vertices within the disks above; forced: the others
+prescribed = np.min(np.linalg.norm(singular[:, None] - pts[None], axis=2), axis=1) < 0.3
+print(f"{prescribed.sum()} prescribed and {(~prescribed).sum()} forced singular vertices")
 
 # %%
+# Markers: red +1, blue -1; large for the prescribed singularities, small for those
+# Poincaré–Hopf forces. Left: the constrained face (yellow). The spheroid from two sides.
+markers = [(singular[prescribed & (sign > 0)], "red", 44), (singular[prescribed & (sign < 0)],
+                                                            "blue", 44),
+           (singular[~prescribed & (sign > 0)], "red", 22),
+           (singular[~prescribed & (sign < 0)], "blue", 22)]
 fvfviz.plot_panels([
-    {"mesh": out1, "field": "design", "title": "one direction", "points": [c[cell]],
-     "camera_position": "xy"},  # the bunny is stored y-up, facing +z
-    {"mesh": out2, "field": "design", "title": "source, sink, vortex, saddle", "points": singular},
+    {"mesh": out1, "field": "design", "title": "one direction (yellow: its face)",
+     "markers": [([c[cell]], "yellow", 36)], "camera_position": "xy"},  # y-up, facing +z
+    {"mesh": out2, "field": "design", "title": "source (+x), saddle (-y): front",
+     "markers": markers, "camera_position": [(3.0, -3.0, 1.8), (0, 0, 0), (0, 0, 1)]},
+    {"mesh": out2, "field": "design", "title": "sink (-x), vortex (+y): back",
+     "markers": markers, "camera_position": [(-3.0, 3.0, 1.8), (0, 0, 0), (0, 0, 1)]},
 ], fvfviz.figure_path("fig07_design_constraints.png"), link_views=False)

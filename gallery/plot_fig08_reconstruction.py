@@ -69,14 +69,25 @@ assert index_near[sizes[-1]] == 2
 # %%
 fig, ax = plt.subplots(figsize=(4, 3))
 ax.plot(sizes, errors, "o-")
-ax.set_xlabel("N_D (basis operators)")
+ax.set_xlabel("$N_D$ (basis operators)")
 ax.set_ylabel("relative L2 error")
 ax.set_title("reconstruction error")
 fig.tight_layout()
 fig.savefig(fvfviz.figure_path("fig08_reconstruction_error.png"), dpi=100)
 
 cam = [(0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0)]  # look at the north pole
-fvfviz.plot_panels([{"mesh": mesh, "field": "V", "title": "V (index 2 at the pole)"}]
-                   + [{"mesh": mesh, "field": f"N_D = {n}", "title": f"N_D = {n}"}
-                      for n in (16, 30, 160)],
-                   fvfviz.figure_path("fig08_reconstruction.png"), camera_position=cam)
+marks = {}
+for name in ["V"] + [f"N_D = {n}" for n in (16, 30, 160)]:
+    s = mesh.fvf_singularities(name, name="index")
+    ids = np.asarray(s.field_data["index_points"])
+    idx = np.asarray(s["index"])[ids]
+    P = np.asarray(s.points)[ids]
+    marks[name] = [(P[idx > 0], "red", 20), (P[idx < 0], "blue", 20)]
+# one colour range (the norm of V, robust) for the field and its reconstructions; singular
+# vertices red (index > 0) and blue (< 0)
+fvfviz.plot_panels([{"mesh": mesh, "field": "V", "title": "V (index 2 at the pole)",
+                     "markers": marks["V"]}]
+                   + [{"mesh": mesh, "field": f"N_D = {n}", "title": f"N_D = {n}",
+                       "markers": marks[f"N_D = {n}"]} for n in (16, 30, 160)],
+                   fvfviz.figure_path("fig08_reconstruction.png"), camera_position=cam,
+                   share_clim=True)

@@ -143,10 +143,13 @@ for name, mesh in models.items():
     for key, out in (("fvf", ours), ("base", base)):
         tt = measure.time(np.asarray(out["akvf_0"]))
         out.cell_data["speed"] = np.linalg.norm(out["akvf_0"], axis=1)
-        panels[key].append({"mesh": out, "scalars": "speed",
+        lines = measure.lines(out, "akvf_0", tt)
+        ends = np.array([lines.get_cell(k).points[[0, -1]] for k in range(lines.n_lines)])
+        panels[key].append({"mesh": out, "scalars": "speed", "bar_title": "∣V∣",
                             "title": f"{name}: {'FVF' if key == 'fvf' else '[BCBSG10]'} "
                                      f"{row[key]:.2f}",
-                            "lines": measure.lines(out, "akvf_0", tt)})
+                            "lines": lines, "line_width": 5.0,
+                            "markers": [(ends[:, 0], "white", 16), (ends[:, 1], "red", 20)]})
 
 floor = rows["vase"]["floor"]
 print(f"noise floor (the exact Killing field of the vase): {floor:.3f} mean edge lengths")
@@ -175,6 +178,9 @@ assert rows["cat"]["indefinite"] and not rows["spot"]["indefinite"]
 
 # %%
 # Top row: this paper's AKVFs; bottom row: the baseline's, with the same seeds and time rule.
+# The measured flow lines are the figure's content: each starts at a white dot (a vertex of a
+# measured pair) and ends at a red dot (where the flow for the panel's time carried it); the
+# colour is the field's norm; the number in the title is the distortion (mean edge lengths).
 def view(mesh, direction, up) -> list:
     """A camera looking at the mesh's centre from ``direction``, with the model's up vector."""
     c = np.asarray(mesh.center)
