@@ -330,7 +330,8 @@ def add_operation(sub: Any, common: argparse.ArgumentParser, spec: ops.Spec) -> 
     if "cache" in _filter_takes(spec):
         _add_cache_arg(p)
     p.add_argument("-o", "--output", required=spec.name in _OUTPUT_REQUIRED,
-                   help="write the mesh with the outputs (.vtp)")
+                   help="write the new point and line set (.vtp)" if spec.makes_geometry
+                   else "write the mesh with the outputs (.vtp)")
     image = _IMAGES.get(spec.name)
     if image == "png":
         p.add_argument("--png", help="render the new field to this PNG (several fields: the "

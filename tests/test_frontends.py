@@ -74,7 +74,22 @@ def test_the_chain_covers_every_batch_operation() -> None:
     steps = set(_filters())
     batchable = {n for n, op in ops.OPERATIONS.items() if op.spec.surfaces == ("mesh",)}
     assert batchable <= steps
-    assert {s["filter"] for s in CHAIN} == batchable
+    # an operation that makes a new point and line set ends a chain: checked on its own below
+    arrays = {n for n in batchable if not ops.get(n).spec.makes_geometry}
+    assert {s["filter"] for s in CHAIN} == arrays
+    assert batchable - arrays == {"topology"}
+
+
+def test_batch_topology_step_gives_the_filters_point_and_line_set(meshes, tmp_path) -> None:
+    step = {"filter": "topology", "field": "R"}
+    res = fvfviz.batch([meshes["bumpy"]], [step], tmp_path / "out", n_workers=1, cache=False)
+    assert res.n_done == 1, res.failed
+    got = pv.read(tmp_path / "out" / "bumpy.vtp")
+    ref = fvfviz.topology(pv.read(meshes["bumpy"]), "R")
+    assert got.n_points == ref.n_points > 0 and got.n_cells == ref.n_cells
+    assert np.allclose(got.points, ref.points, rtol=0, atol=1e-12 * ref.length)
+    for key in ref.point_data:
+        assert np.array_equal(np.asarray(got.point_data[key]), np.asarray(ref.point_data[key]))
 
 
 def test_batch_steps_give_the_filters_arrays(meshes, tmp_path) -> None:

@@ -208,6 +208,8 @@ class Spec:
     positional : tuple of str
         Inputs and options the Python function takes positionally after its surfaces, in order
         (``("f", "t")`` for ``flow(mesh, f, t)``); the rest are keyword-only.
+    makes_geometry : bool
+        Its result is a new point and line set (:class:`Geometry`), not arrays on the input.
     """
 
     name: str
@@ -220,6 +222,7 @@ class Spec:
     aliases: tuple[str, ...] = ()
     label: str = ""
     positional: tuple[str, ...] = ()
+    makes_geometry: bool = False
 
     def option(self, name: str) -> Option:
         """The option called ``name`` (KeyError naming the options otherwise)."""
@@ -362,7 +365,12 @@ class Operation:
             raise TypeError(f"{self.spec.name} got unknown input(s) {', '.join(unknown)}.")
         opts = self.spec.check_options(dict(options or {}))
         given = {i.name: given.get(i.name) for i in self.spec.inputs}  # None: not given
-        return self.impl(surfs, given, opts, context or Context())
+        result = self.impl(surfs, given, opts, context or Context())
+        for r in result if isinstance(result, list) else [result]:
+            if (r.geometry is not None) != self.spec.makes_geometry:
+                raise RuntimeError(f"{self.spec.name}: its result does not match its spec "
+                                   "(makes_geometry); please report this.")
+        return result
 
 
 def _ours(module: str) -> bool:

@@ -52,7 +52,7 @@ def _topology(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> R
 
 
 TOPOLOGY = Operation(Spec(
-    name="topology", label="FVF Topology", positional=("field",),
+    name="topology", label="FVF Topology", positional=("field",), makes_geometry=True,
     summary="The topology of a per-cell field, as a new point and line set: critical points "
             "(source, sink, saddle, center, spiral source or sink; index, the Jacobian's "
             "eigenvalues) and the separatrices of the saddles (exact flow lines).",
