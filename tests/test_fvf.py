@@ -245,6 +245,13 @@ def test_ring_products_match_face_sum(shape) -> None:
     assert np.abs(spectral_operators(m, lb, vb, chunk_vertices=37) - ref).max() < 1e-13 * scale
     assert np.abs(spectral_operators(m, lb, vb, dtype=np.float32) - ref).max() < 1e-5 * scale
     assert np.abs(spectral_operators(m, lb, np.asarray(vb.fields)) - ref).max() < 1e-13 * scale
+    import fvfviz.core.fvf as fvf_mod
+
+    fvf_mod.ROTATED_SIXTH = False  # the (m, l)-antisymmetric path only (restored below)
+    try:
+        assert np.abs(spectral_operators(m, lb, vb) - ref).max() < 1e-13 * scale
+    finally:
+        fvf_mod.ROTATED_SIXTH = True
     # another LB basis (a flipped column): the recorded sources do not apply (the fields are
     # taken as gradients of the recipe's functions instead) and the result is still exact
     evecs = lb.evecs.copy()

@@ -18,6 +18,7 @@ wrong array (normals, per-vertex data) was passed.
 
 from __future__ import annotations
 
+import itertools
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -60,9 +61,15 @@ FEW_FIELDS = 8
 CHUNK_FACES = 512
 #: Rows per block in the (anti)symmetric products of gradient fields (see _ring_products).
 SOURCE_BLOCK = 20
-#: Columns per block of the rotated gradients' totally antisymmetric products on a closed mesh
-#: (see _ring_products): each block's wide product skips the rows below its first column.
+#: The rotated gradients' totally antisymmetric products on a closed mesh (see
+#: _ring_products): columns ``l`` per block of the small products, and how many blocks of rows
+#: ``k`` the wide product is split in (each against the columns ``l`` below its last row only;
+#: more blocks skip more but make the products narrower, and BLAS slower per operation).
 ROTATED_BLOCK = 20
+ROTATED_ROW_BLOCKS = 4
+#: Use that total antisymmetry (False: the rotated products go with the gradients' through the
+#: (m, l)-antisymmetric path; both are exact, this switch is for measuring one against the other).
+ROTATED_SIXTH = True
 
 
 class NonTangentFieldWarning(UserWarning):
@@ -414,9 +421,10 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
 
     On a closed mesh the rotated products ``R[k, m, l] = Σ_r A_r φ̄_k ⟨N × ∇φ_m, ∇φ_l⟩_r`` are
     totally antisymmetric (:func:`_antisymmetric_extension`): in the source-first order only
-    ``m < l < k`` is needed. Their columns ``(m, l)`` are taken in blocks of
-    :data:`ROTATED_BLOCK` values of ``l`` (``m`` up to the block's end) and each block's wide
-    product runs over the rows ``k`` from the block's first ``l`` on only."""
+    ``m < l < k`` is needed. Their columns ``(m, l)`` are laid out by blocks of
+    :data:`ROTATED_BLOCK` values of ``l`` (``m`` up to the block's end), and the rows ``k`` are
+    split in :data:`ROTATED_ROW_BLOCKS` blocks whose wide product takes the columns with ``l``
+    below the block's end only: a prefix of the columns."""
     nf = lb.size
     B = lb.evecs
     # bundles of lb-column fields with the same sources: (sources, column order, rotated flags)
@@ -434,13 +442,16 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
                 bundles.append((src, order, [rot]))
     # closed mesh: the rotated groups by total antisymmetry (sources, order, l-blocks (l0, l1))
     tri: list[tuple[NDArray, NDArray, list[tuple[int, int]]]] = []
-    if mesh.is_closed:
+    if mesh.is_closed and ROTATED_SIXTH:
         for src, order, rs in bundles:
             if True in rs:
                 rs.remove(True)
                 tri.append((src, order, [(l0, min(l0 + ROTATED_BLOCK, nf))
                                          for l0 in range(0, nf, ROTATED_BLOCK)]))
         bundles = [b for b in bundles if b[2]]
+    # row blocks (k0, k1) of the rotated wide products, of equal sizes
+    bounds = np.linspace(0, nf, min(nf, ROTATED_ROW_BLOCKS) + 1).round().astype(int)
+    row_blocks = [(int(k0), int(k1)) for k0, k1 in itertools.pairwise(bounds)]
     blocks = [[(j0, min(j0 + SOURCE_BLOCK, src.size)) for j0 in range(0, src.size, SOURCE_BLOCK)]
               for src, _, _ in bundles]
     widths = [(j1 - j0) * (nf - j0) * len(rots)
@@ -449,7 +460,7 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
     if parts.face is not None:
         widths.append(parts.face[1].shape[0] * nf)
     main = int(np.sum(widths))  # the columns whose wide product has all N_f rows
-    # the rotated blocks: columns (m < min(|s|, l1), l0 <= l < l1), rows k >= l0
+    # the rotated blocks: columns (m < min(|s|, l1), l0 <= l < l1)
     tri_blocks = [(l0, l1, min(src.size, l1)) for src, _, bl in tri for l0, l1 in bl]
     widths += [jm * (l1 - l0) for l0, l1, jm in tri_blocks]
     offsets = np.cumsum([0, *widths])
@@ -461,12 +472,19 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
     forms = sorted({r for _, _, rs in bundles for r in rs} | {r for _, _, r in parts.funcs}
                    | ({True} if tri else set()))
     a3 = dec.face_areas(mesh) / 3.0
-    acc = np.zeros((nf, main))
-    tri_acc = [np.zeros((nf - l0, jm * (l1 - l0))) for l0, l1, jm in tri_blocks]
+    # accumulated transposed, (columns, N_f): Xᵀ B runs at twice the rate of Bᵀ X here
+    acc_t = np.zeros((main, nf))
+    # per rotated bundle and row block: the width of the column prefix with l < k1
+    prefix = [[sum(min(src.size, l1) * (l1 - l0) for l0, l1 in bl if l0 < k1)
+               for _, k1 in row_blocks] for src, _, bl in tri]
+    tri_start = list(main + np.cumsum([0, *(pre[-1] for pre in prefix)]))
+    tri_acc = [[np.zeros((w, k1 - k0)) for (k0, k1), w in zip(row_blocks, pre, strict=True)]
+               for pre in prefix]
     # buffers reused by every chunk: a fresh one would cost its size in page faults each time
     X_buf: NDArray = np.empty((min(size, mesh.n_vertices), cols), dtype)
-    prod: NDArray = np.empty((nf, main), dtype)
-    tri_prod: list[NDArray] = [np.empty(a.shape, dtype) for a in tri_acc]
+    prod: NDArray = np.empty((main, nf), dtype)
+    tri_prod: list[list[NDArray]] = [[np.empty(a.shape, dtype) for a in accs]
+                                     for accs in tri_acc]
     for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
         c = vf.shape[0]
         # (A_r/3) ⟨∇a, ∇b⟩ and (A_r/3) ⟨N × ∇a, ∇b⟩ = -(A_r/3) ⟨∇a, N × ∇b⟩ as corner forms
@@ -497,22 +515,23 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
             _matmul_into(X, offsets[k], _ring_weights(pos, valid, loc, R, g).astype(dtype), Phi_all)
             k += 1
         if main:
-            acc += np.matmul(B[v0:v1].T.astype(dtype), X[:, :main], out=prod)
-        t = 0
-        for src, order, bl in tri:
+            acc_t += np.matmul(X[:, :main].T, B[v0:v1].astype(dtype), out=prod)
+        for b_, (src, order, bl) in enumerate(tri):
             Phi = Phi_all[:, :, order]
             left = np.matmul(Phi[:, :, :src.size].transpose(0, 2, 1), Ks[forms.index(True)])
-            Bo: NDArray = B[v0:v1, order].astype(dtype)  # (c, N_f), rows k in the source-first order
-            for _ in bl:
-                l0, l1, jm = tri_blocks[t]
-                _matmul_into(X, offsets[k], left[:, :jm], Phi[:, :, l0:l1])
-                tri_acc[t] += np.matmul(Bo[:, l0:].T, X[:, offsets[k]:offsets[k + 1]],
-                                        out=tri_prod[t])
+            for l0, l1 in bl:
+                _matmul_into(X, offsets[k], left[:, :min(src.size, l1)], Phi[:, :, l0:l1])
                 k += 1
-                t += 1
+            # (N_f, c), rows k in the source-first order
+            Bo: NDArray = B[v0:v1, order].astype(dtype)
+            c0 = tri_start[b_]
+            for (k0, k1), w, a_, p_ in zip(row_blocks, prefix[b_], tri_acc[b_], tri_prod[b_],
+                                           strict=True):
+                a_ += np.matmul(X[:, c0:c0 + w].T, Bo[:, k0:k1], out=p_)
         if progress is not None:
             progress(v1, mesh.n_vertices)
     del X_buf, prod, tri_prod  # the chunk buffers are not needed for the assembly below
+    acc = acc_t.T  # (N_f, columns)
     T = np.empty((parts.n, nf, nf))
     k = 0
     for (src, order, rs), bl in zip(bundles, blocks, strict=True):
@@ -536,14 +555,18 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
         k += 1
     if parts.face is not None:
         T[parts.face[0]] = acc[:, offsets[k]:main].reshape(nf, -1, nf).transpose(1, 0, 2)
-    t = 0
-    for src, order, bl in tri:
+    for b_, (src, order, bl) in enumerate(tri):
         ns = src.size
         rep_ = np.zeros((nf, ns, nf))  # [k, m, l] in the source-first order, m < l < k kept
-        for _ in bl:
-            l0, l1, jm = tri_blocks[t]
-            rep_[l0:, :jm, l0:l1] = tri_acc[t].reshape(nf - l0, jm, l1 - l0)
-            t += 1
+        for (k0, k1), a_ in zip(row_blocks, tri_acc[b_], strict=True):
+            c0 = 0
+            for l0, l1 in bl:
+                if l0 >= k1:
+                    break
+                jm = min(ns, l1)
+                rep_[k0:k1, :jm, l0:l1] = a_.T[:, c0:c0 + jm * (l1 - l0)].reshape(k1 - k0, jm,
+                                                                                  l1 - l0)
+                c0 += jm * (l1 - l0)
         U = _antisymmetric_extension(rep_)
         inv = np.empty(nf, dtype=np.int64)
         inv[order] = np.arange(nf)
