@@ -9,6 +9,12 @@ in the same run, so the table reports ratios on this machine, not absolute claim
     python benchmarks/run.py --meshes sphere6 --k 100 200 300 400 --name nsweep  # an N sweep
 
 Writes ``benchmarks/results/<name>.json``, ``.md`` and ``.csv`` (default name ``latest``).
+
+The ``fvfviz_tensor`` case measures the operator tensor against the machine's floor: its nominal
+operations (``0.75 · 2 |X| N_D N_f²``, the count before the symmetries of issue 31, so exact
+savings show up as a higher effective rate), its time, a float32 ``sgemm`` of 4096² measured in
+the same process just before (best of two), and the effective rate (nominal operations over
+the time).
 """
 
 from __future__ import annotations
@@ -127,6 +133,8 @@ def case(method: str, spec: str, k: int) -> dict:
 
         L, M = dec.cotan_laplacian(space.mesh), dec.hodge0(space.mesh)
         out["residual"] = residual(L, M, lb.evals, lb.evecs)
+    elif method == "fvfviz_tensor":
+        out |= tensor_against_floor(v, f, k)
     elif method == "fvfviz_lb":
         from fvfviz.core import dec, laplacian_eigenbasis, validate_mesh
         m = validate_mesh(v, f)
@@ -180,7 +188,46 @@ def case(method: str, spec: str, k: int) -> dict:
     return out
 
 
-METHODS = ["fvfviz_akvf", "fvfviz_lb", "scipy_eigsh", "eigsh_cholmod", "pyfm", "robust_laplacian"]
+def sgemm_gflops(n: int = 4096, repeat: int = 2) -> float:
+    """The float32 matrix-product rate of this machine now: ``n × n`` times ``n × n``, the best
+    of ``repeat`` (after one warm-up), in GFLOP/s."""
+    import numpy as np
+
+    a = np.random.default_rng(0).standard_normal((n, n)).astype(np.float32)
+    b = a @ a
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        np.matmul(a, a, out=b)
+        best = min(best, time.perf_counter() - t)
+    return 2.0 * n**3 / best / 1e9
+
+
+def tensor_against_floor(v, f, k: int) -> dict:
+    """The operator tensor (float32 products, as the filters use) timed alone, after the bases,
+    with the ``sgemm`` rate measured just before it."""
+    import numpy as np
+
+    from fvfviz.core import spectral_operators, validate_mesh
+    from fvfviz.core.field_basis import vector_field_basis
+    from fvfviz.core.space import build_lb
+
+    m = validate_mesh(v, f)
+    lb = build_lb(m, k, keep_factor=False)
+    vb = vector_field_basis(m, k, lb=lb)
+    sgemm = sgemm_gflops()
+    t0 = time.perf_counter()
+    spectral_operators(m, lb, vb, dtype=np.float32)
+    seconds = time.perf_counter() - t0
+    nominal = 0.75 * 2.0 * m.n_vertices * vb.size * lb.size**2
+    return {"seconds": seconds, "n_functions": lb.size, "n_basis_fields": vb.size,
+            "nominal_ops": nominal, "sgemm_gflops": sgemm,
+            "effective_gflops": nominal / seconds / 1e9,
+            "of_sgemm": nominal / seconds / 1e9 / sgemm}
+
+
+METHODS = ["fvfviz_akvf", "fvfviz_tensor", "fvfviz_lb", "scipy_eigsh", "eigsh_cholmod", "pyfm",
+           "robust_laplacian"]
 
 
 def _backend() -> str:
@@ -291,6 +338,15 @@ def markdown(rows: list[dict], info: dict) -> str:
     if fits:
         lines += ["", "Fitted time exponent in n (synthetic meshes): "
                   + ", ".join(f"{n} {e:.2f}" for n, e in fits) + "."]
+    floor = [(r["mesh"], r.get("k"), r["fvfviz_tensor"]) for r in rows
+             if "effective_gflops" in r.get("fvfviz_tensor", {})]
+    if floor:
+        lines += ["", "Operator tensor against the floor (nominal operations 0.75·2·n·N_D·N_f², "
+                  "float32 sgemm 4096² measured in the same process):", ""]
+        lines += [f"- {mesh}, N = {k}: {t['nominal_ops']:.3g} nominal operations in "
+                  f"{t['seconds']:.2f} s = {t['effective_gflops']:.1f} GFLOP/s against sgemm "
+                  f"{t['sgemm_gflops']:.1f} GFLOP/s ({t['of_sgemm']:.2f} of the floor)"
+                  for mesh, k, t in floor]
     backend = next((r["fvfviz_lb"].get("backend") for r in rows if "backend" in r["fvfviz_lb"]), None)
     if backend:
         lines += ["", f"fvfviz factorization backend: {backend}."]
