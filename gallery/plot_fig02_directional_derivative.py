@@ -86,11 +86,11 @@ cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * view),
 fvfviz.plot_panels([
     {"mesh": mesh, "field": "V", "title": "V", "n_seeds": 60},
     {"mesh": mesh, "scalars": "f", "title": "f"},
-    {"mesh": mesh, "field": "grad f", "title": "grad f", "n_seeds": 60},
-    {"mesh": mesh, "scalars": "D_V f", "title": "D_V f = <grad f, V>", "cmap": "coolwarm"},
+    {"mesh": mesh, "field": "grad f", "title": "∇f", "n_seeds": 60, "bar_title": "∣∇f∣"},
+    {"mesh": mesh, "scalars": "D_V f", "title": "D_V f = ⟨∇f, V⟩", "cmap": "coolwarm"},
 ] + [dict(spec, mesh=spot, camera_position=cam, points=[st.vertices[mark]]) for spec in (
-    {"field": "akvf_0", "title": "spot: V (AKVF)", "n_seeds": 80},
+    {"field": "akvf_0", "title": "spot: V (AKVF; red dot: V ⟂ ∇f)", "n_seeds": 80},
     {"scalars": "f", "title": "f"},
-    {"field": "grad f", "title": "grad f", "n_seeds": 80},
+    {"field": "grad f", "title": "∇f", "n_seeds": 80, "bar_title": "∣∇f∣"},
     {"scalars": "D_V f", "title": "D_V f", "cmap": "coolwarm", "clim": (-lim, lim)})],
     fvfviz.figure_path("fig02_directional_derivative.png"), rows=2)

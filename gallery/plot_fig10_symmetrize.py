@@ -55,8 +55,14 @@ print(f"{rings.size} rings; relative error to the ring average: sym(f) {err_sym:
 assert err_sym < 0.25 and err_f > 4 * err_sym
 
 # %%
+# the vase upright (its axis up, seen from the side where f is): it fills the tall panels
+side = np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0])
+top = axis_pt[np.argmax(axis_pt[:, 0])] - np.asarray(mesh.center)
+side = side if np.dot(side, top) > 0 else -side
+upright = [tuple(np.asarray(mesh.center) + 3.0 * mesh.length * side), tuple(mesh.center),
+           tuple(axis)]
 fvfviz.plot_panels([
     {"mesh": out, "field": "akvf_0", "title": "AKVF V"},
     {"mesh": sym, "scalars": "f", "title": "f"},
     {"mesh": sym, "scalars": "symmetrized", "title": "sym(f)"},
-], fvfviz.figure_path("fig10_symmetrize.png"))
+], fvfviz.figure_path("fig10_symmetrize.png"), camera_position=upright)
