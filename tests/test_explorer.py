@@ -183,7 +183,7 @@ CHROMIUM = shutil.which("chromium")
 def test_explorer_in_headless_chromium(tmp_path) -> None:
     """Driven as a user would: compute (the page stays live and shows progress), switch field
     and view (a real LIC texture), play the flow, reset the camera, download the screenshot and
-    the result, upload another mesh."""
+    the result, upload another mesh (one that needs repair: the status says what was fixed)."""
     pytest.importorskip("playwright")
     import imageio.v3 as iio
     import pyvista as pv
@@ -269,11 +269,10 @@ def test_explorer_in_headless_chromium(tmp_path) -> None:
             playing = view("playing", glyph)
             page.click("#reset_camera")
             reset = view("reset")
-            ell = datasets.ellipsoid(nu=24, nz=13)
-            ell.save(tmp_path / "upload.ply")
-            page.set_input_files("input[type=file]", str(tmp_path / "upload.ply"))
+            _needs_repair()[0].save(tmp_path / "upload.vtp")  # repaired on the way in
+            page.set_input_files("input[type=file]", str(tmp_path / "upload.vtp"))
             page.wait_for_function(
-                "document.querySelector('#status').innerText.includes('upload.ply')",
+                "document.querySelector('#status').innerText.includes('upload.vtp: repaired (')",
                 timeout=60_000)
             uploaded = view("uploaded", reset)
             browser.close()
