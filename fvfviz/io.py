@@ -8,9 +8,11 @@ import errno
 import logging
 import os
 import shutil
+import threading
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyvista as pv
@@ -58,25 +60,37 @@ class _DropVtkRecords(logging.Filter):
                                                                  "observers.py")
 
 
+_DROP_VTK = _DropVtkRecords()
+_quiet_lock = threading.Lock()
+_quiet_depth = 0
+_saved_verbosity: Any = None
+
 #: what PyVista's and VTK's warnings say when a reader failed on a damaged file
 _READER_FAILED = ("returned failure", "raised an error while reading")
 
 
 @contextlib.contextmanager
 def quiet_vtk() -> Iterator[None]:
-    """Keep VTK's messages off the terminal for the block: :vtk:`vtkLogger`'s lines on stderr
+    """Keep VTK's messages off the terminal for the block: ``vtkLogger``'s lines on stderr
     (a damaged file gave 20-26 of them before fvfviz's one-line error) and PyVista's log
     records of VTK's output window. Python warnings are left alone (the reader's failure is
     told by one).
     """
-    root = logging.getLogger()
-    drop = _DropVtkRecords()
-    root.addFilter(drop)
+    global _quiet_depth, _saved_verbosity
+    with _quiet_lock:  # reads in several threads: the first in saves, the last out restores
+        if _quiet_depth == 0:
+            _saved_verbosity = pv.vtk_verbosity(None)
+            pv.vtk_verbosity("off")
+            logging.getLogger().addFilter(_DROP_VTK)
+        _quiet_depth += 1
     try:
-        with pv.vtk_verbosity("off"):
-            yield
+        yield
     finally:
-        root.removeFilter(drop)
+        with _quiet_lock:
+            _quiet_depth -= 1
+            if _quiet_depth == 0:
+                logging.getLogger().removeFilter(_DROP_VTK)
+                pv.vtk_verbosity(_saved_verbosity)
 
 
 def _read(path: str | os.PathLike) -> pv.PolyData:

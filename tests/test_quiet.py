@@ -67,6 +67,26 @@ def test_read_mesh_of_a_damaged_file_logs_nothing(damaged, caplog, capfd) -> Non
     assert read_mesh(damaged["good"]).n_points == pv.Sphere().n_points
 
 
+def test_quiet_reads_from_threads_restore_vtk_verbosity(damaged) -> None:
+    """Reads in several threads at once: VTK's verbosity is back as it was after them all."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from fvfviz.io import read_mesh
+
+    before = pv.vtk_verbosity(None)
+
+    def read(i: int) -> int:
+        try:
+            read_mesh(damaged["half" if i % 2 else "good"])
+        except ValueError:
+            return 0
+        return 1
+
+    with ThreadPoolExecutor(4) as pool:
+        assert sum(pool.map(read, range(16))) == 8
+    assert pv.vtk_verbosity(None) == before
+
+
 def test_damaged_ply_is_a_value_error(damaged, capfd) -> None:
     from fvfviz.io import read_mesh
 
