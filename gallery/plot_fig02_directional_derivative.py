@@ -89,7 +89,7 @@ fvfviz.plot_panels([
     {"mesh": mesh, "field": "grad f", "title": "∇f", "n_seeds": 60, "bar_title": "∣∇f∣"},
     {"mesh": mesh, "scalars": "D_V f", "title": "D_V f = ⟨∇f, V⟩", "cmap": "coolwarm"},
 ] + [dict(spec, mesh=spot, camera_position=cam, points=[st.vertices[mark]]) for spec in (
-    {"field": "akvf_0", "title": "spot: V (AKVF; red dot: V ⟂ ∇f)", "n_seeds": 80},
+    {"field": "akvf_0", "title": "spot: V (AKVF; red dot: V ⊥ ∇f)", "n_seeds": 80},
     {"scalars": "f", "title": "f"},
     {"field": "grad f", "title": "∇f", "n_seeds": 80, "bar_title": "∣∇f∣"},
     {"scalars": "D_V f", "title": "D_V f", "cmap": "coolwarm", "clim": (-lim, lim)})],
