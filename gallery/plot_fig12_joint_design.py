@@ -27,7 +27,9 @@ decades between the body and the legs).
 Result, and where it differs from the paper: the coupling alone brings the disagreement from
 78° (uncoupled) to 36° with half the constraints per shape, but the separate designs with
 exactly transferred constraints agree better still (29°), so the paper's gain of joint over
-separate design is **not reproduced** on these poses. The fields concentrate on the thin legs
+separate design is **not reproduced** on these poses by the mean. By the median the joint design
+is marginally better (13.2° vs 14.0°): its mean is pulled up by regions where it points the
+opposite way (the mass near 180° in the histogram). The fields concentrate on the thin legs
 (rotations about a leg are nearly Killing), where most of the 42–64 singular points per design
 cluster; the paper's designs have a handful.
 
