@@ -246,3 +246,26 @@ def test_colour_bar_title_clear_of_labels(sphere, tmp_path, size) -> None:
     assert min(gaps) >= 6
     a = np.asarray(img, float)[..., :3]
     assert (a[:, -2:].mean(axis=2) > 240).all()  # nothing clipped at the right edge
+
+
+def test_robust_clim_weights_outliers_and_log() -> None:
+    """The range ignores 1% outliers, is of the area (not the cell count), and goes log only
+    when it spans decades; a constant field gets (0, value)."""
+    from fvfviz.render import robust_clim
+
+    rng = np.random.default_rng(0)
+    v = rng.uniform(1.0, 2.0, 1000)
+    v[:10] = 1e4  # outlier cells
+    (lo, hi), log = robust_clim(v)
+    assert 1.0 <= lo < 1.1 and 1.9 < hi <= 2.0 and not log
+    # 900 tiny cells of value 10 (a finely meshed thin part) and 100 big cells in [1, 2]: by
+    # area the surface is in [1, 2]; by count, 90% of it would be at 10
+    vals = np.r_[np.full(900, 10.0), np.linspace(1.0, 2.0, 100)]
+    area = np.r_[np.full(900, 1e-4), np.full(100, 1.0)]
+    assert robust_clim(vals, weights=area)[0][1] < 2.0
+    assert robust_clim(vals)[0][1] == 10.0
+    (lo, hi), log = robust_clim(np.geomspace(1e-6, 10.0, 500))
+    assert log and lo > 0 and hi / lo > 1e3
+    assert robust_clim(np.full(50, 3.0)) == ((0.0, 3.0), False)
+    with pytest.raises(ValueError, match="weights"):
+        robust_clim(v, weights=np.ones(3))
