@@ -17,16 +17,23 @@ PURE = {"_extras.py", "_progress.py"}
 NEEDS_PYVISTA = [
     *(f"fvfviz/{p.name}" for p in sorted((HERE / "fvfviz").glob("*.py")) if p.name not in PURE),
     "fvfviz/data/make.py",
-    "tests/test_applications.py",
+    "tests/test_akvf.py",
     "tests/test_cli.py",
     "tests/test_datasets.py",
+    "tests/test_design.py",
     "tests/test_explorer.py",
     "tests/test_filters.py",
+    "tests/test_flows.py",
+    "tests/test_frontends.py",
     "tests/test_gallery.py",
     "tests/test_packaging.py",
     "tests/test_paraview.py",
     "tests/test_real_meshes.py",
     "tests/test_render.py",
+    "tests/test_singularities.py",
+    "tests/test_surface.py",
+    "tests/test_trace.py",
+    "tests/test_transport.py",
 ]
 
 collect_ignore_glob = [] if importlib.util.find_spec("pyvista") else NEEDS_PYVISTA

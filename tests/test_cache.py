@@ -222,3 +222,26 @@ def test_second_session_on_a_boundary_mesh_skips_every_eigen_solve(tmp_path, mon
                                                    basis="gradient")
     np.testing.assert_allclose(fixed.ops, first.ops, atol=1e-8 * np.abs(first.ops).max())
 
+
+def test_cache_computes_a_key_once_under_threads() -> None:
+    """Two threads asking for the same space: it is computed once (the other thread waits),
+    and both get the same object (the cache had no per-key lock: both computed it)."""
+    import threading
+
+    from fvfviz.core.cache import SpaceCache
+
+    cache = SpaceCache()
+    m = validate_mesh(*shapes.icosphere(3))
+    got: list[object] = []
+
+    def ask() -> None:
+        got.append(cache.get(m, n_functions=40, n_basis_fields=40, basis="gradient"))
+
+    threads = [threading.Thread(target=ask) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert got[0] is got[1]
+    assert cache.builds == 2  # one LB basis and one space
+

@@ -11,6 +11,8 @@ import warnings
 import numpy as np
 import pytest
 
+from fvfviz import _bridge
+from fvfviz import core as fc
 from fvfviz.core import (
     FVFSpace,
     IndefiniteEnergyWarning,
@@ -24,6 +26,7 @@ from fvfviz.core import (
     validate_mesh,
 )
 from fvfviz.core.singularities import singularities, singularity_directions, singularity_ring
+from fvfviz.io import read_mesh
 
 # --------------------------------------------------------------------------------------------
 # The independent winding number: the field's turning along a ring of graph distance k around
@@ -438,7 +441,6 @@ def _shared_names() -> list[str]:
 def _shared(name: str) -> TriMesh:
     pytest.importorskip("pyvista")
     from fvfviz import core_mesh
-    from fvfviz.io import read_mesh
     from tests.conftest import SHARED_MESHES
 
     with warnings.catch_warnings():
@@ -469,3 +471,64 @@ def test_default_radius_works_on_every_mesh(name) -> None:
         eu = np.linalg.norm(mesh.vertices[mesh.faces[band]] - mesh.vertices[v], axis=2)
         assert np.all(eu <= dist[mesh.faces[band]] + 1e-9)
         assert len(singularity_directions(mesh, int(v), "saddle", radius=R)) >= 3
+
+
+def _poly(v, f):
+    import pyvista as pv
+
+    return pv.PolyData.from_regular_faces(np.asarray(v, float), np.asarray(f))
+
+
+def test_design_prescribes_singularities_of_stated_index() -> None:
+    """Fig. 7's spheroid, four points: every combination's prescribed index is the index inside
+    a disk around the point (radius 1.5x the imposed winding circle), and the total is 2. Zeros
+    alone give winding 0 there (the issue's failure), so the test fails without the winding."""
+    from fvfviz import datasets
+
+    ell = datasets.ellipsoid(1.0, 0.7)
+    pts = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], float)
+
+    def disk_sums(out, radius):
+        s = out.fvf_singularities("design")
+        d = np.linalg.norm(s.points[:, None, :] - pts[None], axis=2)
+        return [int(s["singularity_index"][d[:, k] < radius].sum()) for k in range(4)], \
+            int(s.field_data["singularity_index_total"][0])
+
+    kw = {"n_functions": 80, "n_basis_fields": 80}
+    from fvfviz.filters import default_cache
+
+    space = default_cache.get(_bridge.bridge(ell).tri, n_functions=80, n_basis_fields=80,
+                              basis="gradient")
+    radius = 1.5 * fc.default_singularity_radius(space)
+    for kinds in (("source", "sink", "vortex", "saddle"), ("source", "source", "saddle", "saddle"),
+                  ("vortex", "clockwise vortex", "sink", "sink")):
+        out = ell.fvf_design(singularities=list(zip(list(pts), kinds, strict=True)), **kw)
+        sums, total = disk_sums(out, radius)
+        assert sums == [1 if k != "saddle" else -1 for k in kinds], (kinds, sums)
+        assert total == 2
+    zeros_only = ell.fvf_design(zeros=list(pts), killing=0.05, **kw)
+    assert disk_sums(zeros_only, radius)[0] != [1, 1, 1, -1]
+    with pytest.raises(ValueError, match="singularity kind must be one of"):
+        ell.fvf_design(singularities=[(pts[0], "spiral")], **kw)
+
+
+@pytest.mark.parametrize("call, exc, match", [
+    (lambda s: s.fvf_design(directions=[(0, [1.0, 0, 0])], direction_weight=np.nan), ValueError,
+     "direction_weight must be finite"),
+    (lambda s: s.fvf_design(killing=-1.0), ValueError, "killing must be >= 0"),
+    (lambda s: s.fvf_design(killing=np.nan), ValueError, "killing must be finite"),
+    (lambda s: s.fvf_design(killing="1"), TypeError, "killing must be a real number"),
+    (lambda s: s.fvf_design(directions=[(0, s.cell_normals[0])]), ValueError,
+     "along the face's normal"),
+    (lambda s: s.fvf_self_map(rotation_axis=[0, 0, 0]), ValueError, "rotation_axis is the zero"),
+    (lambda s: s.fvf_self_map(reflection_normal=[0, 0, 0]), ValueError,
+     "reflection_normal is the zero"),
+    (lambda s: s.fvf_self_map(rotation_axis=[0, 0, 1], angle=np.inf), ValueError, "angle must be"),
+    (lambda s: s.fvf_self_map(reflection_normal=[0, 0, 1], center=[0, np.nan, 0]), ValueError,
+     "center must be finite"),
+])
+def test_design_and_self_map_bad_input(call, exc, match) -> None:
+    s = _poly(*shapes.icosphere(2))
+    with pytest.raises(exc, match=match):
+        call(s)
+

@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 
 from fvfviz import _bridge, datasets
 from fvfviz import core as fc
-from fvfviz.core import TriMesh, maps, validate_mesh
+from fvfviz.core import TriMesh, dec, maps, shapes, validate_mesh
 
 Map = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -361,3 +361,139 @@ def test_bad_method_and_lowpass_are_refused(spot) -> None:
         fc.transport(spot.S, spot.S, V, ident, method="potentials", lowpass=None)
     with pytest.raises(ValueError, match="points must be finite"):
         maps.smooth_map_coordinates(spot.M, spot.S.lb, np.zeros((3, 3)))
+
+
+def weighted_cos_and_ratio(mesh, V, truth) -> tuple[float, float]:
+    """Area- and |truth|-weighted |cos| between V and truth, and ‖V‖ / ‖truth‖ (L2 on faces)."""
+    a = dec.face_areas(mesh)
+    nv, nt = np.linalg.norm(V, axis=1), np.linalg.norm(truth, axis=1)
+    c = np.abs(np.einsum("ij,ij->i", V, truth)) / np.maximum(nv * nt, 1e-300)
+    return (float((a * nt * c).sum() / (a * nt).sum()),
+            float(np.sqrt((a * nv ** 2).sum() / (a * nt ** 2).sum())))
+
+
+def signed_cos(mesh, V, truth) -> float:
+    """The L2 cosine <V, truth> / (‖V‖ ‖truth‖): negative for a field of the wrong sign."""
+    a = dec.face_areas(mesh)
+    return float((a * np.einsum("ij,ij->i", V, truth)).sum()
+                 / np.sqrt((a * np.einsum("ij,ij->i", V, V)).sum()
+                           * (a * np.einsum("ij,ij->i", truth, truth)).sum()))
+
+
+def _pair(src_name: str, tgt_name: str):
+    """Two shipped models and their shipped point map (the same files as ../shared/meshes'
+    OFF meshes and maps, bit for bit), as core meshes and a vertex map."""
+    from fvfviz import datasets
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _bridge.MeshFixWarning)
+        src = _bridge.bridge(datasets.model(src_name))
+        tgt = _bridge.bridge(datasets.model(tgt_name))
+    p2p_points = datasets.correspondence(src_name, tgt_name)
+    p2p = tgt.point_to_vertex[p2p_points[src.vertex_to_point]]
+    return src.tri, tgt.tri, p2p
+
+
+def _smooth_functions(space: fc.FVFSpace) -> dict[str, np.ndarray]:
+    """Coordinates, low eigenfunctions and products of them, on the target."""
+    x = space.mesh.vertices
+    x = (x - x.mean(0)) / np.abs(x - x.mean(0)).max()
+    lam = space.lb.evals
+    E = space.lb.evecs[:, lam > 1e-6 * lam[-1]]  # non-constant (the camel has a 4-face piece)
+    return {"x": x[:, 0], "y": x[:, 1], "z": x[:, 2], "xy": x[:, 0] * x[:, 1],
+            "phi1": E[:, 0], "phi3": E[:, 2], "phi6": E[:, 5], "phi1*phi2": E[:, 0] * E[:, 1]}
+
+
+def _pullback_scores(m1, m2, p2p, nf, method="potentials"):
+    s1 = fc.FVFSpace.build(m1, n_functions=nf, n_basis_fields=100)
+    s2 = fc.FVFSpace.build(m2, n_functions=nf, n_basis_fields=100)
+    n1, n2 = dec.face_normals(m1), dec.face_normals(m2)
+    rows = {}
+    for name, g in _smooth_functions(s2).items():
+        gf, gg = dec.gradient(m1, g[p2p]), dec.gradient(m2, g)
+        for rot in (False, True):
+            V1, truth = (np.cross(n1, gf), np.cross(n2, gg)) if rot else (gf, gg)
+            res = fc.transport(s1, s2, V1, p2p, method=method)
+            rows[name + (" rotated" if rot else "")] = (
+                *weighted_cos_and_ratio(m2, res.field, truth), signed_cos(m2, res.field, truth))
+    return rows, res
+
+
+def _torus_harmonic(mesh, which: str) -> np.ndarray:
+    """The harmonic fields of a torus of revolution about z (R = 1): ``e_θ / ρ`` and
+    ``e_φ / ρ`` (ρ the distance to the axis; dθ and ⋆dθ are closed and co-closed)."""
+    c = mesh.vertices[mesh.faces].mean(axis=1)
+    rho = np.linalg.norm(c[:, :2], axis=1)
+    e_theta = np.stack([-c[:, 1], c[:, 0], np.zeros(len(c))], 1) / rho[:, None]
+    V = e_theta if which == "theta" else np.cross(dec.face_normals(mesh), e_theta)
+    return dec.tangent_part(mesh, V / rho[:, None])[0]
+
+
+def test_transport_camel_poses_pullback() -> None:
+    """camel-03 -> camel-01 with the good map: every smooth g, gradient and rotated alike, within
+    |cos| >= 0.9 and 20% in L2 (the old unregularized fit: |cos| ~ 0.3-0.9, 4-60x too large).
+    N_f = 200: the camel's coordinates need it (their own projection on 100 eigenfunctions
+    reaches only |cos| 0.8)."""
+    m1, m2, p2p = _pair("camel-gallop-03", "camel-gallop-01")
+    rows, res = _pullback_scores(m1, m2, p2p, 200)
+    for name, (c, ratio, sc) in rows.items():
+        assert c >= 0.9 and 0.8 <= ratio <= 1.2 and sc >= 0.85, (name, c, ratio, sc)
+    assert res.quality.ok and res.quality.distortion < 2.0
+
+
+def test_transport_lion_cat_no_regression() -> None:
+    """lion -> cat (not isometric, the map reaches about half the cat's vertices): at least as
+    good as the unregularized fit was (min |cos| 0.73, L2 ratio up to 6): |cos| >= 0.8 and the
+    norm within 25%."""
+    m1, m2, p2p = _pair("lion-00", "cat-00")
+    rows, _ = _pullback_scores(m1, m2, p2p, 100)
+    for name, (c, ratio, sc) in rows.items():
+        assert c >= 0.8 and 0.75 <= ratio <= 1.25 and sc >= 0.7, (name, c, ratio, sc)
+
+
+def test_transport_map_quality_flags_a_torn_map() -> None:
+    """The map distortion is < 2 for a smooth map and above the warning level for one that tears (10% of the
+    vertices sent to random places), and the filter warns for the latter."""
+    import pyvista as pv
+
+    import fvfviz
+
+    a = pv.Sphere(theta_resolution=30, phi_resolution=30)
+    b = pv.Sphere(theta_resolution=24, phi_resolution=36)
+    from scipy.spatial import cKDTree
+
+    corr = cKDTree(b.points).query(a.points)[1]
+    a.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], a.cell_centers().points)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fvfviz.TransportQualityWarning)
+        good = a.fvf_transport(b, "rot", correspondence=corr, n_functions=60)
+    assert good.field_data["transported_map_distortion"][0] < 2.0
+    bad = corr.copy()
+    rng = np.random.default_rng(0)
+    sel = rng.random(bad.size) < 0.1
+    bad[sel] = rng.integers(0, b.n_points, int(sel.sum()))
+    with pytest.warns(fvfviz.TransportQualityWarning, match="tears"):
+        out = a.fvf_transport(b, "rot", correspondence=bad, n_functions=60)
+    assert out.field_data["transported_map_distortion"][0] > maps.MAP_DISTORTION_WARN
+    with pytest.warns(fvfviz.TransportQualityWarning, match="collapses"):
+        out = a.fvf_transport(b, "rot", correspondence=np.zeros_like(corr), n_functions=60)
+    assert out.field_data["transported_map_coverage"][0] < 0.01
+
+
+def test_transport_torus_remeshed_keeps_harmonic_part() -> None:
+    """Same torus, two meshings, the identity map (nearest vertex): each harmonic field (closed
+    form above, not from the basis) arrives as the target's own, |cos| > 0.95 and L2 within 10%.
+    Its Hodge potentials are ~0, so dropping the harmonic part would send it to ~0."""
+    m1 = validate_mesh(*shapes.torus(48, 24))
+    m2 = validate_mesh(*shapes.torus(40, 28))
+    from scipy.spatial import cKDTree
+
+    p2p = cKDTree(m2.vertices).query(m1.vertices)[1]
+    s1 = fc.FVFSpace.build(m1, n_functions=60, n_basis_fields=60)
+    s2 = fc.FVFSpace.build(m2, n_functions=60, n_basis_fields=60)
+    for which in ("theta", "phi"):
+        res = fc.transport(s1, s2, _torus_harmonic(m1, which), p2p)
+        c, ratio = weighted_cos_and_ratio(m2, res.field, _torus_harmonic(m2, which))
+        assert c > 0.95 and 0.9 < ratio < 1.1, (which, c, ratio)
+        assert signed_cos(m2, res.field, _torus_harmonic(m2, which)) > 0.95
+

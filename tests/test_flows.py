@@ -1,0 +1,174 @@
+"""Flows of functions (fvfviz.core.flows, the flow operation) against truths: f ∘ Φ^t stays in
+[min f, max f]; on the unit sphere the flow of ∇z has the closed form z ∘ Φ^t = tanh(t + atanh z)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from fvfviz import _bridge
+from fvfviz import core as fc
+from fvfviz.core import dec, shapes, validate_mesh
+from fvfviz.io import read_mesh
+
+from .conftest import SHARED_MESHES
+
+
+def _sphere_grad_z_error(sub: int, t: float) -> tuple[float, float]:
+    m = validate_mesh(*shapes.icosphere(sub))
+    z = m.vertices[:, 2]
+    exact = np.tanh(t + np.arctanh(np.clip(z, -1 + 1e-15, 1 - 1e-15)))
+    val, unfinished = fc.flow_trace(m, dec.gradient(m, z), z, t)
+    assert unfinished == 0
+    w = dec.vertex_areas(m)
+    return (float(np.sqrt((w * (val - exact) ** 2).sum() / (w * exact ** 2).sum())),
+            float(np.abs(val - exact).max()))
+
+
+SHIPPED_SOURCES = ("camel-gallop-01.off", "camel-gallop-03.off", "cat-00.off", "lion-00.off")
+
+
+SHARED_NAMES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")
+                      and p.name not in SHIPPED_SOURCES) if SHARED_MESHES.is_dir() else []
+
+
+def _real_names() -> list[str]:
+    from fvfviz.datasets import MODELS
+
+    return [f"model:{n}" for n in MODELS] + SHARED_NAMES
+
+
+def _real_mesh(name: str):
+    """A shipped model (``model:<name>``) or a shared mesh file, as PyVista reads it."""
+    if name.startswith("model:"):
+        from fvfviz import datasets
+
+        return datasets.model(name.removeprefix("model:"))
+    return read_mesh(SHARED_MESHES / name)
+
+
+def _poly(v, f):
+    import pyvista as pv
+
+    return pv.PolyData.from_regular_faces(np.asarray(v, float), np.asarray(f))
+
+
+@pytest.mark.parametrize("t", [0.5, 1.0, 2.0, 3.0])
+def test_flow_trace_sphere_closed_form(t) -> None:
+    """z ∘ Φ^t = tanh(t + atanh z) for V = ∇z on the unit sphere (2.5k vertices): within 1% in
+    relative L2 (measured 0.15-0.32%; the spectral default was 3.7% off at t = 2 and 13% at 3)
+    and 0.1 pointwise (the poles, where the lines converge, carry the largest error)."""
+    rel, worst = _sphere_grad_z_error(4, t)
+    assert rel < 0.01 and worst < 0.1, (rel, worst)
+
+
+def test_flow_trace_converges_under_refinement() -> None:
+    """The error falls at least 2x per subdivision (h halves; measured about 3x)."""
+    errs = [_sphere_grad_z_error(s, 2.0)[0] for s in (3, 4, 5)]
+    assert errs[1] < errs[0] / 2 and errs[2] < errs[1] / 2, errs
+
+
+def test_flow_trace_rotation_moves_values_by_the_angle(sphere4) -> None:
+    """Under the rotation about z for angle θ, f ∘ Φ^θ(p) = f(R_θ p): x goes to x cos θ - y sin θ."""
+    from .conftest import rotation_field
+
+    x, y = sphere4.vertices[:, 0], sphere4.vertices[:, 1]
+    V = rotation_field(sphere4, [0.0, 0.0, 1.0])
+    for theta in (np.pi / 2, np.pi):
+        val, _ = fc.flow_trace(sphere4, V, x, theta)
+        exact = x * np.cos(theta) - y * np.sin(theta)
+        assert np.sqrt(np.mean((val - exact) ** 2)) < 0.02
+    back, _ = fc.flow_trace(sphere4, V, x, -np.pi / 2)  # backwards: +y
+    assert np.sqrt(np.mean((back - y) ** 2)) < 0.02
+
+
+@pytest.mark.parametrize("name", _real_names())
+def test_flow_stays_in_range_on_real_meshes(name) -> None:
+    """A flow only moves values. The tangent part of a constant direction (not Killing: sinks and
+    sources everywhere), f = x, t up to 3 times the shape's size: the default flow stays inside
+    [min f, max f] to round-off (the spectral and hat exponentials left it by 4% to 1e8 of its
+    width on cat-00), and a second run is bitwise identical."""
+    mesh = _real_mesh(name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _bridge.MeshFixWarning)
+        try:
+            br = _bridge.bridge(mesh)
+        except ValueError:
+            br = _bridge.bridge(mesh.fvf_repair())
+    m = br.tri
+    size = float(np.abs(m.vertices - m.vertices.mean(0)).max())
+    V = dec.tangent_part(m, np.tile([1.0, 0.3, 0.2], (m.n_faces, 1)))[0]
+    f = m.vertices[:, 0]
+    ts = [0.01 * size, 0.1 * size, size, 3 * size]
+    vals, unfinished = fc.flow_trace(m, V, f, ts)
+    assert unfinished == 0
+    width = np.ptp(f)
+    assert vals.max() <= f.max() + 1e-12 * width and vals.min() >= f.min() - 1e-12 * width
+    assert np.ptp(vals[-1]) < width  # values moved (towards the sinks)
+    again, _ = fc.flow_trace(m, V, f, ts)
+    assert np.array_equal(vals, again)
+
+
+def test_flow_filter_warns_for_unstable_exponentials() -> None:
+    """The filter's default stays in range silently; the spectral exponential of a non-Killing
+    field on a bumpy mesh leaves it and warns; times are validated."""
+    import pyvista as pv
+
+    import fvfviz
+
+    v, f = shapes.icosphere(4)
+    rng = np.random.default_rng(3)
+    v = v * (1 + 0.15 * rng.random(len(v)))[:, None]
+    s = pv.PolyData.from_regular_faces(v, f)
+    s.cell_data["v"] = dec.tangent_part(_bridge.bridge(s).tri,
+                                        np.tile([1.0, 0.3, 0.2], (s.n_cells, 1)))[0]
+    s.point_data["x"] = s.points[:, 0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = s.fvf_flow("x", 2.0, field="v")
+    assert np.ptp(out["fvf_flow"]) <= np.ptp(s["x"]) + 1e-12
+    with pytest.warns(fvfviz.FlowAccuracyWarning, match="leaves the range"):
+        s.fvf_flow("x", 5.0, field="v", method="spectral")
+    with pytest.raises(ValueError, match="too large for the hat-basis"):
+        s.fvf_flow("x", 1e9, field="v", method="hat")
+    for bad, exc in ((True, TypeError), ("1.0", TypeError), ([1.0, "2"], TypeError),
+                     (np.nan, ValueError), ([], ValueError)):
+        with pytest.raises(exc):
+            s.fvf_flow("x", bad, field="v")
+
+
+def test_flow_auto_picks_spectral_only_where_it_is_right() -> None:
+    """The default flow: a rotation of the sphere (Killing) with a smooth f uses the spectral
+    exponential (exact, cost independent of t); ∇z (not Killing) uses the characteristics; an
+    indicator f under the rotation would ring beyond the range with the spectral exponential
+    (Gibbs), so it falls back to the characteristics and stays in range."""
+    s = _poly(*shapes.icosphere(4))
+    m = _bridge.bridge(s).tri
+    s.cell_data["rot"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    s.cell_data["grad z"] = dec.gradient(m, m.vertices[:, 2])
+    x = s.points[:, 0]
+    rot = s.fvf_flow(x, np.pi / 2, field="rot")
+    assert rot.field_data["fvf_flow_method"][0] == "spectral"
+    assert np.sqrt(np.mean((rot["fvf_flow"] + s.points[:, 1]) ** 2)) < 0.01
+    assert s.fvf_flow(x, 1.0, field="grad z").field_data["fvf_flow_method"][0] == "trace"
+    ind = (x > 0.3).astype(float)
+    out = s.fvf_flow(ind, 1.0, field="rot")
+    assert out.field_data["fvf_flow_method"][0] == "trace"
+    assert out["fvf_flow"].min() >= -1e-12 and out["fvf_flow"].max() <= 1.0 + 1e-12
+
+
+def test_flow_of_a_huge_field_is_the_rescaled_flow() -> None:
+    """V x 1e300 for time t x 1e-300 is the flow of V for t (it overflowed to NaN); an overflowing
+    product t |V| is refused."""
+    s = _poly(*shapes.icosphere(3))
+    s.cell_data["r"] = np.cross([0.0, 0.0, 1.0], s.cell_centers().points)
+    x = s.points[:, 0]
+    for method in ("trace", "spectral"):
+        ref = s.fvf_flow(x, 1.0, field="r", method=method)["fvf_flow"]
+        big = s.fvf_flow(x, 1e-300, field=np.asarray(s["r"]) * 1e300, method=method)["fvf_flow"]
+        assert np.allclose(big, ref, atol=1e-12)
+    with pytest.raises(ValueError, match="overflows"):
+        s.fvf_flow(x, 1e300, field=np.asarray(s["r"]) * 1e300)
+

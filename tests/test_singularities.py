@@ -1,0 +1,102 @@
+"""Singular points and their indices (fvfviz.core.singularities): fields of known index, and
+Poincaré–Hopf (the indices sum to the Euler characteristic) on real meshes."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from fvfviz import _bridge
+from fvfviz.core import dec
+from fvfviz.core.singularities import singularities
+from fvfviz.io import read_mesh
+
+from .conftest import SHARED_MESHES
+
+SHIPPED_SOURCES = ("camel-gallop-01.off", "camel-gallop-03.off", "cat-00.off", "lion-00.off")
+
+
+SHARED_NAMES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")
+                      and p.name not in SHIPPED_SOURCES) if SHARED_MESHES.is_dir() else []
+
+
+def _real_names() -> list[str]:
+    from fvfviz.datasets import MODELS
+
+    return [f"model:{n}" for n in MODELS] + SHARED_NAMES
+
+
+def _real_mesh(name: str):
+    """A shipped model (``model:<name>``) or a shared mesh file, as PyVista reads it."""
+    if name.startswith("model:"):
+        from fvfviz import datasets
+
+        return datasets.model(name.removeprefix("model:"))
+    return read_mesh(SHARED_MESHES / name)
+
+
+def _index_at(mesh, res, point) -> int:
+    return int(res.index[int(np.argmin(np.linalg.norm(mesh.vertices - point, axis=1)))])
+
+
+def test_index_of_known_fields_on_the_sphere(sphere4) -> None:
+    """∇z: +1 at both poles (a source and a sink) and nowhere else; the rotation about z: +1 at
+    both poles (vortices); ∇(x² - y²): saddles (-1) at the poles, +1 at the four extrema on the
+    equator. -V and N × V have the same indices."""
+    m = sphere4
+    x, y, z = m.vertices.T
+    poles = [(0, 0, 1), (0, 0, -1)]
+    cases = {
+        "grad z": (dec.gradient(m, z), {p: 1 for p in poles}),
+        "rotation": (np.cross([0.0, 0, 1], m.vertices[m.faces].mean(1)), {p: 1 for p in poles}),
+        "saddles": (dec.gradient(m, x * x - y * y),
+                    {**{p: -1 for p in poles},
+                     **{p: 1 for p in [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)]}}),
+    }
+    n = dec.face_normals(m)
+    for name, (V, expected) in cases.items():
+        V = dec.tangent_part(m, V)[0]
+        for W in (V, -V, np.cross(n, V)):
+            res = singularities(m, W)
+            assert res.total == 2, name
+            assert len(res.vertices) == len(expected), (name, res.vertices)
+            for p, k in expected.items():
+                assert _index_at(m, res, np.array(p, float)) == k, (name, p)
+
+
+def test_index_of_a_planar_saddle_and_source(disk_mesh) -> None:
+    """On a flat square: (x, -y) about the centre has index -1, (x, y) +1; the boundary has no
+    index."""
+    c = disk_mesh.vertices[disk_mesh.faces].mean(axis=1) - [0.5, 0.5, 0.0]
+    centre = np.array([0.5, 0.5, 0.0])
+    for sgn, k in ((-1.0, -1), (1.0, 1)):
+        V = np.stack([c[:, 0], sgn * c[:, 1], np.zeros(len(c))], 1)
+        res = singularities(disk_mesh, V)
+        assert _index_at(disk_mesh, res, centre) == k
+        assert res.vertices.size == 1
+        assert not res.interior[np.unique(disk_mesh.edges[disk_mesh.boundary_edges])].any()
+
+
+@pytest.mark.parametrize("name", _real_names())
+def test_poincare_hopf_on_real_meshes(name) -> None:
+    """Indices sum to the Euler characteristic on every closed shared mesh, for a random field
+    and for the gradient of a coordinate; on meshes with boundary every boundary vertex is
+    excluded."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _bridge.MeshFixWarning)
+        mesh = _real_mesh(name)
+        try:
+            br = _bridge.bridge(mesh)
+        except ValueError:
+            br = _bridge.bridge(mesh.fvf_repair())
+    m = br.tri
+    rng = np.random.default_rng(0)
+    for V in (rng.standard_normal((m.n_faces, 3)), dec.gradient(m, m.vertices[:, 1])):
+        res = singularities(m, dec.tangent_part(m, V)[0])
+        if m.boundary_edges.size == 0:
+            assert res.total == m.euler_characteristic
+        else:
+            assert not res.interior[np.unique(m.edges[m.boundary_edges])].any()
+
