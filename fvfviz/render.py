@@ -208,7 +208,8 @@ def _point_vectors(br: Surface, V: FloatArray) -> FloatArray:
 
 def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: int = 1,
               steps: int = 40, step_size: float = 0.4, cmap: str = "viridis",
-              clim: Sequence[float] | None = None, log_scale: bool = False) -> pv.Actor:
+              clim: Sequence[float] | None = None, log_scale: bool = False,
+              print_quality: bool = False) -> pv.Actor:
     """A surface line-integral-convolution actor (``vtkSurfaceLICMapper``) coloured by ``|V|``.
 
     Deterministic: the noise texture comes from ``seed``.
@@ -231,10 +232,15 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
         Colour range (default: :func:`robust_clim` of ``|V|`` at the vertices).
     log_scale : bool, default: False
         Colour ``|V|`` on a log scale (``clim`` must then be positive).
+    print_quality : bool, default: False
+        The figure style of :func:`plot_field` and :func:`plot_panels` (see Notes). Off: the
+        interactive style (the texture multiplied by the colour map, intensity 0.8, no
+        anti-aliasing passes), which keeps the fine high-contrast streaks the explorer's
+        texture check measures.
 
     Notes
     -----
-    The texture is contrast-stretched (VTK's enhanced LIC: a high-pass pass between two
+    With ``print_quality`` the texture is contrast-stretched (VTK's enhanced LIC: a high-pass pass between two
     convolutions, then the intensities stretched to the full range) and anti-aliased (VTK's
     LIC anti-alias passes), and the colour map is blended with it (``ColorMode`` 0, LIC
     intensity 0.55) instead of multiplied: on the dark end of a colour map a multiplied texture
@@ -256,15 +262,20 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     lic.SetGenerateNoiseTexture(1)
     lic.SetNoiseGeneratorSeed(int(seed))
     lic.SetNormalizeVectors(1)
-    lic.SetEnhancedLIC(1)
-    lic.SetEnhanceContrast(3)  # ENHANCE_CONTRAST_BOTH: the LIC and the final colour
-    lic.SetLowLICContrastEnhancementFactor(0.02)
-    lic.SetHighLICContrastEnhancementFactor(0.02)
-    lic.SetAntiAlias(2)
     lic.SetNumberOfSteps(int(steps))
     lic.SetStepSize(float(step_size))
-    lic.SetColorMode(0)
-    lic.SetLICIntensity(0.55)
+    if print_quality:
+        lic.SetEnhancedLIC(1)
+        lic.SetEnhanceContrast(3)  # ENHANCE_CONTRAST_BOTH: the LIC and the final colour
+        lic.SetLowLICContrastEnhancementFactor(0.02)
+        lic.SetHighLICContrastEnhancementFactor(0.02)
+        lic.SetAntiAlias(2)
+        lic.SetColorMode(0)
+        lic.SetLICIntensity(0.55)
+    else:
+        lic.SetEnhanceContrast(1)
+        lic.SetColorMode(1)
+        lic.SetLICIntensity(0.8)
     if clim is None:
         (lo, hi), log_scale = robust_clim(norm, weights=dec.vertex_areas(br.tri))
     else:
@@ -355,7 +366,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         log = False
     title_bar = bar_title if bar_title is not None else BAR_TITLE
     if lic:
-        actor = lic_actor(surf, name, cmap=cmap, clim=clim, log_scale=log)
+        actor = lic_actor(surf, name, cmap=cmap, clim=clim, log_scale=log, print_quality=True)
         p.add_actor(actor)
         _style_bar(p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(title_bar, p)))
     else:
