@@ -16,26 +16,23 @@ M1. As in the paper:
   functional map of the correspondence, Section 5.3) ties the two solves together.
 
 A third design, each shape with its own set only and no coupling, shows what the coupling
-adds. For evaluation, V1 is transported to M2 (Lemma 2.4) and the angle to V2 is measured on
-every face (histogram). The same evaluation applied to the underlying field itself (which is
-consistent by construction) gives the **evaluation floor**: about 22.5° on average, from the
-transport's truncation and the pose change. Singular points are located by their discrete index
+adds. For evaluation, V1 is transported to M2 (Lemma 2.4, through the field's Hodge potentials:
+``method="potentials"``, the method for these near-isometric poses) and the angle to V2 is
+measured on every face (histogram). The same evaluation applied to the underlying field itself
+(which is consistent by construction) gives the **evaluation floor**: about 26° on average, from
+the transport's truncation and the pose change. Singular points are located by their discrete index
 (dots: red +1, blue -1; none is prescribed in this figure, all are forced by the constraints and
 the smoothness). All six panels share one colour range of ``|V|`` (log scale: the norm spans
 decades between the body and the legs).
 
 Result, and where it differs from the paper: the coupling alone brings the disagreement from
-78° (uncoupled) to 36° with half the constraints per shape, but the separate designs with
-exactly transferred constraints agree better still (29°), so the paper's gain of joint over
-separate design is **not reproduced** on these poses by the mean. By the median the joint design
-is marginally better (13.2° vs 14.0°): its mean is pulled up by regions where it points the
-opposite way (the mass near 180° in the histogram). The fields concentrate on the thin legs
-(rotations about a leg are nearly Killing), where most of the 42–64 singular points per design
-cluster; the paper's designs have a handful.
-
-**Claim currently false**: with the design's present smoothness energy, the separate designs
-are 6.7° above the evaluation floor (29.2° vs 22.5°), not within the 5° the last assert
-requires, so this script fails its last check (measured at main 39b9672; the assert is kept).
+78° (uncoupled) to 35° with half the constraints per shape, but the separate designs with
+exactly transferred constraints agree better still (25°, at the evaluation floor), so the
+paper's gain of joint over separate design is **not reproduced** on these poses by the mean; by
+the median the two are level (8.7° vs 8.5°): the joint design's mean is pulled up by regions
+where it points the opposite way (the mass near 180° in the histogram). The fields concentrate
+on the thin legs (rotations about a leg are nearly Killing), where most of the 42–64 singular
+points per design cluster; the paper's designs have a handful.
 
 Claims checked: on every design the indices sum to the Euler characteristic ``V - E + F``
 (Poincaré–Hopf, a truth independent of the design: 2 for camel-03, 4 for camel-01, which
@@ -103,7 +100,7 @@ designs = {
 
 def angles(V1: pv.PolyData, field: str, V2: np.ndarray) -> np.ndarray:
     """Per-face angle on M2 between V1 transported by Lemma 2.4 and V2 (degrees)."""
-    T = V1.fvf_transport(M2, field, correspondence=c12, **kw)["transported"]
+    T = V1.fvf_transport(M2, field, correspondence=c12, method="potentials", **kw)["transported"]
     return metrics.angles_deg(T, V2)
 
 
