@@ -11,6 +11,30 @@ from fvfviz.core import TriMesh, shapes, validate_mesh
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 SHARED_MESHES = SHARED / "meshes"
+#: the shared files the shipped models are (bit for bit): tests run them once, as models
+SHIPPED_SOURCES = ("camel-gallop-01.off", "camel-gallop-03.off", "cat-00.off", "lion-00.off")
+#: the shared meshes that are not shipped (empty without ../shared)
+SHARED_NAMES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")
+                      and p.name not in SHIPPED_SOURCES) if SHARED_MESHES.is_dir() else []
+
+
+def real_mesh_names() -> list[str]:
+    """Every real mesh a test can use: the shipped models (``model:<name>``), then the shared
+    meshes that are not shipped."""
+    from fvfviz.datasets import MODELS
+
+    return [f"model:{n}" for n in MODELS] + SHARED_NAMES
+
+
+def real_mesh(name: str):
+    """A name of :func:`real_mesh_names` as PyVista reads it (the PyVista layer is imported
+    here, so core-only test runs never reach it)."""
+    from fvfviz import datasets
+    from fvfviz.io import read_mesh
+
+    if name.startswith("model:"):
+        return datasets.model(name.removeprefix("model:"))
+    return read_mesh(SHARED_MESHES / name)
 
 
 @pytest.fixture(scope="session")

@@ -12,7 +12,7 @@ import pytest
 
 import fvfviz.core.cache as cache_mod
 import fvfviz.core.space as space_mod
-from fvfviz.core import TriMesh, shapes, validate_mesh
+from fvfviz.core import shapes, validate_mesh
 from fvfviz.core.cache import SpaceCache
 
 Arrays = dict[str, np.ndarray]
@@ -55,14 +55,6 @@ def _rewrite(path: Path, corrupt: Callable[[Arrays], Arrays]) -> None:
         np.savez(fh, **corrupt(arrays))
 
 
-@pytest.fixture(scope="module")
-def bumpy() -> TriMesh:
-    """No symmetry (simple eigenvalues), 642 vertices (block Lanczos, not dense)."""
-    v, f = shapes.icosphere(3)
-    rng = np.random.default_rng(1)
-    c = rng.standard_normal((4, 3))
-    bump = sum(0.1 * np.exp(-2.0 * np.sum((v - ci / np.linalg.norm(ci)) ** 2, 1)) for ci in c)
-    return validate_mesh(v * (1 + bump)[:, None], f)
 
 
 def _count_solves(monkeypatch: pytest.MonkeyPatch, name: str) -> list[int]:
@@ -80,28 +72,28 @@ def _count_solves(monkeypatch: pytest.MonkeyPatch, name: str) -> list[int]:
 
 
 @pytest.mark.parametrize("how", list(CORRUPTIONS))
-def test_a_wrong_lb_file_is_reported_and_recomputed(bumpy, tmp_path, monkeypatch, how) -> None:
+def test_a_wrong_lb_file_is_reported_and_recomputed(bumpy_mesh, tmp_path, monkeypatch, how) -> None:
     solves = _count_solves(monkeypatch, "laplacian_eigenbasis")
-    good = SpaceCache(directory=tmp_path).lb(bumpy, 24)
+    good = SpaceCache(directory=tmp_path).lb(bumpy_mesh, 24)
     (path,) = tmp_path.iterdir()
     _rewrite(path, CORRUPTIONS[how])
     with pytest.warns(UserWarning, match=r"ignoring the cached basis .*recomputing"):
-        fixed = SpaceCache(directory=tmp_path).lb(bumpy, 24)
+        fixed = SpaceCache(directory=tmp_path).lb(bumpy_mesh, 24)
     assert solves == [24, 24]
     np.testing.assert_allclose(fixed.evals, good.evals, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(fixed.evecs, good.evecs, atol=1e-8)
     # the file was rewritten whole: the next session reads it without a solve or a warning
-    again = SpaceCache(directory=tmp_path).lb(bumpy, 24)
+    again = SpaceCache(directory=tmp_path).lb(bumpy_mesh, 24)
     assert solves == [24, 24]
     np.testing.assert_array_equal(again.evecs, good.evecs)
 
 
-def test_a_good_lb_file_passes_the_checks(bumpy, tmp_path, monkeypatch, recwarn) -> None:
+def test_a_good_lb_file_passes_the_checks(bumpy_mesh, tmp_path, monkeypatch, recwarn) -> None:
     """The checks accept what the solver wrote (no warning, no second solve), also on a mesh
     with several pieces (a zero eigenvalue each) and on the sphere (degenerate eigenspaces)."""
     v, f = shapes.icosphere(3)
     two = validate_mesh(np.vstack([v, 0.5 * v + [3.0, 0.0, 0.0]]), np.vstack([f, f + len(v)]))
-    for mesh in (bumpy, validate_mesh(v, f), two):
+    for mesh in (bumpy_mesh, validate_mesh(v, f), two):
         solves = _count_solves(monkeypatch, "laplacian_eigenbasis")
         first = SpaceCache(directory=tmp_path).lb(mesh, 30)
         again = SpaceCache(directory=tmp_path).lb(mesh, 30)
@@ -125,12 +117,12 @@ def test_a_wrong_dirichlet_file_is_reported_and_recomputed(tmp_path, monkeypatch
     np.testing.assert_allclose(fixed[1], good[1], atol=1e-8)
 
 
-def test_a_wrong_mass_is_reported(bumpy, tmp_path) -> None:
-    SpaceCache(directory=tmp_path).lb(bumpy, 10)
+def test_a_wrong_mass_is_reported(bumpy_mesh, tmp_path) -> None:
+    SpaceCache(directory=tmp_path).lb(bumpy_mesh, 10)
     (path,) = tmp_path.iterdir()
     _rewrite(path, lambda z: {**z, "mass": z["mass"] * 1.5})
     with pytest.warns(UserWarning, match="mass matrix is not this mesh's"):
-        SpaceCache(directory=tmp_path).lb(bumpy, 10)
+        SpaceCache(directory=tmp_path).lb(bumpy_mesh, 10)
 
 
 # -- bases on disk across sessions (moved from the old test_eigen.py) ------------------------

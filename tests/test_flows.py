@@ -11,9 +11,8 @@ import pytest
 from fvfviz import _bridge
 from fvfviz import core as fc
 from fvfviz.core import dec, shapes, validate_mesh
-from fvfviz.io import read_mesh
 
-from .conftest import SHARED_MESHES
+from .conftest import real_mesh, real_mesh_names
 
 
 def _sphere_grad_z_error(sub: int, t: float) -> tuple[float, float]:
@@ -25,28 +24,6 @@ def _sphere_grad_z_error(sub: int, t: float) -> tuple[float, float]:
     w = dec.vertex_areas(m)
     return (float(np.sqrt((w * (val - exact) ** 2).sum() / (w * exact ** 2).sum())),
             float(np.abs(val - exact).max()))
-
-
-SHIPPED_SOURCES = ("camel-gallop-01.off", "camel-gallop-03.off", "cat-00.off", "lion-00.off")
-
-
-SHARED_NAMES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")
-                      and p.name not in SHIPPED_SOURCES) if SHARED_MESHES.is_dir() else []
-
-
-def _real_names() -> list[str]:
-    from fvfviz.datasets import MODELS
-
-    return [f"model:{n}" for n in MODELS] + SHARED_NAMES
-
-
-def _real_mesh(name: str):
-    """A shipped model (``model:<name>``) or a shared mesh file, as PyVista reads it."""
-    if name.startswith("model:"):
-        from fvfviz import datasets
-
-        return datasets.model(name.removeprefix("model:"))
-    return read_mesh(SHARED_MESHES / name)
 
 
 def _poly(v, f):
@@ -84,13 +61,13 @@ def test_flow_trace_rotation_moves_values_by_the_angle(sphere4) -> None:
     assert np.sqrt(np.mean((back - y) ** 2)) < 0.02
 
 
-@pytest.mark.parametrize("name", _real_names())
+@pytest.mark.parametrize("name", real_mesh_names())
 def test_flow_stays_in_range_on_real_meshes(name) -> None:
     """A flow only moves values. The tangent part of a constant direction (not Killing: sinks and
     sources everywhere), f = x, t up to 3 times the shape's size: the default flow stays inside
     [min f, max f] to round-off (the spectral and hat exponentials left it by 4% to 1e8 of its
     width on cat-00), and a second run is bitwise identical."""
-    mesh = _real_mesh(name)
+    mesh = real_mesh(name)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", _bridge.MeshFixWarning)
         try:

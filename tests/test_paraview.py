@@ -502,9 +502,9 @@ def test_plugin_streamlines_from_seeds_and_spectral_flow() -> None:
 
 def test_plugin_design_singularity_and_symmetry() -> None:
     """Design with a source at a point is the PyVista filter's design (validated against index
-    truths in test_design and test_singularities), and its indices sum to χ = 2; with a symmetry under the mirror
-    z = 0 the field satisfies V(S p) = dS V(p) (RMS error below 0.2 of |V|), which the same
-    design without the term does not (above 0.5)."""
+    truths in test_design and test_singularities), and its indices sum to χ = 2; with a
+    symmetry under the mirror z = 0 the field satisfies V(S p) = dS V(p) (RMS error below 0.2
+    of |V|), which the same design without the term does not (above 0.5)."""
     import pyvista as pv
     from scipy.spatial import cKDTree
     from vtkmodules.vtkCommonDataModel import vtkDataObject

@@ -12,14 +12,10 @@ import pytest
 from fvfviz import MeshFixWarning, datasets
 from fvfviz.io import read_mesh
 
-from .conftest import SHARED_MESHES
+from .conftest import SHARED_MESHES, real_mesh_names
 from .test_filters import assert_unchanged, snapshot
 
-#: the shared files the shipped models are (bit for bit): run once, as models
-SHIPPED_SOURCES = ("camel-gallop-01.off", "camel-gallop-03.off", "cat-00.off", "lion-00.off")
-SHARED = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")
-                and p.name not in SHIPPED_SOURCES) if SHARED_MESHES.is_dir() else []
-MESHES = [f"model:{n}" for n in datasets.MODELS] + SHARED
+MESHES = real_mesh_names()
 needs_shared = pytest.mark.skipif(not SHARED_MESHES.is_dir(),
                                   reason="../shared/meshes is absent (this test needs its file)")
 #: meshes that need a lossy repair: what validation says before fvf_repair

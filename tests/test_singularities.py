@@ -11,30 +11,8 @@ import pytest
 from fvfviz import _bridge
 from fvfviz.core import dec
 from fvfviz.core.singularities import singularities
-from fvfviz.io import read_mesh
 
-from .conftest import SHARED_MESHES
-
-SHIPPED_SOURCES = ("camel-gallop-01.off", "camel-gallop-03.off", "cat-00.off", "lion-00.off")
-
-
-SHARED_NAMES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")
-                      and p.name not in SHIPPED_SOURCES) if SHARED_MESHES.is_dir() else []
-
-
-def _real_names() -> list[str]:
-    from fvfviz.datasets import MODELS
-
-    return [f"model:{n}" for n in MODELS] + SHARED_NAMES
-
-
-def _real_mesh(name: str):
-    """A shipped model (``model:<name>``) or a shared mesh file, as PyVista reads it."""
-    if name.startswith("model:"):
-        from fvfviz import datasets
-
-        return datasets.model(name.removeprefix("model:"))
-    return read_mesh(SHARED_MESHES / name)
+from .conftest import real_mesh, real_mesh_names
 
 
 def _index_at(mesh, res, point) -> int:
@@ -79,14 +57,14 @@ def test_index_of_a_planar_saddle_and_source(disk_mesh) -> None:
         assert not res.interior[np.unique(disk_mesh.edges[disk_mesh.boundary_edges])].any()
 
 
-@pytest.mark.parametrize("name", _real_names())
+@pytest.mark.parametrize("name", real_mesh_names())
 def test_poincare_hopf_on_real_meshes(name) -> None:
     """Indices sum to the Euler characteristic on every closed shared mesh, for a random field
     and for the gradient of a coordinate; on meshes with boundary every boundary vertex is
     excluded."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", _bridge.MeshFixWarning)
-        mesh = _real_mesh(name)
+        mesh = real_mesh(name)
         try:
             br = _bridge.bridge(mesh)
         except ValueError:

@@ -11,19 +11,11 @@ import numpy as np
 import pytest
 
 import fvfviz.core.space as space_mod
-from fvfviz.core import TriMesh, shapes, validate_mesh
 from fvfviz.core.cache import SpaceCache, check_operators
 
 SIZES = {"n_functions": 30, "n_basis_fields": 20, "basis": "gradient"}
 
 
-@pytest.fixture(scope="module")
-def bumpy() -> TriMesh:
-    v, f = shapes.icosphere(3)
-    rng = np.random.default_rng(1)
-    c = rng.standard_normal((4, 3))
-    bump = sum(0.1 * np.exp(-2.0 * np.sum((v - ci / np.linalg.norm(ci)) ** 2, 1)) for ci in c)
-    return validate_mesh(v * (1 + bump)[:, None], f)
 
 
 def _count_assemblies(monkeypatch: pytest.MonkeyPatch, *, fail: bool = False) -> list[int]:
@@ -45,30 +37,30 @@ def _ops_file(directory: Path) -> Path:
     return path
 
 
-def test_second_session_reads_the_tensor(bumpy, tmp_path, monkeypatch, recwarn) -> None:
+def test_second_session_reads_the_tensor(bumpy_mesh, tmp_path, monkeypatch, recwarn) -> None:
     calls = _count_assemblies(monkeypatch)
-    first = SpaceCache(directory=tmp_path).get(bumpy, **SIZES)
+    first = SpaceCache(directory=tmp_path).get(bumpy_mesh, **SIZES)
     assert calls == [1]
     path = _ops_file(tmp_path)
-    assert path.name == f"ops_{bumpy.key}_nf30_nd20_gradient.npz"
+    assert path.name == f"ops_{bumpy_mesh.key}_nf30_nd20_gradient.npz"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
     with np.load(path) as z:
         assert z["ops"].dtype == np.float32
     monkeypatch.undo()
     _count_assemblies(monkeypatch, fail=True)
-    again = SpaceCache(directory=tmp_path).get(bumpy, **SIZES)
+    again = SpaceCache(directory=tmp_path).get(bumpy_mesh, **SIZES)
     np.testing.assert_array_equal(again.ops, first.ops)
     np.testing.assert_array_equal(again.killing_energy(), first.killing_energy())
     # the stored float32 tensor is the assembled one to float32 round-off
     monkeypatch.undo()
-    exact = space_mod.spectral_operators(bumpy, first.lb, first.basis, dtype=np.float64)
+    exact = space_mod.spectral_operators(bumpy_mesh, first.lb, first.basis, dtype=np.float64)
     assert np.abs(first.ops - exact).max() < 1e-5 * np.abs(exact).max()
     assert not [w for w in recwarn if "ignoring the cached" in str(w.message)]
     # other sizes are another file, and the check of the good file passes
-    SpaceCache(directory=tmp_path).get(bumpy, n_functions=30, n_basis_fields=18,
+    SpaceCache(directory=tmp_path).get(bumpy_mesh, n_functions=30, n_basis_fields=18,
                                        basis="gradient")
     assert len([p for p in tmp_path.iterdir() if p.name.startswith("ops_")]) == 2
-    check_operators(bumpy, first.lb, first.basis, np.asarray(first.ops))
+    check_operators(bumpy_mesh, first.lb, first.basis, np.asarray(first.ops))
 
 
 def _rewrite(path: Path, change: Callable[[np.ndarray], np.ndarray]) -> None:
@@ -95,33 +87,33 @@ DAMAGE: dict[str, Callable[[Path], None]] = {
 
 
 @pytest.mark.parametrize("how", list(DAMAGE))
-def test_a_damaged_tensor_is_reported_and_recomputed(bumpy, tmp_path, monkeypatch,
+def test_a_damaged_tensor_is_reported_and_recomputed(bumpy_mesh, tmp_path, monkeypatch,
                                                      how) -> None:
     calls = _count_assemblies(monkeypatch)
-    good = SpaceCache(directory=tmp_path).get(bumpy, **SIZES)
+    good = SpaceCache(directory=tmp_path).get(bumpy_mesh, **SIZES)
     DAMAGE[how](_ops_file(tmp_path))
     with pytest.warns(UserWarning, match=r"ignoring the cached operator tensor .*recomputing"):
-        fixed = SpaceCache(directory=tmp_path).get(bumpy, **SIZES)
+        fixed = SpaceCache(directory=tmp_path).get(bumpy_mesh, **SIZES)
     assert calls == [1, 1]
     np.testing.assert_array_equal(fixed.ops, good.ops)
-    again = SpaceCache(directory=tmp_path).get(bumpy, **SIZES)  # rewritten whole
+    again = SpaceCache(directory=tmp_path).get(bumpy_mesh, **SIZES)  # rewritten whole
     assert calls == [1, 1]
     np.testing.assert_array_equal(again.ops, good.ops)
 
 
-def test_a_tensor_of_other_bases_is_not_used(bumpy, tmp_path, monkeypatch) -> None:
+def test_a_tensor_of_other_bases_is_not_used(bumpy_mesh, tmp_path, monkeypatch) -> None:
     """A new LB basis file (here: one eigenvector's sign flipped, still valid eigenpairs) makes
     the stored tensor another basis' tensor: it is reported and recomputed."""
     from fvfviz.core import LBBasis
 
     calls = _count_assemblies(monkeypatch)
-    SpaceCache(directory=tmp_path).get(bumpy, **SIZES)
+    SpaceCache(directory=tmp_path).get(bumpy_mesh, **SIZES)
     (lb_path,) = (p for p in tmp_path.iterdir() if p.name.startswith("lb_"))
     lb = LBBasis.load(lb_path)
     evecs = np.array(lb.evecs)
     evecs[:, 3] *= -1
     LBBasis(lb.evals, evecs, lb.mass, lb.mesh_key).save(lb_path)
     with pytest.warns(UserWarning, match="assembled from other bases"):
-        fixed = SpaceCache(directory=tmp_path).get(bumpy, **SIZES)
+        fixed = SpaceCache(directory=tmp_path).get(bumpy_mesh, **SIZES)
     assert calls == [1, 1]
     assert np.array_equal(fixed.lb.evecs, evecs)
