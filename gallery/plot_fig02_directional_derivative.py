@@ -6,10 +6,14 @@ A vector field V acts on a function f by the directional derivative ``D_V f = �
 The discrete operator ``D_V = W⁻¹ S`` (Eq. 10) is the per-face inner product averaged to the
 vertices (Eq. 11, ``D_V = P D^F_V``). Where V is orthogonal to ∇f the derivative vanishes.
 
-Claims checked: the sparse matrix ``D_V`` applied to f equals ``P ⟨∇f, V⟩`` to round-off; on the
-sphere, for the rotation about z and ``f = x + z²/2``, ``D_V f = -y`` in closed form (within 1%);
-on the real model spot (bottom row), Lemma 4.3 (summation by parts) holds to round-off, and at
-the marked point, where V ⟂ ∇f, ``D_V f`` is below a tenth of its median size.
+Claims checked (``check_closed_form``, ``check_vanishes``; a sign-flipped or rotated field fails
+them, ``tests/test_gallery_claims.py``): on the sphere, for the rotation about z and
+``f = x + z²/2``, ``D_V f = -y`` in closed form (within 1%); on the real model spot (bottom row),
+at the marked point, where V ⟂ ∇f, ``D_V f`` is below a tenth of its median size.
+
+Sanity checks, not claims (they hold for any field, being the code's own identities): the sparse
+matrix ``D_V`` applied to f equals ``P ⟨∇f, V⟩`` to round-off, and Lemma 4.3 (summation by parts)
+holds to round-off on spot.
 """
 
 # %%
@@ -21,6 +25,21 @@ import fvfviz
 from fvfviz import datasets
 from fvfviz.core import dec, face_to_vertex_operator, hat_operator
 
+
+def check_closed_form(Df: np.ndarray, y: np.ndarray) -> float:
+    """Claim: ``D_V f = -y`` on the sphere (rotation about z, ``f = x + z²/2``), relative L2
+    error below 1%. Returns the error."""
+    err = float(np.sqrt(np.mean((Df + y) ** 2) / np.mean(y ** 2)))
+    assert err < 0.01, f"D_V f is {err:.3f} (relative L2) from the closed form -y"
+    return err
+
+
+def check_vanishes(Df: np.ndarray, mark: int) -> None:
+    """Claim: where V ⟂ ∇f (vertex ``mark``), ``D_V f`` is below a tenth of its median size."""
+    assert abs(Df[mark]) < 0.1 * np.median(np.abs(Df)), (
+        f"|D_V f| = {abs(Df[mark]):.2e} at the marked vertex, median {np.median(np.abs(Df)):.2e}")
+
+
 mesh = datasets.sphere(4)
 tri = fvfviz.core_mesh(mesh).tri
 c = mesh.cell_centers().points
@@ -31,13 +50,11 @@ D = hat_operator(tri, V)
 Df = D @ f
 expected = face_to_vertex_operator(tri) @ np.einsum("ij,ij->i", grad, V)
 print("max |D_V f - P<grad f, V>| =", np.abs(Df - expected).max())
-assert np.abs(Df - expected).max() < 1e-12 * np.abs(Df).max()
+assert np.abs(Df - expected).max() < 1e-12 * np.abs(Df).max()  # sanity check: Eq. 11 itself
 
 # D_V f = -y exactly for f = x in the smooth case; here f = x + z²/2: D_V f = -y (z² is invariant)
 y = tri.vertices[:, 1]
-err = np.sqrt(np.mean((Df + y) ** 2) / np.mean(y ** 2))
-print(f"relative L2 error against -y: {err:.4f}")
-assert err < 0.01
+print(f"relative L2 error against -y: {check_closed_form(Df, y):.4f}")
 
 # %%
 # On a real model (spot, shipped, CC0): V its first AKVF, f a height function. Lemma 4.3,
@@ -56,7 +73,7 @@ lhs, rhs = float(w @ Dfs), float(-(w * fs) @ dec.divergence(st, Vs))
 scale = float(w @ np.abs(Dfs))
 print(f"spot, Lemma 4.3: sum w D_V f = {lhs:.3e}, -sum w f div V = {rhs:.3e} "
       f"(scale {scale:.3e})")
-assert abs(lhs - rhs) < 1e-12 * scale
+assert abs(lhs - rhs) < 1e-12 * scale  # sanity check: an identity of the discretization
 # the marked point: a vertex where V is orthogonal to grad f on every face around it (among
 # vertices on the camera's side with a strong field and gradient): D_V f nearly vanishes there
 gs = dec.gradient(st, fs)
@@ -71,7 +88,7 @@ ok = (strong > np.percentile(strong, 50)) & ((st.vertices - st.vertices.mean(0))
 mark = int(np.flatnonzero(ok)[np.argmin(worst[ok])])
 print(f"marked vertex: |cos(V, grad f)| <= {worst[mark]:.3f} on its faces, |D_V f| there "
       f"{abs(Dfs[mark]):.2e} vs median {np.median(np.abs(Dfs)):.2e}")
-assert abs(Dfs[mark]) < 0.1 * np.median(np.abs(Dfs))
+check_vanishes(Dfs, mark)
 
 mesh.cell_data["V"] = V
 mesh.cell_data["grad f"] = grad

@@ -7,9 +7,11 @@ Scaling V2 by a function s that varies along V1 gives ``[V1, s V2] = V1(s) V2``,
 Brackets are commutators of operators, ``D_1 D_2 - D_2 D_1`` (Eq. 5), projected back on the
 basis operators.
 
-Claims checked: ``|[V1, V2]| ≤ 1% of |[V1, s V2]|``, ``[V1, s V2] ∥ V2`` (cosine with the
-closed form ``-0.5 sin(u) V2`` above 0.95), and the bracket of the commuting pair falls like
-``h²`` under refinement.
+Claims checked (``check_brackets``, ``check_order``; a sign-flipped bracket, a non-commuting
+pair or a bracket that does not converge fails them, ``tests/test_gallery_claims.py``):
+``|[V1, V2]| ≤ 1% of |[V1, s V2]|``, ``[V1, s V2] ∥ V2`` (cosine with the closed form
+``-0.5 sin(u) V2`` above 0.95), and the bracket of the commuting pair falls like ``h²`` under
+refinement.
 
 **The paper's 1e-8 is not reproduced.** The paper reports an average norm of ``[V1, V2]`` "on
 the order of 1e-8" with the operators of its Section 4. Here V1 (``|V1| = ρ ≈ 1``) and V2
@@ -41,6 +43,23 @@ import fvfviz
 from fvfviz import datasets
 from fvfviz.core import dec, metrics
 
+
+def check_brackets(tri, b12: np.ndarray, b13: np.ndarray, closed_form: np.ndarray) -> None:
+    """Claim: ``|[V1, V2]| ≤ 1%`` of ``|[V1, s V2]|`` and ``[V1, s V2]`` has L2 cosine > 0.95 with
+    its closed form ``V1(s) V2`` (per-face fields on ``tri``)."""
+    ratio = metrics.l2_norm(tri, b12) / metrics.l2_norm(tri, b13)
+    parallel = metrics.cosine(tri, b13, closed_form)
+    print(f"|[V1,V2]| / |[V1,sV2]| = {ratio:.4f};  cos([V1,sV2], V1(s) V2) = {parallel:.4f}")
+    assert ratio <= 0.01, f"[V1, V2] is {ratio:.3f} of [V1, s V2]: the pair does not commute"
+    assert parallel > 0.95, f"cos([V1, s V2], V1(s) V2) = {parallel:.3f}"
+
+
+def check_order(coarse: float, mid: float, fine: float) -> None:
+    """Claim: the average |[V1, V2]| falls like h² on the 48×24, 96×48, 128×64 tori."""
+    assert coarse / mid > 3.0, f"h halved: |[V1, V2]| fell by {coarse / mid:.2f} (h² gives 4)"
+    assert mid / fine > 1.5, f"h times 3/4: |[V1, V2]| fell by {mid / fine:.2f} (h² gives 1.78)"
+
+
 R, r = 1.0, 0.4
 mesh = datasets.torus(128, 64, R=R, r=r)
 tri = fvfviz.core_mesh(mesh).tri
@@ -56,11 +75,7 @@ kw = {"n_functions": 150, "n_basis_fields": 150}
 b12 = mesh.fvf_lie_bracket("V1", "V2", name="[V1,V2]", **kw)["[V1,V2]"]
 out = mesh.fvf_lie_bracket("V1", "s V2", name="[V1,sV2]", **kw)
 b13 = out["[V1,sV2]"]
-ratio = metrics.l2_norm(tri, b12) / metrics.l2_norm(tri, b13)
-parallel = metrics.cosine(tri, b13, (-0.5 * np.sin(u))[:, None] * V2)
-print(f"|[V1,V2]| / |[V1,sV2]| = {ratio:.4f};  cos([V1,sV2], V1(s) V2) = {parallel:.4f}")
-assert ratio <= 0.01
-assert parallel > 0.95
+check_brackets(tri, b12, b13, (-0.5 * np.sin(u))[:, None] * V2)
 
 
 def average_bracket(nu: int, nv: int) -> float:
@@ -80,8 +95,7 @@ def average_bracket(nu: int, nv: int) -> float:
 
 coarse, mid, fine = average_bracket(48, 24), average_bracket(96, 48), average_bracket(128, 64)
 print(f"average |[V1, V2]|: {coarse:.2e} (48x24), {mid:.2e} (96x48), {fine:.2e} (128x64)")
-assert coarse / mid > 3.0  # h halves: second order gives 4 (measured 3.8)
-assert mid / fine > 1.5  # h shrinks by 3/4: second order gives 1.78
+check_order(coarse, mid, fine)  # measured: 3.8 and 1.76
 
 # %%
 out.cell_data["s"] = s

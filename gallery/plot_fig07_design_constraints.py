@@ -10,15 +10,17 @@ prescribed singularities on a spheroid — a source, a sink, a vortex (index +1 
 and kitten are not available; the Stanford bunny shipped with fvfviz (``datasets.model("bunny")``,
 a decimated scan with its holes) is used for the direction, a spheroid for the singularities.
 
-Claims checked: the designed field points along the prescribed direction (cosine > 0.99) and
-the smoothness term carries it to the faces around the constrained one, which are not
-constrained (mean cosine with the direction transported there > 0.9; a random or a
-sign-flipped field fails both); the
-discrete index (``fvf_singularities``: the field's turn around each vertex's one-ring, corrected by
-the angle defect) summed over a disk around each prescribed point is the prescribed index, and
-all indices sum to 2 (Poincaré–Hopf). Zeros alone (the figure's former setting) do not make
-singularities: their winding is 0. Poincaré–Hopf forces the other singularities the field has
-(the four prescribed indices sum to 2 already, so the others pair up into +1/-1).
+Claims checked (``check_direction``, ``check_prescribed``; a random or a sign-flipped field fails
+the first, a field with its singularities elsewhere the second, ``tests/test_gallery_claims.py``):
+the designed field points along the prescribed direction (cosine > 0.99) and the smoothness term
+carries it to the faces around the constrained one, which are not constrained (mean cosine with
+the direction transported there > 0.9); the discrete index (``fvf_singularities``: the field's
+turn around each vertex's one-ring, corrected by the angle defect) summed over a disk around
+each prescribed point is the prescribed index. A sanity check, not a claim: all indices sum to 2
+(Poincaré–Hopf holds for any field on the spheroid, so it cannot fail). Zeros alone (the
+figure's former setting) do not make singularities: their winding is 0. Poincaré–Hopf forces the
+other singularities the field has (the four prescribed indices sum to 2 already, so the others
+pair up into +1/-1).
 """
 
 # %%
@@ -30,6 +32,30 @@ import fvfviz
 from fvfviz import datasets
 from fvfviz.filters import AKVFQualityWarning
 
+
+def check_direction(got: np.ndarray, want: np.ndarray, near: np.ndarray,
+                    want_near: np.ndarray) -> tuple[float, float]:
+    """Claim: the field ``got`` (3,) at the constrained face has cosine > 0.99 with ``want``, and
+    the field on the unconstrained faces nearby ``near`` (k, 3) has mean cosine > 0.9 with
+    ``want_near``, the direction projected on their planes. Returns both cosines."""
+    cos = float(np.dot(got, want) / (np.linalg.norm(got) * np.linalg.norm(want)))
+    cos_near = float(np.mean(np.sum(near * want_near, 1) / (
+        np.linalg.norm(near, axis=1) * np.linalg.norm(want_near, axis=1))))
+    assert cos > 0.99, f"cosine with the prescribed direction {cos:.3f}"
+    assert cos_near > 0.9, f"mean cosine on the faces nearby {cos_near:.3f}"
+    return cos, cos_near
+
+
+def check_prescribed(points: np.ndarray, index: np.ndarray, where: np.ndarray, kinds: list,
+                     *, radius: float = 0.3) -> None:
+    """Claim: the per-vertex indices ``index`` summed over the disk of ``radius`` around each
+    prescribed point ``where[i]`` are the prescribed index (-1 for a saddle, else +1)."""
+    for p, kind in zip(where, kinds, strict=True):
+        total = int(index[np.linalg.norm(points - p, axis=1) < radius].sum())
+        print(f"{kind:>7} at {p}: index {total:+d} in a disk of radius {radius}")
+        assert total == (-1 if kind == "saddle" else 1), f"{kind} at {p}: index {total}"
+
+
 warnings.simplefilter("ignore", AKVFQualityWarning)
 bunny = datasets.model("bunny")
 c = np.asarray(bunny.cell_centers().points)
@@ -40,19 +66,14 @@ normal = bunny.cell_normals[cell]
 want = np.cross(normal, [0.0, 0.0, 1.0])
 out1 = bunny.fvf_design(directions=[(cell, want)], killing=1.0, n_functions=80, n_basis_fields=80)
 got = out1["design"][cell]
-cos = float(np.dot(got, want) / (np.linalg.norm(got) * np.linalg.norm(want)))
-print(f"cosine with the prescribed direction: {cos:.4f}")
-assert cos > 0.99
 # the unconstrained faces nearby: the direction projected on their tangent planes
 near = np.flatnonzero(np.linalg.norm(c - c[cell], axis=1) < 0.05 * bunny.length)
 near = near[near != cell]
 n_near = bunny.cell_normals[near]
 w_near = want - (n_near @ want)[:, None] * n_near
-v_near = np.asarray(out1["design"])[near]
-cos_near = np.sum(v_near * w_near, 1) / (np.linalg.norm(v_near, axis=1)
-                                         * np.linalg.norm(w_near, axis=1))
-print(f"mean cosine on the {near.size} unconstrained faces nearby: {cos_near.mean():.3f}")
-assert cos_near.mean() > 0.9
+cos, cos_near = check_direction(np.asarray(got), want, np.asarray(out1["design"])[near], w_near)
+print(f"cosine with the prescribed direction: {cos:.4f}")
+print(f"mean cosine on the {near.size} unconstrained faces nearby: {cos_near:.3f}")
 
 ell = datasets.ellipsoid(1.0, 0.7)
 pts = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], float)
@@ -60,11 +81,8 @@ kinds = ["source", "sink", "vortex", "saddle"]
 out2 = ell.fvf_design(singularities=list(zip(list(pts), kinds, strict=True)), n_functions=80,
                       n_basis_fields=80).fvf_singularities("design")
 index = np.asarray(out2["singularity_index"])
-for p, kind in zip(pts, kinds, strict=True):
-    disk = np.linalg.norm(out2.points - p, axis=1) < 0.3
-    print(f"{kind:>7} at {p}: index {int(index[disk].sum()):+d} in a disk of radius 0.3")
-    assert int(index[disk].sum()) == (-1 if kind == "saddle" else 1)
-assert int(out2.field_data["singularity_index_total"][0]) == 2
+check_prescribed(np.asarray(out2.points), index, pts, kinds)
+assert int(out2.field_data["singularity_index_total"][0]) == 2  # sanity check: any field
 ids = np.asarray(out2.field_data["singularity_index_points"])
 singular, sign = np.asarray(out2.points)[ids], index[ids]
 # prescribed: the singular vertices within the disks above; forced: the others

@@ -8,10 +8,15 @@ singularity (the normalized gradient of the stereographic coordinate x/(1-z) on 
 whose only singularity is a dipole at the north pole): its jump from unit norm to zero at the
 singularity is hard to represent exactly, as the paper notes.
 
-Claims checked against the analytic field: the relative L2 reconstruction error falls as N_D
-grows (at least halved from the smallest size to the largest), every reconstruction's indices
-sum to 2 (Poincaré–Hopf), and with enough basis operators the index-2 singularity itself is
-reconstructed: the indices within 0.35 of the pole sum to +2.
+Claims checked against the analytic field (``check_errors``, ``check_pole_index``; errors that do
+not halve, or a field with index +1 at the pole, fail them, ``tests/test_gallery_claims.py``):
+the relative L2 reconstruction error falls as N_D grows (at least halved from the smallest size
+to the largest), and every reconstruction has the index-2 singularity at the pole (the indices
+within 0.35 of it sum to +2). That index is already 2 at N_D = 6 (measured: two +1 vertices next
+to the pole at every N_D, as for the analytic field itself), so "given enough operators" is
+tested by the error only, not by the index. Sanity checks, not claims: the errors fall at every
+step (the bases are nested) and every reconstruction's indices sum to 2 (Poincaré–Hopf holds for
+any field on the sphere).
 """
 
 # %%
@@ -27,6 +32,19 @@ import fvfviz
 from fvfviz import core as fc
 from fvfviz import datasets
 from fvfviz.core import dec, metrics, shapes
+
+
+def check_errors(errors: list) -> None:
+    """Claim: the reconstruction error at the largest N_D is at most half the smallest's."""
+    assert errors[-1] < 0.5 * errors[0], f"relative errors {errors}: not halved"
+
+
+def check_pole_index(points: np.ndarray, index: np.ndarray, pole: np.ndarray) -> int:
+    """Claim: the per-vertex indices within 0.35 of ``pole`` sum to +2. Returns that sum."""
+    total = int(index[np.linalg.norm(points - pole, axis=1) < 0.35].sum())
+    assert total == 2, f"index {total} within 0.35 of the pole, not 2"
+    return total
+
 
 mesh = datasets.sphere(4)
 mesh.points = mesh.points @ shapes.random_rotation(1).T  # no mesh vertex exactly at the pole
@@ -53,18 +71,16 @@ for nd in sizes:
 print("N_D:", sizes)
 print("relative error:", np.round(errors, 4))
 assert all(b < a for a, b in itertools.pairwise(errors))  # nested bases: a sanity check
-assert errors[-1] < 0.5 * errors[0]
+check_errors(errors)
 
 # the singularity, a truth of the analytic field: index +2 at the pole, nothing elsewhere
 pole = np.array([0.0, 0.0, 1.0])
 index_near = {}
 for nd in sizes:
     s = mesh.fvf_singularities(f"N_D = {nd}", name="index")
-    near = np.linalg.norm(np.asarray(s.points) - pole, axis=1) < 0.35
-    index_near[nd] = int(np.asarray(s["index"])[near].sum())
-    assert int(s.field_data["index_total"][0]) == 2  # Poincaré–Hopf on the sphere
+    index_near[nd] = check_pole_index(np.asarray(s.points), np.asarray(s["index"]), pole)
+    assert int(s.field_data["index_total"][0]) == 2  # sanity check: Poincaré–Hopf, any field
 print("index within 0.35 of the pole:", index_near)
-assert index_near[sizes[-1]] == 2
 
 # %%
 fig, ax = plt.subplots(figsize=(4, 3))

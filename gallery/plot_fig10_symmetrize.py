@@ -6,7 +6,9 @@ A function is invariant under the flow of V exactly when ``D_V f = 0``; for an (
 Killing field the numerical kernel of ``D_V`` spans the functions that respect the symmetry.
 Projecting an indicator function on it symmetrizes it (Section 5.2).
 
-Claims checked, against a truth that does not use the AKVF: the vase is a surface of revolution,
+Claims checked (``check``; the identity in place of the symmetrization, or a function that the
+flow moves, fails it, ``tests/test_gallery_claims.py``), against a truth that does not use the
+AKVF: the vase is a surface of revolution,
 so the symmetric part of f is its average over the circles about the axis (each ring of the
 mesh is such a circle, evenly sampled). Within the Laplace–Beltrami span the kernel of the exact
 rotation holds exactly the rotation-invariant eigenfunctions, so sym(f) must equal the
@@ -24,6 +26,24 @@ import fvfviz
 from fvfviz import datasets
 from fvfviz.core import shapes
 
+
+def check(sym: np.ndarray, f: np.ndarray, truth: np.ndarray, sym_moved: np.ndarray,
+          f_moved: np.ndarray) -> tuple[float, float, float, float]:
+    """Claim (per-vertex functions; ``f`` projected on the basis, ``truth`` the projected ring
+    average, ``*_moved`` after the flow): sym(f) is within 25% of the truth and at least 4×
+    closer than f; under the flow it changes by < 5%, at least 20× less than f.
+    Returns (change of sym, change of f, error of sym, error of f)."""
+    change_sym = float(np.linalg.norm(sym_moved - sym) / np.linalg.norm(sym))
+    change_f = float(np.linalg.norm(f_moved - f) / np.linalg.norm(f))
+    err_sym = float(np.linalg.norm(sym - truth) / np.linalg.norm(truth))
+    err_f = float(np.linalg.norm(f - truth) / np.linalg.norm(truth))
+    assert change_sym < 0.05 and change_f > 20 * change_sym, (
+        f"change under the flow: sym(f) {change_sym:.4f}, f {change_f:.4f}")
+    assert err_sym < 0.25 and err_f > 4 * err_sym, (
+        f"error to the ring average: sym(f) {err_sym:.3f}, f {err_f:.3f}")
+    return change_sym, change_f, err_sym, err_f
+
+
 mesh = datasets.vase()
 mesh.points = mesh.points @ shapes.random_rotation(8).T
 out = mesh.fvf_akvf(1)
@@ -35,11 +55,7 @@ print("kernel dimension:", int(sym.field_data["symmetrized_kernel_dim"][0]))
 moved_sym = sym.fvf_flow("symmetrized", 2.0, field="akvf_0")["fvf_flow"]
 moved_f = sym.fvf_flow("f", 2.0, field="akvf_0")["fvf_flow"]
 s = np.asarray(sym["symmetrized"])
-change_sym = np.linalg.norm(moved_sym - s) / np.linalg.norm(s)
 proj = sym.fvf_flow("f", 0.0, field="akvf_0")["fvf_flow"]  # f projected on the basis
-change_f = np.linalg.norm(moved_f - proj) / np.linalg.norm(proj)
-print(f"relative change under the flow: symmetrized {change_sym:.4f}, original {change_f:.3f}")
-assert change_sym < 0.05 and change_f > 20 * change_sym
 
 # the truth: average f over each ring of the surface of revolution (axis: the rotated z axis)
 axis = shapes.random_rotation(8) @ np.array([0.0, 0.0, 1.0])
@@ -48,11 +64,11 @@ rings, ring_of = np.unique(height, return_inverse=True)
 ring_mean = np.bincount(ring_of, weights=f) / np.bincount(ring_of)
 sym.point_data["ring mean"] = ring_mean[ring_of]
 truth = sym.fvf_flow("ring mean", 0.0, field="akvf_0")["fvf_flow"]  # on the same basis
-err_sym = np.linalg.norm(s - truth) / np.linalg.norm(truth)
-err_f = np.linalg.norm(proj - truth) / np.linalg.norm(truth)
+change_sym, change_f, err_sym, err_f = check(s, np.asarray(proj), np.asarray(truth),
+                                             np.asarray(moved_sym), np.asarray(moved_f))
+print(f"relative change under the flow: symmetrized {change_sym:.4f}, original {change_f:.3f}")
 print(f"{rings.size} rings; relative error to the ring average: sym(f) {err_sym:.3f}, "
       f"f {err_f:.3f}")
-assert err_sym < 0.25 and err_f > 4 * err_sym
 
 # %%
 # the vase upright (its axis up, seen from the side where f is): it fills the tall panels

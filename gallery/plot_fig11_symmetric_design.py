@@ -14,8 +14,11 @@ the right flank: with the symmetric term its flow lines mirror the top row's, wi
 anti-symmetric term they mirror them reversed; without either the right flank is free. The
 six panels share one colour range.
 
-Claim checked: the pointwise symmetry error ``|V(S p) ∓ dS V(p)|`` (relative to ``|V|``) falls by
-at least 3× when the symmetric / anti-symmetric term is added.
+Claims checked (``check``; a symmetrized random field, or one opposing the constraints, fails
+it, ``tests/test_gallery_claims.py``): the pointwise symmetry error ``|V(S p) ∓ dS V(p)|``
+(relative to ``|V|``) falls by at least 3× when the symmetric / anti-symmetric term is added,
+and all three designs still follow the direction constraints (mean cosine at the constrained
+faces > 0.9): symmetry bought by ignoring the constraints does not count.
 """
 
 # %%
@@ -48,21 +51,37 @@ mirror = np.eye(3) - 2 * np.outer(n, n)
 partner = cKDTree(centers).query(centers @ mirror.T)[1]
 
 
-def symmetry_error(V: np.ndarray, sign: float) -> float:
+def symmetry_error(V: np.ndarray, partner: np.ndarray, mirror: np.ndarray, sign: float) -> float:
+    """Relative L2 norm of ``V(S p) - sign dS V(p)`` (per face; ``partner``: the face of S p)."""
     d = V[partner] - sign * V @ mirror.T
     return float(np.linalg.norm(d) / np.linalg.norm(V))
 
 
-errs = {
-    "plain (sym)": symmetry_error(np.asarray(plain["design"]), 1.0),
-    "symmetric": symmetry_error(np.asarray(sym["design"]), 1.0),
-    "plain (anti)": symmetry_error(np.asarray(plain["design"]), -1.0),
-    "anti-symmetric": symmetry_error(np.asarray(anti["design"]), -1.0),
-}
+def check(plain: np.ndarray, sym: np.ndarray, anti: np.ndarray, partner: np.ndarray,
+          mirror: np.ndarray, cells: np.ndarray, dirs: np.ndarray) -> dict:
+    """Claim (per-face fields): the symmetric / anti-symmetric designs cut the symmetry error of
+    the plain design by 3×, and all three follow the constraints ``dirs`` (k, 3) at ``cells``
+    (mean cosine > 0.9). Returns the symmetry errors and the cosines."""
+    errs = {"plain (sym)": symmetry_error(plain, partner, mirror, 1.0),
+            "symmetric": symmetry_error(sym, partner, mirror, 1.0),
+            "plain (anti)": symmetry_error(plain, partner, mirror, -1.0),
+            "anti-symmetric": symmetry_error(anti, partner, mirror, -1.0)}
+    for k, V in (("plain", plain), ("symmetric", sym), ("anti-symmetric", anti)):
+        W = V[cells]
+        errs[f"{k}: cos"] = float(np.mean(np.sum(W * dirs, 1) / (
+            np.linalg.norm(W, axis=1) * np.linalg.norm(dirs, axis=1))))
+    assert errs["symmetric"] < errs["plain (sym)"] / 3, errs
+    assert errs["anti-symmetric"] < errs["plain (anti)"] / 3, errs
+    assert min(errs[f"{k}: cos"] for k in ("plain", "symmetric", "anti-symmetric")) > 0.9, (
+        f"a design does not follow the constraints: {errs}")
+    return errs
+
+
+errs = check(np.asarray(plain["design"]), np.asarray(sym["design"]), np.asarray(anti["design"]),
+             partner, mirror, cells, np.array([d for _, d in dirs]))
 for k, e in errs.items():
-    print(f"{k:>15}: relative symmetry error {e:.3f}")
-assert errs["symmetric"] < errs["plain (sym)"] / 3
-assert errs["anti-symmetric"] < errs["plain (anti)"] / 3
+    print(f"{k:>20}: {'mean cosine with the constraints' if 'cos' in k else 'relative symmetry error'} "
+          f"{e:.3f}")
 
 # %%
 # Top row: spot's left flank (+x, where the constraints are, red dots); bottom row: its right

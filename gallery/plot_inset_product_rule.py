@@ -15,8 +15,9 @@ the limit); the icospheres' stays at 1.6–1.8 (1.62, 1.81, 1.80, 1.74, 1.66), w
 icosphere's irregular refinement (its vertex valences and edge lengths do not become uniform)
 may explain; h² is dashed for reference.
 
-Claim checked: on each family the log-log slope of ``‖e_h‖`` against h is above 1.5, and the
-error falls at every refinement.
+Claim checked (``check``; a first-order error, or one that stalls, fails it,
+``tests/test_gallery_claims.py``): on each family the log-log slope of ``‖e_h‖`` against h is
+above 1.5, and the error falls at every refinement.
 """
 
 # %%
@@ -44,6 +45,15 @@ def product_rule_error(m) -> tuple[float, float]:
     return h, float(np.sqrt(np.sum(dec.vertex_areas(m) * e ** 2)))
 
 
+def check(hs: list, errs: list) -> float:
+    """Claim: ``errs`` (‖e_h‖ at mean edge lengths ``hs``, coarse to fine) falls at every
+    refinement with a log-log slope above 1.5. Returns the slope."""
+    slope = float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
+    assert slope > 1.5, f"log-log slope {slope:.2f}"
+    assert all(b < a for a, b in itertools.pairwise(errs)), f"the error does not always fall: {errs}"
+    return slope
+
+
 families = {
     "icosphere": [validate_mesh(*shapes.icosphere(level)) for level in range(1, 7)],
     "torus": [validate_mesh(*shapes.torus(12 * 2 ** k, 6 * 2 ** k)) for k in range(5)],
@@ -51,11 +61,10 @@ families = {
 results = {}
 for name, meshes in families.items():
     hs, errs = map(list, zip(*(product_rule_error(m) for m in meshes), strict=True))
-    slope = float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
+    print(f"{name}: h {np.round(hs, 4)}, error {np.array(errs)}")
+    slope = check(hs, errs)
     results[name] = (np.array(hs), np.array(errs), slope)
-    print(f"{name}: h {np.round(hs, 4)}, error {np.array(errs)}, log-log slope {slope:.2f}")
-    assert slope > 1.5, name
-    assert all(b < a for a, b in itertools.pairwise(errs)), name
+    print(f"{name}: log-log slope {slope:.2f}")
 
 # %%
 fig, ax = plt.subplots(figsize=(4.6, 3.4))
