@@ -25,9 +25,11 @@ and their smooth correspondence, all shipped with fvfviz (``datasets.model``,
 Ground truth that needs no inverse map: pick a smooth g on N (here its coordinate y), pull it
 back exactly through the map (``f = g ∘ T``), transport ``N × ∇f``; the answer is ``N × ∇g``.
 
-Claims checked: the functional transport is within ``cos ≥ 0.9`` (L2 cosine; a sign error would
-give ≤ -0.9) and 20% in L2 norm of the truth; the fair differential baseline is farther from
-the truth both in direction (measured: cos 0.89 vs 0.95) and in norm (1.36× vs 0.98×).
+Claims checked (``check``; a sign-flipped or random transported field fails it,
+``tests/test_gallery_claims.py``): the functional transport is within ``cos ≥ 0.9`` (L2 cosine;
+a sign error would give ≤ -0.9) and 20% in L2 norm of the truth; the fair differential baseline
+is farther from the truth both in direction (measured: cos 0.89 vs 0.95) and in norm (1.36× vs
+0.98×).
 """
 
 # %%
@@ -48,12 +50,24 @@ corr = datasets.correspondence("camel-gallop-03", "camel-gallop-01")  # camel-03
 name = "camel-03 -> camel-01"
 
 
-def cosine_and_ratio(mesh, V, W) -> tuple[float, float]:
-    """L2 cosine <V, W> / (|V| |W|) and |V| / |W| over the surface (face-area weights)."""
-    a = np.asarray(mesh.compute_cell_sizes(length=False, volume=False)["Area"])
+def cosine_and_ratio(a: np.ndarray, V, W) -> tuple[float, float]:
+    """L2 cosine <V, W> / (|V| |W|) and |V| / |W| over the surface (face areas ``a``)."""
     vw, vv, ww = (float((a * np.einsum("ij,ij->i", p, q)).sum()) for p, q in
                   ((V, W), (V, V), (W, W)))
     return vw / np.sqrt(vv * ww), np.sqrt(vv / ww)
+
+
+def check(a: np.ndarray, functional: np.ndarray, differential: np.ndarray,
+          truth: np.ndarray) -> tuple[float, float, float, float]:
+    """Claim: the functional transport (per-face, face areas ``a``) has L2 cosine ≥ 0.9 with the
+    truth and its norm within 20%; the differential is farther in direction and in norm.
+    Returns (cos, norm ratio) of the functional, then of the differential."""
+    c2, q2 = cosine_and_ratio(a, functional, truth)
+    c3, q3 = cosine_and_ratio(a, differential, truth)
+    assert c2 >= 0.9 and 0.8 <= q2 <= 1.2, f"functional: cos {c2:.3f}, norm ratio {q2:.3f}"
+    assert c2 > c3 and abs(np.log(q3)) > abs(np.log(q2)), (
+        f"the differential (cos {c3:.3f}, ratio {q3:.3f}) is not farther from the truth")
+    return c2, q2, c3, q3
 
 
 g = np.asarray(N.points[:, 1], float)
@@ -62,14 +76,12 @@ Mv = M.fvf_gradient(g[corr], rotated=True, name="V1")
 V2 = Mv.fvf_transport(N, "V1", correspondence=corr, method="potentials")
 V3 = Mv.fvf_transport(N, "V1", correspondence=corr, method="differential")
 
-T = np.asarray(truth["truth"])
-c2, q2 = cosine_and_ratio(N, np.asarray(V2["transported"]), T)
-c3, q3 = cosine_and_ratio(N, np.asarray(V3["transported"]), T)
+areas = np.asarray(N.compute_cell_sizes(length=False, volume=False)["Area"])
+c2, q2, c3, q3 = check(areas, np.asarray(V2["transported"]), np.asarray(V3["transported"]),
+                       np.asarray(truth["truth"]))
 print(f"{name}: functional cos {c2:.3f}, |V2|/|truth| {q2:.3f}; "
       f"differential cos {c3:.3f}, |V3|/|truth| {q3:.3f}; "
       f"map distortion {V2.field_data['transported_map_distortion'][0]:.2f}")
-assert c2 >= 0.9 and 0.8 <= q2 <= 1.2
-assert c2 > c3 and abs(np.log(q3)) > abs(np.log(q2))
 
 # %%
 # one colour range for the four panels (compared): the robust 2-98% range of all their norms
