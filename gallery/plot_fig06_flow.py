@@ -12,7 +12,9 @@ field for time ``t`` and takes the interpolated value of ``f`` there, so values 
 fvfviz's default (``method="auto"``) uses the exponential for approximately Killing fields (when
 it stays in range) and the characteristics otherwise.
 
-Claims checked: (1) under the rotation about z on the unit sphere, the flow of a bump is the
+Claims checked (``check_rotated``, ``check_closed_form``, ``check_moves_values``; the identity
+map, a sign-flipped field or values out of range fail them, ``tests/test_gallery_claims.py``):
+(1) under the rotation about z on the unit sphere, the flow of a bump is the
 bump rotated by the angle t (t = π/4, π/2) within 5% in L2, for both methods; (2) for the
 non-Killing field ``∇z``, ``z ∘ Φ^t = tanh(t + atanh z)`` in closed form: the default is within
 1% for t up to 3 and stays inside ``[-1, 1]``; the spectral exponential's error at t = 3 is
@@ -31,6 +33,34 @@ from fvfviz import datasets
 from fvfviz.core import dec
 from fvfviz.core.mesh import validate_mesh
 
+
+def check_rotated(flowed: np.ndarray, expected: np.ndarray) -> float:
+    """Claim: the flowed bump is the rotated bump ``expected`` within 5% (relative L2, per
+    vertex). Returns the error."""
+    err = float(np.linalg.norm(flowed - expected) / np.linalg.norm(expected))
+    assert err < 0.05, f"the flowed function is {err:.3f} (relative L2) from the rotated bump"
+    return err
+
+
+def check_closed_form(flowed: np.ndarray, exact: np.ndarray, w: np.ndarray) -> float:
+    """Claim: ``z ∘ Φ^t`` is within 1% (L2, vertex areas ``w``) of ``tanh(t + atanh z)`` and stays
+    in ``[-1, 1]``. Returns the error."""
+    err = float(np.sqrt((w * (flowed - exact) ** 2).sum() / (w * exact ** 2).sum()))
+    assert err < 0.01, f"z o Phi^t is {err:.4f} (relative L2) from tanh(t + atanh z)"
+    assert -1 - 1e-12 <= flowed.min() and flowed.max() <= 1 + 1e-12, "z o Phi^t leaves [-1, 1]"
+    return err
+
+
+def check_moves_values(flowed: np.ndarray, f: np.ndarray) -> float:
+    """Claim: a flow moves values and creates none: ``f ∘ Φ^t`` takes values in the range of f
+    and differs from f by more than 30% (relative L2). Returns that change."""
+    moved = float(np.linalg.norm(flowed - f) / np.linalg.norm(f))
+    assert f.min() - 1e-9 <= flowed.min() and flowed.max() <= f.max() + 1e-9, (
+        f"f o Phi^t spans [{flowed.min():.4f}, {flowed.max():.4f}], f [{f.min():.4f}, {f.max():.4f}]")
+    assert moved > 0.3, f"f o Phi^t differs from f by only {moved:.3f}"
+    return moved
+
+
 mesh = datasets.sphere(5)  # 10k vertices
 mesh.cell_data["V"] = np.cross([0.0, 0.0, 1.0], mesh.cell_centers().points)
 x = np.asarray(mesh.points)
@@ -43,10 +73,9 @@ for k, t in enumerate(times):
     c, s = np.cos(t), np.sin(t)
     Rm = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
     expected = np.exp(-3 * np.sum((x @ Rm.T - [1.0, 0.0, 0.3]) ** 2, axis=1))  # f(R_t p)
-    e_trace = np.linalg.norm(out[f"fvf_flow_{k}"] - expected) / np.linalg.norm(expected)
-    e_spec = np.linalg.norm(spec[f"spectral_{k}"] - expected) / np.linalg.norm(expected)
+    e_trace = check_rotated(np.asarray(out[f"fvf_flow_{k}"]), expected)
+    e_spec = check_rotated(np.asarray(spec[f"spectral_{k}"]), expected)
     print(f"rotation, t = {t:.3f}: L2 error trace {e_trace:.4f}, spectral {e_spec:.4f}")
-    assert e_trace < 0.05 and e_spec < 0.05
 
 # %%
 # A field that is not Killing: V = ∇z, whose flow moves z by dz/dt = 1 - z².
@@ -62,10 +91,9 @@ for t in (1.0, 2.0, 3.0):
     with warnings.catch_warnings():  # the spectral flow warns that it leaves the range
         warnings.simplefilter("ignore", fvfviz.FlowAccuracyWarning)
         sp = grad.fvf_flow("z", t, field="grad z", method="spectral")["fvf_flow"]
-    err = [np.sqrt((w * (v - exact) ** 2).sum() / (w * exact ** 2).sum()) for v in (tr, sp)]
-    print(f"grad z, t = {t}: L2 error trace {err[0]:.4f}, spectral {err[1]:.4f}; "
-          f"trace range [{tr.min():.4f}, {tr.max():.4f}]")
-    assert err[0] < 0.01 and -1 - 1e-12 <= tr.min() and tr.max() <= 1 + 1e-12
+    e_sp = float(np.sqrt((w * (sp - exact) ** 2).sum() / (w * exact ** 2).sum()))  # printed only
+    print(f"grad z, t = {t}: L2 error trace {check_closed_form(tr, exact, w):.4f}, "
+          f"spectral {e_sp:.4f}; trace range [{tr.min():.4f}, {tr.max():.4f}]")
 # the bump under the flow of grad z: it slides south (f o Phi^t looks up-stream) and narrows
 gx = np.asarray(grad.points)
 grad.point_data["bump"] = np.exp(-3 * np.sum((gx - [1.0, 0.0, 0.3]) ** 2, axis=1))
@@ -92,10 +120,9 @@ flowed = spot.fvf_flow("bump", spot_times, field="akvf_0", name="flowed")
 lo, hi = float(spot["bump"].min()), float(spot["bump"].max())
 for k, t in enumerate(spot_times):
     g = np.asarray(flowed[f"flowed_{k}"])
-    moved = np.linalg.norm(g - spot["bump"]) / np.linalg.norm(spot["bump"])
+    moved = check_moves_values(g, np.asarray(spot["bump"]))
     print(f"spot, t = {t}: range [{g.min():.4f}, {g.max():.4f}] within [{lo:.4f}, {hi:.4f}]; "
           f"relative change {moved:.2f}; method {flowed.field_data['flowed_method'][0]}")
-    assert lo - 1e-9 <= g.min() and g.max() <= hi + 1e-9 and moved > 0.3
 spot_cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * np.array([0.6, 0.3, 0.75])),
             tuple(spot.center), (0, 1, 0)]
 
