@@ -9,12 +9,14 @@ designed from one direction constraint plus ``‖D_V S - S D_V‖`` terms for S1
 then S1 + S2 + S3. The paper's model is not available; a three-lobed surface of revolution,
 meshed so that its vertex set is exactly invariant under the three maps, stands in for it.
 
-Claims checked: each map added makes the field commute with it (relative commutator < 0.05,
-from above 0.2 without it), while the maps already present stay satisfied; and, independently of
-the operators, pointwise: ``V(S p) = dS V(p)`` to within 20% (RMS over faces, relative to the field's
-RMS norm; about 1% for the rotation, 10–12% for the reflections, which flip the triangulation's
-quad diagonals so a face's image is only the nearest face) for the imposed maps, while a map
-not imposed is broken by more than 50% (measured: 110–150%).
+Claims checked (``check`` on the tables of ``commutator`` and ``pointwise``; a random tangent
+field, or a design that ignores a map, fails it, ``tests/test_gallery_claims.py``): each map
+added makes the field commute with it (relative commutator < 0.05, from above 0.2 without it),
+while the maps already present stay satisfied; and, independently of the operators, pointwise:
+``V(S p) = dS V(p)`` to within 20% (RMS over faces, relative to the field's RMS norm; about 1%
+for the rotation, 10–12% for the reflections, which flip the triangulation's quad diagonals so a
+face's image is only the nearest face) for the imposed maps, while a map not imposed is broken
+by more than 50% (measured: 110–150%).
 """
 
 # %%
@@ -97,16 +99,18 @@ tree = cKDTree(centers)
 dS = {name: matrix(s) for name, s in (("S1", S1), ("S2", S2), ("S3", S3))}
 image = {name: tree.query(centers @ A.T)[1] for name, A in dS.items()}
 h = float(np.sqrt(mesh.area / mesh.n_cells))
+# sanity check of the construction: each face's image is within a face size of S(face)
 assert all(np.linalg.norm(centers[image[m]] - centers @ dS[m].T, axis=1).max() < h for m in dS)
 
 
-def pointwise(design: str, name: str) -> np.ndarray:
-    """|V(S p) - dS V(p)| per face, relative to the field's RMS norm."""
-    V = np.asarray(outs[design]["design"])
-    return np.linalg.norm(V[image[name]] - V @ dS[name].T, axis=1) / np.sqrt((V ** 2).sum(1).mean())
+def pointwise(V: np.ndarray, image: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """|V(S p) - dS V(p)| per face (``image``: the face of S p; ``A``: the 3x3 matrix dS),
+    relative to the field's RMS norm."""
+    return np.linalg.norm(V[image] - V @ A.T, axis=1) / np.sqrt((V ** 2).sum(1).mean())
 
 
-err = {d: {m: pointwise(d, m) for m in dS} for d in designs}
+err = {d: {m: pointwise(np.asarray(outs[d]["design"]), image[m], dS[m]) for m in dS}
+       for d in designs}
 check({d: {m: float(np.sqrt((v ** 2).mean())) for m, v in row.items()} for d, row in err.items()},
       "pointwise symmetry error, RMS over faces", 0.2, 0.5)
 

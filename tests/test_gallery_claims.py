@@ -35,6 +35,23 @@ def load(stem: str, *names: str) -> SimpleNamespace:
     return SimpleNamespace(**{n: namespace[n] for n in names})
 
 
+def test_every_claim_check_is_sabotaged_here() -> None:
+    """Every gallery script has claim checks (functions named ``check*``), and every one of them
+    is loaded by a test of this file."""
+    import re
+
+    loaded: dict[str, set[str]] = {}
+    for stem, names in re.findall(r'load\("(plot_\w+)",((?:\s*"\w+",?)+)\)', Path(__file__).read_text()):
+        loaded.setdefault(stem, set()).update(re.findall(r'"(\w+)"', names))
+    for script in sorted(GALLERY.glob("plot_*.py")):
+        checks = {n.name for n in ast.parse(script.read_text()).body
+                  if isinstance(n, ast.FunctionDef) and n.name.startswith("check")}
+        stem = next((s for s in loaded if script.stem.startswith(s)), None)
+        assert checks, f"{script.name} has no claim check function"
+        assert stem is not None and checks <= loaded[stem], (
+            f"{script.name}: {sorted(checks - loaded.get(stem or '', set()))} not tested here")
+
+
 def tri_of(mesh):
     import fvfviz
 
