@@ -34,11 +34,13 @@ where it points the opposite way (the mass near 180° in the histogram). The fie
 on the thin legs (rotations about a leg are nearly Killing), where most of the 42–64 singular
 points per design cluster; the paper's designs have a handful.
 
-Claims checked: on every design the indices sum to the Euler characteristic ``V - E + F``
-(Poincaré–Hopf, a truth independent of the design: 2 for camel-03, 4 for camel-01, which
-carries a separate closed 4-face piece); each design follows its own constraints (median angle
-< 15°); the coupling cuts the disagreement of the uncoupled designs by more than 40%; the
-separate designs agree to within 5° of the evaluation floor.
+Claims checked (``check_follows``, ``check_coupling``; a sign-flipped design, or a coupling that
+changes nothing, fails them, ``tests/test_gallery_claims.py``): each design follows its own
+constraints (median angle < 15°); the coupling cuts the disagreement of the uncoupled designs by
+more than 40%; the separate designs agree to within 5° of the evaluation floor. A sanity check,
+not a claim: on every design the indices sum to the Euler characteristic ``V - E + F``
+(Poincaré–Hopf holds for any field: 2 for camel-03, 4 for camel-01, which carries a separate
+closed 4-face piece).
 """
 
 # %%
@@ -58,6 +60,23 @@ from fvfviz.core import metrics
 
 # camel-01 holds 2 duplicate faces and 4 pinch vertices: every filter fixes them losslessly
 warnings.simplefilter("ignore", fvfviz.MeshFixWarning)
+
+
+def check_follows(V: np.ndarray, G: np.ndarray, cells: np.ndarray) -> float:
+    """Claim: the design ``V`` follows its constraints, the underlying field ``G`` at ``cells``
+    (per-face; median angle < 15°). Returns that median angle (degrees)."""
+    follow = float(np.median(metrics.angles_deg(V[cells], G[cells])))
+    assert follow < 15.0, f"median angle {follow:.1f}° to its own constraints"
+    return follow
+
+
+def check_coupling(mean: dict, floor: float) -> None:
+    """Claims on the mean angles (degrees) between transported V1 and V2: the joint design's is
+    below 0.6× the uncoupled designs'; the separate designs' within 5° of the floor."""
+    assert mean["joint (coupled)"] < 0.6 * mean["own constraints, uncoupled"], mean
+    assert mean["separate, transferred"] < floor + 5.0, (mean, floor)
+
+
 M1 = datasets.model("camel-gallop-03")
 M2 = datasets.model("camel-gallop-01")
 c12 = datasets.correspondence("camel-gallop-03", "camel-gallop-01")  # each point of M1 -> M2
@@ -119,19 +138,17 @@ for label, outs in designs.items():
         total = int(s.field_data["singularity_index_total"][0])
         ids = s.field_data["singularity_index_points"]
         sings[label, k] = (np.asarray(s.points)[ids], np.asarray(s["singularity_index"])[ids])
-        follow = float(np.median(metrics.angles_deg(np.asarray(out["design"])[mine], G[mine])))
+        follow = check_follows(np.asarray(out["design"]), G, mine)
         print(f"{label} M{k + 1}: {ids.size} singular vertices, indices sum to {total}; "
               f"median angle to its own constraints {follow:.1f}°")
         tri = fvfviz.core_mesh(out).tri
         chi = tri.n_vertices - len(tri.edges) + tri.n_faces  # camel-01: + a closed 4-face piece
-        assert total == chi, (label, k, total, chi)  # Poincaré–Hopf
-        assert follow < 15.0, (label, k)
+        assert total == chi, (label, k, total, chi)  # sanity check: Poincaré–Hopf, any field
 # the coupling alone carries the other shape's information: disagreement falls well below the
-# uncoupled designs' (a coupling with the wrong map or sign would not do this) ...
-assert mean["joint (coupled)"] < 0.6 * mean["own constraints, uncoupled"]
-# ... and the separate designs with exactly transferred constraints already agree to within the
-# evaluation's own floor: the paper's gain over them is not reproduced here (see the text)
-assert mean["separate, transferred"] < float(np.nanmean(floor)) + 5.0
+# uncoupled designs' (a coupling with the wrong map or sign would not do this), and the separate
+# designs with exactly transferred constraints already agree to within the evaluation's own
+# floor: the paper's gain over them is not reproduced here (see the text)
+check_coupling(mean, float(np.nanmean(floor)))
 
 # %%
 fig, ax = plt.subplots(figsize=(6, 4))
