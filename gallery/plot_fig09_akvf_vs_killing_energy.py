@@ -27,7 +27,9 @@ FVF one (cosine 0.00) and scores 12.8, worse than the non-Killing control; the p
 may have been cleaner. The real models have no exact symmetry, so none of their AKVFs is
 isometric: the non-Killing control scores only 1.2–2× worse there.
 
-Claims checked against truths that do not depend on either method: on the vase both AKVFs are
+Claims checked (``check``; an "AKVF" that is the non-Killing control, or a random field as the
+baseline, fails it, ``tests/test_gallery_claims.py``) against truths that do not depend on either
+method: on the vase both AKVFs are
 the exact rotation (L2 cosine > 0.99) and score within 5 noise floors; on every shape a field
 that is not Killing (the tangent part of a constant direction, same L2 norm and time) scores
 worse than this paper's AKVF (by more than 10%); where the baseline's energy is sound, the two
@@ -163,18 +165,30 @@ for name, r in rows.items():
           f"{r['cos']:14.3f} | {r['residual']:.3f}{note}")
 print("paper (its three models): FVF 0.2 / 0.96 / 2.47, [BCBSG10] 0.23 / 1.15 / 4.5")
 
-# the exact symmetry: both AKVFs are the rotation, within a few noise floors
-assert min(rows["vase"]["cos_exact"]) > 0.99
-assert max(rows["vase"]["fvf"], rows["vase"]["base"]) < 5 * floor
-for name, r in rows.items():
-    # a non-Killing field of the same norm distorts more than this paper's AKVF everywhere
-    assert r["control"] > 1.1 * r["fvf"], name
-    if r["indefinite"]:  # the cat's slivers: the baseline's field is an artifact, unrelated
-        assert r["cos"] < 0.5 and r["base"] > r["control"], name
-    else:  # where the baseline is sound, the two agree in field and in distortion
-        assert r["cos"] > 0.9, name
-        assert abs(r["fvf"] - r["base"]) <= 0.5 * max(r["fvf"], r["base"]) + floor, name
-assert rows["cat"]["indefinite"] and not rows["spot"]["indefinite"]
+
+
+def check(rows: dict) -> None:
+    """Claims, per model (``rows[name]``: distortions ``fvf``, ``base``, ``control`` in mean edge
+    lengths, ``cos`` = |cos(FVF, baseline)|, ``indefinite``; the vase also ``floor`` and
+    ``cos_exact``): on the vase both AKVFs are the rotation within 5 noise floors; everywhere
+    the non-Killing control distorts > 10% more than the FVF AKVF; a sound baseline agrees with
+    the FVF AKVF (cos > 0.9, distortion within 50% + floor), an indefinite one is unrelated."""
+    floor = rows["vase"]["floor"]
+    assert min(rows["vase"]["cos_exact"]) > 0.99, f"vase: cos with the rotation {rows['vase']}"
+    assert max(rows["vase"]["fvf"], rows["vase"]["base"]) < 5 * floor, f"vase: {rows['vase']}"
+    for name, r in rows.items():
+        # a non-Killing field of the same norm distorts more than this paper's AKVF everywhere
+        assert r["control"] > 1.1 * r["fvf"], f"{name}: the control distorts as little: {r}"
+        if r["indefinite"]:  # the cat's slivers: the baseline's field is an artifact, unrelated
+            assert r["cos"] < 0.5 and r["base"] > r["control"], f"{name}: {r}"
+        else:  # where the baseline is sound, the two agree in field and in distortion
+            assert r["cos"] > 0.9, f"{name}: the two AKVFs differ: {r}"
+            assert abs(r["fvf"] - r["base"]) <= 0.5 * max(r["fvf"], r["base"]) + floor, (
+                f"{name}: distortions differ: {r}")
+    assert rows["cat"]["indefinite"] and not rows["spot"]["indefinite"]
+
+
+check(rows)
 
 # %%
 # Top row: this paper's AKVFs; bottom row: the baseline's, with the same seeds and time rule.

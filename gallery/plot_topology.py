@@ -9,14 +9,18 @@ singular vertices, placed where the field's linear model vanishes, classified by
 Jacobian) and traces the four separatrices of each saddle with the exact surface tracer;
 ``fvf_hodge`` splits a field into ``∇u + N × ∇v + h``.
 
-Claims checked: the topology of the cow's first AKVF (the least non-Killing field; the cow has
-no continuous symmetry, so it is not a rotation, but it still has no source or sink: centers,
-spirals and saddles only, at least two centers) and of a field designed with a source at the
-nose, a sink at the tail, a saddle on the back and a vortex under the belly (a source, a sink
-and a saddle found within 0.1 diagonals of where they were asked for) obey Poincaré–Hopf
-(indices sum to χ = 2), and no unstable separatrix ends at a source nor a stable one at a sink;
-on a torus the three Hodge parts of V = ∇(xz) + N × ∇y + 0.5 dθ♯ share its energy (the shares
-sum to 1, each above 5%) and the harmonic part is parallel to dθ♯ (cosine > 0.9).
+Claims checked (``check_akvf_kinds``, ``check_designed``, ``check_separatrices``,
+``check_hodge``; the designed field's kinds in place of the AKVF's, a sign-flipped design, a
+separatrix running into a source, or a random harmonic part fail them,
+``tests/test_gallery_claims.py``): the cow's first AKVF (the least non-Killing field; the cow has
+no continuous symmetry, so it is not a rotation, but it still has no source or sink) has centers,
+spirals and saddles only, at least two centers; a field designed with a source at the nose, a
+sink at the tail, a saddle on the back and a vortex under the belly has a source, a sink and a
+saddle within 0.1 diagonals of where they were asked for; on both, no unstable separatrix ends
+at a source nor a stable one at a sink; on a torus the three Hodge parts of
+V = ∇(xz) + N × ∇y + 0.5 dθ♯ each carry above 5% of its energy and the harmonic part is parallel
+to dθ♯ (cosine > 0.9). Sanity checks, not claims: the indices sum to χ = 2 (Poincaré–Hopf holds
+for any field) and the energy shares sum to 1 (the parts are orthogonal by construction).
 """
 
 # %%
@@ -41,19 +45,53 @@ def kinds(top):
     return np.asarray(top.points[:k]), np.asarray(top.point_data["kind"][:k])
 
 
-def check(top, what):
-    """Poincaré–Hopf, and the separatrices end at a kind their direction allows."""
+def check_separatrices(end: np.ndarray, direction: np.ndarray) -> None:
+    """Claim: no unstable separatrix (``direction`` +1) ends at a source, no stable one (-1) at a
+    sink (``end``: the kind code where each separatrix ends)."""
+    assert not np.any((direction == 1) & (end == KINDS.index("source"))), "unstable -> source"
+    assert not np.any((direction == -1) & (end == KINDS.index("sink"))), "stable -> sink"
+
+
+def check_akvf_kinds(kind: np.ndarray) -> None:
+    """Claim: an AKVF's critical points are centers, saddles and spirals only, >= 2 centers."""
+    allowed = {KINDS.index(k) for k in ("center", "saddle", "spiral source", "spiral sink")}
+    assert set(kind.tolist()) <= allowed, f"kinds {sorted({KINDS[k] for k in kind})}"
+    assert (kind == KINDS.index("center")).sum() >= 2, "fewer than two centers"
+
+
+def check_designed(pts: np.ndarray, kind: np.ndarray, asked: list, diag: float) -> None:
+    """Claim: the critical point nearest to each ``(point, kind)`` asked for is of that kind and
+    within 0.1 ``diag``."""
+    for where, want in asked:
+        near = np.linalg.norm(pts - where, axis=1)
+        nearest = int(np.argmin(near))
+        print(f"  nearest to the {want} asked for: a {KINDS[kind[nearest]]} at "
+              f"{near[nearest] / diag:.3f} diagonals")
+        assert KINDS[kind[nearest]] == want and near[nearest] < 0.1 * diag, (
+            f"asked for a {want}: nearest a {KINDS[kind[nearest]]} at {near[nearest] / diag:.3f}")
+
+
+def check_hodge(shares: np.ndarray, harmonic: np.ndarray, dtheta: np.ndarray) -> float:
+    """Claim: each Hodge part has > 5% of the energy and the harmonic part (per face) has cosine
+    > 0.9 with dθ♯. Returns that cosine."""
+    assert (shares > 0.05).all(), f"energy shares {shares}"
+    cos = float(np.sum(harmonic * dtheta) / (np.linalg.norm(harmonic) * np.linalg.norm(dtheta)))
+    assert cos > 0.9, f"cos(harmonic part, dθ) = {cos:.3f}"
+    return cos
+
+
+def report(top, what):
+    """Print the topology; Poincaré–Hopf (a sanity check) and :func:`check_separatrices`."""
     pts, kind = kinds(top)
     counts = dict(zip(KINDS, top.field_data["kind_counts"].tolist(), strict=True))
     print(f"{what}: {sum(counts.values())} critical points {counts}, "
           f"{int(top.field_data['n_separatrices'][0])} separatrices")
-    assert int(top.field_data["index_total"][0]) == 2
+    assert int(top.field_data["index_total"][0]) == 2  # sanity check: any field
     k = int(top.n_verts)
     end, direction = top.cell_data["end_kind"][k:], top.cell_data["direction"][k:]
     ends_at = {KINDS[e] if e < len(KINDS) else "other" for e in end}
     print(f"  separatrices end at: {sorted(ends_at)}")
-    assert not np.any((direction == 1) & (end == KINDS.index("source")))
-    assert not np.any((direction == -1) & (end == KINDS.index("sink")))
+    check_separatrices(np.asarray(end), np.asarray(direction))
     return pts, kind
 
 
@@ -90,10 +128,8 @@ spot = datasets.model("spot")
 diag = float(np.linalg.norm(np.ptp(spot.points, axis=0)))
 akvf = spot.fvf_akvf(1, n_functions=60, n_basis_fields=60)
 top_akvf = akvf.fvf_topology("akvf_0")
-_, kind = check(top_akvf, "AKVF of the cow")
-assert set(kind.tolist()) <= {KINDS.index("center"), KINDS.index("saddle"),
-                              KINDS.index("spiral source"), KINDS.index("spiral sink")}
-assert (kind == KINDS.index("center")).sum() >= 2
+_, kind = report(top_akvf, "AKVF of the cow")
+check_akvf_kinds(kind)
 
 # a source at the nose (the lowest z: spot is y-up, head towards -z), a sink at the tail's end
 nose = np.asarray(spot.points[np.argmin(spot.points[:, 2])])
@@ -105,13 +141,8 @@ belly = np.asarray(spot.points[mid[np.argmin(spot.points[mid, 1])]])
 asked = [(nose, "source"), (tail, "sink"), (back, "saddle"), (belly, "vortex")]
 designed = spot.fvf_design(singularities=asked, n_functions=60, n_basis_fields=60)
 top_design = designed.fvf_topology("design")
-pts, kind = check(top_design, "designed source, sink, saddle and vortex")
-for where, want in asked[:3]:
-    near = np.linalg.norm(pts - where, axis=1)
-    nearest = int(np.argmin(near))
-    print(f"  nearest to the {want} asked for: a {KINDS[kind[nearest]]} at "
-          f"{near[nearest] / diag:.3f} diagonals")
-    assert KINDS[kind[nearest]] == want and near[nearest] < 0.1 * diag
+pts, kind = report(top_design, "designed source, sink, saddle and vortex")
+check_designed(pts, kind, asked[:3], diag)
 
 # %%
 # The two topologies, seen from the cow's left side (critical points on the far side show
@@ -139,11 +170,8 @@ torus.cell_data["V"] = grad + cograd + 0.5 * theta
 parts = torus.fvf_hodge("V")
 shares = parts.field_data["hodge_energy"]
 print("energy shares (gradient, co-gradient, harmonic):", np.round(shares, 3))
-assert abs(float(np.sum(shares)) - 1.0) < 1e-8 and (shares > 0.05).all()
-h = np.asarray(parts["hodge_harmonic"])
-cos = float(np.sum(h * theta) / (np.linalg.norm(h) * np.linalg.norm(theta)))
-print(f"cos(harmonic part, dθ) = {cos:.3f}")
-assert cos > 0.9
+assert abs(float(np.sum(shares)) - 1.0) < 1e-8  # sanity check: orthogonal parts
+print(f"cos(harmonic part, dθ) = {check_hodge(shares, np.asarray(parts['hodge_harmonic']), theta):.3f}")
 
 top_cam = [(0.0, -2.6, 2.6), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
 fvfviz.plot_panels([

@@ -353,12 +353,13 @@ def test_fig08_pole_index(sphere) -> None:
 # Fig. 9 -------------------------------------------------------------------------------------
 
 def fig09_rows() -> dict:
-    """The measured table (mean edge lengths)."""
-    return {"vase": {"fvf": 0.20, "base": 0.06, "control": 1.0, "cos": 0.998, "indefinite": False,
-                     "floor": 0.06, "cos_exact": (0.998, 0.9999)},
-            "spot": {"fvf": 1.8, "base": 2.3, "control": 3.0, "cos": 0.95, "indefinite": False},
-            "bunny": {"fvf": 3.3, "base": 3.1, "control": 4.5, "cos": 0.93, "indefinite": False},
-            "cat": {"fvf": 3.75, "base": 12.8, "control": 6.0, "cos": 0.0, "indefinite": True}}
+    """The table the script measures (mean edge lengths)."""
+    return {"vase": {"fvf": 0.20, "base": 0.06, "control": 1.51, "cos": 0.999,
+                     "indefinite": False, "floor": 0.064, "cos_exact": (0.9984, 0.9999)},
+            "spot": {"fvf": 1.81, "base": 2.28, "control": 3.77, "cos": 0.922, "indefinite": False},
+            "bunny": {"fvf": 3.25, "base": 3.06, "control": 4.52, "cos": 0.938,
+                      "indefinite": False},
+            "cat": {"fvf": 3.75, "base": 12.77, "control": 4.30, "cos": 0.0, "indefinite": True}}
 
 
 @pytest.mark.parametrize("sabotage", ["control as the AKVF", "random baseline",
