@@ -93,6 +93,10 @@ def quiet_vtk() -> Iterator[None]:
                 pv.vtk_verbosity(_saved_verbosity)
 
 
+#: Serializes :func:`_read` (see there).
+_read_lock = threading.RLock()
+
+
 def _read(path: str | os.PathLike) -> pv.PolyData:
     """Any file PyVista reads (and OFF) as PolyData, cells or not; VTK's messages are kept
     quiet (:func:`quiet_vtk`), a damaged file is one :class:`ValueError`."""
@@ -101,7 +105,9 @@ def _read(path: str | os.PathLike) -> pv.PolyData:
         raise FileNotFoundError(f"no such mesh file: {p}")
     if p.suffix.lower() == ".off":
         return read_off(p)
-    with warnings.catch_warnings(record=True) as caught, quiet_vtk():
+    # one read at a time: warnings.catch_warnings and VTK's reader observers are process-wide
+    # (concurrent reads from threads crashed in VTK's reader: a segmentation fault)
+    with _read_lock, warnings.catch_warnings(record=True) as caught, quiet_vtk():
         warnings.simplefilter("always")
         try:
             data = pv.read(p)

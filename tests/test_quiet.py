@@ -68,7 +68,9 @@ def test_read_mesh_of_a_damaged_file_logs_nothing(damaged, caplog, capfd) -> Non
 
 
 def test_quiet_reads_from_threads_restore_vtk_verbosity(damaged) -> None:
-    """Reads in several threads at once: VTK's verbosity is back as it was after them all."""
+    """Reads in several threads at once (serialized by read_mesh: VTK's readers and
+    warnings.catch_warnings are process-wide, and concurrent reads once crashed VTK): each gets
+    its own answer, and VTK's verbosity is back as it was after them all."""
     from concurrent.futures import ThreadPoolExecutor
 
     from fvfviz.io import read_mesh
