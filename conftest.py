@@ -26,6 +26,7 @@ NEEDS_PYVISTA = [
     "tests/test_flows.py",
     "tests/test_frontends.py",
     "tests/test_gallery.py",
+    "tests/test_gallery_claims.py",
     "tests/test_packaging.py",
     "tests/test_paraview.py",
     "tests/test_real_meshes.py",
