@@ -186,10 +186,13 @@ def test_plugin_in_pvbatch(tmp_path) -> None:
     env = dict(os.environ, PYTHONPATH=str(PLUGIN.parent))  # sitecustomize.py: getargspec
     env.pop("VIRTUAL_ENV", None)
     cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24 -nolisten tcp", "pvbatch", str(script)]
-    for _ in range(2):  # Xvfb can lose a start-up race on a loaded machine: retry that only
+    for _ in range(3):  # Xvfb can lose a start-up race on a loaded machine, and Debian's
+        # pvbatch 5.11 once aborted (SIGABRT) in a fresh clone (not in 4 other runs, nor alone):
+        # retry those two only
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env,
                            cwd=tmp_path)
-        if "bad X server connection" not in p.stderr:
+        aborted = "PVBATCH-OK" not in p.stdout and "Signal: SIGABRT" in p.stderr
+        if "bad X server connection" not in p.stderr and not aborted:
             break
     assert "PVBATCH-OK" in p.stdout, (p.stdout[-2000:], p.stderr[-4000:])
     with pytest.raises(ValueError) as exc:
