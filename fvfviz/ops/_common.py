@@ -13,11 +13,12 @@ from ..core.field_basis import BASES
 from ..core.fvf import as_face_field
 from ..core.lb_basis import LBBasis
 from ..core.surface import Surface
-from .spec import Context, Option, Result, warn
+from .spec import Context, Input, Option, Result, warn
 
 __all__ = [
     "AKVF_RESIDUAL_WARN",
     "BASIS",
+    "FIELD",
     "N_BASIS_FIELDS",
     "N_FUNCTIONS",
     "AKVFQualityWarning",
@@ -46,6 +47,9 @@ BASIS = Option("basis", "str", "gradient",
                "eigenfunctions plus harmonic fields; fast) or hodge (1-form Hodge eigenfields, "
                "the paper's).", choices=BASES, label="Vector Field Basis")
 SPACE_OPTIONS = (N_FUNCTIONS, N_BASIS_FIELDS, BASIS)
+#: The field an analysis reads (singularities, Hodge parts, topology).
+FIELD = Input("field", "cell_vectors", "The field (cell data; default: the active cell vectors).",
+              required=False)
 
 
 def name_option(default: str, what: str = "output array") -> Option:

@@ -150,8 +150,7 @@ SINGULARITIES = Operation(Spec(
     name="singularities", label="FVF Singularities", positional=("field",),
     summary="Singular points of a per-cell field and their indices (the field's turn around "
             "each vertex's one-ring, corrected by the angle defect).",
-    inputs=(Input("field", "cell_vectors", "The field (cell data; default: the active cell "
-                                           "vectors).", required=False),),
+    inputs=(c.FIELD,),
     options=(c.name_option("singularity_index", "output point array"),),
     outputs=(Output("{name}", "point", "Index at each point: +1 sources, sinks, vortices; -1 "
                                        "saddles; 0 elsewhere and on the boundary."),

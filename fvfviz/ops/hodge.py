@@ -8,7 +8,7 @@ from ..core import dec
 from ..core.hodge import hodge_decomposition
 from ..core.surface import Surface
 from . import _common as c
-from .spec import Context, Input, Operation, Output, Result, Spec
+from .spec import Context, Operation, Output, Result, Spec
 
 __all__ = ["HODGE"]
 
@@ -35,8 +35,7 @@ HODGE = Operation(Spec(
     name="hodge", label="FVF Hodge Decomposition", positional=("field",),
     summary="The Helmholtz–Hodge decomposition V = ∇u + N × ∇v + h: gradient, co-gradient and "
             "harmonic parts, L2-orthogonal (Polthier & Preuss 2003).",
-    inputs=(Input("field", "cell_vectors", "The field (cell data; default: the active cell "
-                                           "vectors).", required=False),),
+    inputs=(c.FIELD,),
     options=(c.name_option("hodge", "outputs' prefix"),),
     outputs=(
         Output("{name}_u", "point", "The potential u (piecewise linear, mean 0)."),

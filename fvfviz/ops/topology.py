@@ -8,7 +8,7 @@ import numpy as np
 from ..core.surface import Surface
 from ..core.topology import END_KINDS, topology
 from . import _common as c
-from .spec import Context, Geometry, Input, Operation, Option, Output, Result, Spec
+from .spec import Context, Geometry, Operation, Option, Output, Result, Spec
 
 __all__ = ["TOPOLOGY"]
 
@@ -56,8 +56,7 @@ TOPOLOGY = Operation(Spec(
     summary="The topology of a per-cell field, as a new point and line set: critical points "
             "(source, sink, saddle, center, spiral source or sink; index, the Jacobian's "
             "eigenvalues) and the separatrices of the saddles (exact flow lines).",
-    inputs=(Input("field", "cell_vectors", "The field (cell data; default: the active cell "
-                                           "vectors).", required=False),),
+    inputs=(c.FIELD,),
     options=(
         Option("center_tolerance", "float", 0.1,
                "A center where |Re λ| <= this times |λ|; a node (real eigenvalues) where "
