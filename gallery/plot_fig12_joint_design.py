@@ -1,46 +1,54 @@
 """
-Joint design on two poses coupled by a functional map (paper Fig. 12)
-=====================================================================
+Joint design on two shapes coupled by a noisy functional map (paper Fig. 12)
+============================================================================
 
-Two poses of the camel (``camel-gallop-03`` = M1, ``camel-gallop-01`` = M2: different vertex
-lists, a near-isometric pose change) each carry their own direction constraints, and the two
-sets are **compatible**: both are samples of one underlying field, the rotated gradient
-``N × ∇g`` of the height-along-the-body ``g`` on M2 and of its exact pull-back ``g ∘ T`` on
-M1. As in the paper:
+M1 is spot (shipped, CC0) and M2 a posed copy: spot lowers its head by 20°, rotated about a
+hinge in the neck by an angle that blends smoothly from 0 on the body to 20° on the head (a
+near-isometric pose change confined to the neck, dT's singular values 0.85–1.32 on 98% of it, with
+an analytic Jacobian ``J``; same vertex list). The exact correspondence is the deformation
+itself, but the designs only get a **noisy** one: each vertex is mapped to a random vertex
+within 3 mean edge lengths of its true image (mean displacement 2 edge lengths), independently
+in each direction, as a real matcher would return. Each shape carries its own 6 direction
+constraints, and the two sets are compatible: samples of one underlying field, the rotated
+gradient ``G1 = N × ∇g`` on M1 (``g = z + y/2``) and its exact push-forward ``G2 = dT(G1)``
+on M2. As in the paper:
 
-* **separate** (the baseline): the constraints are transferred so that each shape carries both
-  sets (M1's own plus M2's at the corresponding faces, and vice versa; the transferred
-  directions are read off the other shape's underlying field, so the transfer itself is exact),
-  and each shape is solved on its own;
+* **separate** (the baseline): each shape also carries the other's constraints, transferred
+  through the noisy map (the face nearest the image of the constraint's centroid; the direction
+  pushed by the noisy map's differential, least-squares fitted over the vertices within 4 edge
+  lengths, a careful user's smoothing), and each shape is solved on its own;
 * **joint**: each shape keeps only its own set, and the coupling ``‖D_2 C - C D_1‖`` (C the
-  functional map of the correspondence, Section 5.3) ties the two solves together.
+  functional map of the noisy correspondence, Section 5.3) ties the two solves together.
 
-A third design, each shape with its own set only and no coupling, shows what the coupling
-adds. For evaluation, V1 is transported to M2 (Lemma 2.4, through the field's Hodge potentials:
-``method="potentials"``, the method for these near-isometric poses) and the angle to V2 is
-measured on every face (histogram). The same evaluation applied to the underlying field itself
-(which is consistent by construction) gives the **evaluation floor**: about 26° on average, from
-the transport's truncation and the pose change. Singular points are located by their discrete index
-(dots: red +1, blue -1; none is prescribed in this figure, all are forced by the constraints and
-the smoothness). All six panels share one colour range of ``|V|`` (log scale: the norm spans
-decades between the body and the legs).
+Two references: each shape with its own set only and no coupling (**uncoupled**: what the
+coupling adds), and the separate design with **exactly** transferred constraints (what the
+baseline does with a perfect map; histogram only). Evaluation uses the exact correspondence,
+not the functional map the joint solve was coupled through: V1 is pushed forward by the
+analytic Jacobian (``J V1`` at each face's centroid, projected on M2's face) and the angle to
+V2 is measured on every face (histogram, log counts). Singular points are located by their
+discrete index (dots: red +1, blue -1; none is prescribed here, all are forced by the
+constraints and the smoothness); white dots are the shape's own constraints. The six panels
+share one colour range of ``|V|``.
 
-Result, and where it differs from the paper: the coupling alone brings the disagreement from
-78° (uncoupled) to 35° with half the constraints per shape, but the separate designs with
-exactly transferred constraints agree better still (25°, at the evaluation floor), so the
-paper's gain of joint over separate design is **not reproduced** on these poses by the mean; by
-the median the two are level (8.7° vs 8.5°): the joint design's mean is pulled up by regions
-where it points the opposite way (the mass near 180° in the histogram). The fields concentrate
-on the thin legs (rotations about a leg are nearly Killing), where most of the 42–64 singular
-points per design cluster; the paper's designs have a handful.
+Result: the paper's claim is **reproduced** when the transferred constraints are noisy. Mean
+(median) angle between dT(V1) and V2: uncoupled 70° (58°), separate with the noisily
+transferred constraints 33° (15°; the transfer errs by 0.5–24° per constraint), joint 9.1°
+(5.0°). The joint design's singular points lie 0.9 edge lengths from the other shape's
+(mean nearest distance on M2), the noisy separate design's 2.9. The joint design does about
+as well as a perfect transfer (separate with exact constraints: 9.8°, 6.2°), not better. The
+gain depends on how badly the transfer errs: with other random draws (seeds 2, 3, 4 of the
+map noise and the constraints) joint vs noisy separate is 11.5° vs 14.6°, 9.4° vs 15.8°,
+18.0° vs 51.0°, and the exact transfer 7.3°, 8.1°, 15.2°. 22–28 singular points per design,
+most on the ears and horns; the paper's designs have a handful.
 
-Claims checked (``check_follows``, ``check_coupling``; a sign-flipped design, or a coupling that
-changes nothing, fails them, ``tests/test_gallery_claims.py``): each design follows its own
-constraints (median angle < 15°); the coupling cuts the disagreement of the uncoupled designs by
-more than 40%; the separate designs agree to within 5° of the evaluation floor. A sanity check,
-not a claim: on every design the indices sum to the Euler characteristic ``V - E + F``
-(Poincaré–Hopf holds for any field: 2 for camel-03, 4 for camel-01, which carries a separate
-closed 4-face piece).
+Claims checked (``check_follows``, ``check_coupling``, ``check_singular_points``; a
+sign-flipped or random design, a coupling that changes nothing, a joint design no better than
+the separate one fails them, ``tests/test_gallery_claims.py``): each design follows its own
+constraints (median angle < 15°); the joint designs' mean disagreement is below 0.6× the
+separate designs' (noisy transfer) and below 0.6× the uncoupled designs'; their singular points
+are closer to each other than the noisy separate designs'. Sanity checks, not claims: the
+analytic Jacobian matches a finite difference of the deformation; on every design the indices
+sum to the Euler characteristic, 2 (Poincaré–Hopf holds for any field).
 """
 
 # %%
@@ -58,8 +66,85 @@ import fvfviz
 from fvfviz import datasets
 from fvfviz.core import metrics
 
-# camel-01 holds 2 duplicate faces and 4 pinch vertices: every filter fixes them losslessly
-warnings.simplefilter("ignore", fvfviz.MeshFixWarning)
+JITTER, FIT, N_OWN = 3.0, 4.0, 6  # map noise and fit radius (mean edge lengths), constraints
+
+
+def smoothstep(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``3t² - 2t³`` on [0, 1] (0 below, 1 above) and its derivative."""
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t), 6.0 * t * (1.0 - t)
+
+
+def nod_angle(p: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """The rotation angle at points (n, 3), ``angle`` on the head (z < -0.35, y > 0.3), 0 on
+    the body and the legs, smooth in between; and its gradient (n, 3)."""
+    a, da = smoothstep((0.15 - p[:, 2]) / 0.5)
+    b, db = smoothstep((p[:, 1] + 0.2) / 0.5)
+    grad = np.zeros_like(p)
+    grad[:, 1], grad[:, 2] = angle * a * db / 0.5, -angle * da * b / 0.5
+    return angle * a * b, grad
+
+
+def rotation_x(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations about x by angles (n,) and their derivatives by the angle: (n, 3, 3) each."""
+    c, s = np.cos(phi), np.sin(phi)
+    R, dR = np.zeros((len(phi), 3, 3)), np.zeros((len(phi), 3, 3))
+    R[:, 0, 0] = 1.0
+    R[:, 1, 1], R[:, 1, 2], R[:, 2, 1], R[:, 2, 2] = c, -s, s, c
+    dR[:, 1, 1], dR[:, 1, 2], dR[:, 2, 1], dR[:, 2, 2] = -s, -c, c, -s
+    return R, dR
+
+
+def nod(p: np.ndarray, *, hinge: tuple = (0.0, 0.35, -0.15),
+             angle: float = -0.35) -> np.ndarray:
+    """The deformation T, points (n, 3) -> (n, 3): spot lowers its head, rotated about the
+    neck's hinge (the x-parallel line through ``hinge``) by an angle that blends smoothly from
+    0 on the body to ``angle`` on the head."""
+    c = np.asarray(hinge, float)
+    R, _ = rotation_x(nod_angle(p, angle)[0])
+    return c + np.einsum("nij,nj->ni", R, p - c)
+
+
+def jacobian(p: np.ndarray, *, hinge: tuple = (0.0, 0.35, -0.15),
+             angle: float = -0.35) -> np.ndarray:
+    """The analytic differential dT of :func:`nod` at points (n, 3):
+    ``R(φ) + (R'(φ) (p - c)) ∇φᵀ``, (n, 3, 3)."""
+    c = np.asarray(hinge, float)
+    phi, grad = nod_angle(p, angle)
+    R, dR = rotation_x(phi)
+    return R + np.einsum("ni,nj->nij", np.einsum("nij,nj->ni", dR, p - c), grad)
+
+
+def push(J: np.ndarray, normals: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """The exact push-forward of per-face vectors ``V`` (m, 3) by ``J`` (m, 3, 3) at the faces'
+    centroids, projected on the target faces (unit ``normals``, (m, 3))."""
+    W = np.einsum("fij,fj->fi", J, V)
+    return W - np.einsum("ij,ij->i", W, normals)[:, None] * normals
+
+
+def jittered(images: np.ndarray, targets: np.ndarray, radius: float,
+             rng: np.random.Generator) -> np.ndarray:
+    """A noisy vertex map: for each exact image point (n, 3), a random target vertex within
+    ``radius`` of it (the nearest one always qualifies). Returns indices (n,)."""
+    near = cKDTree(targets).query_ball_point(images, radius)
+    return np.array([rng.choice(b) if b else -1 for b in near], dtype=np.int64)
+
+
+def transfer(src: pv.PolyData, dst: pv.PolyData, corr: np.ndarray, cell: int,
+             d: np.ndarray, radius: float) -> tuple[int, np.ndarray]:
+    """Transfer the constraint ``d`` at face ``cell`` of ``src`` through the vertex map ``corr``:
+    the affine map that fits ``corr`` best (least squares) on the vertices within ``radius`` of
+    the face's centroid gives the target face (nearest the centroid's image) and the pushed
+    direction (projected on that face)."""
+    sp, dp = np.asarray(src.points), np.asarray(dst.points)
+    at = sp[np.asarray(src.regular_faces)[cell]].mean(axis=0)
+    idx = cKDTree(sp).query_ball_point(at, radius)
+    P0, Q0 = sp[idx].mean(axis=0), dp[corr[idx]].mean(axis=0)
+    A = np.linalg.lstsq(sp[idx] - P0, dp[corr[idx]] - Q0, rcond=None)[0].T
+    k = int(cKDTree(np.asarray(dst.cell_centers().points)).query(Q0 + A @ (at - P0))[1])
+    n = np.asarray(dst.cell_normals)[k]
+    w = A @ d
+    return k, w - (w @ n) * n
 
 
 def check_follows(V: np.ndarray, G: np.ndarray, cells: np.ndarray) -> float:
@@ -70,113 +155,133 @@ def check_follows(V: np.ndarray, G: np.ndarray, cells: np.ndarray) -> float:
     return follow
 
 
-def check_coupling(mean: dict, floor: float) -> None:
-    """Claims on the mean angles (degrees) between transported V1 and V2: the joint design's is
-    below 0.6× the uncoupled designs'; the separate designs' within 5° of the floor."""
-    assert mean["joint (coupled)"] < 0.6 * mean["own constraints, uncoupled"], mean
-    assert mean["separate, transferred"] < floor + 5.0, (mean, floor)
+def check_singular_points(gap: dict) -> None:
+    """Claim: the joint designs' singular points on M1 and M2 correspond better than the noisy
+    separate designs' (``gap``: mean nearest distance between the two sets, by design)."""
+    assert gap["joint (coupled)"] < gap["separate, noisy transfer"], f"singular points: {gap}"
 
 
-M1 = datasets.model("camel-gallop-03")
-M2 = datasets.model("camel-gallop-01")
-c12 = datasets.correspondence("camel-gallop-03", "camel-gallop-01")  # each point of M1 -> M2
+def check_coupling(mean: dict) -> None:
+    """Claims on the mean angles (degrees) between dT(V1) (the exact correspondence) and V2: the
+    joint design's is below 0.6× the separate designs' (noisily transferred constraints) and
+    below 0.6× the uncoupled designs'."""
+    joint = mean["joint (coupled)"]
+    assert joint < 0.6 * mean["separate, noisy transfer"], f"joint no better than separate: {mean}"
+    assert joint < 0.6 * mean["own constraints, uncoupled"], f"the coupling changes little: {mean}"
 
-# the underlying field on each pose: N x grad g, g = the coordinate along the body on M2
-g2 = np.asarray(M2.points[:, 2], float)
-G1 = np.asarray(M1.fvf_gradient(g2[c12], rotated=True, name="G")["G"])
-G2 = np.asarray(M2.fvf_gradient(g2, rotated=True, name="G")["G"])
 
-# corresponding faces: M1 face -> the M2 face nearest to the image of its centroid, and back
-x1 = np.asarray(M1.cell_centers().points)
-x2 = np.asarray(M2.cell_centers().points)
-img1 = np.asarray(M2.points)[c12][np.asarray(M1.regular_faces)].mean(axis=1)
-face12 = cKDTree(x2).query(img1)[1]
-face21 = cKDTree(img1).query(x2)[1]
+M1 = datasets.model("spot")
+v, faces = np.asarray(M1.points, float), np.asarray(M1.regular_faces)
+M2 = pv.PolyData.from_regular_faces(nod(v), faces)
+h = fvfviz.core_mesh(M1).tri.mean_edge_length
+x1 = v[faces].mean(axis=1)
+J, n2 = jacobian(x1), np.asarray(M2.cell_normals)
+step = 1e-6 * np.eye(3)
+fd = np.stack([(nod(x1 + e) - nod(x1 - e)) / 2e-6 for e in step], axis=2)
+assert np.abs(fd - J).max() < 1e-6  # sanity check: the analytic Jacobian is T's differential
 
 rng = np.random.default_rng(1)
-own1 = rng.choice(M1.n_cells, 5, replace=False)
-own2 = rng.choice(M2.n_cells, 5, replace=False)
-kw = {"n_functions": 80, "n_basis_fields": 80}
+c12 = jittered(nod(v), np.asarray(M2.points), JITTER * h, rng)  # noisy M1 -> M2
+c21 = jittered(v, v, JITTER * h, rng)  # noisy M2 -> M1 (the exact inverse is the identity)
+print(f"noisy map: mean displacement {np.linalg.norm(nod(v) - nod(v)[c12], axis=1).mean() / h:.2f} "
+      f"edge lengths")
+
+G1 = np.asarray(M1.fvf_gradient(v[:, 2] + 0.5 * v[:, 1], rotated=True, name="G")["G"])
+G2 = push(J, n2, G1)  # compatible by construction: the exact push-forward
+own1 = rng.choice(M1.n_cells, N_OWN, replace=False)
+own2 = rng.choice(M2.n_cells, N_OWN, replace=False)
+to2 = [transfer(M1, M2, c12, int(c), G1[c], FIT * h) for c in own1]
+to1 = [transfer(M2, M1, c21, int(c), G2[c], FIT * h) for c in own2]
+errs = [float(metrics.angles_deg(w[None], G[k][None])[0])
+        for pairs, G in ((to2, G2), (to1, G1)) for k, w in pairs]
+print(f"noisy transfer: direction errors {min(errs):.1f}-{max(errs):.1f}° "
+      f"(mean {np.mean(errs):.1f}°)")
 
 
 def directions(G: np.ndarray, cells) -> list:
     return [(int(c), G[c]) for c in cells]
 
 
+kw = {"n_functions": 80, "n_basis_fields": 80}
 KILL, COUPLING = 0.05, 0.1
 own = [{"directions": directions(G1, own1), "killing": KILL},
        {"directions": directions(G2, own2), "killing": KILL}]
-both1 = np.r_[own1, face21[own2]]  # M1 carries its own set and M2's, transferred
-both2 = np.r_[own2, face12[own1]]
 designs = {
     "own constraints, uncoupled": [m.fvf_design(**c, **kw) for m, c in zip((M1, M2), own,
                                                                         strict=True)],
-    "separate, transferred": [M1.fvf_design(directions=directions(G1, both1), killing=KILL, **kw),
-                              M2.fvf_design(directions=directions(G2, both2), killing=KILL, **kw)],
+    "separate, noisy transfer": [
+        M1.fvf_design(directions=directions(G1, own1) + to1, killing=KILL, **kw),
+        M2.fvf_design(directions=directions(G2, own2) + to2, killing=KILL, **kw)],
     "joint (coupled)": fvfviz.joint_design([M1, M2], own, [(0, 1, c12, COUPLING)], **kw),
+    "separate, exact transfer": [
+        M1.fvf_design(directions=directions(G1, np.r_[own1, own2]), killing=KILL, **kw),
+        M2.fvf_design(directions=directions(G2, np.r_[own2, own1]), killing=KILL, **kw)],
 }
+ang = {label: metrics.angles_deg(push(J, n2, np.asarray(a["design"])), np.asarray(b["design"]))
+       for label, (a, b) in designs.items()}
+mean = {label: float(np.nanmean(a)) for label, a in ang.items()}
+for label, m in mean.items():
+    print(f"{label:>27}: mean angle {m:5.1f}°, median {np.nanmedian(ang[label]):5.1f}°")
 
-
-def angles(V1: pv.PolyData, field: str, V2: np.ndarray) -> np.ndarray:
-    """Per-face angle on M2 between V1 transported by Lemma 2.4 and V2 (degrees)."""
-    T = V1.fvf_transport(M2, field, correspondence=c12, method="potentials", **kw)["transported"]
-    return metrics.angles_deg(T, V2)
-
-
-M1.cell_data["G"] = G1
-floor = angles(M1, "G", G2)  # the underlying field itself: what transport + poses cost
-ang = {k: angles(pair[0], "design", pair[1]["design"]) for k, pair in designs.items()}
-mean = {k: float(np.nanmean(a)) for k, a in ang.items()}
-print(f"evaluation floor (the underlying field, transported): mean {np.nanmean(floor):.1f}°")
-for k, m in mean.items():
-    print(f"{k:>27}: mean angle {m:5.1f}°, median {np.nanmedian(ang[k]):5.1f}°")
-
-sings = {}
+sings, gap = {}, {}
 for label, outs in designs.items():
     for k, (out, G, mine) in enumerate(zip(outs, (G1, G2), (own1, own2), strict=True)):
         s = out.fvf_singularities("design")
         total = int(s.field_data["singularity_index_total"][0])
         ids = s.field_data["singularity_index_points"]
-        sings[label, k] = (np.asarray(s.points)[ids], np.asarray(s["singularity_index"])[ids])
+        sings[label, k] = (ids, np.asarray(s["singularity_index"])[ids])
         follow = check_follows(np.asarray(out["design"]), G, mine)
         print(f"{label} M{k + 1}: {ids.size} singular vertices, indices sum to {total}; "
               f"median angle to its own constraints {follow:.1f}°")
-        tri = fvfviz.core_mesh(out).tri
-        chi = tri.n_vertices - len(tri.edges) + tri.n_faces  # camel-01: + a closed 4-face piece
-        assert total == chi, (label, k, total, chi)  # sanity check: Poincaré–Hopf, any field
-# the coupling alone carries the other shape's information: disagreement falls well below the
-# uncoupled designs' (a coupling with the wrong map or sign would not do this), and the separate
-# designs with exactly transferred constraints already agree to within the evaluation's own
-# floor: the paper's gain over them is not reproduced here (see the text)
-check_coupling(mean, float(np.nanmean(floor)))
+        assert total == 2, (label, k, total)  # sanity check: Poincaré–Hopf (χ = 2), any field
+    # singular points in correspondence: the same vertex ids (the exact map), distances on M2
+    p1, p2 = (np.asarray(M2.points)[sings[label, k][0]] for k in (0, 1))
+    if len(p1) and len(p2):
+        gap[label] = 0.5 * (cKDTree(p2).query(p1)[0].mean() + cKDTree(p1).query(p2)[0].mean()) / h
+        print(f"{label}: singular points of M1 and M2 {gap[label]:.1f} edge lengths apart "
+              "(mean nearest)")
+check_coupling(mean)
+check_singular_points(gap)
 
 # %%
-fig, ax = plt.subplots(figsize=(6, 4))
+fig, ax = plt.subplots(figsize=(6.4, 4))
 bins = np.linspace(0, 180, 37)
-for k, a in ang.items():
-    ax.hist(a[~np.isnan(a)], bins=bins, histtype="step", lw=2, label=f"{k} ({mean[k]:.0f}°)")
-ax.axvline(float(np.nanmean(floor)), color="k", ls="--", lw=1, label="evaluation floor")
-ax.set_xlabel("angle between transported V1 and V2 (degrees)")
-ax.set_ylabel("faces of M2")
-ax.legend(fontsize=8)
+styles = {"own constraints, uncoupled": ("0.55", "-"), "separate, noisy transfer": ("C3", "-"),
+          "joint (coupled)": ("C0", "-"), "separate, exact transfer": ("C3", ":")}
+for label, a in ang.items():
+    colour, ls = styles[label]
+    ax.hist(a[~np.isnan(a)], bins=bins.tolist(), histtype="step", lw=2, color=colour, ls=ls,
+            label=f"{label} (mean {mean[label]:.0f}°)")
+ax.set_yscale("log")
+ax.set_xlim(0, 180)
+ax.set_xticks(range(0, 181, 30))
+ax.set_xlabel("angle between dT(V₁) and V₂ on each face of M₂ (degrees)")
+ax.set_ylabel("faces of M₂")
+ax.legend(fontsize=8, frameon=False, loc="upper right")
 fig.tight_layout()
 fig.savefig(fvfviz.figure_path("fig12_angle_histogram.png"), dpi=150)
 
 
 def side(mesh) -> list:
-    """The camels stand y-up, facing -z: seen from their left side (+x), a little from behind."""
+    """Spot stands y-up, facing +z: seen from its left side (+x), a little from above."""
     c = np.asarray(mesh.center)
-    return [tuple(c + 1.6 * mesh.length * np.array([0.9, 0.25, 0.45])), tuple(c), (0, 1, 0)]
+    return [tuple(c + 1.8 * mesh.length * np.array([0.9, 0.35, 0.1])), tuple(c), (0, 1, 0)]
 
 
 # a few flow lines that circle close to a singular point reach the tracer's step bound: they are
 # drawn as far as they got
 warnings.filterwarnings("ignore", message=r".*flow lines stopped after", category=UserWarning)
 panels = []
-for k in range(2):  # top row M1, bottom row M2
-    for label, outs in designs.items():
-        pts, idx = sings[label, k]
-        panels.append({"mesh": outs[k], "field": "design", "title": f"{label}: M{k + 1}",
-                       "camera_position": side(outs[k]),
-                       "markers": [(pts[idx > 0], "red"), (pts[idx < 0], "blue")]})
+shown = ("own constraints, uncoupled", "separate, noisy transfer", "joint (coupled)")
+for k, mine in enumerate((own1, own2)):  # top row M1, bottom row M2
+    for label in shown:
+        out = designs[label][k]
+        ids, idx = sings[label, k]
+        pts = np.asarray(out.points)[ids]
+        own_pts = np.asarray(out.cell_centers().points)[mine]
+        panels.append({"mesh": out, "field": "design",
+                       "title": f"{label}: M{k + 1}" + (f" ({mean[label]:.0f}°)" if k else ""),
+                       "camera_position": side(out),
+                       "markers": [(own_pts, "white", 22), (pts[idx > 0], "red", 26),
+                                   (pts[idx < 0], "blue", 26)]})
 fvfviz.plot_panels(panels, fvfviz.figure_path("fig12_joint_design.png"), rows=2, share_clim=True)

@@ -437,14 +437,47 @@ def test_fig12_follows(sphere) -> None:
 
 
 def test_fig12_coupling() -> None:
+    """The script's measured mean angles (degrees) between dT(V1), by the exact map, and V2."""
     g = load("plot_fig12", "check_coupling")
-    measured = {"own constraints, uncoupled": 78.0, "separate, transferred": 24.6,
-                "joint (coupled)": 35.3}
-    g.check_coupling(measured, 26.0)
+    measured = {"own constraints, uncoupled": 70.5, "separate, noisy transfer": 32.8,
+                "joint (coupled)": 9.1, "separate, exact transfer": 9.8}
+    g.check_coupling(measured)
     with pytest.raises(AssertionError):  # a coupling that changes nothing
-        g.check_coupling(dict(measured, **{"joint (coupled)": 78.0}), 26.0)
-    with pytest.raises(AssertionError):  # separate designs far above the floor
-        g.check_coupling(dict(measured, **{"separate, transferred": 60.0}), 26.0)
+        g.check_coupling(dict(measured, **{"joint (coupled)": 70.5}))
+    with pytest.raises(AssertionError):  # joint no better than separate with noisy constraints
+        g.check_coupling(dict(measured, **{"joint (coupled)": 30.0}))
+    with pytest.raises(AssertionError):  # a coupling with the wrong sign or map: joint disagrees
+        g.check_coupling(dict(measured, **{"joint (coupled)": 120.0}))
+
+
+def test_fig12_singular_points() -> None:
+    g = load("plot_fig12", "check_singular_points")
+    gap = {"own constraints, uncoupled": 4.2, "separate, noisy transfer": 2.9,
+           "joint (coupled)": 0.9}
+    g.check_singular_points(gap)
+    with pytest.raises(AssertionError):  # the joint design's singular points no more consistent
+        g.check_singular_points(dict(gap, **{"joint (coupled)": 4.2}))
+
+
+def test_fig12_push_forward_is_the_deformations_differential() -> None:
+    """The evaluation's truth: ``push(jacobian(x), n, V)`` is the differential of ``nod`` (a
+    finite difference along V), tangent to the deformed surface; a flipped or identity
+    Jacobian is not."""
+    g = load("plot_fig12", "nod", "jacobian", "nod_angle", "rotation_x", "smoothstep", "push")
+    rng = np.random.default_rng(0)
+    x = rng.uniform([-0.4, -0.2, -0.6], [0.4, 0.9, 0.3], size=(200, 3))
+    V = rng.normal(size=(200, 3))
+    fd = (g.nod(x + 1e-6 * V) - g.nod(x - 1e-6 * V)) / 2e-6
+    J = g.jacobian(x)
+    assert np.abs(np.einsum("nij,nj->ni", J, V) - fd).max() < 1e-6
+    moved = np.linalg.norm(g.nod(x) - x, axis=1)
+    assert moved.max() > 0.1 and moved.min() < 1e-12  # the head moves, the body stays
+    n = np.cross(fd, rng.normal(size=(200, 3)))
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    W = g.push(J, n, V)
+    assert np.abs(np.einsum("ij,ij->i", W, n)).max() < 1e-12
+    for wrong in (-J, np.broadcast_to(np.eye(3), J.shape)):
+        assert np.abs(np.einsum("nij,nj->ni", wrong, V) - fd).max() > 1e-2
 
 
 # inset --------------------------------------------------------------------------------------
