@@ -1,8 +1,20 @@
-"""Meshes that need no download: synthetic shapes with known answers, and a few small real models
-shipped in the package (``fvfviz/data``, origins and terms in its ``SOURCES.md``)."""
+"""Meshes to work on: synthetic shapes with known answers, and a few real models.
+
+The real models (:data:`MODELS`) are of two kinds. :data:`SHIPPED_MODELS` (``spot``, CC0) are in
+the package (``fvfviz/data``). :data:`FETCHED_MODELS` carry research-use terms that do not allow
+redistribution in a wheel: their original files are downloaded on first use (or taken from
+``$FVFVIZ_DATA_DIR``, a local directory of the original files), checked by SHA-256 and processed
+into a cache (``$FVFVIZ_CACHE_DIR``, default ``~/.cache/fvfviz``), the same way the shipped ones
+were made (``fvfviz/data/make.py``). Offline, a model not yet in the cache raises
+:class:`ModelUnavailableError`, whose message says how to provide its files by hand. Origins,
+URLs, checksums and terms: ``fvfviz/data/SOURCES.md``.
+"""
 
 from __future__ import annotations
 
+import os
+import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -10,23 +22,25 @@ import pyvista as pv
 from numpy.typing import NDArray
 
 from . import _bridge
+from ._fetch import ModelChecksumError, ModelUnavailableError, cache_dir, fetch_sources
 from .core import shapes
+from .data import registry
 
-__all__ = ["MODELS", "correspondence", "default_mesh", "ellipsoid", "load", "model",
-           "shared_meshes", "sphere", "torus", "vase"]
+__all__ = ["FETCHED_MODELS", "MODELS", "SHIPPED_MODELS", "ModelChecksumError",
+           "ModelUnavailableError", "cache_dir", "correspondence", "default_mesh", "ellipsoid",
+           "fetch", "load", "model", "shared_meshes", "sphere", "torus", "vase"]
 
 _DATA = Path(__file__).resolve().parent / "data"
+#: the registry entries (tests add synthetic models here, with :data:`MODELS`)
+_REGISTRY: dict[str, registry.Model] = dict(registry.MODELS)
 
-#: The real models shipped in the package, by name (see :func:`model`).
-MODELS: dict[str, str] = {
-    "spot": "Keenan Crane's cow, closed genus 0, near bilateral symmetry (CC0)",
-    "bunny": "the Stanford bunny, decimated to 7016 vertices, with the scan's holes",
-    "camel-gallop-01": "a camel in gallop, pose 1 (near-isometric to pose 3)",
-    "camel-gallop-03": "the same camel, pose 3; correspondence to pose 1 shipped",
-    "cat-00": "a TOSCA-style cat",
-    "lion-00": "a TOSCA-style lion; correspondence to cat-00 shipped",
-}
-_MAPS = {("camel-gallop-03", "camel-gallop-01"), ("lion-00", "cat-00")}
+#: The real models, by name, each with one line saying what it is and whether it is shipped or
+#: fetched on first use (see :func:`model`).
+MODELS: dict[str, str] = {name: m.description for name, m in _REGISTRY.items()}
+#: The models shipped in the package (terms that allow redistribution).
+SHIPPED_MODELS: tuple[str, ...] = tuple(n for n, m in _REGISTRY.items() if m.shipped)
+#: The models fetched on first use into the cache (research-use terms).
+FETCHED_MODELS: tuple[str, ...] = tuple(n for n, m in _REGISTRY.items() if not m.shipped)
 
 
 def _poly(v: NDArray[np.float64], f: NDArray[np.int64]) -> pv.PolyData:
@@ -87,20 +101,114 @@ def default_mesh() -> pv.PolyData:
     return vase()
 
 
-def _npz(name: str) -> dict[str, NDArray]:
-    if name not in MODELS:
-        raise ValueError(f"unknown model {name!r}; the shipped models are {sorted(MODELS)}.")
-    with np.load(_DATA / f"{name}.npz") as data:
+def _entry(name: str) -> registry.Model:
+    if name not in MODELS or name not in _REGISTRY:
+        raise ValueError(f"unknown model {name!r}; the models are {sorted(MODELS)} "
+                         f"(shipped: {list(SHIPPED_MODELS)}; the others are fetched on first use).")
+    return _REGISTRY[name]
+
+
+def _stamp(entry: registry.Model) -> NDArray[np.str_]:
+    """What a cached ``.npz`` was built from: the build version and each source's checksum."""
+    from .data.make import BUILD_VERSION
+
+    return np.array([f"build {BUILD_VERSION}", *(f"{s.filename} {s.sha256}" for s in entry.sources)])
+
+
+def _read_npz(path: Path) -> dict[str, NDArray]:
+    with np.load(path, allow_pickle=False) as data:
         return {k: data[k] for k in data.files}
 
 
-def model(name: str) -> pv.PolyData:
-    """A real model shipped in the package (no download), by name: one of :data:`MODELS`.
+def _cached(path: Path, stamp: NDArray[np.str_]) -> dict[str, NDArray] | None:
+    """The cached arrays if ``path`` holds a complete build of the current sources, else None."""
+    if not path.is_file():
+        return None
+    try:
+        arrays = _read_npz(path)
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return None  # damaged: rebuilt
+    if not np.array_equal(arrays.pop("_sources", np.array([])), stamp):
+        return None  # built from other sources or by another build version
+    return arrays
 
-    The points and triangles are exactly those of the source file (vertex order kept, so
-    :func:`correspondence` applies), except the decimated bunny; origins and terms are in
-    ``fvfviz/data/SOURCES.md``. Some models carry the defects of their sources (the camel's
-    pose 1 has non-manifold edges); the filters repair those losslessly, with a warning.
+
+def _save_atomically(path: Path, arrays: dict[str, NDArray]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".npz", dir=path.parent)
+    os.close(fd)
+    try:
+        np.savez_compressed(name, allow_pickle=False, **arrays)
+        os.replace(name, path)
+    finally:
+        Path(name).unlink(missing_ok=True)
+
+
+def _fetched(name: str, entry: registry.Model) -> dict[str, NDArray]:
+    cache = cache_dir()
+    path = cache / "models" / f"{name}.npz"
+    stamp = _stamp(entry)
+    arrays = _cached(path, stamp)
+    if arrays is not None:
+        return arrays
+    from .data.make import build
+
+    mesh_path, *map_paths = fetch_sources(name, entry.sources, cache=cache)
+    targets = sorted(entry.maps)
+    arrays = build(entry, mesh_path, dict(zip(targets, map_paths, strict=True)))
+    _save_atomically(path, {**arrays, "_sources": stamp})
+    return arrays
+
+
+def _npz(name: str) -> dict[str, NDArray]:
+    entry = _entry(name)
+    if entry.shipped:
+        return _read_npz(_DATA / f"{name}.npz")
+    return _fetched(name, entry)
+
+
+def fetch(*names: str) -> dict[str, Path]:
+    """Download (or take from ``$FVFVIZ_DATA_DIR``), check and process fetched models into the
+    cache now, e.g. before going offline.
+
+    Parameters
+    ----------
+    *names : str
+        Models of :data:`FETCHED_MODELS`; none: all of them.
+
+    Returns
+    -------
+    dict
+        The cached ``.npz`` of each model, by name.
+
+    Raises
+    ------
+    ModelUnavailableError
+        If a model's files can be neither found locally nor downloaded.
+    ModelChecksumError
+        If a file is not the registered original (SHA-256).
+    """
+    out: dict[str, Path] = {}
+    for name in names or FETCHED_MODELS:
+        entry = _entry(name)
+        if entry.shipped:
+            raise ValueError(f"model {name!r} is shipped in the package: nothing to fetch; the "
+                             f"fetched models are {list(FETCHED_MODELS)}.")
+        _fetched(name, entry)
+        out[name] = cache_dir() / "models" / f"{name}.npz"
+    return out
+
+
+def model(name: str) -> pv.PolyData:
+    """A real model by name: one of :data:`MODELS`.
+
+    :data:`SHIPPED_MODELS` load from the package; :data:`FETCHED_MODELS` are downloaded on first
+    use (or taken from ``$FVFVIZ_DATA_DIR``), checked by SHA-256 and kept in the cache
+    (:func:`cache_dir`). The points and triangles are exactly those of the source file (vertex
+    order kept, so :func:`correspondence` applies; OBJ seam duplicates merged), except the
+    decimated bunny; origins, URLs and terms are in ``fvfviz/data/SOURCES.md``. Some models carry
+    the defects of their sources (the camel's pose 1 has non-manifold edges); the filters repair
+    those losslessly, with a warning.
 
     Parameters
     ----------
@@ -110,18 +218,28 @@ def model(name: str) -> pv.PolyData:
     Raises
     ------
     ValueError
-        If ``name`` is not a shipped model.
+        If ``name`` is not a model.
+    ModelUnavailableError
+        If a fetched model is not in the cache and cannot be downloaded (offline): the message
+        names the URL, the cache directory and how to provide the files by hand.
+    ModelChecksumError
+        If a fetched model's file is not the registered original (nothing kept in the cache).
     """
     d = _npz(name)
     return _poly(d["points"], d["faces"].astype(np.int64))
 
 
+def _maps() -> list[tuple[str, str]]:
+    return sorted((s, t) for s, m in _REGISTRY.items() if s in MODELS for t in m.maps)
+
+
 def correspondence(source: str, target: str) -> NDArray[np.int64]:
-    """The shipped point-to-point map from model ``source`` to model ``target``, shape
+    """The point-to-point map from model ``source`` to model ``target``, shape
     ``(n_source_points,)``: entry ``i`` is the target vertex matched to source vertex ``i``.
 
     Available: ``("camel-gallop-03", "camel-gallop-01")`` (smooth, near-isometric poses) and
-    ``("lion-00", "cat-00")`` (different shapes; it reaches about half of the cat).
+    ``("lion-00", "cat-00")`` (different shapes; it reaches about half of the cat); both are
+    fetched with their source model (see :func:`model`).
     Pass it to ``fvf_transport(..., correspondence=...)`` or as a coupling of
     :func:`fvfviz.joint_design`.
 
@@ -129,15 +247,22 @@ def correspondence(source: str, target: str) -> NDArray[np.int64]:
     ----------
     source, target : str
         Model names (:data:`MODELS`).
+
+    Raises
+    ------
+    ValueError
+        If there is no such map.
+    ModelUnavailableError, ModelChecksumError
+        As :func:`model`.
     """
-    if (source, target) not in _MAPS:
-        raise ValueError(f"no shipped correspondence from {source!r} to {target!r}; available: "
-                         f"{sorted(_MAPS)}.")
+    if (source, target) not in _maps():
+        raise ValueError(f"no correspondence from {source!r} to {target!r}; available: "
+                         f"{_maps()}.")
     return _npz(source)[f"map_to_{target}"].astype(np.int64)
 
 
 def load(path: str) -> pv.PolyData:
-    """A mesh by file name; a shipped model by name (:data:`MODELS`, when no such file exists);
+    """A mesh by file name; a real model by name (:data:`MODELS`, when no such file exists);
     or the embedded :func:`default_mesh` for ``"default"`` (or ``""``).
 
     Parameters

@@ -2,16 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from fvfviz.core import TriMesh, shapes, validate_mesh
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+from ._fetching import shared_dir
+
+#: ``../shared`` beside the repository (``$FVFVIZ_TEST_SHARED`` overrides it; it may be absent)
+SHARED = shared_dir()
 SHARED_MESHES = SHARED / "meshes"
-#: the shared files the shipped models are (bit for bit): tests run them once, as models
+#: the shared files the fetched models are (bit for bit): tests run them once, as models
 SHIPPED_SOURCES = ("camel-gallop-01.off", "camel-gallop-03.off", "cat-00.off", "lion-00.off")
 #: the shared meshes that are not shipped (empty without ../shared)
 SHARED_NAMES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".obj", ".off")
@@ -19,8 +20,8 @@ SHARED_NAMES = sorted(p.name for p in SHARED_MESHES.glob("*") if p.suffix in (".
 
 
 def real_mesh_names() -> list[str]:
-    """Every real mesh a test can use: the shipped models (``model:<name>``), then the shared
-    meshes that are not shipped."""
+    """Every real mesh a test can use: the models (``model:<name>``; the fetched ones skip without
+    ``../shared``), then the shared meshes that are not models."""
     from fvfviz.datasets import MODELS
 
     return [f"model:{n}" for n in MODELS] + SHARED_NAMES

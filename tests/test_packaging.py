@@ -1,10 +1,11 @@
-"""The wheel: what it holds (the ParaView plugin, the shipped models, LICENSE, one version, a
-light default install) and that the plugin runs from its installed place; the CLI's entry
-points to it; one clear line when an optional extra is missing."""
+"""The wheel: what it holds (the ParaView plugin, only the models whose terms allow it, LICENSE,
+one version, a light default install) and that the plugin runs from its installed place; the
+CLI's entry points to it; one clear line when an optional extra is missing."""
 
 from __future__ import annotations
 
 import email
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -22,10 +23,22 @@ OPTIONAL = ("trame", "pymeshlab", "imageio-ffmpeg", "meshio", "matplotlib", "sph
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
+    """Built from a copy of the files a clone would hold (tracked or not ignored, as they are in
+    the working tree): a stale ``build/`` of the checkout (setuptools reuses it) cannot leak
+    removed files, e.g. the research models once shipped, into the wheel."""
     pytest.importorskip("setuptools", minversion="77")
+    src = tmp_path_factory.mktemp("source")
+    listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                            cwd=ROOT, capture_output=True, timeout=60)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout: cannot tell the source files from build products")
+    for rel in filter(None, listed.stdout.decode().split("\0")):
+        if (ROOT / rel).is_file():  # not deleted in the working tree
+            (src / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, src / rel)
     out = tmp_path_factory.mktemp("wheel")
     p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-                        "--quiet", "-w", str(out), str(ROOT)], capture_output=True, text=True,
+                        "--quiet", "-w", str(out), str(src)], capture_output=True, text=True,
                        timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     (whl,) = out.glob("fvfviz-*.whl")
@@ -40,6 +53,9 @@ def test_wheel_contents_and_metadata(wheel: Path) -> None:
     assert {"fvfviz/paraview_plugin/fvfviz_paraview.py", "fvfviz/paraview_plugin/sitecustomize.py",
             "fvfviz/data/spot.npz", "fvfviz/data/SOURCES.md", "fvfviz/py.typed"} <= names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+    # research-use models are fetched on first use, never shipped: spot (CC0) is the only model
+    assert {n for n in names if n.endswith(".npz")} == {"fvfviz/data/spot.npz"}
+    assert {"fvfviz/data/make.py", "fvfviz/data/registry.py", "fvfviz/_fetch.py"} <= names
     assert not any(n.startswith(("tests/", "gallery/", "filters/")) for n in names)
     assert meta["Version"] == fvfviz.__version__
     assert meta["License-Expression"] == "MIT"
