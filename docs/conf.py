@@ -15,6 +15,12 @@ os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 os.environ.setdefault("MPLBACKEND", "Agg")
 FIGURES = HERE / "_build" / "gallery_figures"
 os.environ["FVFVIZ_FIGURE_DIR"] = str(FIGURES)
+# the research-use models are not shipped (fvfviz/data/SOURCES.md): with the project's shared
+# meshes beside the checkout, the gallery takes their original files from there (checked by
+# SHA-256) instead of downloading them; elsewhere they are fetched into the user cache
+_SHARED_MESHES = HERE.parents[1] / "shared" / "meshes"
+if _SHARED_MESHES.is_dir():
+    os.environ.setdefault("FVFVIZ_DATA_DIR", str(_SHARED_MESHES))
 
 import pyvista  # noqa: E402
 

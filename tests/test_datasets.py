@@ -122,6 +122,17 @@ def test_only_models_whose_terms_allow_it_are_in_the_package() -> None:
     assert "shipped (CC0)" in datasets.MODELS["spot"]
 
 
+def test_sources_md_lists_every_file_with_its_checksum_and_url() -> None:
+    from fvfviz.data import registry
+
+    text = (Path(datasets.__file__).parent / "data" / "SOURCES.md").read_text(encoding="utf-8")
+    for model in registry.MODELS.values():
+        for src in model.sources:
+            row = next((line for line in text.splitlines() if line.startswith(f"| `{src.filename}`")),
+                       "")
+            assert src.sha256 in row and (src.url is None or src.url in row), src.filename
+
+
 @pytest.mark.skipif(not SHARED_MESHES.is_dir(), reason="../shared/meshes is absent")
 def test_registered_checksums_are_the_shared_files() -> None:
     from fvfviz.data import registry
