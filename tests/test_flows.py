@@ -149,3 +149,120 @@ def test_flow_of_a_huge_field_is_the_rescaled_flow() -> None:
     with pytest.raises(ValueError, match="overflows"):
         s.fvf_flow(x, 1e300, field=np.asarray(s["r"]) * 1e300)
 
+
+
+# -- long flows (#31.5): composed steps of the vertex map, linear work, no smoothing ------------
+
+def _rotation_setup():
+    """The unit icosphere (2.5k vertices), V = ẑ × c per face (Killing: Φ^t turns the sphere by
+    t about z), its bounding-box diagonal and area weights."""
+    from fvfviz.core.flows import flow_trace_counted
+
+    m = validate_mesh(*shapes.icosphere(4))
+    V = dec.tangent_part(m, np.cross([0.0, 0.0, 1.0], m.vertices[m.faces].mean(axis=1)))[0]
+    diagonal = float(np.linalg.norm(np.ptp(m.vertices, axis=0)))
+    return m, V, diagonal / float(np.linalg.norm(V, axis=1).max()), dec.vertex_areas(m), \
+        flow_trace_counted
+
+
+def _rel_l2(w, a, b) -> float:
+    return float(np.sqrt((w * (a - b) ** 2).sum() / (w * b ** 2).sum()))
+
+
+def test_long_rotation_flow_against_the_closed_form() -> None:
+    """x ∘ Φ^t = x cos t - y sin t for the rotation, at times that carry the fastest points 1, 4
+    and 16 diagonals (0.6 to 9 turns). The flow lines of the per-face field drift from the
+    rotation by an error that grows with the distance (the discretization, not the method:
+    measured 1.2%, 2.7%, 5.0% relative L2), so the tolerance is 1.5% per diagonal's worth at one
+    diagonal and growth no faster than linear after it; the composed flow is at least as close
+    as tracing every line all the way (measured 3.7% at 4 diagonals), and it composed steps."""
+    m, V, t_diag, w, counted = _rotation_setup()
+    x, y = m.vertices[:, 0], m.vertices[:, 1]
+    errs = {}
+    for d in (1, 4, 16):
+        t = d * t_diag
+        r = counted(m, V, x, t)
+        assert r.unfinished == 0
+        errs[d] = _rel_l2(w, r.values, x * np.cos(t) - y * np.sin(t))
+        if d == 4:
+            assert r.steps[0] >= 1
+            whole = counted(m, V, x, t, step_crossings=1 << 40)
+            assert whole.steps[0] == 0
+            assert errs[d] <= 1.05 * _rel_l2(w, whole.values, x * np.cos(t) - y * np.sin(t)), errs
+    assert errs[1] < 0.015, errs
+    assert errs[4] < 4 * errs[1] and errs[16] < 16 * errs[1] and errs[16] < 0.08, errs
+    # the reversed rotation is off by far more than that
+    t = 16 * t_diag
+    assert _rel_l2(w, counted(m, V, x, t).values, x * np.cos(t) + y * np.sin(t)) > 0.5
+
+
+def test_long_flow_keeps_a_sharp_band_sharp() -> None:
+    """An indicator band |y| < 0.3 turned for 16 and 64 diagonals: the values are sampled once
+    (the steps compose the map, not the values), so the area where they are neither ~0 nor ~1
+    stays as small as after one diagonal (measured 6.4%, 5.5%, 5.0%; interpolating the values at
+    every step, as before, smeared it to 20% and 44%), the values stay in [0, 1], and after 16
+    diagonals the band is where the rotation puts it (|y'| < 0.3 for y' = x sin t + y cos t) on
+    all but a thin rim."""
+    m, V, t_diag, w, counted = _rotation_setup()
+    x, y = m.vertices[:, 0], m.vertices[:, 1]
+    band = (np.abs(y) < 0.3).astype(float)
+
+    def blurred(v):
+        return float((w * ((v > 0.05) & (v < 0.95))).sum() / w.sum())
+
+    base = blurred(counted(m, V, band, t_diag).values)
+    for d in (16, 64):
+        t = d * t_diag
+        r = counted(m, V, band, t)
+        assert r.values.min() >= 0.0 and r.values.max() <= 1.0 + 1e-12
+        assert blurred(r.values) <= 1.5 * base, (d, blurred(r.values), base)
+        if d == 16:
+            moved = (np.abs(x * np.sin(t) + y * np.cos(t)) < 0.3).astype(float)
+            wrong = float((w * (np.abs(r.values - moved) > 0.5)).sum() / w.sum())
+            assert wrong < 0.1, wrong
+
+
+def test_long_flow_work_grows_linearly_with_a_small_constant() -> None:
+    """The tracer's counted work (face crossings of the traced lines plus points located by the
+    composed steps, per vertex) for 4, 16 and 64 diagonals: it grows linearly (the increment per
+    diagonal from 16 to 64 no larger than from 4 to 16), and at 64 diagonals it is under a tenth
+    of what tracing every line all the way costs per diagonal (measured: 3.4 against 75 crossings
+    per vertex and diagonal)."""
+    m, V, t_diag, _, counted = _rotation_setup()
+    x = m.vertices[:, 0]
+    n = m.n_vertices
+    work = {}
+    for d in (4, 16, 64):
+        r = counted(m, V, x, d * t_diag)
+        work[d] = (r.crossings + r.located) / n
+    whole = counted(m, V, x, t_diag, step_crossings=1 << 40).crossings / n  # one diagonal
+    assert (work[64] - work[16]) / 48 <= 1.1 * (work[16] - work[4]) / 12 + 0.5, work
+    assert work[64] / 64 < 0.1 * whole, (work, whole)
+
+
+def test_composed_gradient_flow_against_the_closed_form() -> None:
+    """The flow of ∇z (not Killing: a source and a sink) composed of steps: z ∘ Φ^3 =
+    tanh(3 + atanh z) within 0.5% relative L2 with 1-5 steps (measured 0.33% and 0.5%, the
+    uncomposed trace 0.32%): the first step is traced from the vertices, so no map is interpolated
+    where the lines leave the source."""
+    m = validate_mesh(*shapes.icosphere(4))
+    z = m.vertices[:, 2]
+    w = dec.vertex_areas(m)
+    from fvfviz.core.flows import flow_trace_counted
+
+    exact = np.tanh(3.0 + np.arctanh(np.clip(z, -1 + 1e-15, 1 - 1e-15)))
+    for crossings in (32, 8):
+        r = flow_trace_counted(m, dec.gradient(m, z), z, 3.0, step_crossings=crossings)
+        assert r.steps[0] >= 1
+        assert _rel_l2(w, r.values, exact) < 0.0075, (crossings, _rel_l2(w, r.values, exact))
+
+
+def test_flow_trace_refuses_bad_steps_and_shapes() -> None:
+    """step_crossings must be an int >= 1 and f one value per vertex, each named."""
+    m = validate_mesh(*shapes.icosphere(2))
+    V = dec.gradient(m, m.vertices[:, 2])
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match="step_crossings"):
+            fc.flow_trace(m, V, m.vertices[:, 2], 1.0, step_crossings=bad)
+    with pytest.raises(ValueError, match="one value per vertex"):
+        fc.flow_trace(m, V, m.vertices[:5, 2], 1.0)

@@ -25,8 +25,7 @@ from ._types import FloatArray
 from .mesh import TriMesh
 
 __all__ = ["Advected", "FlowLines", "advect_vertices", "barycentric", "crossing_time", "even_faces",
-           "seed_points",
-           "trace"]
+           "locate", "seed_points", "trace"]
 
 #: Barycentric velocities below this fraction of the mesh's largest count as zero (relative, so
 #: tracing does not depend on the mesh's scale or the field's magnitude).
@@ -140,16 +139,21 @@ def barycentric(corners: ArrayLike, points: ArrayLike) -> FloatArray:
     ndarray, shape (k, 3)
         Non-negative, summing to one.
     """
-    x = np.asarray(corners, dtype=np.float64)
-    q = np.asarray(points, dtype=np.float64)
+    b = np.clip(_raw_barycentric(np.asarray(corners, dtype=np.float64),
+                                 np.asarray(points, dtype=np.float64)), 0.0, None)
+    return b / b.sum(axis=1, keepdims=True)
+
+
+def _raw_barycentric(x: FloatArray, q: FloatArray) -> FloatArray:
+    """Barycentric coordinates (k, 3) of the projections of ``q`` (k, 3) on the planes of the
+    triangles ``x`` (k, 3, 3), not clamped (negative outside)."""
     e1, e2, d = x[:, 1] - x[:, 0], x[:, 2] - x[:, 0], q - x[:, 0]
     g11, g12, g22 = (np.einsum("ij,ij->i", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
     r1, r2 = np.einsum("ij,ij->i", d, e1), np.einsum("ij,ij->i", d, e2)
     det = g11 * g22 - g12 * g12
     det = np.where(det != 0, det, 1.0)
     u, v = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
-    b = np.clip(np.stack([1 - u - v, u, v], axis=1), 0.0, None)
-    return b / b.sum(axis=1, keepdims=True)
+    return np.stack([1 - u - v, u, v], axis=1)
 
 
 def _leave_vertex(mesh: TriMesh, V: FloatArray, G: FloatArray, vertex: int, came_from: int,
@@ -393,11 +397,24 @@ class Advected:
     bary : ndarray, shape (k, 3)
     unfinished : int
         Lines stopped by the step bound before their time was used up.
+    crossings : int
+        Face crossings (and vertex or edge exits) of all lines together up to this time: the
+        tracer's work, counted (it grows linearly with the time).
     """
 
     faces: NDArray[np.int64]
     bary: FloatArray
     unfinished: int
+    crossings: int = 0
+
+    def points(self, mesh: TriMesh) -> FloatArray:
+        """The points in 3-D, shape (k, 3).
+
+        Parameters
+        ----------
+        mesh : TriMesh
+        """
+        return np.einsum("kj,kjc->kc", self.bary, mesh.vertices[mesh.faces[self.faces]])
 
     def interpolate(self, mesh: TriMesh, f: ArrayLike) -> FloatArray:
         """Values of the piecewise-linear vertex function ``f`` (n,) at the points, shape (k,).
@@ -544,22 +561,132 @@ def advect_vertices(mesh: TriMesh, field: ArrayLike, times: ArrayLike, *,
             alive &= crossings < cap
             moving = np.flatnonzero(alive & (rem > 0))
         elapsed = target
-        out[ti] = Advected(face.copy(), bary.copy(), int(((crossings >= cap) & (rem > 0)).sum()))
+        out[ti] = Advected(face.copy(), bary.copy(), int(((crossings >= cap) & (rem > 0)).sum()),
+                           int(crossings.sum()))
     return [o for o in out if o is not None]
 
 
-def crossing_time(mesh: TriMesh, field: ArrayLike) -> float:
-    """Typical time a flow line takes to cross one face: the median of ``√(2 A_r) / |V_r|`` over
-    the faces where the field does not vanish (``inf`` for a zero field).
+#: Nearest face centroids tried by :func:`locate` for points its walk did not place.
+LOCATE_CANDIDATES = 8
+#: Face steps of :func:`locate`'s walk before it falls back to the nearest centroids.
+_WALK_STEPS = 8
+
+
+def locate(mesh: TriMesh, points: ArrayLike, *, start: ArrayLike | None = None,
+           tree: cKDTree | None = None) -> tuple[NDArray[np.int64], FloatArray, FloatArray]:
+    """The nearest point of the surface to each 3-D point near it.
+
+    With ``start`` faces, a walk: from each start face, across the edge opposite the most
+    negative barycentric coordinate of the point's projection, until the projection falls inside
+    (at most 8 steps; the projection is then the point found, however far off the surface the
+    point is). Points the walk does not place (out of steps, or a boundary edge in the way), and
+    every point without ``start``, take the nearest clamped projection among the faces of the
+    :data:`LOCATE_CANDIDATES` nearest centroids (and the walk's last face).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    points : array_like, shape (k, 3)
+        Points near the surface (e.g. barycentric combinations of surface points).
+    start : array_like of int, shape (k,), optional
+        A face near each point, where its walk starts.
+    tree : scipy.spatial.cKDTree, optional
+        A tree of the face centroids (built when needed and not given; pass it to reuse it).
+
+    Returns
+    -------
+    faces : ndarray, shape (k,)
+    bary : ndarray, shape (k, 3)
+        Barycentric coordinates of the point found (clamped projection, so inside its face).
+    distance : ndarray, shape (k,)
+        From each point to the point found.
+    """
+    q = np.asarray(points, dtype=np.float64)
+    if q.ndim != 2 or q.shape[1] != 3:
+        raise ValueError(f"points must have shape (k, 3), got {q.shape}.")
+    k = q.shape[0]
+    if start is None:
+        faces, todo = np.zeros(k, dtype=np.int64), np.arange(k)
+        bary, dist = np.zeros((k, 3)), np.full(k, np.inf)
+    else:
+        faces = np.array(start, dtype=np.int64).reshape(k)
+        if k and (faces.min() < 0 or faces.max() >= mesh.n_faces):
+            raise ValueError(f"start faces must be indices in 0..{mesh.n_faces - 1}.")
+        placed = _walk(mesh, q, faces)
+        corners = mesh.vertices[mesh.faces[faces]]
+        bary = barycentric(corners, q)
+        dist = np.linalg.norm(np.einsum("kj,kjc->kc", bary, corners) - q, axis=1)
+        todo = np.flatnonzero(~placed)
+    if todo.size:
+        if tree is None:
+            tree = cKDTree(mesh.vertices[mesh.faces].mean(axis=1))
+        kk = min(LOCATE_CANDIDATES, mesh.n_faces)
+        _, near = tree.query(q[todo], k=kk)
+        cand = np.asarray(near, dtype=np.int64).reshape(todo.size, kk)
+        if start is not None:
+            cand = np.hstack([faces[todo, None], cand])
+        faces[todo], bary[todo], dist[todo] = _nearest_of(mesh, q[todo], cand)
+    return faces, bary, dist
+
+
+def _walk(mesh: TriMesh, q: FloatArray, face: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Walk each ``face`` (k,) in place towards the face whose projection of ``q`` (k, 3) has no
+    negative barycentric coordinate; True where one was reached (False: out of steps, or a
+    boundary edge in the way)."""
+    f, x, fe, ef = mesh.faces, mesh.vertices, mesh.face_edges, mesh.edge_faces
+    placed = np.zeros(q.shape[0], dtype=bool)
+    active = np.arange(q.shape[0])
+    for _ in range(_WALK_STEPS):
+        if not active.size:
+            break
+        fa = face[active]
+        raw = _raw_barycentric(x[f[fa]], q[active])
+        j = np.argmin(raw, axis=1)
+        inside = raw[np.arange(active.size), j] >= -1e-12
+        placed[active[inside]] = True
+        out, fo, jo = active[~inside], fa[~inside], j[~inside]
+        pair = ef[fe[fo, jo]]
+        nxt = np.where(pair[:, 0] == fo, pair[:, 1], pair[:, 0])
+        go = nxt >= 0  # a boundary edge in the way: stay (clamped later)
+        face[out[go]] = nxt[go]
+        active = out[go]
+    return placed
+
+
+def _nearest_of(mesh: TriMesh, q: FloatArray, cand: NDArray[np.int64]
+                ) -> tuple[NDArray[np.int64], FloatArray, FloatArray]:
+    """Of the candidate faces ``cand`` (k, h) of each point ``q`` (k, 3), the one whose clamped
+    projection is nearest (the lowest face on ties): faces (k,), bary (k, 3), distances (k,)."""
+    k, h = cand.shape
+    flat = cand.ravel()
+    qq = np.repeat(q, h, axis=0)
+    corners = mesh.vertices[mesh.faces[flat]]
+    b = barycentric(corners, qq)
+    dist = np.linalg.norm(np.einsum("kj,kjc->kc", b, corners) - qq, axis=1).reshape(k, h)
+    d_min = dist.min(axis=1, keepdims=True)
+    tie = dist <= d_min * (1 + 1e-12) + 1e-300
+    pick = np.argmin(np.where(tie, cand, np.iinfo(np.int64).max), axis=1)
+    rows = np.arange(k)
+    return cand[rows, pick], b.reshape(k, h, 3)[rows, pick], dist[rows, pick]
+
+
+def crossing_time(mesh: TriMesh, field: ArrayLike, *, quantile: float = 0.5) -> float:
+    """Typical time a flow line takes to cross one face: the median (or another quantile) of
+    ``√(2 A_r) / |V_r|`` over the faces where the field does not vanish (``inf`` for a zero
+    field).
 
     Parameters
     ----------
     mesh : TriMesh
     field : array_like, shape (m, 3)
+    quantile : float
+        In ``[0, 1]``; low quantiles give the crossing time of the fast faces.
     """
+    if not 0.0 <= quantile <= 1.0:
+        raise ValueError(f"quantile must be in [0, 1], got {quantile!r}.")
     V, _ = dec.tangent_part(mesh, field)
     speed = np.linalg.norm(V, axis=1)
     moving = speed > 1e-12 * max(float(speed.max()), np.finfo(float).tiny)
     if not moving.any():
         return math.inf
-    return float(np.median(np.sqrt(2 * dec.face_areas(mesh)[moving]) / speed[moving]))
+    return float(np.quantile(np.sqrt(2 * dec.face_areas(mesh)[moving]) / speed[moving], quantile))

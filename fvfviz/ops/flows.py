@@ -22,13 +22,18 @@ class FlowAccuracyWarning(UserWarning):
 
 
 class FlowCostWarning(UserWarning):
-    """A flow time so long that the fastest points travel many times across the mesh: the trace
-    is slow and the composed steps smooth ``f`` (``t`` is in the field's own units)."""
+    """A flow time so long that the fastest points travel many times across the mesh (``t`` is
+    in the field's own units, so this is usually a time meant for another scale): the trace's
+    cost and the flow lines' error both grow with the distance travelled."""
 
 
 #: A flow whose fastest points travel more than this many bounding-box diagonals warns before
 #: it starts (a unit-L2 field is fast on a small mesh: the README's t = 1.5 on a 48k-vertex
-#: horse of diagonal 0.25 meant about 250 diagonals and ran 12 minutes).
+#: horse of diagonal 0.25 meant about 250 diagonals). Such a flow is no longer slow (the trace
+#: composes steps of its vertex map: linear in the distance, a few located points per vertex
+#: and diagonal), but the flow lines of the piecewise-constant field drift from the smooth ones
+#: by an error that grows with the distance (the rotation of a 2.5k-vertex sphere: 1.2% after
+#: one diagonal, 5% after 16, 19% after 64), so so long a time is usually a mistake of units.
 FLOW_LONG_DIAGONALS = 10.0
 
 #: Overshoot of ``[min f, max f]``, as a fraction of its width, above which a flow warns.
@@ -88,10 +93,11 @@ def _check_travel(surface: Surface, speed: float, t: float, method: str) -> None
     if method in ("auto", "trace") and travel > FLOW_LONG_DIAGONALS:
         warn(f"t = {t:.3g} moves the fastest points about {travel:.0f} times the mesh's diagonal "
              f"({diagonal:.3g}): t is in the field's own units (a field of speed s moves a point "
-             f"by s·t), and this field is fast here. Such a flow is slow to trace and smooths f. "
-             f"For one diagonal at the top speed, t = {t / travel:.3g}; for a "
-             "Killing field, "
-             "method='spectral' costs the same for any t.", FlowCostWarning)
+             f"by s·t), and this field is fast here. The trace's cost grows linearly with that "
+             f"distance, and so does the error of its flow lines (those of the per-face field "
+             f"drift from the smooth ones). For one diagonal at the top speed, t = "
+             f"{t / travel:.3g}; for a Killing field, method='spectral' costs the same for any "
+             "t.", FlowCostWarning)
 
 
 def _flow_values(surface: Surface, V: FloatArray, f0: FloatArray, times: FloatArray,
