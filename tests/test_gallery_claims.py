@@ -237,15 +237,48 @@ def test_fig05_transport(sphere) -> None:
     tri = tri_of(sphere)
     a = dec.face_areas(tri)
     truth = rotation_about(tri, [0.2, 0.3, 1.0])
-    near = truth + 0.1 * random_tangent(tri, 1) * np.linalg.norm(truth, axis=1).mean()
-    far = 1.4 * truth + 0.5 * random_tangent(tri, 2) * np.linalg.norm(truth, axis=1).mean()
-    g = load("plot_fig05", "check", "cosine_and_ratio")
-    g.check(a, near, far, truth)
+    scale = np.linalg.norm(truth, axis=1).mean()
+    near = truth + 0.1 * random_tangent(tri, 1) * scale
+    far = 1.4 * truth + 0.5 * random_tangent(tri, 2) * scale
+    untransported = rotation_about(tri, [0.2, 1.0, 0.3])  # another field: the identity map's
+    g = load("plot_fig05", "check", "cosine_and_ratio", "relative_error")
+    g.check(a, near, far, untransported, truth)
     for functional in (-near, random_tangent(tri, 3), 2.0 * near):
         with pytest.raises(AssertionError):
-            g.check(a, functional, far, truth)
+            g.check(a, functional, far, untransported, truth)
     with pytest.raises(AssertionError):  # the baseline as good as the functional transport
-        g.check(a, near, near, truth)
+        g.check(a, near, near, untransported, truth)
+    with pytest.raises(AssertionError):  # no better than leaving the field where it was
+        g.check(a, near, far, truth + 0.12 * random_tangent(tri, 4) * scale, truth)
+
+
+def test_fig05_truth_is_the_push_forward_and_the_identity_fails(sphere) -> None:
+    """The script's truth ``push(jacobian(x), n, V)`` is the differential of ``deform`` (a finite
+    difference along V); the untransported field (the identity map) fails the check."""
+    import pyvista as pv
+
+    g = load("plot_fig05", "stretch", "bend", "deform", "jacobian", "push", "check",
+             "cosine_and_ratio", "relative_error")
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-0.6, 0.6, size=(200, 3))
+    V = rng.normal(size=(200, 3))
+    fd = (g.deform(x + 1e-6 * V) - g.deform(x - 1e-6 * V)) / 2e-6
+    J = g.jacobian(x)
+    assert np.abs(np.einsum("nij,nj->ni", J, V) - fd).max() < 1e-6
+    assert np.abs(np.einsum("nij,nj->ni", np.broadcast_to(np.eye(3), J.shape), V) - fd).max() > 0.1
+    tri = tri_of(sphere)
+    v = 0.6 * tri.vertices  # spot's size
+    target = pv.PolyData.from_regular_faces(g.deform(v), tri.faces)
+    n = np.asarray(target.cell_normals, float)
+    V1 = rotation_about(tri, [0.2, 0.3, 1.0])
+    truth = g.push(g.jacobian(v[tri.faces].mean(axis=1)), n, V1)
+    assert np.abs(np.einsum("ij,ij->i", truth, n)).max() < 1e-6  # tangent to the target
+    a = np.asarray(target.compute_cell_sizes(length=False, volume=False)["Area"])
+    far = 1.4 * truth + 0.5 * random_tangent(tri, 2) * np.linalg.norm(truth, axis=1).mean()
+    identity = V1 - np.einsum("ij,ij->i", V1, n)[:, None] * n  # not transported at all
+    g.check(a, truth, far, identity, truth)
+    with pytest.raises(AssertionError):
+        g.check(a, identity, far, identity, truth)
 
 
 # Fig. 6 -------------------------------------------------------------------------------------
