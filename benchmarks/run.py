@@ -15,6 +15,15 @@ operations (``0.75 · 2 |X| N_D N_f²``, the count before the symmetries of issu
 savings show up as a higher effective rate), its time, a float32 ``sgemm`` of 4096² measured in
 the same process just before (best of two), and the effective rate (nominal operations over
 the time).
+
+The ``fvfviz_flow`` case measures a long flow by characteristics (``flow_trace_counted``): the
+rotation about z (on the round sphere of a sphere mesh's connectivity, where ``x ∘ Φ^t`` has the
+closed form ``x cos t - y sin t``; on other meshes its tangent part) for times that move the
+fastest points 1, 4, 16 and 64 bounding-box diagonals. It reports seconds per vertex per
+diagonal travelled, the tracer's counted work (face crossings and located points per vertex) and
+the error against the closed form, and, as the baseline in the same run, the trace without
+composed steps at 1 and 4 diagonals (its cost grows with the distance at the full per-crossing
+price).
 """
 
 from __future__ import annotations
@@ -135,6 +144,8 @@ def case(method: str, spec: str, k: int) -> dict:
         out["residual"] = residual(L, M, lb.evals, lb.evecs)
     elif method == "fvfviz_tensor":
         out |= tensor_against_floor(v, f, k)
+    elif method == "fvfviz_flow":
+        out |= long_flows(v, f, spec)
     elif method == "fvfviz_lb":
         from fvfviz.core import dec, laplacian_eigenbasis, validate_mesh
         m = validate_mesh(v, f)
@@ -226,8 +237,54 @@ def tensor_against_floor(v, f, k: int) -> dict:
             "of_sgemm": nominal / seconds / 1e9 / sgemm}
 
 
-METHODS = ["fvfviz_akvf", "fvfviz_tensor", "fvfviz_lb", "scipy_eigsh", "eigsh_cholmod", "pyfm",
-           "robust_laplacian"]
+#: Diagonals travelled by the fastest points in the ``fvfviz_flow`` case (the baseline, traced
+#: without composed steps, runs the first two).
+FLOW_DIAGONALS = (1, 4, 16, 64)
+
+
+def long_flows(v, f, spec: str) -> dict:
+    """Seconds per vertex per diagonal of the characteristics flow, with its counted work, its
+    error against the closed form (sphere meshes, made round) and the uncomposed baseline."""
+    import numpy as np
+
+    from fvfviz.core import dec, validate_mesh
+    from fvfviz.core.flows import flow_trace_counted
+
+    round_sphere = spec.startswith("sphere")
+    if round_sphere:
+        v = v / np.linalg.norm(v, axis=1, keepdims=True)
+    m = validate_mesh(v, f)
+    V = dec.tangent_part(m, np.cross([0.0, 0.0, 1.0], m.vertices[m.faces].mean(axis=1)))[0]
+    speed = float(np.linalg.norm(V, axis=1).max())
+    diagonal = float(np.linalg.norm(np.ptp(m.vertices, axis=0)))
+    x, y = m.vertices[:, 0], m.vertices[:, 1]
+    w = dec.vertex_areas(m)
+    rows = []
+    for label, step, travels in (("composed", None, FLOW_DIAGONALS),
+                                 ("uncomposed", 1 << 40, FLOW_DIAGONALS[:2])):
+        for d in travels:
+            t = d * diagonal / speed
+            t0 = time.perf_counter()
+            r = (flow_trace_counted(m, V, x, t) if step is None
+                 else flow_trace_counted(m, V, x, t, step_crossings=step))
+            seconds = time.perf_counter() - t0
+            row = {"method": label, "diagonals": d, "seconds": seconds,
+                   "s_per_vertex_diagonal": seconds / m.n_vertices / d,
+                   "crossings_per_vertex": r.crossings / m.n_vertices,
+                   "located_per_vertex": r.located / m.n_vertices, "steps": int(r.steps[0]),
+                   "unfinished": r.unfinished}
+            if round_sphere:  # V = ẑ × p turns the unit sphere by the angle t about z
+                exact = x * np.cos(t) - y * np.sin(t)
+                row["rel_l2_error"] = float(np.sqrt((w * (r.values - exact) ** 2).sum()
+                                                    / (w * exact ** 2).sum()))
+            rows.append(row)
+    composed = [r for r in rows if r["method"] == "composed"]
+    return {"seconds": sum(r["seconds"] for r in composed), "flows": rows,
+            "s_per_vertex_diagonal": composed[-1]["s_per_vertex_diagonal"]}
+
+
+METHODS = ["fvfviz_akvf", "fvfviz_tensor", "fvfviz_flow", "fvfviz_lb", "scipy_eigsh",
+           "eigsh_cholmod", "pyfm", "robust_laplacian"]
 
 
 def _backend() -> str:
@@ -347,6 +404,21 @@ def markdown(rows: list[dict], info: dict) -> str:
                   f"{t['seconds']:.2f} s = {t['effective_gflops']:.1f} GFLOP/s against sgemm "
                   f"{t['sgemm_gflops']:.1f} GFLOP/s ({t['of_sgemm']:.2f} of the floor)"
                   for mesh, k, t in floor]
+    flows = [(r["mesh"], r["fvfviz_flow"]) for r in rows if "flows" in r.get("fvfviz_flow", {})]
+    if flows:
+        lines += ["", "Long flows by characteristics (rotation about z; diagonals travelled by the "
+                  "fastest points; the uncomposed trace is the baseline, measured in the same "
+                  "process):", "",
+                  "| mesh | n | method | diagonals | seconds | s / vertex / diagonal | "
+                  "crossings / vertex | located / vertex | steps | rel. L2 error |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for mesh, fl in flows:
+            for x in fl["flows"]:
+                err = f"{x['rel_l2_error']:.4f}" if "rel_l2_error" in x else "-"
+                lines.append(f"| {mesh} | {fl['n']} | {x['method']} | {x['diagonals']} | "
+                             f"{x['seconds']:.2f} | {x['s_per_vertex_diagonal']:.2e} | "
+                             f"{x['crossings_per_vertex']:.1f} | {x['located_per_vertex']:.1f} | "
+                             f"{x['steps']} | {err} |")
     backend = next((r["fvfviz_lb"].get("backend") for r in rows if "backend" in r["fvfviz_lb"]), None)
     if backend:
         lines += ["", f"fvfviz factorization backend: {backend}."]
