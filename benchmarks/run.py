@@ -23,7 +23,7 @@ fastest points 1, 4, 16 and 64 bounding-box diagonals. It reports seconds per ve
 diagonal travelled, the tracer's counted work (face crossings and located points per vertex) and
 the error against the closed form, and, as the baseline in the same run, the trace without
 composed steps at 1 and 4 diagonals (its cost grows with the distance at the full per-crossing
-price).
+price). It runs on the meshes up to 164k vertices, at the first N only.
 """
 
 from __future__ import annotations
@@ -470,6 +470,11 @@ def main() -> None:
             for method in METHODS:
                 if method not in args.methods:
                     row[method] = {"error": "not run"}
+                    continue
+                if method == "fvfviz_flow" and (spec in LARGE or k != args.k[0]):
+                    # the uncomposed baseline traces every vertex 4 diagonals: minutes at 1M;
+                    # and a flow does not depend on N
+                    row[method] = {"error": "not run (large mesh or repeated N)"}
                     continue
                 runs = []
                 for _ in range(args.repeat if spec in SYNTHETIC and spec not in LARGE
