@@ -45,7 +45,7 @@ from .field_basis import VectorFieldBasis, columns_key, dirichlet_eigenpairs, in
 from .fvf import _operator_basis_by_faces
 from .lb_basis import LBBasis
 from .mesh import TriMesh
-from .space import FVFSpace, OperatorSource, build_lb
+from .space import FVFSpace, OperatorSource, build_lb_reporting
 
 __all__ = ["SpaceCache", "atomic_path", "bases_key", "check_eigenpairs", "check_operators"]
 
@@ -91,6 +91,9 @@ class SpaceCache:
         self._data: OrderedDict[tuple, object] = OrderedDict()
         self._lock = threading.Lock()
         self._building: dict[tuple, threading.Lock] = {}
+        #: The factorization each Laplace–Beltrami basis came from, by its key (see
+        #: :data:`~fvfviz.core.space.FACTORIZATIONS`; ``"cache"`` when read from the directory).
+        self._factorizations: dict[tuple, str] = {}
         self.hits = 0
         self.misses = 0
         #: How many entries were computed (a key asked for by several threads at once is
@@ -160,11 +163,15 @@ class SpaceCache:
             if lb is None:
                 log.info("Laplace-Beltrami basis: %d vertices, N_f=%d", mesh.n_vertices,
                          n_functions)
-                lb = build_lb(mesh, int(n_functions), keep_factor=keep_factor,
-                              progress=progress, eigen_progress=eigen_progress)
+                lb, backend = build_lb_reporting(mesh, int(n_functions), keep_factor=keep_factor,
+                                                 progress=progress, eigen_progress=eigen_progress)
+                self._factorizations[key] = backend
                 self._write_lb(mesh, int(n_functions), lb)
-            elif progress is not None:
-                progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions}) from {self.directory}")
+            else:
+                self._factorizations[key] = "cache"
+                if progress is not None:
+                    progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions}) from "
+                             f"{self.directory}")
             self._store(key, lb.without_factor())
         return lb
 
@@ -260,13 +267,15 @@ class SpaceCache:
                      basis_progress: Callable[[int, int], None] | None) -> FVFSpace:
         lb = self._lb(mesh, n_functions, progress=progress, keep_factor=True,
                       eigen_progress=eigen_progress)
-        log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis", mesh.n_vertices,
-                 lb.size, n_basis_fields, basis)
+        factorization = self._factorizations.get(("lb", mesh.key, int(n_functions)), "unknown")
+        log.info("FVF space: %d vertices, N_f=%d, N_D=%d, %s basis, LB eigenpairs: %s",
+                 mesh.n_vertices, lb.size, n_basis_fields, basis, factorization)
         space = FVFSpace.build(
             mesh, n_functions=n_functions, n_basis_fields=n_basis_fields, basis=basis, lb=lb,
             progress=progress, chunk_progress=chunk_progress, basis_progress=basis_progress,
             dirichlet=lambda k: self.dirichlet(mesh, k, progress=basis_progress),
-            operators=self._operator_source(mesh, n_functions, n_basis_fields, basis))
+            operators=self._operator_source(mesh, n_functions, n_basis_fields, basis),
+            factorization=factorization)
         self._store(key, space)
         return space
 
@@ -384,6 +393,7 @@ class SpaceCache:
         """Drop every space and basis kept in memory (files on disk stay)."""
         with self._lock:
             self._data.clear()
+            self._factorizations.clear()
 
     def __len__(self) -> int:
         return len(self._data)

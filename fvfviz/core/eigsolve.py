@@ -138,8 +138,11 @@ def smallest_eigenpairs(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float,
 def eigenpairs_and_factor(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: float, what: str,
                            end_at_gap: bool, progress: lanczos.Progress | None = None
                            ) -> tuple[FloatArray, FloatArray, lanczos.Solve | None]:
-    """:func:`smallest_eigenpairs`, and the solver of ``A - σM`` it factorized (None when the
-    problem was small enough for dense ``eigh``).
+    """:func:`smallest_eigenpairs`, and the solver of ``A - σM`` it factorized: a
+    :class:`~fvfviz.core.lanczos.FactoredSolve`, whose ``backend`` says which sparse
+    factorization ran (``"cholmod"`` or ``"superlu"``; also logged at INFO), or None when the
+    problem was small enough for dense ``eigh`` (see
+    :func:`~fvfviz.core.lanczos.factorization_backend`).
 
     Parameters
     ----------
@@ -169,10 +172,11 @@ def eigenpairs_and_factor(A: sp.spmatrix, M: sp.spmatrix, k: int, *, sigma: floa
         except lanczos.LanczosNoConvergence as exc:
             raise EigenSolverError(f"the eigensolver did not converge for {k} {what} (size {n}): "
                                    f"{exc}. Try fewer {what} or repair the mesh.") from exc
-        log.debug("%s: %d pairs by block Lanczos (%s), %d solves", what, kk, backend,
-                  info["solves"])
+        log.info("%s: %d pairs by block Lanczos on a %s factor, %d solves", what, kk, backend,
+                 info["solves"])
     else:
-        solve, _ = lanczos.factorize_spd(sp.csc_matrix(A) - sigma * sp.csc_matrix(M))
+        solve, backend = lanczos.factorize_spd(sp.csc_matrix(A) - sigma * sp.csc_matrix(M))
+        log.info("%s: %d pairs by ARPACK on a %s factor", what, kk, backend)
         op_inv = spla.LinearOperator((n, n), matvec=solve, dtype=np.float64)
         try:
             evals, evecs = spla.eigsh(A.tocsc(), k=kk, M=M.tocsc(), sigma=sigma, which="LM",

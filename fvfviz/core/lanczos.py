@@ -31,8 +31,9 @@ from numpy.typing import NDArray
 
 from ._types import FloatArray
 
-__all__ = ["LanczosNoConvergence", "NotPositiveDefinite", "basis_size", "factorize_spd",
-           "n_negative_pivots", "shift_below_spectrum", "smallest_eigenpairs_diagonal_mass"]
+__all__ = ["BACKENDS", "FactoredSolve", "LanczosNoConvergence", "NotPositiveDefinite",
+           "basis_size", "factorization_backend", "factorize_spd", "n_negative_pivots",
+           "shift_below_spectrum", "smallest_eigenpairs_diagonal_mass"]
 
 log = logging.getLogger(__name__)
 Solve = Callable[[FloatArray], FloatArray]
@@ -56,6 +57,58 @@ class LanczosNoConvergence(RuntimeError):
 
 class NotPositiveDefinite(ValueError):
     """A matrix factorized as symmetric positive definite is not."""
+
+
+#: The sparse factorizations :func:`factorize_spd` uses: CHOLMOD (through ``cholespy``), the
+#: fast one, and SuperLU, scipy's fallback when ``cholespy`` cannot be imported.
+BACKENDS = ("cholmod", "superlu")
+
+
+class FactoredSolve:
+    """``B ↦ K⁻¹ B`` for a factorized symmetric positive definite ``K`` (a :data:`Solve`), which
+    names the factorization that made it.
+
+    Parameters
+    ----------
+    solve : callable
+        ``solve(B)`` for ``B`` of shape (n,) or (n, b).
+    backend : {"cholmod", "superlu"}
+        The factorization behind it.
+    """
+
+    __slots__ = ("_solve", "backend")
+
+    def __init__(self, solve: Solve, backend: str) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}.")
+        self._solve = solve
+        self.backend = backend
+
+    def __call__(self, B: FloatArray) -> FloatArray:
+        """``K⁻¹ B``, the shape of ``B``.
+
+        Parameters
+        ----------
+        B : ndarray, shape (n,) or (n, b)
+        """
+        return self._solve(B)
+
+    def __repr__(self) -> str:
+        return f"FactoredSolve(backend={self.backend!r})"
+
+
+def factorization_backend(solve: Solve | None) -> str:
+    """The factorization behind a solver: ``"cholmod"`` or ``"superlu"`` for one made by
+    :func:`factorize_spd`, ``"dense"`` for None (a problem small enough for a dense solve, which
+    factorizes nothing sparse), ``"given"`` for any other callable.
+
+    Parameters
+    ----------
+    solve : callable or None
+    """
+    if solve is None:
+        return "dense"
+    return solve.backend if isinstance(solve, FactoredSolve) else "given"
 
 
 def _cholespy_solver(K: sp.spmatrix) -> Solve | None:
@@ -90,10 +143,12 @@ def factorize_spd(K: sp.spmatrix) -> tuple[Solve, str]:
 
     Returns
     -------
-    solve : callable
-        ``solve(B)`` for ``B`` of shape (n,) or (n, b) returns ``K⁻¹ B`` (same shape).
+    solve : FactoredSolve
+        ``solve(B)`` for ``B`` of shape (n,) or (n, b) returns ``K⁻¹ B`` (same shape);
+        ``solve.backend`` names the factorization.
     backend : str
-        ``"cholmod"`` (through ``cholespy``) or ``"superlu"``.
+        ``"cholmod"`` (through ``cholespy``) or ``"superlu"`` (when ``cholespy`` cannot be
+        imported).
 
     Raises
     ------
@@ -102,11 +157,13 @@ def factorize_spd(K: sp.spmatrix) -> tuple[Solve, str]:
     """
     solve = _cholespy_solver(K)
     if solve is not None:
-        return solve, "cholmod"
+        return FactoredSolve(solve, "cholmod"), "cholmod"
+    log.info("cholespy is not importable: factorizing with SuperLU (slower; pip install "
+             "cholespy for CHOLMOD)")
     lu = _symmetric_lu(K)
     if n_negative_pivots(lu):
         raise NotPositiveDefinite("the matrix is not positive definite (a pivot <= 0)")
-    return (lambda B: lu.solve(np.asarray(B, dtype=np.float64))), "superlu"
+    return FactoredSolve(lambda B: lu.solve(np.asarray(B, dtype=np.float64)), "superlu"), "superlu"
 
 
 def _symmetric_lu(K: sp.spmatrix) -> spla.SuperLU:
@@ -365,7 +422,8 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
     evals : ndarray, shape (k,), ascending
     evecs : ndarray, shape (n, k), ``diag(d)``-orthonormal (signs not normalized)
     info : dict
-        ``backend`` (``"cholmod"``, ``"superlu"``, or ``"given"`` for a ``solve`` passed in) and
+        ``backend`` (``"cholmod"``, ``"superlu"``, or ``"given"`` for a ``solve`` passed in that
+        :func:`factorize_spd` did not make; see :func:`factorization_backend`) and
         ``solves`` (vectors solved for).
 
     Raises
@@ -378,9 +436,10 @@ def smallest_eigenpairs_diagonal_mass(A: sp.spmatrix, d: NDArray, k: int, *, sig
         raise ValueError(f"sigma must be negative for a positive semi-definite A, got {sigma}.")
     if d.ndim != 1 or d.shape[0] != A.shape[0] or not np.all(d > 0):
         raise ValueError("the mass diagonal must be positive with one entry per unknown.")
-    backend = "given"
     if solve is None:
         solve, backend = factorize_spd(sp.csc_matrix(A) - sigma * sp.diags(d))
+    else:
+        backend = factorization_backend(solve)
     sq = np.sqrt(d)[:, None]
 
     def apply(X: FloatArray) -> FloatArray:

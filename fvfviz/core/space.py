@@ -19,10 +19,18 @@ from ._types import FloatArray
 from .eigsolve import DEGENERATE_RTOL
 from .field_basis import DirichletSolver, VectorFieldBasis, vector_field_basis
 from .fvf import as_face_field, spectral_operators
+from .lanczos import factorization_backend
 from .lb_basis import LBBasis, laplacian_eigenbasis
 from .mesh import TriMesh, readonly
 
-__all__ = ["FVFSpace", "OperatorSource", "build_lb"]
+__all__ = ["FACTORIZATIONS", "FVFSpace", "OperatorSource", "build_lb", "build_lb_reporting"]
+
+#: What :attr:`FVFSpace.factorization` can say about the Laplace–Beltrami eigen-solve of a space:
+#: the sparse factorization it ran on (``"cholmod"`` through ``cholespy``, the fast one, or
+#: ``"superlu"``, scipy's fallback without ``cholespy``), ``"dense"`` (a mesh small enough for a
+#: dense solve), ``"cache"`` (the eigenbasis was read from a cache directory: no solve ran) or
+#: ``"unknown"`` (eigenpairs passed in without their factor).
+FACTORIZATIONS = ("cholmod", "superlu", "dense", "cache", "unknown")
 
 #: ``operators(lb, basis, assemble) -> ops``: where a space's operator tensor comes from, shape
 #: ``(N_D, N_f, N_f)``; ``assemble()`` computes it (e.g. a disk cache returns a stored copy and
@@ -50,11 +58,33 @@ def build_lb(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = True,
     eigen_progress : callable, optional
         ``eigen_progress(converged, wanted)`` during it.
     """
+    return build_lb_reporting(mesh, n_functions, end_at_gap=end_at_gap, keep_factor=keep_factor,
+                              progress=progress, eigen_progress=eigen_progress)[0]
+
+
+def build_lb_reporting(mesh: TriMesh, n_functions: int, *, end_at_gap: bool = True,
+                       keep_factor: bool = True, progress: Callable[[str], None] | None = None,
+                       eigen_progress: Callable[[int, int], None] | None = None
+                       ) -> tuple[LBBasis, str]:
+    """:func:`build_lb`, and which factorization its eigen-solve ran on (``"cholmod"``,
+    ``"superlu"`` or ``"dense"``, see :data:`FACTORIZATIONS`).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    n_functions : int
+        ``N_f`` (at most the vertex count: lowered to it).
+    end_at_gap, keep_factor, progress, eigen_progress
+        As in :func:`build_lb` (the factor is kept until its backend is read, then dropped
+        unless ``keep_factor``).
+    """
     n_functions = int(min(n_functions, mesh.n_vertices))
     if progress is not None:
         progress(f"Laplace-Beltrami eigenpairs (N_f={n_functions})")
-    return laplacian_eigenbasis(mesh, n_functions, end_at_gap=end_at_gap,
-                                keep_factor=keep_factor, progress=eigen_progress)
+    lb = laplacian_eigenbasis(mesh, n_functions, end_at_gap=end_at_gap, keep_factor=True,
+                              progress=eigen_progress)
+    backend = factorization_backend(lb.shifted_solve)
+    return (lb if keep_factor else lb.without_factor()), backend
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,6 +102,10 @@ class FVFSpace:
         ``D^LB_{ψ_i}`` (Eq. 12), read-only.
     gram : ndarray, shape (N_D, N_D)
         ``Σ_r A_r ⟨ψ_i, ψ_j⟩`` (the identity for the gradient basis on closed meshes).
+    factorization : str
+        Which factorization the Laplace–Beltrami eigen-solve of :attr:`lb` ran on, one of
+        :data:`FACTORIZATIONS` (``"superlu"`` means the slow path: ``cholespy`` was not
+        importable).
     """
 
     mesh: TriMesh
@@ -80,6 +114,7 @@ class FVFSpace:
     ops: FloatArray
     gram: FloatArray
     _cache: dict[str, NDArray] = field(default_factory=dict, repr=False, init=False)
+    factorization: str = "unknown"
 
     @classmethod
     def build(cls, mesh: TriMesh, *, n_functions: int = 100, n_basis_fields: int = 100,
@@ -89,7 +124,8 @@ class FVFSpace:
               basis_progress: Callable[[int, int], None] | None = None,
               chunk_progress: Callable[[int, int], None] | None = None,
               dirichlet: DirichletSolver | None = None,
-              operators: OperatorSource | None = None) -> FVFSpace:
+              operators: OperatorSource | None = None,
+              factorization: str | None = None) -> FVFSpace:
         """Compute the bases and the operator tensor: the one construction path of a space
         (:class:`~fvfviz.core.cache.SpaceCache` and the filters build through it, so the same
         parameters give the same space).
@@ -130,14 +166,21 @@ class FVFSpace:
             Where the operator tensor comes from, see :data:`OperatorSource` and
             :meth:`from_bases` (:class:`~fvfviz.core.cache.SpaceCache` with a directory passes
             its stored tensors).
+        factorization : str, optional
+            What :attr:`factorization` says for a given ``lb`` (default: the backend of its
+            :attr:`~fvfviz.core.lb_basis.LBBasis.shifted_solve`, ``"unknown"`` without one);
+            ignored when the eigenpairs are solved here.
 
         Returns
         -------
         FVFSpace
         """
         if lb is None:
-            lb = build_lb(mesh, n_functions, end_at_gap=end_at_gap, progress=progress,
-                          eigen_progress=eigen_progress)
+            lb, factorization = build_lb_reporting(mesh, n_functions, end_at_gap=end_at_gap,
+                                                   progress=progress, eigen_progress=eigen_progress)
+        elif factorization is None:
+            given = "unknown" if lb.shifted_solve is None else factorization_backend(lb.shifted_solve)
+            factorization = given if given in FACTORIZATIONS else "unknown"
         if progress is not None:
             progress(f"{basis} vector-field basis (N_D={n_basis_fields})")
         vb = vector_field_basis(mesh, n_basis_fields, basis=basis, lb=lb, dirichlet=dirichlet,
@@ -146,13 +189,14 @@ class FVFSpace:
         if progress is not None:
             progress("operator tensor")
         return cls.from_bases(mesh, lb, vb, dtype=dtype, progress=chunk_progress,
-                              operators=operators)
+                              operators=operators, factorization=factorization)
 
     @classmethod
     def from_bases(cls, mesh: TriMesh, lb: LBBasis, basis: VectorFieldBasis, *,
                    dtype: type = np.float32,
                    progress: Callable[[int, int], None] | None = None,
-                   operators: OperatorSource | None = None) -> FVFSpace:
+                   operators: OperatorSource | None = None,
+                   factorization: str = "unknown") -> FVFSpace:
         """Assemble the operator tensor for given bases (``dtype`` as in :meth:`build`,
         ``progress`` as in :func:`~fvfviz.core.fvf.spectral_operators`), or take it from
         ``operators(lb, basis, assemble)`` (checked for its shape only: the source vouches for
@@ -167,9 +211,14 @@ class FVFSpace:
         progress : callable, optional
         operators : callable, optional
             See :data:`OperatorSource`.
+        factorization : str
+            What the space's :attr:`factorization` says, one of :data:`FACTORIZATIONS`.
         """
         if lb.mesh_key != mesh.key or basis.mesh_key != mesh.key:
             raise ValueError("the bases were computed on a different mesh.")
+        if factorization not in FACTORIZATIONS:
+            raise ValueError(f"factorization must be one of {FACTORIZATIONS}, got "
+                             f"{factorization!r}.")
 
         def assemble() -> FloatArray:
             return spectral_operators(mesh, lb, basis, dtype=dtype, progress=progress)
@@ -180,7 +229,7 @@ class FVFSpace:
             raise ValueError(f"the operator tensor has shape {ops.shape}, expected "
                              f"{(basis.size, lb.size, lb.size)} (N_D, N_f, N_f).")
         gram = basis.gram(dec.face_areas(mesh))
-        return cls(mesh, lb, basis, readonly(ops), readonly(gram))
+        return cls(mesh, lb, basis, readonly(ops), readonly(gram), factorization=factorization)
 
     @property
     def n_functions(self) -> int:

@@ -18,6 +18,7 @@ from .spec import Context, Input, Option, Result, warn
 __all__ = [
     "AKVF_RESIDUAL_WARN",
     "BASIS",
+    "FACTORIZATION_FIELD",
     "FIELD",
     "N_BASIS_FIELDS",
     "N_FUNCTIONS",
@@ -139,7 +140,16 @@ def _numeric(values: Any, name: str) -> FloatArray:
     return arr.astype(np.float64)
 
 
+#: The field data naming the factorization the space's eigen-solve ran on (one string, see
+#: :data:`fvfviz.core.space.FACTORIZATIONS`).
+FACTORIZATION_FIELD = "fvf_factorization_backend"
+
+
 def record_sizes(result: Result, space_: fc.FVFSpace) -> None:
-    """The sizes used, in the field data ``fvf_n_functions`` and ``fvf_n_basis_fields``."""
+    """The sizes used, in the field data ``fvf_n_functions`` and ``fvf_n_basis_fields``, and
+    the factorization behind the space's eigenbasis in ``fvf_factorization_backend``
+    (``"cholmod"``, ``"superlu"``: the slow fallback without ``cholespy``, ``"dense"``,
+    ``"cache"``: read from the cache directory, or ``"unknown"``)."""
     result.field_data["fvf_n_functions"] = np.array([space_.n_functions])
     result.field_data["fvf_n_basis_fields"] = np.array([space_.n_basis_fields])
+    result.field_data[FACTORIZATION_FIELD] = [space_.factorization]
