@@ -47,6 +47,12 @@ it. The fvfviz package around (or beside) this file is imported if ``fvfviz`` is
 
 Debian's ParaView 5.11 on Python 3.11 needs ``inspect.getargspec``: put this folder on
 ``PYTHONPATH`` so that its ``sitecustomize.py`` restores it (see the docs).
+
+Every output of a filter that solves an eigenbasis says which factorization ran in its field data
+``fvf_factorization_backend`` (``cholmod``, ``superlu``, ``dense``, ``cache``); the first time
+SuperLU runs in a session the plugin warns (:class:`SlowFactorizationWarning`, in ParaView's
+output window) with the fix: ``cholespy`` installed with ``pip install --target DIR`` and DIR on
+``PYTHONPATH`` (docs/paraview.rst, "The fast factorization in ParaView's Python").
 """
 
 from __future__ import annotations
@@ -119,6 +125,38 @@ except ImportError:  # pragma: no cover - plain VTK
 
 # bases are reused while the mesh is unchanged; with $FVFVIZ_CACHE_DIR, across sessions too
 _CACHE = SpaceCache(maxsize=4, directory=os.environ.get("FVFVIZ_CACHE_DIR") or None)
+
+
+class SlowFactorizationWarning(UserWarning):
+    """An eigen-solve factorized with SuperLU: ``cholespy`` (CHOLMOD) is not importable in
+    ParaView's Python, so eigenbases take several times longer (AKVF on 9.7k vertices: 78 s
+    against 9 s)."""
+
+
+#: Whether this session has warned about SuperLU yet (once per session).
+_SLOW_WARNED = [False]
+#: The field data where the operations record the factorization (``ops._common.record_sizes``).
+FACTORIZATION_FIELD = "fvf_factorization_backend"
+
+#: The fix :class:`SlowFactorizationWarning` names (docs/paraview.rst).
+SLOW_FACTORIZATION_FIX = (
+    "pvpython -m pip install --target ~/.local/lib/fvfviz-paraview cholespy, then "
+    "export PYTHONPATH=\"$(dirname \"$(fvfviz plugin)\"):$HOME/.local/lib/fvfviz-paraview\" "
+    "and restart ParaView (docs/paraview.rst, 'The fast factorization in ParaView's Python')")
+
+
+def _warn_if_slow(results: list[ops.Result]) -> None:
+    """Warn once per session when a result's eigenbasis was factorized with SuperLU."""
+    ran = {str(x) for r in results
+           for x in np.atleast_1d(r.field_data.get(FACTORIZATION_FIELD, []))}
+    if "superlu" in ran and not _SLOW_WARNED[0]:
+        import warnings
+
+        _SLOW_WARNED[0] = True
+        warnings.warn(f"the eigen-solve factorized with SuperLU because cholespy (CHOLMOD) is not "
+                      f"importable in this Python ({sys.executable}); eigenbases take several "
+                      f"times longer. To give ParaView the fast path: {SLOW_FACTORIZATION_FIX}.",
+                      SlowFactorizationWarning, stacklevel=3)
 
 
 # -- dataset ⇄ core surface -------------------------------------------------------------------
@@ -597,7 +635,9 @@ class _OpFilter(_FVFBase):
         self.UpdateProgress(0.05)
         context = ops.Context(cache=_CACHE, progress=self._progress())
         result = op(surfaces, self._inputs(outs), options, context)
-        for port, res in enumerate(result if isinstance(result, list) else [result]):
+        results = result if isinstance(result, list) else [result]
+        _warn_if_slow(results)
+        for port, res in enumerate(results):
             # a new point and line set (topology), else the arrays on the input's surface
             out = outs[res.surface] if res.geometry is None else _new_polydata(res.geometry)
             _attach(out, res)

@@ -955,3 +955,48 @@ def test_plugin_properties_are_the_specs(plugin) -> None:
         "SetBasis"]
     assert list(filters["symmetrize"].GENERATED)[2:] == [
         "SetTolerance", "SetNumberOfFunctions", "SetOutputArrayName"]
+
+
+def test_plugin_says_which_factorization_ran_and_warns_once_for_superlu(monkeypatch,
+                                                                         tmp_path) -> None:
+    """#31.6: with cholespy hidden (ParaView's Python without the wheel) the AKVF's output says
+    superlu in its field data and the plugin warns once per session, naming the fix documented
+    in docs/paraview.rst (pip install --target, PYTHONPATH); a second filter in the same session
+    does not warn again. With cholespy: cholmod, and no warning. A later session whose
+    $FVFVIZ_CACHE_DIR holds the bases says cache (no eigen-solve ran), and does not warn."""
+    import warnings
+
+    pytest.importorskip("cholespy")
+    from fvfviz.core.cache import SpaceCache
+    from fvfviz.ops import _common
+
+    mesh = _bumpy_icosphere()
+    directory = tmp_path / "bases"
+    monkeypatch.setenv("FVFVIZ_CACHE_DIR", str(directory))
+    docs = (ROOT / "docs" / "paraview.rst").read_text(encoding="utf-8")
+    with monkeypatch.context() as mp:
+        mp.setitem(__import__("sys").modules, "cholespy", None)
+        slow = _load_plugin()  # a fresh module: its own session flag and cache
+        assert slow.FACTORIZATION_FIELD == _common.FACTORIZATION_FIELD
+        with pytest.warns(slow.SlowFactorizationWarning) as rec:
+            (out,) = _outputs(_run(slow, "FVFAKVF", [mesh], NumberOfFunctions=NF,
+                                   NumberOfBasisFields=ND))
+        assert len([w for w in rec if issubclass(w.category, slow.SlowFactorizationWarning)]) == 1
+        text = str(rec[0].message)
+        assert "SuperLU" in text and "pip install --target" in text and "PYTHONPATH" in text
+        assert "pip install --target ~/.local/lib/fvfviz-paraview cholespy" in docs
+        assert list(out.field_data["fvf_factorization_backend"]) == ["superlu"]
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", slow.SlowFactorizationWarning)
+            (again,) = _outputs(_run(slow, "FVFAKVF", [_bumpy_icosphere(0.2)],
+                                     NumberOfFunctions=NF, NumberOfBasisFields=ND))
+        assert list(again.field_data["fvf_factorization_backend"]) == ["superlu"]
+    for session, expected in (("no directory", "cholmod"), ("directory", "cache")):
+        fast = _load_plugin()
+        if session == "no directory":
+            fast._CACHE = SpaceCache(maxsize=4)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", fast.SlowFactorizationWarning)
+            (out,) = _outputs(_run(fast, "FVFAKVF", [mesh], NumberOfFunctions=NF,
+                                   NumberOfBasisFields=ND))
+        assert list(out.field_data["fvf_factorization_backend"]) == [expected], session
