@@ -97,3 +97,12 @@ def test_bases_from_the_cache_directory_say_cache(tmp_path, no_cholespy) -> None
     assert FVFSpace.build(m, n_functions=20, n_basis_fields=16, lb=lb).factorization == "unknown"
     with pytest.raises(ValueError, match="factorization must be one of"):
         FVFSpace.from_bases(m, again.lb, again.basis, factorization="fast")
+
+
+def test_the_eigen_solve_logs_its_backend(caplog, no_cholespy) -> None:
+    """The LB eigen-solve names its factorization in the log (INFO), here SuperLU."""
+    import logging
+
+    with caplog.at_level(logging.INFO, logger="fvfviz.core"):
+        FVFSpace.build(validate_mesh(*_sphere()), n_functions=20, n_basis_fields=16)
+    assert any("block Lanczos on a superlu factor" in r.getMessage() for r in caplog.records)
