@@ -11,21 +11,27 @@ Killing energy). Geodesic distances are exact polyhedral distances (the MMP algo
 ``pygeodesic``), interpolated barycentrically where a flowed vertex ends inside a face; flow
 lines are traced exactly through the piecewise-constant field (:mod:`fvfviz.core.trace`).
 
-Shapes: real models shipped with fvfviz with approximate symmetries only (``spot``, the
-``bunny`` scan, the ``cat``), and a vase with an exact rotational symmetry, where the exact
-Killing field is known: its error is the **noise floor** of the measurement (tracing on a
-piecewise-flat surface, distance interpolation), below which differences mean nothing.
+Shapes, all shipped or synthetic: ``spot`` (CC0, approximate bilateral symmetry only); a
+spheroid with smooth bumps (semi-axes 1 and 0.6, radius modulated by ±6% and ±4%: an
+approximate rotational symmetry); spot with its vertices moved in their tangent planes by 0.25
+mean edge lengths (same surface, badly shaped triangles, as in a noisy remesh or a scan); and a
+vase with an exact rotational symmetry, where the exact Killing field is known: its error is the
+**noise floor** of the measurement (tracing on a piecewise-flat surface, distance
+interpolation), below which differences mean nothing.
 
 Result, next to the paper's table (FVF 0.2 / 0.96 / 2.47, [BCBSG10] 0.23 / 1.15 / 4.5 edge
 lengths on its three models, which are not named): on the vase both methods find the rotation
 (cosine 0.998 and 0.9999 with the exact field), the baseline at the noise floor (0.06) and this
 method at about three times it (0.20, its field is resolved in a truncated basis). On spot the
-FVF AKVF distorts less (1.8 vs 2.3), on the bunny about as much (3.3 vs 3.1): similar, as the
-paper says, with errors of the paper's order. On the cat the baseline's discrete energy is
-indefinite (badly shaped triangles; fvfviz warns), its "AKVF" is an artifact unrelated to the
-FVF one (cosine 0.00) and scores 12.8, worse than the non-Killing control; the paper's meshes
-may have been cleaner. The real models have no exact symmetry, so none of their AKVFs is
-isometric: the non-Killing control scores only 1.2–2× worse there.
+FVF AKVF distorts less (1.8 vs 2.3), on the bumpy spheroid a little more (0.39 vs 0.27, the
+fields agree to cosine 0.999): similar, as the paper says, with errors of the paper's order.
+On the jittered spot the baseline's discrete energy is indefinite (the badly shaped triangles;
+fvfviz warns), its "AKVF" is an artifact unrelated to the FVF one (cosine 0.00): its norm sits
+on the rump, 6 decades above the rest (bottom right, log colours), so its flow leaves most
+measured vertices in place and its distortion, 0.43, says nothing; the FVF AKVF on the same
+mesh stays close to spot's (2.4). Spot has no exact symmetry, so none of its AKVFs is
+isometric: the non-Killing control scores only 1.2–2.1× worse on the two spots (10× on the
+spheroid).
 
 Claims checked (``check``; an "AKVF" that is the non-Killing control, or a random field as the
 baseline, fails it, ``tests/test_gallery_claims.py``) against truths that do not depend on either
@@ -34,8 +40,8 @@ the exact rotation (L2 cosine > 0.99) and score within 5 noise floors; on every 
 that is not Killing (the tangent part of a constant direction, same L2 norm and time) scores
 worse than this paper's AKVF (by more than 10%); where the baseline's energy is sound, the two
 AKVFs agree as fields (cosine > 0.9) and in distortion (within 50%, plus the floor), as the
-paper reports ("similar results"); where it is indefinite (the cat) the warning is raised and
-the baseline's field is unrelated (cosine < 0.5).
+paper reports ("similar results"); where it is indefinite (the jittered spot) the warning is
+raised and the baseline's field is unrelated (cosine < 0.5).
 """
 
 # %%
@@ -43,6 +49,7 @@ import warnings
 
 import numpy as np
 import pygeodesic.geodesic as geodesic
+import pyvista as pv
 
 import fvfviz
 from fvfviz import datasets
@@ -119,9 +126,34 @@ def akvfs(mesh):
 # a few flow lines that circle close to a singular point reach the tracer's step bound: they are
 # drawn as far as they got
 warnings.filterwarnings("ignore", message=r".*flow lines stopped after", category=UserWarning)
-models = {"vase": datasets.vase(), "spot": datasets.model("spot"),
-          "bunny": datasets.model("bunny"), "cat": datasets.model("cat-00")}
-rows, panels = {}, {"fvf": [], "base": []}
+
+
+def bumpy_spheroid() -> pv.PolyData:
+    """The spheroid (semi-axes 1, 0.6) with smooth bumps ``r (1 + 0.06 cos 3θ (1 - z²/0.36)
+    + 0.04 sin(2θ + 3z))``: its rotational symmetry only approximate."""
+    m = datasets.ellipsoid(1.0, 0.6, nu=64, nz=33)
+    p = np.asarray(m.points, float).copy()
+    th = np.arctan2(p[:, 1], p[:, 0])
+    p[:, :2] *= (1 + 0.06 * np.cos(3 * th) * (1 - p[:, 2] ** 2 / 0.36)
+                 + 0.04 * np.sin(2 * th + 3 * p[:, 2]))[:, None]
+    return pv.PolyData.from_regular_faces(p, np.asarray(m.regular_faces))
+
+
+def jittered(mesh: pv.PolyData, amount: float = 0.25) -> pv.PolyData:
+    """``mesh`` with each vertex moved in its tangent plane by a Gaussian of ``amount`` mean
+    edge lengths (fixed seed): the same surface, badly shaped triangles (a noisy remesh)."""
+    v = np.asarray(mesh.points, float)
+    n = np.asarray(mesh.point_normals, float)
+    d = np.random.default_rng(0).normal(size=v.shape)
+    d -= np.einsum("ij,ij->i", d, n)[:, None] * n
+    h = fvfviz.core_mesh(mesh).tri.mean_edge_length
+    return pv.PolyData.from_regular_faces(v + amount * h * d, np.asarray(mesh.regular_faces))
+
+
+models = {"vase": datasets.vase(), "spot": datasets.model("spot"), "spheroid": bumpy_spheroid(),
+          "spot, jittered": jittered(datasets.model("spot"))}
+rows: dict[str, dict] = {}
+panels: dict[str, list[dict]] = {"fvf": [], "base": []}
 for name, mesh in models.items():
     ours, base, indefinite = akvfs(mesh)
     measure = Distortion(mesh)
@@ -157,11 +189,11 @@ floor = rows["vase"]["floor"]
 print(f"noise floor (the exact Killing field of the vase): {floor:.3f} mean edge lengths")
 print(f"vase: cos(FVF, exact) {rows['vase']['cos_exact'][0]:.4f}, "
       f"cos([BCBSG10], exact) {rows['vase']['cos_exact'][1]:.4f}")
-print(f"{'model':>6} | {'FVF':>5} | {'[BCBSG10]':>9} | {'non-Killing':>11} | cos(FVF, base) | "
+print(f"{'model':>14} | {'FVF':>5} | {'[BCBSG10]':>9} | {'non-Killing':>11} | cos(FVF, base) | "
       "FVF residual")
 for name, r in rows.items():
     note = "  (baseline: indefinite energy)" if r["indefinite"] else ""
-    print(f"{name:>6} | {r['fvf']:5.2f} | {r['base']:9.2f} | {r['control']:11.2f} | "
+    print(f"{name:>14} | {r['fvf']:5.2f} | {r['base']:9.2f} | {r['control']:11.2f} | "
           f"{r['cos']:14.3f} | {r['residual']:.3f}{note}")
 print("paper (its three models): FVF 0.2 / 0.96 / 2.47, [BCBSG10] 0.23 / 1.15 / 4.5")
 
@@ -179,13 +211,13 @@ def check(rows: dict) -> None:
     for name, r in rows.items():
         # a non-Killing field of the same norm distorts more than this paper's AKVF everywhere
         assert r["control"] > 1.1 * r["fvf"], f"{name}: the control distorts as little: {r}"
-        if r["indefinite"]:  # the cat's slivers: the baseline's field is an artifact, unrelated
-            assert r["cos"] < 0.5 and r["base"] > r["control"], f"{name}: {r}"
+        if r["indefinite"]:  # badly shaped triangles: the baseline's field is an artifact
+            assert r["cos"] < 0.5, f"{name}: {r}"
         else:  # where the baseline is sound, the two agree in field and in distortion
             assert r["cos"] > 0.9, f"{name}: the two AKVFs differ: {r}"
             assert abs(r["fvf"] - r["base"]) <= 0.5 * max(r["fvf"], r["base"]) + floor, (
                 f"{name}: distortions differ: {r}")
-    assert rows["cat"]["indefinite"] and not rows["spot"]["indefinite"]
+    assert rows["spot, jittered"]["indefinite"] and not rows["spot"]["indefinite"]
 
 
 check(rows)
@@ -203,7 +235,7 @@ def view(mesh, direction, up) -> list:
 
 
 cams = {"vase": ([1, -1, 0.8], [0, 0, 1]), "spot": ([1, 0.3, 0.4], [0, 1, 0]),
-        "bunny": ([0, 0, 1], [0, 1, 0]), "cat": ([1, 0.4, 0.2], [0, 1, 0])}
+        "spheroid": ([1, -0.7, 0.5], [0, 0, 1]), "spot, jittered": ([1, 0.3, 0.4], [0, 1, 0])}
 for key in ("fvf", "base"):
     for spec, name in zip(panels[key], models, strict=True):
         spec["camera_position"] = view(models[name], *cams[name])

@@ -390,13 +390,15 @@ def fig09_rows() -> dict:
     return {"vase": {"fvf": 0.20, "base": 0.06, "control": 1.51, "cos": 0.999,
                      "indefinite": False, "floor": 0.064, "cos_exact": (0.9984, 0.9999)},
             "spot": {"fvf": 1.81, "base": 2.28, "control": 3.77, "cos": 0.922, "indefinite": False},
-            "bunny": {"fvf": 3.25, "base": 3.06, "control": 4.52, "cos": 0.938,
-                      "indefinite": False},
-            "cat": {"fvf": 3.75, "base": 12.77, "control": 4.30, "cos": 0.0, "indefinite": True}}
+            "spheroid": {"fvf": 0.39, "base": 0.27, "control": 3.93, "cos": 0.999,
+                         "indefinite": False},
+            "spot, jittered": {"fvf": 2.41, "base": 0.43, "control": 2.97, "cos": 0.002,
+                               "indefinite": True}}
 
 
 @pytest.mark.parametrize("sabotage", ["control as the AKVF", "random baseline",
-                                      "vase not the rotation", "warning not raised"])
+                                      "vase not the rotation", "warning not raised",
+                                      "artifact agrees", "distortions differ"])
 def test_fig09(sabotage: str) -> None:
     g = load("plot_fig09", "check")
     g.check(fig09_rows())
@@ -404,11 +406,15 @@ def test_fig09(sabotage: str) -> None:
     if sabotage == "control as the AKVF":
         rows["spot"]["fvf"] = rows["spot"]["control"]
     elif sabotage == "random baseline":  # a sound energy, an unrelated field
-        rows["bunny"]["cos"] = 0.02
+        rows["spheroid"]["cos"] = 0.02
     elif sabotage == "vase not the rotation":
         rows["vase"]["cos_exact"] = (0.4, 0.9999)
-    else:
-        rows["cat"]["indefinite"] = False
+    elif sabotage == "warning not raised":
+        rows["spot, jittered"]["indefinite"] = False
+    elif sabotage == "artifact agrees":  # an indefinite energy whose field is the FVF one
+        rows["spot, jittered"]["cos"] = 0.95
+    else:  # a sound baseline that distorts far more than the FVF AKVF
+        rows["spot"]["base"] = 6.0
     with pytest.raises(AssertionError):
         g.check(rows)
 
