@@ -477,11 +477,13 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
            singularities: Sequence = (), direction_weight: float = 1.0,
            zero_weight: float = 1.0, singularity_weight: float = 1.0,
            singularity_radius: float | None = None, smoothness: float | None = None,
-           n_functions: int = 100,
+           method: str = "auto", n_functions: int = 100,
            n_basis_fields: int = 100, basis: str = "gradient", name: str = "design",
            inplace: bool = False, cache: Any = _DEFAULT, progress_bar: ProgressBar = False
            ) -> pv.PolyData:
-    """Design a vector field with any mix of constraints in one least-squares solve (Section 5).
+    """Design a vector field with any mix of constraints (Section 5): the paper's one
+    least-squares solve in the field basis, or, for prescribed singularities, the smoothest
+    field that has exactly them.
 
     Parameters
     ----------
@@ -496,10 +498,13 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
     singularities : sequence of (location, kind)
         ``location`` a point id or a 3-D point (nearest vertex); ``kind`` one of ``"source"``,
         ``"sink"``, ``"vortex"``, ``"clockwise vortex"`` (index +1) or ``"saddle"`` (index -1).
-        The field winds like the model around the point, at ``singularity_radius`` (default: a
-        quarter of the shortest wavelength of the basis fields), and vanishes there. Check the
-        result with :func:`singularities`; on a closed surface the indices sum to its Euler
-        characteristic, so prescribe a consistent set.
+        With ``method="connection"`` (the default when nothing only the basis imposes is
+        given) the field has exactly these singularities, with their kind, and no others: on
+        a closed piece whose indices do not sum to its Euler characteristic the missing ones
+        are added where they cost least (field data ``name + "_forced_points"``). With
+        ``method="basis"`` the field winds like the model around the point at
+        ``singularity_radius`` (default: a quarter of the shortest wavelength of the basis
+        fields) and vanishes there. Check the result with :func:`singularities`.
     killing : float
         Weight of the Killing term ``‖D_V Λ - Λ D_V‖``.
     symmetries, antisymmetries : sequence
@@ -515,8 +520,15 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
         (the basis fields are unit Hodge eigenfields: it penalizes oscillation, which keeps a
         design from carrying ± pairs of spurious singular points); default 10 when
         ``singularities`` are prescribed, else 0.
+    method : {"auto", "connection", "basis"}, default: "auto"
+        ``"connection"``: the smoothest unit field (least Dirichlet energy of its angle) of a
+        trivial connection with exactly the prescribed singularities (Crane et al. 2010),
+        rotated to meet the kinds and directions; singularities and directions only, the
+        basis options unused, the norm falls to 0 at the singularities. ``"basis"``: the
+        paper's least squares in the field basis, every term. ``"auto"``: connection when
+        singularities are given without zeros, killing or symmetry terms, else basis.
     n_functions, n_basis_fields : int, default: 100
-        N_f and N_D.
+        N_f and N_D (method basis).
     basis : {"gradient", "hodge"}
         Vector-field basis (see :func:`fvfviz.core.vector_field_basis`).
     name : str, default: "design"
@@ -533,8 +545,8 @@ def design(mesh: pv.PolyData, *, directions: Sequence = (), zeros: Sequence = ()
     -------
     pyvista.PolyData
         Cell array ``name`` (default ``"design"``, active vectors), field data
-        ``name + "_residual"``. If every constraint is homogeneous (no non-zero direction) the
-        field has unit L2 norm.
+        ``name + "_residual"`` and ``name + "_method"`` (the method that ran). If every
+        constraint is homogeneous (no non-zero direction) the field has unit L2 norm.
 
     Examples
     --------

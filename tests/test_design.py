@@ -27,6 +27,7 @@ from fvfviz.core import (
 )
 from fvfviz.core.singularities import singularities, singularity_directions, singularity_ring
 from fvfviz.io import read_mesh
+from tests.conftest import real_mesh, real_mesh_names
 
 # --------------------------------------------------------------------------------------------
 # The independent winding number: the field's turning along a ring of graph distance k around
@@ -367,6 +368,14 @@ def _spread_vertices(mesh: TriMesh, n: int, seed: int = 0) -> list[int]:
     return out
 
 
+def _flat_ring(mesh: TriMesh, vertex: int, k: int) -> bool:
+    """Whether every face of the band of ring ``k`` is within 60° of the vertex's normal."""
+    d = graph_rings(mesh, vertex, k)[mesh.faces]
+    band = np.isfinite(d).all(axis=1) & (d.max(axis=1) == k) & (d.min(axis=1) == k - 1)
+    n, _, _ = vertex_frame(mesh, vertex)
+    return bool((dec.face_normals(mesh)[band] @ n).min() > 0.5)
+
+
 def _score(mesh: TriMesh, V: np.ndarray, sings: list[tuple[int, str]]) -> dict[str, int]:
     """How many prescribed singularities have their index at the vertex (core and the
     independent winding on rings 1-3), how many their sense (ring 2), and the singular count."""
@@ -375,7 +384,11 @@ def _score(mesh: TriMesh, V: np.ndarray, sings: list[tuple[int, str]]) -> dict[s
     for v, kind in sings:
         want = -1 if kind == "saddle" else 1
         w = [winding(mesh, V, v, k) for k in (1, 2, 3)]
-        at += int(res.index[v] == want and all(round(x[0]) == want for x in w))
+        # a ring whose faces turn away from the vertex's tangent plane (a coarse, curved
+        # mesh) folds in the projection: its winding means nothing, it is not counted
+        flat = [k == 1 or _flat_ring(mesh, v, k) for k in (1, 2, 3)]
+        at += int(res.index[v] == want
+                  and all(round(x[0]) == want for x, ok in zip(w, flat, strict=True) if ok))
         _, rad, tan = w[1]
         sense += int({"source": rad > 0.5, "sink": rad < -0.5, "vortex": tan > 0.5,
                       "clockwise vortex": tan < -0.5, "saddle": round(w[1][0]) == -1}[kind])
@@ -502,10 +515,24 @@ def test_design_prescribes_singularities_of_stated_index() -> None:
     radius = 1.5 * fc.default_singularity_radius(space)
     for kinds in (("source", "sink", "vortex", "saddle"), ("source", "source", "saddle", "saddle"),
                   ("vortex", "clockwise vortex", "sink", "sink")):
-        out = ell.fvf_design(singularities=list(zip(list(pts), kinds, strict=True)), **kw)
-        sums, total = disk_sums(out, radius)
-        assert sums == [1 if k != "saddle" else -1 for k in kinds], (kinds, sums)
-        assert total == 2
+        for method in ("basis", "connection"):
+            out = ell.fvf_design(singularities=list(zip(list(pts), kinds, strict=True)),
+                                 method=method, **kw)
+            assert out.field_data["design_method"][0] == method
+            sums, total = disk_sums(out, radius)
+            assert sums == [1 if k != "saddle" else -1 for k in kinds], (kinds, method, sums)
+            assert total == 2
+        # the connection's: exactly at the points (and the forced ones, reported)
+        s = out.fvf_singularities("design")
+        at = np.flatnonzero(s["singularity_index"])
+        want = sorted(int(np.argmin(np.linalg.norm(ell.points - p, axis=1))) for p in pts)
+        assert sorted(set(at) - set(out.field_data["design_forced_points"])) == want
+    assert ell.fvf_design(singularities=[(pts[0], "source")], **kw).field_data[
+        "design_method"][0] == "connection"
+    assert ell.fvf_design(singularities=[(pts[0], "source")], killing=0.1, **kw).field_data[
+        "design_method"][0] == "basis"
+    with pytest.raises(ValueError, match="killing need method='basis'"):
+        ell.fvf_design(singularities=[(pts[0], "source")], killing=0.1, method="connection")
     zeros_only = ell.fvf_design(zeros=list(pts), killing=0.05, **kw)
     assert disk_sums(zeros_only, radius)[0] != [1, 1, 1, -1]
     with pytest.raises(ValueError, match="singularity kind must be one of"):
@@ -532,3 +559,191 @@ def test_design_and_self_map_bad_input(call, exc, match) -> None:
     with pytest.raises(exc, match=match):
         call(s)
 
+
+
+# --------------------------------------------------------------------------------------------
+# The connection method (core.connection): exactly the prescribed singularities
+
+
+def test_transport_angles_close_up_to_the_angle_defect(bumpy_mesh) -> None:
+    """The identity the method rests on: around every interior vertex the Levi-Civita
+    transport angles (unfolding) sum to the angle defect modulo 2π (holonomy = enclosed
+    curvature), to round-off (1e-12 rad: sums of ~6 arctangents). With the opposite sign
+    convention the residual would be 2 K_v (up to 0.1 rad on this bumpy sphere)."""
+    from fvfviz.core.connection import _dual, _vertex_loops
+
+    d = _dual(bumpy_mesh)
+    loops = _vertex_loops(bumpy_mesh, d) @ d.rho
+    K = dec.angle_defects(bumpy_mesh)
+    assert np.abs((loops - K + math.pi) % (2 * math.pi) - math.pi).max() < 1e-12
+    assert np.abs((loops + K + math.pi) % (2 * math.pi) - math.pi).max() > 0.05
+
+
+@pytest.fixture(scope="module")
+def spheroid() -> TriMesh:
+    return validate_mesh(*shapes.ellipsoid(1.0, 0.7, nu=64, nz=33))
+
+
+def _meridian_cosines(mesh: TriMesh, V: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """|cos| of V against W on the faces with |z| < 0.5 (away from the poles)."""
+    z = mesh.vertices[mesh.faces].mean(axis=1)[:, 2]
+    sel = np.abs(z) < 0.5
+    return np.einsum("ij,ij->i", V[sel], W[sel]) / (np.linalg.norm(V[sel], axis=1)
+                                                    * np.linalg.norm(W[sel], axis=1))
+
+
+def test_source_and_sink_at_the_poles_give_the_meridian_field(spheroid) -> None:
+    """Closed form: on a spheroid, a source at the north pole and a sink at the south one give
+    the meridian field -∇z (the smoothest field with those singularities, by the rotational
+    symmetry); a ccw vortex at the north pole and a clockwise one at the south (seen from
+    outside) the rotation about z. Cosines > 0.99 on every face with |z| < 0.5 (the mesh's
+    faces are not exactly symmetric); swapping source and sink flips the sign."""
+    m = spheroid
+    north, south = int(np.argmax(m.vertices[:, 2])), int(np.argmin(m.vertices[:, 2]))
+    grad = dec.tangent_part(m, dec.gradient(m, m.vertices[:, 2]))[0]
+    rot = dec.tangent_part(m, np.cross([0.0, 0, 1], m.vertices[m.faces].mean(axis=1)))[0]
+    out = fc.connection_design(m, singularities=[(north, "source"), (south, "sink")])
+    assert _meridian_cosines(m, out.field, -grad).min() > 0.99
+    assert out.forced.size == 0
+    assert sorted(singularities(m, out.field).vertices.tolist()) == sorted([north, south])
+    out = fc.connection_design(m, singularities=[(north, "sink"), (south, "source")])
+    assert _meridian_cosines(m, out.field, grad).min() > 0.99
+    out = fc.connection_design(m, singularities=[(north, "vortex"), (south, "clockwise vortex")])
+    assert _meridian_cosines(m, out.field, rot).min() > 0.99
+
+
+@pytest.mark.parametrize("kinds", [("source", "sink", "vortex", "saddle"),
+                                   ("source", "source", "saddle", "saddle"),
+                                   ("vortex", "clockwise vortex", "sink", "sink"),
+                                   ("saddle", "saddle", "saddle", "saddle")])
+def test_connection_has_exactly_the_prescribed_singularities(spheroid, kinds) -> None:
+    """Four singularities on the equator: each has its index, kind and sense (core index,
+    independent winding on rings 1-3), and the only other singular vertices are the forced
+    ones (χ = 2 minus the prescribed sum, each ±1): 0, 2, 0 and 6 of them."""
+    m = spheroid
+    sings = [(_nearest(m, p), k) for p, k in zip(AXES, kinds, strict=True)]
+    out = fc.connection_design(m, singularities=sings)
+    for v, kind in sings:
+        _check_kind(m, out.field, v, kind)
+    res = singularities(m, out.field)
+    total = sum(-1 if k == "saddle" else 1 for k in kinds)
+    assert out.forced.size == abs(2 - total)
+    assert sorted(res.vertices.tolist()) == sorted([v for v, _ in sings] + out.forced.tolist())
+    assert np.array_equal(res.index, out.index)
+
+
+@pytest.mark.parametrize("kinds", [(), ("source", "saddle"), ("vortex", "saddle"),
+                                   ("source", "saddle", "sink", "saddle"), ("source",)])
+def test_connection_on_a_torus(torus_mesh, kinds) -> None:
+    """Genus 1 (the field must close up around both generators): no singularity at all when
+    none is asked (χ = 0), else exactly the prescribed ones with their kind, plus one forced
+    saddle for a lone source."""
+    m = torus_mesh
+    pts = [(1.4, 0, 0), (-1.4, 0, 0), (0, 1.4, 0), (0, -1.4, 0)]
+    sings = [(_nearest(m, p), k) for p, k in zip(pts, kinds, strict=False)]
+    out = fc.connection_design(m, singularities=sings)
+    for v, kind in sings:
+        _check_kind(m, out.field, v, kind)
+    res = singularities(m, out.field)
+    assert sorted(res.vertices.tolist()) == sorted([v for v, _ in sings] + out.forced.tolist())
+    assert out.forced.size == abs(sum(-1 if k == "saddle" else 1 for k in kinds))
+
+
+def test_connection_with_genus_and_a_hole(torus_mesh) -> None:
+    """A torus with a hole cut (genus 1 and a boundary): no Poincaré–Hopf constraint, so no
+    forced singularity; the two prescribed ones are the only singular vertices."""
+    m = torus_mesh
+    c = m.vertices[m.faces].mean(axis=1)
+    keep = np.linalg.norm(c - [0.0, -1.4, 0.0], axis=1) > 0.25
+    used = np.unique(m.faces[keep])
+    remap = np.full(m.n_vertices, -1)
+    remap[used] = np.arange(used.size)
+    holed = validate_mesh(m.vertices[used], remap[m.faces[keep]])
+    assert holed.genus == 1 and len(holed.boundary_loops) == 1
+    sings = [(_nearest(holed, (1.4, 0, 0)), "source"), (_nearest(holed, (-1.4, 0, 0)), "vortex")]
+    out = fc.connection_design(holed, singularities=sings)
+    for v, kind in sings:
+        _check_kind(holed, out.field, v, kind)
+    assert out.forced.size == 0
+    assert sorted(singularities(holed, out.field).vertices.tolist()) == sorted(v for v, _ in sings)
+
+
+def test_connection_follows_directions(sphere4) -> None:
+    """Directions alone on a sphere: the field points along each (the rotation is fixed
+    there: to round-off), and Poincaré–Hopf's two +1 are the only singular points. A second
+    run gives the same field (deterministic)."""
+    m = sphere4
+    normals = dec.face_normals(m)
+    faces = [0, 500, 1500, 3000]
+    rng = np.random.default_rng(3)
+    dirs = []
+    for f in faces:
+        v = rng.normal(size=3)
+        dirs.append((f, v - (v @ normals[f]) * normals[f]))
+    out = fc.connection_design(m, directions=dirs)
+    for f, v in dirs:
+        cos = out.field[f] @ v / (np.linalg.norm(out.field[f]) * np.linalg.norm(v))
+        assert cos > 1 - 1e-9
+    assert out.direction_error < 1e-6 and out.forced.size == 2
+    assert sorted(singularities(m, out.field).vertices.tolist()) == sorted(out.forced.tolist())
+    assert np.array_equal(fc.connection_design(m, directions=dirs).field, out.field)
+
+
+def _far_from_boundary(mesh: TriMesh, n: int) -> list[int]:
+    """Like :func:`_spread_vertices` (random vertices 0.15 × the diagonal apart), among the
+    vertices at least 4 rings from the boundary and 7 from each other: the independent
+    winding needs closed rings 1-3 that hold one singularity each. Fewer than ``n`` on a
+    mesh too small for them."""
+    from scipy.sparse import csgraph, csr_matrix
+
+    e = mesh.edges
+    G = csr_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(mesh.n_vertices,) * 2)
+
+    def hops(src: list[int]) -> np.ndarray:
+        return csgraph.dijkstra(G, directed=False, indices=src, unweighted=True, min_only=True)
+
+    ok = np.ones(mesh.n_vertices, dtype=bool)
+    if mesh.boundary_edges.size:
+        ok &= hops(np.unique(e[mesh.boundary_edges]).tolist()) >= 4
+    rng = np.random.default_rng(0)
+    x, out = mesh.vertices, []
+    for v in rng.permutation(mesh.n_vertices):
+        if not ok[v] or any(np.linalg.norm(x[v] - x[u]) <= 0.15 * mesh.bbox_diagonal
+                            for u in out):
+            continue
+        out.append(int(v))
+        ok &= hops([int(v)]) >= 7
+        if len(out) == n:
+            break
+    return out
+
+
+@pytest.mark.parametrize("name", real_mesh_names())
+def test_every_prescribed_singularity_is_there_on_every_real_mesh(name) -> None:
+    """Issue 28.2 on every shipped and shared mesh: 8 prescribed ±1 singularities (sources,
+    sinks, vortices, saddles) at random interior vertices, the thin parts included (the cat's
+    vertex 7190 is on one; on the two meshes of < 1000 vertices the 6 or 7 that fit 7 rings
+    apart): each has its index at its vertex (core, and the independent
+    winding on rings 1-3) and its sense; the singular vertices are exactly the prescribed and
+    the forced ones, at most 2 × 8 + 4 in all (10 measured on closed meshes: χ = 2 and the 8
+    sum to 0; 8 on meshes with boundary). The old basis design: 2-6 of 8 and 24-54."""
+    pm = real_mesh(name)
+    from fvfviz import core_mesh
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            mesh = core_mesh(pm).tri
+        except ValueError:
+            mesh = core_mesh(pm.fvf_repair()).tri
+    sings = list(zip(_far_from_boundary(mesh, 8), KINDS8, strict=False))
+    assert len(sings) >= 6 if mesh.n_vertices < 1000 else len(sings) == 8
+    if name == "model:cat-00":
+        assert 7190 in [v for v, _ in sings]
+    out = fc.connection_design(mesh, singularities=sings)
+    score = _score(mesh, out.field, sings)
+    n = len(sings)
+    assert score["at_vertex"] == n and score["sense"] == n, score
+    assert score["n_singular"] <= 2 * n + 4, score
+    res = singularities(mesh, out.field)
+    assert sorted(res.vertices.tolist()) == sorted([v for v, _ in sings] + out.forced.tolist())

@@ -15,6 +15,7 @@ The modules, bottom-up (each imports only those above it):
 - :mod:`.space` — :class:`FVFSpace`: one mesh's bases and basis operators.
 - :mod:`.algebra` (Killing fields, brackets, covariant derivative, symmetrization),
   :mod:`.flows`, :mod:`.maps` (functional maps, transport, self-maps), :mod:`.field_design`,
+  :mod:`.connection` (fields with exactly the prescribed singularities),
   :mod:`.singularities`, :mod:`.trace` (flow lines), :mod:`.baselines` ([BCBSG10]),
   :mod:`.hodge` (the Helmholtz–Hodge decomposition), :mod:`.topology` (critical points and
   separatrices).
@@ -28,6 +29,7 @@ from . import (
     algebra,
     baselines,
     cache,
+    connection,
     dec,
     eigsolve,
     field_basis,
@@ -59,6 +61,7 @@ from .algebra import (
 )
 from .baselines import IndefiniteEnergyWarning, killing_baseline
 from .cache import SpaceCache
+from .connection import ConnectionDesign, connection_design
 from .dec import (
     cotan_laplacian,
     d0,
@@ -111,6 +114,7 @@ from .space import FVFSpace
 from .surface import Surface, surface_from_triangles
 
 __all__ = [
+    "ConnectionDesign",
     "EigenSolverError",
     "FVFSpace",
     "HodgeDecomposition",
@@ -133,6 +137,8 @@ __all__ = [
     "baselines",
     "cache",
     "commutator_residual",
+    "connection",
+    "connection_design",
     "cotan_laplacian",
     "covariant_derivative",
     "d0",

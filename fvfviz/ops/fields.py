@@ -158,7 +158,7 @@ def _whole(value: Any, what: str) -> int:
     return int(x)
 
 
-def design_constraints(surface: Surface, space: fc.FVFSpace, o: dict[str, Any]
+def design_constraints(surface: Surface, space: fc.FVFSpace | None, o: dict[str, Any]
                        ) -> dict[str, Any]:
     """The core's :func:`~fvfviz.core.design` keywords from the operation's options, with
     locations given as input cell/point ids or 3-D points (the nearest face / vertex, which
@@ -228,10 +228,15 @@ def design_constraints(surface: Surface, space: fc.FVFSpace, o: dict[str, Any]
         sings.append((vertex_of(item[0], "singularity"), item[1]))
     sym = _weighted(_sequence(o["symmetries"], "symmetries"))
     anti = _weighted(_sequence(o["antisymmetries"], "antisymmetries"))
+
+    def fmaps(items: list[tuple[Any, float]]) -> list[tuple[FloatArray, float]]:
+        if items and space is None:
+            raise ValueError("symmetry terms need the field basis: method='basis'.")
+        return [(self_map_of(surface, space, s), w) for s, w in items] if space else []
+
     return {
         "directions": dirs, "zeros": zs, "killing": o["killing"],
-        "symmetries": [(self_map_of(surface, space, s), w) for s, w in sym],
-        "antisymmetries": [(self_map_of(surface, space, s), w) for s, w in anti],
+        "symmetries": fmaps(sym), "antisymmetries": fmaps(anti),
         "singularities": sings, "direction_weight": o["direction_weight"],
         "zero_weight": o["zero_weight"], "singularity_weight": o["singularity_weight"],
         "singularity_radius": o["singularity_radius"], "smoothness": o["smoothness"],
@@ -268,25 +273,81 @@ CONSTRAINT_OPTIONS = (
 )
 
 
+#: The design's terms that only the basis method (the paper's least squares) can impose.
+BASIS_ONLY = ("zeros", "killing", "symmetries", "antisymmetries")
+
+
+def _design_method(o: dict[str, Any]) -> str:
+    """``"connection"`` or ``"basis"`` from the ``method`` option: ``auto`` takes the
+    connection when singularities are prescribed and nothing only the basis can impose is."""
+    basis_terms = [k for k in BASIS_ONLY if o[k]]
+    if o["method"] == "connection":
+        if basis_terms:
+            raise ValueError(f"method='connection' imposes singularities and directions only; "
+                             f"{', '.join(basis_terms)} need method='basis' (or 'auto').")
+        return "connection"
+    if o["method"] == "auto" and o["singularities"] and not basis_terms:
+        return "connection"
+    return "basis"
+
+
 def _design(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> Result:
     (surface,) = surfaces
-    space = c.space(surface, o, ctx)
-    coeffs, resid = fc.design(space, **design_constraints(surface, space, o))
     res = Result()
-    res.vectors(o["name"], surface.cell_vectors(space.field(coeffs)))
+    method = _design_method(o)
+    if method == "connection":
+        # the locations resolved as for the basis (no space is needed for them)
+        cons = design_constraints(surface, None, o)
+        out = fc.connection_design(surface.tri, singularities=cons["singularities"],
+                                   directions=cons["directions"])
+        V = out.field
+        resid = _direction_misfit(surface, V, cons["directions"])
+        res.field_data[f"{o['name']}_forced_points"] = surface.vertex_to_point[out.forced]
+    else:
+        space = c.space(surface, o, ctx)
+        coeffs, resid = fc.design(space, **design_constraints(surface, space, o))
+        V = space.field(coeffs)
+        c.record_sizes(res, space)
+    res.vectors(o["name"], surface.cell_vectors(V))
     res.field_data[f"{o['name']}_residual"] = np.array([resid])
-    c.record_sizes(res, space)
+    res.field_data[f"{o['name']}_method"] = [method]
     return res
+
+
+def _direction_misfit(surface: Surface, V: FloatArray,
+                      directions: Sequence[tuple[int, FloatArray]]) -> float:
+    """``‖V - t‖ / ‖t‖`` over the direction constraints (their tangential parts ``t``)."""
+    if not directions:
+        return 0.0
+    n = dec.face_normals(surface.tri)
+    faces = np.array([f for f, _ in directions])
+    t = np.array([v for _, v in directions], dtype=np.float64)
+    t -= np.einsum("ij,ij->i", t, n[faces])[:, None] * n[faces]
+    return float(np.linalg.norm(V[faces] - t) / np.linalg.norm(t))
 
 
 DESIGN = Operation(Spec(
     name="design", label="FVF Design",
     summary="Design a vector field from direction, zero, singularity, Killing and symmetry "
-            "constraints in one least-squares solve (paper Section 5).",
-    options=(*CONSTRAINT_OPTIONS, *c.SPACE_OPTIONS, c.name_option("design", "output cell array")),
+            "constraints in one least-squares solve (paper Section 5), or the smoothest field "
+            "with exactly the prescribed singularities.",
+    options=(*CONSTRAINT_OPTIONS,
+             Option("method", "str", "auto",
+                    "connection: the smoothest unit field with exactly the prescribed "
+                    "singularities (a trivial connection; singularities and directions only, "
+                    "the basis sizes unused); basis: the paper's least squares in the field "
+                    "basis (every term); auto: connection when singularities are prescribed "
+                    "without zeros, killing or symmetry terms, else basis.",
+                    choices=("auto", "connection", "basis")),
+             *c.SPACE_OPTIONS, c.name_option("design", "output cell array")),
     outputs=(Output("{name}", "cell", "The designed field (active vectors; unit L2 norm when "
                                       "every constraint is homogeneous)."),
-             Output("{name}_residual", "field", "The least-squares residual.")),
+             Output("{name}_residual", "field", "The least-squares residual (connection: the "
+                                                "directions' relative misfit)."),
+             Output("{name}_method", "field", "The method that ran (connection or basis)."),
+             Output("{name}_forced_points", "field",
+                    "Connection: the points given a singularity because a closed piece's "
+                    "prescribed indices did not sum to its Euler characteristic.")),
     uses_space=True), _design)
 
 
