@@ -38,8 +38,12 @@ transferred constraints 33° (15°; the transfer errs by 0.5–24° per constrai
 as well as a perfect transfer (separate with exact constraints: 9.8°, 6.2°), not better. The
 gain depends on how badly the transfer errs: with other random draws (seeds 2, 3, 4 of the
 map noise and the constraints) joint vs noisy separate is 11.5° vs 14.6°, 9.4° vs 15.8°,
-18.0° vs 51.0°, and the exact transfer 7.3°, 8.1°, 15.2°. 22–28 singular points per design,
-most on the ears and horns; the paper's designs have a handful.
+18.0° vs 51.0°, and the exact transfer 7.3°, 8.1°, 15.2°. It also depends on the coupling's
+weight against the Killing term's (0.1 against 0.05 here): at 0.02 the joint design's mean is
+24° (still below the separate 33°), at 0.5 it is 7.8° (printed by the script); with Killing
+weights 0.2 and 0.5 and the coupling at twice them, 8.2° and 9.6°, but at 0.2 against a
+coupling of 0.1 only 19.5° vs 23.5°. 22–28 singular points per design, most on the ears and
+horns; the paper's designs have a handful.
 
 Claims checked (``check_follows``, ``check_coupling``, ``check_singular_points``; a
 sign-flipped or random design, a coupling that changes nothing, a joint design no better than
@@ -242,6 +246,13 @@ for label, outs in designs.items():
               "(mean nearest)")
 check_coupling(mean)
 check_singular_points(gap)
+# the coupling's weight against the Killing term's decides how much of the other shape's
+# constraints it carries: a weaker and a stronger coupling (measured, not checked)
+for weight in (0.02, 0.5):
+    outs = fvfviz.joint_design([M1, M2], own, [(0, 1, c12, weight)], **kw)
+    a = metrics.angles_deg(push(J, n2, np.asarray(outs[0]["design"])), np.asarray(outs[1]["design"]))
+    print(f"joint, coupling weight {weight} (Killing {KILL}): mean angle {np.nanmean(a):5.1f}°, "
+          f"median {np.nanmedian(a):5.1f}°")
 
 # %%
 fig, ax = plt.subplots(figsize=(6.4, 4))
