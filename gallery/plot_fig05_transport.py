@@ -32,11 +32,12 @@ Result (L2 cosine with the truth, norm ratio, relative L2 error): the functional
 0.93, 0.98, 0.37 (more of the map's noise passes); the differential 0.39, 2.65, 2.4 (the noisy
 map's triangles fold and stretch: the ringing fills the panel); the potentials transport 0.76,
 0.98, 0.68 (the map is not an isometry); the field left untransported (V1 at the same face,
-projected on N: the identity map) 0.87, 0.80, 0.50. With the exact map the differential is
-exact (cosine 1.000, error 0.009): the functional transport's advantage is that it does not
-carry the map's noise. fvfviz says so: the noisy map raises a ``TransportQualityWarning``
-(pulled-back eigenfunctions with 11.5× their Dirichlet energy), the situation this figure is
-about, so the script silences it.
+projected on N: the identity map) 0.87, 0.80, 0.50. Two other draws of the map's noise give the
+push-forward 0.97 and 0.965 (errors 0.245, 0.262), the differential 0.40 (both). With the
+exact map the differential is exact (cosine 1.000, error 0.009): the functional transport's
+advantage is that it does not carry the map's noise. fvfviz says so: the noisy map raises a
+``TransportQualityWarning`` (pulled-back eigenfunctions with 11.5× their Dirichlet energy),
+the situation this figure is about, so the script silences it.
 
 Claims checked (``check``; a sign-flipped, random or untransported field fails it,
 ``tests/test_gallery_claims.py``): the functional transport is within ``cos ≥ 0.9`` (L2 cosine;
