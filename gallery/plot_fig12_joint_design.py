@@ -42,7 +42,7 @@ map noise and the constraints) joint vs noisy separate is 11.5° vs 14.6°, 9.4�
 weight against the Killing term's (0.1 against 0.05 here): at 0.02 the joint design's mean is
 24° (still below the separate 33°), at 0.5 it is 7.8° (printed by the script); with Killing
 weights 0.2 and 0.5 and the coupling at twice them, 8.2° and 9.6°, but at 0.2 against a
-coupling of 0.1 only 19.5° vs 23.5°. 22–28 singular points per design, most on the ears and
+coupling of 0.1 only 19.5° vs 23.5°. 14–28 singular points per design, most on the ears and
 horns; the paper's designs have a handful.
 
 Claims checked (``check_follows``, ``check_coupling``, ``check_singular_points``; a
