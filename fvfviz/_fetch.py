@@ -7,7 +7,7 @@ read at each call (environment variables):
 ``FVFVIZ_DATA_DIR``
     A local directory holding the original files under their registry names (see
     ``fvfviz/data/SOURCES.md``): used instead of downloading, checked by SHA-256 all the same.
-``FVFVIZ_CACHE_DIR``
+``FVFVIZ_DATA_CACHE``
     The cache directory (default: ``$XDG_CACHE_HOME/fvfviz``, ``~/.cache/fvfviz``, or
     ``%LOCALAPPDATA%\\fvfviz\\Cache`` on Windows).
 ``FVFVIZ_DATA_MIRROR``
@@ -37,7 +37,7 @@ __all__ = ["CACHE_ENV", "DATA_DIR_ENV", "MIRROR_ENV", "OFFLINE_ENV", "ModelCheck
            "ModelUnavailableError", "Source", "cache_dir", "fetch_sources", "sha256_of"]
 
 DATA_DIR_ENV = "FVFVIZ_DATA_DIR"
-CACHE_ENV = "FVFVIZ_CACHE_DIR"
+CACHE_ENV = "FVFVIZ_DATA_CACHE"
 MIRROR_ENV = "FVFVIZ_DATA_MIRROR"
 OFFLINE_ENV = "FVFVIZ_OFFLINE"
 #: seconds a download may stall before it counts as unreachable
@@ -102,7 +102,7 @@ def _truthy(value: str | None) -> bool:
 
 
 def cache_dir() -> Path:
-    """The cache directory of fetched files: ``$FVFVIZ_CACHE_DIR`` if set, else the platform's
+    """The cache directory of fetched files: ``$FVFVIZ_DATA_CACHE`` if set, else the platform's
     user cache (``$XDG_CACHE_HOME/fvfviz`` or ``~/.cache/fvfviz``; ``%LOCALAPPDATA%\\fvfviz\\Cache``
     on Windows). Not created here."""
     env = os.environ.get(CACHE_ENV)

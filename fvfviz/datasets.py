@@ -4,7 +4,7 @@ The real models (:data:`MODELS`) are of two kinds. :data:`SHIPPED_MODELS` (``spo
 the package (``fvfviz/data``). :data:`FETCHED_MODELS` carry research-use terms that do not allow
 redistribution in a wheel: their original files are downloaded on first use (or taken from
 ``$FVFVIZ_DATA_DIR``, a local directory of the original files), checked by SHA-256 and processed
-into a cache (``$FVFVIZ_CACHE_DIR``, default ``~/.cache/fvfviz``), the same way the shipped ones
+into a cache (``$FVFVIZ_DATA_CACHE``, default ``~/.cache/fvfviz``), the same way the shipped ones
 were made (``fvfviz/data/make.py``). Offline, a model not yet in the cache raises
 :class:`ModelUnavailableError`, whose message says how to provide its files by hand. Origins,
 URLs, checksums and terms: ``fvfviz/data/SOURCES.md``.
