@@ -3,24 +3,30 @@ Direction constraints and singularities (paper Fig. 7)
 ======================================================
 
 With a basis of operators ``D_V = Σ a_i D_ψi`` (Section 3.2), prescribing a direction at a point
-or a zero (a singularity) is a linear constraint on ``a``; everything is solved in one least
-squares problem. Left: one direction constraint (plus a smoothness/Killing term). Right: four
-prescribed singularities on a spheroid — a source, a sink, a vortex (index +1 each) and a saddle
-(index -1) — each a zero plus the model field's winding on a circle around it. The paper's teddy
-and kitten are not available; the Stanford bunny shipped with fvfviz (``datasets.model("bunny")``,
-a decimated scan with its holes) is used for the direction, a spheroid for the singularities.
+is a linear constraint on ``a``, solved with the Killing term in one least-squares problem
+(left: one direction on spot, the cow shipped with fvfviz, CC0). Prescribed singularities are
+a different kind of constraint: an index is a topological quantity, which a least-squares fit
+in a truncated basis meets only approximately, with ± pairs of spurious singular points around
+(the paper's Fig. 7 shows such pairs). ``fvf_design`` therefore imposes them, by default, with
+the smoothest unit field of a *trivial connection* (Crane, Desbrun and Schröder 2010;
+``method="connection"``): the field whose angle has the least Dirichlet energy among those with
+exactly the prescribed indices, rotated so each +1 has its kind (the model's angle to the radial
+direction on three rings). Middle and right: a source on the back, a sink on the rump, a
+vortex on the left flank and a saddle on the right one, on spot; the indices sum to χ = 2, so
+these four are the field's only singular points. The paper's least squares in the field basis
+(``method="basis"``, 100 fields) with the same constraints has more (the number is printed).
+The paper's teddy and kitten are not available.
 
 Claims checked (``check_direction``, ``check_prescribed``; a random or a sign-flipped field fails
-the first, a field with its singularities elsewhere the second, ``tests/test_gallery_claims.py``):
-the designed field points along the prescribed direction (cosine > 0.99) and the smoothness term
-carries it to the faces around the constrained one, which are not constrained (mean cosine with
-the direction transported there > 0.9); the discrete index (``fvf_singularities``: the field's
-turn around each vertex's one-ring, corrected by the angle defect) summed over a disk around
-each prescribed point is the prescribed index. A sanity check, not a claim: all indices sum to 2
-(Poincaré–Hopf holds for any field on the spheroid, so it cannot fail). Zeros alone (the
-figure's former setting) do not make singularities: their winding is 0. Poincaré–Hopf forces the
-other singularities the field has (the four prescribed indices sum to 2 already, so the others
-pair up into +1/-1).
+the first, a field with its singularities elsewhere or of the wrong kind the second,
+``tests/test_gallery_claims.py``): the designed field points along the prescribed direction
+(cosine > 0.99) and the Killing term carries it to the faces around the constrained one, which
+are not constrained (mean cosine with the direction projected there > 0.9); every prescribed
+vertex has its index (+1, or -1 for the saddle) and the singular vertices are exactly the
+prescribed ones; each +1 has its kind: the field's mean cosine with the radial direction on the
+faces around it is > 0.9 for the source, < -0.9 for the sink, and its mean sine > 0.9 for the
+(counter-clockwise) vortex. A sanity check, not a claim: the indices sum to 2 (Poincaré–Hopf
+holds for any field on spot).
 """
 
 # %%
@@ -46,61 +52,82 @@ def check_direction(got: np.ndarray, want: np.ndarray, near: np.ndarray,
     return cos, cos_near
 
 
-def check_prescribed(points: np.ndarray, index: np.ndarray, where: np.ndarray, kinds: list,
-                     *, radius: float = 0.3) -> None:
-    """Claim: the per-vertex indices ``index`` summed over the disk of ``radius`` around each
-    prescribed point ``where[i]`` are the prescribed index (-1 for a saddle, else +1)."""
-    for p, kind in zip(where, kinds, strict=True):
-        total = int(index[np.linalg.norm(points - p, axis=1) < radius].sum())
-        print(f"{kind:>7} at {p}: index {total:+d} in a disk of radius {radius}")
-        assert total == (-1 if kind == "saddle" else 1), f"{kind} at {p}: index {total}"
+def check_prescribed(points: np.ndarray, normals: np.ndarray, faces: np.ndarray,
+                     field: np.ndarray, index: np.ndarray, where: list, kinds: list) -> None:
+    """Claim: the per-vertex ``index`` (n,) is the prescribed one at each vertex of ``where``
+    (-1 for a saddle, else +1) and 0 elsewhere; around each +1 the per-face ``field`` (m, 3)
+    has its kind: mean cosine with the radial direction from the vertex (faces ``faces``
+    (m, 3) of the one-ring and its neighbours, ``normals`` (m, 3)) > 0.9 for a source, < -0.9
+    for a sink, mean sine (counter-clockwise about the normal) > 0.9 for a vortex."""
+    want = np.zeros(index.size, dtype=int)
+    want[list(where)] = [-1 if k == "saddle" else 1 for k in kinds]
+    wrong = np.flatnonzero(index != want)
+    assert wrong.size == 0, f"index {index[wrong[:5]]} at vertices {wrong[:5]} (wanted {want[wrong[:5]]})"
+    for v, kind in zip(where, kinds, strict=True):
+        if kind == "saddle":
+            continue
+        ring = np.flatnonzero((faces == v).any(axis=1))
+        around = np.flatnonzero(np.isin(faces, np.unique(faces[ring])).any(axis=1))
+        r = points[faces[around]].mean(axis=1) - points[v]
+        r -= np.einsum("ij,ij->i", r, normals[around])[:, None] * normals[around]
+        r /= np.linalg.norm(r, axis=1)[:, None]
+        t = field[around] / np.linalg.norm(field[around], axis=1)[:, None]
+        cos = float(np.einsum("ij,ij->i", r, t).mean())
+        sin = float(np.einsum("ij,ij->i", np.cross(r, t), normals[around]).mean())
+        print(f"{kind:>7} at vertex {v}: index {index[v]:+d}, radial cosine {cos:+.2f}, "
+              f"sine {sin:+.2f}")
+        ok = {"source": cos > 0.9, "sink": cos < -0.9, "vortex": sin > 0.9,
+              "clockwise vortex": sin < -0.9}[kind]
+        assert ok, f"{kind} at vertex {v}: radial cosine {cos:.2f}, sine {sin:.2f}"
 
 
 warnings.simplefilter("ignore", AKVFQualityWarning)
-bunny = datasets.model("bunny")
-c = np.asarray(bunny.cell_centers().points)
-# a face on the back, above the centroid (the ears, thin at 7k vertices, need more basis fields)
-above = c.mean(axis=0) + np.array([0.0, 0.04, 0.0])
-cell = int(np.argmin(np.linalg.norm(c - above, axis=1)))
-normal = bunny.cell_normals[cell]
-want = np.cross(normal, [0.0, 0.0, 1.0])
-out1 = bunny.fvf_design(directions=[(cell, want)], killing=1.0, n_functions=80, n_basis_fields=80)
+spot = datasets.model("spot")  # y up, facing +z, bilateral plane x = 0
+c = np.asarray(spot.cell_centers().points)
+# a face on the left flank (+x), mid-body
+cell = int(np.argmin(np.linalg.norm(c - np.array([0.5, 0.15, 0.1]), axis=1)))
+normal = spot.cell_normals[cell]
+want = np.cross(normal, [0.0, 1.0, 0.0])
+out1 = spot.fvf_design(directions=[(cell, want)], killing=1.0, n_functions=80, n_basis_fields=80)
 got = out1["design"][cell]
 # the unconstrained faces nearby: the direction projected on their tangent planes
-near = np.flatnonzero(np.linalg.norm(c - c[cell], axis=1) < 0.05 * bunny.length)
+near = np.flatnonzero(np.linalg.norm(c - c[cell], axis=1) < 0.05 * spot.length)
 near = near[near != cell]
-n_near = bunny.cell_normals[near]
+n_near = spot.cell_normals[near]
 w_near = want - (n_near @ want)[:, None] * n_near
 cos, cos_near = check_direction(np.asarray(got), want, np.asarray(out1["design"])[near], w_near)
 print(f"cosine with the prescribed direction: {cos:.4f}")
 print(f"mean cosine on the {near.size} unconstrained faces nearby: {cos_near:.3f}")
 
-ell = datasets.ellipsoid(1.0, 0.7)
-pts = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], float)
+# four singularities: back, rump, left flank, right flank (indices 1 + 1 + 1 - 1 = χ = 2)
+pts = np.array([[0.0, 0.6, 0.1], [0.0, 0.25, 0.75], [0.45, 0.05, 0.1], [-0.45, 0.05, 0.1]])
+P = np.asarray(spot.points)
+where = [int(np.argmin(np.linalg.norm(P - p, axis=1))) for p in pts]
 kinds = ["source", "sink", "vortex", "saddle"]
-out2 = ell.fvf_design(singularities=list(zip(list(pts), kinds, strict=True)), n_functions=80,
-                      n_basis_fields=80).fvf_singularities("design")
+sings = list(zip(where, kinds, strict=True))
+out2 = spot.fvf_design(singularities=sings).fvf_singularities("design")
+assert out2.field_data["design_method"][0] == "connection"
 index = np.asarray(out2["singularity_index"])
-check_prescribed(np.asarray(out2.points), index, pts, kinds)
+check_prescribed(P, np.asarray(out2.cell_normals), spot.regular_faces,
+                 np.asarray(out2["design"]), index, where, kinds)
 assert int(out2.field_data["singularity_index_total"][0]) == 2  # sanity check: any field
-ids = np.asarray(out2.field_data["singularity_index_points"])
-singular, sign = np.asarray(out2.points)[ids], index[ids]
-# prescribed: the singular vertices within the disks above; forced: the others
-prescribed = np.min(np.linalg.norm(singular[:, None] - pts[None], axis=2), axis=1) < 0.3
-print(f"{prescribed.sum()} prescribed and {(~prescribed).sum()} forced singular vertices")
+basis = spot.fvf_design(singularities=sings, method="basis").fvf_singularities("design")
+n_basis = int(np.count_nonzero(basis["singularity_index"]))
+print(f"singular vertices: {np.count_nonzero(index)} (connection), {n_basis} (basis, "
+      "the paper's least squares)")
+ids = np.flatnonzero(index)
+singular, sign = P[ids], index[ids]
 
 # %%
-# Markers: red +1, blue -1; large for the prescribed singularities, small for those
-# Poincaré–Hopf forces. Left: the constrained face (yellow). The spheroid from two sides.
-markers = [(singular[prescribed & (sign > 0)], "red", 44), (singular[prescribed & (sign < 0)],
-                                                            "blue", 44),
-           (singular[~prescribed & (sign > 0)], "red", 22),
-           (singular[~prescribed & (sign < 0)], "blue", 22)]
+# Markers: red +1, blue -1. Left: the constrained face (yellow). Middle and right: spot from its
+# left and its right side, the four prescribed singularities the only singular points.
+markers = [(singular[sign > 0], "red", 40), (singular[sign < 0], "blue", 40)]
 fvfviz.plot_panels([
     {"mesh": out1, "field": "design", "title": "one direction (yellow: its face)",
-     "markers": [([c[cell]], "yellow", 36)], "camera_position": "xy"},  # y-up, facing +z
-    {"mesh": out2, "field": "design", "title": "source (+x), saddle (-y): front",
-     "markers": markers, "camera_position": [(3.0, -3.0, 1.8), (0, 0, 0), (0, 0, 1)]},
-    {"mesh": out2, "field": "design", "title": "sink (-x), vortex (+y): back",
-     "markers": markers, "camera_position": [(-3.0, 3.0, 1.8), (0, 0, 0), (0, 0, 1)]},
+     "markers": [([c[cell]], "yellow", 36)], "camera_position": [(3.2, 0.6, 0.4), (0, 0.1, 0.2),
+                                                                 (0, 1, 0)]},
+    {"mesh": out2, "field": "design", "title": "source (back), sink (rump), vortex (left)",
+     "markers": markers, "camera_position": [(2.6, 1.6, 1.2), (0, 0.1, 0.2), (0, 1, 0)]},
+    {"mesh": out2, "field": "design", "title": "saddle (right flank), source (back)",
+     "markers": markers, "camera_position": [(-3.0, -1.1, 0.3), (0, 0.05, 0.2), (0, 1, 0)]},
 ], fvfviz.figure_path("fig07_design_constraints.png"), link_views=False)

@@ -332,24 +332,35 @@ def test_fig07_direction() -> None:
 
 
 def test_fig07_prescribed_singularities(sphere) -> None:
-    """∇x has its source and sink at ∓x; the rotation about z has them at the poles instead."""
+    """∇x has its source at -x and its sink at +x (and no other singular vertex): it passes.
+    Sabotaged: -∇x (the sign flipped: the kinds swap), the rotation about x (the same indices
+    at the same vertices, but vortices), the rotation about z (its singularities at the poles)
+    and a random tangent field fail."""
     from fvfviz.core import dec
 
     g = load("plot_fig07", "check_prescribed")
     tri = tri_of(sphere)
-    where = np.array([[-1.0, 0, 0], [1.0, 0, 0]])
-    for name, V, ok in (("gradient", dec.gradient(tri, tri.vertices[:, 0]), True),
-                        ("rotation", rotation_about(tri, [0, 0, 1]), False)):
+    x = tri.vertices
+    where = [int(np.argmin(x[:, 0])), int(np.argmax(x[:, 0]))]
+    kinds = ["source", "sink"]
+    rng = np.random.default_rng(0)
+    grad = dec.gradient(tri, x[:, 0])
+    fields = (("gradient", grad, True), ("flipped", -grad, False),
+              ("rotation about x", rotation_about(tri, [1, 0, 0]), False),
+              ("rotation about z", rotation_about(tri, [0, 0, 1]), False),
+              ("random", dec.tangent_part(tri, rng.normal(size=(tri.n_faces, 3)))[0], False))
+    for name, V, ok in fields:
         m = sphere.copy()
-        m.cell_data[name] = V
-        s = m.fvf_singularities(name)
-        args = (np.asarray(s.points), np.asarray(s["singularity_index"]), where,
-                ["source", "sink"])
+        m.cell_data["V"] = V
+        s = m.fvf_singularities("V")
+        args = (x, dec.face_normals(tri), tri.faces, np.asarray(V),
+                np.asarray(s["singularity_index"]), where, kinds)
         if ok:
             g.check_prescribed(*args)
         else:
             with pytest.raises(AssertionError):
                 g.check_prescribed(*args)
+            print(name, "fails the claim")
 
 
 # Fig. 8 -------------------------------------------------------------------------------------
