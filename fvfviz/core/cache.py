@@ -60,6 +60,9 @@ ORTHONORMAL_TOL = 1e-6
 LOAD_RESIDUAL_TOL = 100 * RESIDUAL_TOL
 #: Random combinations ``Σ c_i D_i`` of a stored operator tensor recomputed on load.
 TENSOR_CHECKS = 2
+#: ... on this many random rows ``k`` of the operators (all rows cost as much as a sixth of
+#: the tensor itself: 5 s of a 14 s cached run at 41k vertices, N = 200).
+TENSOR_CHECK_ROWS = 16
 #: Largest ``max |Σ c_i D_i − D_{Σ c_i ψ_i}|`` relative to the recomputed operator's largest entry
 #: accepted on load (the float32 products and storage: about 1e-6).
 TENSOR_RTOL = 1e-4
@@ -480,7 +483,8 @@ def check_operators(mesh: TriMesh, lb: LBBasis, vb: VectorFieldBasis, ops: np.nd
     """Cheap exact checks of a stored operator tensor ``ops`` (``D_i = D^LB_{ψ_i}``): its
     shape ``(N_D, N_f, N_f)``, finite values, and for ``n_checks`` random coefficient vectors
     ``c`` (fixed seed), ``Σ_i c_i D_i`` against the operator of the field ``Σ_i c_i ψ_i``
-    recomputed face by face in float64 (Eq. 12 is linear in the field).
+    recomputed face by face in float64 (Eq. 12 is linear in the field), on
+    :data:`TENSOR_CHECK_ROWS` random rows.
 
     Parameters
     ----------
@@ -501,10 +505,12 @@ def check_operators(mesh: TriMesh, lb: LBBasis, vb: VectorFieldBasis, ops: np.nd
         raise ValueError(f"its shape is {ops.shape}, not (N_D, N_f, N_f) = {want}")
     if not np.isfinite(ops).all():
         raise ValueError("it holds NaN or infinite values")
-    C = np.random.default_rng(seed).standard_normal((n_checks, vb.size))
+    rng = np.random.default_rng(seed)
+    C = rng.standard_normal((n_checks, vb.size))
+    rows = np.sort(rng.choice(lb.size, size=min(lb.size, TENSOR_CHECK_ROWS), replace=False))
     fields = np.stack([vb.combine(c) for c in C])
-    ref = _operator_basis_by_faces(mesh, lb, fields)  # (n_checks, N_f, N_f), float64
-    got = np.tensordot(C, ops.astype(np.float64), axes=1)
+    ref = _operator_basis_by_faces(mesh, lb, fields, rows)  # (n_checks, rows, N_f), float64
+    got = np.tensordot(C, ops[:, rows].astype(np.float64), axes=1)
     err = float(np.abs(got - ref).max() / max(float(np.abs(ref).max()), np.finfo(float).tiny))
     if not err <= TENSOR_RTOL:
         raise ValueError(f"its random combinations differ from the recomputed operators by "

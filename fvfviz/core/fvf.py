@@ -232,19 +232,22 @@ def _vertex_chunks(mesh: TriMesh, size: int
         yield v0, v1, vf, valid, uf, loc.reshape(vf.shape)
 
 
-def _operator_basis_by_faces(mesh: TriMesh, lb: LBBasis, psi: FloatArray) -> FloatArray:
+def _operator_basis_by_faces(mesh: TriMesh, lb: LBBasis, psi: FloatArray,
+                             rows: NDArray[np.int64] | None = None) -> FloatArray:
     """:func:`spectral_operators` summed face by face in float64: for a few fields (e.g. one, in
-    :func:`spectral_operator`) the per-vertex gathers cost more than they save."""
+    :func:`spectral_operator`) the per-vertex gathers cost more than they save. ``rows``: only
+    those rows ``k`` of each operator, shape ``(N_D, len(rows), N_f)`` (default all)."""
     nd, nf = psi.shape[0], lb.size
-    out = np.zeros((nf, nd * nf))
+    k = np.arange(nf) if rows is None else np.asarray(rows, dtype=np.int64)
+    out = np.zeros((k.size, nd * nf))
     a3 = dec.face_areas(mesh) / 3.0
     for s in range(0, mesh.n_faces, CHUNK_FACES):
         sl = slice(s, min(mesh.n_faces, s + CHUNK_FACES))
         Bs = lb.evecs[mesh.faces[sl]]  # (c, 3 corners, N_f)
         grad_phi = np.matmul(dec.hat_gradients(mesh, sl).transpose(0, 2, 1), Bs)  # (c, 3, N_f)
         q = np.matmul(psi[:, sl].transpose(1, 0, 2), grad_phi)  # (c, N_D, N_f)
-        out += (a3[sl, None] * Bs.sum(axis=1)).T @ q.reshape(q.shape[0], -1)
-    return np.ascontiguousarray(out.reshape(nf, nd, nf).transpose(1, 0, 2))
+        out += (a3[sl, None] * Bs[:, :, k].sum(axis=1)).T @ q.reshape(q.shape[0], -1)
+    return np.ascontiguousarray(out.reshape(k.size, nd, nf).transpose(1, 0, 2))
 
 
 def spectral_operators(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray, *,
