@@ -78,3 +78,33 @@ def test_poincare_hopf_on_real_meshes(name) -> None:
         else:
             assert not res.interior[np.unique(m.edges[m.boundary_edges])].any()
 
+
+
+def test_singularities_mark_undefined_points_and_warn_at_the_callers_line() -> None:
+    """A field that vanishes on most faces: ``singularity_index_defined`` is 1 exactly at the
+    points all of whose faces carry a direction (counted here from the faces), and the
+    VanishingFieldWarning names this file, not the operations layer."""
+    import pyvista as pv
+
+    from fvfviz import datasets
+    from fvfviz.core import VanishingFieldWarning
+
+    m = datasets.sphere(3)
+    faces = m.regular_faces
+    tri_normals = np.asarray(m.cell_normals)
+    V = np.zeros((m.n_cells, 3))
+    live = np.arange(0, m.n_cells, 2)[:200]
+    V[live] = np.cross(tri_normals[live], [0.3, 0.5, 0.8])  # tangent, non-zero
+    m.cell_data["V"] = V
+    with pytest.warns(VanishingFieldWarning) as rec:
+        out = m.fvf_singularities("V")
+    assert any(r.filename == __file__ for r in rec if r.category is VanishingFieldWarning)
+    alive = np.zeros(m.n_cells, dtype=bool)
+    alive[live] = True
+    want = np.ones(m.n_points, dtype=bool)
+    for f, ok in zip(faces, alive, strict=True):
+        if not ok:
+            want[f] = False
+    assert np.array_equal(np.asarray(out["singularity_index_defined"]).astype(bool), want)
+    assert want.any() and not want.all()
+    assert isinstance(out, pv.PolyData)

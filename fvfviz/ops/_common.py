@@ -13,7 +13,7 @@ from ..core.field_basis import BASES
 from ..core.fvf import as_face_field
 from ..core.lb_basis import LBBasis
 from ..core.surface import Surface
-from .spec import Context, Input, Option, Result, warn
+from .spec import Context, Input, Option, Result, attributed_warnings, warn
 
 __all__ = [
     "AKVF_RESIDUAL_WARN",
@@ -115,7 +115,8 @@ def face_field(surface: Surface, values: Any, name: str) -> FloatArray:
             surface.n_points, 3) else ""
         raise ValueError(f"{name} must be cell vectors of shape (n_cells, 3) = "
                          f"({surface.n_cells}, 3), got {v.shape}.{hint}")
-    return as_face_field(surface.tri, surface.face_vectors(v), name=name)
+    with attributed_warnings():
+        return as_face_field(surface.tri, surface.face_vectors(v), name=name)
 
 
 def vertex_function(surface: Surface, values: Any, name: str) -> FloatArray:

@@ -12,7 +12,7 @@ from ..core.fvf import spectral_operator
 from ..core.singularities import singularities as core_singularities
 from ..core.surface import Surface
 from . import _common as c
-from .spec import Context, Input, Operation, Option, Output, Result, Spec
+from .spec import Context, Input, Operation, Option, Output, Result, Spec, attributed_warnings
 
 __all__ = ["COVARIANT_DERIVATIVE", "LIE_BRACKET", "SELF_MAP", "SINGULARITIES", "SYMMETRIZE"]
 
@@ -137,9 +137,14 @@ SELF_MAP = Operation(Spec(
 
 def _singularities(surfaces: list[Surface], inputs: dict, o: dict, ctx: Context) -> Result:
     (surface,) = surfaces
-    s = core_singularities(surface.tri, c.face_field(surface, inputs["field"], "field"))
+    V = c.face_field(surface, inputs["field"], "field")
+    with attributed_warnings():
+        s = core_singularities(surface.tri, V)
     res = Result()
     res.point_data[o["name"]] = surface.point_values(s.index, fill=0)
+    defined = s.interior if s.defined is None else s.interior & s.defined
+    res.point_data[f"{o['name']}_defined"] = surface.point_values(defined.astype(np.uint8),
+                                                                  fill=0)
     res.active_scalars = o["name"]
     res.field_data[f"{o['name']}_total"] = np.array([s.total])
     res.field_data[f"{o['name']}_points"] = surface.vertex_to_point[s.vertices]
@@ -154,6 +159,9 @@ SINGULARITIES = Operation(Spec(
     options=(c.name_option("singularity_index", "output point array"),),
     outputs=(Output("{name}", "point", "Index at each point: +1 sources, sinks, vortices; -1 "
                                        "saddles; 0 elsewhere and on the boundary."),
+             Output("{name}_defined", "point", "1 where the index is defined: an interior "
+                                               "point whose faces all have a direction (0 on "
+                                               "the boundary and where the field vanishes)."),
              Output("{name}_total", "field", "Sum of the indices (the Euler characteristic on a "
                                              "closed surface)."),
              Output("{name}_points", "field", "Ids of the singular points.")),

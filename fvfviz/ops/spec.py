@@ -378,6 +378,23 @@ def _ours(module: str) -> bool:
     return module == "fvfviz" or module.startswith("fvfviz.")
 
 
+class attributed_warnings:
+    """The warnings raised inside (by the core, with its own stack levels) re-issued by
+    :func:`warn` when the block ends: attributed to the user's line, under the caller's filters.
+    A class, not a generator, so that no frame of ``contextlib`` stands between the block and
+    :func:`warn`'s walk up the stack."""
+
+    def __enter__(self) -> None:
+        self._catcher = warnings.catch_warnings(record=True)
+        self._caught = self._catcher.__enter__()
+        warnings.simplefilter("always")
+
+    def __exit__(self, *exc: Any) -> None:
+        self._catcher.__exit__(*exc)
+        for w in self._caught or ():
+            warn(str(w.message), w.category)
+
+
 def warn(message: str, category: type[Warning]) -> None:
     """``warnings.warn`` attributed to the first caller outside fvfviz (the user's line), whatever
     the front end's depth."""
