@@ -100,14 +100,18 @@ spot.point_data["D_V f"] = Dfs
 lim = float(np.percentile(np.abs(Dfs), 99))  # symmetric range: the sign of D_V f matters
 cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * view),
        tuple(spot.center), (0, 1, 0)]
+# flow lines long enough to read as circles (V) and meridians (∇f); the marked vertex large
+# enough to find at column width
 fvfviz.plot_panels([
-    {"mesh": mesh, "field": "V", "title": "V", "n_seeds": 60},
+    {"mesh": mesh, "field": "V", "title": "V", "n_seeds": 90, "time": 0.8},
     {"mesh": mesh, "scalars": "f", "title": "f"},
-    {"mesh": mesh, "field": "grad f", "title": "∇f", "n_seeds": 60, "bar_title": "∣∇f∣"},
+    {"mesh": mesh, "field": "grad f", "title": "∇f", "n_seeds": 90, "time": 0.6,
+     "bar_title": "∣∇f∣"},
     {"mesh": mesh, "scalars": "D_V f", "title": "D_V f = ⟨∇f, V⟩", "cmap": "coolwarm"},
-] + [dict(spec, mesh=spot, camera_position=cam, points=[st.vertices[mark]]) for spec in (
-    {"field": "akvf_0", "title": "spot: V (AKVF; red dot: V ⊥ ∇f)", "n_seeds": 80},
+] + [dict(spec, mesh=spot, camera_position=cam, markers=[([st.vertices[mark]], "red", 36)])
+     for spec in (
+    {"field": "akvf_0", "title": "spot: V (AKVF; red dot: V ⊥ ∇f)", "n_seeds": 120},
     {"scalars": "f", "title": "f"},
-    {"field": "grad f", "title": "∇f", "n_seeds": 80, "bar_title": "∣∇f∣"},
+    {"field": "grad f", "title": "∇f", "n_seeds": 120, "bar_title": "∣∇f∣"},
     {"scalars": "D_V f", "title": "D_V f", "cmap": "coolwarm", "clim": (-lim, lim)})],
     fvfviz.figure_path("fig02_directional_derivative.png"), rows=2)

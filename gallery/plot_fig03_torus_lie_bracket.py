@@ -72,7 +72,8 @@ V2 = dec.tangent_part(tri, r * np.stack([-np.sin(w) * np.cos(u), -np.sin(w) * np
 s = 1.0 + 0.5 * np.cos(u)
 mesh.cell_data["V1"], mesh.cell_data["V2"], mesh.cell_data["s V2"] = V1, V2, s[:, None] * V2
 kw = {"n_functions": 150, "n_basis_fields": 150}
-b12 = mesh.fvf_lie_bracket("V1", "V2", name="[V1,V2]", **kw)["[V1,V2]"]
+both = mesh.fvf_lie_bracket("V1", "V2", name="[V1,V2]", **kw)
+b12 = both["[V1,V2]"]
 out = mesh.fvf_lie_bracket("V1", "s V2", name="[V1,sV2]", **kw)
 b13 = out["[V1,sV2]"]
 check_brackets(tri, b12, b13, (-0.5 * np.sin(u))[:, None] * V2)
@@ -98,11 +99,19 @@ print(f"average |[V1, V2]|: {coarse:.2e} (48x24), {mid:.2e} (96x48), {fine:.2e} 
 check_order(coarse, mid, fine)  # measured: 3.8 and 1.76
 
 # %%
+# V1 and V2 on one colour range (|V| is comparable: |V2| = r is constant), and the two brackets
+# on one linear range: [V1, V2] is dark everywhere (they commute), [V1, s V2] is |V1(s)| |V2|.
 out.cell_data["s"] = s
+fields = {"V1": V1, "V2": V2}
+v_lim = (0.0, float(max(np.linalg.norm(F, axis=1).max() for F in fields.values())))
+b_lim = (0.0, float(np.percentile(np.linalg.norm(b13, axis=1), 99)))
+cam = [(3, -3, 3), (0, 0, 0), (0, 0, 1)]
 fvfviz.plot_panels([
-    {"mesh": mesh, "field": "V1", "title": "V1 (toroidal)", "n_seeds": 80},
-    {"mesh": mesh, "field": "V2", "title": "V2 (poloidal)", "n_seeds": 80},
-    {"mesh": out, "scalars": "s", "title": "s"},
-    {"mesh": out, "field": "[V1,sV2]", "title": "[V1, s V2]", "n_seeds": 80},
-], fvfviz.figure_path("fig03_torus_lie_bracket.png"), camera_position=[(3, -3, 3), (0, 0, 0),
-                                                                          (0, 0, 1)])
+    {"mesh": mesh, "field": "V1", "title": "V1 (toroidal)", "n_seeds": 120, "clim": v_lim},
+    {"mesh": mesh, "field": "V2", "title": "V2 (poloidal)", "n_seeds": 120, "clim": v_lim},
+    {"mesh": both, "field": "[V1,V2]", "title": "[V1, V2] ≈ 0",
+     "streamlines": False, "clim": b_lim, "bar_title": "∣[V1, V2]∣"},
+    {"mesh": out, "scalars": "s", "title": "s = 1 + cos(u) / 2"},
+    {"mesh": out, "field": "[V1,sV2]", "title": "[V1, s V2] ∥ V2", "n_seeds": 120,
+     "clim": b_lim, "bar_title": "∣[V1, s V2]∣"},
+], fvfviz.figure_path("fig03_torus_lie_bracket.png"), camera_position=cam)

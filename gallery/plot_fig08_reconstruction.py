@@ -88,8 +88,10 @@ ax.plot(sizes, errors, "o-")
 ax.set_xlabel("$N_D$ (basis operators)")
 ax.set_ylabel("relative L2 error")
 ax.set_title("reconstruction error")
+ax.set_ylim(0, None)
+ax.grid(True, lw=0.3)
 fig.tight_layout()
-fig.savefig(fvfviz.figure_path("fig08_reconstruction_error.png"), dpi=100)
+fig.savefig(fvfviz.figure_path("fig08_reconstruction_error.png"), dpi=200)
 
 cam = [(0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0)]  # look at the north pole
 marks = {}
@@ -98,12 +100,26 @@ for name in ["V"] + [f"N_D = {n}" for n in (16, 30, 160)]:
     ids = np.asarray(s.field_data["index_points"])
     idx = np.asarray(s["index"])[ids]
     P = np.asarray(s.points)[ids]
-    marks[name] = [(P[idx > 0], "red", 20), (P[idx < 0], "blue", 20)]
+    marks[name] = [(P[idx > 0], "red", 34), (P[idx < 0], "blue", 34)]
+
+
+def direction_lines(mesh, name: str):
+    """Flow lines of the unit direction ``V / |V|`` of the cell field ``name``, for one time on
+    every panel: the index is a property of the direction, and the lines of the field itself
+    shrink to dots where the reconstructions are weak, around the pole."""
+    V = np.asarray(mesh[name])
+    unit = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-12)
+    return fvfviz.streamlines(mesh, unit, n_seeds=140, time=0.3)
+
+
 # one colour range (the norm of V, robust) for the field and its reconstructions; singular
-# vertices red (index > 0) and blue (< 0)
+# vertices red (index > 0) and blue (< 0); the lines (black over a white halo) follow V / |V|
 fvfviz.plot_panels([{"mesh": mesh, "field": "V", "title": "V (index 2 at the pole)",
-                     "markers": marks["V"]}]
+                     "markers": marks["V"], "streamlines": False,
+                     "lines": direction_lines(mesh, "V"), "line_width": 3.0}]
                    + [{"mesh": mesh, "field": f"N_D = {n}", "title": f"N_D = {n}",
-                       "markers": marks[f"N_D = {n}"]} for n in (16, 30, 160)],
+                       "markers": marks[f"N_D = {n}"], "streamlines": False,
+                       "lines": direction_lines(mesh, f"N_D = {n}"), "line_width": 3.0}
+                      for n in (16, 30, 160)],
                    fvfviz.figure_path("fig08_reconstruction.png"), camera_position=cam,
                    share_clim=True)
