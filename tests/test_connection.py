@@ -161,3 +161,30 @@ def test_connection_follows_directions(sphere4) -> None:
     assert out.direction_error < 1e-6 and out.forced.size == 2
     assert sorted(singularities(m, out.field).vertices.tolist()) == sorted(out.forced.tolist())
     assert np.array_equal(fc.connection_design(m, directions=dirs).field, out.field)
+
+
+def test_connection_bad_input(sphere4, torus_mesh) -> None:
+    """Clear errors: a kind that does not exist, a vertex out of range, a boundary vertex (no
+    index there), two kinds at one vertex, a direction along the face's normal or at a face
+    that does not exist."""
+    m = sphere4
+    n = dec.face_normals(m)
+    with pytest.raises(ValueError, match="kind must be one of"):
+        fc.connection_design(m, singularities=[(0, "spiral")])
+    with pytest.raises(ValueError, match=r"vertices are 0\.\."):
+        fc.connection_design(m, singularities=[(m.n_vertices, "source")])
+    with pytest.raises(ValueError, match="same vertex"):
+        fc.connection_design(m, singularities=[(3, "source"), (3, "sink")])
+    with pytest.raises(ValueError, match="no tangential part"):
+        fc.connection_design(m, directions=[(5, n[5])])
+    with pytest.raises(ValueError, match=r"faces are 0\.\."):
+        fc.connection_design(m, directions=[(m.n_faces, [1.0, 0, 0])])
+    c = torus_mesh.vertices[torus_mesh.faces].mean(axis=1)
+    keep = c[:, 0] > -0.5  # cut the torus open
+    used = np.unique(torus_mesh.faces[keep])
+    remap = np.full(torus_mesh.n_vertices, -1)
+    remap[used] = np.arange(used.size)
+    cut = validate_mesh(torus_mesh.vertices[used], remap[torus_mesh.faces[keep]])
+    on_boundary = int(cut.edges[cut.boundary_edges[0], 0])
+    with pytest.raises(ValueError, match="on the boundary"):
+        fc.connection_design(cut, singularities=[(on_boundary, "source")])
