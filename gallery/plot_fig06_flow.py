@@ -123,6 +123,9 @@ for k, t in enumerate(spot_times):
     moved = check_moves_values(g, np.asarray(spot["bump"]))
     print(f"spot, t = {t}: range [{g.min():.4f}, {g.max():.4f}] within [{lo:.4f}, {hi:.4f}]; "
           f"relative change {moved:.2f}; method {flowed.field_data['flowed_method'][0]}")
+# the second row faces the bump's path (from z = 0.3 down to z = -0.45 at t = 0.8) from the
+# equator: seen from above, the flowed bump sits on the lower edge of the sphere
+south_cam = [(4.0, -1.2, -0.3), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
 spot_cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * np.array([0.6, 0.3, 0.75])),
             tuple(spot.center), (0, 1, 0)]
 
@@ -134,12 +137,13 @@ fvfviz.plot_panels([
      "bar_title": "f ∘ Φᵗ"},
     {"mesh": out, "scalars": "fvf_flow_1", "title": "f ∘ Φᵗ, t = π/2", "clim": (0, 1),
      "bar_title": "f ∘ Φᵗ"},
-    {"mesh": grad, "field": "grad z", "title": "∇z (not Killing)"},
-    {"mesh": grad, "scalars": "bump", "title": "f", "clim": (0, 1), "bar_title": "f"},
+    {"mesh": grad, "field": "grad z", "title": "∇z (not Killing)", "camera_position": south_cam},
+    {"mesh": grad, "scalars": "bump", "title": "f", "clim": (0, 1), "bar_title": "f",
+     "camera_position": south_cam},
     {"mesh": grad, "scalars": "trace t=0.8", "title": "f ∘ Φᵗ, t = 0.8, trace", "clim": (0, 1),
-     "bar_title": "f ∘ Φᵗ"},
+     "bar_title": "f ∘ Φᵗ", "camera_position": south_cam},
     {"mesh": grad, "scalars": "spectral t=0.8", "title": "f ∘ Φᵗ, t = 0.8, spectral", "clim": (0, 1),
-     "bar_title": "f ∘ Φᵗ"},
+     "bar_title": "f ∘ Φᵗ", "camera_position": south_cam},
     {"mesh": spot, "field": "akvf_0", "title": "spot: AKVF", "camera_position": spot_cam},
     {"mesh": spot, "scalars": "bump", "title": "f", "clim": (0, 1), "camera_position": spot_cam},
     {"mesh": flowed, "scalars": "flowed_0", "title": f"f ∘ Φᵗ, t = {t1:.2f}", "clim": (0, 1),

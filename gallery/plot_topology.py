@@ -100,10 +100,10 @@ def report(top, what):
 GREYS = LinearSegmentedColormap.from_list("mid_greys", ["0.88", "0.42"])
 
 
-def draw(p, mesh, field, top, title):
-    """One topology panel into the current subplot of ``p``: |V| in mid greys with white flow
-    lines (:func:`fvfviz.render.field_plotter`), the separatrices as black tubes, the critical
-    points as spheres coloured by kind, and a legend of the kinds present."""
+def draw(p, mesh, field, top, title, camera):
+    """One topology panel into the current subplot of ``p``, seen from ``camera``: |V| in mid
+    greys with white flow lines (:func:`fvfviz.render.field_plotter`), the separatrices as black
+    tubes, the critical points as spheres coloured by kind, and a legend of the kinds present."""
     pts, kind = kinds(top)
     k = int(top.n_verts)
     field_plotter(mesh, field, plotter=p, n_seeds=90, cmap=GREYS, camera_position=camera)
@@ -119,11 +119,14 @@ def draw(p, mesh, field, top, title):
                        color=colour, smooth_shading=True)
             legend.append([f"{KINDS[c]} ({int((kind == c).sum())})", colour])
     p.add_legend(legend, bcolor="white", face="circle", size=(0.26, 0.04 * len(legend)),
-                 loc="lower left")
-    p.add_text(title, font_size=13, color="black")
+                 loc="lower left", font_family="times")
+    p.add_text(title, font_size=13, color="black", font="times")
 
 
-camera = [(3.9, 1.7, -0.7), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)]  # the cow's left side
+# the cow's left side, and its right side from below (the belly, the far legs and horn): every
+# critical point is in one of the two views
+cameras = {"left": [(3.9, 1.7, -0.7), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)],
+           "right, from below": [(-3.6, -1.9, 1.2), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)]}
 spot = datasets.model("spot")
 diag = float(np.linalg.norm(np.ptp(spot.points, axis=0)))
 akvf = spot.fvf_akvf(1, n_functions=60, n_basis_fields=60)
@@ -145,16 +148,16 @@ pts, kind = report(top_design, "designed source, sink, saddle and vortex")
 check_designed(pts, kind, asked[:3], diag)
 
 # %%
-# The two topologies, seen from the cow's left side (critical points on the far side show
-# through nowhere: the legend counts them all).
-p = pv.Plotter(off_screen=True, shape=(1, 2), window_size=(1600, 820), border=False,
+# The two topologies (columns), seen from the cow's left side (top) and from its right side and
+# below (bottom).
+p = pv.Plotter(off_screen=True, shape=(2, 2), window_size=(1600, 1640), border=False,
                theme=pv.themes.DocumentTheme())
 p.enable_anti_aliasing("ssaa")
-p.subplot(0, 0)
-draw(p, akvf, "akvf_0", top_akvf, "an AKVF of the cow")
-p.subplot(0, 1)
-draw(p, designed, "design", top_design, "designed: source, sink, saddle, vortex")
-p.link_views()
+for row, (where, camera) in enumerate(cameras.items()):
+    p.subplot(row, 0)
+    draw(p, akvf, "akvf_0", top_akvf, f"the AKVF: {where}", camera)
+    p.subplot(row, 1)
+    draw(p, designed, "design", top_design, f"designed: {where}", camera)
 p.screenshot(str(fvfviz.figure_path("topology_cow.png")))
 p.close()
 
