@@ -9,10 +9,10 @@ same with the symmetry term, which carries the behaviour over to the other side;
 anti-symmetric version. The paper's human is not available; spot (nearly
 bilateral, shipped with fvfviz) is used.
 
-The top row shows the left flank, which carries the constraints (red dots), the bottom row
+The top row shows the left flank, which carries the constraints (white dots), the bottom row
 the right flank: with the symmetric term its flow lines mirror the top row's, with the
-anti-symmetric term they mirror them reversed; without either the right flank is free. The
-six panels share one colour range.
+anti-symmetric term they mirror them reversed (the red arrows point the other way); without
+either the right flank is free. The six panels share one colour range.
 
 Claims checked (``check``; a symmetrized random field, or one opposing the constraints, fails
 it, ``tests/test_gallery_claims.py``): the pointwise symmetry error ``|V(S p) ∓ dS V(p)|``
@@ -84,8 +84,10 @@ for k, e in errs.items():
           f"{e:.3f}")
 
 # %%
-# Top row: spot's left flank (+x, where the constraints are, red dots); bottom row: its right
-# flank (-x), where only the symmetry term can carry the design. One colour range for all six.
+# Top row: spot's left flank (+x, where the constraints are, white dots); bottom row: its right
+# flank (-x), where only the symmetry term can carry the design. One colour range for all six;
+# arrows show the direction, which is what tells the anti-symmetric design (mirrored and
+# reversed) from the symmetric one.
 c = np.asarray(mesh.center)
 L = mesh.length
 flank = {+1: [tuple(c + L * np.array([1.6, 0.35, -0.25])), tuple(c), (0, 1, 0)],
@@ -95,6 +97,7 @@ for sgn, where in ((+1, "left flank (constrained)"), (-1, "right flank (mirror)"
     for out, label in ((plain, "constraints only"), (sym, "+ symmetric"),
                        (anti, "+ anti-symmetric")):
         panels.append({"mesh": out, "field": "design", "title": f"{label}: {where}",
-                       "points": centers[cells], "camera_position": flank[sgn], "n_seeds": 160})
+                       "markers": [(centers[cells], "white", 30)], "camera_position": flank[sgn],
+                       "n_seeds": 120, "glyphs": True})
 fvfviz.plot_panels(panels, fvfviz.figure_path("fig11_symmetric_design.png"), rows=2,
                    share_clim=True, panel_size=(800, 640))
