@@ -11,6 +11,7 @@ with VTK's tracer, which returns nothing for cell-data vectors.
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 from collections.abc import Sequence
@@ -355,7 +356,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         off_screen=pv.OFF_SCREEN if off_screen is None else off_screen, window_size=window_size,
         theme=pv.themes.DocumentTheme())
     if plotter is None and not lic:  # VTK's surface LIC draws into a corner under SSAA
-        p.enable_anti_aliasing("ssaa")
+        enable_ssaa(p)
     norm = surf.cell_data[f"{name} norm"]
     log = False
     if clim is None:
@@ -474,6 +475,38 @@ def _vertex_mean(surf: pv.PolyData, values: FloatArray) -> FloatArray:
     return num / np.maximum(den, 1e-300)
 
 
+#: VTK's SSAA pass renders at five times the pixels (√5 per side) and shrinks the result, line
+#: widths and point sizes included (measured: a 10 px line drew 4 px wide, a 40 px point 18
+#: px); sizes are scaled by this under SSAA so they mean screen pixels. (MSAA keeps the sizes
+#: but does not anti-alias under EGL / llvmpipe.)
+SSAA_SCALE = math.sqrt(5.0)
+
+
+def enable_ssaa(p: pv.Plotter) -> None:
+    """Supersampling anti-aliasing on ``p``, with line widths and point sizes given to
+    :func:`add_lines` and the panels' markers kept in screen pixels (:data:`SSAA_SCALE`).
+
+    Parameters
+    ----------
+    p : pyvista.Plotter
+    """
+    p.enable_anti_aliasing("ssaa")
+    p._fvfviz_ssaa = True
+
+
+def screen_pixels(p: pv.Plotter, size: float) -> float:
+    """``size`` in screen pixels as the renderer's line width or point size of ``p`` (larger
+    under :func:`enable_ssaa`).
+
+    Parameters
+    ----------
+    p : pyvista.Plotter
+    size : float
+        Pixels on the final image.
+    """
+    return size * SSAA_SCALE if getattr(p, "_fvfviz_ssaa", False) else size
+
+
 def add_lines(p: pv.Plotter, lines: pv.PolyData, *, color: Any = "white", width: float = 2.0,
               halo: Any = HALO_COLOR) -> None:
     """Draw ``lines`` in ``color`` over a ``halo`` two pixels wider (reads on any background),
@@ -491,8 +524,8 @@ def add_lines(p: pv.Plotter, lines: pv.PolyData, *, color: Any = "white", width:
     """
     layers = ([(halo, width + 2.0)] if halo is not None else []) + [(color, width)]
     for k, (c, wd) in enumerate(layers):
-        actor = p.add_mesh(lines.copy(deep=False), color=c, line_width=wd, show_scalar_bar=False,
-                           lighting=False)
+        actor = p.add_mesh(lines.copy(deep=False), color=c, line_width=screen_pixels(p, wd),
+                           show_scalar_bar=False, lighting=False)
         actor.mapper.resolve = "polygon_offset"
         # the core line in front of its halo
         actor.mapper.SetRelativeCoincidentTopologyLineOffsetParameters(0.0, -4.0 - 4.0 * k)
@@ -804,7 +837,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                    window_size=(panel_size[0] * cols, panel_size[1] * rows),
                    theme=pv.themes.DocumentTheme(), border=False)
     if not any(spec.get("lic", False) for spec in panels):  # LIC breaks under SSAA
-        p.enable_anti_aliasing("ssaa")
+        enable_ssaa(p)
     shared: tuple[tuple[float, float], bool] | None = None
     if share_clim:
         norms, areas = [], []
@@ -854,7 +887,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             pts = np.asarray(marker[0], float).reshape(-1, 3)
             size = float(marker[2]) if len(marker) > 2 else 18.0
             if len(pts):
-                actor = p.add_mesh(pv.PolyData(pts), color=marker[1], point_size=size,
+                actor = p.add_mesh(pv.PolyData(pts), color=marker[1],
+                                   point_size=screen_pixels(p, size),
                                    render_points_as_spheres=True, specular=0.6)
                 actor.mapper.resolve = "polygon_offset"
         if "lines" in spec:
