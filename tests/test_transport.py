@@ -433,7 +433,13 @@ def test_transport_camel_poses_pullback() -> None:
     """camel-03 -> camel-01 with the good map: every smooth g, gradient and rotated alike, within
     |cos| >= 0.9 and 20% in L2 (the old unregularized fit: |cos| ~ 0.3-0.9, 4-60x too large).
     N_f = 200: the camel's coordinates need it (their own projection on 100 eigenfunctions
-    reaches only |cos| 0.8)."""
+    reaches only |cos| 0.8). The method is pinned to ``"potentials"``: these fields are sampled
+    through the map and carry its snapping, which only a transport through the same map's
+    functional map undoes (``test_fields_sampled_through_the_map_carry_its_noise``), and this map
+    is not an isometry (``test_camel_poses_map_is_not_an_isometry``), so ∇g is not the
+    push-forward's answer here (default: min |cos| 0.886, ratio 1.16–1.92; potentials 0.938,
+    0.91–1.00). On an exact isometry with fields given on the source the default is the better
+    one (``test_default_no_worse_than_potentials_on_an_exact_isometry``)."""
     m1, m2, p2p = _pair("camel-gallop-03", "camel-gallop-01")
     rows, res = _pullback_scores(m1, m2, p2p, 200)
     for name, (c, ratio, sc) in rows.items():
@@ -497,3 +503,134 @@ def test_transport_torus_remeshed_keeps_harmonic_part() -> None:
         assert c > 0.95 and 0.9 < ratio < 1.1, (which, c, ratio)
         assert signed_cos(m2, res.field, _torus_harmonic(m2, which)) > 0.95
 
+
+
+# --------------------------------------------------------------------------------------------
+# Isometries: the default against the Hodge-potentials method, and what the camel-pose truth
+# measures (issue 28, part 1: "no worse than today on the camel poses")
+
+
+@pytest.fixture(scope="module")
+def camel_isometry() -> tuple[fc.FVFSpace, fc.FVFSpace, np.ndarray]:
+    """camel-gallop-01 and a remeshed copy of it (no vertex in common), the identity isometry as
+    a closest-vertex map (snapping noise, as a scan correspondence has), N_f = 200 on both (the
+    front ends' default, which the potentials method needs on the camel)."""
+    v, f = _model("camel-gallop-01")
+    vd, fd = _remesh(v, f)
+    m1, m2 = validate_mesh(v, f), validate_mesh(vd, fd)
+    p2p = cKDTree(vd).query(v)[1]
+    return (fc.FVFSpace.build(m1, n_functions=200, n_basis_fields=10),
+            fc.FVFSpace.build(m2, n_functions=200, n_basis_fields=10), p2p)
+
+
+def _ambient_functions(x: np.ndarray) -> dict[str, np.ndarray]:
+    """Smooth functions of the ambient position (the camel is centred with diagonal 1)."""
+    x = 2.0 * x
+    return {"x": x[:, 0], "z": x[:, 2], "xy": x[:, 0] * x[:, 1],
+            "sin": np.sin(4 * x[:, 0]) * x[:, 2], "xyz": 4 * x[:, 0] * x[:, 1] * x[:, 2]}
+
+
+def test_default_no_worse_than_potentials_on_an_exact_isometry(camel_isometry) -> None:
+    """An exact isometry (the camel and its remeshing, closest-vertex map), fields given on the
+    source (∇g and N × ∇g of smooth ambient g, the rotation and gradient fields), truth the same
+    field on the target (the identity's push-forward): the default is within |cos| >= 0.97 and 5%
+    in L2, with the right sign, and no worse than the Hodge-potentials method (the old default)
+    in direction or in norm. Measured: default |cos| 0.982–0.990, ratio 0.993–1.025; potentials
+    0.930–0.957, 0.899–1.031 (it smooths the field to N_f eigenfunctions). A default reverted to
+    the potentials fails this test."""
+    s1, s2, p2p = camel_isometry
+    m1, m2 = s1.mesh, s2.mesh
+    n1, n2 = dec.face_normals(m1), dec.face_normals(m2)
+    pairs = {name: (fld(m1.vertices, m1.faces), fld(m2.vertices, m2.faces))
+             for name, fld in FIELDS.items()}
+    g1, g2 = _ambient_functions(m1.vertices), _ambient_functions(m2.vertices)
+    for name in g1:
+        a, b = dec.gradient(m1, g1[name]), dec.gradient(m2, g2[name])
+        pairs[name] = (a, b)
+        pairs[name + " rotated"] = (np.cross(n1, a), np.cross(n2, b))
+    worst = {"pushforward": (1.0, 0.0), "potentials": (1.0, 0.0)}
+    for name, (V, truth) in pairs.items():
+        for method in worst:
+            cos, ratio, signed = _scores(m2.vertices, m2.faces,
+                                         fc.transport(s1, s2, V, p2p, method=method).field, truth)
+            if method == "pushforward":
+                assert cos >= 0.97 and 0.95 <= ratio <= 1.05 and signed >= 0.95, \
+                    (name, cos, ratio, signed)
+            worst[method] = (min(worst[method][0], cos), max(worst[method][1], abs(np.log(ratio))))
+    assert worst["pushforward"][0] >= worst["potentials"][0], worst
+    assert worst["pushforward"][1] <= worst["potentials"][1], worst
+
+
+def _faces_moved_by_identity(m1: TriMesh, m2: TriMesh, V: np.ndarray) -> np.ndarray:
+    """The exact push-forward of the identity map between two meshings of one surface: each
+    source face's vector to the target face with the nearest barycenter (area-weighted mean
+    where several land), the nearest source face's where none does, projected on the face."""
+    b1, b2 = m1.vertices[m1.faces].mean(1), m2.vertices[m2.faces].mean(1)
+    a1 = _areas(m1.vertices, m1.faces)
+    near = cKDTree(b2).query(b1)[1]
+    acc = np.zeros((m2.n_faces, 3))
+    np.add.at(acc, near, a1[:, None] * V)
+    wsum = np.bincount(near, weights=a1, minlength=m2.n_faces)
+    hit = wsum > 0
+    acc[hit] /= wsum[hit, None]
+    acc[~hit] = V[cKDTree(b1).query(b2[~hit])[1]]
+    return _tangent(m2.vertices, m2.faces, acc)
+
+
+def test_fields_sampled_through_the_map_carry_its_noise(camel_isometry) -> None:
+    """Why the camel-pose test (``test_transport_camel_poses_pullback``) pins
+    ``method="potentials"``: its fields ``∇(g ∘ T)`` are sampled through the vertex map, so they
+    carry the map's snapping. On an exact isometry with such a map, the exact push-forward of
+    those fields (the identity's, computed here without fvfviz) is 16–32% longer than the truth
+    ∇g that test uses (|cos| 0.87–0.91; the fields themselves are 19–42% longer), while the
+    potentials method, which transports ``g ∘ T`` back through the functional map of the same
+    map, undoes the snapping (|cos| 0.96–1.00, within 8%). So that criterion rewards inverting
+    the map's own noise, not the push-forward: no push-forward of the given field meets it. (The
+    default push-forward there: |cos| 0.89–0.91, ratio 1.33–1.54.)"""
+    s1, s2, p2p = camel_isometry
+    m1, m2 = s1.mesh, s2.mesh
+    a1, a2 = _areas(m1.vertices, m1.faces), _areas(m2.vertices, m2.faces)
+    for name, g in _smooth_functions(s2).items():
+        V, truth = dec.gradient(m1, g[p2p]), dec.gradient(m2, g)
+        inflation = np.sqrt((a1 * (V ** 2).sum(1)).sum() / (a2 * (truth ** 2).sum(1)).sum())
+        _, exact_ratio = weighted_cos_and_ratio(m2, _faces_moved_by_identity(m1, m2, V), truth)
+        assert inflation >= 1.1 and exact_ratio >= 1.1, (name, inflation, exact_ratio)
+        if name in ("x", "phi1", "phi1*phi2"):
+            cos, ratio = weighted_cos_and_ratio(
+                m2, fc.transport(s1, s2, V, p2p, method="potentials").field, truth)
+            assert cos >= 0.93 and 0.9 <= ratio <= 1.1, (name, cos, ratio)
+
+
+def _graph_distance_stretch(m1: TriMesh, m2: TriMesh, p2p: np.ndarray) -> tuple[float, float]:
+    """Mean and spread of log(d_N(T i, T j) / d_M(i, j)) over pairs 40–80 edges apart, d the
+    edge-graph distance (Dijkstra from 40 random sources): 0 and the snapping's ~1% for an
+    isometry."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
+
+    def graph(m: TriMesh) -> sp.csr_matrix:
+        e = m.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        a = sp.csr_matrix((np.linalg.norm(m.vertices[e[:, 0]] - m.vertices[e[:, 1]], axis=1),
+                           (e[:, 0], e[:, 1])), shape=(m.n_vertices,) * 2)
+        return a.maximum(a.T)
+
+    src = np.random.default_rng(0).choice(m1.n_vertices, 40, replace=False)
+    d1 = dijkstra(graph(m1), indices=src)
+    d2 = dijkstra(graph(m2), indices=p2p[src])[:, p2p]
+    h = m1.mean_edge_length
+    sel = (d1 > 40 * h) & (d1 < 80 * h) & np.isfinite(d2)
+    lr = np.log(d2[sel] / d1[sel])
+    return float(lr.mean()), float(lr.std())
+
+
+def test_camel_poses_map_is_not_an_isometry(camel_isometry) -> None:
+    """The shipped camel-03 → camel-01 map stretches surface distances 40–80 edges long by 8% on
+    average with a spread of 8% (measured: 0.082 ± 0.083 in log), where the exact isometry above
+    reads 0.000 ± 0.012: so ∇g, the camel-pose test's truth for ``∇(g ∘ T)``, is the isometric
+    answer, not the push-forward's (``dT(∇(g ∘ T)) = J Jᵀ ∇g``)."""
+    s1, s2, p2p_iso = camel_isometry
+    mean_iso, spread_iso = _graph_distance_stretch(s1.mesh, s2.mesh, p2p_iso)
+    assert abs(mean_iso) < 0.01 and spread_iso < 0.03, (mean_iso, spread_iso)
+    m1, m2, p2p = _pair("camel-gallop-03", "camel-gallop-01")
+    mean, spread = _graph_distance_stretch(m1, m2, p2p)
+    assert mean > 0.05 and spread > 0.05, (mean, spread)

@@ -507,8 +507,22 @@ def pushforward_field(source: TriMesh, lb_source: LBBasis, target: TriMesh, fiel
     fields that turn around thin parts: norm 0.93); moved to the target pointwise through the
     smoothed map rather than as three functions through the functional map (their low-pass on
     ``N_f`` eigenfunctions shrank the norm to 0.78 on the camel's legs). The input field is
-    pushed as given: noise it carries (a field ``∇(g ∘ T)`` sampled through a vertex map) is
-    pushed too, where ``method="potentials"`` smooths it away.
+    pushed as given: noise it carries is pushed too. A field ``∇(g ∘ T)`` sampled through the
+    vertex map itself carries the map's snapping: on an exact isometry (the camel and its
+    remeshing, closest-vertex map) such fields are 19–42% longer than ``∇g``, and so is their
+    exact push-forward (16–32%; this function: 33–54%), while ``method="potentials"``, which
+    transports ``g ∘ T`` back through the functional map of the same map, undoes the snapping
+    (within 8%). For fields given on the source the push-forward is the better of the two on
+    that isometry (|cos| 0.982–0.990, norm within 2.5%, against 0.930–0.957 and 10%). Measured
+    and rejected as remedies: the rotation part of the polar decomposition of the smoothed map's
+    Jacobian alone, or with its stretch averaged over patches 6 edges wide (camel poses: min
+    |cos| 0.89, ratio up to 1.63–1.68: the input's own inflation stays); debiasing ``JᵀJ`` by
+    the map's variance (snapping noise is correlated between neighbours, so the independent-noise
+    bias overcorrects: patch stretch 0.5–1.1 rms on the camel poses against 0.16 raw); the
+    potentials with the patch-averaged metric of the smoothed map applied (``J Jᵀ ∇ũ + det J
+    N × ∇ṽ``: camel poses min |cos| 0.934, ratio up to 1.20; analytic maps 0.86–0.99); choosing
+    ``potentials`` by an isometry test (the camel poses' map reads a patch stretch of 0.075 rms,
+    as the analytic twist of the same camel does, and stretches surface distances by 8 ± 8%).
 
     Parameters
     ----------
@@ -555,7 +569,9 @@ def transport(source: FVFSpace, target: FVFSpace, field: ArrayLike, p2p: ArrayLi
         not, as ``D_V`` of the map's low-passed coordinate functions (:func:`pushforward_field`).
         ``"potentials"``: the field's Hodge potentials transported as functions (exact in the
         limit for isometries only: a field ``∇(g ∘ T)`` goes to ``∇g``; it also smooths the
-        input field to ``N_f`` eigenfunctions). ``"operator"``: the literal least-squares fit of
+        input field to ``N_f`` eigenfunctions): the one for fields sampled through the map itself
+        on a near-isometry, whose snapping it undoes (see :func:`pushforward_field`'s Notes).
+        ``"operator"``: the literal least-squares fit of
         the target's basis operators to ``D_1`` conjugated by the functional map (regularized).
         See the module docstring.
     lowpass : "auto", int or None, default: "auto"
