@@ -108,7 +108,7 @@ fvfviz.plot_panels([
     {"mesh": mesh, "field": "grad f", "title": "∇f", "n_seeds": 90, "time": 0.6,
      "bar_title": "∣∇f∣"},
     {"mesh": mesh, "scalars": "D_V f", "title": "D_V f = ⟨∇f, V⟩", "cmap": "coolwarm"},
-] + [dict(spec, mesh=spot, camera_position=cam, markers=[([st.vertices[mark]], "red", 36)])
+] + [dict(spec, mesh=spot, camera_position=cam, markers=[([st.vertices[mark]], "red", 18)])
      for spec in (
     {"field": "akvf_0", "title": "spot: V (AKVF; red dot: V ⊥ ∇f)", "n_seeds": 120},
     {"scalars": "f", "title": "f"},

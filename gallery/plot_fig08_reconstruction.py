@@ -100,7 +100,7 @@ for name in ["V"] + [f"N_D = {n}" for n in (16, 30, 160)]:
     ids = np.asarray(s.field_data["index_points"])
     idx = np.asarray(s["index"])[ids]
     P = np.asarray(s.points)[ids]
-    marks[name] = [(P[idx > 0], "red", 34), (P[idx < 0], "blue", 34)]
+    marks[name] = [(P[idx > 0], "red", 16), (P[idx < 0], "blue", 16)]
 
 
 def direction_lines(mesh, name: str):

@@ -182,8 +182,8 @@ for name, mesh in models.items():
         panels[key].append({"mesh": out, "scalars": "speed", "bar_title": "∣V∣",
                             "title": f"{name}: {'FVF' if key == 'fvf' else '[BCBSG10]'} "
                                      f"{row[key]:.2f}",
-                            "lines": lines, "line_width": 5.0,
-                            "markers": [(ends[:, 0], "white", 16), (ends[:, 1], "red", 20)]})
+                            "lines": lines, "line_width": 3.0,
+                            "markers": [(ends[:, 0], "white", 10), (ends[:, 1], "red", 12)]})
 
 floor = rows["vase"]["floor"]
 print(f"noise floor (the exact Killing field of the vase): {floor:.3f} mean edge lengths")

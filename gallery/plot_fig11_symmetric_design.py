@@ -97,7 +97,7 @@ for sgn, where in ((+1, "left flank (constrained)"), (-1, "right flank (mirror)"
     for out, label in ((plain, "constraints only"), (sym, "+ symmetric"),
                        (anti, "+ anti-symmetric")):
         panels.append({"mesh": out, "field": "design", "title": f"{label}: {where}",
-                       "markers": [(centers[cells], "white", 30)], "camera_position": flank[sgn],
+                       "markers": [(centers[cells], "white", 14)], "camera_position": flank[sgn],
                        "n_seeds": 120, "glyphs": True})
 fvfviz.plot_panels(panels, fvfviz.figure_path("fig11_symmetric_design.png"), rows=2,
                    share_clim=True, panel_size=(800, 640))

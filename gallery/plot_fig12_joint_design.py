@@ -293,6 +293,6 @@ for k, mine in enumerate((own1, own2)):  # top row M1, bottom row M2
         panels.append({"mesh": out, "field": "design",
                        "title": f"{label}: M{k + 1}" + (f" ({mean[label]:.0f}°)" if k else ""),
                        "camera_position": side(out),
-                       "markers": [(own_pts, "white", 32), (pts[idx > 0], "red", 30),
-                                   (pts[idx < 0], "blue", 30)]})
+                       "markers": [(own_pts, "white", 16), (pts[idx > 0], "red", 14),
+                                   (pts[idx < 0], "blue", 14)]})
 fvfviz.plot_panels(panels, fvfviz.figure_path("fig12_joint_design.png"), rows=2, share_clim=True)
