@@ -603,9 +603,18 @@ def _use_font(prop: Any, size: int | None = None) -> None:
 
 
 def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
+    """A title in the panel's upper-left corner, ``TITLE_PIXELS_PER_POINT × font_size`` pixels
+    high whatever its length (VTK's corner annotation otherwise shrinks a long title to fit)."""
     actor = p.add_text(title, font_size=font_size, font=TEXT_FONT)
     _use_font(actor.GetTextProperty())
+    px = round(TITLE_PIXELS_PER_POINT * font_size)
+    actor.SetMinimumFontSize(px)
+    actor.SetMaximumFontSize(px)
     return actor
+
+
+#: Title height in pixels per point of ``font_size`` (:func:`_add_title`).
+TITLE_PIXELS_PER_POINT = 1.6
 
 
 def _style_bar(bar: Any) -> None:
