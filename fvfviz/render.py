@@ -365,7 +365,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         log = bool(clim[0] > 0)
     if log_scale is not None and log_scale is not True:
         log = False
-    title_bar = bar_title if bar_title is not None else BAR_TITLE
+    title_bar = _log_titled(bar_title if bar_title is not None else BAR_TITLE, log)
     if lic:
         actor = lic_actor(surf, name, cmap=cmap, clim=clim, log_scale=log, print_quality=True)
         p.add_actor(actor)
@@ -615,6 +615,12 @@ def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
 
 #: Title height in pixels per point of ``font_size`` (:func:`_add_title`).
 TITLE_PIXELS_PER_POINT = 1.6
+
+
+def _log_titled(title: str, log: bool) -> str:
+    """A colour bar's title, marked ``(log)`` when its scale is logarithmic (panels with linear
+    and log bars side by side must say which is which)."""
+    return f"{title} (log)" if log else title
 
 
 def _style_bar(bar: Any) -> None:
@@ -889,7 +895,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             p.add_mesh(surf, scalars=label, preference="point", cmap=cmap, clim=clim,
                        log_scale=log, show_scalar_bar=False, smooth_shading=True,
                        split_sharp_edges=True)
-            _style_bar(p.add_scalar_bar(**_bar_args(spec.get("bar_title", label), p)))
+            _style_bar(p.add_scalar_bar(**_bar_args(_log_titled(spec.get("bar_title", label),
+                                                                log), p)))
             p.camera_position = camera
         markers = [(spec["points"], "red")] if "points" in spec else []
         for marker in markers + list(spec.get("markers", ())):
