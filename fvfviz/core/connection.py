@@ -47,6 +47,7 @@ from scipy.sparse import csgraph
 
 from . import dec
 from ._types import FloatArray, IntArray
+from .field_design import tangent_direction
 from .harmonic import spanning_forest
 from .lanczos import factorize_spd
 from .mesh import TriMesh
@@ -429,16 +430,8 @@ def connection_design(mesh: TriMesh, *, singularities: Sequence[tuple[int, str]]
     frames = face_frames(mesh)
     normals = dec.face_normals(mesh)
     dirs: list[tuple[int, float, float]] = []  # (face, angle, length)
-    for face, vec in directions:
-        face = int(face)
-        if not 0 <= face < mesh.n_faces:
-            raise ValueError(f"direction constraint at face {face}: faces are 0..{mesh.n_faces - 1}.")
-        v = np.asarray(vec, dtype=np.float64)
-        if v.shape != (3,) or not np.isfinite(v).all():
-            raise ValueError(f"direction at face {face} must be a finite 3-vector, got {v!r}.")
-        t = v - np.dot(v, normals[face]) * normals[face]
-        if np.linalg.norm(t) <= 1e-6 * np.linalg.norm(v) or not np.any(v):
-            raise ValueError(f"the direction at face {face} has no tangential part to prescribe.")
+    for face_, vec in directions:
+        face, t = tangent_direction(mesh, normals, face_, vec)
         dirs.append((face, float(_angle_in(frames, np.array([face]), t[None])[0]),
                      float(np.linalg.norm(t))))
     dual = _dual(mesh)

@@ -15,11 +15,13 @@ from numpy.typing import ArrayLike
 from . import dec
 from ._types import FloatArray
 from .eigsolve import canonical_signs
+from .mesh import TriMesh
 from .singularities import singularity_directions
 from .space import FVFSpace
 
 __all__ = ["DEFAULT_SINGULARITY_SMOOTHNESS", "SMOOTHNESS_ORDER", "ZERO_MEAN_WEIGHT",
-           "default_singularity_radius", "design", "dirichlet_rows", "joint_design"]
+           "default_singularity_radius", "design", "dirichlet_rows", "joint_design",
+           "tangent_direction"]
 
 
 #: Weight of the smoothness term of :func:`design` when singularities are prescribed.
@@ -90,6 +92,39 @@ def _vertex_value_rows(space: FVFSpace, vertex: int) -> FloatArray:
     return np.einsum("k,dkc->cd", w / w.sum(), psi)
 
 
+def tangent_direction(mesh: TriMesh, normals: FloatArray, face: int, vec: ArrayLike
+                      ) -> tuple[int, FloatArray]:
+    """A prescribed direction checked: the face id and the vector's tangential part, shape (3,).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    normals : ndarray, shape (m, 3)
+        Unit face normals.
+    face : int
+    vec : array_like, shape (3,)
+        World coordinates.
+
+    Raises
+    ------
+    ValueError
+        For a face out of range, a vector that is not three finite numbers, or one along the
+        face's normal (no tangential part).
+    """
+    face = int(face)
+    if not 0 <= face < mesh.n_faces:
+        raise ValueError(f"direction constraint at face {face}: faces are 0..{mesh.n_faces - 1}.")
+    v = np.asarray(vec, dtype=np.float64)
+    if v.shape != (3,) or not np.isfinite(v).all():
+        raise ValueError(f"direction at face {face} must be a finite 3-vector, got {v!r}.")
+    n = normals[face]
+    t = v - np.dot(v, n) * n
+    if np.linalg.norm(t) <= 1e-6 * np.linalg.norm(v):
+        raise ValueError(f"the direction at face {face} is along the face's normal "
+                         f"{np.round(n, 4).tolist()}: it has no tangential part to prescribe.")
+    return face, t
+
+
 def _check_weight(value: float, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise TypeError(f"{name} must be a number, got {type(value).__name__}.")
@@ -133,17 +168,7 @@ def _constraint_rows(space: FVFSpace, *, directions: Sequence[tuple[int, ArrayLi
     normals = dec.face_normals(mesh)
     pointwise: list[tuple[int, float, FloatArray]] = []  # (face, weight, wanted vector)
     for face, vec in directions:
-        face = int(face)
-        if not 0 <= face < mesh.n_faces:
-            raise ValueError(f"direction constraint at face {face}: faces are 0..{mesh.n_faces - 1}.")
-        v = np.asarray(vec, dtype=np.float64)
-        if v.shape != (3,) or not np.isfinite(v).all():
-            raise ValueError(f"direction at face {face} must be a finite 3-vector, got {v!r}.")
-        n = normals[face]
-        t = v - np.dot(v, n) * n  # the tangential part
-        if np.linalg.norm(t) <= 1e-6 * np.linalg.norm(v):
-            raise ValueError(f"the direction at face {face} is along the face's normal "
-                             f"{np.round(n, 4).tolist()}: it has no tangential part to prescribe.")
+        face, t = tangent_direction(mesh, normals, face, vec)
         pointwise.append((face, direction_weight, t))
         inhom = inhom or bool(np.any(t != 0))
     if singularities:
