@@ -119,15 +119,16 @@ ids = np.flatnonzero(index)
 singular, sign = P[ids], index[ids]
 
 # %%
-# Markers: red +1, blue -1. Left: the constrained face (magenta). Middle and right: spot from its
+# Markers: red +1, blue -1; the arrows tell a source from a sink. Left: the
+# constrained face (magenta). Middle and right: spot from its
 # left and its right side, the four prescribed singularities the only singular points.
 markers = [(singular[sign > 0], "red", 16), (singular[sign < 0], "blue", 16)]
 fvfviz.plot_panels([
     {"mesh": out1, "field": "design", "title": "one direction (magenta: its face)",
-     "markers": [([c[cell]], "magenta", 16)], "camera_position": [(3.2, 0.6, 0.4), (0, 0.1, 0.2),
-                                                                 (0, 1, 0)]},
+     "markers": [([c[cell]], "magenta", 16)], "glyphs": True,
+     "camera_position": [(3.2, 0.6, 0.4), (0, 0.1, 0.2), (0, 1, 0)]},
     {"mesh": out2, "field": "design", "title": "source (back), sink (rump), vortex (left)",
-     "markers": markers, "camera_position": [(2.6, 1.6, 1.2), (0, 0.1, 0.2), (0, 1, 0)]},
+     "markers": markers, "glyphs": True, "camera_position": [(2.6, 1.6, 1.2), (0, 0.1, 0.2), (0, 1, 0)]},
     {"mesh": out2, "field": "design", "title": "saddle (right flank), source, sink",
-     "markers": markers, "camera_position": [(-3.0, -1.1, 0.3), (0, 0.05, 0.2), (0, 1, 0)]},
+     "markers": markers, "glyphs": True, "camera_position": [(-3.0, -1.1, 0.3), (0, 0.05, 0.2), (0, 1, 0)]},
 ], fvfviz.figure_path("fig07_design_constraints.png"), link_views=False)
