@@ -115,7 +115,8 @@ check({d: {m: float(np.sqrt((v ** 2).mean())) for m, v in row.items()} for d, ro
       "pointwise symmetry error, RMS over faces", 0.2, 0.5)
 
 # %%
-# Top row: the front; middle row: the back (camera on the other side); bottom row: the
+# Top row: the front; middle row: the back (camera on the other side), all six on one |V| range
+# (each design has unit L2 norm); bottom row: the
 # pointwise error of the worst of the three maps, on one colour range (a comparison).
 worst = {d: np.max([err[d][m] for m in dS], axis=0) for d in designs}
 front = [(3.2, -2.2, 1.6), (0, 0, 0), (0, 0, 1)]
@@ -130,4 +131,4 @@ fvfviz.plot_panels(
         "camera_position": back} for k in designs]
     + [{"mesh": outs[k], "scalars": "symmetry error", "title": f"{k}: max over S of V(Sp) - dS V(p)",
         "camera_position": front, "clim": (0.0, top), "cmap": "magma"} for k in designs],
-    fvfviz.figure_path("fig01_symmetries.png"), rows=3)
+    fvfviz.figure_path("fig01_symmetries.png"), rows=3, share_clim=True)
