@@ -604,12 +604,14 @@ def _use_font(prop: Any, size: int | None = None) -> None:
 
 def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
     """A title in the panel's upper-left corner, ``TITLE_PIXELS_PER_POINT × font_size`` pixels
-    high whatever its length (VTK's corner annotation otherwise shrinks a long title to fit)."""
-    actor = p.add_text(title, font_size=font_size, font=TEXT_FONT)
-    _use_font(actor.GetTextProperty())
-    px = round(TITLE_PIXELS_PER_POINT * font_size)
-    actor.SetMinimumFontSize(px)
-    actor.SetMaximumFontSize(px)
+    high whatever its length (a text actor: VTK's corner annotation shrinks a title longer than
+    half the panel, and with a fixed size hides it)."""
+    actor = p.add_text(title, position=(0.004, 0.985), viewport=True, font_size=font_size,
+                       font=TEXT_FONT)
+    prop = actor.GetTextProperty()
+    _use_font(prop)
+    prop.SetVerticalJustificationToTop()
+    prop.SetFontSize(round(TITLE_PIXELS_PER_POINT * font_size))
     return actor
 
 
