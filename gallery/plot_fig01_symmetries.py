@@ -115,7 +115,7 @@ check({d: {m: float(np.sqrt((v ** 2).mean())) for m, v in row.items()} for d, ro
       "pointwise symmetry error, RMS over faces", 0.2, 0.5)
 
 # %%
-# Top row: the front; middle row: the back (camera on the other side), all six on one |V| range
+# Top row: the front; middle row: the back (camera on the other side), all six on one ``|V|`` range
 # (each design has unit L2 norm); bottom row: the
 # pointwise error of the worst of the three maps, on one colour range (a comparison).
 worst = {d: np.max([err[d][m] for m in dS], axis=0) for d in designs}

@@ -99,8 +99,8 @@ print(f"average |[V1, V2]|: {coarse:.2e} (48x24), {mid:.2e} (96x48), {fine:.2e} 
 check_order(coarse, mid, fine)  # measured: 3.8 and 1.76
 
 # %%
-# V1 and V2 on one colour range (|V| is comparable: |V2| = r is constant), and the two brackets
-# on one linear range: [V1, V2] is dark everywhere (they commute), [V1, s V2] is |V1(s)| |V2|.
+# V1 and V2 on one colour range (``|V|`` is comparable: ``|V2| = r`` is constant), and the two brackets
+# on one linear range: [V1, V2] is dark everywhere (they commute), [V1, s V2] is ``|V1(s)| |V2|``.
 out.cell_data["s"] = s
 fields = {"V1": V1, "V2": V2}
 v_lim = (0.0, float(max(np.linalg.norm(F, axis=1).max() for F in fields.values())))

@@ -513,14 +513,14 @@ def pushforward_field(source: TriMesh, lb_source: LBBasis, target: TriMesh, fiel
     exact push-forward (16–32%; this function: 33–54%), while ``method="potentials"``, which
     transports ``g ∘ T`` back through the functional map of the same map, undoes the snapping
     (within 8%). For fields given on the source the push-forward is the better of the two on
-    that isometry (|cos| 0.982–0.990, norm within 2.5%, against 0.930–0.957 and 10%). Measured
+    that isometry (``|cos|`` 0.982–0.990, norm within 2.5%, against 0.930–0.957 and 10%). Measured
     and rejected as remedies: the rotation part of the polar decomposition of the smoothed map's
     Jacobian alone, or with its stretch averaged over patches 6 edges wide (camel poses: min
-    |cos| 0.89, ratio up to 1.63–1.68: the input's own inflation stays); debiasing ``JᵀJ`` by
+    ``|cos|`` 0.89, ratio up to 1.63–1.68: the input's own inflation stays); debiasing ``JᵀJ`` by
     the map's variance (snapping noise is correlated between neighbours, so the independent-noise
     bias overcorrects: patch stretch 0.5–1.1 rms on the camel poses against 0.16 raw); the
     potentials with the patch-averaged metric of the smoothed map applied (``J Jᵀ ∇ũ + det J
-    N × ∇ṽ``: camel poses min |cos| 0.934, ratio up to 1.20; analytic maps 0.86–0.99); choosing
+    N × ∇ṽ``: camel poses min ``|cos|`` 0.934, ratio up to 1.20; analytic maps 0.86–0.99); choosing
     ``potentials`` by an isometry test (the camel poses' map reads a patch stretch of 0.075 rms,
     as the analytic twist of the same camel does, and stretches surface distances by 8 ± 8%).
 
