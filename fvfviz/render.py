@@ -603,20 +603,25 @@ def _use_font(prop: Any, size: int | None = None) -> None:
 
 
 def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
-    """A title in the panel's upper-left corner, ``TITLE_PIXELS_PER_POINT × font_size`` pixels
-    high whatever its length (a text actor: VTK's corner annotation shrinks a title longer than
-    half the panel, and with a fixed size hides it)."""
+    """A title in the panel's upper-left corner, its height a fixed share of the panel's
+    (:data:`TITLE_POINTS_PER_PANEL`) whatever its length (a text actor: VTK's corner
+    annotation shrinks a title longer than half the panel, and with a fixed size hides it)."""
     actor = p.add_text(title, position=(0.004, 0.985), viewport=True, font_size=font_size,
                        font=TEXT_FONT)
     prop = actor.GetTextProperty()
     _use_font(prop)
     prop.SetVerticalJustificationToTop()
-    prop.SetFontSize(round(TITLE_PIXELS_PER_POINT * font_size))
+    _, y0, _, y1 = p.renderer.GetViewport()
+    height = (y1 - y0) * p.window_size[1]  # the panel's height in pixels
+    prop.SetFontSize(int(np.clip(round(font_size * height / TITLE_POINTS_PER_PANEL), 12, 40)))
     return actor
 
 
-#: Title height in pixels per point of ``font_size`` (:func:`_add_title`).
-TITLE_PIXELS_PER_POINT = 1.6
+#: A title of ``font_size`` points is ``font_size / TITLE_POINTS_PER_PANEL`` of its panel's
+#: height (28 px for 14 points on a 720 px panel: legible at column width), 12–40 px.
+TITLE_POINTS_PER_PANEL = 360.0
+#: Colour-bar tick labels are this fraction of the panel's height (12–28 px; the title 3 px more).
+BAR_LABEL_HEIGHT = 0.026
 
 
 def _log_titled(title: str, log: bool) -> str:
@@ -649,9 +654,9 @@ def _bar_args(title: str, p: pv.Plotter) -> dict[str, Any]:
     one per bar already in the plotter, keep each panel's bar its own."""
     _, y0, _, y1 = p.renderer.GetViewport()
     height = (y1 - y0) * p.window_size[1]  # the panel's height in pixels
-    label = int(np.clip(round(0.022 * height), 12, 24))
+    label = int(np.clip(round(BAR_LABEL_HEIGHT * height), 12, 28))
     return {"title": title + " " * len(p.scalar_bars), "n_labels": 3, "fmt": "%.2g", "vertical": True,
-            "position_x": 0.87, "position_y": 0.1, "width": 0.1, "height": 0.7,
+            "position_x": 0.85, "position_y": 0.1, "width": 0.1, "height": 0.7,
             "title_font_size": label + 3, "label_font_size": label, "font_family": TEXT_FONT}
 
 

@@ -181,7 +181,9 @@ for name, mesh in models.items():
         ends = np.array([lines.get_cell(k).points[[0, -1]] for k in range(lines.n_lines)])
         panels[key].append({"mesh": out, "scalars": "speed", "bar_title": "∣V∣",
                             "title": f"{name}: {'FVF' if key == 'fvf' else '[BCBSG10]'} "
-                                     f"{row[key]:.2f} edges (white: start, red: end)",
+                                     f"{row[key]:.2f} edges"
+                                     + (" (white: start, red: end)"
+                                        if name == "vase" and key == "fvf" else ""),
                             "lines": lines, "line_width": 3.0,
                             "markers": [(ends[:, 0], "white", 10), (ends[:, 1], "red", 12)]})
 
