@@ -51,7 +51,7 @@ from .field_design import tangent_direction
 from .harmonic import spanning_forest
 from .lanczos import factorize_spd
 from .mesh import TriMesh
-from .singularities import SINGULARITY_KINDS
+from .singularities import SINGULARITY_KINDS, geodesic_distances
 
 __all__ = [
     "KIND_PHASES",
@@ -285,15 +285,6 @@ def _hops(mesh: TriMesh, sources: Sequence[int]) -> FloatArray:
                                        min_only=True), dtype=np.float64)
 
 
-def _geodesic(mesh: TriMesh, sources: Sequence[int]) -> FloatArray:
-    e = mesh.edges
-    n = mesh.n_vertices
-    length = np.linalg.norm(mesh.vertices[e[:, 1]] - mesh.vertices[e[:, 0]], axis=1)
-    G = sp.csr_matrix((length, (e[:, 0], e[:, 1])), shape=(n, n))
-    return np.asarray(csgraph.dijkstra(G, directed=False, indices=list(sources), min_only=True),
-                      dtype=np.float64)
-
-
 class _Turns:
     """The least-energy turns for given vertex indices: ``δ = W⁻¹ Cᵀ λ``, ``C W⁻¹ Cᵀ λ = b``,
     with C the constraint rows (interior vertices, holes, generators) and one row per closed
@@ -324,24 +315,23 @@ class _Turns:
             mine = np.flatnonzero(node_comp == c)
             holes = mine[mine >= iv.size]
             drop[holes[-1] if holes.size else mine[-1]] = True
-        self.cycles = _generator_cycles(mesh, dual, node)
-        G = sp.csr_matrix((np.concatenate([list(c.values()) for c in self.cycles] or [[]]),
-                           (np.concatenate([[i] * len(c) for i, c in enumerate(self.cycles)]
-                                           or [[]]).astype(np.int64),
-                            np.concatenate([list(c) for c in self.cycles] or [[]]).astype(
-                                np.int64))),
-                          shape=(len(self.cycles), dual.edges.size))
+        cycles = _generator_cycles(mesh, dual, node)
+        G = sp.csr_matrix(([v for c in cycles for v in c.values()],
+                           ([i for i, c in enumerate(cycles) for _ in c],
+                            [col for c in cycles for col in c])),
+                          shape=(len(cycles), dual.edges.size))
         keep = np.flatnonzero(~drop)
         self.C = sp.vstack([rows[keep], G]).tocsr()
-        self.weight = dual.weight
         self.vertex_row = np.full(mesh.n_vertices, -1, dtype=np.int64)
         kept_row = np.full(n_nodes, -1, dtype=np.int64)
         kept_row[keep] = np.arange(keep.size)
-        self.vertex_row[iv] = kept_row[np.arange(iv.size)]
-        self.n_interior_rows = int(keep[keep < iv.size].size)
-        self._factorize(dual.weight)
+        self.vertex_row[iv] = kept_row[:iv.size]
+        self.n_interior_rows = int(np.count_nonzero(keep < iv.size))
+        self.reweighted(dual.weight)
 
-    def _factorize(self, weight: FloatArray) -> None:
+    def reweighted(self, weight: FloatArray) -> None:
+        """Solve with these weights from now on (the constraint rows stay): one factorization
+        of ``C W⁻¹ Cᵀ``."""
         self.winv = 1.0 / weight
         self.solve, _ = factorize_spd((self.C @ sp.diags(self.winv) @ self.C.T).tocsc())
 
@@ -361,10 +351,6 @@ class _Turns:
         lam = self.solve(b)
         return self.winv * (self.C.T @ lam), lam
 
-    def reweighted(self, weight: FloatArray) -> None:
-        """Solve with other weights from now on (the constraint rows stay)."""
-        self._factorize(weight)
-
 
 def _place_forced(mesh: TriMesh, turns: _Turns, k: IntArray, fixed: list[int]) -> list[int]:
     """The indices Poincaré–Hopf requires on closed pieces, one ±1 at a time: at the vertex
@@ -381,7 +367,7 @@ def _place_forced(mesh: TriMesh, turns: _Turns, k: IntArray, fixed: list[int]) -
             s = 1 if deficit > 0 else -1
             others = [v for v in fixed + forced if mine[v]]
             if others:
-                score = -_geodesic(mesh, others)
+                score = -geodesic_distances(mesh, others)
             else:
                 b = turns.rhs(k)
                 rows = turns.vertex_row[mine & (turns.vertex_row >= 0)]
@@ -448,7 +434,7 @@ def connection_design(mesh: TriMesh, *, singularities: Sequence[tuple[int, str]]
     radius = 0.1 * math.sqrt(float(area.sum()))
     sv = [v for v, _ in sings] + forced
     if sv:
-        d = _geodesic(mesh, sv)
+        d = geodesic_distances(mesh, sv)
         d_face = np.where(np.isfinite(d), d, np.inf)[mesh.faces].mean(axis=1)
         field *= np.tanh(d_face / radius)[:, None]
     if dirs:

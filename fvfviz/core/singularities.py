@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -174,23 +175,26 @@ def singularities(mesh: TriMesh, field: ArrayLike) -> Singularities:
     return Singularities(idx, interior, ~undefined, region_total)
 
 
-def geodesic_distances(mesh: TriMesh, vertex: int, *, limit: float = math.inf) -> FloatArray:
-    """Graph-geodesic distance from ``vertex`` along the mesh's edges (Dijkstra on edge
-    lengths), shape (n,), ``inf`` beyond ``limit`` (world units). It follows the surface: on a
-    thin part (a leg, an ear) it never jumps across to the other side as a Euclidean ball does.
+def geodesic_distances(mesh: TriMesh, vertex: int | Sequence[int], *,
+                       limit: float = math.inf) -> FloatArray:
+    """Graph-geodesic distance from ``vertex`` (or the nearest of several) along the mesh's
+    edges (Dijkstra on edge lengths), shape (n,), ``inf`` beyond ``limit`` (world units). It
+    follows the surface: on a thin part (a leg, an ear) it never jumps across to the other side
+    as a Euclidean ball does.
 
     Parameters
     ----------
     mesh : TriMesh
-    vertex : int
+    vertex : int or sequence of int
     limit : float, default: inf
     """
     x, e = mesh.vertices, mesh.edges
     length = np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1)
     n = mesh.n_vertices
     graph = sp.coo_matrix((length, (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
-    return np.asarray(csgraph.dijkstra(graph, directed=False, indices=int(vertex), limit=limit),
-                      dtype=np.float64)
+    sources = np.asarray(vertex, dtype=np.int64)
+    return np.asarray(csgraph.dijkstra(graph, directed=False, indices=sources.ravel(),
+                                       limit=limit, min_only=True), dtype=np.float64)
 
 
 def _ring_band(mesh: TriMesh, dist: FloatArray, radius: float) -> NDArray[np.int64]:
