@@ -609,12 +609,16 @@ def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
     actor = p.add_text(title, position=(0.004, 0.985), viewport=True, font_size=font_size,
                        font=TEXT_FONT)
     prop = actor.GetTextProperty()
-    _use_font(prop)
+    _use_font(prop, int(np.clip(round(font_size * _panel_height(p) / TITLE_POINTS_PER_PANEL),
+                                12, 40)))
     prop.SetVerticalJustificationToTop()
-    _, y0, _, y1 = p.renderer.GetViewport()
-    height = (y1 - y0) * p.window_size[1]  # the panel's height in pixels
-    prop.SetFontSize(int(np.clip(round(font_size * height / TITLE_POINTS_PER_PANEL), 12, 40)))
     return actor
+
+
+def _panel_height(p: pv.Plotter) -> float:
+    """The height in pixels of ``p``'s current panel (viewport)."""
+    _, y0, _, y1 = p.renderer.GetViewport()
+    return float((y1 - y0) * p.window_size[1])
 
 
 #: A title of ``font_size`` points is ``font_size / TITLE_POINTS_PER_PANEL`` of its panel's
@@ -652,9 +656,7 @@ def _bar_args(title: str, p: pv.Plotter) -> dict[str, Any]:
     PyVista shares one bar, and one colour range, between all meshes of a plotter whose bars
     have the same title: panels of one figure would take each other's range. Trailing spaces,
     one per bar already in the plotter, keep each panel's bar its own."""
-    _, y0, _, y1 = p.renderer.GetViewport()
-    height = (y1 - y0) * p.window_size[1]  # the panel's height in pixels
-    label = int(np.clip(round(BAR_LABEL_HEIGHT * height), 12, 28))
+    label = int(np.clip(round(BAR_LABEL_HEIGHT * _panel_height(p)), 12, 28))
     return {"title": title + " " * len(p.scalar_bars), "n_labels": 3, "fmt": "%.2g", "vertical": True,
             "position_x": 0.85, "position_y": 0.1, "width": 0.1, "height": 0.7,
             "title_font_size": label + 3, "label_font_size": label, "font_family": TEXT_FONT}
