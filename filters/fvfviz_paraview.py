@@ -136,7 +136,7 @@ class SlowFactorizationWarning(UserWarning):
 #: Whether this session has warned about SuperLU yet (once per session).
 _SLOW_WARNED = [False]
 #: The field data where the operations record the factorization (``ops._common.record_sizes``).
-FACTORIZATION_FIELD = "fvf_factorization_backend"
+FACTORIZATION_FIELD = ops.FACTORIZATION_FIELD
 
 #: The fix :class:`SlowFactorizationWarning` names (docs/paraview.rst).
 SLOW_FACTORIZATION_FIX = (

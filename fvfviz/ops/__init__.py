@@ -31,7 +31,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..core.surface import Surface
-from ._common import AKVFQualityWarning, BasisSizeWarning
+from ._common import FACTORIZATION_FIELD, AKVFQualityWarning, BasisSizeWarning
 from .analysis import COVARIANT_DERIVATIVE, LIE_BRACKET, SELF_MAP, SINGULARITIES, SYMMETRIZE
 from .fields import AKVF, DESIGN, GRADIENT, JOINT_DESIGN
 from .flows import FLOW, FlowAccuracyWarning, FlowCostWarning
@@ -41,6 +41,7 @@ from .topology import TOPOLOGY
 from .transport import TRANSPORT, TransportQualityWarning
 
 __all__ = [
+    "FACTORIZATION_FIELD",
     "OPERATIONS",
     "AKVFQualityWarning",
     "BasisSizeWarning",
