@@ -47,6 +47,7 @@ from scipy.sparse import csgraph
 
 from . import dec
 from ._types import FloatArray, IntArray
+from .field_basis import interior_vertices
 from .field_design import tangent_direction
 from .harmonic import spanning_forest
 from .lanczos import factorize_spd
@@ -251,7 +252,7 @@ def _potentials(mesh: TriMesh, dual: _Dual, turn: FloatArray, roots: dict[int, f
 def _check_singularities(mesh: TriMesh, singularities: Sequence[tuple[int, str]]
                          ) -> list[tuple[int, str]]:
     out = []
-    interior = _interior_vertices(mesh)
+    interior = interior_vertices(mesh)
     for v, kind in singularities:
         v = int(v)
         if kind not in SINGULARITY_KINDS:
@@ -267,13 +268,6 @@ def _check_singularities(mesh: TriMesh, singularities: Sequence[tuple[int, str]]
     if len(set(seen)) != len(seen):
         raise ValueError("two singularities at the same vertex: give each vertex one kind.")
     return out
-
-
-def _interior_vertices(mesh: TriMesh) -> NDArray[np.bool_]:
-    interior = np.ones(mesh.n_vertices, dtype=bool)
-    if mesh.boundary_edges.size:
-        interior[np.unique(mesh.edges[mesh.boundary_edges])] = False
-    return interior
 
 
 def _hops(mesh: TriMesh, sources: Sequence[int]) -> FloatArray:
@@ -293,7 +287,7 @@ class _Turns:
     def __init__(self, mesh: TriMesh, dual: _Dual) -> None:
         self.mesh, self.dual = mesh, dual
         A = _vertex_loops(mesh, dual)
-        interior = _interior_vertices(mesh)
+        interior = interior_vertices(mesh)
         comp = mesh.vertex_components
         # nodes of the collapsed surface: interior vertices, then one per boundary loop
         node = np.full(mesh.n_vertices, -1, dtype=np.int64)
