@@ -12,8 +12,6 @@ URLs, checksums and terms: ``fvfviz/data/SOURCES.md``.
 
 from __future__ import annotations
 
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -24,6 +22,7 @@ from numpy.typing import NDArray
 from . import _bridge
 from ._fetch import ModelChecksumError, ModelUnavailableError, cache_dir, fetch_sources
 from .core import shapes
+from .core.cache import atomic_path
 from .data import registry
 
 __all__ = ["FETCHED_MODELS", "MODELS", "SHIPPED_MODELS", "ModelChecksumError",
@@ -135,13 +134,8 @@ def _cached(path: Path, stamp: NDArray[np.str_]) -> dict[str, NDArray] | None:
 
 def _save_atomically(path: Path, arrays: dict[str, NDArray]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".npz", dir=path.parent)
-    os.close(fd)
-    try:
-        np.savez_compressed(name, allow_pickle=False, **arrays)
-        os.replace(name, path)
-    finally:
-        Path(name).unlink(missing_ok=True)
+    with atomic_path(path) as tmp:
+        np.savez_compressed(tmp, allow_pickle=False, **arrays)
 
 
 def _fetched(name: str, entry: registry.Model) -> dict[str, NDArray]:
