@@ -188,3 +188,17 @@ def test_connection_bad_input(sphere4, torus_mesh) -> None:
     on_boundary = int(cut.edges[cut.boundary_edges[0], 0])
     with pytest.raises(ValueError, match="on the boundary"):
         fc.connection_design(cut, singularities=[(on_boundary, "source")])
+
+
+def test_connection_names_the_constraints_a_coarse_mesh_cannot_meet(sphere4) -> None:
+    """Opposite directions on two faces sharing an edge need a turn of π there: the error
+    names the edge and the directions (not singularities, which were not given)."""
+    m = sphere4
+    normals = dec.face_normals(m)
+    a, b = m.edges[0]  # the sphere is closed: every edge has two faces
+    shared = [f for f in range(m.n_faces) if a in m.faces[f] and b in m.faces[f]]
+    t = m.vertices[b] - m.vertices[a]
+    dirs = [(shared[0], t - (t @ normals[shared[0]]) * normals[shared[0]]),
+            (shared[1], -(t - (t @ normals[shared[1]]) * normals[shared[1]]))]
+    with pytest.raises(ValueError, match=r"these directions turns by less than π across the edge"):
+        fc.connection_design(m, directions=dirs)

@@ -473,9 +473,11 @@ def _bounded_field(mesh: TriMesh, dual: _Dual, turns: _Turns, b: FloatArray,
     if abs(turn[worst]) < 0.95 * math.pi:
         return theta, turn
     a, c = mesh.edges[dual.edges[worst]]
-    raise ValueError(f"no field with these singularities turns by less than π across the edge "
+    given = " and ".join(name for name, used in (("singularities", sings), ("directions", dirs))
+                         if used) or "constraints"
+    raise ValueError(f"no field with these {given} turns by less than π across the edge "
                      f"({a}, {c}): the mesh is too coarse there (refine it, repair degenerate "
-                     "triangles, or move the singularities apart).")
+                     f"triangles, or move the {given} apart).")
 
 
 def _rotation(mesh: TriMesh, dual: _Dual, weight: FloatArray,
