@@ -67,18 +67,21 @@ for name, meshes in families.items():
     print(f"{name}: log-log slope {slope:.2f}")
 
 # %%
-fig, ax = plt.subplots(figsize=(4.6, 3.4))
-for (name, (hs, errs, slope)), style in zip(results.items(), ("o-", "s-"), strict=True):
-    ax.loglog(hs, errs, style, ms=5, label=f"{name} (slope {slope:.2f})")
+# Drawn at print size (3.4 in, a journal column) at 200 dpi, so 9 pt stays 9 pt in print.
+plt.rcParams.update({"font.size": 9, "mathtext.fontset": "dejavusans"})
+fig, ax = plt.subplots(figsize=(3.4, 2.6))
+for (name, (h_fam, e_fam, slope)), style in zip(results.items(), ("o-", "s-"), strict=True):
+    ax.loglog(h_fam, e_fam, style, ms=4, lw=1.2, label=f"{name}: slope {slope:.2f}")
 hs_all = np.concatenate([r[0] for r in results.values()])
 ref_h = np.array([hs_all.min(), hs_all.max()])
 anchor = min(r[1][-1] / r[0][-1] ** 2 for r in results.values())
-ax.loglog(ref_h, 0.3 * anchor * ref_h ** 2, "k--", lw=1, label="h² (reference)")
-ax.set_xlabel("mean edge length h")
-ax.set_ylabel("product-rule error ‖e_h‖")
+ax.loglog(ref_h, 0.3 * anchor * ref_h ** 2, "k--", lw=1, label="$h^2$ (reference)")
+ax.set_xlabel("mean edge length $h$")
+ax.set_ylabel(r"product-rule error $\|e_h\|$")
 ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # no overlapping minor labels
 ax.set_xticks([0.02, 0.05, 0.1, 0.2, 0.5], labels=["0.02", "0.05", "0.1", "0.2", "0.5"])
-ax.legend(fontsize=8, loc="lower right", frameon=False)
+ax.tick_params(labelsize=9)
+ax.legend(fontsize=9, loc="lower right", frameon=False, handlelength=1.8, borderaxespad=0.2)
 ax.grid(True, which="major", lw=0.3)
-fig.tight_layout()
-fig.savefig(fvfviz.figure_path("inset_product_rule.png"), dpi=150)
+fig.tight_layout(pad=0.3)
+fig.savefig(fvfviz.figure_path("inset_product_rule.png"), dpi=200)
