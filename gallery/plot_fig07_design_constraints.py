@@ -4,17 +4,21 @@ Direction constraints and singularities (paper Fig. 7)
 
 With a basis of operators ``D_V = Σ a_i D_ψi`` (Section 3.2), prescribing a direction at a point
 is a linear constraint on ``a``, solved with the Killing term in one least-squares problem
-(left: one direction on spot, the cow shipped with fvfviz, CC0). Prescribed singularities are
+(bottom right: one direction on spot, the cow shipped with fvfviz, CC0; the magenta arrow is the
+prescribed direction). Prescribed singularities are
 a different kind of constraint: an index is a topological quantity, which a least-squares fit
 in a truncated basis meets only approximately, with ± pairs of spurious singular points around
 (the paper's Fig. 7 shows such pairs). ``fvf_design`` therefore imposes them, by default, with
 the smoothest unit field of a *trivial connection* (Crane, Desbrun and Schröder 2010;
 ``method="connection"``): the field whose angle has the least Dirichlet energy among those with
 exactly the prescribed indices, rotated so each +1 has its kind (the model's angle to the radial
-direction on three rings). Middle and right: a source on the back, a sink on the rump, a
-vortex on the left flank and a saddle on the right one, on spot; the indices sum to χ = 2, so
-these four are the field's only singular points. The paper's least squares in the field basis
-(``method="basis"``, 100 fields) with the same constraints has more (the number is printed).
+direction on three rings). Top row: a source on the back, a sink on the rump, a
+vortex on the left flank and a saddle on the right one, on spot, seen from the left and from
+the right; the indices sum to χ = 2, so
+these four are the field's only singular points. Bottom left: the paper's least squares in the
+field basis (``method="basis"``, 100 fields) with the same constraints has six more (small
+markers: white +1, yellow -1). Markers by kind (the key under the panels); the flow lines'
+arrowheads show the direction: out of the source, into the sink, around the vortex.
 The paper's teddy and kitten are not available.
 
 Claims checked (``check_direction``, ``check_prescribed``; a random or a sign-flipped field fails
@@ -32,7 +36,13 @@ holds for any field on spot).
 # %%
 import warnings
 
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
 import numpy as np
+import pyvista as pv
+from matplotlib.lines import Line2D
 
 import fvfviz
 from fvfviz import datasets
@@ -116,19 +126,85 @@ n_basis = int(np.count_nonzero(basis["singularity_index"]))
 print(f"singular vertices: {np.count_nonzero(index)} (connection), {n_basis} (basis, "
       "the paper's least squares)")
 ids = np.flatnonzero(index)
-singular, sign = P[ids], index[ids]
+b_index = np.asarray(basis["singularity_index"])
+b_ids = np.flatnonzero(b_index)
+spurious = np.setdiff1d(b_ids, where)
+
 
 # %%
-# Markers: red +1, blue -1; the arrows tell a source from a sink. Left: the
-# constrained face (magenta). Middle and right: spot from its
-# left and its right side, the four prescribed singularities the only singular points.
-markers = [(singular[sign > 0], "red", 16), (singular[sign < 0], "blue", 16)]
+# The figure: singular points by kind (the key under the panels), each prescribed one large;
+# singular points nobody asked for (only the basis method has them) small, by the sign of their
+# index. The flow lines carry arrowheads; the prescribed direction is the thick magenta arrow.
+KIND_COLOURS = {"source": "#e41a1c", "sink": "#2b8cff", "vortex": "#ff9f00",
+                "saddle": "#ff3fd2"}
+EXTRA_COLOURS = {1: "white", -1: "#ffff33"}
+
+
+def arrow(tail: np.ndarray, direction: np.ndarray, normal: np.ndarray, length: float,
+          lift: float) -> pv.PolyData:
+    """One straight arrow of ``length`` from ``tail`` (3,) along ``direction`` (3,): a shaft
+    (a line) and a filled triangular head a quarter of the length long, in the plane of
+    ``normal`` (3,), lifted by ``lift`` along it so the surface does not hide it."""
+    d = direction / np.linalg.norm(direction)
+    side = np.cross(normal, d)
+    a = tail + lift * normal
+    tip = a + length * d
+    base = tip - 0.28 * length * d
+    pts = np.array([a, base, tip, base + 0.16 * length * side, base - 0.16 * length * side])
+    return pv.PolyData(pts, lines=np.array([2, 0, 1]), faces=np.array([3, 2, 3, 4]))
+
+
+def singularity_markers(points: np.ndarray, index: np.ndarray, kinds: dict[int, str]) -> list:
+    """Markers ``(points, colour, size)``: prescribed vertices (``kinds``: vertex -> kind) large
+    in their kind's colour, every other vertex of nonzero ``index`` (n,) small, by its sign."""
+    out = [(points[[v]], KIND_COLOURS[k], 26) for v, k in kinds.items()]
+    for sign, colour in EXTRA_COLOURS.items():
+        extra = [v for v in np.flatnonzero(index == sign) if v not in kinds]
+        if extra:
+            out.append((points[extra], colour, 15))
+    return out
+
+
+def add_key(path, entries: list[tuple[str, str, float]], *, ncol: int, dpi: int = 200) -> None:
+    """Append a key under the PNG at ``path``: one round marker (colour, size in pixels, black
+    rim as in the panels) and its label per entry, in the panels' serif font at the titles'
+    size (28 px)."""
+    img = plt.imread(path)
+    h, w = img.shape[:2]
+    band = 34 + 44 * -(-len(entries) // ncol)
+    fig = plt.figure(figsize=(w / dpi, (h + band) / dpi), dpi=dpi)
+    ax = fig.add_axes((0.0, band / (h + band), 1.0, h / (h + band)))
+    ax.imshow(img, interpolation="none")
+    ax.set_axis_off()
+    pt = 72.0 / dpi  # points per pixel
+    handles = [Line2D([], [], ls="none", marker="o", ms=size * pt, mfc=colour, mec="black",
+                      mew=1.5 * pt * 2, label=label) for label, colour, size in entries]
+    fig.legend(handles=handles, loc="lower center", ncol=ncol, frameon=False,
+               handletextpad=0.3, columnspacing=1.6,
+               prop={"family": "DejaVu Serif", "size": 28 * pt})
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
+prescribed = dict(zip(where, kinds, strict=True))
+markers = singularity_markers(P, index, prescribed)
+h = float(fvfviz.core_mesh(spot).tri.mean_edge_length)
+heading = arrow(c[cell], want, normal, 0.22 * spot.length, 0.5 * h)
+path = fvfviz.figure_path("fig07_design_constraints.png")
+flow = {"field": "design", "arrowheads": True, "line_width": 2.5, "n_seeds": 90}
 fvfviz.plot_panels([
-    {"mesh": out1, "field": "design", "title": "one direction (magenta: its face)",
-     "markers": [([c[cell]], "magenta", 16)], "glyphs": True,
+    {"mesh": out2, **flow, "title": "trivial connection: left flank", "markers": markers,
+     "camera_position": [(2.0, 1.9, 2.1), (0, 0.1, 0.2), (0, 1, 0)]},
+    {"mesh": out2, **flow, "title": "trivial connection: right flank", "markers": markers,
+     "camera_position": [(-2.2, 1.6, 2.0), (0, 0.05, 0.2), (0, 1, 0)]},
+    {"mesh": basis, **flow, "title": f"least squares in the basis: {b_ids.size} singular points",
+     "markers": singularity_markers(P, b_index, prescribed),
+     "camera_position": [(2.8, -0.9, 0.9), (0, 0.0, 0.2), (0, 1, 0)]},
+    {"mesh": out1, **flow, "title": "one prescribed direction (magenta)",
+     "lines": heading, "lines_color": "#ff3fd2", "lines_width": 8.0,
      "camera_position": [(3.2, 0.6, 0.4), (0, 0.1, 0.2), (0, 1, 0)]},
-    {"mesh": out2, "field": "design", "title": "source (back), sink (rump), vortex (left)",
-     "markers": markers, "glyphs": True, "camera_position": [(2.6, 1.6, 1.2), (0, 0.1, 0.2), (0, 1, 0)]},
-    {"mesh": out2, "field": "design", "title": "saddle (right flank), source, sink",
-     "markers": markers, "glyphs": True, "camera_position": [(-3.0, -1.1, 0.3), (0, 0.05, 0.2), (0, 1, 0)]},
-], fvfviz.figure_path("fig07_design_constraints.png"), link_views=False)
+], path, link_views=False, rows=2)
+add_key(path, [(k if k != "saddle" else "saddle (index \u22121)", col, 26)
+               for k, col in KIND_COLOURS.items()]
+        + [("index +1, not prescribed", EXTRA_COLOURS[1], 15),
+           ("index \u22121, not prescribed", EXTRA_COLOURS[-1], 15)], ncol=3)
