@@ -11,10 +11,13 @@ with VTK's tracer, which returns nothing for cell-data vectors.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
 import os
+import re
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,11 +32,16 @@ from .core._types import FloatArray
 from .core.surface import Surface
 
 __all__ = [
+    "add_arrowheads",
     "animate_flow",
+    "arrowhead_tips",
+    "arrowheads",
     "field_plotter",
     "figure_path",
     "glyphs",
+    "halo_for",
     "lic_actor",
+    "mathtext_style",
     "plot_field",
     "plot_panels",
     "streamlines",
@@ -300,7 +308,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                   title: str | None = None, off_screen: bool | None = None,
                   plotter: pv.Plotter | None = None,
                   clim: tuple[float, float] | None = None, log_scale: bool | None = None,
-                  bar_title: str | None = None, fill: bool = True) -> pv.Plotter:
+                  bar_title: str | None = None, fill: bool = True,
+                  arrowheads: bool = False) -> pv.Plotter:
     """A plotter holding the paper's style of figure; see :func:`plot_field` (``clim``: the
     colour range of the field's norm, e.g. shared between panels that are compared).
 
@@ -321,8 +330,9 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     cmap : str, default: "viridis"
         Colour map of ``|V|``.
     line_color : str, default: "white"
-        Colour of the flow lines; each is drawn over a dark halo (:data:`HALO_COLOR`, two pixels
-        wider), so it reads on light and dark colour-map entries and on the white background.
+        Colour of the flow lines; each is drawn over a halo two pixels wider (:func:`halo_for`:
+        :data:`HALO_COLOR` under light lines, white under dark ones), so it reads on light and
+        dark colour-map entries and on the white background.
     line_width : float, default: 2.0
     window_size : tuple of int, default: (800, 600)
     camera_position : str or list, default: "iso"
@@ -345,6 +355,11 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     fill : bool, default: True
         Zoom and centre the camera so the surface fills the panel left of the colour bar
         (:func:`fill_view`), after ``camera_position``.
+    arrowheads : bool, default: False
+        An arrowhead (:func:`add_arrowheads`: ``line_color`` over the dark halo, about
+        ``5 * line_width + 6`` screen pixels long) at the downstream end of each flow line, so
+        the flow's direction reads. Sized for the camera at the end of this call: with
+        ``fill=False`` set the view before (``camera_position``).
     """
     mesh = _bridge.as_polydata(mesh)
     name = _field_name(mesh, field)
@@ -378,10 +393,9 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                    show_scalar_bar=False, clim=clim, log_scale=log, smooth_shading=True,
                    split_sharp_edges=True)
         _style_bar(p.add_scalar_bar(**_bar_args(title_bar, p)))
-    if streamlines:
-        lines = _streamlines(surf, name, n_seeds=n_seeds, time=time)
-        if lines.n_points:
-            add_lines(p, lines, color=line_color, width=line_width)
+    lines = _streamlines(surf, name, n_seeds=n_seeds, time=time) if streamlines else None
+    if lines is not None and lines.n_points:
+        add_lines(p, lines, color=line_color, width=line_width, halo=halo_for(line_color))
     if glyphs:
         p.add_mesh(_glyphs(surf, name, n_glyphs=n_glyphs), color=GLYPH_COLOR,
                    show_scalar_bar=False, smooth_shading=True)
@@ -390,6 +404,9 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     p.camera_position = camera_position
     if fill:
         fill_view(p, surf.points)
+    if arrowheads and lines is not None and lines.n_points:
+        add_arrowheads(p, surf, lines, color=line_color, width=line_width,
+                       halo=halo_for(line_color))
     return p
 
 
@@ -404,6 +421,25 @@ LOG_DECADES = 1.5
 HALO_COLOR = "#202020"
 #: Glyph colour: a red, which no viridis entry nor the white background is close to in hue.
 GLYPH_COLOR = "#e31a1c"
+
+
+def halo_for(color: Any) -> str:
+    """The halo under lines of ``color``: :data:`HALO_COLOR` (dark) under light lines, white
+    under dark ones (relative luminance below 0.4), so a line always has a contrasting rim.
+
+    Parameters
+    ----------
+    color : colour
+        Any colour PyVista accepts.
+
+    Examples
+    --------
+    >>> from fvfviz.render import halo_for
+    >>> halo_for("white"), halo_for("black")
+    ('#202020', 'white')
+    """
+    r, g, b = pv.Color(color).float_rgb
+    return "white" if 0.2126 * r + 0.7152 * g + 0.0722 * b < 0.4 else HALO_COLOR
 
 
 def robust_clim(values: ArrayLike, *, weights: ArrayLike | None = None,
@@ -531,6 +567,164 @@ def add_lines(p: pv.Plotter, lines: pv.PolyData, *, color: Any = "white", width:
         actor.mapper.SetRelativeCoincidentTopologyLineOffsetParameters(0.0, -4.0 - 4.0 * k)
 
 
+#: An arrowhead is ``ARROWHEAD_LENGTH * line_width + ARROWHEAD_BASE`` screen pixels long (16 px on
+#: a 2 px line) and :data:`ARROWHEAD_ASPECT` of that wide; its halo is 1.5 px wider each side.
+ARROWHEAD_LENGTH = 5.0
+ARROWHEAD_BASE = 6.0
+ARROWHEAD_ASPECT = 0.75
+ARROWHEAD_HALO = 1.5
+
+
+def _line_cells(lines: pv.PolyData) -> list[NDArray[np.int64]]:
+    """The point indices of each polyline of ``lines``, in order."""
+    conn = np.asarray(lines.lines, dtype=np.int64)
+    cells, k = [], 0
+    while k < conn.size:
+        n = int(conn[k])
+        cells.append(conn[k + 1:k + 1 + n])
+        k += n + 1
+    return cells
+
+
+def arrowhead_tips(lines: pv.PolyData) -> tuple[FloatArray, FloatArray]:
+    """Where flow lines end downstream, and the direction they run there.
+
+    Parameters
+    ----------
+    lines : pyvista.PolyData
+        Output of :func:`streamlines`. Lines whose point array ``time`` ends at a negative time
+        (traced backwards: their downstream end is their seed, where the forward line starts)
+        are skipped; without ``time`` every line ends downstream.
+
+    Returns
+    -------
+    tips : ndarray, shape (k, 3)
+        The last point of each forward line (world coordinates).
+    directions : ndarray, shape (k, 3)
+        Unit vectors along each line's last segment of non-zero length, downstream (a line
+        with none is skipped).
+    """
+    pts = np.asarray(lines.points, float)
+    times = np.asarray(lines.point_data["time"], float) if "time" in lines.point_data else None
+    tips, dirs = [], []
+    for cell in _line_cells(lines) if lines.n_lines else []:
+        if len(cell) < 2 or (times is not None and times[cell[-1]] <= 0):
+            continue
+        seg = pts[cell[-1]] - pts[cell[:-1]]  # from every earlier point to the end
+        seg_len = np.linalg.norm(seg, axis=1)
+        ok = np.flatnonzero(seg_len > 1e-12 * max(1.0, float(np.abs(pts).max())))
+        if ok.size:
+            j = ok[-1]  # the nearest earlier point that is not the end itself
+            tips.append(pts[cell[-1]])
+            dirs.append(seg[j] / seg_len[j])
+    return np.reshape(tips, (-1, 3)), np.reshape(dirs, (-1, 3))
+
+
+def arrowheads(mesh: pv.PolyData, tips: ArrayLike, directions: ArrayLike, *,
+               length: ArrayLike, aspect: float = ARROWHEAD_ASPECT, outset: ArrayLike = 0.0,
+               lift: ArrayLike = 0.0, toward: ArrayLike | None = None) -> pv.PolyData:
+    """Flat triangles in the surface's tangent planes, their tips at ``tips``, pointing along
+    ``directions`` (projected into the tangent plane of the face nearest each tip).
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        The surface the tips lie on.
+    tips : array_like, shape (k, 3)
+        Tip positions (world coordinates).
+    directions : array_like, shape (k, 3)
+        Downstream directions (any length; e.g. from :func:`arrowhead_tips`).
+    length : float or array_like, shape (k,)
+        Tip-to-base length of each triangle, in world units.
+    aspect : float, default: 0.75
+        Base width over length.
+    outset : float or array_like, shape (k,), default: 0
+        Every edge moved outwards by this (world units): a halo behind a triangle of outset 0.
+    lift : float or array_like, shape (k,), default: 0
+        Offset along the face normal (world units), to the side of ``toward``.
+    toward : array_like, shape (3,), optional
+        A point (the camera) that decides the side of each face normal; default the normal
+        as the face's vertex order gives it.
+
+    Returns
+    -------
+    pyvista.PolyData
+        ``k`` triangles; triangle ``i`` has points ``3i`` (the tip), ``3i+1``, ``3i+2``.
+    """
+    br = _bridge.bridge(_bridge.as_polydata(mesh))
+    tip = np.asarray(tips, float).reshape(-1, 3)
+    d = np.asarray(directions, float).reshape(-1, 3)
+    if d.shape != tip.shape:
+        raise ValueError(f"directions must have the shape of tips {tip.shape}, got {d.shape}.")
+    if not len(tip):
+        return pv.PolyData()
+    faces, _ = tr.seed_points(br.tri, tip)
+    n = dec.face_normals(br.tri)[faces]
+    if toward is not None:
+        n *= np.where(np.einsum("ij,ij->i", n, np.asarray(toward, float) - tip) < 0, -1.0, 1.0)[:, None]
+    t = d - np.einsum("ij,ij->i", d, n)[:, None] * n
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+    b = np.cross(n, t)
+    L = np.broadcast_to(np.asarray(length, float), (len(tip),))[:, None]
+    h = np.broadcast_to(np.asarray(outset, float), (len(tip),))[:, None]
+    up = np.broadcast_to(np.asarray(lift, float), (len(tip),))[:, None] * n
+    half = 0.5 * float(aspect) * L
+    r = half * L / (half + np.hypot(L, half))  # inradius of the isosceles triangle
+    centre = tip - (L - r) * t  # incenter: r above the base, on the axis
+    scale = (r + h) / r
+    corners = [tip, tip - L * t + half * b, tip - L * t - half * b]
+    pts = np.stack([centre + scale * (c - centre) + up for c in corners], axis=1).reshape(-1, 3)
+    k = len(tip)
+    tris = np.c_[np.full(k, 3), 3 * np.arange(k), 3 * np.arange(k) + 1, 3 * np.arange(k) + 2]
+    return pv.PolyData(pts, faces=tris.ravel())
+
+
+def _world_per_pixel(p: pv.Plotter, points: FloatArray) -> FloatArray:
+    """World length of one screen pixel at each of ``points`` (at its depth), shape (k,)."""
+    cam = p.renderer.GetActiveCamera()
+    height = max(_panel_height(p), 1.0)
+    if cam.GetParallelProjection():
+        return np.full(len(points), 2.0 * cam.GetParallelScale() / height)
+    pos = np.array(cam.GetPosition())
+    view = np.array(cam.GetDirectionOfProjection())
+    depth = np.maximum((points - pos) @ view, 1e-12)
+    return 2.0 * depth * math.tan(math.radians(cam.GetViewAngle()) / 2.0) / height
+
+
+def add_arrowheads(p: pv.Plotter, mesh: pv.PolyData, lines: pv.PolyData, *,
+                   color: Any = "white", width: float = 2.0, halo: Any = HALO_COLOR) -> None:
+    """Arrowheads at the downstream end of each flow line, of a fixed size in screen pixels for
+    the camera ``p`` has now (set the view first), drawn like :func:`add_lines`: ``color`` over a
+    ``halo`` 1.5 px wider each side, in front of the surface.
+
+    Parameters
+    ----------
+    p : pyvista.Plotter
+    mesh : pyvista.PolyData
+        The surface the lines lie on.
+    lines : pyvista.PolyData
+        Output of :func:`streamlines` (see :func:`arrowhead_tips`).
+    color, halo : colour
+        Fill and halo (``halo=None``: none).
+    width : float, default: 2.0
+        The lines' width in pixels; arrowheads are ``5 * width + 6`` px long.
+    """
+    tips, dirs = arrowhead_tips(lines)
+    if not len(tips):
+        return
+    px = _world_per_pixel(p, tips)
+    length = (ARROWHEAD_LENGTH * float(width) + ARROWHEAD_BASE) * px
+    cam = np.array(p.renderer.GetActiveCamera().GetPosition())
+    layers = ([(halo, ARROWHEAD_HALO, 1.0)] if halo is not None else []) + [(color, 0.0, 1.5)]
+    for k, (c, out, up) in enumerate(layers):
+        tri = arrowheads(mesh, tips, dirs, length=length, outset=out * px, lift=up * px,
+                         toward=cam)
+        actor = p.add_mesh(tri, color=c, show_scalar_bar=False, lighting=False,
+                           reset_camera=False)
+        actor.mapper.resolve = "polygon_offset"
+        actor.mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(0.0, -8.0 - 8.0 * k)
+
+
 def fill_view(p: pv.Plotter, points: ArrayLike, *, fill: float = 0.92,
               right: float = 0.84) -> None:
     """Zoom and pan the active renderer's camera so ``points`` fill ``fill`` of the viewport's
@@ -593,24 +787,124 @@ def _font_file() -> str | None:
     return str(path) if path.is_file() else None
 
 
-def _use_font(prop: Any, size: int | None = None) -> None:
+def _use_font(prop: Any, size: int | None = None, *, math: bool = False) -> None:
+    """DejaVu Serif on ``prop``, ``size`` pixels; ``math``: the family that matplotlib's mathtext
+    maps to its serif font (DejaVu Serif too)."""
     font = _font_file()
-    if font is not None:
+    if math:
+        prop.SetFontFamilyToTimes()  # mathtext: "serif", whose first choice is DejaVu Serif
+    elif font is not None:
         prop.SetFontFamily(4)  # VTK_FONT_FILE
         prop.SetFontFile(font)
     if size is not None:
-        prop.SetFontSize(int(size))
+        prop.SetFontSize(int(size))  # mathtext draws a size as large (cap height 20 px at 28)
+
+
+#: Matplotlib's mathtext font set during renders (:func:`mathtext_style`): serif, like the titles.
+MATHTEXT_FONTSET = "dejavuserif"
+#: ``$...$`` spans (not ``\$``).
+_MATH_SPAN = re.compile(r"(?<!\\)\$(.+?)(?<!\\)\$")
+#: Plain-text stand-ins for TeX commands when matplotlib is missing.
+_UNICODE_TEX = {
+    "circ": "\u2218", "Phi": "\u03a6", "phi": "\u03c6", "varphi": "\u03c6", "Psi": "\u03a8",
+    "psi": "\u03c8", "nabla": "\u2207", "Delta": "\u0394", "delta": "\u03b4", "lambda": "\u03bb",
+    "Lambda": "\u039b", "alpha": "\u03b1", "beta": "\u03b2", "gamma": "\u03b3", "theta": "\u03b8",
+    "omega": "\u03c9", "Omega": "\u03a9", "pi": "\u03c0", "sigma": "\u03c3", "mu": "\u03bc",
+    "epsilon": "\u03b5", "kappa": "\u03ba", "tau": "\u03c4", "cdot": "\u00b7",
+    "times": "\u00d7", "to": "\u2192", "mapsto": "\u21a6", "infty": "\u221e",
+    "approx": "\u2248", "leq": "\u2264", "le": "\u2264", "geq": "\u2265", "ge": "\u2265",
+    "neq": "\u2260", "pm": "\u00b1", "partial": "\u2202", "vert": "\u2223", "Vert": "\u2016",
+    "|": "\u2016", "langle": "\u27e8", "rangle": "\u27e9", "sim": "\u223c", "perp": "\u22a5",
+    "quad": "  ", ",": " ", ";": " ", " ": " ", "ell": "\u2113", "top": "\u22a4",
+}
+_SUB = dict(zip("0123456789+-=()aehijklmnoprstuvx", "\u2080\u2081\u2082\u2083\u2084\u2085\u2086\u2087"
+                "\u2088\u2089\u208a\u208b\u208c\u208d\u208e\u2090\u2091\u2095\u1d62\u2c7c\u2096\u2097"
+                "\u2098\u2099\u2092\u209a\u1d63\u209b\u209c\u1d64\u1d65\u2093", strict=True))
+_SUP = dict(zip("0123456789+-=()intT", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078"
+                "\u2079\u207a\u207b\u207c\u207d\u207e\u2071\u207f\u1d57\u1d40", strict=True))
+
+
+@functools.cache
+def _mathtext_available() -> bool:
+    """Whether VTK can typeset ``$...$`` with matplotlib's mathtext (the ``gallery`` extra)."""
+    try:
+        import matplotlib.mathtext  # noqa: F401
+        import vtkmodules.vtkRenderingMatplotlib  # noqa: F401  (registers the backend)
+    except ImportError:
+        return False
+    return True
+
+
+def _script(text: str, table: dict[str, str], mark: str) -> str:
+    """``text`` in unicode sub- or superscripts when every character has one, else ``mark`` and
+    the text (``_{ij}`` stays ``_ij`` where Unicode has no subscript)."""
+    if all(ch in table for ch in text):
+        return "".join(table[ch] for ch in text)
+    return mark + text
+
+
+def _plain_math(tex: str) -> str:
+    """A mathtext span as plain unicode: commands to symbols, scripts to unicode scripts where
+    Unicode has them, braces and ``\\mathrm`` dropped (``f\\circ\\Phi^t`` -> ``f∘Φᵗ``)."""
+    out = re.sub(r"\\(?:mathrm|mathit|mathbf|mathcal|operatorname|text|left|right)\b", "", tex)
+    out = re.sub(r"\\([A-Za-z]+|[|,; ])", lambda m: _UNICODE_TEX.get(m.group(1), m.group(1)), out)
+    out = re.sub(r"_\{([^{}]*)\}|_(.)", lambda m: _script(m.group(1) or m.group(2), _SUB, "_"), out)
+    out = re.sub(r"\^\{([^{}]*)\}|\^(.)", lambda m: _script(m.group(1) or m.group(2), _SUP, "^"), out)
+    return out.replace("{", "").replace("}", "").replace("|", "\u2223")
+
+
+def _math_bars(tex: str) -> str:
+    """``|`` and ``\\|`` in a mathtext span as ``\\vert`` and ``\\Vert`` (VTK's mathtext
+    splits table cells at a bare ``|``)."""
+    return tex.replace("\\|", "\\Vert ").replace("|", "\\vert ")
+
+
+def _typeset(text: str) -> tuple[str, bool]:
+    """``text`` as VTK should get it, and whether it holds mathtext.
+
+    With ``$...$`` and matplotlib: unchanged except ``|`` (VTK's mathtext splits table cells at
+    ``|``: ``\\vert`` inside math, U+2223 outside). Without matplotlib: every span through
+    :func:`_plain_math`, so the title still reads. Without ``$``: unchanged."""
+    if not _MATH_SPAN.search(text):
+        return text, False
+    if _mathtext_available():
+        parts = _MATH_SPAN.split(text)  # even: plain text, odd: math
+        return "".join(f"${_math_bars(s)}$" if k % 2 else s.replace("|", "\u2223")
+                       for k, s in enumerate(parts)), True
+    return _MATH_SPAN.sub(lambda m: _plain_math(m.group(1)), text).replace("\\$", "$"), False
+
+
+@contextlib.contextmanager
+def mathtext_style() -> Iterator[None]:
+    """Matplotlib's mathtext in the serif font set of the titles (:data:`MATHTEXT_FONTSET`)
+    while VTK renders (its mathtext reads matplotlib's rcParams at each render); the user's
+    rcParams come back afterwards. A no-op without matplotlib.
+
+    Examples
+    --------
+    >>> from fvfviz.render import mathtext_style
+    >>> with mathtext_style():
+    ...     pass  # p.screenshot(...)
+    """
+    try:
+        import matplotlib
+    except ImportError:
+        yield
+        return
+    with matplotlib.rc_context({"mathtext.fontset": MATHTEXT_FONTSET}):
+        yield
 
 
 def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
     """A title in the panel's upper-left corner, its height a fixed share of the panel's
     (:data:`TITLE_POINTS_PER_PANEL`) whatever its length (a text actor: VTK's corner
     annotation shrinks a title longer than half the panel, and with a fixed size hides it)."""
-    actor = p.add_text(title, position=(0.004, 0.985), viewport=True, font_size=font_size,
+    text, math = _typeset(title)
+    actor = p.add_text(text, position=(0.004, 0.985), viewport=True, font_size=font_size,
                        font=TEXT_FONT)
     prop = actor.GetTextProperty()
     _use_font(prop, int(np.clip(round(font_size * _panel_height(p) / TITLE_POINTS_PER_PANEL),
-                                12, 40)))
+                                12, 40)), math=math)
     prop.SetVerticalJustificationToTop()
     return actor
 
@@ -638,8 +932,10 @@ def _style_bar(bar: Any) -> None:
     """Typeset fonts (DejaVu Serif: ``|V|`` and ``∘`` render) and the title clear of the top
     label: VTK places a vertical bar's title just above its top label; a separation and a
     font size fixed in pixels keep them apart at any window size."""
-    for prop in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):
-        _use_font(prop)
+    title = bar.GetTitleTextProperty()
+    math = bool(_MATH_SPAN.search(bar.GetTitle() or "")) and _mathtext_available()
+    _use_font(title, title.GetFontSize(), math=math)  # the title may be mathtext
+    _use_font(bar.GetLabelTextProperty())
     bar.SetVerticalTitleSeparation(8)
     bar.UnconstrainedFontSizeOn()
 
@@ -657,7 +953,8 @@ def _bar_args(title: str, p: pv.Plotter) -> dict[str, Any]:
     have the same title: panels of one figure would take each other's range. Trailing spaces,
     one per bar already in the plotter, keep each panel's bar its own."""
     label = int(np.clip(round(BAR_LABEL_HEIGHT * _panel_height(p)), 12, 28))
-    return {"title": title + " " * len(p.scalar_bars), "n_labels": 3, "fmt": "%.2g", "vertical": True,
+    return {"title": _typeset(title)[0] + " " * len(p.scalar_bars), "n_labels": 3, "fmt": "%.2g",
+            "vertical": True,
             "position_x": 0.85, "position_y": 0.1, "width": 0.1, "height": 0.7,
             "title_font_size": label + 3, "label_font_size": label, "font_family": TEXT_FONT}
 
@@ -678,7 +975,8 @@ def plot_field(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         Layers to draw (LIC replaces the flat colour map).
     **kwargs
         ``n_seeds``, ``time``, ``n_glyphs``, ``cmap``, ``window_size``, ``camera_position``,
-        ``title``, ``line_color``, ``line_width`` (see :func:`field_plotter`).
+        ``title`` (``$...$`` typeset as mathtext), ``line_color``, ``line_width``,
+        ``arrowheads`` (see :func:`field_plotter`).
 
     Returns
     -------
@@ -694,10 +992,12 @@ def plot_field(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     p = field_plotter(mesh, field, streamlines=streamlines, glyphs=glyphs, lic=lic,
                       off_screen=True if screenshot is not None else None, **kwargs)
     if screenshot is None:
-        p.show()
+        with mathtext_style():
+            p.show()
         return None
     Path(screenshot).parent.mkdir(parents=True, exist_ok=True)
-    img = p.screenshot(str(screenshot), return_img=True)
+    with mathtext_style():
+        img = p.screenshot(str(screenshot), return_img=True)
     p.close()
     return np.asarray(img)
 
@@ -813,13 +1113,19 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     """Several meshes side by side, written to a PNG (paper-style multi-panel figures).
 
     Each panel is a dict with ``mesh`` and either ``field`` (cell vectors: norm colour plus flow
-    lines; options ``n_seeds``, ``time``, ``glyphs``, ``lic``) or ``scalars`` (a point or cell
-    array), plus optional ``title``, ``cmap``, ``clim``, ``camera_position`` (this panel's view,
-    e.g. a ``[position, focal point, up]`` list; default ``camera_position``), ``points`` (an
-    (k, 3) array drawn as red dots), ``markers`` (a list of ``(points, colour)`` pairs) and
-    ``lines`` (extra PolyData drawn in black over a light halo), ``bar_title`` (the colour
-    bar's title; default ``∣V∣`` for fields, the array's name for scalars), ``streamlines``
-    (bool), ``log_scale``, ``line_color`` and ``line_width`` (of ``lines``). Non-negative
+    lines; options ``n_seeds``, ``time``, ``glyphs``, ``n_glyphs``, ``lic``, ``arrowheads``
+    (bool: an arrowhead at the downstream end of each flow line, see :func:`field_plotter`),
+    ``line_color`` and ``line_width`` of the flow lines, default white and 2 px) or
+    ``scalars`` (a point or cell array), plus optional ``title``, ``cmap``, ``clim``,
+    ``camera_position`` (this panel's view, e.g. a ``[position, focal point, up]`` list;
+    default ``camera_position``), ``points`` (an (k, 3) array drawn as red dots), ``markers``
+    (a list of ``(points, colour)`` pairs) and ``lines`` (extra PolyData drawn over a light
+    halo in ``lines_color`` and ``lines_width``; default ``line_color`` and ``line_width`` when
+    given, else black and 3 px), ``bar_title`` (the colour bar's title; default ``∣V∣`` for
+    fields, the array's name for scalars), ``streamlines`` (bool), ``log_scale``.
+    ``title`` and ``bar_title`` typeset ``$...$`` with matplotlib's mathtext (serif, like the
+    rest; e.g. ``"$N_D = 16$"``, ``"$f\\circ\\Phi^t$"``); without matplotlib the spans are
+    shown as unicode text (``f∘Φᵗ``). Non-negative
     ``scalars`` (norms, errors) get :func:`robust_clim` unless ``clim`` or
     ``robust_clim=False``; cell scalars are shown at the vertices (area-weighted mean).
     Panels fill ``rows`` rows left to right (e.g. a front and a back row). Views are linked
@@ -881,12 +1187,15 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             clim, log = (spec.get("clim"), spec.get("log_scale"))
             if clim is None and shared is not None:
                 clim, log = shared
+            heads = bool(spec.get("arrowheads", False))
             field_plotter(mesh, spec["field"], plotter=p, n_seeds=spec.get("n_seeds", 120),
                           time=spec.get("time"), glyphs=spec.get("glyphs", False), cmap=cmap,
-                          lic=spec.get("lic", False),
+                          n_glyphs=spec.get("n_glyphs", 300), lic=spec.get("lic", False),
                           streamlines=spec.get("streamlines", not spec.get("lic", False)),
+                          line_color=spec.get("line_color", "white"),
+                          line_width=float(spec.get("line_width", 2.0)),
                           camera_position=camera, clim=clim, log_scale=log,
-                          bar_title=spec.get("bar_title"), fill=False)
+                          bar_title=spec.get("bar_title"), fill=heads, arrowheads=heads)
         else:
             surf = pv.PolyData(mesh.points, faces=mesh.faces)
             arr = spec["scalars"]
@@ -917,13 +1226,16 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                                    render_points_as_spheres=True, specular=0.6)
                 actor.mapper.resolve = "polygon_offset"
         if "lines" in spec:
-            add_lines(p, spec["lines"], color=spec.get("line_color", "black"),
-                      width=float(spec.get("line_width", 3.0)), halo="white")
+            add_lines(p, spec["lines"],
+                      color=spec.get("lines_color", spec.get("line_color", "black")),
+                      width=float(spec.get("lines_width", spec.get("line_width", 3.0))),
+                      halo="white")
         fill_view(p, mesh.points)
         if spec.get("title"):
             _add_title(p, spec["title"], font_size=14)
     if link_views and all("camera_position" not in s_ for s_ in panels):
         p.link_views()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    p.screenshot(str(path))
+    with mathtext_style():
+        p.screenshot(str(path))
     p.close()

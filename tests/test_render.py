@@ -269,3 +269,112 @@ def test_robust_clim_weights_outliers_and_log() -> None:
     assert robust_clim(np.full(50, 3.0)) == ((0.0, 3.0), False)
     with pytest.raises(ValueError, match="weights"):
         robust_clim(v, weights=np.ones(3))
+
+
+def test_typeset_mathtext_kept_or_made_unicode(monkeypatch) -> None:
+    """With matplotlib a ``$...$`` span goes to VTK's mathtext (``|`` as ``\\vert``: VTK's
+    mathtext splits table cells at ``|``); without it the span becomes unicode text that reads
+    (no dollars left); text without ``$`` is untouched either way."""
+    from fvfviz import render
+
+    assert render._typeset("plain [V1, V2]") == ("plain [V1, V2]", False)
+    assert render._typeset(r"$N_D = 16$, $|V|$") == (r"$N_D = 16$, $\vert V\vert $", True)
+    monkeypatch.setattr(render, "_mathtext_available", lambda: False)
+    text, math = render._typeset(r"$f\circ\Phi^t$ for $N_D = 16$, $V_1$, $\|V\|$, $x^{-1}$")
+    assert not math and "$" not in text and "\\" not in text
+    assert text == "f\u2218\u03a6\u1d57 for N_D = 16, V\u2081, \u2016V\u2016, x\u207b\u00b9"
+
+
+def _ink_groups(img: np.ndarray, rows: slice) -> list[tuple[int, int]]:
+    """(top, bottom) ink rows of each run of dark columns in ``img[rows]`` (one per glyph group)."""
+    a = np.asarray(img, float)[rows, :, :3].mean(axis=2) < 128
+    cols = a.any(axis=0)
+    groups, start = [], None
+    for c, on in enumerate(np.r_[cols, False]):
+        if on and start is None:
+            start = c
+        elif not on and start is not None:
+            ink = np.nonzero(a[:, start:c].any(axis=1))[0]
+            groups.append((int(ink.min()), int(ink.max())))
+            start = None
+    return groups
+
+
+def test_title_mathtext_typesets_subscript(monkeypatch) -> None:
+    """``$\\mathrm{H}_2$`` renders as two glyphs, the 2 lower and smaller (a subscript; 28 px
+    title on a 720 px panel: H rows 11-29, 2 rows 21-33), in the serif family (the old titles
+    gave mathtext the font-file family, which it draws sans-serif). Without matplotlib the
+    title reads ``H₂``."""
+    from fvfviz import render
+
+    def title_glyphs(title: str) -> list[tuple[int, int]]:
+        p = pv.Plotter(off_screen=True, window_size=(300, 720), theme=pv.themes.DocumentTheme())
+        actor = render._add_title(p, title, font_size=14)
+        assert actor.GetTextProperty().GetFontFamilyAsString() == "Times"  # serif (old: sans)
+        with render.mathtext_style():
+            img = np.asarray(p.screenshot(return_img=True))
+        p.close()
+        return _ink_groups(img, slice(0, 80))
+
+    groups = title_glyphs(r"$\mathrm{H}_2$")
+    assert len(groups) == 2, groups
+    (h_top, h_bot), (s_top, s_bot) = groups
+    assert s_bot >= h_bot + 2 and s_bot - s_top < 0.8 * (h_bot - h_top), groups
+    # a bare | made VTK's mathtext fail and draw the source (13 glyphs): now |, x, |
+    assert len(title_glyphs(r"$|\mathrm{x}|$")) == 3
+    monkeypatch.setattr(render, "_mathtext_available", lambda: False)
+    p = pv.Plotter(off_screen=True, window_size=(300, 200))
+    assert render._add_title(p, r"$\mathrm{H}_2$").GetInput() == "H\u2082"
+    p.close()
+
+
+def test_mathtext_style_restores_rcparams() -> None:
+    import matplotlib
+
+    from fvfviz.render import MATHTEXT_FONTSET, mathtext_style
+
+    before = matplotlib.rcParams["mathtext.fontset"]
+    with mathtext_style():
+        assert matplotlib.rcParams["mathtext.fontset"] == MATHTEXT_FONTSET
+    assert matplotlib.rcParams["mathtext.fontset"] == before
+
+
+def test_arrowheads_point_downstream_on_rotation(sphere) -> None:
+    """On the rotation e_z × p each arrowhead's axis (base midpoint to tip) is tangent to the
+    sphere and along +e_z × tip (a flipped sign gives -1); one per seed with direction "both"
+    (backward lines end at their seed, not downstream); the halo's base is ``outset`` behind."""
+    from fvfviz.render import arrowhead_tips, arrowheads
+
+    lines = sphere.fvf_streamlines("rot", n_seeds=25, time=0.8)
+    tips, dirs = arrowhead_tips(lines)
+    assert len(tips) == 25
+    tri = arrowheads(sphere, tips, dirs, length=0.05)
+    pts = np.asarray(tri.points).reshape(-1, 3, 3)
+    axis = pts[:, 0] - pts[:, 1:].mean(axis=1)
+    np.testing.assert_allclose(np.linalg.norm(axis, axis=1), 0.05, rtol=1e-9)
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    want = np.cross([0.0, 0.0, 1.0], tips)
+    want /= np.linalg.norm(want, axis=1, keepdims=True)
+    assert np.einsum("ij,ij->i", axis, want).min() > 0.98
+    radial = tips / np.linalg.norm(tips, axis=1, keepdims=True)
+    assert np.abs(np.einsum("ij,ij->i", axis, radial)).max() < 0.05
+    np.testing.assert_allclose(pts[:, 0], tips, atol=1e-12)
+    halo = np.asarray(arrowheads(sphere, tips, dirs, length=0.05, outset=0.01).points
+                      ).reshape(-1, 3, 3)
+    gap = np.einsum("ij,ij->i", pts[:, 1:].mean(axis=1) - halo[:, 1:].mean(axis=1), axis)
+    np.testing.assert_allclose(gap, 0.01, rtol=1e-9)
+
+
+def test_plot_field_arrowheads_drawn_in_line_colour(sphere, tmp_path) -> None:
+    """``arrowheads=True`` adds filled heads: more pixels of the line colour than the lines
+    alone (measured 400x300: about 2.5x the black pixels); a black line gets a white halo."""
+    from fvfviz.render import halo_for
+
+    assert halo_for("black") == "white" and halo_for("white") != "white"
+    kw = {"window_size": (400, 300), "n_seeds": 30, "line_color": "black", "line_width": 2.0}
+    plain = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "a.png", **kw)
+    heads = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "b.png", arrowheads=True, **kw)
+    assert plain is not None and heads is not None
+    black = [int((np.asarray(i, float)[..., :3].max(axis=2) < 40).sum()) for i in (plain, heads)]
+    assert black[1] > 1.5 * black[0], black
+    check_image(tmp_path / "b.png", "sphere_rotation_arrowheads")
