@@ -12,15 +12,22 @@ field for time ``t`` and takes the interpolated value of ``f`` there, so values 
 fvfviz's default (``method="auto"``) uses the exponential for approximately Killing fields (when
 it stays in range) and the characteristics otherwise.
 
+Rows: the rotation about z on the unit sphere (the paper's Killing case); the non-Killing field
+``∇z`` at the long time t = 3, the exact flowed z and the pointwise errors of the two methods on
+one colour range; spot's AKVF moving a bump over its rump (seen from behind and above). Since
+``(f ∘ Φ^t)(p) = f(Φ^t(p))``, the function is pulled back: the bump moves against the arrows.
+
 Claims checked (``check_rotated``, ``check_closed_form``, ``check_moves_values``; the identity
 map, a sign-flipped field or values out of range fail them, ``tests/test_gallery_claims.py``):
 (1) under the rotation about z on the unit sphere, the flow of a bump is the
-bump rotated by the angle t (t = π/4, π/2) within 5% in L2, for both methods; (2) for the
-non-Killing field ``∇z``, ``z ∘ Φ^t = tanh(t + atanh z)`` in closed form: the default is within
-1% for t up to 3 and stays inside ``[-1, 1]``; the spectral exponential's error at t = 3 is
-printed (about 13%: the flow compresses z towards the pole, beyond the eigenbasis); (3) on the
-real model spot, along its AKVF, the flowed bump takes only values of f (a flow moves values,
-it creates none) while it really moves (relative change > 30%).
+bump rotated by the angle t (t = π/4, π/2) within 5% in L2, for both methods (0.1-0.2% and
+0.4-0.8%); (2) for the non-Killing field ``∇z``, ``z ∘ Φ^t = tanh(t + atanh z)`` in closed
+form: the default is within 1% for t up to 3 (0.3% at t = 3) and stays inside ``[-1, 1]``; the
+spectral exponential's error at t = 3 is measured, not checked: 13%, with values up to 2.1
+(outside z's range; the flow compresses z towards the pole, beyond the eigenbasis), and
+ringing bands over the whole sphere; (3) on the real model spot, along its AKVF, the flowed
+bump takes only values of f (a flow moves values, it creates none) while it really moves
+(relative change > 30%).
 """
 
 # %%
@@ -67,6 +74,7 @@ x = np.asarray(mesh.points)
 f = np.exp(-3 * np.sum((x - [1.0, 0.0, 0.3]) ** 2, axis=1))  # a bump
 mesh.point_data["f"] = f
 times = [np.pi / 4, np.pi / 2]
+rot_err = []
 out = mesh.fvf_flow("f", times, field="V", method="trace")
 spec = mesh.fvf_flow("f", times, field="V", method="spectral", n_functions=144, name="spectral")
 for k, t in enumerate(times):
@@ -75,6 +83,7 @@ for k, t in enumerate(times):
     expected = np.exp(-3 * np.sum((x @ Rm.T - [1.0, 0.0, 0.3]) ** 2, axis=1))  # f(R_t p)
     e_trace = check_rotated(np.asarray(out[f"fvf_flow_{k}"]), expected)
     e_spec = check_rotated(np.asarray(spec[f"spectral_{k}"]), expected)
+    rot_err.append((e_trace, e_spec))
     print(f"rotation, t = {t:.3f}: L2 error trace {e_trace:.4f}, spectral {e_spec:.4f}")
 
 # %%
@@ -85,6 +94,7 @@ grad.point_data["z"] = z
 tri = validate_mesh(np.asarray(grad.points), grad.regular_faces)
 grad.cell_data["grad z"] = dec.gradient(tri, z)
 w = dec.vertex_areas(tri)
+errors = {}
 for t in (1.0, 2.0, 3.0):
     exact = np.tanh(t + np.arctanh(np.clip(z, -1 + 1e-15, 1 - 1e-15)))
     tr = grad.fvf_flow("z", t, field="grad z", method="trace")["fvf_flow"]
@@ -92,17 +102,14 @@ for t in (1.0, 2.0, 3.0):
         warnings.simplefilter("ignore", fvfviz.FlowAccuracyWarning)
         sp = grad.fvf_flow("z", t, field="grad z", method="spectral")["fvf_flow"]
     e_sp = float(np.sqrt((w * (sp - exact) ** 2).sum() / (w * exact ** 2).sum()))  # printed only
-    print(f"grad z, t = {t}: L2 error trace {check_closed_form(tr, exact, w):.4f}, "
-          f"spectral {e_sp:.4f}; trace range [{tr.min():.4f}, {tr.max():.4f}]")
-# the bump under the flow of grad z: it slides south (f o Phi^t looks up-stream) and narrows
-gx = np.asarray(grad.points)
-grad.point_data["bump"] = np.exp(-3 * np.sum((gx - [1.0, 0.0, 0.3]) ** 2, axis=1))
-grad.point_data["trace t=0.8"] = grad.fvf_flow("bump", 0.8, field="grad z",
-                                                method="trace")["fvf_flow"]
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore", fvfviz.FlowAccuracyWarning)
-    grad.point_data["spectral t=0.8"] = grad.fvf_flow("bump", 0.8, field="grad z",
-                                                      method="spectral")["fvf_flow"]
+    e_tr = check_closed_form(tr, exact, w)
+    errors[t] = (e_tr, e_sp, float(sp.max()))
+    print(f"grad z, t = {t}: L2 error trace {e_tr:.4f}, spectral {e_sp:.4f}; "
+          f"trace range [{tr.min():.4f}, {tr.max():.4f}], spectral [{sp.min():.4f}, {sp.max():.4f}]")
+# the long time, t = 3, is drawn: the exact flowed z and both methods' pointwise errors
+grad.point_data["exact"] = exact
+grad.point_data["trace error"] = np.abs(tr - exact)
+grad.point_data["spectral error"] = np.abs(sp - exact)
 
 # %%
 # A real model: spot (shipped, CC0) flowed along its first AKVF (only approximately Killing: spot
@@ -112,9 +119,13 @@ with warnings.catch_warnings():  # spot has no exact Killing field: its AKVF is 
     spot = datasets.model("spot").fvf_akvf(1)
 sx = np.asarray(spot.points)
 speed = np.linalg.norm(spot["akvf_0"], axis=1)
-centre = np.asarray(spot.cell_centers().points)[np.argmax(speed)]  # where the field moves most
+top = np.asarray(spot.cell_centers().points)[np.argmax(speed)]  # where the field moves most
+t1 = float(0.15 * spot.length / speed.max())  # the bump travels about its own width, then twice
+# f o Phi^t(p) = f(Phi^t p): the bump moves against the field. It starts one step downstream of
+# the fastest point, so it crosses the rump: left flank (t = 0), top (t1), right flank (2 t1)
+path = spot.fvf_streamlines("akvf_0", seeds=top[None], time=t1, direction="forward")
+centre = np.asarray(path.points)[np.argmax(np.asarray(path.point_data["time"]))]
 spot.point_data["bump"] = np.exp(-((sx - centre) ** 2).sum(1) / 0.05)
-t1 = float(0.2 * spot.length / speed.max())  # the bump travels about its own width, then twice
 spot_times = [t1, 2 * t1]
 flowed = spot.fvf_flow("bump", spot_times, field="akvf_0", name="flowed")
 lo, hi = float(spot["bump"].min()), float(spot["bump"].max())
@@ -123,34 +134,38 @@ for k, t in enumerate(spot_times):
     moved = check_moves_values(g, np.asarray(spot["bump"]))
     print(f"spot, t = {t}: range [{g.min():.4f}, {g.max():.4f}] within [{lo:.4f}, {hi:.4f}]; "
           f"relative change {moved:.2f}; method {flowed.field_data['flowed_method'][0]}")
-# the second row faces the bump's path (from z = 0.3 down to z = -0.45 at t = 0.8) from the
-# equator: seen from above, the flowed bump sits on the lower edge of the sphere
-south_cam = [(4.0, -1.2, -0.3), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
-spot_cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * np.array([0.6, 0.3, 0.75])),
+# the second row looks at the south cap, where the flow of grad z compresses z's range (at
+# t = 3, z o Phi^t < 0 only within 0.1 of the south pole); spot is seen from behind and above
+# (head away), so the bump's path over the rump is in view
+south_cam = [(2.4, -1.1, -3.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
+spot_cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * np.array([-0.3, 0.8, 1.0])),
             tuple(spot.center), (0, 1, 0)]
+e_tr3, e_sp3, sp_max3 = errors[3.0]
 
 # %%
+FLOWED = r"$f \circ \Phi^t$"
 fvfviz.plot_panels([
-    {"mesh": mesh, "field": "V", "title": "V (rotation)"},
-    {"mesh": mesh, "scalars": "f", "title": "f", "clim": (0, 1)},
-    {"mesh": out, "scalars": "fvf_flow_0", "title": "f ∘ Φᵗ, t = π/4", "clim": (0, 1),
-     "bar_title": "f ∘ Φᵗ"},
-    {"mesh": out, "scalars": "fvf_flow_1", "title": "f ∘ Φᵗ, t = π/2", "clim": (0, 1),
-     "bar_title": "f ∘ Φᵗ"},
-    {"mesh": grad, "field": "grad z", "title": "∇z (not Killing)", "camera_position": south_cam},
-    {"mesh": grad, "scalars": "bump", "title": "f", "clim": (0, 1), "bar_title": "f",
+    {"mesh": mesh, "field": "V", "title": "$V$: rotation about $z$ (Killing)", "arrowheads": True},
+    {"mesh": mesh, "scalars": "f", "title": r"$f$;  $(f \circ \Phi^t)(p) = f(\Phi^t(p))$",
+     "clim": (0, 1), "bar_title": "$f$"},
+    *({"mesh": out, "scalars": f"fvf_flow_{k}", "clim": (0, 1), "bar_title": FLOWED,
+       "title": f"$t = {label}$: error {100 * rot_err[k][0]:.1f}% (spectral {100 * rot_err[k][1]:.1f}%)"}
+      for k, label in enumerate((r"\pi/4", r"\pi/2"))),
+    {"mesh": grad, "field": "grad z", "title": r"$V = \nabla z$ (not Killing)", "arrowheads": True,
      "camera_position": south_cam},
-    {"mesh": grad, "scalars": "trace t=0.8", "title": "f ∘ Φᵗ, t = 0.8, trace", "clim": (0, 1),
-     "bar_title": "f ∘ Φᵗ", "camera_position": south_cam},
-    {"mesh": grad, "scalars": "spectral t=0.8", "title": "f ∘ Φᵗ, t = 0.8, spectral", "clim": (0, 1),
-     "bar_title": "f ∘ Φᵗ", "camera_position": south_cam},
-    {"mesh": spot, "field": "akvf_0", "title": "spot: AKVF", "camera_position": spot_cam},
-    {"mesh": spot, "scalars": "bump", "title": "f", "clim": (0, 1), "camera_position": spot_cam},
-    {"mesh": flowed, "scalars": "flowed_0", "title": f"f ∘ Φᵗ, t = {t1:.2f}", "clim": (0, 1),
-     "bar_title": "f ∘ Φᵗ",
+    {"mesh": grad, "scalars": "exact", "title": r"exact $z \circ \Phi^t$, $t = 3$", "clim": (-1, 1),
+     "bar_title": r"$z \circ \Phi^t$", "camera_position": south_cam},
+    {"mesh": grad, "scalars": "trace error", "clim": (0, 0.2), "bar_title": "error",
+     "title": f"trace: error {100 * e_tr3:.1f}%", "camera_position": south_cam},
+    {"mesh": grad, "scalars": "spectral error", "clim": (0, 0.2), "bar_title": "error",
+     "title": rf"$\exp(t D_V)$: error {100 * e_sp3:.0f}%, max {sp_max3:.1f} > 1",
+     "camera_position": south_cam},
+    {"mesh": spot, "field": "akvf_0", "title": "spot: AKVF (nearly Killing)", "arrowheads": True,
      "camera_position": spot_cam},
-    {"mesh": flowed, "scalars": "flowed_1", "title": f"f ∘ Φᵗ, t = {2 * t1:.2f}", "clim": (0, 1),
-     "bar_title": "f ∘ Φᵗ",
+    {"mesh": spot, "scalars": "bump", "title": "$f$ (moves against $V$)", "clim": (0, 1), "bar_title": "$f$",
      "camera_position": spot_cam},
+    *({"mesh": flowed, "scalars": f"flowed_{k}", "clim": (0, 1), "bar_title": FLOWED,
+       "title": f"{FLOWED}, $t = {t:.2f}$", "camera_position": spot_cam}
+      for k, t in enumerate(spot_times)),
 ], fvfviz.figure_path("fig06_flow.png"), camera_position=[(3, -3, 1.5), (0, 0, 0), (0, 0, 1)],
    rows=3)
