@@ -27,6 +27,7 @@ import itertools
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.lines import Line2D
 
 import fvfviz
 from fvfviz import core as fc
@@ -83,24 +84,45 @@ for nd in sizes:
 print("index within 0.35 of the pole:", index_near)
 
 # %%
-fig, ax = plt.subplots(figsize=(4, 3))
-ax.plot(sizes, errors, "o-")
-ax.set_xlabel("$N_D$ (basis operators)")
-ax.set_ylabel("relative L2 error")
-ax.set_title("reconstruction error")
-ax.set_ylim(0, None)
-ax.grid(True, lw=0.3)
-fig.tight_layout()
-fig.savefig(fvfviz.figure_path("fig08_reconstruction_error.png"), dpi=200)
+# The error plot, at the width of one column (3.3 in) and 200 dpi, 9 pt text.
+with plt.rc_context({"font.size": 9, "font.family": "DejaVu Serif", "mathtext.fontset": "dejavuserif"}):
+    fig, ax = plt.subplots(figsize=(3.3, 2.3))
+    ax.plot(sizes, errors, "o-", color="#1f4e9c", ms=5, lw=1.5)
+    ax.set_xscale("log")
+    ax.set_xticks(sizes, [str(n) for n in sizes])
+    ax.minorticks_off()
+    ax.set_xlabel("$N_D$ (basis operators)")
+    ax.set_ylabel(r"$\Vert V_{N_D} - V\Vert \,/\, \Vert V\Vert$")
+    ax.set_ylim(0, 0.55)
+    ax.grid(True, lw=0.3)
+    fig.tight_layout(pad=0.3)
+    fig.savefig(fvfviz.figure_path("fig08_reconstruction_error.png"), dpi=200)
+    plt.close(fig)
 
+# %%
+# The field and three reconstructions from above the north pole, on one colour range (the norm;
+# V has norm 1). The lines (black over a white halo) follow the direction V / |V|, for one time
+# on every panel. The index-2 singular point is one marker (the two +1 vertices the index lands
+# on, next to the pole, merged at their mean); any other singular vertex is drawn small by sign.
 cam = [(0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0)]  # look at the north pole
-marks = {}
-for name in ["V"] + [f"N_D = {n}" for n in (16, 30, 160)]:
+POLE_COLOUR, PLUS_COLOUR, MINUS_COLOUR = "#e41a1c", "white", "#ffff33"
+
+
+def singular_markers(mesh, name: str) -> list:
+    """Markers ``(points, colour, size)`` for the cell field ``name`` of ``mesh``: the singular
+    vertices within 0.35 of the pole as one large marker at their mean (on the sphere), the
+    others small, white for index +1 and yellow for -1."""
     s = mesh.fvf_singularities(name, name="index")
     ids = np.asarray(s.field_data["index_points"])
     idx = np.asarray(s["index"])[ids]
-    P = np.asarray(s.points)[ids]
-    marks[name] = [(P[idx > 0], "red", 16), (P[idx < 0], "blue", 16)]
+    pts = np.asarray(s.points)[ids]
+    near = np.linalg.norm(pts - pole, axis=1) < 0.35
+    centre = pts[near].mean(axis=0)
+    out = [(centre[None] / np.linalg.norm(centre), POLE_COLOUR, 30)]
+    for sign, colour in ((1, PLUS_COLOUR), (-1, MINUS_COLOUR)):
+        if np.any(~near & (idx == sign)):
+            out.append((pts[~near & (idx == sign)], colour, 15))
+    return out
 
 
 def direction_lines(mesh, name: str):
@@ -112,14 +134,43 @@ def direction_lines(mesh, name: str):
     return fvfviz.streamlines(mesh, unit, n_seeds=140, time=0.3)
 
 
-# one colour range (the norm of V, robust) for the field and its reconstructions; singular
-# vertices red (index > 0) and blue (< 0); the lines (black over a white halo) follow V / |V|
-fvfviz.plot_panels([{"mesh": mesh, "field": "V", "title": "V (index 2 at the pole)",
-                     "markers": marks["V"], "streamlines": False,
-                     "lines": direction_lines(mesh, "V"), "line_width": 3.0}]
-                   + [{"mesh": mesh, "field": f"N_D = {n}", "title": f"N_D = {n}",
-                       "markers": marks[f"N_D = {n}"], "streamlines": False,
-                       "lines": direction_lines(mesh, f"N_D = {n}"), "line_width": 3.0}
-                      for n in (16, 30, 160)],
-                   fvfviz.figure_path("fig08_reconstruction.png"), camera_position=cam,
-                   share_clim=True)
+def add_key(path, entries: list[tuple[str, str, float]], *, dpi: int = 200) -> None:
+    """Append a one-line key under the PNG at ``path``: one round marker (colour, size in
+    pixels, black rim as in the panels) and its label per entry, in the panels' serif font at
+    the titles' size (28 px)."""
+    img = plt.imread(path)
+    h, w = img.shape[:2]
+    band = 78
+    fig = plt.figure(figsize=(w / dpi, (h + band) / dpi), dpi=dpi)
+    ax = fig.add_axes((0.0, band / (h + band), 1.0, h / (h + band)))
+    ax.imshow(img, interpolation="none")
+    ax.set_axis_off()
+    pt = 72.0 / dpi  # points per pixel
+    handles = [Line2D([], [], ls="none", marker="o", ms=size * pt, mfc=colour, mec="black",
+                      mew=3 * pt, label=label) for label, colour, size in entries]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False,
+               handletextpad=0.3, columnspacing=1.6,
+               prop={"family": "DejaVu Serif", "size": 28 * pt})
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
+shown = [6, 30, 160]
+err = dict(zip(sizes, errors, strict=True))
+names = ["V"] + [f"N_D = {n}" for n in shown]
+marks = {name: singular_markers(mesh, name) for name in names}
+path = fvfviz.figure_path("fig08_reconstruction.png")
+fvfviz.plot_panels([{"mesh": mesh, "field": name, "streamlines": False, "markers": marks[name],
+                     "lines": direction_lines(mesh, name), "line_width": 3.0,
+                     "title": "$V$ (index 2 at the pole)" if name == "V" else
+                     f"${name}$: error {err[int(name.split()[-1])]:.2f}"} for name in names],
+                   path, camera_position=cam, share_clim=True, rows=2)
+key = [("index +2 at the pole (its two adjacent +1 vertices, merged)", POLE_COLOUR, 30)]
+others = {m[1] for name in names for m in marks[name][1:]}
+if others:
+    key += [(label, colour, 15) for label, colour in
+            (("other index +1", PLUS_COLOUR), ("other index \u22121", MINUS_COLOUR))
+            if colour in others]
+else:
+    key[0] = (key[0][0] + "; no other singular vertex", POLE_COLOUR, 30)
+add_key(path, key)
