@@ -4,15 +4,18 @@ Symmetric and anti-symmetric design on a bilaterally symmetric shape (paper Fig.
 
 With a self-map S (here a left/right reflection), ``‖D_V S - S D_V‖`` asks for a symmetric
 field (``V(S p) = dS V(p)``) and ``‖D_V S + S D_V‖`` for an anti-symmetric one
-(``V(S p) = -dS V(p)``). Left: a design from direction constraints on one side only; centre: the
-same with the symmetry term, which carries the behaviour over to the other side; right: the
-anti-symmetric version. The paper's human is not available; spot (nearly
+(``V(S p) = -dS V(p)``). Direction constraints on spot's left flank only (magenta dots, the
+constraint direction diagonal on the flank); the paper's human is not available, spot (nearly
 bilateral, shipped with fvfviz) is used.
 
-The top row shows the left flank, which carries the constraints (white dots), the bottom row
-the right flank: with the symmetric term its flow lines mirror the top row's, with the
-anti-symmetric term they mirror them reversed (the red arrows point the other way); without
-either the right flank is free. The six panels share one colour range.
+Each row is one design, its left flank (constrained) beside its right flank (white dots: the
+mirror images of the constraints), so the two panels of a row are mirror views. Top: the
+constraints alone leave the right flank free (a weak, different flow). Middle: with the
+symmetric term the right flank's arrows are the mirror image of the left's (down and to the
+left becomes down and to the right). Bottom: with the anti-symmetric term they are mirrored and
+reversed (up and to the left). Red arrows (glyphs) give the direction, thin lines the flow; all
+six panels share one colour range of ``|V|``. Relative symmetry error of the plain design 1.64
+(symmetric) and 1.15 (anti-symmetric); with the terms 0.010 and 0.007 (in the titles).
 
 Claims checked (``check``; a symmetrized random field, or one opposing the constraints, fails
 it, ``tests/test_gallery_claims.py``): the pointwise symmetry error ``|V(S p) ∓ dS V(p)|``
@@ -38,7 +41,7 @@ side = centers @ normal > 0.05 * np.ptp(centers @ normal)
 rng = np.random.default_rng(0)
 cells = rng.choice(np.flatnonzero(side), 6, replace=False)  # constraints on one side only
 normals = mesh.cell_normals
-dirs = [(int(c), np.cross(normals[c], [0.0, 0.3, 1.0])) for c in cells]
+dirs = [(int(c), np.cross(normals[c], [0.0, 1.0, 1.0])) for c in cells]
 refl = {"reflection": normal, "center": [0.0, 0.0, 0.0]}
 kw = {"n_functions": 80, "n_basis_fields": 80, "killing": 0.05}
 plain = mesh.fvf_design(directions=dirs, **kw)
@@ -84,20 +87,26 @@ for k, e in errs.items():
           f"{e:.3f}")
 
 # %%
-# Top row: spot's left flank (+x, where the constraints are, white dots); bottom row: its right
-# flank (-x), where only the symmetry term can carry the design. One colour range for all six;
-# arrows show the direction, which is what tells the anti-symmetric design (mirrored and
+# One row per design: its left flank (+x, the constraints, magenta) and its right flank (-x, the
+# constraints' mirror images, white), where only a symmetry term can carry the design. One
+# colour range for all six; the red arrows tell the anti-symmetric design (mirrored and
 # reversed) from the symmetric one.
 c = np.asarray(mesh.center)
 L = mesh.length
 flank = {+1: [tuple(c + L * np.array([1.6, 0.35, -0.25])), tuple(c), (0, 1, 0)],
          -1: [tuple(c + L * np.array([-1.6, 0.35, -0.25])), tuple(c), (0, 1, 0)]}
+mirrored = centers[partner[cells]]  # where the mirror images of the constraints sit
+right_title = {"plain": "right flank: free",
+               "symmetric": f"right: mirrored (error {errs['symmetric']:.3f})",
+               "anti-symmetric": f"right: mirrored, reversed ({errs['anti-symmetric']:.3f})"}
 panels = []
-for sgn, where in ((+1, "left flank (constrained)"), (-1, "right flank (mirror)")):
-    for out, label in ((plain, "constraints only"), (sym, "+ symmetric"),
-                       (anti, "+ anti-symmetric")):
-        panels.append({"mesh": out, "field": "design", "title": f"{label}: {where}",
-                       "markers": [(centers[cells], "white", 14)], "camera_position": flank[sgn],
-                       "n_seeds": 120, "glyphs": True})
-fvfviz.plot_panels(panels, fvfviz.figure_path("fig11_symmetric_design.png"), rows=2,
+for out, label in ((plain, "plain"), (sym, "symmetric"), (anti, "anti-symmetric")):
+    for sgn, title, marks in (
+            (+1, f"{'no symmetry term' if label == 'plain' else label}: left flank",
+             [(centers[cells], "magenta", 24)]),
+            (-1, right_title[label], [(mirrored, "white", 24)])):
+        panels.append({"mesh": out, "field": "design", "title": title, "markers": marks,
+                       "camera_position": flank[sgn], "glyphs": True, "n_glyphs": 90,
+                       "n_seeds": 50, "line_width": 1.5})
+fvfviz.plot_panels(panels, fvfviz.figure_path("fig11_symmetric_design.png"), rows=3,
                    share_clim=True, panel_size=(800, 640))
