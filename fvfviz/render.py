@@ -42,9 +42,11 @@ __all__ = [
     "halo_for",
     "lic_actor",
     "mathtext_style",
+    "nice_ticks",
     "plot_field",
     "plot_panels",
     "streamlines",
+    "tick_format",
 ]
 
 
@@ -918,8 +920,10 @@ def _panel_height(p: pv.Plotter) -> float:
 #: A title of ``font_size`` points is ``font_size / TITLE_POINTS_PER_PANEL`` of its panel's
 #: height (28 px for 14 points on a 720 px panel: legible at column width), 12–40 px.
 TITLE_POINTS_PER_PANEL = 360.0
-#: Colour-bar tick labels are this fraction of the panel's height (12–28 px; the title 3 px more).
-BAR_LABEL_HEIGHT = 0.026
+#: A colour bar's title is this fraction of the panel's height (26 px on a 720 px panel, 12–36
+#: px), its tick labels :data:`BAR_LABEL_RATIO` of that (22 px; at least 12 px).
+BAR_TITLE_HEIGHT = 26.0 / 720.0
+BAR_LABEL_RATIO = 0.85
 
 
 def _log_titled(title: str, log: bool) -> str:
@@ -938,6 +942,95 @@ def _style_bar(bar: Any) -> None:
     _use_font(bar.GetLabelTextProperty())
     bar.SetVerticalTitleSeparation(8)
     bar.UnconstrainedFontSizeOn()
+    lut = bar.GetLookupTable()
+    if lut is not None:
+        lo, hi = lut.GetRange()
+        log = bool(lut.UsingLogScale()) if hasattr(lut, "UsingLogScale") else False
+        ticks = nice_ticks(lo, hi, log=log)
+        if len(ticks) >= 2:
+            from vtkmodules.util.numpy_support import numpy_to_vtk
+
+            bar.SetCustomLabels(numpy_to_vtk(np.asarray(ticks, dtype=np.float64), deep=True))
+            bar.SetUseCustomLabels(True)
+            bar.SetLabelFormat(tick_format(ticks))
+
+
+#: Linear ticks are multiples of 1, 2 or 5 times a power of ten, as few as give at least
+#: :data:`MIN_TICKS` inside the range; log ticks are decades, then 1-3 or 1-2-5 per decade.
+MIN_TICKS = 3
+MAX_TICKS = 7
+
+
+def nice_ticks(lo: float, hi: float, *, log: bool = False) -> FloatArray:
+    """Colour-bar ticks at round values inside ``[lo, hi]`` ("nice numbers").
+
+    Parameters
+    ----------
+    lo, hi : float
+        The colour range (``0 < lo`` when ``log``).
+    log : bool, default: False
+        Ticks for a log scale: powers of ten, or 1, 3 or 1, 2, 5 times them when the range
+        holds fewer than :data:`MIN_TICKS` decades.
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        Increasing ticks, 3 to 7 of them (the ends of the range when none fit, e.g. a
+        degenerate range). A value within 1e-9 of the range's width of an end counts as inside.
+
+    Examples
+    --------
+    >>> from fvfviz.render import nice_ticks
+    >>> nice_ticks(0.0, 1.0).tolist(), nice_ticks(0.22, 1.0).tolist()
+    ([0.0, 0.5, 1.0], [0.4, 0.6, 0.8, 1.0])
+    >>> nice_ticks(1e-4, 0.3, log=True).tolist()
+    [0.0001, 0.001, 0.01, 0.1]
+    """
+    lo, hi = float(lo), float(hi)
+    if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo) or (log and lo <= 0):
+        return np.array([lo, hi]) if np.isfinite(lo) and np.isfinite(hi) else np.zeros(0)
+    if log:
+        e_lo, e_hi = math.log10(lo), math.log10(hi)
+        tol = 1e-9 * (e_hi - e_lo)
+        for mantissas in ((1.0,), (1.0, 3.0), (1.0, 2.0, 5.0)):
+            ticks = np.array([m * 10.0 ** e for e in range(math.floor(e_lo) - 1, math.ceil(e_hi) + 1)
+                              for m in mantissas])
+            ticks = ticks[(np.log10(ticks) >= e_lo - tol) & (np.log10(ticks) <= e_hi + tol)]
+            if len(ticks) > MAX_TICKS:  # many decades: every second or third
+                ticks = ticks[::-(-len(ticks) // MAX_TICKS)]
+            if len(ticks) >= MIN_TICKS:
+                return ticks
+        return nice_ticks(lo, hi)  # less than a decade: round values at their log positions
+    tol = 1e-9 * (hi - lo)
+    top = 10.0 ** math.floor(math.log10(hi - lo))
+    for step in (m * top * 10.0 ** e for e in (0, -1, -2) for m in (5.0, 2.0, 1.0)):
+        k = np.arange(math.ceil((lo - tol) / step), math.floor((hi + tol) / step) + 1)
+        if MIN_TICKS <= len(k) <= MAX_TICKS:
+            return np.round(k * step, 12) + 0.0  # + 0.0: no -0
+    return np.array([lo, hi])
+
+
+def tick_format(ticks: ArrayLike) -> str:
+    """A printf format that writes every tick exactly and briefly, one for all ticks: ``%g``
+    (``0``, ``0.5``, ``0.002``, ``1e-05``) unless it writes two ticks alike, then the fewest
+    significant digits that tell them apart.
+
+    Parameters
+    ----------
+    ticks : array_like, shape (k,)
+        E.g. from :func:`nice_ticks`.
+
+    Examples
+    --------
+    >>> from fvfviz.render import tick_format
+    >>> tick_format([0.0, 0.001, 0.002]), tick_format([1.0, 1.0000001])
+    ('%g', '%.8g')
+    """
+    v = np.asarray(ticks, float)
+    for p in range(6, 16):
+        if len({f"{x:.{p}g}" for x in v}) == len(v):
+            return "%g" if p == 6 else f"%.{p}g"
+    return "%.17g"
 
 
 #: Font of titles and colour bars: VTK's embedded Arial draws "[" and "]" as parentheses, which
@@ -952,11 +1045,12 @@ def _bar_args(title: str, p: pv.Plotter) -> dict[str, Any]:
     PyVista shares one bar, and one colour range, between all meshes of a plotter whose bars
     have the same title: panels of one figure would take each other's range. Trailing spaces,
     one per bar already in the plotter, keep each panel's bar its own."""
-    label = int(np.clip(round(BAR_LABEL_HEIGHT * _panel_height(p)), 12, 28))
+    size = int(np.clip(round(BAR_TITLE_HEIGHT * _panel_height(p)), 12, 36))
+    label = max(12, round(BAR_LABEL_RATIO * size))
     return {"title": _typeset(title)[0] + " " * len(p.scalar_bars), "n_labels": 3, "fmt": "%.2g",
             "vertical": True,
             "position_x": 0.85, "position_y": 0.1, "width": 0.1, "height": 0.7,
-            "title_font_size": label + 3, "label_font_size": label, "font_family": TEXT_FONT}
+            "title_font_size": size, "label_font_size": label, "font_family": TEXT_FONT}
 
 
 def plot_field(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,

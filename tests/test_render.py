@@ -378,3 +378,43 @@ def test_plot_field_arrowheads_drawn_in_line_colour(sphere, tmp_path) -> None:
     black = [int((np.asarray(i, float)[..., :3].max(axis=2) < 40).sum()) for i in (plain, heads)]
     assert black[1] > 1.5 * black[0], black
     check_image(tmp_path / "b.png", "sphere_rotation_arrowheads")
+
+
+@pytest.mark.parametrize(("lo", "hi", "log", "want"), [
+    (0.0, 1.0, False, [0.0, 0.5, 1.0]),
+    (0.22, 1.0, False, [0.4, 0.6, 0.8, 1.0]),  # step 0.5 leaves two: 0.2 gives four
+    (0.0, 0.0035, False, [0.0, 0.001, 0.002, 0.003]),
+    (1.3, 7.9, False, [2.0, 4.0, 6.0]),
+    (-1.0, 1.0, False, [-1.0, 0.0, 1.0]),
+    (1e-4, 0.3, True, [1e-4, 1e-3, 1e-2, 1e-1]),  # decades
+    (0.05, 3.0, True, [0.1, 0.3, 1.0, 3.0]),  # two decades: 1-3 per decade
+    (0.3, 0.9, True, [0.4, 0.6, 0.8]),  # under a decade: linear round values
+])
+def test_nice_ticks_hand_computed(lo, hi, log, want) -> None:
+    from fvfviz.render import nice_ticks, tick_format
+
+    ticks = nice_ticks(lo, hi, log=log)
+    np.testing.assert_allclose(ticks, want, rtol=1e-12, atol=1e-15)
+    labels = [tick_format(ticks) % t for t in ticks]
+    assert len(set(labels)) == len(labels) and all(len(s) <= 6 for s in labels), labels
+
+
+def test_colour_bar_labels_round_and_large(sphere) -> None:
+    """The bar's labels are the nice ticks of its range (a log bar's too) and at least 60% of
+    its title's size, at the figure size and at a small window (old: 0.22, 0.61, 1 at 3 evenly
+    spaced places)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    from fvfviz.render import nice_ticks
+
+    for size, kw in [((800, 720), {"clim": (0.22, 1.0)}),
+                     ((320, 240), {"clim": (1e-4, 0.3), "log_scale": True})]:
+        p = fvfviz.render.field_plotter(sphere, "rot", streamlines=False, off_screen=True,
+                                        window_size=size, **kw)
+        bar = next(iter(p.scalar_bars.values()))
+        assert bar.GetUseCustomLabels()
+        np.testing.assert_allclose(vtk_to_numpy(bar.GetCustomLabels()),
+                                   nice_ticks(*kw["clim"], log="log_scale" in kw))
+        title, label = bar.GetTitleTextProperty(), bar.GetLabelTextProperty()
+        assert label.GetFontSize() >= 0.6 * title.GetFontSize()
+        p.close()
