@@ -90,6 +90,11 @@ print(f"marked vertex: |cos(V, grad f)| <= {worst[mark]:.3f} on its faces, |D_V 
       f"{abs(Dfs[mark]):.2e} vs median {np.median(np.abs(Dfs)):.2e}")
 check_vanishes(Dfs, mark)
 
+# %%
+# V and ∇f as flow lines with arrowheads; D_V f on a symmetric range (its sign matters). The black
+# curve is the zero set of D_V f, drawn on every field panel too: on the sphere V crosses it at
+# right angles while ∇f runs along it (V ⟂ ∇f there). On spot the red dot is the vertex above
+# where V ⟂ ∇f on every face around it: a zero of D_V f.
 mesh.cell_data["V"] = V
 mesh.cell_data["grad f"] = grad
 mesh.point_data["f"] = f
@@ -97,21 +102,27 @@ mesh.point_data["D_V f"] = Df
 spot.point_data["f"] = fs
 spot.cell_data["grad f"] = gs
 spot.point_data["D_V f"] = Dfs
+zero = {"lines": mesh.contour([0.0], scalars="D_V f"), "lines_color": "black", "lines_width": 4}
+zero_spot = {"lines": spot.contour([0.0], scalars="D_V f"), "lines_color": "black",
+             "lines_width": 3}
 lim = float(np.percentile(np.abs(Dfs), 99))  # symmetric range: the sign of D_V f matters
 cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * view),
        tuple(spot.center), (0, 1, 0)]
-# flow lines long enough to read as circles (V) and meridians (∇f); the marked vertex large
-# enough to find at column width
+heads = {"arrowheads": True}
+grad_bar = r"$|\nabla f|$"
 fvfviz.plot_panels([
-    {"mesh": mesh, "field": "V", "title": "V", "n_seeds": 90, "time": 0.8},
-    {"mesh": mesh, "scalars": "f", "title": "f"},
-    {"mesh": mesh, "field": "grad f", "title": "∇f", "n_seeds": 90, "time": 0.6,
-     "bar_title": "∣∇f∣"},
-    {"mesh": mesh, "scalars": "D_V f", "title": "D_V f = ⟨∇f, V⟩", "cmap": "coolwarm"},
-] + [dict(spec, mesh=spot, camera_position=cam, markers=[([st.vertices[mark]], "red", 18)])
+    {"mesh": mesh, "field": "V", "title": r"$V$ (black: $D_V f = 0$)", "n_seeds": 70,
+     "time": 0.8, **heads, **zero},
+    {"mesh": mesh, "scalars": "f", "title": r"$f = x + z^2/2$", "bar_title": "$f$"},
+    {"mesh": mesh, "field": "grad f", "title": r"$\nabla f$", "n_seeds": 70, "time": 0.6,
+     "bar_title": grad_bar, **heads, **zero},
+    {"mesh": mesh, "scalars": "D_V f", "title": r"$D_V f = \langle\nabla f, V\rangle = -y$",
+     "cmap": "coolwarm", "clim": (-1.0, 1.0), "bar_title": "$D_V f$", **zero},
+] + [dict(spec, mesh=spot, camera_position=cam, markers=[([st.vertices[mark]], "red", 22)])
      for spec in (
-    {"field": "akvf_0", "title": "spot: V (AKVF; red dot: V ⊥ ∇f)", "n_seeds": 120},
-    {"scalars": "f", "title": "f"},
-    {"field": "grad f", "title": "∇f", "n_seeds": 120, "bar_title": "∣∇f∣"},
-    {"scalars": "D_V f", "title": "D_V f", "cmap": "coolwarm", "clim": (-lim, lim)})],
+    {"field": "akvf_0", "title": r"spot: $V$ (AKVF)", "n_seeds": 90, **heads},
+    {"scalars": "f", "title": r"$f = y + 0.3 \sin 4z$", "bar_title": "$f$"},
+    {"field": "grad f", "title": r"$\nabla f$", "n_seeds": 90, "bar_title": grad_bar, **heads},
+    {"scalars": "D_V f", "title": r"$D_V f$ (red: $V \perp \nabla f$)", "cmap": "coolwarm",
+     "clim": (-lim, lim), "bar_title": "$D_V f$", **zero_spot})],
     fvfviz.figure_path("fig02_directional_derivative.png"), rows=2)
