@@ -79,6 +79,12 @@ b13 = out["[V1,sV2]"]
 check_brackets(tri, b12, b13, (-0.5 * np.sin(u))[:, None] * V2)
 
 
+def area_mean(tri, F: np.ndarray) -> float:
+    """Area-weighted average of the pointwise norm of the per-face field ``F`` (n_faces, 3)."""
+    a = dec.face_areas(tri)
+    return float((a * np.linalg.norm(F, axis=1)).sum() / a.sum())
+
+
 def average_bracket(nu: int, nv: int) -> float:
     """Average norm of the computed [V1, V2] on a nu × nv torus."""
     m = datasets.torus(nu, nv, R=R, r=r)
@@ -89,29 +95,43 @@ def average_bracket(nu: int, nv: int) -> float:
     m.cell_data["V1"] = dec.tangent_part(t, np.stack([-cc[:, 1], cc[:, 0], 0 * uu], 1))[0]
     m.cell_data["V2"] = dec.tangent_part(t, r * np.stack(
         [-np.sin(ww) * np.cos(uu), -np.sin(ww) * np.sin(uu), np.cos(ww)], 1))[0]
-    b = m.fvf_lie_bracket("V1", "V2", name="b", **kw)["b"]
-    a = dec.face_areas(t)
-    return float((a * np.linalg.norm(b, axis=1)).sum() / a.sum())
+    return area_mean(t, m.fvf_lie_bracket("V1", "V2", name="b", **kw)["b"])
 
 
-coarse, mid, fine = average_bracket(48, 24), average_bracket(96, 48), average_bracket(128, 64)
+def sci(x: float) -> str:
+    """``x`` as mathtext with two significant digits: ``7.5\\cdot10^{-4}``."""
+    mantissa, exponent = f"{x:.1e}".split("e")
+    return mantissa if int(exponent) == 0 else rf"{mantissa}\cdot10^{{{int(exponent)}}}"
+
+
+# the 128x64 torus is the figure's own mesh: its bracket b12 is already computed
+coarse, mid, fine = average_bracket(48, 24), average_bracket(96, 48), area_mean(tri, b12)
 print(f"average |[V1, V2]|: {coarse:.2e} (48x24), {mid:.2e} (96x48), {fine:.2e} (128x64)")
 check_order(coarse, mid, fine)  # measured: 3.8 and 1.76
 
 # %%
-# V1 and V2 on one colour range (``|V|`` is comparable: ``|V2| = r`` is constant), and the two brackets
-# on one linear range: [V1, V2] is dark everywhere (they commute), [V1, s V2] is ``|V1(s)| |V2|``.
-out.cell_data["s"] = s
-fields = {"V1": V1, "V2": V2}
-v_lim = (0.0, float(max(np.linalg.norm(F, axis=1).max() for F in fields.values())))
+# Top row: the fields, on one colour range (``|V2| = r`` is constant, ``|s V2| = s r``). Bottom
+# row: the two computed brackets and the closed form of the second, on one linear range: the
+# bracket of the commuting pair is black everywhere, ``[V1, s V2]`` has the norm and the flow
+# lines of ``V1(s) V2 = -sin(u)/2 V2`` (parallel to V2, its direction flipping where sin u does).
+# The titles give the measured average norms.
+closed = (-0.5 * np.sin(u))[:, None] * V2
+mesh.cell_data["closed"] = closed
+v_lim = (0.0, float(max(np.linalg.norm(F, axis=1).max() for F in (V1, V2))))
 b_lim = (0.0, float(np.percentile(np.linalg.norm(b13, axis=1), 99)))
-cam = [(3, -3, 3), (0, 0, 0), (0, 0, 1)]
+cam = [(2.6, -2.6, 2.4), (0, 0, 0), (0, 0, 1)]
+arrows = {"n_seeds": 110, "arrowheads": True}
 fvfviz.plot_panels([
-    {"mesh": mesh, "field": "V1", "title": "V1 (toroidal)", "n_seeds": 120, "clim": v_lim},
-    {"mesh": mesh, "field": "V2", "title": "V2 (poloidal)", "n_seeds": 120, "clim": v_lim},
-    {"mesh": both, "field": "[V1,V2]", "title": "[V1, V2] ≈ 0",
-     "streamlines": False, "clim": b_lim, "bar_title": "∣[V1, V2]∣"},
-    {"mesh": out, "scalars": "s", "title": "s = 1 + cos(u) / 2"},
-    {"mesh": out, "field": "[V1,sV2]", "title": "[V1, s V2] ∥ V2", "n_seeds": 120,
-     "clim": b_lim, "bar_title": "∣[V1, s V2]∣"},
-], fvfviz.figure_path("fig03_torus_lie_bracket.png"), camera_position=cam)
+    {"mesh": mesh, "field": "V1", "title": r"$V_1$ (toroidal)", "clim": v_lim, **arrows},
+    {"mesh": mesh, "field": "V2", "title": r"$V_2$ (poloidal)", "clim": v_lim, **arrows},
+    {"mesh": mesh, "field": "s V2", "title": r"$s V_2$,  $s = 1 + \cos(u)/2$", "clim": v_lim,
+     **arrows},
+    {"mesh": both, "field": "[V1,V2]", "clim": b_lim, "streamlines": False,
+     "title": rf"$[V_1, V_2]$: mean $|\cdot| = {sci(fine)}$", "bar_title": r"$|[V_1, V_2]|$"},
+    {"mesh": out, "field": "[V1,sV2]", "clim": b_lim,
+     "title": rf"$[V_1, sV_2]$: mean $|\cdot| = {sci(area_mean(tri, b13))}$",
+     "bar_title": r"$|[V_1, sV_2]|$", **arrows},
+    {"mesh": mesh, "field": "closed", "clim": b_lim,
+     "title": r"closed form $V_1(s)\,V_2 = -\frac{1}{2}\sin(u)\,V_2$",
+     "bar_title": r"$|V_1(s)\,V_2|$", **arrows},
+], fvfviz.figure_path("fig03_torus_lie_bracket.png"), camera_position=cam, rows=2)
