@@ -290,7 +290,7 @@ def _rotated_products(m, B: np.ndarray) -> np.ndarray:
 @pytest.mark.filterwarnings("ignore::fvfviz.core.SplitEigenspaceWarning")
 @pytest.mark.parametrize("shape", ["sphere", "torus", "grid"])
 def test_rotated_products_totally_antisymmetric_iff_closed(shape) -> None:
-    """The identity behind the sixth of the rotated products (``_antisymmetric_extension``):
+    """The identity behind the third of the rotated products (``_rotated_from_pairs``):
     on closed meshes ``∫ φ_k ⟨N × ∇φ_m, ∇φ_l⟩`` is antisymmetric in (m, l) and in (k, m) to
     round-off; with boundary (grid) only in (m, l), far from round-off in (k, m)."""
     m = validate_mesh(*{"sphere": shapes.icosphere(2), "torus": shapes.torus(16, 8),
@@ -305,12 +305,13 @@ def test_rotated_products_totally_antisymmetric_iff_closed(shape) -> None:
         assert km > 0.1 * s
 
 
-def test_antisymmetric_extension_rebuilds_the_tensor() -> None:
-    """From its entries m < l < k (the rest garbage), a random totally antisymmetric tensor is
-    rebuilt exactly, for the source rows m < s."""
+def test_rotated_from_pairs_rebuilds_the_tensor() -> None:
+    """A random totally antisymmetric tensor is rebuilt exactly for the source rows m < s from
+    its pairs within the sources (all rows) and its pairs within the others (source rows): a
+    wrong sign or transposition in any of the three pieces would show."""
     from itertools import permutations
 
-    from fvfviz.core.fvf import _antisymmetric_extension
+    from fvfviz.core.fvf import _rotated_from_pairs
 
     rng = np.random.default_rng(3)
     n, s = 9, 4
@@ -319,8 +320,10 @@ def test_antisymmetric_extension_rebuilds_the_tensor() -> None:
     for p in permutations(range(3)):
         sign = np.linalg.det(np.eye(3)[list(p)])
         A += sign * base.transpose(p)
-    R = A[:, :s, :] + np.where(rng.random((n, s, n)) < 0.5, 100.0, 0.0)  # garbage outside m<l<k
-    i = np.arange(n)
-    keep = (i[None, :s, None] < i[None, None, :]) & (i[None, None, :] < i[:, None, None])
-    R = np.where(keep, A[:, :s, :], R)
-    assert np.abs(_antisymmetric_extension(R) - A[:, :s, :]).max() < 1e-13
+    R = _rotated_from_pairs(A[:, :s, :s].copy(), A[:s, s:, s:].copy())
+    assert R.shape == (n, s, n)
+    assert np.abs(R - A[:, :s, :]).max() < 1e-13
+    # only totally antisymmetric tensors are determined by these pieces: a merely
+    # (m, l)-antisymmetric one is not rebuilt
+    B = base - base.transpose(0, 2, 1)
+    assert np.abs(_rotated_from_pairs(B[:, :s, :s], B[:s, s:, s:]) - B[:, :s, :]).max() > 0.1

@@ -18,7 +18,6 @@ wrong array (normals, per-vertex data) was passed.
 
 from __future__ import annotations
 
-import itertools
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -61,12 +60,9 @@ FEW_FIELDS = 8
 CHUNK_FACES = 512
 #: Rows per block in the (anti)symmetric products of gradient fields (see _ring_products).
 SOURCE_BLOCK = 20
-#: The rotated gradients' totally antisymmetric products on a closed mesh (see
-#: _ring_products): columns ``l`` per block of the small products, and how many blocks of rows
-#: ``k`` the wide product is split in (each against the columns ``l`` below its last row only;
-#: more blocks skip more but make the products narrower, and BLAS slower per operation).
-ROTATED_BLOCK = 20
-ROTATED_ROW_BLOCKS = 4
+#: The rotated gradients' totally antisymmetric products on a closed mesh (see _ring_products):
+#: rows per block of their pair triangles (pairs within the sources, pairs within the others).
+ROTATED_BLOCK = 10
 #: Use that total antisymmetry (False: the rotated products go with the gradients' through the
 #: (m, l)-antisymmetric path; both are exact, this switch is for measuring one against the other).
 ROTATED_SIXTH = True
@@ -270,8 +266,9 @@ def spectral_operators(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | ND
     (``ψ_i = ∇φ_m/√λ_m`` or ``N × ∇φ_m/√λ_m``, see :attr:`VectorFieldBasis.sources`) have a
     ``P_v[m, l]`` symmetric (resp. antisymmetric) in ``(m, l)``, so only one of each pair goes
     through the wide product — a quarter fewer operations. On a closed mesh the rotated ones
-    are moreover totally antisymmetric in ``(k, m, l)`` (see :func:`_antisymmetric_extension`),
-    so only about a sixth of them is computed.
+    are moreover totally antisymmetric in ``(k, m, l)`` (see :func:`_rotated_from_pairs`), so
+    only the pairs of sources (with every row) and of the other columns (with the source rows)
+    are computed: about a third of them at ``N_D = N_f``.
 
     Parameters
     ----------
@@ -403,6 +400,60 @@ def _matmul_into(X: NDArray, start: int, left: NDArray, right: NDArray) -> None:
     np.matmul(left, right, out=dst)
 
 
+def _pair_blocks(n: int, block: int) -> list[tuple[int, int]]:
+    """Blocks ``(j0, j1)`` of :data:`SOURCE_BLOCK`-like size covering ``range(n)``."""
+    return [(j0, min(j0 + block, n)) for j0 in range(0, n, block)]
+
+
+def _pair_block_width(blocks: list[tuple[int, int]], n: int, groups: int = 1) -> list[int]:
+    """Columns of each block of rows ``j0 <= j < j1`` against the columns ``j0 <= l < n``."""
+    return [(j1 - j0) * (n - j0) * groups for j0, j1 in blocks]
+
+
+def _from_pair_blocks(parts: list[FloatArray], blocks: list[tuple[int, int]], rows: int, s: int,
+                      n: int, *, antisymmetric: bool, groups: int = 1, group: int = 0
+                      ) -> FloatArray:
+    """The ``(rows, s, n)`` tensor ``U[k, j, l]`` (pairs ``(j, l)`` symmetric, or antisymmetric,
+    where ``l < s``) from its row blocks: ``parts[b]`` holds, for the block ``(j0, j1)``, the
+    columns ``(group, j, l)`` with ``j0 <= j < j1``, ``j0 <= l < n`` of ``groups`` groups side by
+    side, shape ``(rows, groups · (j1 - j0) · (n - j0))``; the entries ``l < j0`` are mirrored."""
+    U = np.zeros((rows, s, n))
+    for a, (j0, j1) in zip(parts, blocks, strict=True):
+        U[:, j0:j1, j0:] = a.reshape(rows, groups, j1 - j0, n - j0)[:, group]
+        mirror = U[:, :j0, j0:j1].transpose(0, 2, 1)
+        U[:, j0:j1, :j0] = -mirror if antisymmetric else mirror
+    return U
+
+
+def _rotated_from_pairs(Q1: FloatArray, Q2: FloatArray) -> FloatArray:
+    """A totally antisymmetric ``R[k, m, l]`` (``k, l < n``, ``m < s``) from two pieces of it.
+
+    With ``S = range(s)`` and ``U = range(s, n)``: ``Q1[k, a, b] = R[k, a, b]`` for all ``k``
+    and ``a, b ∈ S`` (shape ``(n, s, s)``) and ``Q2[a, u, w] = R[a, s + u, s + w]`` for
+    ``a ∈ S`` (shape ``(s, n - s, n - s)``). Every triple with an index in ``S`` has two indices
+    in ``S`` (a pair of ``Q1``) or one in ``S`` and two in ``U`` (a pair of ``Q2``), so these
+    determine ``R[:, S, :]``: for ``l ∈ S`` it is ``Q1``; for ``l ∈ U`` and ``k ∈ S``,
+    ``R[k, m, l] = R[l, k, m]`` (an even permutation) ``= Q1[l, k, m]``; for ``k, l ∈ U``,
+    ``R[k, m, l] = R[m, l, k] = Q2[m, l, k]``.
+
+    Parameters
+    ----------
+    Q1 : ndarray, shape (n, s, s)
+    Q2 : ndarray, shape (s, n - s, n - s)
+
+    Returns
+    -------
+    ndarray, shape (n, s, n)
+        ``R[k, m, l]`` for the ``m`` in ``S``.
+    """
+    n, s, _ = Q1.shape
+    R = np.empty((n, s, n))
+    R[:, :, :s] = Q1
+    R[:s, :, s:] = Q1[s:].transpose(1, 2, 0)
+    R[s:, :, s:] = Q2.transpose(2, 0, 1)
+    return R
+
+
 def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
                    chunk_vertices: int | None, progress: Callable[[int, int], None] | None
                    ) -> FloatArray:
@@ -423,11 +474,12 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
     triangle (about 80% of the products) whose mirror fills the rest.
 
     On a closed mesh the rotated products ``R[k, m, l] = Σ_r A_r φ̄_k ⟨N × ∇φ_m, ∇φ_l⟩_r`` are
-    totally antisymmetric (:func:`_antisymmetric_extension`): in the source-first order only
-    ``m < l < k`` is needed. Their columns ``(m, l)`` are laid out by blocks of
-    :data:`ROTATED_BLOCK` values of ``l`` (``m`` up to the block's end), and the rows ``k`` are
-    split in :data:`ROTATED_ROW_BLOCKS` blocks whose wide product takes the columns with ``l``
-    below the block's end only: a prefix of the columns."""
+    totally antisymmetric (see :func:`_rotated_from_pairs` and ``docs/performance.rst``). With
+    ``S`` the sources and ``U`` the other columns (source-first order), only the pairs
+    ``(a, b)`` within ``S`` go through the wide product with all rows ``k``, and the pairs
+    within ``U`` with the rows ``k ∈ S`` only (each in upper block triangles of
+    :data:`ROTATED_BLOCK`): about ``N_f · |S|²/2 + |S| · |U|²/2`` products instead of
+    ``N_f · |S| · N_f`` (a third at ``|S| = N_f/2``), in two full-width products."""
     nf = lb.size
     B = lb.evecs
     # bundles of lb-column fields with the same sources: (sources, column order, rotated flags)
@@ -443,29 +495,28 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
             else:
                 order = np.concatenate([src, np.setdiff1d(np.arange(nf), src)])
                 bundles.append((src, order, [rot]))
-    # closed mesh: the rotated groups by total antisymmetry (sources, order, l-blocks (l0, l1))
-    tri: list[tuple[NDArray, NDArray, list[tuple[int, int]]]] = []
+    # closed mesh: the rotated groups by total antisymmetry (sources, order)
+    tri: list[tuple[NDArray, NDArray]] = []
     if mesh.is_closed and ROTATED_SIXTH:
         for src, order, rs in bundles:
             if True in rs:
                 rs.remove(True)
-                tri.append((src, order, [(l0, min(l0 + ROTATED_BLOCK, nf))
-                                         for l0 in range(0, nf, ROTATED_BLOCK)]))
+                tri.append((src, order))
         bundles = [b for b in bundles if b[2]]
-    # row blocks (k0, k1) of the rotated wide products, of equal sizes
-    bounds = np.linspace(0, nf, min(nf, ROTATED_ROW_BLOCKS) + 1).round().astype(int)
-    row_blocks = [(int(k0), int(k1)) for k0, k1 in itertools.pairwise(bounds)]
-    blocks = [[(j0, min(j0 + SOURCE_BLOCK, src.size)) for j0 in range(0, src.size, SOURCE_BLOCK)]
-              for src, _, _ in bundles]
-    widths = [(j1 - j0) * (nf - j0) * len(rots)
-              for (_, _, rots), bl in zip(bundles, blocks, strict=True) for j0, j1 in bl]
+    blocks = [_pair_blocks(src.size, SOURCE_BLOCK) for src, _, _ in bundles]
+    s_blocks = [_pair_blocks(src.size, ROTATED_BLOCK) for src, _ in tri]
+    u_blocks = [_pair_blocks(nf - src.size, ROTATED_BLOCK) for src, _ in tri]
+    widths = [w for (_, _, rs), bl in zip(bundles, blocks, strict=True)
+              for w in _pair_block_width(bl, nf, len(rs))]
     widths += [F.shape[1] * nf for _, F, _ in parts.funcs]
     if parts.face is not None:
         widths.append(parts.face[1].shape[0] * nf)
+    for (src, _), bl in zip(tri, s_blocks, strict=True):
+        widths += _pair_block_width(bl, src.size)
+    n_main = len(widths)
     main = int(np.sum(widths))  # the columns whose wide product has all N_f rows
-    # the rotated blocks: columns (m < min(|s|, l1), l0 <= l < l1)
-    tri_blocks = [(l0, l1, min(src.size, l1)) for src, _, bl in tri for l0, l1 in bl]
-    widths += [jm * (l1 - l0) for l0, l1, jm in tri_blocks]
+    for (src, _), bl in zip(tri, u_blocks, strict=True):
+        widths += _pair_block_width(bl, nf - src.size)
     offsets = np.cumsum([0, *widths])
     cols = int(offsets[-1])
     row_bytes = np.dtype(dtype).itemsize * cols
@@ -477,17 +528,15 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
     a3 = dec.face_areas(mesh) / 3.0
     # accumulated transposed, (columns, N_f): Xᵀ B runs at twice the rate of Bᵀ X here
     acc_t = np.zeros((main, nf))
-    # per rotated bundle and row block: the width of the column prefix with l < k1
-    prefix = [[sum(min(src.size, l1) * (l1 - l0) for l0, l1 in bl if l0 < k1)
-               for _, k1 in row_blocks] for src, _, bl in tri]
-    tri_start = list(main + np.cumsum([0, *(pre[-1] for pre in prefix)]))
-    tri_acc = [[np.zeros((w, k1 - k0)) for (k0, k1), w in zip(row_blocks, pre, strict=True)]
-               for pre in prefix]
+    # the rotated pairs within U, against the rows k ∈ S only: (columns, |S|) per bundle
+    u_span = [(int(offsets[n_main + sum(len(b) for b in u_blocks[:i])]),
+               int(offsets[n_main + sum(len(b) for b in u_blocks[:i + 1])]))
+              for i in range(len(tri))]
+    u_acc = [np.zeros((c1 - c0, src.size)) for (c0, c1), (src, _) in zip(u_span, tri, strict=True)]
     # buffers reused by every chunk: a fresh one would cost its size in page faults each time
     X_buf: NDArray = np.empty((min(size, mesh.n_vertices), cols), dtype)
     prod: NDArray = np.empty((main, nf), dtype)
-    tri_prod: list[list[NDArray]] = [[np.empty(a.shape, dtype) for a in accs]
-                                     for accs in tri_acc]
+    u_prod: list[NDArray] = [np.empty(a.shape, dtype) for a in u_acc]
     for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
         c = vf.shape[0]
         # (A_r/3) ⟨∇a, ∇b⟩ and (A_r/3) ⟨N × ∇a, ∇b⟩ = -(A_r/3) ⟨∇a, N × ∇b⟩ as corner forms
@@ -517,37 +566,38 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
             g = a3[uf, None, None] * np.matmul(dec.hat_gradients(mesh, uf), psi.transpose(1, 2, 0))
             _matmul_into(X, offsets[k], _ring_weights(pos, valid, loc, R, g).astype(dtype), Phi_all)
             k += 1
+        lefts = []
+        for (src, order), bl in zip(tri, s_blocks, strict=True):
+            Phi = Phi_all[:, :, order]
+            left = np.matmul(Phi.transpose(0, 2, 1), Ks[forms.index(True)])  # (c, N_f, R)
+            lefts.append((src.size, Phi, left))
+            for j0, j1 in bl:
+                _matmul_into(X, offsets[k], left[:, j0:j1], Phi[:, :, j0:src.size])
+                k += 1
         if main:
             acc_t += np.matmul(X[:, :main].T, B[v0:v1].astype(dtype), out=prod)
-        for b_, (src, order, bl) in enumerate(tri):
-            Phi = Phi_all[:, :, order]
-            left = np.matmul(Phi[:, :, :src.size].transpose(0, 2, 1), Ks[forms.index(True)])
-            for l0, l1 in bl:
-                _matmul_into(X, offsets[k], left[:, :min(src.size, l1)], Phi[:, :, l0:l1])
+        for (src, _), (ns, Phi, left), bl, (c0, c1), a_, p_ in zip(tri, lefts, u_blocks, u_span,
+                                                                  u_acc, u_prod, strict=True):
+            for j0, j1 in bl:
+                _matmul_into(X, offsets[k], left[:, ns + j0:ns + j1], Phi[:, :, ns + j0:])
                 k += 1
-            # (N_f, c), rows k in the source-first order
-            Bo: NDArray = B[v0:v1, order].astype(dtype)
-            c0 = tri_start[b_]
-            for (k0, k1), w, a_, p_ in zip(row_blocks, prefix[b_], tri_acc[b_], tri_prod[b_],
-                                           strict=True):
-                a_ += np.matmul(X[:, c0:c0 + w].T, Bo[:, k0:k1], out=p_)
+            a_ += np.matmul(X[:, c0:c1].T, B[v0:v1, src].astype(dtype), out=p_)
         if progress is not None:
             progress(v1, mesh.n_vertices)
-    del X_buf, prod, tri_prod  # the chunk buffers are not needed for the assembly below
+    del X_buf, prod, u_prod  # the chunk buffers are not needed for the assembly below
     acc = acc_t.T  # (N_f, columns)
     T = np.empty((parts.n, nf, nf))
     k = 0
+
+    def spans(n_blocks: int) -> list[FloatArray]:
+        return [acc[:, offsets[k + b]:offsets[k + b + 1]] for b in range(n_blocks)]
+
     for (src, order, rs), bl in zip(bundles, blocks, strict=True):
         inv = np.empty(nf, dtype=np.int64)
         inv[order] = np.arange(nf)  # column l of T is column inv[l] of U (columns in `order`)
         for g_, rotated in enumerate(rs):  # one group at a time: one (N_f, |s|, N_f) buffer
-            U = np.zeros((nf, src.size, nf))
-            for b, (j0, j1) in enumerate(bl):
-                a = acc[:, offsets[k + b]:offsets[k + b + 1]].reshape(nf, len(rs), j1 - j0,
-                                                                       nf - j0)
-                U[:, j0:j1, j0:] = a[:, g_]
-                mirror = U[:, :j0, j0:j1].transpose(0, 2, 1)
-                U[:, j0:j1, :j0] = -mirror if rotated else mirror
+            U = _from_pair_blocks(spans(len(bl)), bl, nf, src.size, nf, antisymmetric=rotated,
+                                  groups=len(rs), group=g_)
             mine = np.flatnonzero(rot_lb == rotated)
             j = np.searchsorted(src, cols_lb[mine])
             for slot, jj, sc in zip(slots_lb[mine], j, scale_lb[mine], strict=True):
@@ -557,20 +607,21 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
         T[slots] = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, -1, nf).transpose(1, 0, 2)
         k += 1
     if parts.face is not None:
-        T[parts.face[0]] = acc[:, offsets[k]:main].reshape(nf, -1, nf).transpose(1, 0, 2)
-    for b_, (src, order, bl) in enumerate(tri):
-        ns = src.size
-        rep_ = np.zeros((nf, ns, nf))  # [k, m, l] in the source-first order, m < l < k kept
-        for (k0, k1), a_ in zip(row_blocks, tri_acc[b_], strict=True):
-            c0 = 0
-            for l0, l1 in bl:
-                if l0 >= k1:
-                    break
-                jm = min(ns, l1)
-                rep_[k0:k1, :jm, l0:l1] = a_.T[:, c0:c0 + jm * (l1 - l0)].reshape(k1 - k0, jm,
-                                                                                  l1 - l0)
-                c0 += jm * (l1 - l0)
-        U = _antisymmetric_extension(rep_)
+        T[parts.face[0]] = acc[:, offsets[k]:offsets[k + 1]].reshape(nf, -1, nf
+                                                                      ).transpose(1, 0, 2)
+        k += 1
+    q1 = []
+    for (src, order), bl in zip(tri, s_blocks, strict=True):
+        # rows k in the original order, pairs in the source-first one
+        q1.append(_from_pair_blocks(spans(len(bl)), bl, nf, src.size, src.size,
+                                    antisymmetric=True)[order])
+        k += len(bl)
+    for (src, order), bl, (c0, _), a_, Q1 in zip(tri, u_blocks, u_span, u_acc, q1, strict=True):
+        parts_u = [a_[offsets[k + b] - c0:offsets[k + b + 1] - c0].T for b in range(len(bl))]
+        nu = nf - src.size
+        Q2 = _from_pair_blocks(parts_u, bl, src.size, nu, nu, antisymmetric=True)
+        k += len(bl)
+        U = _rotated_from_pairs(Q1, Q2)
         inv = np.empty(nf, dtype=np.int64)
         inv[order] = np.arange(nf)
         mine = np.flatnonzero(rot_lb)
@@ -578,41 +629,3 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
         for slot, jj, sc in zip(slots_lb[mine], j, scale_lb[mine], strict=True):
             np.multiply(U[inv, jj][:, inv], sc, out=T[slot])
     return T
-
-
-def _antisymmetric_extension(R: FloatArray) -> FloatArray:
-    """The totally antisymmetric tensor whose entries with ``m < l < k`` are those of ``R``.
-
-    ``R`` has shape ``(n, s, n)`` (``s <= n``), indexed ``[k, m, l]``; only its entries with
-    ``m < l < k`` are read: the others are set to zero in place. Returns ``U`` of the same shape with
-    ``U[k, m, l] = sign(σ) R[σ(k, m, l)]``, where ``σ`` sorts the three indices into that order
-    (zero where two coincide). Every triple with an index below ``s`` has its smallest index
-    there, so ``R`` holds all that is needed.
-
-    Why it applies: on a closed, consistently oriented mesh, for piecewise-linear ``φ``,
-    ``R[k, m, l] = ∫ φ_k ⟨N × ∇φ_m, ∇φ_l⟩ = -∫ φ_k dφ_m ∧ dφ_l`` (Eq. 12 for the rotated
-    gradient ``N × ∇φ_m``; per face ``dφ_m ∧ dφ_l`` is constant and ``∫_r φ_k = A_r φ̄_k``). It
-    is antisymmetric in ``(m, l)`` pointwise, and ``φ_k dφ_m ∧ dφ_l + φ_m dφ_k ∧ dφ_l =
-    d(φ_k φ_m dφ_l)`` on each face; by Stokes the face integrals of the right side add up to
-    edge integrals of ``φ_k φ_m ∂_t φ_l`` that cancel in pairs (``φ_k φ_m`` and the tangential
-    derivative along an edge depend only on the edge's values), so ``R`` is antisymmetric in
-    ``(k, m)`` too. With boundary the boundary edges remain and it is not.
-
-    Parameters
-    ----------
-    R : ndarray, shape (n, s, n)
-
-    Returns
-    -------
-    ndarray, shape (n, s, n)
-    """
-    n, s, _ = R.shape
-    i = np.arange(n)
-    keep = (i[None, :s, None] < i[None, None, :]) & (i[None, None, :] < i[:, None, None])
-    np.multiply(R, keep, out=R)
-    U = R - R.transpose(2, 1, 0)  # m < l < k, then m < k < l
-    U[:, :, :s] -= R[:, :, :s].transpose(0, 2, 1)  # l < m < k
-    U[:s] -= R[:s].transpose(1, 0, 2)  # k < l < m
-    U[:, :, :s] += R[:s].transpose(2, 0, 1)  # l < k < m
-    U[:s] += R[:, :, :s].transpose(1, 2, 0)  # k < m < l
-    return U
