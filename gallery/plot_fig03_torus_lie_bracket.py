@@ -99,9 +99,11 @@ def average_bracket(nu: int, nv: int) -> float:
 
 
 def sci(x: float) -> str:
-    """``x`` as mathtext with two significant digits: ``7.5\\cdot10^{-4}``."""
+    """``x`` as mathtext with two significant digits: ``0.13``, ``7.5\\cdot10^{-4}``."""
+    if 0.01 <= abs(x) < 100:
+        return f"{x:.2g}"
     mantissa, exponent = f"{x:.1e}".split("e")
-    return mantissa if int(exponent) == 0 else rf"{mantissa}\cdot10^{{{int(exponent)}}}"
+    return rf"{mantissa}\cdot10^{{{int(exponent)}}}"
 
 
 # the 128x64 torus is the figure's own mesh: its bracket b12 is already computed
@@ -124,12 +126,13 @@ arrows = {"n_seeds": 110, "arrowheads": True}
 fvfviz.plot_panels([
     {"mesh": mesh, "field": "V1", "title": r"$V_1$ (toroidal)", "clim": v_lim, **arrows},
     {"mesh": mesh, "field": "V2", "title": r"$V_2$ (poloidal)", "clim": v_lim, **arrows},
-    {"mesh": mesh, "field": "s V2", "title": r"$s V_2$,  $s = 1 + \cos(u)/2$", "clim": v_lim,
-     **arrows},
+    {"mesh": mesh, "field": "s V2", "clim": v_lim, **arrows,
+     "title": r"$s V_2$, $s = 1 + \frac{1}{2}\cos u$ ($u$: angle about $z$)"},
     {"mesh": both, "field": "[V1,V2]", "clim": b_lim, "streamlines": False,
-     "title": rf"$[V_1, V_2]$: mean $|\cdot| = {sci(fine)}$", "bar_title": r"$|[V_1, V_2]|$"},
+     "title": rf"mean $|[V_1, V_2]| = {sci(fine)}$ (paper: $10^{{-8}}$)",
+     "bar_title": r"$|[V_1, V_2]|$"},
     {"mesh": out, "field": "[V1,sV2]", "clim": b_lim,
-     "title": rf"$[V_1, sV_2]$: mean $|\cdot| = {sci(area_mean(tri, b13))}$",
+     "title": rf"mean $|[V_1, sV_2]| = {sci(area_mean(tri, b13))}$",
      "bar_title": r"$|[V_1, sV_2]|$", **arrows},
     {"mesh": mesh, "field": "closed", "clim": b_lim,
      "title": r"closed form $V_1(s)\,V_2 = -\frac{1}{2}\sin(u)\,V_2$",
