@@ -109,4 +109,4 @@ for out, label in ((plain, "plain"), (sym, "symmetric"), (anti, "anti-symmetric"
                        "camera_position": flank[sgn], "glyphs": True, "n_glyphs": 90,
                        "n_seeds": 50, "line_width": 1.5})
 fvfviz.plot_panels(panels, fvfviz.figure_path("fig11_symmetric_design.png"), rows=3,
-                   share_clim=True, panel_size=(800, 640))
+                   share_clim=True, panel_size=(720, 640))
