@@ -471,6 +471,10 @@ def test_fig11_symmetrized_random_field_opposing_the_constraints_fails(sphere) -
         g.check(P, sym, anti, partner, mirror, cells, -sym[cells])
     with pytest.raises(AssertionError):  # the plain design as the symmetric one
         g.check(P, P, anti, partner, mirror, cells, P[cells])
+    # a sign flip: the symmetric field given as the anti-symmetric one fails the symmetry error
+    # (the message is the errors' dict, not the constraints' message)
+    with pytest.raises(AssertionError, match=r"^\{'plain"):
+        g.check(P, sym, sym, partner, mirror, cells, sym[cells])
 
 
 # Fig. 12 ------------------------------------------------------------------------------------
