@@ -27,7 +27,10 @@ not the functional map the joint solve was coupled through: V1 is pushed forward
 analytic Jacobian (``J V1`` at each face's centroid, projected on M2's face) and the angle to
 V2 is measured on every face (histogram, log counts). Singular points are located by their
 discrete index (dots: red +1, blue -1; none is prescribed here, all are forced by the
-constraints and the smoothness); white dots are the shape's own constraints. The six panels
+constraints and the smoothness); white dots are the shape's own constraints. Rows: M1 from its
+left side; M2 from its left side; M2's head from the front (most singular points are on the
+ears and horns). On M2, black rings mark M1's singular points carried over by the exact
+deformation: where the designs agree, each ring holds a dot. The nine panels
 share one colour range of ``|V|``.
 
 Result: the paper's claim is **reproduced** when the transferred constraints are noisy. Mean
@@ -255,44 +258,114 @@ for weight in (0.02, 0.5):
           f"median {np.nanmedian(a):5.1f}°")
 
 # %%
-fig, ax = plt.subplots(figsize=(6.4, 4))
+SHORT = {"own constraints, uncoupled": "uncoupled", "separate, noisy transfer":
+         "separate, noisy transfer", "joint (coupled)": "joint (coupled)",
+         "separate, exact transfer": "separate, exact transfer"}
+plt.rcParams.update({"font.size": 9, "mathtext.fontset": "dejavusans"})
+fig, ax = plt.subplots(figsize=(3.6, 2.7))
 bins = np.linspace(0, 180, 37)
 styles = {"own constraints, uncoupled": ("0.55", "-"), "separate, noisy transfer": ("C3", "-"),
           "joint (coupled)": ("C0", "-"), "separate, exact transfer": ("C3", ":")}
 for label, a in ang.items():
     colour, ls = styles[label]
-    ax.hist(a[~np.isnan(a)], bins=bins.tolist(), histtype="step", lw=2, color=colour, ls=ls,
-            label=f"{label} (mean {mean[label]:.0f}°)")
+    ax.hist(a[~np.isnan(a)], bins=bins.tolist(), histtype="step", lw=1.6, color=colour, ls=ls,
+            label=f"{SHORT[label]} ({mean[label]:.0f}°)")
 ax.set_yscale("log")
 ax.set_xlim(0, 180)
+ax.set_ylim(0.7, 1e5)  # room for the legend above the curves
 ax.set_xticks(range(0, 181, 30))
-ax.set_xlabel("angle between dT(V₁) and V₂ on each face of M₂ (degrees)")
-ax.set_ylabel("faces of M₂")
-ax.legend(fontsize=8, frameon=False, loc="upper right")
-fig.tight_layout()
-fig.savefig(fvfviz.figure_path("fig12_angle_histogram.png"), dpi=150)
+ax.set_xlabel(r"angle between $dT(V_1)$ and $V_2$ per face (°)")
+ax.set_ylabel(r"faces of $M_2$")
+ax.legend(fontsize=9, frameon=False, loc="upper right", title="design (mean angle)",
+          title_fontsize=9, handlelength=1.6, borderaxespad=0.2, labelspacing=0.25)
+fig.tight_layout(pad=0.3)
+fig.savefig(fvfviz.figure_path("fig12_angle_histogram.png"), dpi=200)
 
 
 def side(mesh) -> list:
-    """Spot stands y-up, facing +z: seen from its left side (+x), a little from above."""
+    """Spot stands y-up, facing -z: seen from its left side (+x), a little from above."""
     c = np.asarray(mesh.center)
     return [tuple(c + 1.8 * mesh.length * np.array([0.9, 0.35, 0.1])), tuple(c), (0, 1, 0)]
+
+
+def head_view(mesh) -> list:
+    """The lowered head (ears, horns, face) from the front, left and above."""
+    c = np.asarray(mesh.center)
+    return [tuple(c + 1.8 * mesh.length * np.array([0.55, 0.45, -1.0])), tuple(c), (0, 1, 0)]
+
+
+def rings(mesh: pv.PolyData, ids: np.ndarray, radius: float) -> pv.PolyData:
+    """Circles of ``radius`` around the vertices ``ids`` of ``mesh``: drawn in the tangent plane,
+    each point moved to the nearest point of the surface and lifted by a tenth of the radius
+    along that face's normal, so a ring hugs ears and horns. Polylines of 32 points each."""
+    pts = np.asarray(mesh.points)[ids]
+    nrm = np.asarray(mesh.point_normals)[ids]
+    a = np.cross(nrm, np.where(np.abs(nrm[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+    a /= np.linalg.norm(a, axis=1)[:, None]
+    b = np.cross(nrm, a)
+    phi = np.linspace(0, 2 * np.pi, 33)[:-1, None, None]
+    circ = (pts + radius * (np.cos(phi) * a + np.sin(phi) * b)).transpose(1, 0, 2).reshape(-1, 3)
+    cell, near = mesh.find_closest_cell(circ, return_closest_point=True)
+    circ = near + 0.1 * radius * np.asarray(mesh.cell_normals)[cell]
+    n = len(pts)
+    cells = np.hstack([np.full((n, 1), 33), np.arange(32 * n).reshape(n, 32),
+                       np.arange(0, 32 * n, 32)[:, None]])
+    return pv.PolyData(circ, lines=cells.ravel())
+
+
+def head_part(out: pv.PolyData, on_head: np.ndarray) -> tuple[pv.PolyData, np.ndarray]:
+    """The faces of ``out`` whose three vertices are on the head (``on_head``, per vertex), with
+    the design field, and the index in ``out`` of each of its vertices."""
+    f = np.asarray(out.regular_faces)
+    keep = np.flatnonzero(on_head[f].all(axis=1))
+    verts = np.unique(f[keep])
+    part = pv.PolyData.from_regular_faces(np.asarray(out.points)[verts],
+                                          np.searchsorted(verts, f[keep]))
+    part.cell_data["design"] = np.asarray(out.cell_data["design"])[keep]
+    return part, verts
 
 
 # a few flow lines that circle close to a singular point reach the tracer's step bound: they are
 # drawn as far as they got
 warnings.filterwarnings("ignore", message=r".*flow lines stopped after", category=UserWarning)
-panels = []
+on_head = nod_angle(v, 1.0)[0] > 0.5  # where the head turns (the nod's full angle)
 shown = ("own constraints, uncoupled", "separate, noisy transfer", "joint (coupled)")
-for k, mine in enumerate((own1, own2)):  # top row M1, bottom row M2
-    for label in shown:
-        out = designs[label][k]
-        ids, idx = sings[label, k]
-        pts = np.asarray(out.points)[ids]
-        own_pts = np.asarray(out.cell_centers().points)[mine]
-        panels.append({"mesh": out, "field": "design",
-                       "title": f"{label}: M{k + 1}" + (f" ({mean[label]:.0f}°)" if k else ""),
-                       "camera_position": side(out),
-                       "markers": [(own_pts, "white", 16), (pts[idx > 0], "red", 14),
-                                   (pts[idx < 0], "blue", 14)]})
-fvfviz.plot_panels(panels, fvfviz.figure_path("fig12_joint_design.png"), rows=2, share_clim=True)
+M = {1: "$M_1$", 2: "$M_2$"}
+
+
+def dots(mesh: pv.PolyData, ids: np.ndarray, idx: np.ndarray, own_pts: np.ndarray) -> list:
+    """Markers: the shape's own constraints (white), its singular points (red +1, blue -1)."""
+    pts = np.asarray(mesh.points)[ids]
+    return [(own_pts, "white", 18), (pts[idx > 0], "red", 18), (pts[idx < 0], "blue", 18)]
+
+
+panels = []
+for label in shown:  # top row: M1
+    out = designs[label][0]
+    ids, idx = sings[label, 0]
+    panels.append({"mesh": out, "field": "design", "title": f"{SHORT[label]}: {M[1]}",
+                   "camera_position": side(out),
+                   "markers": dots(out, ids, idx, np.asarray(out.cell_centers().points)[own1])})
+for label in shown:  # middle row: M2, with M1's singular points pushed by the exact map as rings
+    out = designs[label][1]
+    ids, idx = sings[label, 1]
+    panels.append({"mesh": out, "field": "design", "camera_position": side(out),
+                   "title": f"{M[2]}: {mean[label]:.0f}° from $dT(V_1)$; rings: {M[1]}'s",
+                   "markers": dots(out, ids, idx, np.asarray(out.cell_centers().points)[own2]),
+                   "lines": rings(out, sings[label, 0][0], 1.3 * h), "lines_color": "black",
+                   "lines_width": 4.0})
+for label in shown:  # bottom row: M2's head, where most singular points are
+    out = designs[label][1]
+    part, orig = head_part(out, on_head)
+    ids, idx = sings[label, 1]
+    local = {int(o): k for k, o in enumerate(orig)}
+    mine = [k for k, i in enumerate(ids) if int(i) in local]
+    ring_ids = np.array([local[int(i)] for i in sings[label, 0][0] if int(i) in local], dtype=int)
+    own_head = [c for c in own2 if on_head[np.asarray(out.regular_faces)[c]].all()]
+    panels.append({"mesh": part, "field": "design", "camera_position": head_view(part),
+                   "title": f"head; rings to dots: {gap[label]:.1f} edges (all)",
+                   "markers": dots(out, ids[mine], idx[mine],
+                                   np.asarray(out.cell_centers().points)[own_head]),
+                   "lines": rings(part, ring_ids, 0.8 * h), "lines_color": "black",
+                   "lines_width": 4.0})
+fvfviz.plot_panels(panels, fvfviz.figure_path("fig12_joint_design.png"), rows=3, share_clim=True)
