@@ -18,9 +18,12 @@ wrong array (normals, per-vertex data) was passed.
 
 from __future__ import annotations
 
+import importlib
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from types import ModuleType
+from typing import Any, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -248,7 +251,8 @@ def _operator_basis_by_faces(mesh: TriMesh, lb: LBBasis, psi: FloatArray,
 
 def spectral_operators(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | NDArray, *,
                        dtype: type = np.float64, chunk_vertices: int | None = None,
-                       progress: Callable[[int, int], None] | None = None) -> FloatArray:
+                       progress: Callable[[int, int], None] | None = None,
+                       xp: ModuleType | str | None = None) -> FloatArray:
     """The basis operators ``D^LB_{ψ_i}`` for many fields at once, shape ``(N_D, N_f, N_f)``.
 
     ``T[i, k, l] = Σ_r A_r φ̄_k(r) ⟨∇φ_l, ψ_i⟩_r`` (Eq. 12 with Eq. 10–11). Since
@@ -284,7 +288,14 @@ def spectral_operators(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | ND
         Vertices per chunk.
     progress : callable, optional
         Called as ``progress(done_vertices, total_vertices)`` after each chunk.
+    xp : module or ``"cupy"``, optional
+        An array namespace (``numpy``, ``cupy``, or any with ``asarray``, ``matmul`` and
+        ``zeros``) for the wide products and their float64 accumulators, e.g. ``"cupy"`` to run
+        them on a GPU; the per-vertex products stay in numpy and each chunk is sent over. Off by
+        default (numpy, with preallocated products); the face-by-face path for fewer than
+        :data:`FEW_FIELDS` fields ignores it. Not measured on a GPU.
     """
+    ns = _namespace(xp)
     if lb.mesh_key != mesh.key:
         raise ValueError("the Laplace-Beltrami basis was computed on a different mesh.")
     if isinstance(fields, VectorFieldBasis):
@@ -300,7 +311,7 @@ def spectral_operators(mesh: TriMesh, lb: LBBasis, fields: VectorFieldBasis | ND
         if psi.shape[0] < FEW_FIELDS:
             return _operator_basis_by_faces(mesh, lb, psi)
         parts = _Parts(psi.shape[0], face=(np.arange(psi.shape[0]), psi))
-    return _ring_products(mesh, lb, parts, dtype, chunk_vertices, progress)
+    return _ring_products(mesh, lb, parts, dtype, chunk_vertices, progress, ns)
 
 
 @dataclass(frozen=True)
@@ -400,6 +411,45 @@ def _matmul_into(X: NDArray, start: int, left: NDArray, right: NDArray) -> None:
     np.matmul(left, right, out=dst)
 
 
+def _namespace(xp: ModuleType | str | None) -> ModuleType | None:
+    """The array namespace asked for by :func:`spectral_operators` (None: plain numpy)."""
+    if xp is None:
+        return None
+    if isinstance(xp, str):
+        if xp != "cupy":
+            raise ValueError(f"xp must be a module or 'cupy', got {xp!r}.")
+        try:
+            return importlib.import_module("cupy")
+        except ImportError as err:
+            raise ValueError("xp='cupy' needs CuPy (pip install cupy-cuda12x, with a CUDA GPU); "
+                             "leave xp unset to use numpy.") from err
+    missing = [f for f in ("asarray", "matmul", "zeros", "float64") if not hasattr(xp, f)]
+    if missing:
+        raise TypeError(f"xp must be an array namespace (numpy, cupy, ...); {xp!r} has no "
+                        f"{', '.join(missing)}.")
+    return cast(ModuleType, xp)
+
+
+def _zeros(xp: ModuleType | None, shape: tuple[int, int]) -> Any:
+    """A float64 accumulator of ``shape`` in the namespace ``xp`` (None: numpy)."""
+    return np.zeros(shape) if xp is None else xp.zeros(shape, dtype=xp.float64)
+
+
+def _accumulate(xp: ModuleType | None, acc: Any, Xt: NDArray, Bc: NDArray, out: NDArray) -> None:
+    """``acc += Xt @ Bc`` (a chunk's wide product, ``(columns, c) @ (c, rows)``, in ``Bc``'s
+    precision, added in float64): in numpy into the preallocated ``out``, else in ``xp`` with
+    the operands sent there."""
+    if xp is None:
+        acc += np.matmul(Xt, Bc, out=out)
+    else:
+        acc += xp.matmul(xp.asarray(Xt), xp.asarray(Bc))
+
+
+def _to_host(a: Any) -> FloatArray:
+    """A namespace's array as a numpy array (CuPy's ``get``; numpy's own as it is)."""
+    return np.asarray(a.get() if hasattr(a, "get") and not isinstance(a, np.ndarray) else a)
+
+
 def _pair_blocks(n: int, block: int) -> list[tuple[int, int]]:
     """Blocks ``(j0, j1)`` of :data:`SOURCE_BLOCK`-like size covering ``range(n)``."""
     return [(j0, min(j0 + block, n)) for j0 in range(0, n, block)]
@@ -455,8 +505,8 @@ def _rotated_from_pairs(Q1: FloatArray, Q2: FloatArray) -> FloatArray:
 
 
 def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
-                   chunk_vertices: int | None, progress: Callable[[int, int], None] | None
-                   ) -> FloatArray:
+                   chunk_vertices: int | None, progress: Callable[[int, int], None] | None,
+                   xp: ModuleType | None = None) -> FloatArray:
     """:func:`spectral_operators` from per-vertex ring forms, shape ``(N_D, N_f, N_f)``.
 
     On a face ``r`` the integrands are forms of the corner values:
@@ -527,16 +577,17 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
                    | ({True} if tri else set()))
     a3 = dec.face_areas(mesh) / 3.0
     # accumulated transposed, (columns, N_f): Xᵀ B runs at twice the rate of Bᵀ X here
-    acc_t = np.zeros((main, nf))
+    acc_t = _zeros(xp, (main, nf))
     # the rotated pairs within U, against the rows k ∈ S only: (columns, |S|) per bundle
     u_span = [(int(offsets[n_main + sum(len(b) for b in u_blocks[:i])]),
                int(offsets[n_main + sum(len(b) for b in u_blocks[:i + 1])]))
               for i in range(len(tri))]
-    u_acc = [np.zeros((c1 - c0, src.size)) for (c0, c1), (src, _) in zip(u_span, tri, strict=True)]
+    u_acc = [_zeros(xp, (c1 - c0, src.size))
+             for (c0, c1), (src, _) in zip(u_span, tri, strict=True)]
     # buffers reused by every chunk: a fresh one would cost its size in page faults each time
     X_buf: NDArray = np.empty((min(size, mesh.n_vertices), cols), dtype)
-    prod: NDArray = np.empty((main, nf), dtype)
-    u_prod: list[NDArray] = [np.empty(a.shape, dtype) for a in u_acc]
+    prod: NDArray = np.empty((main, nf) if xp is None else (0, 0), dtype)
+    u_prod: list[NDArray] = [np.empty(a.shape if xp is None else (0, 0), dtype) for a in u_acc]
     for v0, v1, vf, valid, uf, loc in _vertex_chunks(mesh, size):
         c = vf.shape[0]
         # (A_r/3) ⟨∇a, ∇b⟩ and (A_r/3) ⟨N × ∇a, ∇b⟩ = -(A_r/3) ⟨∇a, N × ∇b⟩ as corner forms
@@ -575,17 +626,18 @@ def _ring_products(mesh: TriMesh, lb: LBBasis, parts: _Parts, dtype: type,
                 _matmul_into(X, offsets[k], left[:, j0:j1], Phi[:, :, j0:src.size])
                 k += 1
         if main:
-            acc_t += np.matmul(X[:, :main].T, B[v0:v1].astype(dtype), out=prod)
+            _accumulate(xp, acc_t, X[:, :main].T, B[v0:v1].astype(dtype), prod)
         for (src, _), (ns, Phi, left), bl, (c0, c1), a_, p_ in zip(tri, lefts, u_blocks, u_span,
                                                                   u_acc, u_prod, strict=True):
             for j0, j1 in bl:
                 _matmul_into(X, offsets[k], left[:, ns + j0:ns + j1], Phi[:, :, ns + j0:])
                 k += 1
-            a_ += np.matmul(X[:, c0:c1].T, B[v0:v1, src].astype(dtype), out=p_)
+            _accumulate(xp, a_, X[:, c0:c1].T, B[v0:v1, src].astype(dtype), p_)
         if progress is not None:
             progress(v1, mesh.n_vertices)
     del X_buf, prod, u_prod  # the chunk buffers are not needed for the assembly below
-    acc = acc_t.T  # (N_f, columns)
+    acc = _to_host(acc_t).T  # (N_f, columns)
+    u_acc = [_to_host(a_) for a_ in u_acc]
     T = np.empty((parts.n, nf, nf))
     k = 0
 
