@@ -13,8 +13,9 @@ Writes ``benchmarks/results/<name>.json``, ``.md`` and ``.csv`` (default name ``
 The ``fvfviz_tensor`` case measures the operator tensor against the machine's floor: its nominal
 operations (``0.75 · 2 |X| N_D N_f²``, the count before the symmetries of issue 31, so exact
 savings show up as a higher effective rate), its time, a float32 ``sgemm`` of 4096² measured in
-the same process just before (best of two), and the effective rate (nominal operations over
-the time).
+the same process just before (best of two) and again just after, and the effective rate
+(nominal operations over the time); also the same ratio per second of CPU time (the tensor's
+and a 4096² ``sgemm``'s, all threads), which other work on a shared machine disturbs less.
 
 The ``fvfviz_flow`` case measures a long flow by characteristics (``flow_trace_counted``): the
 rotation about z (on the round sphere of a sphere mesh's connectivity, where ``x ∘ Φ^t`` has the
@@ -199,18 +200,20 @@ def case(method: str, spec: str, k: int) -> dict:
     return out
 
 
-def sgemm_gflops(n: int = 4096, repeat: int = 2) -> float:
+def sgemm_gflops(n: int = 4096, repeat: int = 2, *, cpu: bool = False) -> float:
     """The float32 matrix-product rate of this machine now: ``n × n`` times ``n × n``, the best
-    of ``repeat`` (after one warm-up), in GFLOP/s."""
+    of ``repeat`` (after one warm-up), in GFLOP/s; with ``cpu``, per second of this process's
+    CPU time (all threads) instead of wall time: less sensitive to other work on the machine."""
     import numpy as np
 
+    clock = time.process_time if cpu else time.perf_counter
     a = np.random.default_rng(0).standard_normal((n, n)).astype(np.float32)
     b = a @ a
     best = float("inf")
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = clock()
         np.matmul(a, a, out=b)
-        best = min(best, time.perf_counter() - t)
+        best = min(best, clock() - t)
     return 2.0 * n**3 / best / 1e9
 
 
@@ -227,14 +230,19 @@ def tensor_against_floor(v, f, k: int) -> dict:
     lb = build_lb(m, k, keep_factor=False)
     vb = vector_field_basis(m, k, lb=lb)
     sgemm = sgemm_gflops()
-    t0 = time.perf_counter()
+    sgemm_cpu = sgemm_gflops(cpu=True)
+    t0, c0 = time.perf_counter(), time.process_time()
     spectral_operators(m, lb, vb, dtype=np.float32)
-    seconds = time.perf_counter() - t0
+    seconds, cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
+    sgemm_after = sgemm_gflops()
     nominal = 0.75 * 2.0 * m.n_vertices * vb.size * lb.size**2
     return {"seconds": seconds, "n_functions": lb.size, "n_basis_fields": vb.size,
-            "nominal_ops": nominal, "sgemm_gflops": sgemm,
+            "nominal_ops": nominal, "sgemm_gflops": sgemm, "sgemm_after_gflops": sgemm_after,
             "effective_gflops": nominal / seconds / 1e9,
-            "of_sgemm": nominal / seconds / 1e9 / sgemm}
+            "of_sgemm": nominal / seconds / 1e9 / sgemm,
+            # the same per second of CPU time (both threads), against sgemm per CPU second
+            "cpu_seconds": cpu_seconds, "sgemm_gflops_per_cpu_s": sgemm_cpu,
+            "of_sgemm_cpu": nominal / cpu_seconds / 1e9 / sgemm_cpu}
 
 
 #: Diagonals travelled by the fastest points in the ``fvfviz_flow`` case (the baseline, traced
@@ -402,7 +410,9 @@ def markdown(rows: list[dict], info: dict) -> str:
                   "float32 sgemm 4096² measured in the same process):", ""]
         lines += [f"- {mesh}, N = {k}: {t['nominal_ops']:.3g} nominal operations in "
                   f"{t['seconds']:.2f} s = {t['effective_gflops']:.1f} GFLOP/s against sgemm "
-                  f"{t['sgemm_gflops']:.1f} GFLOP/s ({t['of_sgemm']:.2f} of the floor)"
+                  f"{t['sgemm_gflops']:.1f} GFLOP/s ({t['of_sgemm']:.2f} of the floor; sgemm "
+                  f"{t.get('sgemm_after_gflops', float('nan')):.1f} just after; per CPU second, "
+                  f"{t.get('of_sgemm_cpu', float('nan')):.2f} of sgemm's)"
                   for mesh, k, t in floor]
     flows = [(r["mesh"], r["fvfviz_flow"]) for r in rows if "flows" in r.get("fvfviz_flow", {})]
     if flows:
