@@ -47,14 +47,20 @@ raised and the baseline's field is unrelated (cosine < 0.5).
 # %%
 import warnings
 
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
 import numpy as np
 import pygeodesic.geodesic as geodesic
 import pyvista as pv
+from matplotlib.lines import Line2D
 
 import fvfviz
 from fvfviz import datasets
 from fvfviz.core import IndefiniteEnergyWarning
 from fvfviz.core import trace as tr
+from fvfviz.render import robust_clim
 
 N_PAIRS = 12
 
@@ -150,6 +156,18 @@ def jittered(mesh: pv.PolyData, amount: float = 0.25) -> pv.PolyData:
     return pv.PolyData.from_regular_faces(v + amount * h * d, np.asarray(mesh.regular_faces))
 
 
+def unit_rms_norm(mesh, V: np.ndarray) -> np.ndarray:
+    """``|V|`` per face (n_faces,) divided by the field's root mean square over the surface
+    (face-area weights): fields of any scale compared on one colour range."""
+    a = np.asarray(mesh.compute_cell_sizes(length=False, volume=False)["Area"])
+    norm = np.linalg.norm(V, axis=1)
+    return norm / np.sqrt(float((a * norm ** 2).sum() / a.sum()))
+
+
+BAR = "\u2223V\u2223"  # of the field scaled to RMS 1 (a U+2223 bar: VTK drops an ASCII one)
+START, END = "white", "#e41a1c"
+
+
 models = {"vase": datasets.vase(), "spot": datasets.model("spot"), "spheroid": bumpy_spheroid(),
           "spot, jittered": jittered(datasets.model("spot"))}
 rows: dict[str, dict] = {}
@@ -176,16 +194,14 @@ for name, mesh in models.items():
     rows[name] = row
     for key, out in (("fvf", ours), ("base", base)):
         tt = measure.time(np.asarray(out["akvf_0"]))
-        out.cell_data["speed"] = np.linalg.norm(out["akvf_0"], axis=1)
+        out.cell_data["speed"] = unit_rms_norm(out, np.asarray(out["akvf_0"]))
         lines = measure.lines(out, "akvf_0", tt)
         ends = np.array([lines.get_cell(k).points[[0, -1]] for k in range(lines.n_lines)])
-        panels[key].append({"mesh": out, "scalars": "speed", "bar_title": "∣V∣",
-                            "title": f"{name}: {'FVF' if key == 'fvf' else '[BCBSG10]'} "
-                                     f"{row[key]:.2f} edges"
-                                     + (" (white: start, red: end)"
-                                        if name == "vase" and key == "fvf" else ""),
-                            "lines": lines, "line_width": 3.0,
-                            "markers": [(ends[:, 0], "white", 10), (ends[:, 1], "red", 12)]})
+        panels[key].append({"mesh": out, "scalars": "speed", "bar_title": BAR,
+                            "title": f"{name}, {'FVF' if key == 'fvf' else '[BCBSG10]'}: "
+                                     f"{row[key]:.2f}",
+                            "lines": lines, "lines_width": 4.0,
+                            "markers": [(ends[:, 0], START, 13), (ends[:, 1], END, 15)]})
 
 floor = rows["vase"]["floor"]
 print(f"noise floor (the exact Killing field of the vase): {floor:.3f} mean edge lengths")
@@ -228,18 +244,54 @@ check(rows)
 # Top row: this paper's AKVFs; bottom row: the baseline's, with the same seeds and time rule.
 # The measured flow lines are the figure's content: each starts at a white dot (a vertex of a
 # measured pair) and ends at a red dot (where the flow for the panel's time carried it); the
-# colour is the field's norm; the number in the title is the distortion (mean edge lengths).
+# colour is the field's norm divided by its root mean square (one range per column: the two
+# AKVFs of a model are compared on one scale); the number in the title is the distortion (mean
+# edge lengths).
 def view(mesh, direction, up) -> list:
-    """A camera looking at the mesh's centre from ``direction``, with the model's up vector."""
+    """A camera looking at the mesh's centre from ``direction``, with ``up`` up on the screen (the
+    vase tilted a little: upright, its top reached into the title)."""
     c = np.asarray(mesh.center)
     eye = c + 1.7 * mesh.length * np.asarray(direction, float) / np.linalg.norm(direction)
     return [tuple(eye), tuple(c), tuple(up)]
 
 
-cams = {"vase": ([1, -1, 0.8], [0, 0, 1]), "spot": ([1, 0.3, 0.4], [0, 1, 0]),
+def add_key(path, entries: list[tuple[str, str | None, float]], *, dpi: int = 200) -> None:
+    """Append a one-line key under the PNG at ``path``: per entry a round marker (colour, size
+    in pixels, black rim as in the panels; colour None: text only) and its label, in the
+    panels' serif font at the titles' size (28 px)."""
+    img = plt.imread(path)
+    h, w = img.shape[:2]
+    band = 78
+    fig = plt.figure(figsize=(w / dpi, (h + band) / dpi), dpi=dpi)
+    ax = fig.add_axes((0.0, band / (h + band), 1.0, h / (h + band)))
+    ax.imshow(img, interpolation="none")
+    ax.set_axis_off()
+    pt = 72.0 / dpi  # points per pixel
+    handles = [Line2D([], [], ls="none", marker="o" if colour else "none", ms=size * pt,
+                      mfc=colour or "none", mec="black", mew=3 * pt, label=label)
+               for label, colour, size in entries]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False,
+               handletextpad=0.3, columnspacing=1.6,
+               prop={"family": "DejaVu Serif", "size": 28 * pt})
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
+cams = {"vase": ([1, -1, 1.6], [-0.3, -0.3, 1]), "spot": ([1, 0.3, 0.4], [0, 1, 0]),
         "spheroid": ([1, -0.7, 0.5], [0, 0, 1]), "spot, jittered": ([1, 0.3, 0.4], [0, 1, 0])}
-for key in ("fvf", "base"):
-    for spec, name in zip(panels[key], models, strict=True):
-        spec["camera_position"] = view(models[name], *cams[name])
-fvfviz.plot_panels(panels["fvf"] + panels["base"], fvfviz.figure_path("fig09_akvf_distortion.png"),
-                   rows=2, link_views=False)
+for col, name in enumerate(models):
+    pair = (panels["fvf"][col], panels["base"][col])
+    speeds = np.concatenate([np.asarray(spec["mesh"]["speed"]) for spec in pair])
+    areas = np.concatenate([np.asarray(spec["mesh"].compute_cell_sizes(
+        length=False, volume=False)["Area"]) for spec in pair])
+    clim, log = robust_clim(speeds, weights=areas)  # one range per column: the pair compared
+    if log:  # below a thousandth of the RMS a field moves nothing in the flow time: dark
+        clim = (max(clim[0], 1e-3), clim[1])
+    for spec in pair:
+        spec.update(camera_position=view(models[name], *cams[name]), clim=clim, log_scale=log)
+path = fvfviz.figure_path("fig09_akvf_distortion.png")
+fvfviz.plot_panels(panels["fvf"] + panels["base"], path, rows=2, link_views=False,
+                   panel_size=(720, 800))
+add_key(path, [("start of a measured flow line", START, 14), ("its end", END, 16),
+               ("top: FVF, bottom: [BCBSG10]; titles: distortion (mean edge lengths); "
+                "colour: \u2223V\u2223 of the field scaled to RMS 1", None, 0)])
