@@ -82,7 +82,7 @@ lo, hi = min(s.min(), ring_mean.min()), max(s.max(), ring_mean.max())
 shared = (0.05 * np.floor(lo / 0.05), 0.05 * np.ceil(hi / 0.05))  # round ends, nothing clipped
 fvfviz.plot_panels([
     {"mesh": out, "field": "akvf_0", "title": "AKVF $V$", "line_color": "black",
-     "arrowheads": True},
+     "line_width": 3.0, "n_seeds": 60, "arrowheads": True},
     {"mesh": sym, "scalars": "f", "title": "$f$", "bar_title": "$f$", "clim": (0.0, 1.0)},
     {"mesh": sym, "scalars": "symmetrized",
      "title": rf"$\mathrm{{sym}}(f)$, rel. error {err_sym:.2f}",
