@@ -26,15 +26,16 @@ for any field) and the energy shares sum to 1 (the parts are orthogonal by const
 # %%
 import numpy as np
 import pyvista as pv
+from matplotlib import colormaps
 from matplotlib.colors import LinearSegmentedColormap
 
 import fvfviz
 from fvfviz import datasets
 from fvfviz.core.topology import KINDS
-from fvfviz.render import field_plotter
+from fvfviz.render import enable_ssaa, field_plotter, fill_view
 
 #: Marker colour of each kind (code order of fvfviz.core.topology.KINDS).
-COLOURS = ["#d62728", "#1f5fb4", "#ff8c00", "#8e44ad", "#e377c2", "#0f9b9e"]
+COLOURS = ["#d62728", "#1f5fb4", "#e66100", "#8e44ad", "#c51b7d", "#0f8f92"]
 LEGEND = ", ".join(f"{k} {c}" for k, c in zip(KINDS, COLOURS, strict=True))
 print("markers:", LEGEND)
 
@@ -95,18 +96,40 @@ def report(top, what):
     return pts, kind
 
 
-#: Mid greys for |V| (light where the field is slow): white flow lines, black separatrices and
-#: the coloured markers all stand out on it.
-GREYS = LinearSegmentedColormap.from_list("mid_greys", ["0.88", "0.42"])
+def light(cmap: str = "viridis", *, white: float = 0.5) -> LinearSegmentedColormap:
+    """``cmap`` blended with ``white`` (0..1) of white: a light ramp on which black
+    separatrices, saturated markers and white flow lines with a dark halo all stand out."""
+    base = colormaps[cmap](np.linspace(0.0, 1.0, 256))[:, :3]
+    return LinearSegmentedColormap.from_list(f"light_{cmap}", (1 - white) * base + white)
+
+
+#: |V| in a light viridis (dark where the field is slow, as in every other figure).
+LIGHT = light("viridis")
+
+
+def lift_view(p, points: np.ndarray, *, fill: float = 0.8, lift: float = 0.08) -> None:
+    """Frame ``points`` in the current subplot (:func:`fvfviz.render.fill_view`, ``fill`` of the
+    panel), then raise them by ``lift`` of the panel's height: room for the legend below."""
+    fill_view(p, points, fill=fill)
+    cam = p.renderer.GetActiveCamera()
+    fp, pos = np.array(cam.GetFocalPoint()), np.array(cam.GetPosition())
+    up = np.array(cam.GetViewUp())
+    d = (fp - pos) / np.linalg.norm(fp - pos)
+    up = up - (up @ d) * d
+    up /= np.linalg.norm(up)
+    height = 2.0 * np.linalg.norm(fp - pos) * np.tan(np.radians(cam.GetViewAngle()) / 2)
+    cam.SetFocalPoint(*(fp - lift * height * up))
+    cam.SetPosition(*(pos - lift * height * up))
 
 
 def draw(p, mesh, field, top, title, camera):
-    """One topology panel into the current subplot of ``p``, seen from ``camera``: |V| in mid
-    greys with white flow lines (:func:`fvfviz.render.field_plotter`), the separatrices as black
+    """One topology panel into the current subplot of ``p``, seen from ``camera``: |V| in a light
+    viridis with white flow lines (:func:`fvfviz.render.field_plotter`), the separatrices as black
     tubes, the critical points as spheres coloured by kind, and a legend of the kinds present."""
     pts, kind = kinds(top)
     k = int(top.n_verts)
-    field_plotter(mesh, field, plotter=p, n_seeds=90, cmap=GREYS, camera_position=camera)
+    field_plotter(mesh, field, plotter=p, n_seeds=90, cmap=LIGHT, camera_position=camera,
+                  fill=False)
     if top.n_cells > k:
         lines = top.extract_cells(np.arange(k, top.n_cells)).extract_surface(
             algorithm="dataset_surface")
@@ -118,9 +141,10 @@ def draw(p, mesh, field, top, title, camera):
             p.add_mesh(pv.PolyData(pts[kind == c]).glyph(geom=ball, scale=False, orient=False),
                        color=colour, smooth_shading=True)
             legend.append([f"{KINDS[c]} ({int((kind == c).sum())})", colour])
-    p.add_legend(legend, bcolor="white", face="circle", size=(0.26, 0.04 * len(legend)),
+    p.add_legend(legend, bcolor="white", face="circle", size=(0.32, 0.045 * len(legend)),
                  loc="lower left", font_family="times")
-    p.add_text(title, font_size=13, color="black", font="times")
+    p.add_text(title, font_size=18, color="black", font="times", position="upper_left")
+    lift_view(p, np.asarray(mesh.points))
 
 
 # the cow's left side, and its right side from below (the belly, the far legs and horn): every
@@ -152,7 +176,7 @@ check_designed(pts, kind, asked[:3], diag)
 # below (bottom).
 p = pv.Plotter(off_screen=True, shape=(2, 2), window_size=(1600, 1640), border=False,
                theme=pv.themes.DocumentTheme())
-p.enable_anti_aliasing("ssaa")
+enable_ssaa(p)
 for row, (where, camera) in enumerate(cameras.items()):
     p.subplot(row, 0)
     draw(p, akvf, "akvf_0", top_akvf, f"the AKVF: {where}", camera)
@@ -162,7 +186,8 @@ p.screenshot(str(fvfviz.figure_path("topology_cow.png")))
 p.close()
 
 # %%
-# The Hodge parts of a field on a torus: a gradient, a rotated gradient and a dθ part.
+# The Hodge parts of a field on a torus: a gradient, a rotated gradient and a dθ part, on one
+# colour range of |V| (the parts' shares of the energy are compared).
 torus = datasets.torus(72, 36)
 p = np.asarray(torus.points)
 grad = torus.fvf_gradient(p[:, 0] * p[:, 2])["gradient"]
@@ -178,8 +203,12 @@ print(f"cos(harmonic part, dθ) = {check_hodge(shares, np.asarray(parts['hodge_h
 
 top_cam = [(0.0, -2.6, 2.6), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
 fvfviz.plot_panels([
-    {"mesh": parts, "field": "V", "title": "V"},
-    {"mesh": parts, "field": "hodge_gradient", "title": f"gradient ({shares[0]:.0%})"},
-    {"mesh": parts, "field": "hodge_cogradient", "title": f"co-gradient ({shares[1]:.0%})"},
-    {"mesh": parts, "field": "hodge_harmonic", "title": f"harmonic ({shares[2]:.0%})"},
-], fvfviz.figure_path("topology_hodge.png"), camera_position=top_cam, rows=2)
+    {"mesh": parts, "field": "V", "title": r"$V = \nabla u + N \times \nabla v + h$",
+     "arrowheads": True},
+    {"mesh": parts, "field": "hodge_gradient", "arrowheads": True,
+     "title": rf"gradient $\nabla u$: {shares[0]:.0%} of the energy"},
+    {"mesh": parts, "field": "hodge_cogradient", "arrowheads": True,
+     "title": rf"co-gradient $N \times \nabla v$: {shares[1]:.0%}"},
+    {"mesh": parts, "field": "hodge_harmonic", "arrowheads": True,
+     "title": f"harmonic $h$: {shares[2]:.0%}"},
+], fvfviz.figure_path("topology_hodge.png"), camera_position=top_cam, rows=2, share_clim=True)
