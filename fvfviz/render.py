@@ -245,18 +245,22 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
         Colour ``|V|`` on a log scale (``clim`` must then be positive).
     print_quality : bool, default: False
         The figure style of :func:`plot_field` and :func:`plot_panels` (see Notes). Off: the
-        interactive style (the texture multiplied by the colour map, intensity 0.8, no
+        interactive style (the texture multiplied by the colour map with no bias, no
         anti-aliasing passes), which keeps the fine high-contrast streaks the explorer's
         texture check measures.
 
     Notes
     -----
-    With ``print_quality`` the texture is contrast-stretched (VTK's enhanced LIC: a high-pass pass between two
-    convolutions, then the intensities stretched to the full range) and anti-aliased (VTK's
-    LIC anti-alias passes), and the colour map is blended with it (``ColorMode`` 0, LIC
-    intensity 0.55) instead of multiplied: on the dark end of a colour map a multiplied texture
-    vanishes. The unit-speed vectors (``NormalizeVectors``) give streaks of one length where the
-    field is weak too.
+    With ``print_quality`` the texture is VTK's enhanced LIC (a high-pass pass between two
+    convolutions), contrast-stretched on the LIC alone (the lowest and highest
+    :data:`LIC_STRETCH` of its range clipped, the rest stretched to [0, 1]) and anti-aliased
+    once; the colour map MODULATES it: each pixel is the map's colour (lit with
+    :data:`LIC_AMBIENT`, :data:`LIC_DIFFUSE`) times ``clamp(LIC_MAP_BIAS + LIC, 0, 1)``, so the
+    map's colours stay saturated and the streaks read as darker lines in them. VTK's
+    stretch of the final colour (``EnhanceContrast`` 2 or 3) is not used: it shows straight
+    bands of another brightness across the surface (ghosting). On the darkest entries of a colour map the
+    streaks are faint. The unit-speed vectors (``NormalizeVectors``) give streaks of one
+    length where the field is weak too.
     """
     from vtkmodules.vtkRenderingLICOpenGL2 import vtkSurfaceLICMapper
 
@@ -277,12 +281,12 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     lic.SetStepSize(float(step_size))
     if print_quality:
         lic.SetEnhancedLIC(1)
-        lic.SetEnhanceContrast(3)  # ENHANCE_CONTRAST_BOTH: the LIC and the final colour
-        lic.SetLowLICContrastEnhancementFactor(0.02)
-        lic.SetHighLICContrastEnhancementFactor(0.02)
-        lic.SetAntiAlias(2)
-        lic.SetColorMode(0)
-        lic.SetLICIntensity(0.55)
+        lic.SetEnhanceContrast(1)  # the LIC only: stretching the final colour too ghosts bands
+        lic.SetLowLICContrastEnhancementFactor(LIC_STRETCH)
+        lic.SetHighLICContrastEnhancementFactor(LIC_STRETCH)
+        lic.SetAntiAlias(1)
+        lic.SetColorMode(1)  # colour x clamp(bias + LIC): the map's colours stay saturated
+        lic.SetMapModeBias(LIC_MAP_BIAS)
     else:
         lic.SetEnhanceContrast(1)
         lic.SetColorMode(1)
@@ -299,7 +303,20 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     mapper.SelectColorArray("lic_norm")
     mapper.SetScalarRange(lo, hi)
     mapper.ScalarVisibilityOn()
-    return pv.Actor(mapper=mapper)
+    actor = pv.Actor(mapper=mapper)
+    if print_quality:  # a brighter base colour: the multiplied streaks darken it
+        actor.prop.ambient, actor.prop.diffuse = LIC_AMBIENT, LIC_DIFFUSE
+    return actor
+
+
+#: Print-quality LIC (:func:`lic_actor`): the share of the LIC's intensity range cut off at each
+#: end before it is stretched to [0, 1] (VTK's contrast-enhancement factors).
+LIC_STRETCH = 0.25
+#: Print-quality LIC: the shown colour is the map's colour times ``clamp(bias + LIC, 0, 1)``.
+LIC_MAP_BIAS = 0.2
+#: Print-quality LIC lighting (ambient, diffuse): the colour map's colours at about their full
+#: brightness on lit faces, so the multiplied texture does not darken the whole surface.
+LIC_AMBIENT, LIC_DIFFUSE = 0.4, 0.7
 
 
 def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,

@@ -179,8 +179,13 @@ def test_barycentric_recovers_known_weights_and_clamps_outside() -> None:
 #: (area-weighted 2-98%, log past two decades) 0.12, 0.23, 0.09.
 DARK_SHARE_MAX = {"camel-gallop-01": 0.2, "bunny": 0.16}
 #: LIC luminance standard deviation over the object: old (multiplied, intensity 0.8) 20, 15, 9.5;
-#: new (blended 0.55, enhanced contrast, anti-aliased) 44, 39, 37.
+#: then (blended 0.55, contrast of LIC and colour enhanced: ghost bands) 44, 39, 37; the LIC's
+#: contrast alone enhanced, blended: 16-18; now (the LIC stretched, the colour multiplied by
+#: clamp(0.2 + LIC)) camel 26.5.
 LIC_LUMINANCE_STD_MIN = 25.0
+#: Median HSV saturation of the LIC's object pixels: the colour map's colours must show, not a
+#: washed-out grey (camel: blended 0.26; multiplied 0.72).
+LIC_SATURATION_MIN = 0.5
 
 
 @pytest.fixture(scope="module")
@@ -201,14 +206,20 @@ def test_real_mesh_norm_not_uniformly_dark(akvf_models, name, tmp_path) -> None:
 
 @pytest.mark.filterwarnings("ignore")
 def test_real_mesh_lic_has_contrast_and_fills_panel(akvf_models, tmp_path) -> None:
+    """The LIC has contrast (luminance spread) and the colour map shows through (saturated, not
+    the grey of a blended texture); the object fills the panel."""
     from .images import object_mask
 
     img = fvfviz.plot_field(akvf_models["camel-gallop-01"], "akvf_0", lic=True,
                             streamlines=False, screenshot=tmp_path / "l.png",
                             window_size=(800, 600))
     mask = object_mask(img)
-    lum = np.asarray(img, float).mean(axis=2)
+    rgb = np.asarray(img, float)[..., :3] / 255.0
+    lum = rgb.mean(axis=2) * 255.0
     assert lum[mask].std() > LIC_LUMINANCE_STD_MIN
+    top, low = rgb.max(axis=2), rgb.min(axis=2)
+    saturation = (top - low) / np.maximum(top, 1e-9)
+    assert np.median(saturation[mask]) > LIC_SATURATION_MIN
     # framing: the object spans most of the free width or height (old 'iso' framing: 0.69)
     rows, cols = np.nonzero(mask)
     span = max(np.ptp(rows) / img.shape[0], np.ptp(cols) / (0.84 * img.shape[1]))
