@@ -106,7 +106,7 @@ for out, label in ((plain, "plain"), (sym, "symmetric"), (anti, "anti-symmetric"
              [(centers[cells], "magenta", 24)]),
             (-1, right_title[label], [(mirrored, "white", 24)])):
         panels.append({"mesh": out, "field": "design", "title": title, "markers": marks,
-                       "camera_position": flank[sgn], "glyphs": True, "n_glyphs": 90,
+                       "camera_position": flank[sgn], "glyphs": True, "n_glyphs": 70,
                        "n_seeds": 50, "line_width": 1.5})
 fvfviz.plot_panels(panels, fvfviz.figure_path("fig11_symmetric_design.png"), rows=3,
                    share_clim=True, panel_size=(720, 640))
