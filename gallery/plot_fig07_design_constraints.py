@@ -12,7 +12,7 @@ in a truncated basis meets only approximately, with ± pairs of spurious singula
 the smoothest unit field of a *trivial connection* (Crane, Desbrun and Schröder 2010;
 ``method="connection"``): the field whose angle has the least Dirichlet energy among those with
 exactly the prescribed indices, rotated so each +1 has its kind (the model's angle to the radial
-direction on three rings). Top row: a source on the back, a sink on the rump, a
+direction on three rings). Top row: a source on the neck, a sink on the rump, a
 vortex on the left flank and a saddle on the right one, on spot, seen from the left and from
 the right; the indices sum to χ = 2, so
 these four are the field's only singular points. Bottom left: the paper's least squares in the
@@ -109,7 +109,7 @@ cos, cos_near = check_direction(np.asarray(got), want, np.asarray(out1["design"]
 print(f"cosine with the prescribed direction: {cos:.4f}")
 print(f"mean cosine on the {near.size} unconstrained faces nearby: {cos_near:.3f}")
 
-# four singularities: back, rump, left flank, right flank (indices 1 + 1 + 1 - 1 = χ = 2)
+# four singularities: neck, rump, left flank, right flank (indices 1 + 1 + 1 - 1 = χ = 2)
 pts = np.array([[0.0, 0.6, 0.1], [0.0, 0.25, 0.75], [0.45, 0.05, 0.1], [-0.45, 0.05, 0.1]])
 P = np.asarray(spot.points)
 where = [int(np.argmin(np.linalg.norm(P - p, axis=1))) for p in pts]
@@ -193,10 +193,10 @@ heading = arrow(c[cell], want, normal, 0.22 * spot.length, 0.5 * h)
 path = fvfviz.figure_path("fig07_design_constraints.png")
 flow = {"field": "design", "arrowheads": True, "line_width": 2.5, "n_seeds": 90}
 fvfviz.plot_panels([
-    {"mesh": out2, **flow, "title": "trivial connection: left flank", "markers": markers,
-     "camera_position": [(2.0, 1.9, 2.1), (0, 0.1, 0.2), (0, 1, 0)]},
-    {"mesh": out2, **flow, "title": "trivial connection: right flank", "markers": markers,
-     "camera_position": [(-2.2, 1.6, 2.0), (0, 0.05, 0.2), (0, 1, 0)]},
+    {"mesh": out2, **flow, "title": "trivial connection, left", "markers": markers,
+     "camera_position": [(2.4, 1.5, 1.6), (0, 0.1, 0.2), (0, 1, 0)]},
+    {"mesh": out2, **flow, "title": "trivial connection, right", "markers": markers,
+     "camera_position": [(-2.6, 0.8, 1.6), (0, 0.05, 0.2), (0, 1, 0)]},
     {"mesh": basis, **flow, "title": f"least squares in the basis: {b_ids.size} singular points",
      "markers": singularity_markers(P, b_index, prescribed),
      "camera_position": [(2.8, -0.9, 0.9), (0, 0.0, 0.2), (0, 1, 0)]},
