@@ -35,6 +35,7 @@ holds for any field on spot).
 
 # %%
 import warnings
+from collections.abc import Sequence
 
 import matplotlib
 
@@ -165,7 +166,7 @@ def singularity_markers(points: np.ndarray, index: np.ndarray, kinds: dict[int, 
     return out
 
 
-def add_key(path, entries: list[tuple[str, str, float]], *, ncol: int, dpi: int = 200) -> None:
+def add_key(path, entries: Sequence[tuple[str, str, float]], *, ncol: int, dpi: int = 200) -> None:
     """Append a key under the PNG at ``path``: one round marker (colour, size in pixels, black
     rim as in the panels) and its label per entry, in the panels' serif font at the titles'
     size (28 px)."""

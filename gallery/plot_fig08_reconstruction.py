@@ -20,6 +20,8 @@ any field on the sphere).
 """
 
 # %%
+from collections.abc import Sequence
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -134,7 +136,7 @@ def direction_lines(mesh, name: str):
     return fvfviz.streamlines(mesh, unit, n_seeds=140, time=0.3)
 
 
-def add_key(path, entries: list[tuple[str, str, float]], *, dpi: int = 200) -> None:
+def add_key(path, entries: Sequence[tuple[str, str, float]], *, dpi: int = 200) -> None:
     """Append a one-line key under the PNG at ``path``: one round marker (colour, size in
     pixels, black rim as in the panels) and its label per entry, in the panels' serif font at
     the titles' size (28 px)."""

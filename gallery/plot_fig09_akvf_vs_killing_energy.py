@@ -46,6 +46,7 @@ raised and the baseline's field is unrelated (cosine < 0.5).
 
 # %%
 import warnings
+from collections.abc import Sequence
 
 import matplotlib
 
@@ -255,7 +256,7 @@ def view(mesh, direction, up) -> list:
     return [tuple(eye), tuple(c), tuple(up)]
 
 
-def add_key(path, entries: list[tuple[str, str | None, float]], *, dpi: int = 200) -> None:
+def add_key(path, entries: Sequence[tuple[str, str | None, float]], *, dpi: int = 200) -> None:
     """Append a one-line key under the PNG at ``path``: per entry a round marker (colour, size
     in pixels, black rim as in the panels; colour None: text only) and its label, in the
     panels' serif font at the titles' size (28 px)."""
