@@ -125,4 +125,4 @@ fvfviz.plot_panels([
     {"field": "grad f", "title": r"$\nabla f$", "n_seeds": 90, "bar_title": grad_bar, **heads},
     {"scalars": "D_V f", "title": r"$D_V f$ (red: $V \perp \nabla f$)", "cmap": "coolwarm",
      "clim": (-lim, lim), "bar_title": "$D_V f$", **zero_spot})],
-    fvfviz.figure_path("fig02_directional_derivative.png"), rows=2)
+    fvfviz.figure_path("fig02_directional_derivative.png"), rows=2, panel_size=(640, 720))

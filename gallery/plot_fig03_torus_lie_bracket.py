@@ -121,7 +121,7 @@ closed = (-0.5 * np.sin(u))[:, None] * V2
 mesh.cell_data["closed"] = closed
 v_lim = (0.0, float(max(np.linalg.norm(F, axis=1).max() for F in (V1, V2))))
 b_lim = (0.0, float(np.percentile(np.linalg.norm(b13, axis=1), 99)))
-cam = [(2.6, -2.6, 2.4), (0, 0, 0), (0, 0, 1)]
+cam = [(2.3, -2.3, 3.3), (0, 0, 0), (0, 0, 1)]  # from 45° above: the torus fills the panel
 arrows = {"n_seeds": 110, "arrowheads": True}
 fvfviz.plot_panels([
     {"mesh": mesh, "field": "V1", "title": r"$V_1$ (toroidal)", "clim": v_lim, **arrows},
@@ -137,4 +137,5 @@ fvfviz.plot_panels([
     {"mesh": mesh, "field": "closed", "clim": b_lim,
      "title": r"closed form $V_1(s)\,V_2 = -\frac{1}{2}\sin(u)\,V_2$",
      "bar_title": r"$|V_1(s)\,V_2|$", **arrows},
-], fvfviz.figure_path("fig03_torus_lie_bracket.png"), camera_position=cam, rows=2)
+], fvfviz.figure_path("fig03_torus_lie_bracket.png"), camera_position=cam, rows=2,
+   panel_size=(640, 720))

@@ -56,4 +56,4 @@ fvfviz.plot_panels([
     {"mesh": out, "field": f"akvf_{k}", "title": f"$V_{k + 1}$", "clim": lim, **heads}
     for k in range(3)
 ] + [{"mesh": b, "field": "V4", "title": rf"$V_4 = [V_1, V_2]$,  $\cos(V_4, V_3) = {cos:.2f}$",
-      **heads}], fvfviz.figure_path("fig04_sphere_killing.png"))
+      **heads}], fvfviz.figure_path("fig04_sphere_killing.png"), panel_size=(640, 720))
