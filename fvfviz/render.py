@@ -220,7 +220,7 @@ def _point_vectors(br: Surface, V: FloatArray) -> FloatArray:
 def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: int = 1,
               steps: int = 40, step_size: float = 0.4, cmap: str = "viridis",
               clim: Sequence[float] | None = None, log_scale: bool = False,
-              print_quality: bool = False) -> pv.Actor:
+              print_quality: bool = False, above_color: Any = None) -> pv.Actor:
     """A surface line-integral-convolution actor (``vtkSurfaceLICMapper``) coloured by ``|V|``.
 
     Deterministic: the noise texture comes from ``seed``.
@@ -243,6 +243,8 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
         Colour range (default: :func:`robust_clim` of ``|V|`` at the vertices).
     log_scale : bool, default: False
         Colour ``|V|`` on a log scale (``clim`` must then be positive).
+    above_color : colour, optional
+        Colour of norms above ``clim`` (default: the top of the colour map).
     print_quality : bool, default: False
         The figure style of :func:`plot_field` and :func:`plot_panels` (see Notes). Off: the
         interactive style (the texture multiplied by the colour map with no bias, no
@@ -298,6 +300,8 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     lut = pv.LookupTable(cmap=cmap, scalar_range=(lo, hi))
     if log_scale:
         lut.log_scale = True
+    if above_color is not None:
+        lut.above_range_color = above_color
     mapper.SetLookupTable(lut)
     mapper.SetScalarModeToUsePointFieldData()
     mapper.SelectColorArray("lic_norm")
@@ -328,7 +332,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                   plotter: pv.Plotter | None = None,
                   clim: tuple[float, float] | None = None, log_scale: bool | None = None,
                   bar_title: str | None = None, fill: bool = True,
-                  arrowheads: bool = False) -> pv.Plotter:
+                  arrowheads: bool = False, above_color: Any = None) -> pv.Plotter:
     """A plotter holding the paper's style of figure; see :func:`plot_field` (``clim``: the
     colour range of the field's norm, e.g. shared between panels that are compared).
 
@@ -379,6 +383,10 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         ``5 * line_width + 6`` screen pixels long) at the downstream end of each flow line, so
         the flow's direction reads. Sized for the camera at the end of this call: with
         ``fill=False`` set the view before (``camera_position``).
+    above_color : colour, optional
+        Colour of norms above ``clim`` (e.g. a range set by a reference panel: what exceeds it
+        reads as out of range, not as the top of the map); the colour bar shows it in a box
+        above the bar. Default: the top of the colour map.
     """
     mesh = _bridge.as_polydata(mesh)
     name = _field_name(mesh, field)
@@ -401,7 +409,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         log = False
     title_bar = _log_titled(bar_title if bar_title is not None else BAR_TITLE, log)
     if lic:
-        actor = lic_actor(surf, name, cmap=cmap, clim=clim, log_scale=log, print_quality=True)
+        actor = lic_actor(surf, name, cmap=cmap, clim=clim, log_scale=log, print_quality=True,
+                          above_color=above_color)
         p.add_actor(actor)
         _style_bar(p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(title_bar, p)))
     else:
@@ -410,7 +419,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         shown.point_data[f"{name} norm"] = _vertex_mean(surf, norm)
         p.add_mesh(shown, scalars=f"{name} norm", preference="point", cmap=cmap,
                    show_scalar_bar=False, clim=clim, log_scale=log, smooth_shading=True,
-                   split_sharp_edges=True)
+                   split_sharp_edges=True, above_color=above_color)
         _style_bar(p.add_scalar_bar(**_bar_args(title_bar, p)))
     lines = _streamlines(surf, name, n_seeds=n_seeds, time=time) if streamlines else None
     if lines is not None and lines.n_points:
@@ -960,6 +969,10 @@ def _style_bar(bar: Any) -> None:
     bar.SetVerticalTitleSeparation(8)
     bar.UnconstrainedFontSizeOn()
     lut = bar.GetLookupTable()
+    if lut is not None and hasattr(lut, "GetUseAboveRangeColor") and lut.GetUseAboveRangeColor():
+        bar.DrawAboveRangeSwatchOn()  # a box above the bar, labelled "> top of the range"
+        bar.SetAboveRangeAnnotation(f"> {lut.GetRange()[1]:.2g}")
+        _use_font(bar.GetAnnotationTextProperty(), bar.GetLabelTextProperty().GetFontSize())
     if lut is not None:
         lo, hi = lut.GetRange()
         log = bool(lut.UsingLogScale()) if hasattr(lut, "UsingLogScale") else False
@@ -1233,7 +1246,9 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     (a list of ``(points, colour)`` pairs) and ``lines`` (extra PolyData drawn over a light
     halo in ``lines_color`` and ``lines_width``; default ``line_color`` and ``line_width`` when
     given, else black and 3 px), ``bar_title`` (the colour bar's title; default ``∣V∣`` for
-    fields, the array's name for scalars), ``streamlines`` (bool), ``log_scale``.
+    fields, the array's name for scalars), ``streamlines`` (bool), ``log_scale``,
+    ``above_color`` (field panels: the colour of norms above ``clim``, see
+    :func:`field_plotter`).
     ``title`` and ``bar_title`` typeset ``$...$`` with matplotlib's mathtext (serif, like the
     rest; e.g. ``"$N_D = 16$"``, ``"$f\\circ\\Phi^t$"``); without matplotlib the spans are
     shown as unicode text (``f∘Φᵗ``). Non-negative
@@ -1306,7 +1321,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                           line_color=spec.get("line_color", "white"),
                           line_width=float(spec.get("line_width", 2.0)),
                           camera_position=camera, clim=clim, log_scale=log,
-                          bar_title=spec.get("bar_title"), fill=heads, arrowheads=heads)
+                          bar_title=spec.get("bar_title"), fill=heads, arrowheads=heads,
+                          above_color=spec.get("above_color"))
         else:
             surf = pv.PolyData(mesh.points, faces=mesh.faces)
             arr = spec["scalars"]

@@ -429,3 +429,23 @@ def test_colour_bar_labels_round_and_large(sphere) -> None:
         title, label = bar.GetTitleTextProperty(), bar.GetLabelTextProperty()
         assert label.GetFontSize() >= 0.6 * title.GetFontSize()
         p.close()
+
+
+def test_above_color_marks_norms_above_the_range(sphere, tmp_path) -> None:
+    """With ``clim`` (0.2, 0.5) on the rotation (|V| = distance from the axis, up to 1) the band
+    around the equator is above the range: red, and the bar gets a "> 0.5" box; without
+    ``above_color`` no pixel is that red (the map's top is yellow)."""
+    def red_share(img: np.ndarray) -> float:
+        a = np.asarray(img, float)[..., :3]
+        return float(((a[..., 0] > 150) & (a[..., 1] < 80) & (a[..., 2] < 80)).mean())
+
+    kw = {"window_size": (400, 300), "streamlines": False, "clim": (0.2, 0.5)}
+    plain = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "a.png", **kw)
+    marked = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "b.png",
+                               above_color="#e31a1c", **kw)
+    assert red_share(plain) == 0.0
+    assert red_share(marked) > 0.1  # |V| > 0.5 is 87% of the sphere's area, seen from iso
+    p = fvfviz.render.field_plotter(sphere, "rot", off_screen=True, above_color="red", **kw)
+    bar = next(iter(p.scalar_bars.values()))
+    assert bar.GetDrawAboveRangeSwatch() and bar.GetAboveRangeAnnotation() == "> 0.5"
+    p.close()
