@@ -120,7 +120,7 @@ with warnings.catch_warnings():  # spot has no exact Killing field: its AKVF is 
 sx = np.asarray(spot.points)
 speed = np.linalg.norm(spot["akvf_0"], axis=1)
 top = np.asarray(spot.cell_centers().points)[np.argmax(speed)]  # where the field moves most
-t1 = float(0.15 * spot.length / speed.max())  # the bump travels about its own width, then twice
+t1 = float(0.12 * spot.length / speed.max())  # the bump travels about its own width, then twice
 # f o Phi^t(p) = f(Phi^t p): the bump moves against the field. It starts one step downstream of
 # the fastest point, so it crosses the rump: left flank (t = 0), top (t1), right flank (2 t1)
 path = spot.fvf_streamlines("akvf_0", seeds=top[None], time=t1, direction="forward")
@@ -138,7 +138,7 @@ for k, t in enumerate(spot_times):
 # t = 3, z o Phi^t < 0 only within 0.1 of the south pole); spot is seen from behind and above
 # (head away), so the bump's path over the rump is in view
 south_cam = [(2.4, -1.1, -3.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
-spot_cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * np.array([-0.3, 0.8, 1.0])),
+spot_cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * np.array([-0.35, 0.75, 1.0])),
             tuple(spot.center), (0, 1, 0)]
 e_tr3, e_sp3, sp_max3 = errors[3.0]
 
