@@ -39,6 +39,10 @@ advantage is that it does not carry the map's noise. fvfviz says so: the noisy m
 ``TransportQualityWarning`` (pulled-back eigenfunctions with 11.5× their Dirichlet energy),
 the situation this figure is about, so the script silences it.
 
+Figure: LIC multiplied into the colour of ``|V|``; one colour range for the four panels, the
+truth's (its area-weighted 2-98% range, 0.23..5.8, log scale), with norms above it in red: 30%
+of N's area for the differential (its ringing), 1.7% for the functional transport.
+
 Claims checked (``check``; a sign-flipped, random or untransported field fails it,
 ``tests/test_gallery_claims.py``): the functional transport is within ``cos ≥ 0.9`` (L2 cosine;
 a sign error would give ≤ -0.9) and 20% in L2 norm of the truth, and its L2 error is below 0.6×
@@ -60,6 +64,7 @@ from fvfviz.core import trace
 
 JITTER, WIDTH, N_BUMPS = 3.0, 0.15, 10  # map noise (mean edge lengths); the field's vortices
 N_F = 80  # eigenfunctions that low-pass the map (the deformation is smooth)
+OUT_OF_RANGE = "#e31a1c"  # norms above the truth's colour range: a red no viridis entry is near
 
 
 def stretch(p: np.ndarray) -> np.ndarray:
@@ -183,7 +188,10 @@ for k, V in {**fields, "untransported (identity)": untransported}.items():
 c2, q2, c3, q3 = check(areas, fields["pushforward"], fields["differential"], untransported, truth)
 
 # %%
-# one colour range for the four panels (compared): the robust 2-98% range of all their norms
+# one colour range for the four panels (compared): the truth's, the robust 2-98% range of its
+# norm (area-weighted), on a log scale (it spans 1.4 decades: linear, most of the surface would
+# be the map's darkest tenth); norms above it are red, so the differential's ringing reads as
+# out of range instead of setting the range
 
 
 def side(mesh) -> list:
@@ -194,14 +202,18 @@ def side(mesh) -> list:
     return [tuple(eye), tuple(c), (0.0, 1.0, 0.0)]
 
 
+(lo, hi), _ = fvfviz.render.robust_clim(np.linalg.norm(truth, axis=1), weights=areas)
+above = {k: float(areas[np.linalg.norm(V, axis=1) > hi].sum() / areas.sum())
+         for k, V in fields.items()}
+print(f"colour range (the truth's) {lo:.2g}..{hi:.2g}; share of N above it: "
+      f"functional {above['pushforward']:.3f}, differential {above['differential']:.3f}")
+style = {"lic": True, "clim": (lo, hi), "log_scale": True, "above_color": OUT_OF_RANGE}
 fvfviz.plot_panels([
-    {"mesh": M, "field": "V1", "title": "V₁ on M (spot)", "lic": True,
-     "camera_position": side(M)},
-    {"mesh": N, "field": "truth", "title": "truth dT(V₁) on N", "lic": True,
-     "camera_position": side(N)},
+    {"mesh": M, "field": "V1", "title": "$V_1$ on M (spot)", "camera_position": side(M), **style},
+    {"mesh": N, "field": "truth", "title": "truth $dT(V_1)$ on N", "camera_position": side(N),
+     **style},
     {"mesh": out["pushforward"], "field": "transported",
-     "title": f"functional, noisy map (cos {c2:.2f})", "lic": True, "camera_position": side(N)},
+     "title": f"functional, noisy map (cos {c2:.2f})", "camera_position": side(N), **style},
     {"mesh": out["differential"], "field": "transported",
-     "title": f"differential, noisy map (cos {c3:.2f})", "lic": True,
-     "camera_position": side(N)},
-], fvfviz.figure_path("fig05_transport.png"), rows=2, panel_size=(1000, 700), share_clim=True)
+     "title": f"differential, noisy map (cos {c3:.2f})", "camera_position": side(N), **style},
+], fvfviz.figure_path("fig05_transport.png"), rows=2, panel_size=(1000, 700))
