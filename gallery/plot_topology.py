@@ -141,7 +141,8 @@ def draw(p, mesh, field, top, title, camera):
             p.add_mesh(pv.PolyData(pts[kind == c]).glyph(geom=ball, scale=False, orient=False),
                        color=colour, smooth_shading=True)
             legend.append([f"{KINDS[c]} ({int((kind == c).sum())})", colour])
-    p.add_legend(legend, bcolor="white", face="circle", size=(0.32, 0.045 * len(legend)),
+    # wide enough for the longest kind: the entries' height sets one text size in every panel
+    p.add_legend(legend, bcolor="white", face="circle", size=(0.4, 0.04 * len(legend)),
                  loc="lower left", font_family="times")
     p.add_text(title, font_size=18, color="black", font="times", position="upper_left")
     lift_view(p, np.asarray(mesh.points))
