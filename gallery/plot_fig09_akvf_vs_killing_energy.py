@@ -292,7 +292,7 @@ for col, name in enumerate(models):
         spec.update(camera_position=view(models[name], *cams[name]), clim=clim, log_scale=log)
 path = fvfviz.figure_path("fig09_akvf_distortion.png")
 fvfviz.plot_panels(panels["fvf"] + panels["base"], path, rows=2, link_views=False,
-                   panel_size=(720, 800))
+                   panel_size=(640, 800))
 add_key(path, [("start of a measured flow line", START, 14), ("its end", END, 16),
                ("top: FVF, bottom: [BCBSG10]; titles: distortion (mean edge lengths); "
                 "colour: \u2223V\u2223 of the field scaled to RMS 1", None, 0)])
