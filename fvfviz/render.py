@@ -47,6 +47,7 @@ __all__ = [
     "plot_panels",
     "streamlines",
     "tick_format",
+    "title_bottom",
 ]
 
 
@@ -431,7 +432,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         _add_title(p, title, font_size=12)
     p.camera_position = camera_position
     if fill:
-        fill_view(p, surf.points)
+        fill_view(p, surf.points, top=title_bottom(p, font_size=12, lines=title.count("\n") + 1)
+                  if title else 1.0)
     if arrowheads and lines is not None and lines.n_points:
         add_arrowheads(p, surf, lines, color=line_color, width=line_width,
                        halo=halo_for(line_color))
@@ -754,9 +756,10 @@ def add_arrowheads(p: pv.Plotter, mesh: pv.PolyData, lines: pv.PolyData, *,
 
 
 def fill_view(p: pv.Plotter, points: ArrayLike, *, fill: float = 0.92,
-              right: float = 0.84) -> None:
+              right: float = 0.84, top: float = 1.0) -> None:
     """Zoom and pan the active renderer's camera so ``points`` fill ``fill`` of the viewport's
-    part left of ``right`` (the colour bar's side), keeping the view direction.
+    part left of ``right`` (the colour bar's side) and below ``top`` (a title's), keeping the
+    view direction.
 
     Parameters
     ----------
@@ -767,6 +770,8 @@ def fill_view(p: pv.Plotter, points: ArrayLike, *, fill: float = 0.92,
         Share of the free width or height the object's projection takes.
     right : float, default: 0.84
         The free part of the viewport ends there (fraction of its width).
+    top : float, default: 1.0
+        ... and there (fraction of its height from the bottom; e.g. :func:`title_bottom`).
     """
     pts = np.asarray(points, float).reshape(-1, 3)
     if len(pts) > 4000:
@@ -784,11 +789,12 @@ def fill_view(p: pv.Plotter, points: ArrayLike, *, fill: float = 0.92,
         ndc = hp[:, :2] / hp[:, 3:4]  # in [-1, 1] over the viewport
         lo, hi = ndc.min(axis=0), ndc.max(axis=0)
         free_w = (right * 2.0)  # ndc width of the free part: from -1 to 2*right-1
-        cx_target = -1.0 + free_w / 2.0
+        free_h = (top * 2.0)
+        cx_target, cy_target = -1.0 + free_w / 2.0, -1.0 + free_h / 2.0
         size = np.maximum(hi - lo, 1e-9)
-        zoom = fill * min(free_w / size[0], 2.0 / size[1])
+        zoom = fill * min(free_w / size[0], free_h / size[1])
         # pan: move the focal point and position by the world offset of the centre's shift
-        shift = np.array([(lo[0] + hi[0]) / 2 - cx_target, (lo[1] + hi[1]) / 2])
+        shift = np.array([(lo[0] + hi[0]) / 2 - cx_target, (lo[1] + hi[1]) / 2 - cy_target])
         fp, pos = np.array(cam.GetFocalPoint()), np.array(cam.GetPosition())
         dist = np.linalg.norm(pos - fp)
         up = np.array(cam.GetViewUp())
@@ -923,16 +929,40 @@ def mathtext_style() -> Iterator[None]:
         yield
 
 
+def _title_pixels(p: pv.Plotter, font_size: int) -> int:
+    """A title's font size in pixels on ``p``'s current panel (:data:`TITLE_POINTS_PER_PANEL`)."""
+    return int(np.clip(round(font_size * _panel_height(p) / TITLE_POINTS_PER_PANEL), 12, 40))
+
+
+def title_bottom(p: pv.Plotter, *, font_size: int = 12, lines: int = 1) -> float:
+    """Where a title of :func:`_add_title` ends, as a fraction of the current panel's height
+    from its bottom (for ``fill_view(top=...)``: the object below its title).
+
+    Parameters
+    ----------
+    p : pyvista.Plotter
+    font_size : int, default: 12
+        The title's size in points (as given to the title).
+    lines : int, default: 1
+        Its number of lines.
+    """
+    height = 1.3 * _title_pixels(p, font_size) * max(int(lines), 1) + 6.0
+    return TITLE_TOP - height / max(_panel_height(p), 1.0)
+
+
+#: A title's top edge, as a fraction of its panel's height.
+TITLE_TOP = 0.985
+
+
 def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
     """A title in the panel's upper-left corner, its height a fixed share of the panel's
     (:data:`TITLE_POINTS_PER_PANEL`) whatever its length (a text actor: VTK's corner
     annotation shrinks a title longer than half the panel, and with a fixed size hides it)."""
     text, math = _typeset(title)
-    actor = p.add_text(text, position=(0.004, 0.985), viewport=True, font_size=font_size,
+    actor = p.add_text(text, position=(0.004, TITLE_TOP), viewport=True, font_size=font_size,
                        font=TEXT_FONT)
     prop = actor.GetTextProperty()
-    _use_font(prop, int(np.clip(round(font_size * _panel_height(p) / TITLE_POINTS_PER_PANEL),
-                                12, 40)), math=math)
+    _use_font(prop, _title_pixels(p, font_size), math=math)
     prop.SetVerticalJustificationToTop()
     return actor
 
@@ -1357,7 +1387,9 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                       color=spec.get("lines_color", spec.get("line_color", "black")),
                       width=float(spec.get("lines_width", spec.get("line_width", 3.0))),
                       halo="white")
-        fill_view(p, mesh.points)
+        title = spec.get("title")
+        fill_view(p, mesh.points, top=title_bottom(p, font_size=14, lines=title.count("\n") + 1)
+                  if title else 1.0)
         if spec.get("title"):
             _add_title(p, spec["title"], font_size=14)
     if link_views and all("camera_position" not in s_ for s_ in panels):

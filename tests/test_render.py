@@ -449,3 +449,22 @@ def test_above_color_marks_norms_above_the_range(sphere, tmp_path) -> None:
     bar = next(iter(p.scalar_bars.values()))
     assert bar.GetDrawAboveRangeSwatch() and bar.GetAboveRangeAnnotation() == "> 0.5"
     p.close()
+
+
+def test_title_clear_of_the_object(sphere, tmp_path) -> None:
+    """With a title the object is framed below it: its top row is under the title's bottom
+    (old framing: the sphere's top at 4% of the height, under the 12 px title at 300 px)."""
+    from fvfviz.render import title_bottom
+
+    img = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "t.png", window_size=(400, 300),
+                            streamlines=False, title="A title")
+    assert img is not None
+    rgb = np.asarray(img, float)[..., :3]
+    top, low = rgb.max(axis=2), rgb.min(axis=2)
+    surface = ((top - low) > 40)[:, : int(0.8 * img.shape[1])]  # viridis, not the black title
+    p = pv.Plotter(off_screen=True, window_size=(400, 300))
+    limit = (1.0 - title_bottom(p, font_size=12)) * img.shape[0]
+    p.close()
+    rows = np.nonzero(surface.any(axis=1))[0]
+    assert rows.min() >= limit - 1, (rows.min(), limit)
+    assert rows.max() - rows.min() > 0.75 * img.shape[0]  # still fills the panel
