@@ -363,7 +363,7 @@ for label in shown:  # bottom row: M2's head, where most singular points are
     ring_ids = np.array([local[int(i)] for i in sings[label, 0][0] if int(i) in local], dtype=int)
     own_head = [c for c in own2 if on_head[np.asarray(out.regular_faces)[c]].all()]
     panels.append({"mesh": part, "field": "design", "camera_position": head_view(part),
-                   "title": f"head; rings to dots: {gap[label]:.1f} edges (all)",
+                   "title": f"head; mean ring-dot gap {gap[label]:.1f} edges",
                    "markers": dots(out, ids[mine], idx[mine],
                                    np.asarray(out.cell_centers().points)[own_head]),
                    "lines": rings(part, ring_ids, 0.8 * h), "lines_color": "black",
