@@ -333,7 +333,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                   plotter: pv.Plotter | None = None,
                   clim: tuple[float, float] | None = None, log_scale: bool | None = None,
                   bar_title: str | None = None, fill: bool = True,
-                  arrowheads: bool = False, above_color: Any = None) -> pv.Plotter:
+                  arrowheads: bool = False, above_color: Any = None,
+                  fill_top: float | None = None) -> pv.Plotter:
     """A plotter holding the paper's style of figure; see :func:`plot_field` (``clim``: the
     colour range of the field's norm, e.g. shared between panels that are compared).
 
@@ -388,6 +389,9 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         Colour of norms above ``clim`` (e.g. a range set by a reference panel: what exceeds it
         reads as out of range, not as the top of the map); the colour bar shows it in a box
         above the bar. Default: the top of the colour map.
+    fill_top : float, optional
+        With ``fill``: the top of the free part of the panel (``fill_view(top=...)``); default
+        just below ``title``, or the panel's top without one.
     """
     mesh = _bridge.as_polydata(mesh)
     name = _field_name(mesh, field)
@@ -432,8 +436,9 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         _add_title(p, title, font_size=12)
     p.camera_position = camera_position
     if fill:
-        fill_view(p, surf.points, top=title_bottom(p, font_size=12, lines=title.count("\n") + 1)
-                  if title else 1.0)
+        if fill_top is None:
+            fill_top = title_bottom(p, font_size=12, lines=title.count("\n") + 1) if title else 1.0
+        fill_view(p, surf.points, top=fill_top)
     if arrowheads and lines is not None and lines.n_points:
         add_arrowheads(p, surf, lines, color=line_color, width=line_width,
                        halo=halo_for(line_color))
@@ -1344,6 +1349,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             if clim is None and shared is not None:
                 clim, log = shared
             heads = bool(spec.get("arrowheads", False))
+            title = spec.get("title")
+            top = title_bottom(p, font_size=14, lines=title.count("\n") + 1) if title else 1.0
             field_plotter(mesh, spec["field"], plotter=p, n_seeds=spec.get("n_seeds", 120),
                           time=spec.get("time"), glyphs=spec.get("glyphs", False), cmap=cmap,
                           n_glyphs=spec.get("n_glyphs", 300), lic=spec.get("lic", False),
@@ -1352,7 +1359,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                           line_width=float(spec.get("line_width", 2.0)),
                           camera_position=camera, clim=clim, log_scale=log,
                           bar_title=spec.get("bar_title"), fill=heads, arrowheads=heads,
-                          above_color=spec.get("above_color"))
+                          above_color=spec.get("above_color"), fill_top=top)
         else:
             surf = pv.PolyData(mesh.points, faces=mesh.faces)
             arr = spec["scalars"]
