@@ -468,3 +468,21 @@ def test_title_clear_of_the_object(sphere, tmp_path) -> None:
     rows = np.nonzero(surface.any(axis=1))[0]
     assert rows.min() >= limit - 1, (rows.min(), limit)
     assert rows.max() - rows.min() > 0.75 * img.shape[0]  # still fills the panel
+
+
+def test_bar_title_mathtext_serif_and_plain_fallback(sphere, monkeypatch) -> None:
+    """A ``$...$`` bar title goes to mathtext in the serif family, ``|`` as ``\\vert``; without
+    matplotlib it is unicode text in the titles' font file."""
+    from fvfviz import render
+
+    def bar_of(title: str):
+        p = render.field_plotter(sphere, "rot", streamlines=False, off_screen=True,
+                                 window_size=(400, 300), bar_title=title)
+        bar = next(iter(p.scalar_bars.values()))
+        out = bar.GetTitle().rstrip(), bar.GetTitleTextProperty().GetFontFamilyAsString()
+        p.close()
+        return out
+
+    assert bar_of(r"$|D_V f|$") == (r"$\vert D_V f\vert $", "Times")
+    monkeypatch.setattr(render, "_mathtext_available", lambda: False)
+    assert bar_of(r"$|D_V f|$") == ("\u2223D_V f\u2223", "File")
