@@ -261,8 +261,8 @@ def lic_actor(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, seed: 
     :data:`LIC_AMBIENT`, :data:`LIC_DIFFUSE`) times ``clamp(LIC_MAP_BIAS + LIC, 0, 1)``, so the
     map's colours stay saturated and the streaks read as darker lines in them. VTK's
     stretch of the final colour (``EnhanceContrast`` 2 or 3) is not used: it shows straight
-    bands of another brightness across the surface (ghosting). On the darkest entries of a colour map the
-    streaks are faint. The unit-speed vectors (``NormalizeVectors``) give streaks of one
+    bands of another brightness across the surface (ghosting). On the darkest entries of a
+    colour map the streaks are faint. The unit-speed vectors (``NormalizeVectors``) give streaks of one
     length where the field is weak too.
     """
     from vtkmodules.vtkRenderingLICOpenGL2 import vtkSurfaceLICMapper
@@ -363,7 +363,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     camera_position : str or list, default: "iso"
         A PyVista camera position.
     title : str, optional
-        Text at the top of the window.
+        Text at the top of the window (``$...$`` typeset as mathtext, see :func:`plot_panels`);
+        the surface is framed below it.
     off_screen : bool, optional
         Render without a window (PyVista's default when None).
     plotter : pyvista.Plotter, optional
@@ -381,7 +382,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         Zoom and centre the camera so the surface fills the panel left of the colour bar
         (:func:`fill_view`), after ``camera_position``.
     arrowheads : bool, default: False
-        An arrowhead (:func:`add_arrowheads`: ``line_color`` over the dark halo, about
+        An arrowhead (:func:`add_arrowheads`: ``line_color`` over the lines' halo, about
         ``5 * line_width + 6`` screen pixels long) at the downstream end of each flow line, so
         the flow's direction reads. Sized for the camera at the end of this call: with
         ``fill=False`` set the view before (``camera_position``).
