@@ -250,7 +250,7 @@ check(rows)
 # edge lengths).
 def view(mesh, direction, up) -> list:
     """A camera looking at the mesh's centre from ``direction``, with ``up`` up on the screen (the
-    vase tilted a little: upright, its top reached into the title)."""
+    vase tilted a little: it fills its narrow panel better than upright)."""
     c = np.asarray(mesh.center)
     eye = c + 1.7 * mesh.length * np.asarray(direction, float) / np.linalg.norm(direction)
     return [tuple(eye), tuple(c), tuple(up)]
