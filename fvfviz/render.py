@@ -418,7 +418,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         actor = lic_actor(surf, name, cmap=cmap, clim=clim, log_scale=log, print_quality=True,
                           above_color=above_color)
         p.add_actor(actor)
-        _style_bar(p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(title_bar, p)))
+        _style_bar(p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(title_bar, p)), p)
     else:
         # the norm at the vertices (area-weighted mean of the faces'): per-face colours facet
         shown = surf.copy(deep=False)
@@ -426,7 +426,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         p.add_mesh(shown, scalars=f"{name} norm", preference="point", cmap=cmap,
                    show_scalar_bar=False, clim=clim, log_scale=log, smooth_shading=True,
                    split_sharp_edges=True, above_color=above_color)
-        _style_bar(p.add_scalar_bar(**_bar_args(title_bar, p)))
+        _style_bar(p.add_scalar_bar(**_bar_args(title_bar, p)), p)
     lines = _streamlines(surf, name, n_seeds=n_seeds, time=time) if streamlines else None
     if lines is not None and lines.n_points:
         add_lines(p, lines, color=line_color, width=line_width, halo=halo_for(line_color))
@@ -439,7 +439,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     if fill:
         if fill_top is None:
             fill_top = title_bottom(p, font_size=12, lines=title.count("\n") + 1) if title else 1.0
-        fill_view(p, surf.points, top=fill_top)
+        fill_view(p, surf.points, top=fill_top, right=_free_right(p))
     if arrowheads and lines is not None and lines.n_points:
         add_arrowheads(p, surf, lines, color=line_color, width=line_width,
                        halo=halo_for(line_color))
@@ -935,9 +935,31 @@ def mathtext_style() -> Iterator[None]:
         yield
 
 
+#: Text prints legibly when the whole figure is printed this wide (inches; a page's text width):
+#: titles of the panels' 14 points (:func:`plot_panels`) are then at least
+#: :data:`PRINT_TITLE_POINTS`, colour-bar labels at least :data:`PRINT_LABEL_POINTS` (a 4-column
+#: figure of 800 px panels: titles 51 px, labels 41 px, where the panel rule gives 28 and 22).
+PRINT_WIDTH_INCHES = 7.0
+PRINT_TITLE_POINTS = 8.0
+PRINT_LABEL_POINTS = 6.5
+#: ... but the print rule gives no text above this fraction of the panel's smaller side (a row of
+#: many small panels keeps its text inside them).
+PRINT_TEXT_CAP = 0.075
+
+
+def _print_pixels(p: pv.Plotter, points: float) -> float:
+    """Pixels that print as ``points`` when ``p``'s whole window is :data:`PRINT_WIDTH_INCHES`
+    wide, at most :data:`PRINT_TEXT_CAP` of the current panel's smaller side."""
+    per_point = p.window_size[0] / (72.0 * PRINT_WIDTH_INCHES)
+    return min(points * per_point, PRINT_TEXT_CAP * min(_panel_width(p), _panel_height(p)))
+
+
 def _title_pixels(p: pv.Plotter, font_size: int) -> int:
-    """A title's font size in pixels on ``p``'s current panel (:data:`TITLE_POINTS_PER_PANEL`)."""
-    return int(np.clip(round(font_size * _panel_height(p) / TITLE_POINTS_PER_PANEL), 12, 40))
+    """A title's font size in pixels on ``p``'s current panel: the larger of the panel rule
+    (:data:`TITLE_POINTS_PER_PANEL`, 12–40 px) and the print rule (:func:`_print_pixels` of
+    :data:`PRINT_TITLE_POINTS` times ``font_size / 14``)."""
+    panel = int(np.clip(round(font_size * _panel_height(p) / TITLE_POINTS_PER_PANEL), 12, 40))
+    return max(panel, round(_print_pixels(p, PRINT_TITLE_POINTS * font_size / 14.0)))
 
 
 def title_bottom(p: pv.Plotter, *, font_size: int = 12, lines: int = 1) -> float:
@@ -979,6 +1001,12 @@ def _panel_height(p: pv.Plotter) -> float:
     return float((y1 - y0) * p.window_size[1])
 
 
+def _panel_width(p: pv.Plotter) -> float:
+    """The width in pixels of ``p``'s current panel (viewport)."""
+    x0, _, x1, _ = p.renderer.GetViewport()
+    return float((x1 - x0) * p.window_size[0])
+
+
 #: A title of ``font_size`` points is ``font_size / TITLE_POINTS_PER_PANEL`` of its panel's
 #: height (28 px for 14 points on a 720 px panel: legible at column width), 12–40 px.
 TITLE_POINTS_PER_PANEL = 360.0
@@ -994,10 +1022,12 @@ def _log_titled(title: str, log: bool) -> str:
     return f"{title} (log)" if log else title
 
 
-def _style_bar(bar: Any) -> None:
+def _style_bar(bar: Any, p: pv.Plotter | None = None) -> None:
     """Typeset fonts (DejaVu Serif: ``|V|`` and ``∘`` render) and the title clear of the top
     label: VTK places a vertical bar's title just above its top label; a separation and a
-    font size fixed in pixels keep them apart at any window size."""
+    font size fixed in pixels keep them apart at any window size. With ``p`` (the plotter
+    whose current panel holds the bar) the bar is made wide enough for its labels and title
+    (:func:`_fit_bar`)."""
     title = bar.GetTitleTextProperty()
     math = bool(_MATH_SPAN.search(bar.GetTitle() or "")) and _mathtext_available()
     _use_font(title, title.GetFontSize(), math=math)  # the title may be mathtext
@@ -1019,6 +1049,64 @@ def _style_bar(bar: Any) -> None:
             bar.SetCustomLabels(numpy_to_vtk(np.asarray(ticks, dtype=np.float64), deep=True))
             bar.SetUseCustomLabels(True)
             bar.SetLabelFormat(tick_format(ticks))
+            labels = [tick_format(ticks) % t for t in ticks]
+        else:
+            labels = [f"{lo:.2g}", f"{hi:.2g}"]
+        if bar.GetDrawAboveRangeSwatch():
+            labels.append(bar.GetAboveRangeAnnotation())
+        if p is not None:
+            _fit_bar(bar, p, labels)
+
+
+#: Width of a digit of DejaVu Serif over its font size (0.636), rounded up: the labels' width.
+DIGIT_WIDTH = 0.66
+#: A colour bar's colour strip is this fraction of its panel's width (30 px of 800); the bar
+#: starts at :data:`BAR_LEFT` of the width, or further left so its text ends
+#: :data:`BAR_MARGIN` before the panel's right edge.
+BAR_STRIP_WIDTH = 0.0375
+BAR_LEFT = 0.85
+BAR_MARGIN = 0.012
+
+
+def _bar_text_width(bar: Any, labels: Sequence[str]) -> tuple[float, float]:
+    """Estimated pixel widths of ``bar``'s widest label and of its title (as typeset)."""
+    label_px = float(bar.GetLabelTextProperty().GetFontSize())
+    title_px = float(bar.GetTitleTextProperty().GetFontSize())
+    title = _MATH_SPAN.sub(lambda m: _plain_math(m.group(1)), (bar.GetTitle() or "").rstrip())
+    return (DIGIT_WIDTH * label_px * max((len(s) for s in labels), default=1),
+            0.62 * title_px * len(title))
+
+
+def _fit_bar(bar: Any, p: pv.Plotter, labels: Sequence[str]) -> None:
+    """Size ``bar`` (vertical, in ``p``'s current panel) so its strip keeps
+    :data:`BAR_STRIP_WIDTH` of the panel and its labels and title fit between the strip and the
+    panel's right edge (less :data:`BAR_MARGIN`): larger text moves the bar left of
+    :data:`BAR_LEFT`, and
+    :func:`_free_right` tells :func:`fill_view` where it starts."""
+    width = max(_panel_width(p), 1.0)
+    strip = BAR_STRIP_WIDTH * width
+    label_w, title_w = _bar_text_width(bar, labels)
+    pad = 0.3 * bar.GetLabelTextProperty().GetFontSize()
+    total = max(strip + pad + label_w, title_w, 0.1 * width)
+    bar.SetBarRatio(strip / total)
+    bar.SetPosition2(total / width, bar.GetPosition2()[1])
+    bar.SetPosition(min(BAR_LEFT, 1.0 - BAR_MARGIN - total / width), bar.GetPosition()[1])
+
+
+def _free_right(p: pv.Plotter) -> float:
+    """Where the free part of ``p``'s current panel ends (fraction of its width): just left of
+    its colour bars, or 0.98 without one (for ``fill_view(right=...)``)."""
+    import vtk
+
+    lefts = [a.GetPosition()[0] for a in _props(p)
+             if isinstance(a, vtk.vtkScalarBarActor) and a.GetVisibility()]
+    return min(lefts) - 0.01 if lefts else 0.98
+
+
+def _props(p: pv.Plotter) -> list[Any]:
+    """The props (actors, colour bars, text) of ``p``'s current panel."""
+    coll = p.renderer.GetViewProps()
+    return [coll.GetItemAsObject(k) for k in range(coll.GetNumberOfItems())]
 
 
 #: Linear ticks are multiples of 1, 2 or 5 times a power of ten, as few as give at least
@@ -1112,7 +1200,8 @@ def _bar_args(title: str, p: pv.Plotter) -> dict[str, Any]:
     have the same title: panels of one figure would take each other's range. Trailing spaces,
     one per bar already in the plotter, keep each panel's bar its own."""
     size = int(np.clip(round(BAR_TITLE_HEIGHT * _panel_height(p)), 12, 36))
-    label = max(12, round(BAR_LABEL_RATIO * size))
+    label = max(12, round(BAR_LABEL_RATIO * size), round(_print_pixels(p, PRINT_LABEL_POINTS)))
+    size = max(size, round(label / BAR_LABEL_RATIO))
     return {"title": _typeset(title)[0] + " " * len(p.scalar_bars), "n_labels": 3, "fmt": "%.2g",
             "vertical": True,
             "position_x": 0.85, "position_y": 0.1, "width": 0.1, "height": 0.7,
@@ -1379,7 +1468,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                        log_scale=log, show_scalar_bar=False, smooth_shading=True,
                        split_sharp_edges=True)
             _style_bar(p.add_scalar_bar(**_bar_args(_log_titled(spec.get("bar_title", label),
-                                                                log), p)))
+                                                                log), p)), p)
             p.camera_position = camera
         markers = [(spec["points"], "red")] if "points" in spec else []
         for marker in markers + list(spec.get("markers", ())):
@@ -1397,7 +1486,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                       halo="white")
         title = spec.get("title")
         fill_view(p, mesh.points, top=title_bottom(p, font_size=14, lines=title.count("\n") + 1)
-                  if title else 1.0)
+                  if title else 1.0, right=_free_right(p))
         if spec.get("title"):
             _add_title(p, spec["title"], font_size=14)
     if link_views and all("camera_position" not in s_ for s_ in panels):

@@ -153,9 +153,10 @@ def test_plot_panels_rows_own_colour_ranges_and_cameras(sphere, tmp_path) -> Non
     assert fvfviz.plot_panels(panels, path, panel_size=(200, 150), rows=2) is None
     img = iio.imread(path)
     assert img.shape[:2] == (300, 400)
-    # same field up to a factor 1000: with separate ranges the two panels look alike
-    a, b = (np.asarray(img[:150, k * 200:(k + 1) * 200], float) for k in (0, 1))
-    assert np.abs(a - b).mean() < 2.0
+    # same field up to a factor 1000: with separate ranges the two surfaces look alike (left
+    # of the bars, whose labels differ: 0.8 and 800)
+    a, b = (np.asarray(img[:150, k * 200:k * 200 + 150], float) for k in (0, 1))
+    assert np.abs(a - b).mean() < 1.0
     with pytest.raises(ValueError, match="rows must be"):
         fvfviz.plot_panels(panels, path, rows=5)
 
@@ -486,3 +487,35 @@ def test_bar_title_mathtext_serif_and_plain_fallback(sphere, monkeypatch) -> Non
     assert bar_of(r"$|D_V f|$") == (r"$\vert D_V f\vert $", "Times")
     monkeypatch.setattr(render, "_mathtext_available", lambda: False)
     assert bar_of(r"$|D_V f|$") == ("\u2223D_V f\u2223", "File")
+
+
+def _ink_rows(a: np.ndarray) -> tuple[int, int]:
+    """First and last row holding dark ink (mean < 100) in the RGB crop ``a``."""
+    rows = np.nonzero((np.asarray(a, float)[..., :3].mean(axis=2) < 100).any(axis=1))[0]
+    return int(rows.min()), int(rows.max())
+
+
+def test_text_prints_at_the_figure_width(sphere, tmp_path) -> None:
+    """A 4-column figure printed 7 in wide: the title's capital H is at least 0.7 em of
+    8 pt and the bar's digits 0.7 em of 6.5 pt (DejaVu Serif: cap and digit height 0.73 em).
+    1600 px wide = 228.6 px/in: 8 pt = 25.4 px, 6.5 pt = 20.6 px. Old sizing (by the 360 px
+    panel's height only): title 14 px (H 10 px), labels 12 px (digits 9 px); new: H 19, 15."""
+    import imageio.v3 as iio
+
+    from fvfviz.render import PRINT_LABEL_POINTS, PRINT_TITLE_POINTS, PRINT_WIDTH_INCHES
+
+    panels = [{"mesh": sphere, "scalars": sphere.points[:, 2], "title": "H", "bar_title": "B"}
+              for _ in range(4)]
+    path = tmp_path / "four.png"
+    fvfviz.plot_panels(panels, path, panel_size=(400, 360))
+    img = iio.imread(path)
+    per_point = img.shape[1] / (72.0 * PRINT_WIDTH_INCHES)
+    top, bottom = _ink_rows(img[:40, :200])
+    assert bottom - top + 1 >= 0.7 * PRINT_TITLE_POINTS * per_point, (top, bottom)
+    last = img[:, 3 * 400:]
+    boxes = _text_boxes(last)
+    assert len(boxes) >= 4, boxes  # bar title + 3 labels (1, 0, -1)
+    digits = max(b - a for a, b in boxes[1:])
+    assert digits >= 0.7 * PRINT_LABEL_POINTS * per_point, boxes
+    a = np.asarray(last, float)[..., :3]
+    assert (a[:, -3:].mean(axis=2) > 240).all()  # the larger labels are not clipped
