@@ -334,7 +334,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                   clim: tuple[float, float] | None = None, log_scale: bool | None = None,
                   bar_title: str | None = None, fill: bool = True,
                   arrowheads: bool = False, above_color: Any = None,
-                  fill_top: float | None = None) -> pv.Plotter:
+                  fill_top: float | None = None, show_bar: bool = True) -> pv.Plotter:
     """A plotter holding the paper's style of figure; see :func:`plot_field` (``clim``: the
     colour range of the field's norm, e.g. shared between panels that are compared).
 
@@ -393,6 +393,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     fill_top : float, optional
         With ``fill``: the top of the free part of the panel (``fill_view(top=...)``); default
         just below ``title``, or the panel's top without one.
+    show_bar : bool, default: True
+        Draw the colour bar (without it the surface is framed in the bar's width too).
     """
     mesh = _bridge.as_polydata(mesh)
     name = _field_name(mesh, field)
@@ -418,7 +420,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         actor = lic_actor(surf, name, cmap=cmap, clim=clim, log_scale=log, print_quality=True,
                           above_color=above_color)
         p.add_actor(actor)
-        _style_bar(p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(title_bar, p)), p)
+        if show_bar:
+            _style_bar(p.add_scalar_bar(mapper=actor.GetMapper(), **_bar_args(title_bar, p)), p)
     else:
         # the norm at the vertices (area-weighted mean of the faces'): per-face colours facet
         shown = surf.copy(deep=False)
@@ -426,7 +429,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         p.add_mesh(shown, scalars=f"{name} norm", preference="point", cmap=cmap,
                    show_scalar_bar=False, clim=clim, log_scale=log, smooth_shading=True,
                    split_sharp_edges=True, above_color=above_color)
-        _style_bar(p.add_scalar_bar(**_bar_args(title_bar, p)), p)
+        if show_bar:
+            _style_bar(p.add_scalar_bar(**_bar_args(title_bar, p)), p)
     lines = _streamlines(surf, name, n_seeds=n_seeds, time=time) if streamlines else None
     if lines is not None and lines.n_points:
         add_lines(p, lines, color=line_color, width=line_width, halo=halo_for(line_color))
@@ -1356,6 +1360,43 @@ def figure_path(name: str) -> Path:
     return folder / name
 
 
+def _share_camera(p: pv.Plotter, shifts: Sequence[float]) -> None:
+    """Give every panel of ``p`` the first panel's view (linked views: one scale), panned
+    sideways by ``shifts`` (fractions of a panel's width: to the middle of the panel's own free
+    part, which a colour bar may narrow)."""
+    import vtk
+
+    cam0 = vtk.vtkCamera()
+    cam0.DeepCopy(p.renderers[0].GetActiveCamera())  # before the first panel's own shift
+    for ren, shift in zip(p.renderers, shifts, strict=True):
+        cam = ren.GetActiveCamera()
+        cam.DeepCopy(cam0)
+        if shift:
+            x0, y0, x1, y1 = ren.GetViewport()
+            aspect = (x1 - x0) * p.window_size[0] / max((y1 - y0) * p.window_size[1], 1.0)
+            pos, fp = np.array(cam.GetPosition()), np.array(cam.GetFocalPoint())
+            d = (fp - pos) / np.linalg.norm(fp - pos)
+            rgt = np.cross(d, np.array(cam.GetViewUp()))
+            rgt /= np.linalg.norm(rgt)
+            if cam.GetParallelProjection():
+                half_h = cam.GetParallelScale()
+            else:
+                half_h = np.linalg.norm(fp - pos) * math.tan(math.radians(cam.GetViewAngle()) / 2)
+            offset = -float(shift) * half_h * aspect * rgt  # the object `shift` ndc right
+            cam.SetPosition(*(pos + offset))
+            cam.SetFocalPoint(*(fp + offset))
+        ren.ResetCameraClippingRange()
+
+
+def _default_bars(panels: Sequence[dict], cols: int, *, shared: bool) -> list[bool]:
+    """Whether each panel draws its colour bar by default: all do, except that of the field
+    panels on the shared range (``shared``: :func:`plot_panels`'s ``share_clim``) only the last
+    of each row shows it (one bar per range and row)."""
+    uses = [shared and "field" in s_ and s_.get("clim") is None for s_ in panels]
+    last = {k // cols: k for k in range(len(panels)) if uses[k]}  # the last one of each row
+    return [not uses[k] or last[k // cols] == k for k in range(len(panels))]
+
+
 def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                 panel_size: tuple[int, int] = (800, 720), camera_position: Any = "iso",
                 link_views: bool = True, rows: int = 1, share_clim: bool = False) -> None:
@@ -1373,7 +1414,10 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     given, else black and 3 px), ``bar_title`` (the colour bar's title; default ``∣V∣`` for
     fields, the array's name for scalars), ``streamlines`` (bool), ``log_scale``,
     ``above_color`` (field panels: the colour of norms above ``clim``, see
-    :func:`field_plotter`).
+    :func:`field_plotter`), ``show_bar`` (bool, default True: draw the colour bar; with
+    ``share_clim`` the default is True only on the last panel of each row on the shared
+    range, so the compared panels show their one range once; a panel without a bar frames
+    its surface in the freed width too).
     ``title`` and ``bar_title`` typeset ``$...$`` with matplotlib's mathtext (serif, like the
     rest; e.g. ``"$N_D = 16$"``, ``"$f\\circ\\Phi^t$"``); without matplotlib the spans are
     shown as unicode text (``f∘Φᵗ``). Non-negative
@@ -1429,6 +1473,9 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                 areas.append(_cell_areas(pv.PolyData(m_.points, faces=m_.faces)))
         if norms:
             shared = robust_clim(np.concatenate(norms), weights=np.concatenate(areas))
+    bars = _default_bars(panels, cols, shared=shared is not None)
+    tops: list[float] = []
+    rights: list[float] = []
     for k, spec in enumerate(panels):
         p.subplot(k // cols, k % cols)
         mesh = _bridge.as_polydata(spec["mesh"])
@@ -1449,7 +1496,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                           line_width=float(spec.get("line_width", 2.0)),
                           camera_position=camera, clim=clim, log_scale=log,
                           bar_title=spec.get("bar_title"), fill=heads, arrowheads=heads,
-                          above_color=spec.get("above_color"), fill_top=top)
+                          above_color=spec.get("above_color"), fill_top=top,
+                          show_bar=bool(spec.get("show_bar", bars[k])))
         else:
             surf = pv.PolyData(mesh.points, faces=mesh.faces)
             arr = spec["scalars"]
@@ -1467,8 +1515,9 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             p.add_mesh(surf, scalars=label, preference="point", cmap=cmap, clim=clim,
                        log_scale=log, show_scalar_bar=False, smooth_shading=True,
                        split_sharp_edges=True)
-            _style_bar(p.add_scalar_bar(**_bar_args(_log_titled(spec.get("bar_title", label),
-                                                                log), p)), p)
+            if spec.get("show_bar", True):
+                _style_bar(p.add_scalar_bar(**_bar_args(
+                    _log_titled(spec.get("bar_title", label), log), p)), p)
             p.camera_position = camera
         markers = [(spec["points"], "red")] if "points" in spec else []
         for marker in markers + list(spec.get("markers", ())):
@@ -1485,12 +1534,16 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                       width=float(spec.get("lines_width", spec.get("line_width", 3.0))),
                       halo="white")
         title = spec.get("title")
-        fill_view(p, mesh.points, top=title_bottom(p, font_size=14, lines=title.count("\n") + 1)
-                  if title else 1.0, right=_free_right(p))
+        tops.append(title_bottom(p, font_size=14, lines=title.count("\n") + 1) if title else 1.0)
+        rights.append(_free_right(p))
+        fill_view(p, mesh.points, top=tops[-1], right=rights[-1])
         if spec.get("title"):
             _add_title(p, spec["title"], font_size=14)
     if link_views and all("camera_position" not in s_ for s_ in panels):
-        p.link_views()
+        p.subplot(0, 0)
+        fill_view(p, _bridge.as_polydata(panels[0]["mesh"]).points, top=tops[0],
+                  right=min(rights))
+        _share_camera(p, [r - min(rights) for r in rights])
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with mathtext_style():
         p.screenshot(str(path))

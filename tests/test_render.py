@@ -519,3 +519,31 @@ def test_text_prints_at_the_figure_width(sphere, tmp_path) -> None:
     assert digits >= 0.7 * PRINT_LABEL_POINTS * per_point, boxes
     a = np.asarray(last, float)[..., :3]
     assert (a[:, -3:].mean(axis=2) > 240).all()  # the larger labels are not clipped
+
+
+def test_share_clim_one_bar_per_row(sphere, tmp_path) -> None:
+    """With ``share_clim`` two rows of two compared field panels show the shared bar only on
+    the last panel of each row (old: on all four); the others frame their surface in the freed
+    width (centre near 0.49 of the panel, not 0.42); ``show_bar=False`` drops a bar."""
+    import imageio.v3 as iio
+
+    def coloured(a: np.ndarray) -> np.ndarray:
+        rgb = np.asarray(a, float)[..., :3]
+        return (rgb.max(axis=2) - rgb.min(axis=2)) > 40  # viridis, not black, white or grey
+
+    path = tmp_path / "shared.png"
+    panels = [{"mesh": sphere, "field": "rot", "streamlines": False} for _ in range(4)]
+    fvfviz.plot_panels(panels, path, panel_size=(200, 150), rows=2, share_clim=True)
+    img = iio.imread(path)
+    bar_cols, centres = [], []
+    for k in range(4):
+        c = coloured(img[(k // 2) * 150:(k // 2 + 1) * 150, (k % 2) * 200:(k % 2 + 1) * 200])
+        crop = np.asarray(img[(k // 2) * 150:(k // 2 + 1) * 150, (k % 2) * 200:(k % 2 + 1) * 200],
+                          float)[..., :3]
+        bar_cols.append(int((crop[:, 172:].mean(axis=2) < 200).any(axis=0).sum()))  # labels
+        centres.append(float(np.nonzero(c[:, :160].any(axis=0))[0].mean()))
+    assert bar_cols[0] == bar_cols[2] == 0 and bar_cols[1] > 4 and bar_cols[3] > 4, bar_cols
+    assert centres[0] > centres[1] + 8 and centres[2] > centres[3] + 8, centres
+    one = [{"mesh": sphere, "scalars": sphere.points[:, 2], "show_bar": False}]
+    fvfviz.plot_panels(one, path, panel_size=(200, 150))
+    assert (np.asarray(iio.imread(path), float)[:, 172:, :3].mean(axis=2) > 200).all()
