@@ -41,6 +41,7 @@ __all__ = [
     "glyphs",
     "halo_for",
     "lic_actor",
+    "math_scale",
     "mathtext_style",
     "nice_ticks",
     "plot_field",
@@ -986,15 +987,51 @@ def title_bottom(p: pv.Plotter, *, font_size: int = 12, lines: int = 1) -> float
 TITLE_TOP = 0.985
 
 
+#: VTK's mathtext draws a ``$...$`` span this much smaller than plain text of the same font
+#: size (measured: the cap height of H is 54 px in ``$\mathrm{H}$``, 58 px plain, at 80 px;
+#: DejaVu Serif both ways); :func:`math_scale` corrects it.
+MATH_SCALE = 58.0 / 54.0
+
+
+def math_scale(text: str) -> float:
+    """The factor on the font size of ``text`` that gives its ``$...$`` spans the size of plain
+    text (:data:`MATH_SCALE`).
+
+    VTK draws a string with ``$`` all through mathtext, where the plain parts keep their size
+    and the math spans come out smaller; one size serves the whole string, so a mixed string
+    gets ``MATH_SCALE ** share``, ``share`` the math spans' share of its visible characters
+    (all math: the full factor; no math: 1).
+
+    Parameters
+    ----------
+    text : str
+        A title as given (``$...$`` spans) or as typeset.
+
+    Examples
+    --------
+    >>> from fvfviz.render import MATH_SCALE, math_scale
+    >>> math_scale("plain") == 1.0 and math_scale("$|V|$") == MATH_SCALE
+    True
+    """
+    parts = _MATH_SPAN.split(text)  # even: plain text, odd: math
+    math_chars = sum(len(_plain_math(s).replace(" ", "")) for s in parts[1::2])
+    plain_chars = sum(len(s.replace(" ", "")) for s in parts[0::2])
+    if not math_chars:
+        return 1.0
+    return float(MATH_SCALE ** (math_chars / (math_chars + plain_chars)))
+
+
 def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
     """A title in the panel's upper-left corner, its height a fixed share of the panel's
     (:data:`TITLE_POINTS_PER_PANEL`) whatever its length (a text actor: VTK's corner
-    annotation shrinks a title longer than half the panel, and with a fixed size hides it)."""
+    annotation shrinks a title longer than half the panel, and with a fixed size hides it);
+    mathtext enlarged by :func:`math_scale`."""
     text, math = _typeset(title)
     actor = p.add_text(text, position=(0.004, TITLE_TOP), viewport=True, font_size=font_size,
                        font=TEXT_FONT)
     prop = actor.GetTextProperty()
-    _use_font(prop, _title_pixels(p, font_size), math=math)
+    size = _title_pixels(p, font_size)
+    _use_font(prop, round(size * math_scale(text)) if math else size, math=math)
     prop.SetVerticalJustificationToTop()
     return actor
 
@@ -1034,7 +1071,9 @@ def _style_bar(bar: Any, p: pv.Plotter | None = None) -> None:
     (:func:`_fit_bar`)."""
     title = bar.GetTitleTextProperty()
     math = bool(_MATH_SPAN.search(bar.GetTitle() or "")) and _mathtext_available()
-    _use_font(title, title.GetFontSize(), math=math)  # the title may be mathtext
+    size = title.GetFontSize()
+    # the title may be mathtext
+    _use_font(title, round(size * math_scale(bar.GetTitle() or "")) if math else size, math=math)
     _use_font(bar.GetLabelTextProperty())
     bar.SetVerticalTitleSeparation(8)
     bar.UnconstrainedFontSizeOn()

@@ -547,3 +547,23 @@ def test_share_clim_one_bar_per_row(sphere, tmp_path) -> None:
     one = [{"mesh": sphere, "scalars": sphere.points[:, 2], "show_bar": False}]
     fvfviz.plot_panels(one, path, panel_size=(200, 150))
     assert (np.asarray(iio.imread(path), float)[:, 172:, :3].mean(axis=2) > 200).all()
+
+
+def test_math_title_as_large_as_plain_text() -> None:
+    """A ``$...$`` title's capital H is as tall as a plain one (within 1 px at a 51 px title:
+    the old sizing drew it 3 px shorter, mathtext spans being about 7% smaller); a mixed title
+    is enlarged by less than an all-math one."""
+    from fvfviz import render
+
+    def cap_height(title: str) -> int:
+        p = pv.Plotter(off_screen=True, window_size=(3200, 1000), theme=pv.themes.DocumentTheme())
+        render._add_title(p, title, font_size=14)
+        with render.mathtext_style():
+            img = np.asarray(p.screenshot(return_img=True))
+        p.close()
+        top, bottom = _ink_rows(img[:120, :400])
+        return bottom - top + 1
+
+    plain, math = cap_height("H"), cap_height(r"$\mathrm{H}$")
+    assert plain > 30 and abs(math - plain) <= 1, (plain, math)
+    assert 1.0 < render.math_scale(r"$f\circ\Phi^t$, t = 0.36") < render.math_scale("$|V|$")
