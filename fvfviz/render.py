@@ -36,6 +36,7 @@ __all__ = [
     "animate_flow",
     "arrowhead_tips",
     "arrowheads",
+    "facing",
     "field_plotter",
     "figure_path",
     "glyphs",
@@ -609,11 +610,17 @@ def add_lines(p: pv.Plotter, lines: pv.PolyData, *, color: Any = "white", width:
 
 
 #: An arrowhead is ``ARROWHEAD_LENGTH * line_width + ARROWHEAD_BASE`` screen pixels long (16 px on
-#: a 2 px line) and :data:`ARROWHEAD_ASPECT` of that wide; its halo is 1.5 px wider each side.
+#: a 2 px line) and :data:`ARROWHEAD_ASPECT` of that wide (slim: a wide small head reads as
+#: pointing sideways); its halo is :data:`ARROWHEAD_HALO` px wider each side, its fill the
+#: line colour darkened to :data:`ARROWHEAD_SHADE` (white: light grey, black stays black).
+#: Heads whose surface faces the camera at a cosine under :data:`ARROWHEAD_MIN_FACING` (at the
+#: silhouette: they would hang over the background) are left out.
 ARROWHEAD_LENGTH = 5.0
 ARROWHEAD_BASE = 6.0
-ARROWHEAD_ASPECT = 0.75
-ARROWHEAD_HALO = 1.5
+ARROWHEAD_ASPECT = 0.5
+ARROWHEAD_HALO = 2.0
+ARROWHEAD_SHADE = 0.8
+ARROWHEAD_MIN_FACING = 0.2
 
 
 def _line_cells(lines: pv.PolyData) -> list[NDArray[np.int64]]:
@@ -677,8 +684,8 @@ def arrowheads(mesh: pv.PolyData, tips: ArrayLike, directions: ArrayLike, *,
         Downstream directions (any length; e.g. from :func:`arrowhead_tips`).
     length : float or array_like, shape (k,)
         Tip-to-base length of each triangle, in world units.
-    aspect : float, default: 0.75
-        Base width over length.
+    aspect : float, default: 0.5
+        Base width over length (:data:`ARROWHEAD_ASPECT`).
     outset : float or array_like, shape (k,), default: 0
         Every edge moved outwards by this (world units): a halo behind a triangle of outset 0.
     lift : float or array_like, shape (k,), default: 0
@@ -732,11 +739,47 @@ def _world_per_pixel(p: pv.Plotter, points: FloatArray) -> FloatArray:
     return 2.0 * depth * math.tan(math.radians(cam.GetViewAngle()) / 2.0) / height
 
 
+def facing(p: pv.Plotter, mesh: pv.PolyData, points: ArrayLike) -> FloatArray:
+    """How squarely the surface faces the camera of ``p``'s current panel at ``points``: the
+    absolute cosine between the normal of the face nearest each point and the direction to the
+    camera (the view direction under parallel projection); 0 at the silhouette.
+
+    Parameters
+    ----------
+    p : pyvista.Plotter
+    mesh : pyvista.PolyData
+        The surface.
+    points : array_like, shape (k, 3)
+        Points on it (world coordinates).
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        In [0, 1].
+    """
+    pts = np.asarray(points, float).reshape(-1, 3)
+    if not len(pts):
+        return np.zeros(0)
+    br = _bridge.bridge(_bridge.as_polydata(mesh))
+    faces, _ = tr.seed_points(br.tri, pts)
+    n = dec.face_normals(br.tri)[faces]
+    cam = p.renderer.GetActiveCamera()
+    if cam.GetParallelProjection():
+        view = np.broadcast_to(-np.array(cam.GetDirectionOfProjection()), pts.shape)
+    else:
+        view = np.array(cam.GetPosition()) - pts
+    view = view / np.maximum(np.linalg.norm(view, axis=1, keepdims=True), 1e-300)
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    return np.abs(np.einsum("ij,ij->i", n, view))
+
+
 def add_arrowheads(p: pv.Plotter, mesh: pv.PolyData, lines: pv.PolyData, *,
                    color: Any = "white", width: float = 2.0, halo: Any = HALO_COLOR) -> None:
     """Arrowheads at the downstream end of each flow line, of a fixed size in screen pixels for
-    the camera ``p`` has now (set the view first), drawn like :func:`add_lines`: ``color`` over a
-    ``halo`` 1.5 px wider each side, in front of the surface.
+    the camera ``p`` has now (set the view first), drawn like :func:`add_lines`: ``color``
+    (darkened to :data:`ARROWHEAD_SHADE`) over a ``halo`` :data:`ARROWHEAD_HALO` px wider each
+    side, in front of the surface; none where the surface is seen edge-on
+    (:func:`facing` under :data:`ARROWHEAD_MIN_FACING`).
 
     Parameters
     ----------
@@ -751,12 +794,15 @@ def add_arrowheads(p: pv.Plotter, mesh: pv.PolyData, lines: pv.PolyData, *,
         The lines' width in pixels; arrowheads are ``5 * width + 6`` px long.
     """
     tips, dirs = arrowhead_tips(lines)
+    keep = facing(p, mesh, tips) >= ARROWHEAD_MIN_FACING if len(tips) else np.zeros(0, bool)
+    tips, dirs = tips[keep], dirs[keep]
     if not len(tips):
         return
     px = _world_per_pixel(p, tips)
     length = (ARROWHEAD_LENGTH * float(width) + ARROWHEAD_BASE) * px
     cam = np.array(p.renderer.GetActiveCamera().GetPosition())
-    layers = ([(halo, ARROWHEAD_HALO, 1.0)] if halo is not None else []) + [(color, 0.0, 1.5)]
+    fill = tuple(ARROWHEAD_SHADE * np.asarray(pv.Color(color).float_rgb))
+    layers = ([(halo, ARROWHEAD_HALO, 1.0)] if halo is not None else []) + [(fill, 0.0, 1.5)]
     for k, (c, out, up) in enumerate(layers):
         tri = arrowheads(mesh, tips, dirs, length=length, outset=out * px, lift=up * px,
                          toward=cam)

@@ -379,7 +379,8 @@ def test_arrowheads_point_downstream_on_rotation(sphere) -> None:
 
 def test_plot_field_arrowheads_drawn_in_line_colour(sphere, tmp_path) -> None:
     """``arrowheads=True`` adds filled heads: more pixels of the line colour than the lines
-    alone (measured 400x300: about 2.5x the black pixels); a black line gets a white halo."""
+    alone (measured 400x300: 1.37x the black pixels with the slim heads of aspect 0.5 and
+    none at the silhouette; 2.5x with the old wide ones); a black line gets a white halo."""
     from fvfviz.render import halo_for
 
     assert halo_for("black") == "white" and halo_for("white") != "white"
@@ -388,7 +389,7 @@ def test_plot_field_arrowheads_drawn_in_line_colour(sphere, tmp_path) -> None:
     heads = fvfviz.plot_field(sphere, "rot", screenshot=tmp_path / "b.png", arrowheads=True, **kw)
     assert plain is not None and heads is not None
     black = [int((np.asarray(i, float)[..., :3].max(axis=2) < 40).sum()) for i in (plain, heads)]
-    assert black[1] > 1.5 * black[0], black
+    assert black[1] > 1.25 * black[0], black
     check_image(tmp_path / "b.png", "sphere_rotation_arrowheads")
 
 
@@ -567,3 +568,33 @@ def test_math_title_as_large_as_plain_text() -> None:
     plain, math = cap_height("H"), cap_height(r"$\mathrm{H}$")
     assert plain > 30 and abs(math - plain) <= 1, (plain, math)
     assert 1.0 < render.math_scale(r"$f\circ\Phi^t$, t = 0.36") < render.math_scale("$|V|$")
+
+
+def test_arrowheads_skip_the_silhouette(sphere) -> None:
+    """:func:`facing` on the unit sphere is |cos| between the radius and the direction to the
+    camera; heads where it is under ``ARROWHEAD_MIN_FACING`` (edge-on, hanging over the
+    background) are not drawn, the others are, slim (base 0.5 of the length) and darkened."""
+    from fvfviz import render
+
+    p = render.field_plotter(sphere, "rot", streamlines=False, off_screen=True,
+                             window_size=(400, 300))
+    lines = sphere.fvf_streamlines("rot", n_seeds=80, time=0.8)
+    tips, _ = render.arrowhead_tips(lines)
+    cos = render.facing(p, sphere, tips)
+    to_cam = np.asarray(p.camera.position) - tips
+    want = np.abs(np.einsum("ij,ij->i", tips / np.linalg.norm(tips, axis=1, keepdims=True),
+                            to_cam / np.linalg.norm(to_cam, axis=1, keepdims=True)))
+    np.testing.assert_allclose(cos, want, atol=0.05)  # flat facets
+    kept = int((cos >= render.ARROWHEAD_MIN_FACING).sum())
+    assert 0 < kept < len(tips)  # some heads are at the silhouette (or behind)
+    render.add_arrowheads(p, sphere, lines, color="white")
+    fill_actor = list(p.renderer.actors.values())[-1]
+    tri = fill_actor.mapper.dataset
+    assert tri.n_cells == kept
+    np.testing.assert_allclose(fill_actor.prop.color.float_rgb, [0.8, 0.8, 0.8], atol=0.01)
+    pts = np.asarray(tri.points).reshape(-1, 3, 3)
+    length = np.linalg.norm(pts[:, 0] - pts[:, 1:].mean(axis=1), axis=1)
+    base = np.linalg.norm(pts[:, 1] - pts[:, 2], axis=1)
+    np.testing.assert_allclose(base / length, render.ARROWHEAD_ASPECT, rtol=1e-6)
+    assert render.ARROWHEAD_ASPECT <= 0.55
+    p.close()
