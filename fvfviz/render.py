@@ -33,6 +33,7 @@ from .core.surface import Surface
 
 __all__ = [
     "add_arrowheads",
+    "add_title",
     "animate_flow",
     "arrowhead_tips",
     "arrowheads",
@@ -1082,6 +1083,47 @@ def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
     return actor
 
 
+def add_title(p: pv.Plotter, text: str, *, font_size: int = 14) -> Any:
+    r"""A figure title in the upper-left corner of ``p``'s current panel, as :func:`plot_panels`
+    draws them (for scripts that build their own plotter).
+
+    Sized by the panel's height and the figure's print width (:func:`_title_pixels`,
+    :data:`PRINT_WIDTH_INCHES`); ``$...$`` spans are typeset with matplotlib's mathtext (serif,
+    enlarged by :func:`math_scale`; unicode text without matplotlib). Render inside
+    :func:`mathtext_style` so the spans are serif like the rest, and frame the object below
+    the title with ``fill_view(p, points, top=title_bottom(p, font_size=font_size))``.
+
+    Parameters
+    ----------
+    p : pyvista.Plotter
+        Its current subplot gets the title.
+    text : str
+        The title (``\n`` for more lines).
+    font_size : int, default: 14
+        Size in points (14 is the panels' size: 28 px on a 720 px panel).
+
+    Returns
+    -------
+    vtkTextActor
+        The title's actor.
+
+    Examples
+    --------
+    >>> import pyvista as pv
+    >>> from fvfviz.render import add_title, mathtext_style
+    >>> p = pv.Plotter(off_screen=True, window_size=(400, 300))
+    >>> actor = add_title(p, r"$f\circ\Phi^t$, t = 0.36")
+    >>> with mathtext_style():
+    ...     img = p.screenshot(return_img=True)
+    >>> p.close()
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"add_title needs the title as a str, got {type(text).__name__}.")
+    if isinstance(font_size, bool) or not isinstance(font_size, (int, np.integer)) or font_size < 1:
+        raise ValueError(f"font_size must be a positive int (points), got {font_size!r}.")
+    return _add_title(p, text, font_size=int(font_size))
+
+
 def _panel_height(p: pv.Plotter) -> float:
     """The height in pixels of ``p``'s current panel (viewport)."""
     _, y0, _, y1 = p.renderer.GetViewport()
@@ -1445,6 +1487,33 @@ def figure_path(name: str) -> Path:
     return folder / name
 
 
+def _line_layers(spec: dict) -> list[tuple[Any, Any, float]]:
+    """A panel's ``lines`` as ``(polylines, colour, width)`` layers: one PolyData in
+    ``lines_color`` and ``lines_width`` (default ``line_color`` and ``line_width`` when given,
+    else black and 3 px), or a list of PolyData, ``(PolyData, colour)`` or
+    ``(PolyData, colour, width)`` (missing parts: those defaults). Any PyVista dataset of
+    lines serves as the PolyData."""
+    color = spec.get("lines_color", spec.get("line_color", "black"))
+    width = float(spec.get("lines_width", spec.get("line_width", 3.0)))
+    lines = spec["lines"]
+    if isinstance(lines, pv.DataSet):
+        return [(lines, color, width)]
+    if not isinstance(lines, (list, tuple)):
+        raise TypeError("a panel's lines must be a PolyData or a list of PolyData, (PolyData, "
+                        f"colour) or (PolyData, colour, width) layers, got {type(lines).__name__}.")
+    layers = []
+    for item in lines:
+        if isinstance(item, pv.DataSet):
+            item = (item,)
+        if (not isinstance(item, (list, tuple)) or not 1 <= len(item) <= 3
+                or not isinstance(item[0], pv.DataSet)):
+            raise TypeError("each layer of a panel's lines must be a PolyData, (PolyData, colour) "
+                            f"or (PolyData, colour, width), got {item!r:.80}.")
+        layers.append((item[0], item[1] if len(item) > 1 else color,
+                       float(item[2]) if len(item) > 2 else width))
+    return layers
+
+
 def _share_camera(p: pv.Plotter, shifts: Sequence[float]) -> None:
     """Give every panel of ``p`` the first panel's view (linked views: one scale), panned
     sideways by ``shifts`` (fractions of a panel's width: to the middle of the panel's own free
@@ -1496,9 +1565,10 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     default ``camera_position``), ``points`` (an (k, 3) array drawn as red dots), ``markers``
     (a list of ``(points, colour)`` pairs) and ``lines`` (extra PolyData drawn over a light
     halo in ``lines_color`` and ``lines_width``; default ``line_color`` and ``line_width`` when
-    given, else black and 3 px), ``bar_title`` (the colour bar's title; default ``∣V∣`` for
-    fields, the array's name for scalars), ``streamlines`` (bool), ``log_scale``,
-    ``above_color`` (field panels: the colour of norms above ``clim``, see
+    given, else black and 3 px; or a list of layers, each a PolyData, ``(PolyData, colour)``
+    or ``(PolyData, colour, width)``, e.g. rings coloured by sign), ``bar_title`` (the colour
+    bar's title; default ``∣V∣`` for fields, the array's name for scalars), ``streamlines``
+    (bool), ``log_scale``, ``above_color`` (field panels: the colour of norms above ``clim``, see
     :func:`field_plotter`), ``show_bar`` (bool, default True: draw the colour bar; with
     ``share_clim`` the default is True only on the last panel of each row on the shared
     range, so the compared panels show their one range once; a panel without a bar frames
@@ -1614,10 +1684,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                                    render_points_as_spheres=True, specular=0.6)
                 actor.mapper.resolve = "polygon_offset"
         if "lines" in spec:
-            add_lines(p, spec["lines"],
-                      color=spec.get("lines_color", spec.get("line_color", "black")),
-                      width=float(spec.get("lines_width", spec.get("line_width", 3.0))),
-                      halo="white")
+            for layer, color, width in _line_layers(spec):
+                add_lines(p, layer, color=color, width=width, halo="white")
         title = spec.get("title")
         tops.append(title_bottom(p, font_size=14, lines=title.count("\n") + 1) if title else 1.0)
         rights.append(_free_right(p))

@@ -598,3 +598,55 @@ def test_arrowheads_skip_the_silhouette(sphere) -> None:
     np.testing.assert_allclose(base / length, render.ARROWHEAD_ASPECT, rtol=1e-6)
     assert render.ARROWHEAD_ASPECT <= 0.55
     p.close()
+
+
+def test_panel_lines_as_coloured_layers(sphere, tmp_path) -> None:
+    """``lines`` as a list of ``(PolyData, colour[, width])`` layers: a red and a blue ring both
+    drawn (the plain-PolyData form draws one colour); a bad layer is refused."""
+    import imageio.v3 as iio
+
+    def share(img: np.ndarray, channel: int) -> float:
+        a = np.asarray(img, float)[..., :3]
+        others = [c for c in range(3) if c != channel]
+        return float(((a[..., channel] > 200) & (a[..., others].max(axis=2) < 70)).mean())
+
+    up, down = (sphere.slice(normal="z", origin=(0.0, 0.0, z)) for z in (0.4, -0.4))
+    path = tmp_path / "rings.png"
+    base = {"mesh": sphere, "scalars": np.zeros(sphere.n_points), "cmap": "gray",
+            "camera_position": "xz", "show_bar": False}
+    fvfviz.plot_panels([{**base, "lines": [(up, "red"), (down, "blue", 5.0)]}], path,
+                       panel_size=(300, 300))
+    img = iio.imread(path)
+    red, blue = share(img, 0), share(img, 2)
+    assert red > 0.002 and blue > red, (red, blue)  # the blue ring is 5 px, the red 3 px
+    assert np.mean(np.nonzero((np.asarray(img, float)[..., 0] > 200)
+                              & (np.asarray(img, float)[..., 1] < 70))[0]) < 150  # red on top
+    fvfviz.plot_panels([{**base, "lines": up}], path, panel_size=(300, 300))
+    assert share(iio.imread(path), 0) == 0.0  # default: black
+    with pytest.raises(TypeError, match="layer of a panel's lines"):
+        fvfviz.plot_panels([{**base, "lines": [("red", up)]}], path, panel_size=(300, 300))
+
+
+def test_add_title_public_matches_the_panels(sphere, tmp_path) -> None:
+    """``add_title`` draws the panels' title: the same pixels as ``plot_panels`` gives a panel
+    with that title (same size, serif mathtext), and refuses bad input."""
+    import imageio.v3 as iio
+
+    from fvfviz.render import add_title, enable_ssaa, mathtext_style
+
+    title = r"Fig. $|V|$ H"
+    fvfviz.plot_panels([{"mesh": sphere, "scalars": sphere.points[:, 2], "title": title}],
+                       tmp_path / "a.png", panel_size=(400, 360))
+    panel = np.asarray(iio.imread(tmp_path / "a.png"), float)[:30, :200, :3]
+    p = pv.Plotter(off_screen=True, window_size=(400, 360), theme=pv.themes.DocumentTheme())
+    enable_ssaa(p)  # as plot_panels
+    add_title(p, title)
+    with mathtext_style():
+        own = np.asarray(p.screenshot(return_img=True), float)[:30, :200, :3]
+    p.close()
+    assert (panel.mean(axis=2) < 100).sum() > 50  # there is a title
+    assert np.abs(panel - own).mean() < 1.0
+    with pytest.raises(ValueError, match="font_size"):
+        add_title(pv.Plotter(off_screen=True), "x", font_size=0)
+    with pytest.raises(TypeError, match="as a str"):
+        add_title(pv.Plotter(off_screen=True), 3)  # type: ignore[arg-type]
