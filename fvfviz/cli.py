@@ -509,7 +509,7 @@ def cmd_demo(args: argparse.Namespace, progress: Progress) -> None:
     res = out.field_data["akvf_residuals"]
     progress(f"residuals: {res[0]:.3g} (the rotation about the axis), {res[1]:.3g}")
     with output_file(out_dir / "demo_akvf.png") as tmp:
-        plot_field(out, "akvf_0", screenshot=tmp, n_seeds=80,
+        plot_field(out, "akvf_0", screenshot=tmp, n_seeds=80, arrowheads=True,
                    title=f"AKVF 0 on the vase (residual {res[0]:.2g})")
     progress(f"wrote {out_dir / 'demo_akvf.png'}")
     out.point_data["bump"] = np.exp(-8 * np.sum((out.points - [0.7, 0.0, 0.2]) ** 2, axis=1))
