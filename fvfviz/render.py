@@ -156,7 +156,8 @@ def streamlines(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_se
 
 
 def glyphs(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_glyphs: int = 300,
-           scale: float | None = None, geom: pv.PolyData | None = None) -> pv.PolyData:
+           scale: float | None = None, geom: pv.PolyData | None = None,
+           shaft: float = 1.0) -> pv.PolyData:
     """Arrows at an even subset of the cells, oriented and scaled by the field.
 
     Parameters
@@ -171,6 +172,10 @@ def glyphs(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_glyphs:
         Length of the longest arrow. Default: 80% of the mean spacing between glyphs.
     geom : pyvista.PolyData, optional
         Glyph geometry (default :func:`pyvista.Arrow`).
+    shaft : float, default: 1.0
+        Thickness of the default arrow's shaft, a factor on :data:`GLYPH_SHAFT_RADIUS` (0.05
+        of the arrow's length); its head is at least twice as wide as the shaft. Not with
+        ``geom``.
 
     Returns
     -------
@@ -192,6 +197,11 @@ def glyphs(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_glyphs:
     if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float, np.number))
                               or not (np.isfinite(scale) and scale > 0)):
         raise ValueError(f"scale must be a finite number > 0 (or None for automatic), got {scale!r}.")
+    if isinstance(shaft, bool) or not isinstance(shaft, (int, float, np.number)) or not (
+            np.isfinite(shaft) and shaft > 0):
+        raise ValueError(f"shaft must be a finite factor > 0 (1: the default arrow), got {shaft!r}.")
+    if geom is not None and shaft != 1.0:
+        raise ValueError("shaft sets the default arrow's shaft: give it or geom, not both.")
     br, V = _tangent_field(mesh, field)
     n = int(min(int(n_glyphs), br.tri.n_faces))
     faces = tr.even_faces(br.tri, n)
@@ -205,8 +215,14 @@ def glyphs(mesh: pv.PolyData, field: ArrayLike | str | None = None, *, n_glyphs:
     pts = pv.PolyData(centers)
     pts.point_data["vectors"] = vec
     pts.point_data["magnitude"] = mag
-    return pts.glyph(orient="vectors", scale="magnitude", factor=length / vmax,
-                     geom=geom if geom is not None else pv.Arrow())
+    if geom is None:
+        radius = GLYPH_SHAFT_RADIUS * float(shaft)
+        geom = pv.Arrow(shaft_radius=radius, tip_radius=max(0.1, 2.0 * radius))
+    return pts.glyph(orient="vectors", scale="magnitude", factor=length / vmax, geom=geom)
+
+
+#: The default glyph arrow's shaft radius over its length (:func:`pyvista.Arrow`'s).
+GLYPH_SHAFT_RADIUS = 0.05
 
 
 _streamlines, _glyphs = streamlines, glyphs  # for functions whose options shadow the names
@@ -337,7 +353,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
                   clim: tuple[float, float] | None = None, log_scale: bool | None = None,
                   bar_title: str | None = None, fill: bool = True,
                   arrowheads: bool = False, above_color: Any = None,
-                  fill_top: float | None = None, show_bar: bool = True) -> pv.Plotter:
+                  fill_top: float | None = None, show_bar: bool = True,
+                  glyph_shaft: float = 1.0) -> pv.Plotter:
     """A plotter holding the paper's style of figure; see :func:`plot_field` (``clim``: the
     colour range of the field's norm, e.g. shared between panels that are compared).
 
@@ -398,6 +415,8 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         just below ``title``, or the panel's top without one.
     show_bar : bool, default: True
         Draw the colour bar (without it the surface is framed in the bar's width too).
+    glyph_shaft : float, default: 1.0
+        With ``glyphs``: the arrows' shaft thickness factor (:func:`glyphs` ``shaft``).
     """
     mesh = _bridge.as_polydata(mesh)
     name = _field_name(mesh, field)
@@ -438,7 +457,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
     if lines is not None and lines.n_points:
         add_lines(p, lines, color=line_color, width=line_width, halo=halo_for(line_color))
     if glyphs:
-        p.add_mesh(_glyphs(surf, name, n_glyphs=n_glyphs), color=GLYPH_COLOR,
+        p.add_mesh(_glyphs(surf, name, n_glyphs=n_glyphs, shaft=glyph_shaft), color=GLYPH_COLOR,
                    show_scalar_bar=False, smooth_shading=True)
     if title:
         _add_title(p, title, font_size=12)
@@ -1557,7 +1576,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     """Several meshes side by side, written to a PNG (paper-style multi-panel figures).
 
     Each panel is a dict with ``mesh`` and either ``field`` (cell vectors: norm colour plus flow
-    lines; options ``n_seeds``, ``time``, ``glyphs``, ``n_glyphs``, ``lic``, ``arrowheads``
+    lines; options ``n_seeds``, ``time``, ``glyphs``, ``n_glyphs``, ``glyph_shaft`` (the
+    arrows' shaft thickness factor, see :func:`glyphs`), ``lic``, ``arrowheads``
     (bool: an arrowhead at the downstream end of each flow line, see :func:`field_plotter`),
     ``line_color`` and ``line_width`` of the flow lines, default white and 2 px) or
     ``scalars`` (a point or cell array), plus optional ``title``, ``cmap``, ``clim``,
@@ -1652,7 +1672,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                           camera_position=camera, clim=clim, log_scale=log,
                           bar_title=spec.get("bar_title"), fill=heads, arrowheads=heads,
                           above_color=spec.get("above_color"), fill_top=top,
-                          show_bar=bool(spec.get("show_bar", bars[k])))
+                          show_bar=bool(spec.get("show_bar", bars[k])),
+                          glyph_shaft=float(spec.get("glyph_shaft", 1.0)))
         else:
             surf = pv.PolyData(mesh.points, faces=mesh.faces)
             arr = spec["scalars"]

@@ -650,3 +650,27 @@ def test_add_title_public_matches_the_panels(sphere, tmp_path) -> None:
         add_title(pv.Plotter(off_screen=True), "x", font_size=0)
     with pytest.raises(TypeError, match="as a str"):
         add_title(pv.Plotter(off_screen=True), 3)  # type: ignore[arg-type]
+
+
+def test_glyph_shaft_factor_thickens_the_shaft(sphere) -> None:
+    """``shaft=3`` makes the arrow's shaft three times as thick (its radius about the arrow's
+    axis, measured at the tail's disk); the default is PyVista's arrow; bad factors and
+    ``shaft`` with ``geom`` are refused."""
+    def shaft_radius(**kw) -> float:
+        arrows = sphere.fvf_glyphs("rot", n_glyphs=1, **kw)
+        pts = np.asarray(arrows.points)
+        centre = pts.mean(axis=0)
+        axis = np.linalg.svd(pts - centre)[2][0]  # the arrow's long axis
+        along = (pts - centre) @ axis
+        length = along.max() - along.min()
+        ends = (along < along.min() + 0.02 * length) | (along > along.max() - 0.02 * length)
+        radial = np.linalg.norm((pts - centre) - np.outer(along, axis), axis=1)
+        return float(radial[ends].max() / length)  # the tail's disk (the tip is a point)
+
+    thin, thick = shaft_radius(), shaft_radius(shaft=3.0)
+    np.testing.assert_allclose(thin, 0.05, rtol=0.05)
+    np.testing.assert_allclose(thick / thin, 3.0, rtol=0.05)
+    with pytest.raises(ValueError, match="shaft must be"):
+        sphere.fvf_glyphs("rot", shaft=0.0)
+    with pytest.raises(ValueError, match="not both"):
+        sphere.fvf_glyphs("rot", shaft=2.0, geom=pv.Sphere())
