@@ -1208,8 +1208,10 @@ def _style_bar(bar: Any, p: pv.Plotter | None = None) -> None:
             _fit_bar(bar, p, labels)
 
 
-#: Width of a digit of DejaVu Serif over its font size (0.636), rounded up: the labels' width.
+#: Width of a digit of DejaVu Serif over its font size (0.636), rounded up: the labels' width;
+#: a bar title's characters average about :data:`TITLE_CHAR_WIDTH` (measured on ``|[V1, sV2]|``).
 DIGIT_WIDTH = 0.66
+TITLE_CHAR_WIDTH = 0.55
 #: A colour bar's colour strip is this fraction of its panel's width (30 px of 800); the bar
 #: starts at :data:`BAR_LEFT` of the width, or further left so its text ends
 #: :data:`BAR_MARGIN` before the panel's right edge.
@@ -1219,12 +1221,15 @@ BAR_MARGIN = 0.012
 
 
 def _bar_text_width(bar: Any, labels: Sequence[str]) -> tuple[float, float]:
-    """Estimated pixel widths of ``bar``'s widest label and of its title (as typeset)."""
+    """Estimated pixel widths of ``bar``'s widest label and of its title (as typeset; spaces
+    0.3 and sub- and superscripts 0.6 of a character)."""
     label_px = float(bar.GetLabelTextProperty().GetFontSize())
     title_px = float(bar.GetTitleTextProperty().GetFontSize())
     title = _MATH_SPAN.sub(lambda m: _plain_math(m.group(1)), (bar.GetTitle() or "").rstrip())
+    scripts = set(_SUB.values()) | set(_SUP.values())
+    ems = sum(0.3 if c == " " else 0.6 if c in scripts else 1.0 for c in title.strip())
     return (DIGIT_WIDTH * label_px * max((len(s) for s in labels), default=1),
-            0.62 * title_px * len(title))
+            TITLE_CHAR_WIDTH * title_px * ems)
 
 
 def _fit_bar(bar: Any, p: pv.Plotter, labels: Sequence[str]) -> None:
