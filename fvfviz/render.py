@@ -1618,7 +1618,9 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     camera_position : str or list, default: "iso"
         The view of panels that give none.
     link_views : bool, default: True
-        Link the cameras (when every panel has the same view).
+        Give every panel one view and scale (when every panel uses ``camera_position``): the
+        first panel's, framed to fit the narrowest free part (left of the widest colour bar),
+        panned sideways to the middle of each panel's own free part.
     rows : int, default: 1
         Number of rows.
     share_clim : bool, default: False
