@@ -454,6 +454,7 @@ def field_plotter(mesh: pv.PolyData, field: ArrayLike | str | None = None, *,
         if show_bar:
             _style_bar(p.add_scalar_bar(**_bar_args(title_bar, p)), p)
     lines = _streamlines(surf, name, n_seeds=n_seeds, time=time) if streamlines else None
+    p._fvfviz_flow_lines = (surf, lines)  # for plot_panels' arrowheads, after its framing
     if lines is not None and lines.n_points:
         add_lines(p, lines, color=line_color, width=line_width, halo=halo_for(line_color))
     if glyphs:
@@ -1658,6 +1659,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     bars = _default_bars(panels, cols, shared=shared is not None)
     tops: list[float] = []
     rights: list[float] = []
+    heads: dict[int, tuple[pv.PolyData, pv.PolyData, Any, float]] = {}
     for k, spec in enumerate(panels):
         p.subplot(k // cols, k % cols)
         mesh = _bridge.as_polydata(spec["mesh"])
@@ -1667,9 +1669,6 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
             clim, log = (spec.get("clim"), spec.get("log_scale"))
             if clim is None and shared is not None:
                 clim, log = shared
-            heads = bool(spec.get("arrowheads", False))
-            title = spec.get("title")
-            top = title_bottom(p, font_size=14, lines=title.count("\n") + 1) if title else 1.0
             field_plotter(mesh, spec["field"], plotter=p, n_seeds=spec.get("n_seeds", 120),
                           time=spec.get("time"), glyphs=spec.get("glyphs", False), cmap=cmap,
                           n_glyphs=spec.get("n_glyphs", 300), lic=spec.get("lic", False),
@@ -1677,10 +1676,14 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                           line_color=spec.get("line_color", "white"),
                           line_width=float(spec.get("line_width", 2.0)),
                           camera_position=camera, clim=clim, log_scale=log,
-                          bar_title=spec.get("bar_title"), fill=heads, arrowheads=heads,
-                          above_color=spec.get("above_color"), fill_top=top,
+                          bar_title=spec.get("bar_title"), fill=False, arrowheads=False,
+                          above_color=spec.get("above_color"),
                           show_bar=bool(spec.get("show_bar", bars[k])),
                           glyph_shaft=float(spec.get("glyph_shaft", 1.0)))
+            flow_surf, flow_lines = p._fvfviz_flow_lines
+            if spec.get("arrowheads", False) and flow_lines is not None and flow_lines.n_points:
+                heads[k] = (flow_surf, flow_lines, spec.get("line_color", "white"),
+                            float(spec.get("line_width", 2.0)))
         else:
             surf = pv.PolyData(mesh.points, faces=mesh.faces)
             arr = spec["scalars"]
@@ -1725,6 +1728,9 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
         fill_view(p, _bridge.as_polydata(panels[0]["mesh"]).points, top=tops[0],
                   right=min(rights))
         _share_camera(p, [r - min(rights) for r in rights])
+    for k, (surf, lines, color, width) in heads.items():  # sized for the final cameras
+        p.subplot(k // cols, k % cols)
+        add_arrowheads(p, surf, lines, color=color, width=width, halo=halo_for(color))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with mathtext_style():
         p.screenshot(str(path))

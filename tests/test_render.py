@@ -674,3 +674,20 @@ def test_glyph_shaft_factor_thickens_the_shaft(sphere) -> None:
         sphere.fvf_glyphs("rot", shaft=0.0)
     with pytest.raises(ValueError, match="not both"):
         sphere.fvf_glyphs("rot", shaft=2.0, geom=pv.Sphere())
+
+
+def test_plot_panels_arrowheads_after_the_framing(sphere, tmp_path) -> None:
+    """Panel arrowheads are drawn for the final (linked) cameras: with ``arrowheads`` a panel
+    of black lines has clearly more black pixels (heads in the line colour) than without."""
+    import imageio.v3 as iio
+
+    def black(heads: bool) -> int:
+        spec = {"mesh": sphere, "field": "rot", "n_seeds": 30, "line_color": "black",
+                "arrowheads": heads}
+        fvfviz.plot_panels([spec, spec], tmp_path / "h.png", panel_size=(400, 300),
+                           share_clim=True)
+        a = np.asarray(iio.imread(tmp_path / "h.png"), float)[:, :, :3]
+        return int((a[:, :330].max(axis=2) < 40).sum())  # the first panel, left of a bar
+
+    plain, heads = black(False), black(True)
+    assert heads > 1.25 * plain, (plain, heads)
