@@ -33,6 +33,7 @@ from .core.surface import Surface
 
 __all__ = [
     "add_arrowheads",
+    "add_key",
     "add_title",
     "animate_flow",
     "arrowhead_tips",
@@ -1510,6 +1511,78 @@ def figure_path(name: str) -> Path:
     folder = Path(os.environ.get("FVFVIZ_FIGURE_DIR", "figures"))
     folder.mkdir(parents=True, exist_ok=True)
     return folder / name
+
+
+#: A key's marker rim in pixels (the panels' markers have a black rim of this width).
+KEY_RIM_PIXELS = 3.0
+
+
+def add_key(path: str | os.PathLike, entries: Sequence[tuple[str, Any, float]], *,
+            ncol: int | None = None, font_pixels: float | None = None, dpi: int = 200) -> None:
+    """Append a key (legend) under the figure at ``path``: per entry a round marker with a black
+    rim, as the panels draw them, and its label. The panels stay pixel for pixel as they were.
+
+    Parameters
+    ----------
+    path : path
+        A PNG (e.g. from :func:`plot_panels`), rewritten in place, taller by the key's band.
+    entries : sequence of (label, colour, size)
+        The label (``$...$`` is mathtext), the marker's colour (``None``: the label alone) and
+        its diameter in pixels (as the panel's ``markers``).
+    ncol : int, optional
+        Entries per row (default: all in one row).
+    font_pixels : float, optional
+        The labels' height in pixels; default that of the panels' 14-point titles at the print
+        width (:data:`PRINT_WIDTH_INCHES`), at least 28.
+    dpi : int, default: 200
+        Only the PNG's recorded resolution (sizes are in pixels).
+
+    Raises
+    ------
+    ImportError
+        Without matplotlib (``pip install "fvfviz[gallery]"``).
+    """
+    try:
+        import matplotlib.pyplot as plt
+        from matplotlib.lines import Line2D
+    except ImportError as err:  # pragma: no cover - the gallery extra has it
+        raise ImportError('add_key draws the key with matplotlib: pip install "fvfviz[gallery]".'
+                          ) from err
+    if not entries:
+        raise ValueError("add_key needs at least one (label, colour, size) entry.")
+    img = plt.imread(str(path))
+    h, w = img.shape[:2]
+    ncol = len(entries) if ncol is None else int(ncol)
+    if ncol < 1:
+        raise ValueError(f"ncol must be a positive number of entries per row, got {ncol}.")
+    fp = (max(28.0, PRINT_TITLE_POINTS * w / (72.0 * PRINT_WIDTH_INCHES))
+          if font_pixels is None else float(font_pixels))
+    band = round(fp * (34 + 44 * -(-len(entries) // ncol)) / 28.0)
+    fig = plt.figure(figsize=(w / dpi, (h + band) / dpi), dpi=dpi)
+    try:
+        ax = fig.add_axes((0.0, band / (h + band), 1.0, h / (h + band)))
+        ax.imshow(img, interpolation="none")
+        ax.set_axis_off()
+        pt = 72.0 / dpi  # points per pixel
+        handles = [Line2D([], [], ls="none", marker="o" if colour is not None else "none",
+                          ms=size * pt, mfc="none" if colour is None else colour, mec="black",
+                          mew=KEY_RIM_PIXELS * pt, label=label)
+                   for label, colour, size in entries]
+        with mathtext_style():
+            size = fp * pt
+            for _ in range(2):  # a second pass at the size that fits the figure's width
+                legend = fig.legend(handles=handles, loc="lower center", ncol=ncol,
+                                    frameon=False, handletextpad=0.3, columnspacing=1.6,
+                                    prop={"family": "DejaVu Serif", "size": size})
+                fig.canvas.draw()
+                wide = legend.get_window_extent().width
+                if wide <= 0.98 * w:
+                    break
+                legend.remove()
+                size *= 0.98 * w / wide
+            fig.savefig(str(path), dpi=dpi)
+    finally:
+        plt.close(fig)
 
 
 def _line_layers(spec: dict) -> list[tuple[Any, Any, float]]:

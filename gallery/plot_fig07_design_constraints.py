@@ -35,15 +35,12 @@ holds for any field on spot).
 
 # %%
 import warnings
-from collections.abc import Sequence
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pyvista as pv
-from matplotlib.lines import Line2D
 
 import fvfviz
 from fvfviz import datasets
@@ -166,27 +163,6 @@ def singularity_markers(points: np.ndarray, index: np.ndarray, kinds: dict[int, 
     return out
 
 
-def add_key(path, entries: Sequence[tuple[str, str, float]], *, ncol: int, dpi: int = 200) -> None:
-    """Append a key under the PNG at ``path``: one round marker (colour, size in pixels, black
-    rim as in the panels) and its label per entry, in the panels' serif font at the titles'
-    size (28 px)."""
-    img = plt.imread(path)
-    h, w = img.shape[:2]
-    band = 34 + 44 * -(-len(entries) // ncol)
-    fig = plt.figure(figsize=(w / dpi, (h + band) / dpi), dpi=dpi)
-    ax = fig.add_axes((0.0, band / (h + band), 1.0, h / (h + band)))
-    ax.imshow(img, interpolation="none")
-    ax.set_axis_off()
-    pt = 72.0 / dpi  # points per pixel
-    handles = [Line2D([], [], ls="none", marker="o", ms=size * pt, mfc=colour, mec="black",
-                      mew=1.5 * pt * 2, label=label) for label, colour, size in entries]
-    fig.legend(handles=handles, loc="lower center", ncol=ncol, frameon=False,
-               handletextpad=0.3, columnspacing=1.6,
-               prop={"family": "DejaVu Serif", "size": 28 * pt})
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-
-
 prescribed = dict(zip(where, kinds, strict=True))
 markers = singularity_markers(P, index, prescribed)
 h = float(fvfviz.core_mesh(spot).tri.mean_edge_length)
@@ -205,7 +181,8 @@ fvfviz.plot_panels([
      "lines": heading, "lines_color": "#ff3fd2", "lines_width": 8.0,
      "camera_position": [(3.2, 0.6, 0.4), (0, 0.1, 0.2), (0, 1, 0)]},
 ], path, link_views=False, rows=2)
-add_key(path, [(k if k != "saddle" else "saddle (index \u22121)", col, 26)
-               for k, col in KIND_COLOURS.items()]
-        + [("index +1, not prescribed", EXTRA_COLOURS[1], 15),
-           ("index \u22121, not prescribed", EXTRA_COLOURS[-1], 15)], ncol=3)
+key = [(k if k != "saddle" else "saddle (index \u22121)", col, 26)
+       for k, col in KIND_COLOURS.items()]
+key += [("index +1, not prescribed", EXTRA_COLOURS[1], 15),
+        ("index \u22121, not prescribed", EXTRA_COLOURS[-1], 15)]
+fvfviz.render.add_key(path, key, ncol=3)

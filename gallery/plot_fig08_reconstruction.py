@@ -20,7 +20,6 @@ any field on the sphere).
 """
 
 # %%
-from collections.abc import Sequence
 
 import matplotlib
 
@@ -29,7 +28,6 @@ import itertools
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.lines import Line2D
 
 import fvfviz
 from fvfviz import core as fc
@@ -136,27 +134,6 @@ def direction_lines(mesh, name: str):
     return fvfviz.streamlines(mesh, unit, n_seeds=140, time=0.3)
 
 
-def add_key(path, entries: Sequence[tuple[str, str, float]], *, dpi: int = 200) -> None:
-    """Append a one-line key under the PNG at ``path``: one round marker (colour, size in
-    pixels, black rim as in the panels) and its label per entry, in the panels' serif font at
-    the titles' size (28 px)."""
-    img = plt.imread(path)
-    h, w = img.shape[:2]
-    band = 78
-    fig = plt.figure(figsize=(w / dpi, (h + band) / dpi), dpi=dpi)
-    ax = fig.add_axes((0.0, band / (h + band), 1.0, h / (h + band)))
-    ax.imshow(img, interpolation="none")
-    ax.set_axis_off()
-    pt = 72.0 / dpi  # points per pixel
-    handles = [Line2D([], [], ls="none", marker="o", ms=size * pt, mfc=colour, mec="black",
-                      mew=3 * pt, label=label) for label, colour, size in entries]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False,
-               handletextpad=0.3, columnspacing=1.6,
-               prop={"family": "DejaVu Serif", "size": 28 * pt})
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-
-
 shown = [6, 30, 160]
 err = dict(zip(sizes, errors, strict=True))
 names = ["V"] + [f"N_D = {n}" for n in shown]
@@ -175,4 +152,4 @@ if others:
             if colour in others]
 else:
     key[0] = (key[0][0] + "; no other singular vertex", POLE_COLOUR, 30)
-add_key(path, key)
+fvfviz.render.add_key(path, key)

@@ -46,16 +46,13 @@ raised and the baseline's field is unrelated (cosine < 0.5).
 
 # %%
 import warnings
-from collections.abc import Sequence
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pygeodesic.geodesic as geodesic
 import pyvista as pv
-from matplotlib.lines import Line2D
 
 import fvfviz
 from fvfviz import datasets
@@ -217,7 +214,6 @@ for name, r in rows.items():
 print("paper (its three models): FVF 0.2 / 0.96 / 2.47, [BCBSG10] 0.23 / 1.15 / 4.5")
 
 
-
 def check(rows: dict) -> None:
     """Claims, per model (``rows[name]``: distortions ``fvf``, ``base``, ``control`` in mean edge
     lengths, ``cos`` = |cos(FVF, baseline)|, ``indefinite``; the vase also ``floor`` and
@@ -256,28 +252,6 @@ def view(mesh, direction, up) -> list:
     return [tuple(eye), tuple(c), tuple(up)]
 
 
-def add_key(path, entries: Sequence[tuple[str, str | None, float]], *, dpi: int = 200) -> None:
-    """Append a one-line key under the PNG at ``path``: per entry a round marker (colour, size
-    in pixels, black rim as in the panels; colour None: text only) and its label, in the
-    panels' serif font at the titles' size (28 px)."""
-    img = plt.imread(path)
-    h, w = img.shape[:2]
-    band = 78
-    fig = plt.figure(figsize=(w / dpi, (h + band) / dpi), dpi=dpi)
-    ax = fig.add_axes((0.0, band / (h + band), 1.0, h / (h + band)))
-    ax.imshow(img, interpolation="none")
-    ax.set_axis_off()
-    pt = 72.0 / dpi  # points per pixel
-    handles = [Line2D([], [], ls="none", marker="o" if colour else "none", ms=size * pt,
-                      mfc=colour or "none", mec="black", mew=3 * pt, label=label)
-               for label, colour, size in entries]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False,
-               handletextpad=0.3, columnspacing=1.6,
-               prop={"family": "DejaVu Serif", "size": 28 * pt})
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-
-
 cams = {"vase": ([1, -1, 1.6], [-0.3, -0.3, 1]), "spot": ([1, 0.3, 0.4], [0, 1, 0]),
         "spheroid": ([1, -0.7, 0.5], [0, 0, 1]), "spot, jittered": ([1, 0.3, 0.4], [0, 1, 0])}
 for col, name in enumerate(models):
@@ -293,6 +267,7 @@ for col, name in enumerate(models):
 path = fvfviz.figure_path("fig09_akvf_distortion.png")
 fvfviz.plot_panels(panels["fvf"] + panels["base"], path, rows=2, link_views=False,
                    panel_size=(640, 800))
-add_key(path, [("start of a measured flow line", START, 14), ("its end", END, 16),
-               ("top: FVF, bottom: [BCBSG10]; titles: distortion (mean edge lengths); "
-                "colour: \u2223V\u2223 of the field scaled to RMS 1", None, 0)])
+fvfviz.render.add_key(path, [
+    ("start of a measured flow line", START, 14), ("its end", END, 16),
+    ("top: FVF, bottom: [BCBSG10]; titles: distortion (mean edge lengths); "
+     "colour: \u2223V\u2223 of the field scaled to RMS 1", None, 0)])
