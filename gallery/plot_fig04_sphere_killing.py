@@ -45,15 +45,16 @@ b = out.fvf_lie_bracket("akvf_0", "akvf_1", name="V4")
 check(tri, F, np.asarray(res), np.asarray(b["V4"]))
 
 # %%
-# V1, V2, V3 on one colour range (the AKVFs have unit L2 norm); the bracket on its own (its size is
-# that of a product of two fields). Arrowheads give the directions: the bracket turns about V3's
-# axis, here the opposite way (its measured cosine with V3 is in the title; the sign and scale of
-# an AKVF are arbitrary).
+# V1, V2, V3 on one colour range (the AKVFs have unit L2 norm), its bar shown once, right of V3;
+# the bracket on its own range and bar (its size is that of a product of two fields). Arrowheads
+# give the directions: the bracket turns about V3's axis, here the opposite way (its measured
+# cosine with V3 is in the title; the sign and scale of an AKVF are arbitrary).
 lim = robust_clim(np.linalg.norm(F, axis=2).ravel(), weights=np.tile(dec.face_areas(tri), 3))[0]
 cos = metrics.cosine(tri, np.asarray(b["V4"]), F[2])
 heads = {"arrowheads": True, "n_seeds": 90}
 fvfviz.plot_panels([
-    {"mesh": out, "field": f"akvf_{k}", "title": f"$V_{k + 1}$", "clim": lim, **heads}
+    {"mesh": out, "field": f"akvf_{k}", "title": f"$V_{k + 1}$", "clim": lim,
+     "show_bar": k == 2, **heads}
     for k in range(3)
 ] + [{"mesh": b, "field": "V4", "title": rf"$V_4 = [V_1, V_2]$,  $\cos(V_4, V_3) = {cos:.2f}$",
       **heads}], fvfviz.figure_path("fig04_sphere_killing.png"), panel_size=(640, 720))
