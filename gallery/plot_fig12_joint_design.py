@@ -29,8 +29,9 @@ V2 is measured on every face (histogram, log counts). Singular points are locate
 discrete index (dots: red +1, blue -1; none is prescribed here, all are forced by the
 constraints and the smoothness); white dots are the shape's own constraints. Rows: M1 from its
 left side; M2 from its left side; M2's head from the front (most singular points are on the
-ears and horns). On M2, black rings mark M1's singular points carried over by the exact
-deformation: where the designs agree, each ring holds a dot. The nine panels
+ears and horns). On M2, rings mark M1's singular points carried over by the exact
+deformation, coloured by their index like the dots (red +1, blue -1): where the designs agree,
+each ring holds a dot of its colour. The nine panels
 share one colour range of ``|V|``.
 
 Result: the paper's claim is **reproduced** when the transferred constraints are noisy. Mean
@@ -313,6 +314,18 @@ def rings(mesh: pv.PolyData, ids: np.ndarray, radius: float) -> pv.PolyData:
     return pv.PolyData(circ, lines=cells.ravel())
 
 
+def ring_layers(mesh: pv.PolyData, ids: np.ndarray, idx: np.ndarray, radius: float,
+                *, width: float = 4.0) -> list:
+    """The ``lines`` layers of :func:`rings` around the vertices ``ids`` of ``mesh`` (k,) by the
+    sign of their indices ``idx`` (k,): a red layer for +, a blue one for - (the colours of
+    :func:`dots`), each ``width`` pixels; a sign without vertices gets no layer."""
+    ids, idx = np.asarray(ids, dtype=int), np.asarray(idx)
+    if ids.shape != idx.shape:
+        raise ValueError(f"ids {ids.shape} and idx {idx.shape} must have one index per vertex.")
+    return [(rings(mesh, ids[sel], radius), colour, width)
+            for sel, colour in ((idx > 0, "red"), (idx < 0, "blue")) if sel.any()]
+
+
 def head_part(out: pv.PolyData, on_head: np.ndarray) -> tuple[pv.PolyData, np.ndarray]:
     """The faces of ``out`` whose three vertices are on the head (``on_head``, per vertex), with
     the design field, and the index in ``out`` of each of its vertices."""
@@ -352,20 +365,19 @@ for label in shown:  # middle row: M2, with M1's singular points pushed by the e
     panels.append({"mesh": out, "field": "design", "camera_position": side(out),
                    "title": f"{M[2]}: {mean[label]:.0f}° from $dT(V_1)$; rings: {M[1]}'s",
                    "markers": dots(out, ids, idx, np.asarray(out.cell_centers().points)[own2]),
-                   "lines": rings(out, sings[label, 0][0], 1.3 * h), "lines_color": "black",
-                   "lines_width": 4.0})
+                   "lines": ring_layers(out, *sings[label, 0], 1.3 * h)})
 for label in shown:  # bottom row: M2's head, where most singular points are
     out = designs[label][1]
     part, orig = head_part(out, on_head)
     ids, idx = sings[label, 1]
     local = {int(o): k for k, o in enumerate(orig)}
     mine = [k for k, i in enumerate(ids) if int(i) in local]
-    ring_ids = np.array([local[int(i)] for i in sings[label, 0][0] if int(i) in local], dtype=int)
+    there = [k for k, i in enumerate(sings[label, 0][0]) if int(i) in local]  # M1's, on the head
+    ring_ids = np.array([local[int(i)] for i in sings[label, 0][0][there]], dtype=int)
     own_head = [c for c in own2 if on_head[np.asarray(out.regular_faces)[c]].all()]
     panels.append({"mesh": part, "field": "design", "camera_position": head_view(part),
                    "title": f"head; mean ring-dot gap {gap[label]:.1f} edges",
                    "markers": dots(out, ids[mine], idx[mine],
                                    np.asarray(out.cell_centers().points)[own_head]),
-                   "lines": rings(part, ring_ids, 0.8 * h), "lines_color": "black",
-                   "lines_width": 4.0})
+                   "lines": ring_layers(part, ring_ids, sings[label, 0][1][there], 0.8 * h)})
 fvfviz.plot_panels(panels, fvfviz.figure_path("fig12_joint_design.png"), rows=3, share_clim=True)

@@ -1,10 +1,12 @@
-"""Fig. 12 draws M1's singular points on M2 as rings and a close-up of M2's head: the two helpers
-that place them (``rings``, ``head_part``) put the rings around the right vertices, on the
-surface, and keep each head face's field value with that face."""
+"""Fig. 12 draws M1's singular points on M2 as rings and a close-up of M2's head: the helpers
+that place them (``rings``, ``ring_layers``, ``head_part``) put the rings around the right
+vertices, on the surface, in the colour of their index's sign (the dots' colours), and keep each
+head face's field value with that face."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import pyvista as pv
 
 from .test_gallery_claims import load
@@ -41,3 +43,29 @@ def test_head_part_keeps_faces_with_their_values() -> None:
     assert np.array_equal(back, faces[kept])
     assert np.array_equal(np.asarray(part.points), np.asarray(mesh.points)[verts])
     assert np.array_equal(np.asarray(part.cell_data["design"]), mesh.cell_data["design"][kept])
+
+
+def test_ring_layers_colour_rings_by_the_sign_of_their_index() -> None:
+    g = load("plot_fig12", "ring_layers", "rings", "dots")
+    sphere = pv.Icosphere(radius=1.0, nsub=4)
+    ids, idx = np.array([0, 17, 400, 90]), np.array([1, -1, 1, -2])
+    layers = g.ring_layers(sphere, ids, idx, 0.08, width=5.0)
+    assert [(c, w) for _, c, w in layers] == [("red", 5.0), ("blue", 5.0)]
+    dots = g.dots(sphere, ids, idx, np.zeros((0, 3)))  # the dots' colours for the same signs
+    assert [d[1] for d in dots[1:]] == ["red", "blue"]
+    centre = np.asarray(sphere.points)
+    for (lines, _, _), want in zip(layers, ([0, 400], [17, 90]), strict=True):
+        pts = np.asarray(lines.points).reshape(len(want), 32, 3)  # 32 points per ring
+        # each ring is around a vertex of its own sign, not one of the other sign
+        nearest = np.argmin(np.linalg.norm(pts.mean(axis=1)[:, None] - centre[ids], axis=2), 1)
+        assert sorted(ids[nearest].tolist()) == want
+
+
+def test_ring_layers_skip_an_empty_sign_and_reject_mismatched_input() -> None:
+    g = load("plot_fig12", "ring_layers", "rings")
+    sphere = pv.Icosphere(radius=1.0, nsub=3)
+    layers = g.ring_layers(sphere, np.array([3, 5]), np.array([1, 1]), 0.1)
+    assert [c for _, c, _ in layers] == ["red"] and layers[0][0].n_lines == 2
+    assert g.ring_layers(sphere, np.array([], int), np.array([], int), 0.1) == []
+    with pytest.raises(ValueError, match="one index per vertex"):
+        g.ring_layers(sphere, np.array([3, 5]), np.array([1]), 0.1)
