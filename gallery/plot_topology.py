@@ -32,7 +32,7 @@ from matplotlib.colors import LinearSegmentedColormap
 import fvfviz
 from fvfviz import datasets
 from fvfviz.core.topology import KINDS
-from fvfviz.render import enable_ssaa, field_plotter, fill_view
+from fvfviz.render import add_title, enable_ssaa, field_plotter, fill_view, mathtext_style, title_bottom
 
 #: Marker colour of each kind (code order of fvfviz.core.topology.KINDS).
 COLOURS = ["#d62728", "#1f5fb4", "#e66100", "#8e44ad", "#c51b7d", "#0f8f92"]
@@ -107,10 +107,18 @@ def light(cmap: str = "viridis", *, white: float = 0.5) -> LinearSegmentedColorm
 LIGHT = light("viridis")
 
 
-def lift_view(p, points: np.ndarray, *, fill: float = 0.8, lift: float = 0.08) -> None:
-    """Frame ``points`` in the current subplot (:func:`fvfviz.render.fill_view`, ``fill`` of the
-    panel), then raise them by ``lift`` of the panel's height: room for the legend below."""
-    fill_view(p, points, fill=fill)
+#: The panels' title size (points; :func:`fvfviz.render.add_title`).
+TITLE_POINTS = 14
+
+
+def lift_view(p, points: np.ndarray, *, fill: float = 0.92, lift: float = 0.08,
+              top: float = 1.0) -> None:
+    """Frame ``points`` in the current subplot between ``lift`` (room for the legend below) and
+    ``top`` (a title's bottom, fractions of the panel's height): :func:`fvfviz.render.fill_view`
+    below ``top - lift``, ``fill`` of that part, then raised by ``lift``."""
+    if not 0.0 <= lift < top <= 1.0:
+        raise ValueError(f"lift_view needs 0 <= lift < top <= 1, got lift={lift}, top={top}.")
+    fill_view(p, points, fill=fill, top=top - lift)
     cam = p.renderer.GetActiveCamera()
     fp, pos = np.array(cam.GetFocalPoint()), np.array(cam.GetPosition())
     up = np.array(cam.GetViewUp())
@@ -144,8 +152,10 @@ def draw(p, mesh, field, top, title, camera):
     # wide enough for the longest kind: the entries' height sets one text size in every panel
     p.add_legend(legend, bcolor="white", face="circle", size=(0.4, 0.04 * len(legend)),
                  loc="lower left", font_family="times")
-    p.add_text(title, font_size=18, color="black", font="times", position="upper_left")
-    lift_view(p, np.asarray(mesh.points))
+    add_title(p, title, font_size=TITLE_POINTS)
+    # the object between the legend's top (its entries and border) and the title's bottom
+    lift_view(p, np.asarray(mesh.points), lift=0.04 * len(legend) + 0.05,
+              top=title_bottom(p, font_size=TITLE_POINTS))
 
 
 # the cow's left side, and its right side from below (the belly, the far legs and horn): every
@@ -183,7 +193,8 @@ for row, (where, camera) in enumerate(cameras.items()):
     draw(p, akvf, "akvf_0", top_akvf, f"the AKVF: {where}", camera)
     p.subplot(row, 1)
     draw(p, designed, "design", top_design, f"designed: {where}", camera)
-p.screenshot(str(fvfviz.figure_path("topology_cow.png")))
+with mathtext_style():
+    p.screenshot(str(fvfviz.figure_path("topology_cow.png")))
 p.close()
 
 # %%
