@@ -140,7 +140,7 @@ names = ["V"] + [f"N_D = {n}" for n in shown]
 marks = {name: singular_markers(mesh, name) for name in names}
 path = fvfviz.figure_path("fig08_reconstruction.png")
 fvfviz.plot_panels([{"mesh": mesh, "field": name, "streamlines": False, "markers": marks[name],
-                     "lines": direction_lines(mesh, name), "line_width": 3.0,
+                     "lines": direction_lines(mesh, name), "lines_width": 3.0,
                      "title": "$V$ (index 2 at the pole)" if name == "V" else
                      f"${name}$: error {err[int(name.split()[-1])]:.2f}"} for name in names],
                    path, camera_position=cam, share_clim=True, rows=2)
