@@ -1099,9 +1099,31 @@ def _add_title(p: pv.Plotter, title: str, *, font_size: int = 12) -> Any:
                        font=TEXT_FONT)
     prop = actor.GetTextProperty()
     size = _title_pixels(p, font_size)
-    _use_font(prop, round(size * math_scale(text)) if math else size, math=math)
+    size = round(size * math_scale(text)) if math else size
+    _use_font(prop, size, math=math)
+    wide = _text_width(p, prop, text)
+    room = TITLE_WIDTH * _panel_width(p)
+    if wide > room:  # a long title keeps to its panel (it would run into the next one)
+        _use_font(prop, max(8, int(size * room / wide)), math=math)
     prop.SetVerticalJustificationToTop()
     return actor
+
+
+#: A title takes at most this share of its panel's width (shrunk to fit, from the left edge).
+TITLE_WIDTH = 0.985
+
+
+def _text_width(p: pv.Plotter, prop: Any, text: str) -> float:
+    """The width in pixels ``text`` takes with the text property ``prop`` on ``p``'s window
+    (mathtext as it is rendered: inside :func:`mathtext_style`)."""
+    from vtkmodules.vtkRenderingCore import vtkTextRenderer
+
+    bbox = [0, 0, 0, 0]
+    window = p.render_window
+    dpi = int(window.GetDPI()) if window is not None else 72
+    with mathtext_style():
+        vtkTextRenderer().GetBoundingBox(prop, text, bbox, dpi)
+    return float(bbox[1] - bbox[0])
 
 
 def add_title(p: pv.Plotter, text: str, *, font_size: int = 14) -> Any:

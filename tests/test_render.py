@@ -691,3 +691,30 @@ def test_plot_panels_arrowheads_after_the_framing(sphere, tmp_path) -> None:
 
     plain, heads = black(False), black(True)
     assert heads > 1.25 * plain, (plain, heads)
+
+
+def test_long_title_keeps_to_its_panel() -> None:
+    """A title longer than its panel is wide is shrunk to fit: the extent VTK gives the drawn
+    text actor after a render stays inside its panel (VTK clips a text actor at its viewport:
+    unshrunk, this one is 455 px wide in its 400 px panel and loses its last words), while a short title keeps
+    the size of the sizing rule."""
+    from fvfviz.render import add_title
+
+    long = "t = $\\pi/4$: error 0.1% (spectral 0.4%), a title much longer than its panel"
+    p = pv.Plotter(off_screen=True, window_size=(800, 300), shape=(1, 2))
+    p.subplot(0, 0)
+    a = add_title(p, long)
+    p.subplot(0, 1)
+    b = add_title(p, "short")
+    p.render()
+    boxes = []
+    for actor, col in ((a, 0), (b, 1)):
+        p.subplot(0, col)
+        box = [0.0] * 4
+        actor.GetBoundingBox(p.renderer, box)
+        boxes.append(box)
+    sizes = a.GetTextProperty().GetFontSize(), b.GetTextProperty().GetFontSize()
+    p.close()
+    assert boxes[0][1] - boxes[0][0] <= 0.985 * 400 + 1, boxes[0]
+    assert boxes[0][1] - boxes[0][0] > 0.9 * 400  # shrunk to fit, not further
+    assert sizes[1] > sizes[0]
