@@ -1537,6 +1537,8 @@ def figure_path(name: str) -> Path:
 
 #: A key's marker rim in pixels (the panels' markers have a black rim of this width).
 KEY_RIM_PIXELS = 3.0
+#: Sizes :func:`add_key` tries for a key wider than its figure (the last one is kept).
+KEY_FIT_PASSES = 4
 
 
 def add_key(path: str | os.PathLike, entries: Sequence[tuple[str, Any, float]], *,
@@ -1592,16 +1594,16 @@ def add_key(path: str | os.PathLike, entries: Sequence[tuple[str, Any, float]], 
                    for label, colour, size in entries]
         with mathtext_style():
             size = fp * pt
-            for _ in range(2):  # a second pass at the size that fits the figure's width
+            for attempt in range(KEY_FIT_PASSES):  # smaller until it fits the figure's width
                 legend = fig.legend(handles=handles, loc="lower center", ncol=ncol,
                                     frameon=False, handletextpad=0.3, columnspacing=1.6,
                                     prop={"family": "DejaVu Serif", "size": size})
                 fig.canvas.draw()
                 wide = legend.get_window_extent().width
-                if wide <= 0.98 * w:
+                if wide <= 0.98 * w or attempt == KEY_FIT_PASSES - 1:
                     break
                 legend.remove()
-                size *= 0.98 * w / wide
+                size *= 0.97 * w / wide  # markers and gaps do not shrink: aim a little lower
             fig.savefig(str(path), dpi=dpi)
     finally:
         plt.close(fig)

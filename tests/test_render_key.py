@@ -72,6 +72,20 @@ def test_key_wider_than_the_figure_is_shrunk_to_fit(tmp_path: Path) -> None:
     assert ink.min() > 0 and ink.max() < img.shape[1] - 1, "the key runs off the image"
 
 
+def test_key_with_a_very_long_label_is_still_drawn(tmp_path: Path) -> None:
+    """Fig. 9's key: a label several times the figure's width (the markers and gaps do not
+    shrink with the font, so one rescaling is not enough): the key is drawn, inside the image."""
+    path, img = _panels(tmp_path, (200, 600))
+    add_key(path, [("start", RED, 14), ("end", BLUE, 16),
+                   ("top: FVF, bottom: [BCBSG10]; titles: distortion (mean edge lengths); "
+                    "colour: |V| of the field scaled to RMS 1", None, 0)])
+    band = _band(path, img)
+    red = (band[..., 0] > 200) & (band[..., 1] < 60) & (band[..., 2] < 60)
+    assert red.sum() > 20, "the key was dropped"
+    ink = np.nonzero((band < 128).all(axis=2).any(axis=0))[0]
+    assert ink.min() > 0 and ink.max() < img.shape[1] - 1, "the key runs off the image"
+
+
 def test_key_refuses_bad_input(tmp_path: Path) -> None:
     path, img = _panels(tmp_path)
     with pytest.raises(ValueError, match="at least one"):
