@@ -75,10 +75,10 @@ def test_key_wider_than_the_figure_is_shrunk_to_fit(tmp_path: Path) -> None:
 def test_key_with_a_very_long_label_is_still_drawn(tmp_path: Path) -> None:
     """Fig. 9's key: a label several times the figure's width (the markers and gaps do not
     shrink with the font, so one rescaling is not enough): the key is drawn, inside the image."""
-    path, img = _panels(tmp_path, (200, 600))
-    add_key(path, [("start", RED, 14), ("end", BLUE, 16),
+    path, img = _panels(tmp_path, (300, 2560))
+    add_key(path, [("start of a measured flow line", "white", 14), ("its end", RED, 16),
                    ("top: FVF, bottom: [BCBSG10]; titles: distortion (mean edge lengths); "
-                    "colour: |V| of the field scaled to RMS 1", None, 0)])
+                    "colour: \u2223V\u2223 of the field scaled to RMS 1", None, 0)])
     band = _band(path, img)
     red = (band[..., 0] > 200) & (band[..., 1] < 60) & (band[..., 2] < 60)
     assert red.sum() > 20, "the key was dropped"
