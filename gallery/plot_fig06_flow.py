@@ -110,6 +110,12 @@ for t in (1.0, 2.0, 3.0):
 grad.point_data["exact"] = exact
 grad.point_data["trace error"] = np.abs(tr - exact)
 grad.point_data["spectral error"] = np.abs(sp - exact)
+# both error maps on one log range from 1e-3 (smaller errors take its bottom colour) up to the
+# largest error of either method rounded up, so no error is above the range (none saturates)
+err_max = float(max(grad["trace error"].max(), grad["spectral error"].max()))
+err_clim = (1e-3, float(np.ceil(err_max * 10) / 10))
+print(f"grad z, t = 3: largest pointwise error trace {grad['trace error'].max():.4f}, "
+      f"spectral {grad['spectral error'].max():.4f}; error colour range {err_clim}")
 
 # %%
 # A real model: spot (shipped, CC0) flowed along its first AKVF (only approximately Killing: spot
@@ -149,17 +155,17 @@ fvfviz.plot_panels([
     {"mesh": mesh, "scalars": "f", "title": r"$f$;  $(f \circ \Phi^t)(p) = f(\Phi^t(p))$",
      "clim": (0, 1), "bar_title": "$f$"},
     *({"mesh": out, "scalars": f"fvf_flow_{k}", "clim": (0, 1), "bar_title": FLOWED,
-       "title": f"$t = {label}$: error {100 * rot_err[k][0]:.1f}% (spectral {100 * rot_err[k][1]:.1f}%)"}
+       "title": f"$t = {label}$: error {100 * rot_err[k][0]:.1f}% (exp {100 * rot_err[k][1]:.1f}%)"}
       for k, label in enumerate((r"\pi/4", r"\pi/2"))),
     {"mesh": grad, "field": "grad z", "title": r"$V = \nabla z$ (not Killing)", "arrowheads": True,
      "camera_position": south_cam},
     {"mesh": grad, "scalars": "exact", "title": r"exact $z \circ \Phi^t$, $t = 3$", "clim": (-1, 1),
      "bar_title": r"$z \circ \Phi^t$", "camera_position": south_cam},
-    {"mesh": grad, "scalars": "trace error", "clim": (0, 0.2), "bar_title": "error",
-     "title": f"trace: error {100 * e_tr3:.1f}%", "camera_position": south_cam},
-    {"mesh": grad, "scalars": "spectral error", "clim": (0, 0.2), "bar_title": "error",
-     "title": rf"$\exp(t D_V)$: error {100 * e_sp3:.0f}%, max {sp_max3:.1f} > 1",
-     "camera_position": south_cam},
+    *({"mesh": grad, "scalars": f"{name} error", "clim": err_clim, "log_scale": True,
+       "bar_title": "error", "show_bar": name == "spectral", "title": title,
+       "camera_position": south_cam}
+      for name, title in (("trace", f"trace: error {100 * e_tr3:.1f}%"),
+                          ("spectral", rf"$\exp(t D_V)$: error {100 * e_sp3:.0f}%" + f"\nvalues up to {sp_max3:.1f} > 1"))),
     {"mesh": spot, "field": "akvf_0", "title": "spot: AKVF (nearly Killing)", "arrowheads": True,
      "camera_position": spot_cam},
     {"mesh": spot, "scalars": "bump", "title": "$f$ (moves against $V$)", "clim": (0, 1), "bar_title": "$f$",

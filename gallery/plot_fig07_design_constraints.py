@@ -159,30 +159,60 @@ def singularity_markers(points: np.ndarray, index: np.ndarray, kinds: dict[int, 
     for sign, colour in EXTRA_COLOURS.items():
         extra = [v for v in np.flatnonzero(index == sign) if v not in kinds]
         if extra:
-            out.append((points[extra], colour, 15))
+            out.append((points[extra], colour, 22))
     return out
+
+
+def patch(m: pv.PolyData, centre: np.ndarray, radius: float) -> pv.PolyData:
+    """The faces of ``m`` whose centres lie within ``radius`` of ``centre`` (3,), with their cell
+    data (e.g. the per-face field): a close-up that :func:`fvfviz.plot_panels` frames whole."""
+    ids = np.flatnonzero(np.linalg.norm(np.asarray(m.cell_centers().points) - centre, axis=1)
+                         < radius)
+    return m.extract_cells(ids).extract_surface()
+
+
+def facing(m: pv.PolyData, points: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """Whether each of ``points`` (k, 3), vertices of ``m``, is seen from ``eye`` (3,): nothing
+    of ``m`` between them (a ray cast, stopped a little short of the point)."""
+    seen = []
+    for q in points:
+        hit, _ = m.ray_trace(eye, q - 0.02 * (q - eye) / np.linalg.norm(q - eye))
+        seen.append(len(hit) == 0)
+    return np.array(seen, dtype=bool)
 
 
 prescribed = dict(zip(where, kinds, strict=True))
 markers = singularity_markers(P, index, prescribed)
 h = float(fvfviz.core_mesh(spot).tri.mean_edge_length)
 heading = arrow(c[cell], want, normal, 0.22 * spot.length, 0.5 * h)
+saddle = P[where[kinds.index("saddle")]]
+n_saddle = np.asarray(out2.point_normals)[where[kinds.index("saddle")]]
+close = patch(out2, saddle, 0.28)
+# the basis fit seen from below on either side: between them every singular point faces one
+eyes = {"left": np.array([2.4, -1.6, 0.9]), "right": np.array([-2.4, -1.6, 0.9])}
+seen = {side: int(facing(spot, P[spurious], eye).sum()) for side, eye in eyes.items()}
+print(f"spurious singular points facing the camera: {seen} of {spurious.size}")
 path = fvfviz.figure_path("fig07_design_constraints.png")
 flow = {"field": "design", "arrowheads": True, "line_width": 2.5, "n_seeds": 90}
 fvfviz.plot_panels([
     {"mesh": out2, **flow, "title": "trivial connection, left", "markers": markers,
      "camera_position": [(2.4, 1.5, 1.6), (0, 0.1, 0.2), (0, 1, 0)]},
     {"mesh": out2, **flow, "title": "trivial connection, right", "markers": markers,
-     "camera_position": [(-2.6, 0.8, 1.6), (0, 0.05, 0.2), (0, 1, 0)]},
-    {"mesh": basis, **flow, "title": f"least squares in the basis: {b_ids.size} singular points",
-     "markers": singularity_markers(P, b_index, prescribed),
-     "camera_position": [(2.8, -0.9, 0.9), (0, 0.0, 0.2), (0, 1, 0)]},
-    {"mesh": out1, **flow, "title": "one prescribed direction (magenta)",
-     "lines": heading, "lines_color": "#ff3fd2", "lines_width": 8.0,
+     "camera_position": [(-2.9, 0.8, 0.65), (0, 0.05, 0.2), (0, 1, 0)]},
+    {"mesh": close, **flow, "n_seeds": 70, "title": "the saddle, close up",
+     "markers": [(saddle[None], KIND_COLOURS["saddle"], 26)],
+     "camera_position": [tuple(saddle + 1.2 * n_saddle), tuple(saddle), (0, 1, 0)]},
+    *({"mesh": basis, **flow,
+       "title": f"least squares in the basis, {side} from below: "
+                f"{seen[side]} of {spurious.size} unasked ones here",
+       "markers": singularity_markers(P, b_index, prescribed),
+       "camera_position": [tuple(eye), (0, 0.0, 0.2), (0, 1, 0)]} for side, eye in eyes.items()),
+    {"mesh": out1, **flow, "title": "one prescribed direction (black arrow)",
+     "lines": heading, "lines_color": "black", "lines_width": 8.0,
      "camera_position": [(3.2, 0.6, 0.4), (0, 0.1, 0.2), (0, 1, 0)]},
 ], path, link_views=False, rows=2)
 key = [(k if k != "saddle" else "saddle (index \u22121)", col, 26)
        for k, col in KIND_COLOURS.items()]
-key += [("index +1, not prescribed", EXTRA_COLOURS[1], 15),
-        ("index \u22121, not prescribed", EXTRA_COLOURS[-1], 15)]
+key += [("index +1, not prescribed", EXTRA_COLOURS[1], 22),
+        ("index \u22121, not prescribed", EXTRA_COLOURS[-1], 22)]
 fvfviz.render.add_key(path, key, ncol=3)

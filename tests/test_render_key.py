@@ -73,7 +73,7 @@ def test_key_wider_than_the_figure_is_shrunk_to_fit(tmp_path: Path) -> None:
 
 
 def test_key_with_a_very_long_label_is_still_drawn(tmp_path: Path) -> None:
-    """Fig. 9's key: a label several times the figure's width (the markers and gaps do not
+    """Fig. 9's key, wider than the figure at the titles' size (the markers and gaps do not
     shrink with the font, so one rescaling is not enough): the key is drawn, inside the image."""
     path, img = _panels(tmp_path, (300, 2560))
     add_key(path, [("start of a measured flow line", "white", 14), ("its end", RED, 16),
