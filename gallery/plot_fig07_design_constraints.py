@@ -4,7 +4,7 @@ Direction constraints and singularities (paper Fig. 7)
 
 With a basis of operators ``D_V = Σ a_i D_ψi`` (Section 3.2), prescribing a direction at a point
 is a linear constraint on ``a``, solved with the Killing term in one least-squares problem
-(bottom right: one direction on spot, the cow shipped with fvfviz, CC0; the magenta arrow is the
+(bottom right: one direction on spot, the cow shipped with fvfviz, CC0; the black arrow is the
 prescribed direction). Prescribed singularities are
 a different kind of constraint: an index is a topological quantity, which a least-squares fit
 in a truncated basis meets only approximately, with ± pairs of spurious singular points around
@@ -14,11 +14,14 @@ the smoothest unit field of a *trivial connection* (Crane, Desbrun and Schröder
 exactly the prescribed indices, rotated so each +1 has its kind (the model's angle to the radial
 direction on three rings). Top row: a source on the neck, a sink on the rump, a
 vortex on the left flank and a saddle on the right one, on spot, seen from the left and from
-the right; the indices sum to χ = 2, so
-these four are the field's only singular points. Bottom left: the paper's least squares in the
-field basis (``method="basis"``, 100 fields) with the same constraints has six more (small
-markers: white +1, yellow -1). Markers by kind (the key under the panels); the flow lines'
-arrowheads show the direction: out of the source, into the sink, around the vortex.
+the right, and the saddle close up (the faces within 0.28 of it, on the whole field's colour
+range): two flow lines come in, two go out; the indices sum to χ = 2, so
+these four are the field's only singular points. Bottom left and middle: the paper's least
+squares in the field basis (``method="basis"``, 100 fields) with the same constraints has six
+more (smaller markers: white +1, yellow -1), seen from below on either side; the titles count
+those facing the camera (a ray cast; each of the six faces one of the two views). Markers by
+kind (the key under the panels); the flow lines' arrowheads show the direction: out of the
+source, into the sink, around the vortex.
 The paper's teddy and kitten are not available.
 
 Claims checked (``check_direction``, ``check_prescribed``; a random or a sign-flipped field fails
@@ -132,7 +135,8 @@ spurious = np.setdiff1d(b_ids, where)
 # %%
 # The figure: singular points by kind (the key under the panels), each prescribed one large;
 # singular points nobody asked for (only the basis method has them) small, by the sign of their
-# index. The flow lines carry arrowheads; the prescribed direction is the thick magenta arrow.
+# index. The flow lines carry arrowheads; the prescribed direction is the thick black arrow (a
+# colour no marker uses).
 KIND_COLOURS = {"source": "#e41a1c", "sink": "#2b8cff", "vortex": "#ff9f00",
                 "saddle": "#ff3fd2"}
 EXTRA_COLOURS = {1: "white", -1: "#ffff33"}
@@ -164,11 +168,16 @@ def singularity_markers(points: np.ndarray, index: np.ndarray, kinds: dict[int, 
 
 
 def patch(m: pv.PolyData, centre: np.ndarray, radius: float) -> pv.PolyData:
-    """The faces of ``m`` whose centres lie within ``radius`` of ``centre`` (3,), with their cell
-    data (e.g. the per-face field): a close-up that :func:`fvfviz.plot_panels` frames whole."""
+    """The faces of ``m`` whose centres lie within ``radius`` of ``centre`` (3,), with the
+    per-face field ``design`` (pointwise, (k, 3)): a close-up that :func:`fvfviz.plot_panels`
+    frames whole."""
     ids = np.flatnonzero(np.linalg.norm(np.asarray(m.cell_centers().points) - centre, axis=1)
                          < radius)
-    return m.extract_cells(ids).extract_surface()
+    faces = np.asarray(m.regular_faces)[ids]
+    used, local = np.unique(faces, return_inverse=True)
+    out = pv.PolyData.from_regular_faces(np.asarray(m.points)[used], local.reshape(faces.shape))
+    out.cell_data["design"] = np.asarray(m["design"])[ids]
+    return out
 
 
 def facing(m: pv.PolyData, points: np.ndarray, eye: np.ndarray) -> np.ndarray:
@@ -188,10 +197,17 @@ heading = arrow(c[cell], want, normal, 0.22 * spot.length, 0.5 * h)
 saddle = P[where[kinds.index("saddle")]]
 n_saddle = np.asarray(out2.point_normals)[where[kinds.index("saddle")]]
 close = patch(out2, saddle, 0.28)
+# the close-up on the colour range of the whole field (robust_clim, area-weighted, as the panels
+# of the whole cow get it), so equal colours mean equal norms
+clim2, _ = fvfviz.render.robust_clim(np.linalg.norm(np.asarray(out2["design"]), axis=1),
+                                     weights=out2.compute_cell_sizes()["Area"])
 # the basis fit seen from below on either side: between them every singular point faces one
-eyes = {"left": np.array([2.4, -1.6, 0.9]), "right": np.array([-2.4, -1.6, 0.9])}
+eyes = {"left": np.array([2.4, -1.6, 0.9]), "right": np.array([-2.4, -1.6, -0.5])}
 seen = {side: int(facing(spot, P[spurious], eye).sum()) for side, eye in eyes.items()}
-print(f"spurious singular points facing the camera: {seen} of {spurious.size}")
+both = facing(spot, P[spurious], eyes["left"]) | facing(spot, P[spurious], eyes["right"])
+print(f"spurious singular points facing the camera: {seen} of {spurious.size}, "
+      f"{int(both.sum())} in either view")
+assert both.all(), "a spurious singular point faces neither view of the basis fit: move them"
 path = fvfviz.figure_path("fig07_design_constraints.png")
 flow = {"field": "design", "arrowheads": True, "line_width": 2.5, "n_seeds": 90}
 fvfviz.plot_panels([
@@ -199,12 +215,11 @@ fvfviz.plot_panels([
      "camera_position": [(2.4, 1.5, 1.6), (0, 0.1, 0.2), (0, 1, 0)]},
     {"mesh": out2, **flow, "title": "trivial connection, right", "markers": markers,
      "camera_position": [(-2.9, 0.8, 0.65), (0, 0.05, 0.2), (0, 1, 0)]},
-    {"mesh": close, **flow, "n_seeds": 70, "title": "the saddle, close up",
+    {"mesh": close, **flow, "n_seeds": 70, "title": "the saddle, close up", "clim": clim2,
      "markers": [(saddle[None], KIND_COLOURS["saddle"], 26)],
      "camera_position": [tuple(saddle + 1.2 * n_saddle), tuple(saddle), (0, 1, 0)]},
     *({"mesh": basis, **flow,
-       "title": f"least squares in the basis, {side} from below: "
-                f"{seen[side]} of {spurious.size} unasked ones here",
+       "title": f"least squares, {side}: {seen[side]} of the {spurious.size} extra",
        "markers": singularity_markers(P, b_index, prescribed),
        "camera_position": [tuple(eye), (0, 0.0, 0.2), (0, 1, 0)]} for side, eye in eyes.items()),
     {"mesh": out1, **flow, "title": "one prescribed direction (black arrow)",
