@@ -13,9 +13,11 @@ fvfviz's default (``method="auto"``) uses the exponential for approximately Kill
 it stays in range) and the characteristics otherwise.
 
 Rows: the rotation about z on the unit sphere (the paper's Killing case); the non-Killing field
-``∇z`` at the long time t = 3, the exact flowed z and the pointwise errors of the two methods on
-one colour range; spot's AKVF moving a bump over its rump (seen from behind and above). Since
-``(f ∘ Φ^t)(p) = f(Φ^t(p))``, the function is pulled back: the bump moves against the arrows.
+``∇z`` at the long time t = 3, the exact flowed z and the pointwise errors
+``e = |z ∘ Φ^t - tanh(t + atanh z)|`` of the two methods on one log colour range (0.01 up to the
+largest error, 1.15, so none is above it; errors under 0.01 take its bottom colour); spot's AKVF
+moving a bump over its rump (seen from behind and above). Since ``(f ∘ Φ^t)(p) = f(Φ^t(p))``, the
+function is pulled back: the bump moves against the arrows.
 
 Claims checked (``check_rotated``, ``check_closed_form``, ``check_moves_values``; the identity
 map, a sign-flipped field or values out of range fail them, ``tests/test_gallery_claims.py``):
@@ -110,10 +112,10 @@ for t in (1.0, 2.0, 3.0):
 grad.point_data["exact"] = exact
 grad.point_data["trace error"] = np.abs(tr - exact)
 grad.point_data["spectral error"] = np.abs(sp - exact)
-# both error maps on one log range from 1e-3 (smaller errors take its bottom colour) up to the
+# both error maps on one log range from 0.01 (smaller errors take its bottom colour) up to the
 # largest error of either method rounded up, so no error is above the range (none saturates)
 err_max = float(max(grad["trace error"].max(), grad["spectral error"].max()))
-err_clim = (1e-3, float(np.ceil(err_max * 10) / 10))
+err_clim = (1e-2, float(np.ceil(err_max * 10) / 10))
 print(f"grad z, t = 3: largest pointwise error trace {grad['trace error'].max():.4f}, "
       f"spectral {grad['spectral error'].max():.4f}; error colour range {err_clim}")
 
@@ -146,7 +148,7 @@ for k, t in enumerate(spot_times):
 south_cam = [(2.4, -1.1, -3.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
 spot_cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * np.array([-0.35, 0.75, 1.0])),
             tuple(spot.center), (0, 1, 0)]
-e_tr3, e_sp3, sp_max3 = errors[3.0]
+e_tr3, e_sp3, _ = errors[3.0]
 
 # %%
 FLOWED = r"$f \circ \Phi^t$"
@@ -162,10 +164,10 @@ fvfviz.plot_panels([
     {"mesh": grad, "scalars": "exact", "title": r"exact $z \circ \Phi^t$, $t = 3$", "clim": (-1, 1),
      "bar_title": r"$z \circ \Phi^t$", "camera_position": south_cam},
     *({"mesh": grad, "scalars": f"{name} error", "clim": err_clim, "log_scale": True,
-       "bar_title": "error", "show_bar": name == "spectral", "title": title,
+       "bar_title": "$e$", "show_bar": name == "spectral", "title": title,
        "camera_position": south_cam}
       for name, title in (("trace", f"trace: error {100 * e_tr3:.1f}%"),
-                          ("spectral", rf"$\exp(t D_V)$: error {100 * e_sp3:.0f}%" + f"\nvalues up to {sp_max3:.1f} > 1"))),
+                          ("spectral", rf"$\exp(t D_V)$: error {100 * e_sp3:.0f}%"))),
     {"mesh": spot, "field": "akvf_0", "title": "spot: AKVF (nearly Killing)", "arrowheads": True,
      "camera_position": spot_cam},
     {"mesh": spot, "scalars": "bump", "title": "$f$ (moves against $V$)", "clim": (0, 1), "bar_title": "$f$",
