@@ -1535,7 +1535,7 @@ def figure_path(name: str) -> Path:
     return folder / name
 
 
-#: A key's marker rim in pixels (the panels' markers have a black rim of this width).
+#: A key's marker rim in pixels (the key's flat discs need an outline on the white band).
 KEY_RIM_PIXELS = 3.0
 #: Sizes :func:`add_key` tries for a key wider than its figure (the last one is kept).
 KEY_FIT_PASSES = 4
@@ -1730,7 +1730,8 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     -----
     Each panel's camera is zoomed and panned so its mesh fills the panel left of its colour bar
     (:func:`fill_view`). A marker is ``(points, colour)`` or ``(points, colour, size)`` (size in
-    pixels, default 18); every marker is drawn with a black rim so it reads on any colour.
+    pixels, default 18), drawn as a shaded sphere (no outline: pick colours that differ from
+    the surface's).
     """
     n = len(panels)
     if n == 0:
