@@ -116,7 +116,7 @@ check_order(coarse, mid, fine)  # measured: 3.8 and 1.76
 # row: the two computed brackets and the closed form of the second, on one linear range: the
 # bracket of the commuting pair is black everywhere, ``[V1, s V2]`` has the norm and the flow
 # lines of ``V1(s) V2 = -sin(u)/2 V2`` (parallel to V2, its direction flipping where sin u does).
-# The titles give the measured average norms.
+# The titles give the measured average norms; each row's one range has one bar, on its right.
 closed = (-0.5 * np.sin(u))[:, None] * V2
 mesh.cell_data["closed"] = closed
 v_lim = (0.0, float(max(np.linalg.norm(F, axis=1).max() for F in (V1, V2))))
@@ -124,18 +124,19 @@ b_lim = (0.0, float(np.percentile(np.linalg.norm(b13, axis=1), 99)))
 cam = [(2.3, -2.3, 3.3), (0, 0, 0), (0, 0, 1)]  # from 45° above: the torus fills the panel
 arrows = {"n_seeds": 110, "arrowheads": True}
 fvfviz.plot_panels([
-    {"mesh": mesh, "field": "V1", "title": r"$V_1$ (toroidal)", "clim": v_lim, **arrows},
-    {"mesh": mesh, "field": "V2", "title": r"$V_2$ (poloidal)", "clim": v_lim, **arrows},
+    {"mesh": mesh, "field": "V1", "title": r"$V_1$ (toroidal)", "clim": v_lim, "show_bar": False,
+     **arrows},
+    {"mesh": mesh, "field": "V2", "title": r"$V_2$ (poloidal)", "clim": v_lim, "show_bar": False,
+     **arrows},
     {"mesh": mesh, "field": "s V2", "clim": v_lim, **arrows,
      "title": r"$s V_2$, $s = 1 + \frac{1}{2}\cos u$ ($u$: angle about $z$)"},
     {"mesh": both, "field": "[V1,V2]", "clim": b_lim, "streamlines": False,
-     "title": rf"mean $|[V_1, V_2]| = {sci(fine)}$ (paper: $10^{{-8}}$)",
-     "bar_title": r"$|[V_1, V_2]|$"},
+     "title": rf"mean $|[V_1, V_2]| = {sci(fine)}$ (paper: $10^{{-8}}$)", "show_bar": False},
     {"mesh": out, "field": "[V1,sV2]", "clim": b_lim,
      "title": rf"mean $|[V_1, sV_2]| = {sci(area_mean(tri, b13))}$",
-     "bar_title": r"$|[V_1, sV_2]|$", **arrows},
+     "show_bar": False, **arrows},
     {"mesh": mesh, "field": "closed", "clim": b_lim,
      "title": r"closed form $V_1(s)\,V_2 = -\frac{1}{2}\sin(u)\,V_2$",
-     "bar_title": r"$|V_1(s)\,V_2|$", **arrows},
+     "bar_title": "norm", **arrows},
 ], fvfviz.figure_path("fig03_torus_lie_bracket.png"), camera_position=cam, rows=2,
-   panel_size=(640, 720))
+   panel_size=(640, 500))
