@@ -15,7 +15,8 @@ symmetric term the right flank's arrows are the mirror image of the left's (down
 left becomes down and to the right). Bottom: with the anti-symmetric term they are mirrored and
 reversed (up and to the left). Red arrows (glyphs) give the direction, thin lines the flow; all
 six panels share one colour range of ``|V|``. Relative symmetry error of the plain design 1.64
-(symmetric) and 1.15 (anti-symmetric); with the terms 0.010 and 0.007 (in the titles).
+(symmetric) and 1.15 (anti-symmetric); with the terms 0.010 and 0.007 (all four in the right-flank
+titles).
 
 Claims checked (``check``; a symmetrized random field, or one opposing the constraints, fails
 it, ``tests/test_gallery_claims.py``): the pointwise symmetry error ``|V(S p) ∓ dS V(p)|``
@@ -96,7 +97,8 @@ L = mesh.length
 flank = {+1: [tuple(c + L * np.array([1.6, 0.35, -0.25])), tuple(c), (0, 1, 0)],
          -1: [tuple(c + L * np.array([-1.6, 0.35, -0.25])), tuple(c), (0, 1, 0)]}
 mirrored = centers[partner[cells]]  # where the mirror images of the constraints sit
-right_title = {"plain": "right flank: free",
+right_title = {"plain": (f"right: free (error {errs['plain (sym)']:.3f}, "
+                         f"anti {errs['plain (anti)']:.3f})"),
                "symmetric": f"right: mirrored (error {errs['symmetric']:.3f})",
                "anti-symmetric": f"right: mirrored, reversed ({errs['anti-symmetric']:.3f})"}
 panels = []
