@@ -1691,7 +1691,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
     given, else black and 3 px; or a list of layers, each a PolyData, ``(PolyData, colour)``
     or ``(PolyData, colour, width)``, e.g. rings coloured by sign), ``bar_title`` (the colour
     bar's title; default ``∣V∣`` for fields, the array's name for scalars), ``streamlines``
-    (bool), ``log_scale``, ``above_color`` (field panels: the colour of norms above ``clim``, see
+    (bool), ``log_scale``, ``above_color`` (the colour of norms, or scalars, above ``clim``, see
     :func:`field_plotter`), ``show_bar`` (bool, default True: draw the colour bar; with
     ``share_clim`` the default is True only on the last panel of each row on the shared
     range, so the compared panels show their one range once; a panel without a bar frames
@@ -1798,7 +1798,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                 clim, log = robust_clim(vals, weights=weights)
             p.add_mesh(surf, scalars=label, preference="point", cmap=cmap, clim=clim,
                        log_scale=log, show_scalar_bar=False, smooth_shading=True,
-                       split_sharp_edges=True)
+                       split_sharp_edges=True, above_color=spec.get("above_color"))
             if spec.get("show_bar", True):
                 _style_bar(p.add_scalar_bar(**_bar_args(
                     _log_titled(spec.get("bar_title", label), log), p)), p)

@@ -453,6 +453,24 @@ def test_above_color_marks_norms_above_the_range(sphere, tmp_path) -> None:
     p.close()
 
 
+def test_above_color_in_scalar_panels(sphere, tmp_path) -> None:
+    """A scalar panel's ``above_color``: the sphere's z above ``clim`` (0, 0.5) (its top cap,
+    seen from the side) is red, with a "> 0.5" box on the bar; without it, no pixel is red."""
+    import imageio.v3 as iio
+
+    def red_share(path) -> float:
+        a = np.asarray(iio.imread(path), float)[..., :3]
+        return float(((a[..., 0] > 150) & (a[..., 1] < 80) & (a[..., 2] < 80)).mean())
+
+    z = np.asarray(sphere.points)[:, 2]
+    for name, extra in (("plain", {}), ("marked", {"above_color": "#e31a1c"})):
+        fvfviz.plot_panels([{"mesh": sphere, "scalars": z, "title": "z", "clim": (0.0, 0.5),
+                             **extra}], tmp_path / f"{name}.png", panel_size=(400, 300),
+                           camera_position="xz")
+    assert red_share(tmp_path / "plain.png") == 0.0
+    assert red_share(tmp_path / "marked.png") > 0.03  # z > 0.5: the top sixth of the height
+
+
 def test_title_clear_of_the_object(sphere, tmp_path) -> None:
     """With a title the object is framed below it: its top row is under the title's bottom
     (old framing: the sphere's top at 4% of the height, under the 12 px title at 300 px)."""
