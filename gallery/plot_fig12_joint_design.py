@@ -26,13 +26,13 @@ baseline does with a perfect map; histogram only). Evaluation uses the exact cor
 not the functional map the joint solve was coupled through: V1 is pushed forward by the
 analytic Jacobian (``J V1`` at each face's centroid, projected on M2's face) and the angle to
 V2 is measured on every face (histogram, log counts). Singular points are located by their
-discrete index (dots: red +1, blue -1; none is prescribed here, all are forced by the
+discrete index (dots: red +1, cyan -1; none is prescribed here, all are forced by the
 constraints and the smoothness); white dots are the shape's own constraints. Rows: M1 from its
 left side; M2 from its left side; M2's head from the front (most singular points are on the
 ears and horns). On M2, rings mark M1's singular points carried over by the exact
-deformation, coloured by their index like the dots (red +1, blue -1): where the designs agree,
-each ring holds a dot of its colour. The nine panels
-share one colour range of ``|V|``.
+deformation, coloured by their index like the dots (red +1, cyan -1): where the designs agree,
+each ring holds a dot of its colour. Arrowheads give the flow lines' direction (the angles in
+the titles are between directed fields). The nine panels share one colour range of ``|V|``.
 
 Result: the paper's claim is **reproduced** when the transferred constraints are noisy. Mean
 (median) angle between dT(V1) and V2: uncoupled 70° (58°), separate with the noisily
@@ -73,6 +73,7 @@ from scipy.spatial import cKDTree
 import fvfviz
 from fvfviz import datasets
 from fvfviz.core import metrics
+from fvfviz.render import add_key
 
 JITTER, FIT, N_OWN = 3.0, 4.0, 6  # map noise and fit radius (mean edge lengths), constraints
 
@@ -262,14 +263,19 @@ for weight in (0.02, 0.5):
 SHORT = {"own constraints, uncoupled": "uncoupled", "separate, noisy transfer":
          "separate, noisy transfer", "joint (coupled)": "joint (coupled)",
          "separate, exact transfer": "separate, exact transfer"}
-plt.rcParams.update({"font.size": 9, "mathtext.fontset": "dejavusans"})
+# serif like the rendered panels' text (DejaVu Serif, mathtext to match)
+plt.rcParams.update({"font.size": 9, "font.family": "serif", "font.serif": ["DejaVu Serif"],
+                     "mathtext.fontset": "dejavuserif"})
 fig, ax = plt.subplots(figsize=(3.6, 2.7))
 bins = np.linspace(0, 180, 37)
-styles = {"own constraints, uncoupled": ("0.55", "-"), "separate, noisy transfer": ("C3", "-"),
-          "joint (coupled)": ("C0", "-"), "separate, exact transfer": ("C3", ":")}
+# the two separate designs: one hue, solid (noisy transfer) vs a dark, sparse dotted line (exact)
+styles = {"own constraints, uncoupled": ("0.55", "-", 1.6),
+          "separate, noisy transfer": ("#e8392b", "-", 1.6),
+          "joint (coupled)": ("C0", "-", 1.6),
+          "separate, exact transfer": ("#7a0d05", (0, (1.0, 1.6)), 2.2)}
 for label, a in ang.items():
-    colour, ls = styles[label]
-    ax.hist(a[~np.isnan(a)], bins=bins.tolist(), histtype="step", lw=1.6, color=colour, ls=ls,
+    colour, ls, lw = styles[label]
+    ax.hist(a[~np.isnan(a)], bins=bins.tolist(), histtype="step", lw=lw, color=colour, ls=ls,
             label=f"{SHORT[label]} ({mean[label]:.0f}°)")
 ax.set_yscale("log")
 ax.set_xlim(0, 180)
@@ -278,7 +284,7 @@ ax.set_xticks(range(0, 181, 30))
 ax.set_xlabel(r"angle between $dT(V_1)$ and $V_2$ per face (°)")
 ax.set_ylabel(r"faces of $M_2$")
 ax.legend(fontsize=9, frameon=False, loc="upper right", title="design (mean angle)",
-          title_fontsize=9, handlelength=1.6, borderaxespad=0.2, labelspacing=0.25)
+          title_fontsize=9, handlelength=2.4, borderaxespad=0.2, labelspacing=0.25)
 fig.tight_layout(pad=0.3)
 fig.savefig(fvfviz.figure_path("fig12_angle_histogram.png"), dpi=200)
 
@@ -315,15 +321,16 @@ def rings(mesh: pv.PolyData, ids: np.ndarray, radius: float) -> pv.PolyData:
 
 
 def ring_layers(mesh: pv.PolyData, ids: np.ndarray, idx: np.ndarray, radius: float,
-                *, width: float = 4.0) -> list:
+                *, width: float = 6.0) -> list:
     """The ``lines`` layers of :func:`rings` around the vertices ``ids`` of ``mesh`` (k,) by the
-    sign of their indices ``idx`` (k,): a red layer for +, a blue one for - (the colours of
-    :func:`dots`), each ``width`` pixels; a sign without vertices gets no layer."""
+    sign of their indices ``idx`` (k,): a red layer for + (``"#ff2a00"``), a cyan one for -
+    (``"#00e5ff"``; the colours of :func:`dots`, both light and saturated so they read on the
+    dark end of viridis too), each ``width`` pixels; a sign without vertices gets no layer."""
     ids, idx = np.asarray(ids, dtype=int), np.asarray(idx)
     if ids.shape != idx.shape:
         raise ValueError(f"ids {ids.shape} and idx {idx.shape} must have one index per vertex.")
     return [(rings(mesh, ids[sel], radius), colour, width)
-            for sel, colour in ((idx > 0, "red"), (idx < 0, "blue")) if sel.any()]
+            for sel, colour in ((idx > 0, "#ff2a00"), (idx < 0, "#00e5ff")) if sel.any()]
 
 
 def head_part(out: pv.PolyData, on_head: np.ndarray) -> tuple[pv.PolyData, np.ndarray]:
@@ -347,9 +354,11 @@ M = {1: "$M_1$", 2: "$M_2$"}
 
 
 def dots(mesh: pv.PolyData, ids: np.ndarray, idx: np.ndarray, own_pts: np.ndarray) -> list:
-    """Markers: the shape's own constraints (white), its singular points (red +1, blue -1)."""
+    """Markers (``(points, colour, pixels)``): the shape's own constraints (white), its singular
+    points (red ``"#ff2a00"`` +1, cyan ``"#00e5ff"`` -1), 27 px at the figure's size."""
     pts = np.asarray(mesh.points)[ids]
-    return [(own_pts, "white", 18), (pts[idx > 0], "red", 18), (pts[idx < 0], "blue", 18)]
+    return [(own_pts, "white", 27), (pts[idx > 0], "#ff2a00", 27),
+            (pts[idx < 0], "#00e5ff", 27)]
 
 
 panels = []
@@ -358,14 +367,15 @@ for label in shown:  # top row: M1
     ids, idx = sings[label, 0]
     panels.append({"mesh": out, "field": "design", "title": f"{SHORT[label]}: {M[1]}",
                    "camera_position": side(out),
-                   "markers": dots(out, ids, idx, np.asarray(out.cell_centers().points)[own1])})
+                   "markers": dots(out, ids, idx, np.asarray(out.cell_centers().points)[own1]),
+                   "arrowheads": True})
 for label in shown:  # middle row: M2, with M1's singular points pushed by the exact map as rings
     out = designs[label][1]
     ids, idx = sings[label, 1]
     panels.append({"mesh": out, "field": "design", "camera_position": side(out),
                    "title": f"{M[2]}: {mean[label]:.0f}° from $dT(V_1)$; rings: {M[1]}'s",
                    "markers": dots(out, ids, idx, np.asarray(out.cell_centers().points)[own2]),
-                   "lines": ring_layers(out, *sings[label, 0], 1.3 * h)})
+                   "lines": ring_layers(out, *sings[label, 0], 1.9 * h), "arrowheads": True})
 for label in shown:  # bottom row: M2's head, where most singular points are
     out = designs[label][1]
     part, orig = head_part(out, on_head)
@@ -379,5 +389,10 @@ for label in shown:  # bottom row: M2's head, where most singular points are
                    "title": f"head; mean ring-dot gap {gap[label]:.1f} edges",
                    "markers": dots(out, ids[mine], idx[mine],
                                    np.asarray(out.cell_centers().points)[own_head]),
-                   "lines": ring_layers(part, ring_ids, sings[label, 0][1][there], 0.8 * h)})
+                   "lines": ring_layers(part, ring_ids, sings[label, 0][1][there], 1.2 * h),
+                   "arrowheads": True})
 fvfviz.plot_panels(panels, fvfviz.figure_path("fig12_joint_design.png"), rows=3, share_clim=True)
+add_key(fvfviz.figure_path("fig12_joint_design.png"), [
+    ("singular point +1", "#ff2a00", 27), ("singular point −1", "#00e5ff", 27),
+    ("own constraint", "white", 27),
+    ("rings on $M_2$: $M_1$'s singular points, same colours", None, 0)])

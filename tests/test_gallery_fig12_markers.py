@@ -50,9 +50,9 @@ def test_ring_layers_colour_rings_by_the_sign_of_their_index() -> None:
     sphere = pv.Icosphere(radius=1.0, nsub=4)
     ids, idx = np.array([0, 17, 400, 90]), np.array([1, -1, 1, -2])
     layers = g.ring_layers(sphere, ids, idx, 0.08, width=5.0)
-    assert [(c, w) for _, c, w in layers] == [("red", 5.0), ("blue", 5.0)]
+    assert [(c, w) for _, c, w in layers] == [("#ff2a00", 5.0), ("#00e5ff", 5.0)]
     dots = g.dots(sphere, ids, idx, np.zeros((0, 3)))  # the dots' colours for the same signs
-    assert [d[1] for d in dots[1:]] == ["red", "blue"]
+    assert [d[1] for d in dots[1:]] == ["#ff2a00", "#00e5ff"]
     centre = np.asarray(sphere.points)
     for (lines, _, _), want in zip(layers, ([0, 400], [17, 90]), strict=True):
         pts = np.asarray(lines.points).reshape(len(want), 32, 3)  # 32 points per ring
@@ -65,7 +65,7 @@ def test_ring_layers_skip_an_empty_sign_and_reject_mismatched_input() -> None:
     g = load("plot_fig12", "ring_layers", "rings")
     sphere = pv.Icosphere(radius=1.0, nsub=3)
     layers = g.ring_layers(sphere, np.array([3, 5]), np.array([1, 1]), 0.1)
-    assert [c for _, c, _ in layers] == ["red"] and layers[0][0].n_lines == 2
+    assert [c for _, c, _ in layers] == ["#ff2a00"] and layers[0][0].n_lines == 2
     assert g.ring_layers(sphere, np.array([], int), np.array([], int), 0.1) == []
     with pytest.raises(ValueError, match="one index per vertex"):
         g.ring_layers(sphere, np.array([3, 5]), np.array([1]), 0.1)
