@@ -32,10 +32,24 @@ from matplotlib.colors import LinearSegmentedColormap
 import fvfviz
 from fvfviz import datasets
 from fvfviz.core.topology import KINDS
-from fvfviz.render import add_title, enable_ssaa, field_plotter, fill_view, mathtext_style, title_bottom
+from fvfviz.render import (
+    add_arrowheads,
+    add_title,
+    enable_ssaa,
+    field_plotter,
+    fill_view,
+    halo_for,
+    mathtext_style,
+    title_bottom,
+)
 
-#: Marker colour of each kind (code order of fvfviz.core.topology.KINDS).
-COLOURS = ["#d62728", "#1f5fb4", "#e66100", "#8e44ad", "#c51b7d", "#0f8f92"]
+#: Marker colour of each kind (code order of fvfviz.core.topology.KINDS); "center" is a green
+#: well away from the spiral source's magenta and from the light viridis map.
+COLOURS = ["#d62728", "#1f5fb4", "#e66100", "#1aa80f", "#c51b7d", "#0f8f92"]
+#: Separatrix colour by ``direction`` (+1 unstable, traced forward; -1 stable, backward).
+SEPARATRIX_COLOURS = {1: "#e8112d", -1: "#1330d6"}
+#: The flow lines' colour (dark, over a white halo: reads on the light map).
+FLOW_COLOUR = "#1c1c1c"
 LEGEND = ", ".join(f"{k} {c}" for k, c in zip(KINDS, COLOURS, strict=True))
 print("markers:", LEGEND)
 
@@ -97,8 +111,8 @@ def report(top, what):
 
 
 def light(cmap: str = "viridis", *, white: float = 0.5) -> LinearSegmentedColormap:
-    """``cmap`` blended with ``white`` (0..1) of white: a light ramp on which black
-    separatrices, saturated markers and white flow lines with a dark halo all stand out."""
+    """``cmap`` blended with ``white`` (0..1) of white: a light ramp on which coloured
+    separatrices, saturated markers and dark flow lines with a white halo all stand out."""
     base = colormaps[cmap](np.linspace(0.0, 1.0, 256))[:, :3]
     return LinearSegmentedColormap.from_list(f"light_{cmap}", (1 - white) * base + white)
 
@@ -130,32 +144,56 @@ def lift_view(p, points: np.ndarray, *, fill: float = 0.92, lift: float = 0.08,
     cam.SetPosition(*(pos - lift * height * up))
 
 
+def legend_bar() -> pv.PolyData:
+    """A legend face for a line: a thin bar (the legend's unit square, a quarter high)."""
+    return pv.PolyData(np.array([[-1.0, -0.25, 0], [1.0, -0.25, 0], [1.0, 0.25, 0],
+                                 [-1.0, 0.25, 0]]), faces=[4, 0, 1, 2, 3])
+
+
+def separatrices(top: pv.PolyData, direction: int) -> pv.PolyData:
+    """The separatrices of ``top`` (an ``fvf_topology`` output) with ``direction`` (+1 unstable,
+    -1 stable) as a PolyData of lines; empty when there are none."""
+    if direction not in (1, -1):
+        raise ValueError(f"direction must be +1 (unstable) or -1 (stable), got {direction!r}.")
+    k = int(top.n_verts)
+    sel = k + np.flatnonzero(np.asarray(top.cell_data["direction"][k:]) == direction)
+    if not sel.size:
+        return pv.PolyData()
+    return top.extract_cells(sel).extract_surface(algorithm="dataset_surface")
+
+
 def draw(p, mesh, field, top, title, camera):
     """One topology panel into the current subplot of ``p``, seen from ``camera``: |V| in a light
-    viridis with white flow lines (:func:`fvfviz.render.field_plotter`), the separatrices as black
-    tubes, the critical points as spheres coloured by kind, and a legend of the kinds present."""
+    viridis with dark flow lines and arrowheads (:func:`fvfviz.render.field_plotter`), the
+    separatrices as tubes (red unstable, blue stable), the critical points as spheres coloured by
+    kind, and a legend of the kinds and separatrices present."""
     pts, kind = kinds(top)
-    k = int(top.n_verts)
     field_plotter(mesh, field, plotter=p, n_seeds=90, cmap=LIGHT, camera_position=camera,
-                  fill=False)
-    if top.n_cells > k:
-        lines = top.extract_cells(np.arange(k, top.n_cells)).extract_surface(
-            algorithm="dataset_surface")
-        p.add_mesh(lines.tube(radius=0.003 * diag), color="black", smooth_shading=True)
-    ball = pv.Sphere(radius=0.018 * diag)
+                  fill=False, line_color=FLOW_COLOUR)
     legend = []
+    for direction, name in ((1, "unstable"), (-1, "stable")):
+        lines = separatrices(top, direction)
+        if lines.n_points:
+            colour = SEPARATRIX_COLOURS[direction]
+            p.add_mesh(lines.tube(radius=0.004 * diag), color=colour, smooth_shading=True)
+            legend.append([f"{name} separatrix ({lines.n_lines})", colour, legend_bar()])
+    ball = pv.Sphere(radius=0.018 * diag)
     for c, colour in enumerate(COLOURS):
         if (kind == c).any():
             p.add_mesh(pv.PolyData(pts[kind == c]).glyph(geom=ball, scale=False, orient=False),
                        color=colour, smooth_shading=True)
-            legend.append([f"{KINDS[c]} ({int((kind == c).sum())})", colour])
+            legend.append([f"{KINDS[c]} ({int((kind == c).sum())})", colour, "circle"])
     # wide enough for the longest kind: the entries' height sets one text size in every panel
-    p.add_legend(legend, bcolor="white", face="circle", size=(0.4, 0.04 * len(legend)),
+    p.add_legend(legend, bcolor="white", size=(0.4, 0.04 * len(legend)),
                  loc="lower left", font_family="times")
     add_title(p, title, font_size=TITLE_POINTS)
     # the object between the legend's top (its entries and border) and the title's bottom
     lift_view(p, np.asarray(mesh.points), lift=0.04 * len(legend) + 0.05,
               top=title_bottom(p, font_size=TITLE_POINTS))
+    # arrowheads sized for the final camera (a source is told from a sink by the flow)
+    flow = getattr(p, "_fvfviz_flow_lines", None)
+    if flow is not None and flow[1] is not None and flow[1].n_points:
+        add_arrowheads(p, *flow, color=FLOW_COLOUR, width=2.0, halo=halo_for(FLOW_COLOUR))
 
 
 # the cow's left side, and its right side from below (the belly, the far legs and horn): every
