@@ -27,8 +27,9 @@ FVF AKVF distorts less (1.8 vs 2.3), on the bumpy spheroid a little more (0.39 v
 fields agree to cosine 0.999): similar, as the paper says, with errors of the paper's order.
 On the jittered spot the baseline's discrete energy is indefinite (the badly shaped triangles;
 fvfviz warns), its "AKVF" is an artifact unrelated to the FVF one (cosine 0.00): its norm sits
-on the rump, 6 decades above the rest (bottom right, log colours), so its flow leaves most
-measured vertices in place and its distortion, 0.43, says nothing; the FVF AKVF on the same
+in a speck on the rump, 6 decades above the rest (bottom right, seen from behind the rump, log
+colours), so its flow leaves most measured vertices in place and its distortion, 0.43, says
+nothing; the FVF AKVF on the same
 mesh stays close to spot's (2.4). Spot has no exact symmetry, so none of its AKVFs is
 isometric: the non-Killing control scores only 1.2–2.1× worse on the two spots (10× on the
 spheroid).
@@ -164,6 +165,7 @@ def unit_rms_norm(mesh, V: np.ndarray) -> np.ndarray:
 
 BAR = "\u2223V\u2223"  # of the field scaled to RMS 1 (a U+2223 bar: VTK drops an ASCII one)
 START, END = "white", "#e41a1c"
+SHORT = {"spot, jittered": "jittered"}  # the right column's titles: short, off the figure's edge
 
 
 models = {"vase": datasets.vase(), "spot": datasets.model("spot"), "spheroid": bumpy_spheroid(),
@@ -196,7 +198,8 @@ for name, mesh in models.items():
         lines = measure.lines(out, "akvf_0", tt)
         ends = np.array([lines.get_cell(k).points[[0, -1]] for k in range(lines.n_lines)])
         panels[key].append({"mesh": out, "scalars": "speed", "bar_title": BAR,
-                            "title": f"{name}, {'FVF' if key == 'fvf' else '[BCBSG10]'}: "
+                            "title": f"{SHORT.get(name, name)}, "
+                                     f"{'FVF' if key == 'fvf' else '[BCBSG10]'}: "
                                      f"{row[key]:.2f}",
                             "lines": lines, "lines_width": 4.0,
                             "markers": [(ends[:, 0], START, 13), (ends[:, 1], END, 15)]})
@@ -252,8 +255,9 @@ def view(mesh, direction, up) -> list:
     return [tuple(eye), tuple(c), tuple(up)]
 
 
-cams = {"vase": ([1, -1, 1.6], [-0.3, -0.3, 1]), "spot": ([1, 0.3, 0.4], [0, 1, 0]),
-        "spheroid": ([1, -0.7, 0.5], [0, 0, 1]), "spot, jittered": ([1, 0.3, 0.4], [0, 1, 0])}
+# spot from a rear quarter (flank and rump): narrower than in profile, it fills the tall panel
+cams = {"vase": ([1, -1, 1.6], [-0.3, -0.3, 1]), "spot": ([0.6, 0.3, 1], [0, 1, 0]),
+        "spheroid": ([1, -0.7, 0.5], [0, 0, 1]), "spot, jittered": ([0.6, 0.3, 1], [0, 1, 0])}
 for col, name in enumerate(models):
     pair = (panels["fvf"][col], panels["base"][col])
     speeds = np.concatenate([np.asarray(spec["mesh"]["speed"]) for spec in pair])
@@ -264,10 +268,23 @@ for col, name in enumerate(models):
         clim = (max(clim[0], 1e-3), clim[1])
     for spec in pair:
         spec.update(camera_position=view(models[name], *cams[name]), clim=clim, log_scale=log)
+# the jittered baseline's norm sits in a speck on the rump, hidden from the flank: that panel
+# looks at it, from the outside of the surface where the norm is largest (and a little above)
+art = panels["base"][-1]["mesh"]
+peak = np.asarray(art.cell_centers().points)[int(np.argmax(art["speed"]))]
+panels["base"][-1]["camera_position"] = view(
+    art, peak - np.asarray(art.center) + 0.3 * art.length * np.array([0.0, 1.0, 0.0]), [0, 1, 0])
+PANEL = (640, 800)  # pixels per panel: 4 columns
 path = fvfviz.figure_path("fig09_akvf_distortion.png")
 fvfviz.plot_panels(panels["fvf"] + panels["base"], path, rows=2, link_views=False,
-                   panel_size=(640, 800))
+                   panel_size=PANEL)
+# the key in the titles' size (their print rule: PRINT_TITLE_POINTS at the print width), in two
+# columns so it fits the width without shrinking
+title_pixels = (fvfviz.render.PRINT_TITLE_POINTS * 4 * PANEL[0]
+                / (72.0 * fvfviz.render.PRINT_WIDTH_INCHES))
 fvfviz.render.add_key(path, [
     ("start of a measured flow line", START, 14), ("its end", END, 16),
-    ("top: FVF, bottom: [BCBSG10]; titles: distortion (mean edge lengths); "
-     "colour: \u2223V\u2223 of the field scaled to RMS 1", None, 0)])
+    ("top row: FVF, bottom row: [BCBSG10]", None, 0),
+    ("titles: distortion (mean edge lengths)", None, 0),
+    ("colour: \u2223V\u2223 of the field scaled to RMS 1", None, 0)],
+    ncol=2, font_pixels=title_pixels)
