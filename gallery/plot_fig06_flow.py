@@ -152,6 +152,7 @@ e_tr3, e_sp3, _ = errors[3.0]
 
 # %%
 FLOWED = r"$f \circ \Phi^t$"
+ERROR_CMAP = "magma"  # errors in another colour map than values: not read as z o Phi^t
 fvfviz.plot_panels([
     {"mesh": mesh, "field": "V", "title": "$V$: rotation about $z$ (Killing)", "arrowheads": True},
     {"mesh": mesh, "scalars": "f", "title": r"$f$;  $(f \circ \Phi^t)(p) = f(\Phi^t(p))$",
@@ -164,10 +165,9 @@ fvfviz.plot_panels([
     {"mesh": grad, "scalars": "exact", "title": r"exact $z \circ \Phi^t$, $t = 3$", "clim": (-1, 1),
      "bar_title": r"$z \circ \Phi^t$", "camera_position": south_cam},
     *({"mesh": grad, "scalars": f"{name} error", "clim": err_clim, "log_scale": True,
-       "bar_title": "$e$", "show_bar": name == "spectral", "title": title,
-       "camera_position": south_cam}
-      for name, title in (("trace", f"trace: error {100 * e_tr3:.1f}%"),
-                          ("spectral", rf"$\exp(t D_V)$: error {100 * e_sp3:.0f}%"))),
+       "cmap": ERROR_CMAP, "bar_title": "$e$", "title": title, "camera_position": south_cam}
+      for name, title in (("trace", f"trace: error $e$ = {100 * e_tr3:.1f}%"),
+                          ("spectral", rf"$\exp(t D_V)$: error $e$ = {100 * e_sp3:.0f}%"))),
     {"mesh": spot, "field": "akvf_0", "title": "spot: AKVF (nearly Killing)", "arrowheads": True,
      "camera_position": spot_cam},
     {"mesh": spot, "scalars": "bump", "title": "$f$ (moves against $V$)", "clim": (0, 1), "bar_title": "$f$",
