@@ -27,7 +27,8 @@ not the functional map the joint solve was coupled through: V1 is pushed forward
 analytic Jacobian (``J V1`` at each face's centroid, projected on M2's face) and the angle to
 V2 is measured on every face (histogram, log counts). Singular points are located by their
 discrete index (dots: red +1, cyan -1; none is prescribed here, all are forced by the
-constraints and the smoothness); white dots are the shape's own constraints. Rows: M1 from its
+constraints and the smoothness); white dots are the shape's own constraints, each with a black
+curve on the surface along its direction (starting at the dot). Rows: M1 from its
 left side; M2 from its left side; M2's head from the front (most singular points are on the
 ears and horns). On M2, rings mark M1's singular points carried over by the exact
 deformation, coloured by their index like the dots (red +1, cyan -1): where the designs agree,
@@ -361,6 +362,43 @@ def dots(mesh: pv.PolyData, ids: np.ndarray, idx: np.ndarray, own_pts: np.ndarra
             (pts[idx < 0], "#00e5ff", 27)]
 
 
+def constraint_lines(mesh: pv.PolyData, cells: np.ndarray, dirs: np.ndarray,
+                     length: float, *, steps: int = 16) -> pv.PolyData:
+    """Short curves of ``length`` on the surface from the centroids of the faces ``cells`` (k,)
+    of ``mesh`` along the constraint directions ``dirs`` (k, 3; any norm): the white dot is the
+    tail, so the curve shows the direction with its sign. Each is walked in ``steps`` equal
+    steps, each along the previous direction projected on the current face's tangent plane
+    and moved to the nearest point of the surface; the drawn points are lifted by
+    ``0.02 * length`` along their face's normal. Polylines of ``steps + 1`` points."""
+    cells, dirs = np.asarray(cells, dtype=int), np.asarray(dirs, float).reshape(-1, 3)
+    if cells.shape != (len(dirs),):
+        raise ValueError(f"cells {cells.shape} and dirs {dirs.shape} must have one direction "
+                         "per face.")
+    if not len(cells):
+        return pv.PolyData()
+    normals = np.asarray(mesh.cell_normals)
+    p, d, face = np.asarray(mesh.cell_centers().points)[cells], dirs.copy(), cells
+    path = [p + 0.02 * length * normals[face]]
+    for _ in range(steps):
+        d = d - np.einsum("ij,ij->i", d, normals[face])[:, None] * normals[face]
+        d /= np.linalg.norm(d, axis=1)[:, None]
+        face, p = mesh.find_closest_cell(p + length / steps * d, return_closest_point=True)
+        path.append(p + 0.02 * length * normals[face])
+    pts = np.stack(path, axis=1).reshape(-1, 3)
+    n, m = len(cells), steps + 1
+    lines = np.hstack([np.full((n, 1), m), np.arange(m * n).reshape(n, m)])
+    return pv.PolyData(pts, lines=lines.ravel())
+
+
+def constraint_layers(mesh: pv.PolyData, cells: np.ndarray, dirs: np.ndarray, length: float,
+                      *, width: float = 5.0) -> list:
+    """The ``lines`` layer of :func:`constraint_lines` in black, ``width`` pixels; none (an
+    empty list) without constraints."""
+    return [(constraint_lines(mesh, cells, dirs, length), "black", width)] if len(cells) else []
+
+
+ARROW = 8.0 * h  # the constraint curves' length (about 3 dots)
+
 panels = []
 for label in shown:  # top row: M1
     out = designs[label][0]
@@ -368,6 +406,7 @@ for label in shown:  # top row: M1
     panels.append({"mesh": out, "field": "design", "title": f"{SHORT[label]}: {M[1]}",
                    "camera_position": side(out),
                    "markers": dots(out, ids, idx, np.asarray(out.cell_centers().points)[own1]),
+                   "lines": constraint_layers(out, own1, G1[own1], ARROW),
                    "arrowheads": True})
 for label in shown:  # middle row: M2, with M1's singular points pushed by the exact map as rings
     out = designs[label][1]
@@ -375,7 +414,8 @@ for label in shown:  # middle row: M2, with M1's singular points pushed by the e
     panels.append({"mesh": out, "field": "design", "camera_position": side(out),
                    "title": f"{M[2]}: {mean[label]:.0f}° from $dT(V_1)$; rings: {M[1]}'s",
                    "markers": dots(out, ids, idx, np.asarray(out.cell_centers().points)[own2]),
-                   "lines": ring_layers(out, *sings[label, 0], 1.9 * h), "arrowheads": True})
+                   "lines": [*constraint_layers(out, own2, G2[own2], ARROW),
+                             *ring_layers(out, *sings[label, 0], 1.9 * h)], "arrowheads": True})
 for label in shown:  # bottom row: M2's head, where most singular points are
     out = designs[label][1]
     part, orig = head_part(out, on_head)
@@ -389,10 +429,12 @@ for label in shown:  # bottom row: M2's head, where most singular points are
                    "title": f"head; mean ring-dot gap {gap[label]:.1f} edges",
                    "markers": dots(out, ids[mine], idx[mine],
                                    np.asarray(out.cell_centers().points)[own_head]),
-                   "lines": ring_layers(part, ring_ids, sings[label, 0][1][there], 1.2 * h),
+                   "lines": [*constraint_layers(out, np.array(own_head, dtype=int),
+                                               G2[own_head], ARROW),
+                             *ring_layers(part, ring_ids, sings[label, 0][1][there], 1.2 * h)],
                    "arrowheads": True})
 fvfviz.plot_panels(panels, fvfviz.figure_path("fig12_joint_design.png"), rows=3, share_clim=True)
 add_key(fvfviz.figure_path("fig12_joint_design.png"), [
     ("singular point +1", "#ff2a00", 27), ("singular point −1", "#00e5ff", 27),
-    ("own constraint", "white", 27),
+    ("own constraint (black: its direction, from the dot)", "white", 27),
     ("rings on $M_2$: $M_1$'s singular points, same colours", None, 0)])

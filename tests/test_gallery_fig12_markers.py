@@ -69,3 +69,27 @@ def test_ring_layers_skip_an_empty_sign_and_reject_mismatched_input() -> None:
     assert g.ring_layers(sphere, np.array([], int), np.array([], int), 0.1) == []
     with pytest.raises(ValueError, match="one index per vertex"):
         g.ring_layers(sphere, np.array([3, 5]), np.array([1]), 0.1)
+
+
+def test_constraint_lines_start_at_their_face_and_run_along_the_direction() -> None:
+    g = load("plot_fig12", "constraint_lines")
+    sphere = pv.Icosphere(radius=1.0, nsub=4)
+    cells = np.array([10, 200])
+    c = np.asarray(sphere.cell_centers().points)[cells]
+    n = np.asarray(sphere.cell_normals)[cells]
+    d = np.cross(n, [[0.0, 0.0, 1.0]])  # tangent at each face
+    out = g.constraint_lines(sphere, cells, d, 0.3, steps=10)
+    pts = np.asarray(out.points).reshape(2, 11, 3)
+    assert out.n_lines == 2
+    assert np.allclose(pts[:, 0], c + 0.006 * n, atol=1e-9)  # the tail at the face (the dot)
+    assert np.allclose(np.linalg.norm(pts, axis=2), 1.0, atol=0.02)  # on the surface
+    steps = np.diff(pts, axis=1)
+    assert (np.einsum("ij,ij->i", steps[:, 0], d) > 0).all()  # downstream, not upstream
+    arc = np.linalg.norm(steps, axis=2).sum(axis=1)
+    assert np.allclose(arc, 0.3, rtol=0.1)
+    # a great circle (the sphere's flow along d): the curve stays in the plane of c and d
+    plane = np.cross(c, d)
+    plane /= np.linalg.norm(plane, axis=1)[:, None]
+    assert np.abs(np.einsum("ikj,ij->ik", pts, plane)).max() < 0.02
+    with pytest.raises(ValueError, match="one direction per face"):
+        g.constraint_lines(sphere, cells, d[:1], 0.3)
