@@ -149,6 +149,9 @@ south_cam = [(2.4, -1.1, -3.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
 spot_cam = [tuple(np.asarray(spot.center) + 1.7 * spot.length * np.array([-0.35, 0.75, 1.0])),
             tuple(spot.center), (0, 1, 0)]
 e_tr3, e_sp3, _ = errors[3.0]
+# the AKVF's norm on a linear range from 0: its bar as narrow as the bump panels' (0 to 1), so
+# the four spot panels are framed alike (one camera, one zoom, the same free width)
+speed_clim = (0.0, float(np.ceil(speed.max() * 10) / 10))
 
 # %%
 FLOWED = r"$f \circ \Phi^t$"
@@ -169,7 +172,7 @@ fvfviz.plot_panels([
       for name, title in (("trace", f"trace: error $e$ = {100 * e_tr3:.1f}%"),
                           ("spectral", rf"$\exp(t D_V)$: error $e$ = {100 * e_sp3:.0f}%"))),
     {"mesh": spot, "field": "akvf_0", "title": "spot: AKVF (nearly Killing)", "arrowheads": True,
-     "camera_position": spot_cam},
+     "clim": speed_clim, "log_scale": False, "camera_position": spot_cam},
     {"mesh": spot, "scalars": "bump", "title": "$f$ (moves against $V$)", "clim": (0, 1), "bar_title": "$f$",
      "camera_position": spot_cam},
     *({"mesh": flowed, "scalars": f"flowed_{k}", "clim": (0, 1), "bar_title": FLOWED,
