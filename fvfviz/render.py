@@ -38,6 +38,7 @@ __all__ = [
     "animate_flow",
     "arrowhead_tips",
     "arrowheads",
+    "drawn_flow_lines",
     "facing",
     "field_plotter",
     "figure_path",
@@ -1609,6 +1610,31 @@ def add_key(path: str | os.PathLike, entries: Sequence[tuple[str, Any, float]], 
         plt.close(fig)
 
 
+def drawn_flow_lines(p: pv.Plotter) -> tuple[pv.PolyData, pv.PolyData | None]:
+    """The surface and the flow lines that the last :func:`field_plotter` call on ``p`` drew
+    (for arrowheads added after the camera is final: :func:`add_arrowheads`).
+
+    Parameters
+    ----------
+    p : pyvista.Plotter
+
+    Returns
+    -------
+    (pyvista.PolyData, pyvista.PolyData or None)
+        The triangulated surface and its flow lines (None with ``streamlines=False``).
+
+    Raises
+    ------
+    ValueError
+        If no :func:`field_plotter` call drew on ``p``.
+    """
+    drawn = getattr(p, "_fvfviz_flow_lines", None)
+    if drawn is None:
+        raise ValueError("no field was drawn on this plotter: call field_plotter(mesh, field, "
+                         "plotter=p) first.")
+    return drawn
+
+
 def _line_layers(spec: dict) -> list[tuple[Any, Any, float]]:
     """A panel's ``lines`` as ``(polylines, colour, width)`` layers: one PolyData in
     ``lines_color`` and ``lines_width`` (default ``line_color`` and ``line_width`` when given,
@@ -1778,7 +1804,7 @@ def plot_panels(panels: Sequence[dict], path: str | os.PathLike, *,
                           above_color=spec.get("above_color"),
                           show_bar=bool(spec.get("show_bar", bars[k])),
                           glyph_shaft=float(spec.get("glyph_shaft", 1.0)))
-            flow_surf, flow_lines = p._fvfviz_flow_lines
+            flow_surf, flow_lines = drawn_flow_lines(p)
             if spec.get("arrowheads", False) and flow_lines is not None and flow_lines.n_points:
                 heads[k] = (flow_surf, flow_lines, spec.get("line_color", "white"),
                             float(spec.get("line_width", 2.0)))

@@ -35,6 +35,7 @@ from fvfviz.core.topology import KINDS
 from fvfviz.render import (
     add_arrowheads,
     add_title,
+    drawn_flow_lines,
     enable_ssaa,
     field_plotter,
     fill_view,
@@ -191,9 +192,10 @@ def draw(p, mesh, field, top, title, camera):
     lift_view(p, np.asarray(mesh.points), lift=0.04 * len(legend) + 0.05,
               top=title_bottom(p, font_size=TITLE_POINTS))
     # arrowheads sized for the final camera (a source is told from a sink by the flow)
-    flow = getattr(p, "_fvfviz_flow_lines", None)
-    if flow is not None and flow[1] is not None and flow[1].n_points:
-        add_arrowheads(p, *flow, color=FLOW_COLOUR, width=2.0, halo=halo_for(FLOW_COLOUR))
+    surface, flow = drawn_flow_lines(p)
+    if flow is not None and flow.n_points:
+        add_arrowheads(p, surface, flow, color=FLOW_COLOUR, width=2.0,
+                       halo=halo_for(FLOW_COLOUR))
 
 
 # the cow's left side, and its right side from below (the belly, the far legs and horn): every

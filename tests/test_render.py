@@ -736,3 +736,26 @@ def test_long_title_keeps_to_its_panel() -> None:
     assert boxes[0][1] - boxes[0][0] <= 0.985 * 400 + 1, boxes[0]
     assert boxes[0][1] - boxes[0][0] > 0.9 * 400  # shrunk to fit, not further
     assert sizes[1] > sizes[0]
+
+
+def test_drawn_flow_lines_are_the_ones_drawn(sphere) -> None:
+    """``drawn_flow_lines`` gives the surface and the very flow lines ``field_plotter`` drew
+    (the lines follow the rotation: their points stay at their distance from the z axis), and
+    a clear error before any field is drawn."""
+    from fvfviz.render import drawn_flow_lines, field_plotter
+
+    p = pv.Plotter(off_screen=True, window_size=(300, 200))
+    with pytest.raises(ValueError, match="no field was drawn"):
+        drawn_flow_lines(p)
+    field_plotter(sphere, "rot", plotter=p, n_seeds=20)
+    surf, lines = drawn_flow_lines(p)
+    p.close()
+    assert surf.n_cells == sphere.n_cells and lines is not None and lines.n_lines > 0
+    pts = np.asarray(lines.points)
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    first = np.asarray([pts[lines.get_cell(i).point_ids[0]] for i in range(lines.n_lines)])
+    r0 = np.hypot(first[:, 0], first[:, 1])
+    assert r.max() > 0.2 and np.abs(np.diff(r0)).max() > 0.01  # several circles of latitude
+    for i in range(lines.n_lines):
+        ids = lines.get_cell(i).point_ids
+        assert np.ptp(r[ids]) < 0.05 * max(r[ids].max(), 1e-3)
