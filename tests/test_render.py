@@ -235,15 +235,14 @@ def _text_boxes(img: np.ndarray) -> list[tuple[int, int]]:
     col = a[:, int(0.87 * w):, :]
     strip = col.std(axis=2) > 25  # the coloured bar itself
     dark = (col.mean(axis=2) < 150) & ~strip
-    rows = dark.any(axis=1)
-    boxes, start = [], None
-    for r, on in enumerate(np.r_[rows, False]):
-        if on and start is None:
-            start = r
-        elif not on and start is not None:
-            boxes.append((start, r))
-            start = None
-    return boxes
+    return _runs(dark.any(axis=1))
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``(start, stop)`` of each run of True in the 1-d ``mask``, in order."""
+    edges = np.diff(np.r_[0, np.asarray(mask, dtype=np.int8), 0])
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(),
+                    strict=True))
 
 
 @pytest.mark.parametrize("size", [(320, 240), (800, 600)])
@@ -300,15 +299,10 @@ def test_typeset_mathtext_kept_or_made_unicode(monkeypatch) -> None:
 def _ink_groups(img: np.ndarray, rows: slice) -> list[tuple[int, int]]:
     """(top, bottom) ink rows of each run of dark columns in ``img[rows]`` (one per glyph group)."""
     a = np.asarray(img, float)[rows, :, :3].mean(axis=2) < 128
-    cols = a.any(axis=0)
-    groups, start = [], None
-    for c, on in enumerate(np.r_[cols, False]):
-        if on and start is None:
-            start = c
-        elif not on and start is not None:
-            ink = np.nonzero(a[:, start:c].any(axis=1))[0]
-            groups.append((int(ink.min()), int(ink.max())))
-            start = None
+    groups = []
+    for start, stop in _runs(a.any(axis=0)):
+        ink = np.nonzero(a[:, start:stop].any(axis=1))[0]
+        groups.append((int(ink.min()), int(ink.max())))
     return groups
 
 
