@@ -26,14 +26,14 @@ for any field) and the energy shares sum to 1 (the parts are orthogonal by const
 # %%
 import numpy as np
 import pyvista as pv
-from matplotlib import colormaps
-from matplotlib.colors import LinearSegmentedColormap
+from matplotlib.colors import LinearSegmentedColormap, ListedColormap
 
 import fvfviz
 from fvfviz import datasets
 from fvfviz.core.topology import KINDS
 from fvfviz.render import (
     add_arrowheads,
+    add_key,
     add_title,
     drawn_flow_lines,
     enable_ssaa,
@@ -44,11 +44,14 @@ from fvfviz.render import (
     title_bottom,
 )
 
-#: Marker colour of each kind (code order of fvfviz.core.topology.KINDS); "center" is a green
-#: well away from the spiral source's magenta and from the light viridis map.
-COLOURS = ["#d62728", "#1f5fb4", "#e66100", "#1aa80f", "#c51b7d", "#0f8f92"]
-#: Separatrix colour by ``direction`` (+1 unstable, traced forward; -1 stable, backward).
-SEPARATRIX_COLOURS = {1: "#e8112d", -1: "#1330d6"}
+#: Marker colour of each kind (code order of fvfviz.core.topology.KINDS): saturated or dark
+#: colours, all well off the light-grey surface (the spiral sink a dark navy, the sink a mid blue).
+COLOURS = ["#d62728", "#2f7fe0", "#ff8c00", "#10b010", "#d01c8b", "#0b1660"]
+#: Separatrix colour by ``direction`` (+1 unstable, traced forward; -1 stable, backward), and
+#: (0) where a stable and an unstable one run along the same saddle-to-saddle connection.
+SEPARATRIX_COLOURS = {1: "#e8112d", -1: "#1330d6", 0: "#8e2bc9"}
+#: Two separatrices closer than this (diagonals) run along one connection, drawn once in purple.
+SHARED_TOL = 0.02
 #: The flow lines' colour (dark, over a white halo: reads on the light map).
 FLOW_COLOUR = "#1c1c1c"
 LEGEND = ", ".join(f"{k} {c}" for k, c in zip(KINDS, COLOURS, strict=True))
@@ -111,15 +114,8 @@ def report(top, what):
     return pts, kind
 
 
-def light(cmap: str = "viridis", *, white: float = 0.5) -> LinearSegmentedColormap:
-    """``cmap`` blended with ``white`` (0..1) of white: a light ramp on which coloured
-    separatrices, saturated markers and dark flow lines with a white halo all stand out."""
-    base = colormaps[cmap](np.linspace(0.0, 1.0, 256))[:, :3]
-    return LinearSegmentedColormap.from_list(f"light_{cmap}", (1 - white) * base + white)
-
-
-#: |V| in a light viridis (dark where the field is slow, as in every other figure).
-LIGHT = light("viridis")
+#: |V| in light greys (darker where the field is slow): secondary to the markers and lines.
+LIGHT = LinearSegmentedColormap.from_list("light_grey", [(0.62,) * 3, (0.95,) * 3])
 
 
 #: The panels' title size (points; :func:`fvfviz.render.add_title`).
@@ -145,11 +141,6 @@ def lift_view(p, points: np.ndarray, *, fill: float = 0.92, lift: float = 0.08,
     cam.SetPosition(*(pos - lift * height * up))
 
 
-def legend_bar() -> pv.PolyData:
-    """A legend face for a line: a thin bar (the legend's unit square, a quarter high)."""
-    return pv.PolyData(np.array([[-1.0, -0.25, 0], [1.0, -0.25, 0], [1.0, 0.25, 0],
-                                 [-1.0, 0.25, 0]]), faces=[4, 0, 1, 2, 3])
-
 
 def separatrices(top: pv.PolyData, direction: int) -> pv.PolyData:
     """The separatrices of ``top`` (an ``fvf_topology`` output) with ``direction`` (+1 unstable,
@@ -163,33 +154,44 @@ def separatrices(top: pv.PolyData, direction: int) -> pv.PolyData:
     return top.extract_cells(sel).extract_surface(algorithm="dataset_surface")
 
 
+def shared(lines: pv.PolyData, other: pv.PolyData, *, tol: float) -> np.ndarray:
+    """Per point of ``lines``: True where a line of ``other`` passes within ``tol`` (length), i.e.
+    where a separatrix of one kind runs along one of the other kind. Shape ``(lines.n_points,)``."""
+    if tol <= 0:
+        raise ValueError(f"tol must be a positive length, got {tol}.")
+    if not lines.n_points or not other.n_points:
+        return np.zeros(lines.n_points, dtype=bool)
+    pts = np.asarray(lines.points)
+    _, closest = other.find_closest_cell(pts, return_closest_point=True)
+    return np.asarray(np.linalg.norm(pts - np.asarray(closest).reshape(-1, 3), axis=1) < tol)
+
+
 def draw(p, mesh, field, top, title, camera):
     """One topology panel into the current subplot of ``p``, seen from ``camera``: |V| in a light
     viridis with dark flow lines and arrowheads (:func:`fvfviz.render.field_plotter`), the
-    separatrices as tubes (red unstable, blue stable), the critical points as spheres coloured by
-    kind, and a legend of the kinds and separatrices present."""
+    separatrices as tubes (red unstable, blue stable, purple both), the critical points as spheres coloured by
+    kind (the key is shared, :data:`KEY`).
+    Where a stable and an unstable separatrix run along one connection both are purple."""
     pts, kind = kinds(top)
     field_plotter(mesh, field, plotter=p, n_seeds=90, cmap=LIGHT, camera_position=camera,
                   fill=False, line_color=FLOW_COLOUR)
-    legend = []
-    for direction, name in ((1, "unstable"), (-1, "stable")):
-        lines = separatrices(top, direction)
-        if lines.n_points:
-            colour = SEPARATRIX_COLOURS[direction]
-            p.add_mesh(lines.tube(radius=0.004 * diag), color=colour, smooth_shading=True)
-            legend.append([f"{name} separatrix ({lines.n_lines})", colour, legend_bar()])
-    ball = pv.Sphere(radius=0.018 * diag)
+    lines = {d: separatrices(top, d) for d in (1, -1)}
+    for direction in (1, -1):
+        own = lines[direction]
+        if own.n_points:
+            own.point_data["shared"] = shared(own, lines[-direction],
+                                              tol=SHARED_TOL * diag).astype(float)
+            two = ListedColormap([SEPARATRIX_COLOURS[direction], SEPARATRIX_COLOURS[0]])
+            p.add_mesh(own.tube(radius=0.004 * diag), scalars="shared", cmap=two, clim=(0, 1),
+                       smooth_shading=True, show_scalar_bar=False)
+    ball = pv.Sphere(radius=0.02 * diag)
     for c, colour in enumerate(COLOURS):
         if (kind == c).any():
             p.add_mesh(pv.PolyData(pts[kind == c]).glyph(geom=ball, scale=False, orient=False),
                        color=colour, smooth_shading=True)
-            legend.append([f"{KINDS[c]} ({int((kind == c).sum())})", colour, "circle"])
-    # wide enough for the longest kind: the entries' height sets one text size in every panel
-    p.add_legend(legend, bcolor="white", size=(0.4, 0.04 * len(legend)),
-                 loc="lower left", font_family="times")
     add_title(p, title, font_size=TITLE_POINTS)
-    # the object between the legend's top (its entries and border) and the title's bottom
-    lift_view(p, np.asarray(mesh.points), lift=0.04 * len(legend) + 0.05,
+    # the object under the title's bottom (the one key is under the whole figure)
+    lift_view(p, np.asarray(mesh.points), fill=0.9, lift=0.03,
               top=title_bottom(p, font_size=TITLE_POINTS))
     # arrowheads sized for the final camera (a source is told from a sink by the flow)
     surface, flow = drawn_flow_lines(p)
@@ -198,10 +200,10 @@ def draw(p, mesh, field, top, title, camera):
                        halo=halo_for(FLOW_COLOUR))
 
 
-# the cow's left side, and its right side from below (the belly, the far legs and horn): every
-# critical point is in one of the two views
+# the cow's left side, and its right side seen from 17° below the horizon (the belly, the far
+# legs and horn): every critical point is in one of the two views
 cameras = {"left": [(3.9, 1.7, -0.7), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)],
-           "right, from below": [(-3.6, -1.9, 1.2), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)]}
+           "right, 17° below": [(-3.55, -1.12, 1.2), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)]}
 spot = datasets.model("spot")
 diag = float(np.linalg.norm(np.ptp(spot.points, axis=0)))
 akvf = spot.fvf_akvf(1, n_functions=60, n_basis_fields=60)
@@ -223,8 +225,8 @@ pts, kind = report(top_design, "designed source, sink, saddle and vortex")
 check_designed(pts, kind, asked[:3], diag)
 
 # %%
-# The two topologies (columns), seen from the cow's left side (top) and from its right side and
-# below (bottom).
+# The two topologies (columns), seen from the cow's left side (top) and from its right side 17°
+# below the horizon (bottom), with one key under the figure.
 p = pv.Plotter(off_screen=True, shape=(2, 2), window_size=(1600, 1640), border=False,
                theme=pv.themes.DocumentTheme())
 enable_ssaa(p)
@@ -236,6 +238,12 @@ for row, (where, camera) in enumerate(cameras.items()):
 with mathtext_style():
     p.screenshot(str(fvfviz.figure_path("topology_cow.png")))
 p.close()
+#: The one key under the figure: the separatrices (as a marker of the line's colour) and kinds.
+KEY = [("unstable separatrix (line)", SEPARATRIX_COLOURS[1], 26),
+       ("stable separatrix (line)", SEPARATRIX_COLOURS[-1], 26),
+       ("stable and unstable along one connection (line)", SEPARATRIX_COLOURS[0], 26),
+       *[(name, colour, 30) for name, colour in zip(KINDS, COLOURS, strict=True)]]
+add_key(fvfviz.figure_path("topology_cow.png"), KEY, ncol=3)
 
 # %%
 # The Hodge parts of a field on a torus: a gradient, a rotated gradient and a dθ part, on one

@@ -38,3 +38,17 @@ def test_separatrices_none_of_a_kind_and_bad_direction() -> None:
     assert g.separatrices(top, -1).n_points == 0
     with pytest.raises(ValueError, match="direction must be"):
         g.separatrices(top, 0)
+
+
+def test_shared_marks_only_where_the_other_kind_runs_alongside() -> None:
+    """A stable line along an unstable one (0.01 apart, mid-segment: the distance is to the
+    lines, not their points) is shared; the part that turns away (1 apart) is not."""
+    g = load("plot_topology", "shared")
+    unstable = pv.PolyData(np.array([[0, 0, 0], [4, 0, 0]], float), lines=[2, 0, 1])
+    stable = pv.PolyData(np.array([[1, 0.01, 0], [2, 0.01, 0], [3, 1.0, 0]], float),
+                         lines=[3, 0, 1, 2])
+    assert g.shared(stable, unstable, tol=0.05).tolist() == [True, True, False]
+    assert g.shared(stable, unstable, tol=0.005).tolist() == [False, False, False]
+    assert not g.shared(stable, pv.PolyData(), tol=0.05).any()
+    with pytest.raises(ValueError, match="tol must be"):
+        g.shared(stable, unstable, tol=0.0)
