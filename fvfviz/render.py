@@ -1542,7 +1542,7 @@ KEY_RIM_PIXELS = 3.0
 KEY_FIT_PASSES = 4
 
 
-def add_key(path: str | os.PathLike, entries: Sequence[tuple[str, Any, float]], *,
+def add_key(path: str | os.PathLike, entries: Sequence[tuple[Any, ...]], *,
             ncol: int | None = None, font_pixels: float | None = None, dpi: int = 200) -> None:
     """Append a key (legend) under the figure at ``path``: per entry a round marker with a black
     rim, as the panels draw them, and its label. The panels stay pixel for pixel as they were.
@@ -1551,9 +1551,10 @@ def add_key(path: str | os.PathLike, entries: Sequence[tuple[str, Any, float]], 
     ----------
     path : path
         A PNG (e.g. from :func:`plot_panels`), rewritten in place, taller by the key's band.
-    entries : sequence of (label, colour, size)
+    entries : sequence of (label, colour, size) or (label, colour, width, "line")
         The label (``$...$`` is mathtext), the marker's colour (``None``: the label alone) and
-        its diameter in pixels (as the panel's ``markers``).
+        its diameter in pixels (as the panel's ``markers``); with ``"line"`` a short line of
+        that colour and width in pixels (for lines drawn in the panels, e.g. separatrices).
     ncol : int, optional
         Entries per row (default: all in one row).
     font_pixels : float, optional
@@ -1589,10 +1590,7 @@ def add_key(path: str | os.PathLike, entries: Sequence[tuple[str, Any, float]], 
         ax.imshow(img, interpolation="none")
         ax.set_axis_off()
         pt = 72.0 / dpi  # points per pixel
-        handles = [Line2D([], [], ls="none", marker="o" if colour is not None else "none",
-                          ms=size * pt, mfc="none" if colour is None else colour, mec="black",
-                          mew=KEY_RIM_PIXELS * pt, label=label)
-                   for label, colour, size in entries]
+        handles = [_key_handle(Line2D, entry, pt) for entry in entries]
         with mathtext_style():
             size = fp * pt
             for attempt in range(KEY_FIT_PASSES):  # smaller until it fits the figure's width
@@ -1608,6 +1606,20 @@ def add_key(path: str | os.PathLike, entries: Sequence[tuple[str, Any, float]], 
             fig.savefig(str(path), dpi=dpi)
     finally:
         plt.close(fig)
+
+
+def _key_handle(line2d: Any, entry: tuple[Any, ...], pt: float) -> Any:
+    """One legend handle of :func:`add_key` (``pt``: points per pixel)."""
+    if len(entry) == 4 and entry[3] == "line":
+        label, colour, width, _ = entry
+        return line2d([], [], color=colour, lw=float(width) * pt, label=label)
+    if len(entry) != 3:
+        raise ValueError(f"a key entry is (label, colour, size) or (label, colour, width, 'line'), "
+                         f"got {entry!r}.")
+    label, colour, size = entry
+    return line2d([], [], ls="none", marker="o" if colour is not None else "none",
+                  ms=float(size) * pt, mfc="none" if colour is None else colour, mec="black",
+                  mew=KEY_RIM_PIXELS * pt, label=label)
 
 
 def drawn_flow_lines(p: pv.Plotter) -> tuple[pv.PolyData, pv.PolyData | None]:

@@ -86,8 +86,21 @@ def test_key_with_a_very_long_label_is_still_drawn(tmp_path: Path) -> None:
     assert ink.min() > 0 and ink.max() < img.shape[1] - 1, "the key runs off the image"
 
 
+def test_key_line_entries_are_lines(tmp_path: Path) -> None:
+    """A ``"line"`` entry is a short horizontal line of its colour and width (not a disc): its
+    red pixels span several times the width they are high."""
+    path, img = _panels(tmp_path)
+    add_key(path, [("unstable separatrix", RED, 6, "line"), ("sink", BLUE, 26)])
+    band = _band(path, img)
+    red = (band[..., 0] > 200) & (band[..., 1] < 60) & (band[..., 2] < 60)
+    ys, xs = np.nonzero(red)
+    assert xs.size > 50 and np.ptp(xs) > 4 * np.ptp(ys) and np.ptp(ys) <= 10
+
+
 def test_key_refuses_bad_input(tmp_path: Path) -> None:
     path, img = _panels(tmp_path)
+    with pytest.raises(ValueError, match="a key entry is"):
+        add_key(path, [("source", RED)])
     with pytest.raises(ValueError, match="at least one"):
         add_key(path, [])
     with pytest.raises(ValueError, match="ncol must be a positive"):
