@@ -184,7 +184,7 @@ def draw(p, mesh, field, top, title, camera):
             two = ListedColormap([SEPARATRIX_COLOURS[direction], SEPARATRIX_COLOURS[0]])
             p.add_mesh(own.tube(radius=0.004 * diag), scalars="shared", cmap=two, clim=(0, 1),
                        smooth_shading=True, show_scalar_bar=False)
-    ball = pv.Sphere(radius=0.02 * diag)
+    ball = pv.Sphere(radius=0.012 * diag)  # small enough that neighbouring points stay apart
     for c, colour in enumerate(COLOURS):
         if (kind == c).any():
             p.add_mesh(pv.PolyData(pts[kind == c]).glyph(geom=ball, scale=False, orient=False),
@@ -200,10 +200,10 @@ def draw(p, mesh, field, top, title, camera):
                        halo=halo_for(FLOW_COLOUR))
 
 
-# the cow's left side, and its right side seen from 17° below the horizon (the belly, the far
-# legs and horn): every critical point is in one of the two views
+# the cow's left side, and its right side seen from 40° below the horizon (the belly with the
+# designed vortex, the far legs and horn): every critical point is in one of the two views
 cameras = {"left": [(3.9, 1.7, -0.7), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)],
-           "right, 17° below": [(-3.55, -1.12, 1.2), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)]}
+           "right, 40° below": [(-3.55, -3.15, 1.2), (0.0, 0.05, 0.15), (0.0, 1.0, 0.0)]}
 spot = datasets.model("spot")
 diag = float(np.linalg.norm(np.ptp(spot.points, axis=0)))
 akvf = spot.fvf_akvf(1, n_functions=60, n_basis_fields=60)
@@ -225,7 +225,7 @@ pts, kind = report(top_design, "designed source, sink, saddle and vortex")
 check_designed(pts, kind, asked[:3], diag)
 
 # %%
-# The two topologies (columns), seen from the cow's left side (top) and from its right side 17°
+# The two topologies (columns), seen from the cow's left side (top) and from its right side 40°
 # below the horizon (bottom), with one key under the figure.
 p = pv.Plotter(off_screen=True, shape=(2, 2), window_size=(1600, 1640), border=False,
                theme=pv.themes.DocumentTheme())
@@ -238,11 +238,11 @@ for row, (where, camera) in enumerate(cameras.items()):
 with mathtext_style():
     p.screenshot(str(fvfviz.figure_path("topology_cow.png")))
 p.close()
-#: The one key under the figure: the separatrices (as a marker of the line's colour) and kinds.
-KEY = [("unstable separatrix (line)", SEPARATRIX_COLOURS[1], 26),
-       ("stable separatrix (line)", SEPARATRIX_COLOURS[-1], 26),
-       ("stable and unstable along one connection (line)", SEPARATRIX_COLOURS[0], 26),
-       *[(name, colour, 30) for name, colour in zip(KINDS, COLOURS, strict=True)]]
+#: The one key under the figure: the separatrices (lines) and the critical points' kinds.
+KEY = [("unstable separatrix", SEPARATRIX_COLOURS[1], 8, "line"),
+       ("stable separatrix", SEPARATRIX_COLOURS[-1], 8, "line"),
+       ("stable and unstable along one connection", SEPARATRIX_COLOURS[0], 8, "line"),
+       *[(name, colour, 24) for name, colour in zip(KINDS, COLOURS, strict=True)]]
 add_key(fvfviz.figure_path("topology_cow.png"), KEY, ncol=3)
 
 # %%
