@@ -26,7 +26,7 @@ for any field) and the energy shares sum to 1 (the parts are orthogonal by const
 # %%
 import numpy as np
 import pyvista as pv
-from matplotlib.colors import LinearSegmentedColormap, ListedColormap
+from matplotlib.colors import ListedColormap
 
 import fvfviz
 from fvfviz import datasets
@@ -114,31 +114,14 @@ def report(top, what):
     return pts, kind
 
 
-#: |V| in light greys (darker where the field is slow): secondary to the markers and lines.
-LIGHT = LinearSegmentedColormap.from_list("light_grey", [(0.62,) * 3, (0.95,) * 3])
+#: The surface in one light grey: the figure is about the topology (|V| is not its claim, and a
+#: grey ramp of it could not be told from the shading), so the markers and lines stand out.
+PLAIN = ListedColormap(["#d2d2d2"])
 
 
 #: The panels' title size (points; :func:`fvfviz.render.add_title`).
 TITLE_POINTS = 14
 
-
-def lift_view(p, points: np.ndarray, *, fill: float = 0.92, lift: float = 0.08,
-              top: float = 1.0) -> None:
-    """Frame ``points`` in the current subplot between ``lift`` (room for the legend below) and
-    ``top`` (a title's bottom, fractions of the panel's height): :func:`fvfviz.render.fill_view`
-    below ``top - lift``, ``fill`` of that part, then raised by ``lift``."""
-    if not 0.0 <= lift < top <= 1.0:
-        raise ValueError(f"lift_view needs 0 <= lift < top <= 1, got lift={lift}, top={top}.")
-    fill_view(p, points, fill=fill, top=top - lift)
-    cam = p.renderer.GetActiveCamera()
-    fp, pos = np.array(cam.GetFocalPoint()), np.array(cam.GetPosition())
-    up = np.array(cam.GetViewUp())
-    d = (fp - pos) / np.linalg.norm(fp - pos)
-    up = up - (up @ d) * d
-    up /= np.linalg.norm(up)
-    height = 2.0 * np.linalg.norm(fp - pos) * np.tan(np.radians(cam.GetViewAngle()) / 2)
-    cam.SetFocalPoint(*(fp - lift * height * up))
-    cam.SetPosition(*(pos - lift * height * up))
 
 
 
@@ -167,14 +150,14 @@ def shared(lines: pv.PolyData, other: pv.PolyData, *, tol: float) -> np.ndarray:
 
 
 def draw(p, mesh, field, top, title, camera):
-    """One topology panel into the current subplot of ``p``, seen from ``camera``: |V| in a light
-    viridis with dark flow lines and arrowheads (:func:`fvfviz.render.field_plotter`), the
-    separatrices as tubes (red unstable, blue stable, purple both), the critical points as spheres coloured by
-    kind (the key is shared, :data:`KEY`).
-    Where a stable and an unstable separatrix run along one connection both are purple."""
+    """One topology panel into the current subplot of ``p``, seen from ``camera``: the surface in
+    :data:`PLAIN` grey with dark flow lines and arrowheads (:func:`fvfviz.render.field_plotter`),
+    the separatrices as tubes (red unstable, blue stable; purple where a stable and an unstable
+    one run along one saddle connection), the critical points as spheres coloured by kind (the
+    key is shared, :data:`KEY`)."""
     pts, kind = kinds(top)
-    field_plotter(mesh, field, plotter=p, n_seeds=90, cmap=LIGHT, camera_position=camera,
-                  fill=False, line_color=FLOW_COLOUR)
+    field_plotter(mesh, field, plotter=p, n_seeds=90, cmap=PLAIN, camera_position=camera,
+                  fill=False, line_color=FLOW_COLOUR, show_bar=False)
     lines = {d: separatrices(top, d) for d in (1, -1)}
     for direction in (1, -1):
         own = lines[direction]
@@ -184,15 +167,15 @@ def draw(p, mesh, field, top, title, camera):
             two = ListedColormap([SEPARATRIX_COLOURS[direction], SEPARATRIX_COLOURS[0]])
             p.add_mesh(own.tube(radius=0.004 * diag), scalars="shared", cmap=two, clim=(0, 1),
                        smooth_shading=True, show_scalar_bar=False)
-    ball = pv.Sphere(radius=0.012 * diag)  # small enough that neighbouring points stay apart
+    ball = pv.Sphere(radius=0.016 * diag)  # small enough that neighbouring points stay apart
     for c, colour in enumerate(COLOURS):
         if (kind == c).any():
             p.add_mesh(pv.PolyData(pts[kind == c]).glyph(geom=ball, scale=False, orient=False),
                        color=colour, smooth_shading=True)
     add_title(p, title, font_size=TITLE_POINTS)
     # the object under the title's bottom (the one key is under the whole figure)
-    lift_view(p, np.asarray(mesh.points), fill=0.9, lift=0.03,
-              top=title_bottom(p, font_size=TITLE_POINTS))
+    fill_view(p, np.asarray(mesh.points), fill=0.9, top=title_bottom(p, font_size=TITLE_POINTS),
+              right=0.98)
     # arrowheads sized for the final camera (a source is told from a sink by the flow)
     surface, flow = drawn_flow_lines(p)
     if flow is not None and flow.n_points:
@@ -241,7 +224,7 @@ p.close()
 #: The one key under the figure: the separatrices (lines) and the critical points' kinds.
 KEY = [("unstable separatrix", SEPARATRIX_COLOURS[1], 8, "line"),
        ("stable separatrix", SEPARATRIX_COLOURS[-1], 8, "line"),
-       ("stable and unstable along one connection", SEPARATRIX_COLOURS[0], 8, "line"),
+       ("saddle connection (stable = unstable)", SEPARATRIX_COLOURS[0], 8, "line"),
        *[(name, colour, 24) for name, colour in zip(KINDS, COLOURS, strict=True)]]
 add_key(fvfviz.figure_path("topology_cow.png"), KEY, ncol=3)
 
