@@ -101,7 +101,7 @@ with plt.rc_context({"font.size": 9, "font.family": "DejaVu Serif", "mathtext.fo
 
 # %%
 # The field and three reconstructions from above the north pole, on one colour range (the norm;
-# V has norm 1). The lines (black over a white halo) follow the direction V / |V|, for one time
+# V has norm 1). The lines (black over a white halo) follow the direction ``V / |V|``, for one time
 # on every panel. The index-2 singular point is one marker (the two +1 vertices the index lands
 # on, next to the pole, merged at their mean); any other singular vertex is drawn small by sign.
 cam = [(0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0)]  # look at the north pole

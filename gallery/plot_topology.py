@@ -230,7 +230,7 @@ add_key(fvfviz.figure_path("topology_cow.png"), KEY, ncol=3)
 
 # %%
 # The Hodge parts of a field on a torus: a gradient, a rotated gradient and a dθ part, on one
-# colour range of |V| (the parts' shares of the energy are compared).
+# colour range of ``|V|`` (the parts' shares of the energy are compared).
 torus = datasets.torus(72, 36)
 p = np.asarray(torus.points)
 grad = torus.fvf_gradient(p[:, 0] * p[:, 2])["gradient"]
