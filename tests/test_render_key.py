@@ -32,13 +32,23 @@ def _band(path: Path, img: np.ndarray) -> np.ndarray:
     return out[img.shape[0]:]
 
 
+def _red(band: np.ndarray) -> np.ndarray:
+    """The pixels of :data:`RED` (anti-aliased edges excluded)."""
+    return (band[..., 0] > 200) & (band[..., 1] < 60) & (band[..., 2] < 60)
+
+
+def _blue(band: np.ndarray) -> np.ndarray:
+    """The pixels of :data:`BLUE` (anti-aliased edges excluded)."""
+    return (band[..., 2] > 200) & (band[..., 0] < 90) & (band[..., 1] > 100)
+
+
 def test_key_keeps_the_panels_pixel_exact_and_draws_each_marker(tmp_path: Path) -> None:
     path, img = _panels(tmp_path)
     add_key(path, [("source", RED, 26), ("sink", BLUE, 26), ("$N_D$ text only", None, 0)])
     band = _band(path, img)
     assert (band < 128).any(axis=2).sum() > 50, "the key band is blank"
-    red = (band[..., 0] > 200) & (band[..., 1] < 60) & (band[..., 2] < 60)
-    blue = (band[..., 2] > 200) & (band[..., 0] < 90) & (band[..., 1] > 100)
+    red = _red(band)
+    blue = _blue(band)
     assert red.sum() > 100 and blue.sum() > 100, "a marker is not drawn in its colour"
     # one row: the two markers side by side, at the same height
     ry, rx = np.nonzero(red)
@@ -50,8 +60,8 @@ def test_key_rows_follow_ncol(tmp_path: Path) -> None:
     path, img = _panels(tmp_path)
     add_key(path, [("source", RED, 26), ("sink", BLUE, 26)], ncol=1)
     band = _band(path, img)
-    red = (band[..., 0] > 200) & (band[..., 1] < 60) & (band[..., 2] < 60)
-    blue = (band[..., 2] > 200) & (band[..., 0] < 90) & (band[..., 1] > 100)
+    red = _red(band)
+    blue = _blue(band)
     # two rows: a taller band than one row, and the second marker below the first
     (tmp_path / "one").mkdir()
     path1, _ = _panels(tmp_path / "one")
@@ -66,7 +76,7 @@ def test_key_wider_than_the_figure_is_shrunk_to_fit(tmp_path: Path) -> None:
     path, img = _panels(tmp_path, (200, 400))
     add_key(path, [("source", RED, 26), ("a long label that does not fit at 28 px", BLUE, 26)])
     band = _band(path, img)
-    red = (band[..., 0] > 200) & (band[..., 1] < 60) & (band[..., 2] < 60)
+    red = _red(band)
     assert red.sum() > 50, "the first marker is cut off"
     ink = np.nonzero((band < 128).all(axis=2).any(axis=0))[0]
     assert ink.min() > 0 and ink.max() < img.shape[1] - 1, "the key runs off the image"
@@ -80,7 +90,7 @@ def test_key_with_a_very_long_label_is_still_drawn(tmp_path: Path) -> None:
                    ("top: FVF, bottom: [BCBSG10]; titles: distortion (mean edge lengths); "
                     "colour: \u2223V\u2223 of the field scaled to RMS 1", None, 0)])
     band = _band(path, img)
-    red = (band[..., 0] > 200) & (band[..., 1] < 60) & (band[..., 2] < 60)
+    red = _red(band)
     assert red.sum() > 20, "the key was dropped"
     ink = np.nonzero((band < 128).all(axis=2).any(axis=0))[0]
     assert ink.min() > 0 and ink.max() < img.shape[1] - 1, "the key runs off the image"
@@ -92,7 +102,7 @@ def test_key_line_entries_are_lines(tmp_path: Path) -> None:
     path, img = _panels(tmp_path)
     add_key(path, [("unstable separatrix", RED, 6, "line"), ("sink", BLUE, 26)])
     band = _band(path, img)
-    red = (band[..., 0] > 200) & (band[..., 1] < 60) & (band[..., 2] < 60)
+    red = _red(band)
     ys, xs = np.nonzero(red)
     assert xs.size > 50 and np.ptp(xs) > 4 * np.ptp(ys) and np.ptp(ys) <= 10
 
