@@ -203,8 +203,9 @@ clim2, _ = fvfviz.render.robust_clim(np.linalg.norm(np.asarray(out2["design"]), 
                                      weights=out2.compute_cell_sizes()["Area"])
 # the basis fit seen from below on either side: between them every singular point faces one
 eyes = {"left": np.array([2.4, -1.6, 0.9]), "right": np.array([-2.4, -1.6, -0.5])}
-seen = {side: int(facing(spot, P[spurious], eye).sum()) for side, eye in eyes.items()}
-both = facing(spot, P[spurious], eyes["left"]) | facing(spot, P[spurious], eyes["right"])
+visible = {side: facing(spot, P[spurious], eye) for side, eye in eyes.items()}
+seen = {side: int(v.sum()) for side, v in visible.items()}
+both = visible["left"] | visible["right"]
 print(f"spurious singular points facing the camera: {seen} of {spurious.size}, "
       f"{int(both.sum())} in either view")
 assert both.all(), "a spurious singular point faces neither view of the basis fit: move them"
